@@ -1,0 +1,86 @@
+// radar process RECORDING.h5 -o RESULT.h5 [--csv FILE] [--mode fast|accurate] ...
+#include <fmt/format.h>
+
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "libradar/errors.h"
+#include "libradar/pipeline.h"
+#include "libradar/result_file.h"
+
+namespace radar::app {
+namespace {
+
+struct ProcessArgs {
+  std::string input, output, csv, mode = "fast", constants;
+  bool force = false, quiet = false;
+  ProcessOptions opt;
+};
+
+// [{"gain": 1.1, "skew_deg": 4.0}, null, ...]: one entry per receiver, null = estimate.
+std::vector<std::optional<ReceiverConstants>> load_constants(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw DataError(path, "cannot open");
+  nlohmann::json j;
+  try {
+    in >> j;
+  } catch (const std::exception& e) {
+    throw DataError(path, std::string("not valid JSON: ") + e.what());
+  }
+  if (!j.is_array()) throw DataError(path, "expected an array with one entry per receiver");
+  std::vector<std::optional<ReceiverConstants>> out;
+  for (const auto& e : j) {
+    if (e.is_null()) {
+      out.emplace_back();
+      continue;
+    }
+    if (!e.is_object() || !e.contains("gain") || !e.contains("skew_deg") || !e["gain"].is_number() ||
+        !e["skew_deg"].is_number())
+      throw DataError(path, "each entry needs numbers \"gain\" and \"skew_deg\" (or null)");
+    out.push_back(ReceiverConstants{e["gain"].get<double>(), e["skew_deg"].get<double>() * M_PI / 180});
+  }
+  return out;
+}
+
+}  // namespace
+
+Command add_process(CLI::App& root, const std::string& command_line) {
+  auto args = std::make_shared<ProcessArgs>();
+  auto* app = root.add_subcommand("process", "Recording in, trajectory and impact speed out");
+  app->add_option("recording", args->input, "radar-iq v1 recording (HDF5)")->required();
+  app->add_option("-o,--output", args->output, "result file (HDF5)")->required();
+  app->add_option("--csv", args->csv, "also write the trajectory as CSV");
+  app->add_option("--mode", args->mode, "locate: fast (Gauss-Newton) or accurate (Ceres)")
+      ->check(CLI::IsMember({"fast", "accurate"}));
+  app->add_option("--smoothing-window", args->opt.smoothing.window_s, "path smoothing window [s], 0 = none");
+  app->add_option("--output-decimation", args->opt.output_decimation, "keep every k-th trajectory sample");
+  app->add_option("--receiver-constants", args->constants, "JSON: per-receiver gain and skew_deg (calibration)");
+  app->add_flag("--algebraic-iq", [args](int) { args->opt.iq.geometric = false; }, "IQ: direct ellipse fit only (fast)");
+  app->add_flag("--no-ideal-fallback", [args](int) { args->opt.ideal_fallback = false; },
+                "fail when an arc is too short to fit, instead of assuming an ideal receiver");
+  app->add_flag("-f,--force", args->force, "overwrite an existing output");
+  app->add_flag("-q,--quiet", args->quiet, "print nothing on success");
+  return {app, [args, command_line]() {
+            auto& a = *args;
+            a.opt.locate.mode = a.mode == "fast" ? LocateOptions::Mode::Fast : LocateOptions::Mode::Accurate;
+            if (!a.constants.empty()) a.opt.receiver_constants = load_constants(a.constants);
+            a.opt.validate();
+            const ProcessResult r = process_recording(a.input, a.opt);
+            const Provenance prov = Provenance::current(command_line, a.opt.to_json());
+            write_result(a.output, r, prov, a.input, a.force);
+            if (!a.csv.empty()) write_trajectory_csv(a.csv, r, a.input, a.force);
+            for (const auto& d : r.diagnostics) std::cerr << "radar: warning: " << d << "\n";
+            if (!a.quiet) {
+              if (r.impact.found)
+                fmt::print("impact speed {:.5f} +- {:.5f} m/s at t = {:.5f} s ({})\n", r.impact.speed_mps,
+                           r.impact.speed_sigma_mps, r.impact.time_s, r.impact.method);
+              else
+                fmt::print("no impact: the projectile never reached the bed\n");
+            }
+            return 0;
+          }};
+}
+
+}  // namespace radar::app

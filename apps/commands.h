@@ -1,0 +1,20 @@
+#pragma once
+// Each subcommand registers its options on the root app and returns the function that runs
+// it once parsed. Subcommands only parse, validate, call libradar and write (DESIGN.md §4).
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+
+namespace radar::app {
+
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<int()> run;
+};
+
+Command add_sim(CLI::App& root, const std::string& command_line);
+Command add_process(CLI::App& root, const std::string& command_line);
+Command add_info(CLI::App& root, const std::string& command_line);
+Command add_import(CLI::App& root, const std::string& command_line);
+
+}  // namespace radar::app

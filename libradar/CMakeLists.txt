@@ -1,0 +1,13 @@
+configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/radar/version.h @ONLY)
+
+# Each stage is one header + one source. Sources that include ceres/ceres.h are kept few
+# (ellipse_fit.cpp, locate_ceres.cpp) because its headers dominate build time.
+file(GLOB RADAR_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(radar_core STATIC ${RADAR_CORE_SOURCES})
+target_include_directories(radar_core PUBLIC
+  ${CMAKE_CURRENT_SOURCE_DIR}/..
+  ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_include_directories(radar_core SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
+target_link_libraries(radar_core PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES} nlohmann_json::nlohmann_json fmt::fmt
+                                 PRIVATE Ceres::ceres)
+target_compile_definitions(radar_core PUBLIC ${HDF5_C_DEFINITIONS})

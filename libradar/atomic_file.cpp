@@ -1,0 +1,66 @@
+#include "libradar/atomic_file.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include "libradar/errors.h"
+
+namespace radar {
+namespace fs = std::filesystem;
+
+namespace {
+std::atomic<unsigned> temp_counter{0};
+}
+
+bool same_file(const std::string& a, const std::string& b) {
+  if (a.empty() || b.empty()) return false;
+  struct stat sa {}, sb {};
+  if (::stat(a.c_str(), &sa) != 0 || ::stat(b.c_str(), &sb) != 0) return false;
+  return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
+AtomicFile::AtomicFile(const std::string& final_path, bool overwrite, const std::string& protect)
+    : final_(final_path) {
+  if (final_.empty()) throw DataError("(output)", "empty output path");
+  // Checked before `overwrite`: --force must never make the input its own output.
+  if (same_file(final_, protect)) throw DataError(final_, "would overwrite the input");
+  std::error_code ec;
+  if (fs::exists(fs::symlink_status(final_, ec)) && !overwrite)
+    throw DataError(final_, "exists (use --force to overwrite)");
+  const fs::path p(final_);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  if (!fs::is_directory(dir, ec)) throw DataError(final_, "directory " + dir.string() + " does not exist");
+  // Same directory as the final name: rename() is atomic only within one file system. The
+  // leading dot hides the temporary from globs such as *.h5 run over the directory.
+  temp_ = (dir / ("." + p.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+                  std::to_string(temp_counter++)))
+              .string();
+}
+
+AtomicFile::~AtomicFile() {
+  if (!committed_ && !temp_.empty()) std::remove(temp_.c_str());
+}
+
+void AtomicFile::commit() {
+  if (committed_) return;
+  // fsync before rename: after a power cut the final name holds either the old file or
+  // the complete new one, never a renamed but unwritten one.
+  const int fd = ::open(temp_.c_str(), O_RDONLY);
+  if (fd < 0) throw DataError(final_, "cannot reopen temporary " + temp_ + ": " + std::strerror(errno));
+  const bool synced = ::fsync(fd) == 0;
+  const int sync_errno = errno;
+  ::close(fd);
+  if (!synced) throw DataError(final_, std::string("cannot flush to disk: ") + std::strerror(sync_errno));
+  if (std::rename(temp_.c_str(), final_.c_str()) != 0)
+    throw DataError(final_, "cannot rename " + temp_ + " into place: " + std::strerror(errno));
+  committed_ = true;
+}
+
+}  // namespace radar

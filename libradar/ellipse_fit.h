@@ -1,0 +1,70 @@
+#pragma once
+// IQ-mismatch estimation (DESIGN.md §3). Receiver model:
+//   I = A(t) cos(phi) + I0,   Q = g A(t) sin(phi + psi) + Q0
+// with the amplitude A(t) drifting smoothly along the trajectory. Two rungs:
+//   - algebraic: Halir-Flusser direct ellipse fit on centred, scaled data (fast, biased
+//     when the amplitude drifts: the trace is a spiral, not an ellipse);
+//   - geometric: Levenberg-Marquardt (Ceres) on the orthogonal distance of each sample to
+//     the model with A(t) a Chebyshev polynomial in time; with known receiver constants
+//     (g, psi) it fits only the circle (centre and amplitude).
+#include <complex>
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "libradar/process_result.h"
+
+namespace radar {
+
+struct ReceiverConstants {
+  double gain = 1.0;      // g, (0, 10]
+  double skew_rad = 0.0;  // psi, (-pi/4, pi/4)
+};
+
+struct EllipseFitOptions {
+  bool geometric = true;            // refine the algebraic fit by LM (accurate path)
+  int amplitude_degree = 4;         // Chebyshev degree of A(t), [0, 8]; lowered on short arcs
+  double min_arc_turns = 0.35;      // shorter arcs do not determine g and psi, [0.05, 5] turns
+  int max_iterations = 100;         // LM iterations, [1, 1000]
+  std::optional<ReceiverConstants> constants;  // known g, psi: fit the circle only
+  void validate() const;            // ConfigError naming the field
+};
+
+// The correction: z = I' + j Q' with I' = I - I0, Q' = ((Q - Q0)/g - I' sin psi) / cos psi,
+// so that z = A e^{j phi}.
+class IqCorrector {
+ public:
+  IqCorrector() = default;
+  explicit IqCorrector(const ReceiverCorrection& c);
+  std::complex<double> operator()(double i, double q) const {
+    const double ic = i - i0_;
+    return {ic, ((q - q0_) * inv_g_ - ic * sin_psi_) * inv_cos_psi_};
+  }
+
+ private:
+  double i0_ = 0, q0_ = 0, inv_g_ = 1, sin_psi_ = 0, inv_cos_psi_ = 1;
+};
+
+struct EllipseFitResult {
+  bool ok = false;
+  std::string message;              // why not ok, or notes (degree lowered, ...)
+  ReceiverCorrection correction;
+  std::vector<double> amplitude_coeffs;  // Chebyshev coefficients of A(t) on [t0, t1]
+  double t0 = 0, t1 = 1;
+};
+
+// Fits the receiver model to samples (t[n], i[n], q[n]). Samples should span the motion;
+// samples at rest may be included (they pin one point of the ellipse).
+EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<double>& i,
+                                const std::vector<double>& q, const EllipseFitOptions& opt);
+
+// Direct algebraic fit only (Halir & Flusser 1998), exposed for tests and the ladder.
+// Returns false when the points do not determine an ellipse (b^2 - 4ac >= 0).
+bool fit_ellipse_direct(const std::vector<double>& i, const std::vector<double>& q,
+                        ReceiverCorrection& out);
+
+// Turns covered by the corrected trace (unwrapped phase span / 2 pi).
+double arc_turns(const std::vector<double>& i, const std::vector<double>& q, const ReceiverCorrection& c);
+
+}  // namespace radar

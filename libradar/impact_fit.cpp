@@ -1,0 +1,111 @@
+#include "libradar/impact_fit.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "libradar/errors.h"
+
+namespace radar {
+
+void ImpactFitOptions::validate() const {
+  require(guard_s >= 0 && guard_s <= 0.1, "impact.guard_s", guard_s, "in [0, 0.1] s");
+  require(max_window_s >= 0 && max_window_s <= 100, "impact.max_window_s", max_window_s, "in [0, 100] s");
+  require(min_window_s >= 1e-4 && min_window_s <= 1, "impact.min_window_s", min_window_s, "in [1e-4, 1] s");
+}
+
+namespace {
+
+std::size_t index_at(const std::vector<double>& t, double time) {
+  return std::size_t(std::lower_bound(t.begin(), t.end(), time) - t.begin());
+}
+
+Vec3 interpolate(const Trajectory& tr, double time) {
+  const std::size_t i = std::min(std::max<std::size_t>(index_at(tr.time_s, time), 1), tr.size() - 1);
+  const double f = (time - tr.time_s[i - 1]) / (tr.time_s[i] - tr.time_s[i - 1]);
+  return (1 - f) * tr.position_m[i - 1] + f * tr.position_m[i];
+}
+
+// The trajectory's own speed at contact, for falls too short to fit; its sigma is the scatter
+// of the vertical velocity over the rest before the motion.
+void from_trajectory(const Trajectory& tr, std::size_t ic, double motion_start_s, ImpactResult& r) {
+  r.speed_mps = std::max(0.0, -tr.velocity_mps[ic].z());
+  const std::size_t n = std::max<std::size_t>(index_at(tr.time_s, motion_start_s), 2);
+  double m = 0, s2 = 0;
+  for (std::size_t i = 0; i < n && i < tr.size(); ++i) m += tr.velocity_mps[i].z() / n;
+  for (std::size_t i = 0; i < n && i < tr.size(); ++i) s2 += std::pow(tr.velocity_mps[i].z() - m, 2) / (n - 1);
+  r.speed_sigma_mps = std::sqrt(s2);
+  r.time_s = tr.time_s[ic];
+  r.method = "trajectory velocity (fall too short to fit)";
+}
+
+}  // namespace
+
+ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene& scene, std::size_t independent,
+                        const ImpactFitOptions& opt) {
+  opt.validate();
+  ImpactResult r;
+  if (tr.size() < 3) return r;
+  const double zc = scene.contact_z_m(), g = scene.gravity_mps2;
+  std::size_t ic = tr.size();
+  for (std::size_t i = 0; i < tr.size(); ++i)
+    if (tr.position_m[i].z() <= zc) {
+      ic = i;
+      break;
+    }
+  if (ic == tr.size()) return r;  // never reached the bed
+  r.found = true;
+  r.position_m = tr.position_m[ic];
+  r.position_m.z() = zc;
+  double t_end = tr.time_s[ic] - opt.guard_s;
+  const double t_start = std::max(motion_start_s + opt.guard_s, opt.max_window_s > 0 ? t_end - opt.max_window_s : -1e300);
+  if (t_end - t_start < opt.min_window_s) {
+    from_trajectory(tr, ic, motion_start_s, r);
+    return r;
+  }
+  const std::size_t step = std::max<std::size_t>(independent, 1);
+  // Twice: the window's end follows the contact time the first fit finds.
+  for (int pass = 0; pass < 2; ++pass) {
+    const std::size_t i0 = index_at(tr.time_s, t_start), i1 = index_at(tr.time_s, t_end);
+    const Eigen::Index m = Eigen::Index((i1 - i0) / step);
+    if (m < 3) {
+      from_trajectory(tr, ic, motion_start_s, r);
+      return r;
+    }
+    Eigen::MatrixXd A(m, 2);
+    Eigen::VectorXd y(m);
+    for (Eigen::Index j = 0; j < m; ++j) {
+      const std::size_t i = i0 + std::size_t(j) * step;
+      const double tau = tr.time_s[i] - t_end;  // centred at the window's end: well conditioned
+      A(j, 0) = 1.0;
+      A(j, 1) = tau;
+      y[j] = tr.position_m[i].z() + 0.5 * g * tau * tau;
+    }
+    const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
+    const Eigen::Vector2d x = qr.solve(y);
+    const double rss = (A * x - y).squaredNorm();
+    const double s2 = rss / double(std::max<Eigen::Index>(m - 2, 1));
+    const Eigen::Matrix2d Rm = qr.matrixQR().topRows(2).triangularView<Eigen::Upper>();
+    const Eigen::Matrix2d Rinv = Rm.inverse();
+    const Eigen::Matrix2d cov = s2 * Rinv * Rinv.transpose();
+    const double z0 = x[0], v0 = x[1];
+    const double disc = v0 * v0 + 2 * g * (z0 - zc);
+    const double speed = std::sqrt(std::max(disc, 0.0));
+    const double tau_c = (v0 + speed) / g;
+    const Eigen::RowVector2d J = speed > 0 ? Eigen::RowVector2d(g / speed, v0 / speed) : Eigen::RowVector2d(0, 0);
+    r.speed_mps = speed;
+    r.speed_sigma_mps = std::sqrt(std::max(0.0, double(J * cov * J.transpose())));
+    r.time_s = t_end + tau_c;
+    r.fit_start_s = t_start;
+    r.fit_end_s = t_end;
+    r.fit_samples = std::size_t(m);
+    r.fit_residual_rms_m = std::sqrt(s2);
+    r.method = "free-fall fit (g known)";
+    t_end = std::max(t_start + opt.min_window_s, r.time_s - opt.guard_s);
+  }
+  const Vec3 p = interpolate(tr, r.time_s);
+  r.position_m = Vec3(p.x(), p.y(), zc);
+  return r;
+}
+
+}  // namespace radar

@@ -1,0 +1,95 @@
+#include "libradar/locate.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <limits>
+
+#include "libradar/errors.h"
+
+namespace radar {
+namespace {
+constexpr int kMaxRx = 16;
+using Jac = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxRx, 3>;
+using Res = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRx, 1>;
+
+void jacobian(const Geometry& g, const Vec3& p, Jac& H) {
+  const Vec3 ut = (p - g.tx).normalized();
+  for (std::size_t k = 0; k < g.rx.size(); ++k) H.row(k) = (ut + (p - g.rx[k]).normalized()).transpose();
+}
+}  // namespace
+
+void LocateOptions::validate() const {
+  require(max_iterations >= 1 && max_iterations <= 200, "locate.max_iterations", max_iterations, "in [1, 200]");
+  require(tolerance_m > 0 && tolerance_m <= 1e-3, "locate.tolerance_m", tolerance_m, "in (0, 1e-3] m");
+}
+
+void model_paths(const Geometry& g, const BedModel& bed, const Vec3& p, double* out) {
+  for (std::size_t k = 0; k < g.rx.size(); ++k) out[k] = bistatic_path(p, g.tx, g.rx[k], bed);
+}
+
+double gdop(const Geometry& g, const Vec3& p) {
+  Jac H(g.rx.size(), 3);
+  jacobian(g, p, H);
+  const Eigen::JacobiSVD<Jac> svd(H);
+  const auto s = svd.singularValues();
+  if (s.size() < 3 || s[2] <= 1e-12 * s[0]) return std::numeric_limits<double>::infinity();
+  return std::sqrt((1.0 / s.array().square()).sum());
+}
+
+Locator::Locator(const Geometry& g, const BedModel& bed, const LocateOptions& opt) : geom_(g), bed_(bed), opt_(opt) {
+  opt_.validate();
+  if (g.rx.size() < 3 || g.rx.size() > kMaxRx)
+    throw ConfigError("locate: needs 3 to 16 receivers, the geometry has " + std::to_string(g.rx.size()));
+}
+
+bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations) const {
+  const Eigen::Index R = Eigen::Index(geom_.rx.size());
+  Jac H(R, 3);
+  Res r(R);
+  double model[kMaxRx];
+  bool full_rank = true;
+  iterations = 0;
+  for (int it = 0; it < opt_.max_iterations; ++it) {
+    model_paths(geom_, bed_, p, model);
+    for (Eigen::Index k = 0; k < R; ++k) r[k] = paths[k] - model[k];
+    jacobian(geom_, p, H);
+    const Eigen::ColPivHouseholderQR<Jac> qr(H);
+    full_rank = qr.rank() == 3;
+    const Vec3 step = qr.solve(r);
+    p += step;
+    iterations = it + 1;
+    if (step.norm() < opt_.tolerance_m) break;
+  }
+  model_paths(geom_, bed_, p, model);
+  res2 = 0;
+  for (Eigen::Index k = 0; k < R; ++k) res2 += (paths[k] - model[k]) * (paths[k] - model[k]);
+  return full_rank;
+}
+
+LocateSummary Locator::locate_all(const double* paths, std::size_t n, const Vec3& start, Vec3* positions) const {
+  LocateSummary s;
+  s.samples = n;
+  const std::size_t R = geom_.rx.size();
+  Vec3 p = start;
+  double sum2 = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    double res2;
+    int iters;
+    if (!solve(paths + i * R, p, res2, iters)) ++s.rank_deficient;
+    if (iters >= opt_.max_iterations) ++s.not_converged;
+    if (opt_.mode == LocateOptions::Mode::Accurate) {
+      refine_position_ceres(geom_, bed_, paths + i * R, p);
+      double model[kMaxRx];
+      model_paths(geom_, bed_, p, model);
+      res2 = 0;
+      for (std::size_t k = 0; k < R; ++k) res2 += (paths[i * R + k] - model[k]) * (paths[i * R + k] - model[k]);
+    }
+    sum2 += res2;
+    s.max_residual_m = std::max(s.max_residual_m, std::sqrt(res2 / R));
+    positions[i] = p;
+  }
+  s.residual_rms_m = n ? std::sqrt(sum2 / (n * R)) : 0.0;
+  return s;
+}
+
+}  // namespace radar

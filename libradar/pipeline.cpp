@@ -1,0 +1,219 @@
+#include "libradar/pipeline.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <nlohmann/json.hpp>
+
+#include "libradar/errors.h"
+#include "libradar/phase_tracker.h"
+#include "libradar/recording.h"
+
+namespace radar {
+
+void ProcessOptions::validate() const {
+  require(block_s >= 0 && block_s <= 0.01, "block_s", block_s, "in [0, 0.01] s");
+  require(max_fit_points >= 100 && max_fit_points <= 10000000, "max_fit_points", double(max_fit_points), "in [100, 1e7]");
+  require(read_samples >= 256 && read_samples <= 10000000, "read_samples", double(read_samples), "in [256, 1e7]");
+  require(output_decimation >= 1 && output_decimation <= 1000000, "output_decimation", double(output_decimation),
+          "in [1, 1e6]");
+  motion.validate();
+  iq.validate();
+  smoothing.validate();
+  locate.validate();
+  impact.validate();
+}
+
+std::string ProcessOptions::to_json() const {
+  nlohmann::json j = {
+      {"block_s", block_s}, {"max_fit_points", max_fit_points}, {"read_samples", read_samples},
+      {"output_decimation", output_decimation}, {"ideal_fallback", ideal_fallback},
+      {"motion", {{"noise_window_s", motion.noise_window_s}, {"threshold_sigma", motion.threshold_sigma},
+                  {"average_s", motion.average_s}, {"reference_fraction", motion.reference_fraction}}},
+      {"iq", {{"geometric", iq.geometric}, {"amplitude_degree", iq.amplitude_degree},
+              {"min_arc_turns", iq.min_arc_turns}, {"max_iterations", iq.max_iterations}}},
+      {"smoothing", {{"window_s", smoothing.window_s}, {"degree", smoothing.degree}}},
+      {"locate", {{"mode", locate.mode == LocateOptions::Mode::Fast ? "fast" : "accurate"},
+                  {"max_iterations", locate.max_iterations}, {"tolerance_m", locate.tolerance_m}}},
+      {"impact", {{"guard_s", impact.guard_s}, {"max_window_s", impact.max_window_s},
+                  {"min_window_s", impact.min_window_s}}}};
+  nlohmann::json rc = nlohmann::json::array();
+  for (const auto& c : receiver_constants)
+    rc.push_back(c ? nlohmann::json{{"gain", c->gain}, {"skew_rad", c->skew_rad}} : nlohmann::json());
+  j["receiver_constants"] = rc;
+  return j.dump();
+}
+
+namespace {
+
+struct BlockMeans {
+  std::size_t block = 1;      // samples per block
+  std::vector<double> means;  // [nb * R * 2]
+};
+
+// Pass 1: means of consecutive blocks; refuses non-finite samples, naming the offset.
+BlockMeans read_block_means(RecordingReader& rd, const ProcessOptions& opt) {
+  const auto& info = rd.info();
+  const std::size_t R = info.num_receivers(), N = info.num_samples;
+  BlockMeans bm;
+  bm.block = std::max<std::size_t>(1, std::size_t(std::lround(opt.block_s * info.sample_rate_hz)));
+  const std::size_t chunk = std::max(bm.block, opt.read_samples / bm.block * bm.block);
+  std::vector<double> buf(chunk * R * 2);
+  bm.means.reserve(N / bm.block * R * 2);
+  for (std::size_t first = 0; first + bm.block <= N; first += chunk) {
+    const std::size_t count = std::min(chunk, (N - first) / bm.block * bm.block);
+    rd.read(first, count, buf.data());
+    for (std::size_t b = 0; b < count / bm.block; ++b)
+      for (std::size_t c = 0; c < R * 2; ++c) {
+        double s = 0;
+        for (std::size_t j = 0; j < bm.block; ++j) {
+          const double v = buf[(b * bm.block + j) * R * 2 + c];
+          if (!std::isfinite(v))
+            throw DataError(rd.path(), fmt::format("/iq sample {} receiver {}: not a finite number",
+                                                   first + b * bm.block + j, c / 2));
+          s += v;
+        }
+        bm.means.push_back(s / double(bm.block));
+      }
+  }
+  return bm;
+}
+
+// Fit points of receiver k: the motion's blocks, plus some of the rests before and after
+// (their time clamped to the motion's ends, where the amplitude model meets them).
+void fit_points(const BlockMeans& bm, std::size_t R, std::size_t k, const MotionDetection& det, double block_s,
+                std::size_t max_points, std::vector<double>& t, std::vector<double>& i, std::vector<double>& q) {
+  t.clear(), i.clear(), q.clear();
+  const std::size_t nb = bm.means.size() / (2 * R);
+  auto take = [&](std::size_t b0, std::size_t b1, std::size_t budget, double clamp_t, bool clamp) {
+    if (b1 <= b0 || budget == 0) return;
+    const std::size_t step = std::max<std::size_t>(1, (b1 - b0 + budget - 1) / budget);
+    for (std::size_t b = b0; b < b1; b += step) {
+      t.push_back(clamp ? clamp_t : (b + 0.5) * block_s);
+      i.push_back(bm.means[(b * R + k) * 2]);
+      q.push_back(bm.means[(b * R + k) * 2 + 1]);
+    }
+  };
+  const double ts = (det.start_block + 0.5) * block_s, te = (det.stop_block - 0.5) * block_s;
+  take(0, det.reference_blocks, max_points / 20, ts, true);
+  take(det.start_block, det.stop_block, max_points, 0, false);
+  take(det.stop_block, nb, max_points / 20, te, true);
+}
+
+}  // namespace
+
+ProcessResult process_recording(const std::string& path, const ProcessOptions& opt) {
+  opt.validate();
+  RecordingReader rd(path);
+  const RecordingInfo& info = rd.info();
+  const std::size_t R = info.num_receivers(), N = info.num_samples;
+  const double fs = info.sample_rate_hz;
+  if (R < 3)
+    throw ProcessingError(fmt::format("{}: {} receiver(s): locating in 3-D needs at least 3", path, R));
+  if (!opt.receiver_constants.empty() && opt.receiver_constants.size() != R)
+    throw ConfigError(fmt::format("receiver_constants: {} given for {} receivers", opt.receiver_constants.size(), R));
+  ProcessResult res;
+  res.num_receivers = R;
+  res.sample_rate_hz = fs;
+
+  // Pass 1: where the motion is, and the receivers' IQ constants.
+  const BlockMeans bm = read_block_means(rd, opt);
+  const double block_s = bm.block / fs;
+  const MotionDetection det = detect_motion(bm.means, R, block_s, opt.motion);
+  if (!det.found) throw ProcessingError(fmt::format("{}: no motion found ({} samples)", path, N));
+  res.motion = {true, det.start_block * block_s, det.stop_block * block_s, det.reference_blocks * bm.block};
+  if (det.reference_blocks == 0)
+    res.diagnostics.push_back("no rest before the motion: the first sample is taken as the release point");
+  std::vector<IqCorrector> correctors(R);
+  res.iq.resize(R);
+  std::vector<double> ft, fi, fq;
+  for (std::size_t k = 0; k < R; ++k) {
+    fit_points(bm, R, k, det, block_s, opt.max_fit_points, ft, fi, fq);
+    EllipseFitOptions eo = opt.iq;
+    if (!opt.receiver_constants.empty() && opt.receiver_constants[k]) eo.constants = opt.receiver_constants[k];
+    EllipseFitResult fr = fit_iq_ellipse(ft, fi, fq, eo);
+    if (!fr.ok && !eo.constants && opt.ideal_fallback) {
+      res.diagnostics.push_back(fmt::format("receiver {}: {}; assuming an ideal receiver (gain 1, skew 0)", k, fr.message));
+      eo.constants = ReceiverConstants{};
+      fr = fit_iq_ellipse(ft, fi, fq, eo);
+    }
+    if (!fr.ok) throw ProcessingError(fmt::format("{}: receiver {}: {}", path, k, fr.message));
+    if (!fr.message.empty()) res.diagnostics.push_back(fmt::format("receiver {}: {}", k, fr.message));
+    res.iq[k] = fr.correction;
+    correctors[k] = IqCorrector(fr.correction);
+  }
+
+  // Pass 2: corrected phases at full rate.
+  std::vector<double> phase(N * R);
+  {
+    std::vector<PhaseTracker> trackers(R);
+    std::vector<double> buf(opt.read_samples * R * 2);
+    std::vector<std::complex<double>> z(opt.read_samples);
+    for (std::size_t first = 0; first < N; first += opt.read_samples) {
+      const std::size_t count = std::min(opt.read_samples, N - first);
+      rd.read(first, count, buf.data());
+      for (std::size_t k = 0; k < R; ++k) {
+        for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
+        trackers[k].process(z.data(), count, 1, &phase[first * R + k], R);
+      }
+    }
+  }
+
+  // Absolute optical paths: the rest phase belongs to the known initial position.
+  const BedModel bed = BedModel::from_scene(info.scene);
+  const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
+  const Vec3 p0 = info.scene.initial_position_m;
+  const std::size_t nref = std::max<std::size_t>(1, std::min(N, res.motion.rest_samples));
+  std::vector<double> paths(N * R);
+  for (std::size_t k = 0; k < R; ++k) {
+    double ref = 0;
+    for (std::size_t n = 0; n < nref; ++n) ref += phase[n * R + k];
+    ref /= double(nref);
+    const double d0 = bistatic_path(p0, info.geometry.tx, info.geometry.rx[k], bed);
+    for (std::size_t n = 0; n < N; ++n) paths[n * R + k] = d0 + lambda / (2 * M_PI) * (phase[n * R + k] - ref);
+  }
+  std::vector<double>().swap(phase);
+
+  const std::size_t half = std::size_t(std::lround(opt.smoothing.window_s * fs / 2));
+  std::vector<double> smooth(N * R);
+  if (half > 0) {
+    const SavitzkyGolay sg(half, opt.smoothing.degree);
+    for (std::size_t k = 0; k < R; ++k) sg.apply(&paths[k], N, R, &smooth[k], R);
+  } else {
+    smooth = paths;
+  }
+
+  Trajectory full;
+  full.time_s.resize(N);
+  for (std::size_t n = 0; n < N; ++n) full.time_s[n] = n / fs;
+  full.position_m.resize(N);
+  const Locator locator(info.geometry, bed, opt.locate);
+  const LocateSummary ls = locator.locate_all(smooth.data(), N, p0, full.position_m.data());
+  res.locate_residual_rms_m = ls.residual_rms_m;
+  res.gdop_at_rest = gdop(info.geometry, p0);
+  if (ls.rank_deficient)
+    res.diagnostics.push_back(fmt::format("locate: {} samples with a rank-deficient geometry", ls.rank_deficient));
+  if (ls.not_converged)
+    res.diagnostics.push_back(fmt::format("locate: {} samples did not converge", ls.not_converged));
+  full.velocity_mps.resize(N);
+  {
+    const SavitzkyGolay dsg(std::max<std::size_t>(half, 2), opt.smoothing.degree, 1);
+    for (int c = 0; c < 3; ++c) dsg.apply(full.position_m[0].data() + c, N, 3, full.velocity_mps[0].data() + c, 3);
+    for (auto& v : full.velocity_mps) v *= fs;
+  }
+
+  res.impact = fit_impact(full, res.motion.start_time_s, info.scene, 2 * half + 1, opt.impact);
+  if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
+
+  Trajectory& out = res.trajectory;
+  for (std::size_t n = 0; n < N; n += opt.output_decimation) {
+    out.time_s.push_back(full.time_s[n]);
+    out.position_m.push_back(full.position_m[n]);
+    out.velocity_mps.push_back(full.velocity_mps[n]);
+    out.path_m.insert(out.path_m.end(), &smooth[n * R], &smooth[n * R] + R);
+  }
+  return res;
+}
+
+}  // namespace radar

@@ -1,0 +1,38 @@
+#pragma once
+// Offline reprocessing: recording in, trajectory and impact out (DESIGN.md §4):
+//   pass 1: block means -> motion detection -> IQ fit per receiver
+//   pass 2: full rate: IQ correction -> phase tracking -> absolute paths
+//   then:   path smoothing -> locate per sample -> velocity -> impact fit.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "libradar/ellipse_fit.h"
+#include "libradar/impact_fit.h"
+#include "libradar/locate.h"
+#include "libradar/motion_detect.h"
+#include "libradar/process_result.h"
+#include "libradar/smoothing.h"
+
+namespace radar {
+
+struct ProcessOptions {
+  double block_s = 50e-6;             // block-mean length for detection and the IQ fit, [0, 0.01] s (0 = one sample)
+  std::size_t max_fit_points = 20000; // block means given to each IQ fit, [100, 10^7]
+  std::size_t read_samples = 16384;   // samples per read, [256, 10^7]: bounds the reader's memory
+  std::size_t output_decimation = 1;  // keep every k-th trajectory sample, [1, 10^6]
+  bool ideal_fallback = true;         // arc too short and no constants: assume g = 1, psi = 0
+  std::vector<std::optional<ReceiverConstants>> receiver_constants;  // [R] or empty
+  MotionDetectOptions motion;
+  EllipseFitOptions iq;
+  SmoothingOptions smoothing;
+  LocateOptions locate;
+  ImpactFitOptions impact;
+  void validate() const;
+  std::string to_json() const;        // the effective options, for provenance
+};
+
+// Throws DataError for bad input, ProcessingError when the data cannot be processed.
+ProcessResult process_recording(const std::string& path, const ProcessOptions& opt);
+
+}  // namespace radar

@@ -1,0 +1,61 @@
+#pragma once
+// What `radar process` produces (docs/format.md, "result"): the trajectory, the impact and
+// the per-receiver IQ correction, with diagnostics.
+#include <string>
+#include <vector>
+
+#include "libradar/scene.h"
+
+namespace radar {
+
+struct ReceiverCorrection {
+  double gain = 1.0;          // Q/I amplitude ratio g
+  double skew_rad = 0.0;      // phase imbalance psi
+  double dc_i_v = 0.0, dc_q_v = 0.0;  // offsets I0, Q0 [V]
+  double amplitude_v = 0.0;   // I amplitude at rest [V]
+  double residual_rms_v = 0.0;  // RMS orthogonal distance of the samples to the fitted model [V]
+  double arc_turns = 0.0;     // turns the I/Q trace covered (1 = a full circle)
+  double gain_sigma = 0, skew_sigma_rad = 0, dc_i_sigma_v = 0, dc_q_sigma_v = 0;  // 1-sigma
+  std::string method;         // "geometric", "algebraic", "constants"
+};
+
+struct ImpactResult {
+  bool found = false;            // false: no contact with the bed in the recording
+  double speed_mps = 0.0;        // downward speed at first contact
+  double speed_sigma_mps = 0.0;  // 1-sigma
+  double time_s = 0.0;           // time of first contact
+  Vec3 position_m = Vec3::Zero();
+  double fit_start_s = 0.0, fit_end_s = 0.0;  // free-fall window used
+  std::size_t fit_samples = 0;
+  double fit_residual_rms_m = 0.0;
+  std::string method;            // "free-fall fit (g known)", "at rest", ...
+};
+
+struct MotionSummary {
+  bool found = false;
+  double start_time_s = 0.0;     // first sample judged moving
+  double stop_time_s = 0.0;      // last sample judged moving
+  std::size_t rest_samples = 0;  // samples before the motion used as the reference
+};
+
+struct Trajectory {
+  std::vector<double> time_s;        // [M]
+  std::vector<Vec3> position_m;      // [M]
+  std::vector<Vec3> velocity_mps;    // [M]
+  std::vector<double> path_m;        // [M * R] absolute optical bistatic paths, row-major
+  std::size_t size() const { return time_s.size(); }
+};
+
+struct ProcessResult {
+  std::size_t num_receivers = 0;
+  double sample_rate_hz = 0.0;
+  Trajectory trajectory;
+  std::vector<ReceiverCorrection> iq;
+  ImpactResult impact;
+  MotionSummary motion;
+  double locate_residual_rms_m = 0.0;  // RMS path residual of the position solutions
+  double gdop_at_rest = 0.0;           // sqrt(trace((H^T H)^-1)) at the initial position
+  std::vector<std::string> diagnostics;  // warnings, in order
+};
+
+}  // namespace radar

@@ -1,0 +1,349 @@
+#include "libradar/recording.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+
+#include "libradar/atomic_file.h"
+#include "libradar/errors.h"
+#include "libradar/hdf5_io.h"
+#include "radar/version.h"
+
+namespace radar {
+namespace {
+
+constexpr const char* kFormat = "radar-iq";
+constexpr long long kFormatVersion = 1;
+
+std::vector<Vec3> to_vec3(const std::vector<double>& v) {
+  std::vector<Vec3> out(v.size() / 3);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = Vec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+  return out;
+}
+
+std::vector<double> flatten(const std::vector<Vec3>& v) {
+  std::vector<double> out;
+  out.reserve(3 * v.size());
+  for (const auto& p : v) out.insert(out.end(), {p.x(), p.y(), p.z()});
+  return out;
+}
+
+// The /scene attribute names and where each lives in Scene: one table for reader and writer.
+struct SceneField { const char* name; double Scene::*member; };
+constexpr SceneField kOptionalScene[] = {
+    {"projectile_radius_m", &Scene::projectile_radius_m}, {"projectile_mass_kg", &Scene::projectile_mass_kg},
+    {"gravity_mps2", &Scene::gravity_mps2},               {"drag_length_m", &Scene::drag_length_m},
+    {"refractive_index", &Scene::refractive_index},       {"bed_radius_m", &Scene::bed_radius_m},
+    {"bed_depth_m", &Scene::bed_depth_m},                 {"bed_refractive_index", &Scene::bed_refractive_index}};
+
+struct TruthField { const char* name; double Truth::*member; };
+constexpr TruthField kTruthScalars[] = {
+    {"release_time_s", &Truth::release_time_s}, {"contact_time_s", &Truth::contact_time_s},
+    {"stop_time_s", &Truth::stop_time_s},       {"impact_speed_mps", &Truth::impact_speed_mps},
+    {"z_max_m", &Truth::z_max_m},               {"gamma_kg_per_m", &Truth::gamma_kg_per_m},
+    {"kappa_n_per_m", &Truth::kappa_n_per_m}};
+
+struct TruthArray { const char* name; std::vector<double> Truth::*member; };
+constexpr TruthArray kTruthPerReceiver[] = {
+    {"gain", &Truth::gain},       {"skew_rad", &Truth::skew_rad},       {"dc_i_v", &Truth::dc_i_v},
+    {"dc_q_v", &Truth::dc_q_v},   {"amplitude_v", &Truth::amplitude_v}, {"snr_db", &Truth::snr_db}};
+
+}  // namespace
+
+Provenance Provenance::current(const std::string& command_line, const std::string& options_json) {
+  return Provenance{kToolkitVersion, command_line, options_json};
+}
+
+void RecordingInfo::validate() const {
+  require(std::isfinite(sample_rate_hz) && sample_rate_hz > 0, "sample_rate_hz", sample_rate_hz, "> 0 Hz");
+  require(std::isfinite(carrier_frequency_hz) && carrier_frequency_hz > 0, "carrier_frequency_hz",
+          carrier_frequency_hz, "> 0 Hz");
+  require(num_receivers() >= 1, "geometry.rx count", static_cast<double>(num_receivers()), ">= 1");
+  if (sample_type == SampleType::Int16)
+    require(std::isfinite(scale) && scale > 0, "scale", scale, "> 0 V/count for int16 samples");
+  require(chunk_samples >= 1, "chunk_samples", static_cast<double>(chunk_samples), ">= 1");
+  geometry.validate();
+  scene.validate();
+}
+
+// ---------------------------------------------------------------------------------------- reader
+
+struct RecordingReader::Impl {
+  std::string path;
+  RecordingInfo info;
+  h5::Node file, iq;
+  h5::Handle file_space;
+  std::vector<float> f32;  // scratch, sized to the largest request so far
+  std::vector<std::int16_t> i16;
+};
+
+namespace {
+
+void read_iq_layout(const h5::Node& iq, RecordingInfo& info, std::size_t& receivers) {
+  const auto dims = h5::dataset_shape(iq);
+  if (dims.size() != 3 || dims[1] < 1 || dims[2] != 2)
+    h5::fail(iq.source, iq.name, "shape " + h5::shape_string(dims) + ", expected [N, R, 2] with R >= 1");
+  info.num_samples = dims[0];
+  receivers = dims[1];
+
+  const h5::Handle type(H5Dget_type(iq.id()), H5Tclose);
+  const H5T_class_t cls = H5Tget_class(type.id());
+  const std::size_t size = H5Tget_size(type.id());
+  if (cls == H5T_FLOAT && size == 4) {
+    info.sample_type = SampleType::Float32;
+  } else if (cls == H5T_INTEGER && size == 2 && H5Tget_sign(type.id()) == H5T_SGN_2) {
+    info.sample_type = SampleType::Int16;
+    info.scale = h5::read_double_attr(iq, "scale");
+  } else {
+    h5::fail(iq.source, iq.name,
+             fmt::format("sample type {} of {} bytes is not supported (float32 or int16; in numpy: "
+                         "astype(numpy.float32))", cls == H5T_FLOAT ? "float" : "non-float", size));
+  }
+
+  const h5::Handle dcpl(H5Dget_create_plist(iq.id()), H5Pclose);
+  if (H5Pget_layout(dcpl.id()) == H5D_CHUNKED) {
+    hsize_t chunk[3] = {0, 0, 0};
+    if (H5Pget_chunk(dcpl.id(), 3, chunk) == 3 && chunk[0] > 0) info.chunk_samples = chunk[0];
+  }
+  // A missing filter would only fail at the first read, far from the cause; say it now.
+  const int nfilters = H5Pget_nfilters(dcpl.id());
+  for (int i = 0; i < nfilters; ++i) {
+    unsigned flags = 0, cd[8];
+    std::size_t ncd = 8;
+    char name[64] = "";
+    const H5Z_filter_t id = H5Pget_filter2(dcpl.id(), static_cast<unsigned>(i), &flags, &ncd, cd, sizeof name, name, nullptr);
+    if (id >= 0 && H5Zfilter_avail(id) <= 0)
+      h5::fail(iq.source, iq.name, fmt::format("compressed with filter {} '{}', which this HDF5 lacks "
+                                               "(rewrite with gzip or no compression)", id, name));
+  }
+}
+
+}  // namespace
+
+RecordingReader::RecordingReader(const std::string& path) : impl_(std::make_unique<Impl>()) {
+  Impl& m = *impl_;
+  m.path = path;
+  m.file = h5::open_file(path);
+  RecordingInfo& info = m.info;
+
+  const std::string format = h5::read_string_attr(m.file, "format");
+  if (format != kFormat)
+    h5::fail(path, h5::attr_label(m.file, "format"), fmt::format("\"{}\", expected \"{}\"", format, kFormat));
+  const long long version = h5::read_int_attr(m.file, "format_version");
+  if (version != kFormatVersion)
+    h5::fail(path, h5::attr_label(m.file, "format_version"),
+             fmt::format("unsupported format_version {} (this reader knows {})", version, kFormatVersion));
+  info.sample_rate_hz = h5::read_double_attr(m.file, "sample_rate_hz");
+  if (!(std::isfinite(info.sample_rate_hz) && info.sample_rate_hz > 0))
+    h5::fail(path, h5::attr_label(m.file, "sample_rate_hz"), fmt::format("{} Hz, must be finite and > 0", info.sample_rate_hz));
+  info.carrier_frequency_hz = h5::read_double_attr(m.file, "carrier_frequency_hz");
+  info.start_time = h5::read_string_attr(m.file, "start_time");
+  info.description = h5::read_string_attr_or(m.file, "description", "");
+  info.writer_version = h5::read_string_attr_or(m.file, "toolkit_version", "");
+  info.writer_command_line = h5::read_string_attr_or(m.file, "command_line", "");
+
+  m.iq = h5::open_dataset(m.file, "iq");
+  std::size_t receivers = 0;
+  read_iq_layout(m.iq, info, receivers);
+  m.file_space = h5::Handle(H5Dget_space(m.iq.id()), H5Sclose);
+
+  const h5::Node geom = h5::open_group(m.file, "geometry");
+  info.geometry.tx = to_vec3(h5::read_doubles(geom, "tx", {3}))[0];
+  std::vector<hsize_t> rx_dims;
+  info.geometry.rx = to_vec3(h5::read_doubles(geom, "rx", {h5::kAnyDim, 3}, &rx_dims));
+  if (rx_dims[0] != receivers)
+    h5::fail(path, geom.child("rx"), fmt::format("{} receivers, but /iq has {}", rx_dims[0], receivers));
+
+  const h5::Node scene = h5::open_group(m.file, "scene");
+  const auto p0 = h5::read_doubles_attr(scene, "initial_position_m", 3);
+  info.scene.initial_position_m = Vec3(p0[0], p0[1], p0[2]);
+  info.scene.bed_surface_z_m = h5::read_double_attr(scene, "bed_surface_z_m");
+  for (const auto& f : kOptionalScene)
+    info.scene.*f.member = h5::read_double_attr_or(scene, f.name, info.scene.*f.member);
+
+  info.has_truth = h5::exists(m.file, "truth");
+  try {
+    info.validate();
+  } catch (const ConfigError& e) {
+    throw DataError(path, e.what());
+  }
+}
+
+RecordingReader::~RecordingReader() = default;
+const RecordingInfo& RecordingReader::info() const { return impl_->info; }
+const std::string& RecordingReader::path() const { return impl_->path; }
+
+void RecordingReader::read(std::size_t first, std::size_t count, double* out) {
+  Impl& m = *impl_;
+  const std::size_t n_total = m.info.num_samples, receivers = m.info.num_receivers();
+  if (first > n_total || count > n_total - first)
+    throw std::out_of_range(fmt::format("{}: read of samples [{}, {}) beyond N = {}", m.path, first, first + count, n_total));
+  if (count == 0) return;
+  const hsize_t start[3] = {first, 0, 0}, extent[3] = {count, receivers, 2};
+  const h5::Handle mem(H5Screate_simple(3, extent, nullptr), H5Sclose);
+  H5Sselect_hyperslab(m.file_space.id(), H5S_SELECT_SET, start, nullptr, extent, nullptr);
+  const std::size_t n = count * receivers * 2;
+  herr_t st;
+  if (m.info.sample_type == SampleType::Float32) {
+    if (m.f32.size() < n) m.f32.resize(n);
+    st = H5Dread(m.iq.id(), H5T_NATIVE_FLOAT, mem.id(), m.file_space.id(), H5P_DEFAULT, m.f32.data());
+    if (st >= 0) std::copy(m.f32.begin(), m.f32.begin() + n, out);
+  } else {
+    if (m.i16.size() < n) m.i16.resize(n);
+    st = H5Dread(m.iq.id(), H5T_NATIVE_INT16, mem.id(), m.file_space.id(), H5P_DEFAULT, m.i16.data());
+    if (st >= 0)
+      for (std::size_t i = 0; i < n; ++i) out[i] = m.i16[i] * m.info.scale;
+  }
+  if (st < 0)
+    h5::fail(m.path, "/iq", fmt::format("cannot read samples [{}, {}): {}", first, first + count, h5::hdf5_error()));
+}
+
+Truth RecordingReader::read_truth() {
+  const Impl& m = *impl_;
+  if (!m.info.has_truth) throw DataError(m.path, "/truth: missing (not a simulated recording)");
+  const h5::Node g = h5::open_group(m.file, "truth");
+  const std::size_t receivers = m.info.num_receivers();
+  Truth t;
+  std::vector<hsize_t> dims;
+  t.time_s = h5::read_doubles(g, "time_s", {h5::kAnyDim}, &dims);
+  const hsize_t rows = dims[0];
+  t.position_m = to_vec3(h5::read_doubles(g, "position_m", {rows, 3}));
+  t.velocity_mps = to_vec3(h5::read_doubles(g, "velocity_mps", {rows, 3}));
+  t.path_m = h5::read_doubles(g, "path_m", {rows, receivers});
+  for (const auto& f : kTruthScalars) t.*f.member = h5::read_double_attr_or(g, f.name, t.*f.member);
+  for (const auto& f : kTruthPerReceiver)
+    if (h5::exists(g, f.name)) t.*f.member = h5::read_doubles(g, f.name, {receivers});
+  return t;
+}
+
+// ---------------------------------------------------------------------------------------- writer
+
+struct RecordingWriter::Impl {
+  // Declared first so that it is destroyed last: HDF5 handles close before the temporary
+  // file is removed.
+  AtomicFile out;
+  RecordingInfo info;
+  h5::Node file, iq;
+  std::size_t written = 0;
+  std::vector<float> f32;
+  std::vector<std::int16_t> i16;
+  bool committed = false;
+  Impl(const std::string& path, const RecordingInfo& i, bool overwrite) : out(path, overwrite), info(i) {}
+};
+
+RecordingWriter::RecordingWriter(const std::string& path, const RecordingInfo& info, const Provenance& prov,
+                                 bool overwrite) {
+  info.validate();
+  const std::size_t receivers = info.num_receivers();
+  // HDF5 caps a chunk at 4 GiB; far smaller chunks already stream at full speed.
+  require(info.chunk_samples * receivers * 2 * 4 <= (std::size_t{1} << 30), "chunk_samples",
+          static_cast<double>(info.chunk_samples), "small enough for a chunk of <= 1 GiB");
+  impl_ = std::make_unique<Impl>(path, info, overwrite);
+  Impl& m = *impl_;
+  m.file = h5::create_file(m.out.temp_path(), path);
+
+  h5::write_string_attr(m.file, "format", kFormat);
+  h5::write_int_attr(m.file, "format_version", kFormatVersion);
+  h5::write_double_attr(m.file, "sample_rate_hz", info.sample_rate_hz);
+  h5::write_double_attr(m.file, "carrier_frequency_hz", info.carrier_frequency_hz);
+  h5::write_string_attr(m.file, "start_time", info.start_time);
+  if (!info.description.empty()) h5::write_string_attr(m.file, "description", info.description);
+  h5::write_string_attr(m.file, "toolkit_version", prov.toolkit_version);
+  h5::write_string_attr(m.file, "command_line", prov.command_line);
+  if (!prov.options_json.empty()) h5::write_string_attr(m.file, "options", prov.options_json);
+
+  const hsize_t dims[3] = {0, receivers, 2}, maxdims[3] = {H5S_UNLIMITED, receivers, 2};
+  const hsize_t chunk[3] = {info.chunk_samples, receivers, 2};
+  const h5::Handle space(H5Screate_simple(3, dims, maxdims), H5Sclose);
+  const h5::Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+  H5Pset_chunk(dcpl.id(), 3, chunk);
+  const bool is_int16 = info.sample_type == SampleType::Int16;
+  m.iq = h5::Node{h5::Handle(H5Dcreate2(m.file.id(), "iq", is_int16 ? H5T_STD_I16LE : H5T_IEEE_F32LE, space.id(),
+                                        H5P_DEFAULT, dcpl.id(), H5P_DEFAULT), H5Dclose),
+                  path, "/iq"};
+  if (!m.iq.handle.valid()) h5::fail(path, "/iq", "cannot create dataset: " + h5::hdf5_error());
+  if (is_int16) h5::write_double_attr(m.iq, "scale", info.scale);
+
+  const h5::Node geom = h5::create_group(m.file, "geometry");
+  h5::write_doubles(geom, "tx", info.geometry.tx.data(), {3});
+  h5::write_doubles(geom, "rx", flatten(info.geometry.rx).data(), {receivers, 3});
+
+  const h5::Node scene = h5::create_group(m.file, "scene");
+  h5::write_doubles_attr(scene, "initial_position_m", info.scene.initial_position_m.data(), 3);
+  h5::write_double_attr(scene, "bed_surface_z_m", info.scene.bed_surface_z_m);
+  for (const auto& f : kOptionalScene)
+    // A negative mass means "the steel sphere of the radius": leave it to the default.
+    if (f.member != &Scene::projectile_mass_kg || info.scene.projectile_mass_kg > 0)
+      h5::write_double_attr(scene, f.name, info.scene.*f.member);
+}
+
+RecordingWriter::~RecordingWriter() = default;
+
+void RecordingWriter::append(const double* volts, std::size_t count) {
+  Impl& m = *impl_;
+  if (m.committed) throw std::logic_error("RecordingWriter::append after commit()");
+  if (count == 0) return;
+  const std::size_t receivers = m.info.num_receivers(), n = count * receivers * 2;
+  const void* buf;
+  hid_t mem_type;
+  if (m.info.sample_type == SampleType::Float32) {
+    if (m.f32.size() < n) m.f32.resize(n);
+    for (std::size_t i = 0; i < n; ++i) m.f32[i] = static_cast<float>(volts[i]);
+    buf = m.f32.data();
+    mem_type = H5T_NATIVE_FLOAT;
+  } else {
+    if (m.i16.size() < n) m.i16.resize(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double q = volts[i] / m.info.scale;
+      if (std::isnan(q))
+        throw DataError(m.out.final_path(), fmt::format("/iq: sample {} is NaN, which int16 cannot store",
+                                                        m.written + i / (2 * receivers)));
+      m.i16[i] = static_cast<std::int16_t>(std::lround(std::clamp(q, -32768.0, 32767.0)));
+    }
+    buf = m.i16.data();
+    mem_type = H5T_NATIVE_INT16;
+  }
+  const hsize_t new_dims[3] = {m.written + count, receivers, 2};
+  const hsize_t start[3] = {m.written, 0, 0}, extent[3] = {count, receivers, 2};
+  if (H5Dset_extent(m.iq.id(), new_dims) < 0) h5::fail(m.out.final_path(), "/iq", "cannot extend: " + h5::hdf5_error());
+  const h5::Handle fspace(H5Dget_space(m.iq.id()), H5Sclose);
+  const h5::Handle mspace(H5Screate_simple(3, extent, nullptr), H5Sclose);
+  H5Sselect_hyperslab(fspace.id(), H5S_SELECT_SET, start, nullptr, extent, nullptr);
+  if (H5Dwrite(m.iq.id(), mem_type, mspace.id(), fspace.id(), H5P_DEFAULT, buf) < 0)
+    h5::fail(m.out.final_path(), "/iq", "cannot write (disk full?): " + h5::hdf5_error());
+  m.written += count;
+}
+
+void RecordingWriter::write_truth(const Truth& t) {
+  Impl& m = *impl_;
+  const std::size_t rows = t.time_s.size(), receivers = m.info.num_receivers();
+  require(t.position_m.size() == rows, "truth.position_m size", static_cast<double>(t.position_m.size()), "time_s.size()");
+  require(t.velocity_mps.size() == rows, "truth.velocity_mps size", static_cast<double>(t.velocity_mps.size()), "time_s.size()");
+  require(t.path_m.size() == rows * receivers, "truth.path_m size", static_cast<double>(t.path_m.size()), "time_s.size() * R");
+  for (const auto& f : kTruthPerReceiver)
+    require((t.*f.member).empty() || (t.*f.member).size() == receivers, std::string("truth.") + f.name + " size",
+            static_cast<double>((t.*f.member).size()), "0 or R");
+
+  const h5::Node g = h5::create_group(m.file, "truth");
+  h5::write_doubles(g, "time_s", t.time_s.data(), {rows});
+  h5::write_doubles(g, "position_m", flatten(t.position_m).data(), {rows, 3});
+  h5::write_doubles(g, "velocity_mps", flatten(t.velocity_mps).data(), {rows, 3});
+  h5::write_doubles(g, "path_m", t.path_m.data(), {rows, receivers});
+  for (const auto& f : kTruthScalars) h5::write_double_attr(g, f.name, t.*f.member);
+  for (const auto& f : kTruthPerReceiver)
+    if (!(t.*f.member).empty()) h5::write_doubles(g, f.name, (t.*f.member).data(), {receivers});
+}
+
+void RecordingWriter::commit() {
+  Impl& m = *impl_;
+  if (m.committed) return;
+  m.iq.handle.close();
+  h5::close_file(m.file);
+  m.out.commit();
+  m.committed = true;
+}
+
+}  // namespace radar

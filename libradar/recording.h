@@ -1,0 +1,95 @@
+#pragma once
+// The radar-iq v1 recording (docs/format.md): reading in bounded chunks and writing.
+#include <cstddef>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "libradar/scene.h"
+
+namespace radar {
+
+enum class SampleType { Float32, Int16 };
+
+// Who wrote a file and how: stored as attributes by every writer (DESIGN.md §5).
+struct Provenance {
+  std::string toolkit_version;  // filled by current()
+  std::string command_line;     // as typed, arguments joined by spaces
+  std::string options_json;     // effective options, JSON; may be empty
+  static Provenance current(const std::string& command_line, const std::string& options_json = "");
+};
+
+struct RecordingInfo {
+  double sample_rate_hz = 200e3;        // > 0
+  double carrier_frequency_hz = 10e9;   // > 0
+  std::string start_time;               // ISO 8601
+  std::string description;              // optional
+  std::size_t num_samples = 0;          // N
+  SampleType sample_type = SampleType::Float32;
+  double scale = 1.0;                   // volts per count (int16 only)
+  std::size_t chunk_samples = 4096;     // HDF5 chunk length along N (writer) / as found (reader)
+  Geometry geometry;                    // R = geometry.rx.size()
+  Scene scene;
+  std::string writer_version, writer_command_line;  // provenance found in the file, if any
+  bool has_truth = false;
+
+  std::size_t num_receivers() const { return geometry.rx.size(); }
+  double duration_s() const { return num_samples / sample_rate_hz; }
+  void validate() const;  // ConfigError naming the bad field
+};
+
+// What the simulator knows; optional group /truth, never read by processing.
+struct Truth {
+  std::vector<double> time_s;            // [M]
+  std::vector<Vec3> position_m;          // [M]
+  std::vector<Vec3> velocity_mps;        // [M]
+  std::vector<double> path_m;            // [M * R], row-major (sample, receiver)
+  double release_time_s = 0, contact_time_s = -1, stop_time_s = -1;
+  double impact_speed_mps = 0, z_max_m = 0;
+  double gamma_kg_per_m = 0, kappa_n_per_m = 0;
+  std::vector<double> gain, skew_rad, dc_i_v, dc_q_v, amplitude_v, snr_db;  // [R]
+};
+
+class RecordingReader {
+ public:
+  // Opens and validates the layout; throws DataError naming the file and the object.
+  explicit RecordingReader(const std::string& path);
+  ~RecordingReader();
+  RecordingReader(const RecordingReader&) = delete;
+  RecordingReader& operator=(const RecordingReader&) = delete;
+
+  const RecordingInfo& info() const;
+  const std::string& path() const;
+  // Samples [first, first + count) in volts: out[(n * R + k) * 2 + c], c = 0 for I, 1 for Q.
+  // Memory use is bounded by the buffers given: callers stream in blocks.
+  void read(std::size_t first, std::size_t count, double* out);
+  Truth read_truth();  // DataError when the file has none
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+class RecordingWriter {
+ public:
+  // Writes into a temporary file beside `path`; commit() renames it into place. A writer
+  // destroyed without commit() removes the temporary: no partial file looks complete.
+  // Throws DataError if `path` exists and !overwrite.
+  RecordingWriter(const std::string& path, const RecordingInfo& info, const Provenance& prov,
+                  bool overwrite = false);
+  ~RecordingWriter();
+  RecordingWriter(const RecordingWriter&) = delete;
+  RecordingWriter& operator=(const RecordingWriter&) = delete;
+
+  // Appends `count` samples laid out as in RecordingReader::read (volts). Int16 recordings
+  // store round(v / scale), saturated to the int16 range.
+  void append(const double* volts, std::size_t count);
+  void write_truth(const Truth& truth);
+  void commit();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace radar

@@ -1,0 +1,51 @@
+#include "libradar/scene.h"
+
+#include <cmath>
+#include <string>
+
+#include "libradar/errors.h"
+
+namespace radar {
+namespace {
+void require_finite(const Vec3& v, const std::string& field) {
+  for (int i = 0; i < 3; ++i) require(std::isfinite(v[i]), field + "[" + std::to_string(i) + "]", v[i], "finite");
+}
+}  // namespace
+
+void Geometry::validate() const {
+  require_finite(tx, "geometry.tx");
+  for (std::size_t k = 0; k < rx.size(); ++k) {
+    const std::string name = "geometry.rx[" + std::to_string(k) + "]";
+    require_finite(rx[k], name);
+    // Two antennas closer than 1 mm are one antenna written twice: the receiver adds nothing.
+    require((rx[k] - tx).norm() > 1e-3, name + " distance to tx", (rx[k] - tx).norm(), "> 0.001 m (coincident antennas)");
+    for (std::size_t j = 0; j < k; ++j)
+      require((rx[k] - rx[j]).norm() > 1e-3, name + " distance to rx[" + std::to_string(j) + "]",
+              (rx[k] - rx[j]).norm(), "> 0.001 m (coincident antennas)");
+  }
+}
+
+double Scene::mass_kg() const {
+  if (projectile_mass_kg > 0) return projectile_mass_kg;
+  return kSteelDensity_kgpm3 * 4.0 / 3.0 * M_PI * std::pow(projectile_radius_m, 3);
+}
+
+void Scene::validate() const {
+  require_finite(initial_position_m, "scene.initial_position_m");
+  require(std::isfinite(bed_surface_z_m), "scene.bed_surface_z_m", bed_surface_z_m, "finite");
+  require(projectile_radius_m >= 0 && projectile_radius_m < 1, "scene.projectile_radius_m", projectile_radius_m, "in [0, 1) m");
+  require(projectile_mass_kg != 0 && std::isfinite(projectile_mass_kg), "scene.projectile_mass_kg", projectile_mass_kg,
+          "> 0 kg (or negative for the steel-sphere default)");
+  require(gravity_mps2 > 0 && gravity_mps2 < 100, "scene.gravity_mps2", gravity_mps2, "in (0, 100) m/s^2");
+  require(drag_length_m > 0 && std::isfinite(drag_length_m), "scene.drag_length_m", drag_length_m, "> 0 m");
+  require(refractive_index >= 1 && refractive_index <= 2, "scene.refractive_index", refractive_index, "in [1, 2]");
+  require(bed_radius_m > 0 && std::isfinite(bed_radius_m), "scene.bed_radius_m", bed_radius_m, "> 0 m");
+  require(bed_depth_m > 0 && std::isfinite(bed_depth_m), "scene.bed_depth_m", bed_depth_m, "> 0 m");
+  require(bed_refractive_index >= 1 && bed_refractive_index <= 2, "scene.bed_refractive_index", bed_refractive_index, "in [1, 2]");
+}
+
+double wavelength_m(double carrier_frequency_hz, const Scene& scene) {
+  return kSpeedOfLight_mps / (scene.refractive_index * carrier_frequency_hz);
+}
+
+}  // namespace radar

@@ -1,0 +1,44 @@
+#pragma once
+// The antenna geometry and the scene of a recording (docs/format.md). Lab frame: metres,
+// right-handed, z up; the bed is a cylinder around the lab z axis (x = y = 0).
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+namespace radar {
+
+using Vec3 = Eigen::Vector3d;
+
+inline constexpr double kSpeedOfLight_mps = 299792458.0;
+inline constexpr double kSteelDensity_kgpm3 = 7800.0;
+
+struct Geometry {
+  Vec3 tx = Vec3::Zero();  // transmitter phase centre [m]
+  std::vector<Vec3> rx;    // receiver phase centres [m], R >= 1 to read, >= 3 to locate
+  std::size_t num_receivers() const { return rx.size(); }
+  // Throws ConfigError naming the first bad field (non-finite, coincident antennas).
+  void validate() const;
+};
+
+struct Scene {
+  Vec3 initial_position_m = Vec3::Zero();  // projectile centre at rest before release [m]
+  double bed_surface_z_m = 0.0;            // height of the bed surface [m]
+  double projectile_radius_m = 0.0;        // [m], >= 0
+  double projectile_mass_kg = -1.0;        // [kg], > 0; negative = steel sphere of the radius
+  double gravity_mps2 = 9.81;              // [m/s^2], > 0, along -z
+  double drag_length_m = 0.15;             // lambda of the drag law [m], > 0
+  double refractive_index = 1.0;           // of the air, [1, 2]
+  double bed_radius_m = 0.15;              // [m], > 0
+  double bed_depth_m = 0.23;               // below the surface [m], > 0
+  double bed_refractive_index = 1.0;       // of the beads, [1, 2]; 1 = not modelled
+
+  double mass_kg() const;                  // the stored mass, or the steel sphere's
+  double contact_z_m() const { return bed_surface_z_m + projectile_radius_m; }
+  bool models_bed() const { return bed_refractive_index != refractive_index; }
+  void validate() const;
+};
+
+// Wavelength in the air of the scene: c / (n_air f).
+double wavelength_m(double carrier_frequency_hz, const Scene& scene);
+
+}  // namespace radar

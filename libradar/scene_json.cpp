@@ -1,0 +1,219 @@
+#include "libradar/scene_json.h"
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <initializer_list>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "libradar/errors.h"
+
+namespace radar {
+namespace {
+
+using nlohmann::json;
+
+// Walks the document with the key path of every value, so that each error names the key.
+class Walker {
+ public:
+  explicit Walker(const std::string& source) : source_(source) {}
+
+  [[noreturn]] void fail(const std::string& message) const { throw DataError(source_, message); }
+
+  static std::string join(const std::string& prefix, const std::string& key) {
+    return prefix.empty() ? key : prefix + "." + key;
+  }
+
+  // A misspelt key would otherwise be silently ignored and its default used.
+  void only_keys(const json& obj, const std::string& prefix, std::initializer_list<const char*> allowed) const {
+    if (!obj.is_object()) fail(fmt::format("key '{}' must be an object, got {}", prefix, obj.type_name()));
+    for (const auto& item : obj.items()) {
+      bool known = false;
+      for (const char* a : allowed) known = known || item.key() == a;
+      if (!known) fail(fmt::format("unknown key '{}'", join(prefix, item.key())));
+    }
+  }
+
+  double number(const json& v, const std::string& path) const {
+    if (!v.is_number()) fail(fmt::format("key '{}' must be a number, got {}", path, v.type_name()));
+    return v.get<double>();
+  }
+
+  void get(const json& obj, const std::string& prefix, const char* key, double& out) const {
+    if (obj.contains(key)) out = number(obj[key], join(prefix, key));
+  }
+
+  void get(const json& obj, const std::string& prefix, const char* key, std::uint64_t& out) const {
+    if (!obj.contains(key)) return;
+    const json& v = obj[key];
+    if (!v.is_number_unsigned())
+      fail(fmt::format("key '{}' must be a non-negative integer, got {}", join(prefix, key), v.dump()));
+    out = v.get<std::uint64_t>();
+  }
+
+  void get(const json& obj, const std::string& prefix, const char* key, std::string& out) const {
+    if (!obj.contains(key)) return;
+    if (!obj[key].is_string())
+      fail(fmt::format("key '{}' must be a string, got {}", join(prefix, key), obj[key].type_name()));
+    out = obj[key].get<std::string>();
+  }
+
+  const json& array(const json& v, const std::string& path, std::size_t size = 0) const {
+    if (!v.is_array()) fail(fmt::format("key '{}' must be an array, got {}", path, v.type_name()));
+    if (size && v.size() != size) fail(fmt::format("key '{}' must have {} elements, got {}", path, size, v.size()));
+    return v;
+  }
+
+  Vec3 vec3(const json& v, const std::string& path) const {
+    array(v, path, 3);
+    Vec3 out;
+    for (int i = 0; i < 3; ++i) out[i] = number(v[i], fmt::format("{}[{}]", path, i));
+    return out;
+  }
+
+ private:
+  std::string source_;
+};
+
+void parse_scene(const Walker& w, const json& j, Scene& sc) {
+  w.only_keys(j, "scene",
+              {"initial_position_m", "bed_surface_z_m", "projectile_radius_m", "projectile_mass_kg", "gravity_mps2",
+               "drag_length_m", "refractive_index", "bed_radius_m", "bed_depth_m", "bed_refractive_index"});
+  if (j.contains("initial_position_m")) sc.initial_position_m = w.vec3(j["initial_position_m"], "scene.initial_position_m");
+  w.get(j, "scene", "bed_surface_z_m", sc.bed_surface_z_m);
+  w.get(j, "scene", "projectile_radius_m", sc.projectile_radius_m);
+  w.get(j, "scene", "projectile_mass_kg", sc.projectile_mass_kg);
+  w.get(j, "scene", "gravity_mps2", sc.gravity_mps2);
+  w.get(j, "scene", "drag_length_m", sc.drag_length_m);
+  w.get(j, "scene", "refractive_index", sc.refractive_index);
+  w.get(j, "scene", "bed_radius_m", sc.bed_radius_m);
+  w.get(j, "scene", "bed_depth_m", sc.bed_depth_m);
+  w.get(j, "scene", "bed_refractive_index", sc.bed_refractive_index);
+}
+
+void parse_geometry(const Walker& w, const json& j, Geometry& g) {
+  w.only_keys(j, "geometry", {"tx", "rx"});
+  if (!j.contains("tx") || !j.contains("rx")) w.fail("key 'geometry' must contain 'tx' and 'rx'");
+  g.tx = w.vec3(j["tx"], "geometry.tx");
+  const json& rx = w.array(j["rx"], "geometry.rx");
+  g.rx.clear();
+  for (std::size_t k = 0; k < rx.size(); ++k) g.rx.push_back(w.vec3(rx[k], fmt::format("geometry.rx[{}]", k)));
+}
+
+void parse_receivers(const Walker& w, const json& j, std::vector<SimReceiver>& out) {
+  const json& arr = w.array(j, "receivers");
+  out.clear();
+  for (std::size_t k = 0; k < arr.size(); ++k) {
+    const std::string p = fmt::format("receivers[{}]", k);
+    w.only_keys(arr[k], p, {"gain", "skew_deg", "dc_i", "dc_q", "phase0_rad"});
+    SimReceiver r;
+    w.get(arr[k], p, "gain", r.gain);
+    w.get(arr[k], p, "skew_deg", r.skew_deg);
+    w.get(arr[k], p, "dc_i", r.dc_i);
+    w.get(arr[k], p, "dc_q", r.dc_q);
+    w.get(arr[k], p, "phase0_rad", r.phase0_rad);
+    out.push_back(r);
+  }
+}
+
+}  // namespace
+
+SimOptions parse_sim_scene(const std::string& json_text, const std::string& source_name) {
+  const Walker w(source_name);
+  json j;
+  try {
+    j = json::parse(json_text);
+  } catch (const json::parse_error& e) {
+    w.fail(fmt::format("JSON syntax error at byte {}: {}", e.byte, e.what()));
+  }
+  w.only_keys(j, "",
+              {"sample_rate_hz", "carrier_frequency_hz", "duration_s", "release_time_s", "amplitude_v", "snr_db",
+               "seed", "sample_type", "int16_scale_v", "truth_decimation", "description", "geometry", "scene",
+               "drag", "lateral_velocity_mps", "receivers"});
+  SimOptions opt;
+  w.get(j, "", "sample_rate_hz", opt.sample_rate_hz);
+  w.get(j, "", "carrier_frequency_hz", opt.carrier_frequency_hz);
+  w.get(j, "", "duration_s", opt.duration_s);
+  w.get(j, "", "release_time_s", opt.release_time_s);
+  w.get(j, "", "amplitude_v", opt.amplitude_v);
+  w.get(j, "", "snr_db", opt.snr_db);
+  w.get(j, "", "seed", opt.seed);
+  w.get(j, "", "int16_scale_v", opt.int16_scale_v);
+  std::uint64_t decimation = opt.truth_decimation;
+  w.get(j, "", "truth_decimation", decimation);
+  opt.truth_decimation = static_cast<std::size_t>(decimation);
+  w.get(j, "", "description", opt.description);
+  std::string type = "float32";
+  w.get(j, "", "sample_type", type);
+  if (type != "float32" && type != "int16")
+    w.fail(fmt::format("key 'sample_type' must be \"float32\" or \"int16\", got \"{}\"", type));
+  opt.sample_type = type == "int16" ? SampleType::Int16 : SampleType::Float32;
+  if (!j.contains("geometry")) w.fail("missing key 'geometry'");
+  parse_geometry(w, j["geometry"], opt.geometry);
+  if (j.contains("scene")) parse_scene(w, j["scene"], opt.scene);
+  if (j.contains("drag")) {
+    w.only_keys(j["drag"], "drag", {"gamma_kg_per_m", "kappa_n_per_m"});
+    w.get(j["drag"], "drag", "gamma_kg_per_m", opt.gamma_kg_per_m);
+    w.get(j["drag"], "drag", "kappa_n_per_m", opt.kappa_n_per_m);
+  }
+  if (j.contains("lateral_velocity_mps")) {
+    const json& lv = w.array(j["lateral_velocity_mps"], "lateral_velocity_mps", 2);
+    for (int i = 0; i < 2; ++i) opt.lateral_velocity_mps[i] = w.number(lv[i], fmt::format("lateral_velocity_mps[{}]", i));
+  }
+  if (j.contains("receivers")) parse_receivers(w, j["receivers"], opt.receivers);
+  return opt;
+}
+
+SimOptions load_sim_scene(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw DataError(path, fmt::format("cannot open: {}", std::strerror(errno)));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw DataError(path, "read failed");
+  return parse_sim_scene(text.str(), path);
+}
+
+std::string to_scene_json(const SimOptions& opt) {
+  auto arr = [](const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
+  const Scene& sc = opt.scene;
+  json rx = json::array();
+  for (const Vec3& r : opt.geometry.rx) rx.push_back(arr(r));
+  json receivers = json::array();
+  for (const SimReceiver& r : opt.receivers)
+    receivers.push_back({{"gain", r.gain}, {"skew_deg", r.skew_deg}, {"dc_i", r.dc_i}, {"dc_q", r.dc_q},
+                         {"phase0_rad", r.phase0_rad}});
+  const json j = {
+      {"sample_rate_hz", opt.sample_rate_hz},
+      {"carrier_frequency_hz", opt.carrier_frequency_hz},
+      {"duration_s", opt.duration_s},
+      {"release_time_s", opt.release_time_s},
+      {"amplitude_v", opt.amplitude_v},
+      {"snr_db", opt.snr_db},
+      {"seed", opt.seed},
+      {"sample_type", opt.sample_type == SampleType::Int16 ? "int16" : "float32"},
+      {"int16_scale_v", opt.int16_scale_v},
+      {"truth_decimation", static_cast<std::uint64_t>(opt.truth_decimation)},
+      {"description", opt.description},
+      {"geometry", {{"tx", arr(opt.geometry.tx)}, {"rx", rx}}},
+      {"scene",
+       {{"initial_position_m", arr(sc.initial_position_m)},
+        {"bed_surface_z_m", sc.bed_surface_z_m},
+        {"projectile_radius_m", sc.projectile_radius_m},
+        {"projectile_mass_kg", sc.projectile_mass_kg},
+        {"gravity_mps2", sc.gravity_mps2},
+        {"drag_length_m", sc.drag_length_m},
+        {"refractive_index", sc.refractive_index},
+        {"bed_radius_m", sc.bed_radius_m},
+        {"bed_depth_m", sc.bed_depth_m},
+        {"bed_refractive_index", sc.bed_refractive_index}}},
+      {"drag", {{"gamma_kg_per_m", opt.gamma_kg_per_m}, {"kappa_n_per_m", opt.kappa_n_per_m}}},
+      {"lateral_velocity_mps", json::array({opt.lateral_velocity_mps.x(), opt.lateral_velocity_mps.y()})},
+      {"receivers", receivers}};
+  return j.dump();  // compact: it is stored as a one-line provenance attribute
+}
+
+}  // namespace radar

@@ -1,0 +1,17 @@
+# Tests are grouped into few executables (link time on two cores); each source mirrors a
+# libradar stage. Catch2WithMain: no Catch main compiled here.
+file(GLOB RADAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/libradar/*.cpp)
+add_executable(test_libradar ${RADAR_TEST_SOURCES})
+target_link_libraries(test_libradar PRIVATE radar_core Catch2::Catch2WithMain)
+target_compile_definitions(test_libradar PRIVATE
+  RADAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RADAR_BINARY="$<TARGET_FILE:radar>")
+add_dependencies(test_libradar radar)
+include(Catch)
+catch_discover_tests(test_libradar WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+# The command line end to end: exit codes, error lines, files left behind.
+file(GLOB RADAR_CLI_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.sh)
+foreach(script ${RADAR_CLI_TESTS})
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME "cli: ${name}" COMMAND bash ${script} $<TARGET_FILE:radar> ${PROJECT_SOURCE_DIR})
+endforeach()
