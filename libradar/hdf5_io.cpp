@@ -164,7 +164,7 @@ herr_t Handle::close() {
 }
 
 void fail(const std::string& source, const std::string& object, const std::string& reason) {
-  throw DataError(source, object + ": " + reason);
+  throw DataError(source, object.empty() ? reason : object + ": " + reason);
 }
 
 std::string attr_label(const Node& obj, const std::string& name) {
@@ -189,18 +189,18 @@ Node open_file(const std::string& path) {
   quiet();
   std::error_code ec;
   if (!std::filesystem::is_regular_file(path, ec)) {
-    if (!std::filesystem::exists(path, ec)) fail(path, "file", "cannot open: no such file");
-    fail(path, "file", "cannot open: not a regular file");
+    if (!std::filesystem::exists(path, ec)) fail(path, "", "cannot open: no such file");
+    fail(path, "", "cannot open: not a regular file");
   }
-  if (!std::ifstream(path, std::ios::binary)) fail(path, "file", std::string("cannot open: ") + std::strerror(errno));
+  if (!std::ifstream(path, std::ios::binary)) fail(path, "", std::string("cannot open: ") + std::strerror(errno));
   // H5Fis_hdf5 looks for the signature only, so empty and foreign files stop here, while
   // a truncated HDF5 file is caught by H5Fopen comparing the stored end of file.
   if (H5Fis_hdf5(path.c_str()) <= 0) {
     H5Eclear2(H5E_DEFAULT);
-    fail(path, "file", std::filesystem::file_size(path, ec) == 0 ? "empty file, not HDF5" : "not an HDF5 file");
+    fail(path, "", std::filesystem::file_size(path, ec) == 0 ? "empty file, not HDF5" : "not an HDF5 file");
   }
   Node f{Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose), path, "/"};
-  if (!f.handle.valid()) fail(path, "file", with_cause("cannot open as HDF5 (truncated or corrupt?)"));
+  if (!f.handle.valid()) fail(path, "", with_cause("cannot open as HDF5 (truncated or corrupt?)"));
   return f;
 }
 
@@ -211,12 +211,12 @@ Node create_file(const std::string& path, const std::string& source) {
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   H5Pset_fclose_degree(fapl.id(), H5F_CLOSE_STRONG);
   Node f{Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.id()), H5Fclose), source, "/"};
-  if (!f.handle.valid()) fail(source, "file", with_cause("cannot create " + path));
+  if (!f.handle.valid()) fail(source, "", with_cause("cannot create " + path));
   return f;
 }
 
 void close_file(Node& file) {
-  if (file.handle.close() < 0) fail(file.source, "file", with_cause("cannot close (disk full?)"));
+  if (file.handle.close() < 0) fail(file.source, "", with_cause("cannot close (disk full?)"));
 }
 
 bool exists(const Node& parent, const std::string& name) {

@@ -44,7 +44,7 @@ struct Node {
 
 inline constexpr hsize_t kAnyDim = static_cast<hsize_t>(-1);  // shape wildcard
 
-// Throws DataError(source, object + ": " + reason).
+// Throws DataError(source, object + ": " + reason); object "" for the file as a whole.
 [[noreturn]] void fail(const std::string& source, const std::string& object, const std::string& reason);
 // "root attribute format" or "/scene attribute bed_surface_z_m".
 std::string attr_label(const Node& obj, const std::string& name);

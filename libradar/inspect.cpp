@@ -222,7 +222,8 @@ std::string describe_result(const std::string& path) {
     line(s, "motion", "not found");
   line(s, "locate", "path residual RMS {:.3g} m, GDOP at rest {:.3g}", r.locate_residual_rms_m, r.gdop_at_rest);
   if (!r.iq.empty()) {
-    line(s, "iq correction", "{:>3} {:>17} {:>17} {:>10} {:>10} {:>10} {:>10} {:>6}  method", "rx", "gain", "skew [deg]",
+    line(s, "iq correction", "per receiver, 1-sigma after +-");
+    line(s, "", "{:>3} {:>17} {:>17} {:>10} {:>10} {:>10} {:>10} {:>6}  method", "rx", "gain", "skew [deg]",
          "dc_i [V]", "dc_q [V]", "ampl [V]", "resid [V]", "turns");
     const double deg = 180.0 / M_PI;
     for (std::size_t k = 0; k < r.iq.size(); ++k) {

@@ -128,7 +128,10 @@ SimOptions parse_sim_scene(const std::string& json_text, const std::string& sour
   try {
     j = json::parse(json_text);
   } catch (const json::parse_error& e) {
-    w.fail(fmt::format("JSON syntax error at byte {}: {}", e.byte, e.what()));
+    const std::string what = e.what();  // "[json.exception.parse_error.101] parse error at ..."
+    const std::size_t tag_end = what.find("] ");
+    w.fail(fmt::format("JSON syntax error at byte {}: {}", e.byte,
+                       tag_end == std::string::npos ? what : what.substr(tag_end + 2)));
   }
   w.only_keys(j, "",
               {"sample_rate_hz", "carrier_frequency_hz", "duration_s", "release_time_s", "amplitude_v", "snr_db",

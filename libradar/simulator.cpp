@@ -185,7 +185,7 @@ MotionState MotionModel::at(double t) const {
     v = pen_v_[i] + u * (pen_v_[i + 1] - pen_v_[i]);
   }
   st.position_m.z() = opt_.scene.contact_z_m() - z;
-  st.velocity_mps.z() = -v;
+  st.velocity_mps.z() = 0.0 - v;  // +0 at rest, not -0, in the truth tables
   return st;
 }
 

@@ -135,13 +135,14 @@ TEST_CASE("ResultFile: an empty result (nothing found) round-trips") {
 TEST_CASE("ResultFile: refuses the input as output, existing files, and other formats") {
   TempDir tmp;
   const std::string input = tmp / "in.h5", out = tmp / "out.h5";
-  std::ofstream(input) << "stand-in for a recording";
+  const std::string stand_in = "stand-in for a recording";
+  std::ofstream(input) << stand_in;
   const ProcessResult r = make_result();
   const Provenance prov = Provenance::current("radar process");
 
   CHECK_THAT(data_error([&] { write_result(input, r, prov, input, true); }), Contains("would overwrite the input"));
   CHECK_THAT(data_error([&] { write_trajectory_csv(input, r, input, true); }), Contains("would overwrite the input"));
-  CHECK(fs::file_size(input) == 25);  // untouched
+  CHECK(fs::file_size(input) == stand_in.size());  // untouched
 
   write_result(out, r, prov, input, false);
   CHECK_THAT(data_error([&] { write_result(out, r, prov, input, false); }), Contains("exists (use --force to overwrite)"));

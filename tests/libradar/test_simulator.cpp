@@ -109,8 +109,9 @@ TEST_CASE("Simulator: penetration obeys the drag law") {
   const double zc = o.scene.contact_z_m(), tc = mm.contact_time_s();
   REQUIRE(mm.stop_time_s() > tc);
   REQUIRE(mm.stop_time_s() < o.duration_s);
-  // RK4 at 1 us with the stop found on the integrated step: error far below a nanometre.
-  CHECK(mm.z_max_m() == Approx(stop_depth(o, E0)).margin(1e-9));
+  // RK4 at 1 us (error ~h^4) with the stop bisected on the integrated step: ~1e-16 m
+  // observed; 1e-11 m leaves room for rounding over the ~7e4 steps.
+  CHECK(mm.z_max_m() == Approx(stop_depth(o, E0)).margin(1e-11));
 
   // Along the way v^2/2 = E(z): RK4 error is ~1e-14, the linear interpolation of v between
   // 1 us nodes |v''| h^2 / 8 ~ 1e-10 m/s; 1e-8 m^2/s^2 leaves margin.
@@ -160,7 +161,7 @@ TEST_CASE("Simulator: released at the surface with gamma = 0 stops at the work-i
   REQUIRE(work(lo) < 0);
   REQUIRE(work(hi) > 0);
   for (int i = 0; i < 200; ++i) (work(0.5 * (lo + hi)) < 0 ? lo : hi) = 0.5 * (lo + hi);
-  CHECK(mm.z_max_m() == Approx(lo).margin(1e-9));  // RK4 at 1 us: see "obeys the drag law"
+  CHECK(mm.z_max_m() == Approx(lo).margin(1e-11));  // RK4 at 1 us: see "obeys the drag law"
   // Small depth: z - lam(1 - e^{-z/lam}) = z^2/(2 lam) - z^3/(6 lam^2) + ..., so
   // z = z0 (1 + z0 / (3 lam)) + O(z0^3 / lam^2) with z0 = 2 m g / kappa.
   const double z0 = 2 * m * g / k;

@@ -1,0 +1,43 @@
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "libradar/smoothing.h"
+
+using radar::SavitzkyGolay;
+
+TEST_CASE("Smoothing: a parabola passes unchanged, ends included, and its slope is exact") {
+  const std::size_t n = 3000;
+  std::vector<double> y(n), out(n), slope(n);
+  for (std::size_t i = 0; i < n; ++i) y[i] = 0.3 - 2e-4 * i - 3e-8 * double(i) * i;
+  SavitzkyGolay(200, 2).apply(y.data(), n, 1, out.data(), 1);
+  SavitzkyGolay(200, 2, 1).apply(y.data(), n, 1, slope.data(), 1);
+  for (std::size_t i = 0; i < n; ++i) {
+    CHECK(out[i] == Approx(y[i]).margin(1e-12));  // degree-2 fit of a degree-2 curve: exact to rounding
+    CHECK(slope[i] == Approx(-2e-4 - 6e-8 * double(i)).margin(1e-12));
+  }
+}
+
+TEST_CASE("Smoothing: white noise falls as 1.5 / sqrt(window)") {
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0, 1);
+  const std::size_t n = 200000, half = 200;
+  std::vector<double> y(n), out(n);
+  for (auto& v : y) v = noise(rng);
+  SavitzkyGolay(half, 2).apply(y.data(), n, 1, out.data(), 1);
+  double s2 = 0;
+  for (std::size_t i = half; i < n - half; ++i) s2 += out[i] * out[i] / (n - 2 * half);
+  // Centre weight of a quadratic SG: 3(3W^2 - 7) / (4W(W^2 - 4)) = 2.24e-3 for W = 401; 2e5
+  // samples of a correlated series (~500 independent per W) estimate it to a few percent.
+  CHECK(s2 == Approx(3.0 * (3.0 * 401 * 401 - 7) / (4.0 * 401 * (401.0 * 401 - 4))).epsilon(0.05));
+}
+
+TEST_CASE("Smoothing: strided data and a series shorter than the window") {
+  std::vector<double> y = {1, 2, 3, 4, 5, 6}, out(6);
+  SavitzkyGolay(10, 2).apply(y.data(), 3, 2, out.data(), 2);  // 1, 3, 5: a line
+  CHECK(out[0] == Approx(1));
+  CHECK(out[2] == Approx(3));
+  CHECK(out[4] == Approx(5));
+}
