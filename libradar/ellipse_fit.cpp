@@ -65,6 +65,13 @@ std::vector<double> unwrapped_phase(const std::vector<double>& i, const std::vec
   return ph;
 }
 
+EllipseFitResult& short_arc(EllipseFitResult& res, const ReceiverCorrection& c, const EllipseFitOptions& opt) {
+  res.correction = c;
+  res.message = fmt::format("the I/Q trace covers {:.2f} turns, below iq.min_arc_turns = {}: gain and skew are "
+                            "not determined", c.arc_turns, opt.min_arc_turns);
+  return res;
+}
+
 }  // namespace
 
 void EllipseFitOptions::validate() const {
@@ -157,10 +164,7 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
   }
   c.arc_turns = arc_turns(iv, qv, c);
   if (!opt.constants && c.arc_turns < opt.min_arc_turns) {
-    res.correction = c;
-    res.message = fmt::format("the I/Q trace covers {:.2f} turns, below iq.min_arc_turns = {}: "
-                              "gain and skew are not determined", c.arc_turns, opt.min_arc_turns);
-    return res;
+    return short_arc(res, c, opt);
   }
   // A drifting amplitude and the ellipse shape trade off on short arcs: fewer turns, fewer
   // amplitude terms.
@@ -242,15 +246,10 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
   c.amplitude_v = a_rest;
   c.arc_turns = arc_turns(iv, qv, c);
   res.correction = c;
-  if (!opt.constants && c.arc_turns < opt.min_arc_turns) {  // the algebraic start can overstate a short arc
-    res.message = fmt::format("the I/Q trace covers {:.2f} turns, below iq.min_arc_turns = {}: "
-                              "gain and skew are not determined", c.arc_turns, opt.min_arc_turns);
-    return res;
-  }
+  // The algebraic start can overstate a short arc: judge it again with the final fit.
+  if (!opt.constants && c.arc_turns < opt.min_arc_turns) return short_arc(res, c, opt);
   res.amplitude_coeffs.assign(amp.begin(), amp.begin() + nb);
   res.ok = true;
-  if (degree < opt.amplitude_degree)
-    res.message = fmt::format("amplitude degree lowered to {} on a {:.2f}-turn arc", degree, c.arc_turns);
   return res;
 }
 

@@ -26,17 +26,36 @@ Vec3 interpolate(const Trajectory& tr, double time) {
   return (1 - f) * tr.position_m[i - 1] + f * tr.position_m[i];
 }
 
-// The trajectory's own speed at contact, for falls too short to fit; its sigma is the scatter
-// of the vertical velocity over the rest before the motion.
-void from_trajectory(const Trajectory& tr, std::size_t ic, double motion_start_s, ImpactResult& r) {
-  r.speed_mps = std::max(0.0, -tr.velocity_mps[ic].z());
-  const std::size_t n = std::max<std::size_t>(index_at(tr.time_s, motion_start_s), 2);
+// Falls too short to fit: the sphere was at rest at the release height and falls with g
+// known, so it meets the bed at sqrt(2 g h) (0 for a release at the surface). The sigma is
+// the scatter of the trajectory's vertical velocity over the rest, which bounds what the
+// data could say about any departure from that.
+void from_release_height(const Trajectory& tr, std::size_t ic, double motion_start_s, const Scene& scene,
+                         ImpactResult& r) {
+  const double h = scene.initial_position_m.z() - scene.contact_z_m();
+  r.speed_mps = std::sqrt(2 * scene.gravity_mps2 * std::max(h, 0.0));
+  const std::size_t n = std::max<std::size_t>(std::min(index_at(tr.time_s, motion_start_s), tr.size()), 2);
   double m = 0, s2 = 0;
-  for (std::size_t i = 0; i < n && i < tr.size(); ++i) m += tr.velocity_mps[i].z() / n;
-  for (std::size_t i = 0; i < n && i < tr.size(); ++i) s2 += std::pow(tr.velocity_mps[i].z() - m, 2) / (n - 1);
+  for (std::size_t i = 0; i < n; ++i) m += tr.velocity_mps[i].z() / n;
+  for (std::size_t i = 0; i < n; ++i) s2 += std::pow(tr.velocity_mps[i].z() - m, 2) / (n - 1);
   r.speed_sigma_mps = std::sqrt(s2);
-  r.time_s = tr.time_s[ic];
-  r.method = "trajectory velocity (fall too short to fit)";
+  r.time_s = h > 0 ? tr.time_s[ic] : std::min(tr.time_s[ic], motion_start_s);
+  r.method = "from rest at the release height (fall too short to fit)";
+}
+
+// Residuals left by slow systematic errors (IQ mismatch repeats every turn) are correlated
+// beyond the smoothing window: the variance of a mean grows by 1 + 2 sum rho_k (summed
+// while the autocorrelation stays positive), so the sigma stays honest.
+double correlation_inflation(const Eigen::VectorXd& e) {
+  const double c0 = e.squaredNorm();
+  if (!(c0 > 0)) return 1.0;
+  double f = 1.0;
+  for (Eigen::Index lag = 1; lag < e.size() / 4; ++lag) {
+    const double rho = e.head(e.size() - lag).dot(e.tail(e.size() - lag)) / c0;
+    if (rho <= 0) break;
+    f += 2 * rho;
+  }
+  return f;
 }
 
 }  // namespace
@@ -60,7 +79,7 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
   double t_end = tr.time_s[ic] - opt.guard_s;
   const double t_start = std::max(motion_start_s + opt.guard_s, opt.max_window_s > 0 ? t_end - opt.max_window_s : -1e300);
   if (t_end - t_start < opt.min_window_s) {
-    from_trajectory(tr, ic, motion_start_s, r);
+    from_release_height(tr, ic, motion_start_s, scene, r);
     return r;
   }
   const std::size_t step = std::max<std::size_t>(independent, 1);
@@ -69,7 +88,7 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
     const std::size_t i0 = index_at(tr.time_s, t_start), i1 = index_at(tr.time_s, t_end);
     const Eigen::Index m = Eigen::Index((i1 - i0) / step);
     if (m < 3) {
-      from_trajectory(tr, ic, motion_start_s, r);
+      from_release_height(tr, ic, motion_start_s, scene, r);
       return r;
     }
     Eigen::MatrixXd A(m, 2);
@@ -83,8 +102,8 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
     }
     const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
     const Eigen::Vector2d x = qr.solve(y);
-    const double rss = (A * x - y).squaredNorm();
-    const double s2 = rss / double(std::max<Eigen::Index>(m - 2, 1));
+    const Eigen::VectorXd e = y - A * x;
+    const double s2 = e.squaredNorm() / double(std::max<Eigen::Index>(m - 2, 1)) * correlation_inflation(e);
     const Eigen::Matrix2d Rm = qr.matrixQR().topRows(2).triangularView<Eigen::Upper>();
     const Eigen::Matrix2d Rinv = Rm.inverse();
     const Eigen::Matrix2d cov = s2 * Rinv * Rinv.transpose();

@@ -53,9 +53,16 @@ bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations)
     model_paths(geom_, bed_, p, model);
     for (Eigen::Index k = 0; k < R; ++k) r[k] = paths[k] - model[k];
     jacobian(geom_, p, H);
-    const Eigen::ColPivHouseholderQR<Jac> qr(H);
-    full_rank = qr.rank() == 3;
-    const Vec3 step = qr.solve(r);
+    Vec3 step = Vec3::Zero();
+    if (opt_.vertical) {  // one column: least squares is a projection
+      const double hh = H.col(2).squaredNorm();
+      full_rank = hh > 1e-12;
+      step.z() = full_rank ? H.col(2).dot(r) / hh : 0.0;
+    } else {
+      const Eigen::ColPivHouseholderQR<Jac> qr(H);
+      full_rank = qr.rank() == 3;
+      step = qr.solve(r);
+    }
     p += step;
     iterations = it + 1;
     if (step.norm() < opt_.tolerance_m) break;
@@ -78,7 +85,7 @@ LocateSummary Locator::locate_all(const double* paths, std::size_t n, const Vec3
     if (!solve(paths + i * R, p, res2, iters)) ++s.rank_deficient;
     if (iters >= opt_.max_iterations) ++s.not_converged;
     if (opt_.mode == LocateOptions::Mode::Accurate) {
-      refine_position_ceres(geom_, bed_, paths + i * R, p);
+      refine_position_ceres(geom_, bed_, paths + i * R, p, opt_.vertical);
       double model[kMaxRx];
       model_paths(geom_, bed_, p, model);
       res2 = 0;

@@ -16,6 +16,7 @@ namespace radar {
 struct LocateOptions {
   enum class Mode { Fast, Accurate };
   Mode mode = Mode::Fast;
+  bool vertical = false;         // solve z alone, x and y held at the start (a vertical fall)
   int max_iterations = 20;       // GN iterations per sample, [1, 200]
   double tolerance_m = 1e-10;    // stop when the step is below this, (0, 1e-3] m
   void validate() const;
@@ -33,6 +34,7 @@ class Locator {
  public:
   Locator(const Geometry& g, const BedModel& bed, const LocateOptions& opt);
   // Solves in place from the guess p; returns false if the Jacobian was rank deficient.
+  // Vertical: x and y of p stay as given.
   // res2 receives the sum of squared path residuals.
   bool solve(const double* paths, Vec3& p, double& res2, int& iterations) const;
   // Locates every sample: paths [n * R], positions [n], warm-starting from `start`.
@@ -44,8 +46,8 @@ class Locator {
   LocateOptions opt_;
 };
 
-// Ceres polish of one solution with the exact Jacobian (locate_ceres.cpp).
-bool refine_position_ceres(const Geometry& g, const BedModel& bed, const double* paths, Vec3& p);
+// Ceres polish of one solution with the exact Jacobian (locate_ceres.cpp); vertical: z only.
+bool refine_position_ceres(const Geometry& g, const BedModel& bed, const double* paths, Vec3& p, bool vertical);
 
 // Geometric dilution of precision sqrt(trace((H^T H)^-1)) at p; infinite when singular.
 double gdop(const Geometry& g, const Vec3& p);

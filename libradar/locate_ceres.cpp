@@ -18,13 +18,14 @@ struct PathResidual {
 };
 }  // namespace
 
-bool refine_position_ceres(const Geometry& g, const BedModel& bed, const double* paths, Vec3& p) {
+bool refine_position_ceres(const Geometry& g, const BedModel& bed, const double* paths, Vec3& p, bool vertical) {
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   ceres::Problem problem(po);
   auto* cost = new ceres::AutoDiffCostFunction<PathResidual, ceres::DYNAMIC, 3>(new PathResidual{&g, &bed, paths},
                                                                               int(g.rx.size()));
   problem.AddResidualBlock(cost, nullptr, p.data());
+  if (vertical) problem.SetManifold(p.data(), new ceres::SubsetManifold(3, {0, 1}));
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_QR;
   so.max_num_iterations = 20;

@@ -23,10 +23,15 @@ void ProcessOptions::validate() const {
   smoothing.validate();
   locate.validate();
   impact.validate();
+  vertical.validate();
 }
 
 std::string ProcessOptions::to_json() const {
+  const char* models[] = {"auto", "vertical", "free"};
   nlohmann::json j = {
+      {"motion_model", models[int(motion_model)]},
+      {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
+                    {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m}}},
       {"block_s", block_s}, {"max_fit_points", max_fit_points}, {"read_samples", read_samples},
       {"output_decimation", output_decimation}, {"ideal_fallback", ideal_fallback},
       {"motion", {{"noise_window_s", motion.noise_window_s}, {"threshold_sigma", motion.threshold_sigma},
@@ -128,21 +133,35 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   std::vector<IqCorrector> correctors(R);
   res.iq.resize(R);
   std::vector<double> ft, fi, fq;
+  std::vector<std::string> short_arcs;
   for (std::size_t k = 0; k < R; ++k) {
     fit_points(bm, R, k, det, block_s, opt.max_fit_points, ft, fi, fq);
     EllipseFitOptions eo = opt.iq;
     if (!opt.receiver_constants.empty() && opt.receiver_constants[k]) eo.constants = opt.receiver_constants[k];
     EllipseFitResult fr = fit_iq_ellipse(ft, fi, fq, eo);
     if (!fr.ok && !eo.constants && opt.ideal_fallback) {
-      res.diagnostics.push_back(fmt::format("receiver {}: {}; assuming an ideal receiver (gain 1, skew 0)", k, fr.message));
+      short_arcs.push_back(fmt::format("receiver {}: {}", k, fr.message));
       eo.constants = ReceiverConstants{};
       fr = fit_iq_ellipse(ft, fi, fq, eo);
     }
     if (!fr.ok) throw ProcessingError(fmt::format("{}: receiver {}: {}", path, k, fr.message));
-    if (!fr.message.empty()) res.diagnostics.push_back(fmt::format("receiver {}: {}", k, fr.message));
     res.iq[k] = fr.correction;
-    correctors[k] = IqCorrector(fr.correction);
   }
+  const BedModel bed = BedModel::from_scene(info.scene);
+  const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
+  bool vertical = false;
+  if (opt.motion_model != ProcessOptions::Motion::Free) {
+    const VerticalFitResult vf =
+        fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
+    res.diagnostics.push_back(vf.ok ? vf.message : "vertical model: " + vf.message);
+    vertical = vf.ok && (vf.vertical || opt.motion_model == ProcessOptions::Motion::Vertical);
+    if (vertical) res.iq = vf.iq;
+  }
+  res.motion_model = vertical ? "vertical" : "free";
+  for (const auto& m : short_arcs)
+    res.diagnostics.push_back(m + (vertical ? "; taken from the vertical joint fit of all receivers"
+                                            : "; assuming an ideal receiver (gain 1, skew 0)"));
+  for (std::size_t k = 0; k < R; ++k) correctors[k] = IqCorrector(res.iq[k]);
 
   // Pass 2: corrected phases at full rate.
   std::vector<double> phase(N * R);
@@ -161,8 +180,6 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   }
 
   // Absolute optical paths: the rest phase belongs to the known initial position.
-  const BedModel bed = BedModel::from_scene(info.scene);
-  const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
   const Vec3 p0 = info.scene.initial_position_m;
   const std::size_t nref = std::max<std::size_t>(1, std::min(N, res.motion.rest_samples));
   std::vector<double> paths(N * R);
@@ -188,7 +205,9 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   full.time_s.resize(N);
   for (std::size_t n = 0; n < N; ++n) full.time_s[n] = n / fs;
   full.position_m.resize(N);
-  const Locator locator(info.geometry, bed, opt.locate);
+  LocateOptions lo = opt.locate;
+  lo.vertical = vertical;
+  const Locator locator(info.geometry, bed, lo);
   const LocateSummary ls = locator.locate_all(smooth.data(), N, p0, full.position_m.data());
   res.locate_residual_rms_m = ls.residual_rms_m;
   res.gdop_at_rest = gdop(info.geometry, p0);

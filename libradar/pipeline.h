@@ -13,10 +13,15 @@
 #include "libradar/motion_detect.h"
 #include "libradar/process_result.h"
 #include "libradar/smoothing.h"
+#include "libradar/vertical_fit.h"
 
 namespace radar {
 
 struct ProcessOptions {
+  // free: 3-D per sample; vertical: z alone after a joint IQ fit of all receivers; auto:
+  // vertical when that fit leaves no misfit beyond vertical.max_misfit_m, else free.
+  enum class Motion { Auto, Vertical, Free };
+  Motion motion_model = Motion::Auto;
   double block_s = 50e-6;             // block-mean length for detection and the IQ fit, [0, 0.01] s (0 = one sample)
   std::size_t max_fit_points = 20000; // block means given to each IQ fit, [100, 10^7]
   std::size_t read_samples = 16384;   // samples per read, [256, 10^7]: bounds the reader's memory
@@ -28,6 +33,7 @@ struct ProcessOptions {
   SmoothingOptions smoothing;
   LocateOptions locate;
   ImpactFitOptions impact;
+  VerticalFitOptions vertical;
   void validate() const;
   std::string to_json() const;        // the effective options, for provenance
 };

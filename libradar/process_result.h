@@ -54,6 +54,7 @@ struct ProcessResult {
   ImpactResult impact;
   MotionSummary motion;
   double locate_residual_rms_m = 0.0;  // RMS path residual of the position solutions
+  std::string motion_model;            // "vertical" or "free": what the locate solved for
   double gdop_at_rest = 0.0;           // sqrt(trace((H^T H)^-1)) at the initial position
   std::vector<std::string> diagnostics;  // warnings, in order
 };

@@ -3,6 +3,7 @@
 file(GLOB RADAR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/libradar/*.cpp)
 add_executable(test_libradar ${RADAR_TEST_SOURCES})
 target_link_libraries(test_libradar PRIVATE radar_core Catch2::Catch2WithMain)
+target_include_directories(test_libradar PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(test_libradar PRIVATE
   RADAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RADAR_BINARY="$<TARGET_FILE:radar>")
 add_dependencies(test_libradar radar)

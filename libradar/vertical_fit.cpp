@@ -1,0 +1,232 @@
+#include "libradar/vertical_fit.h"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include <array>
+#include <cmath>
+
+#include "libradar/ellipse_fit.h"
+#include "libradar/errors.h"
+#include "libradar/optics.h"
+
+namespace radar {
+namespace {
+
+constexpr int kMaxCoeffs = 9;
+
+struct Receiver {
+  const Vec3* tx;
+  const Vec3* rx;
+  BedModel bed;
+  double x0, y0, d0, spread0, k;  // k = 2 pi / lambda; spread0 = |p0 - tx| |p0 - rx|
+};
+
+template <typename T>
+T path_at(const Receiver& r, const T& z, T& spread) {
+  using std::sqrt;
+  const T p[3] = {T(r.x0), T(r.y0), z};
+  const T lt = sqrt(T(r.x0 - (*r.tx)[0]) * T(r.x0 - (*r.tx)[0]) + T(r.y0 - (*r.tx)[1]) * T(r.y0 - (*r.tx)[1]) +
+                    (z - T((*r.tx)[2])) * (z - T((*r.tx)[2])));
+  const T lr = sqrt(T(r.x0 - (*r.rx)[0]) * T(r.x0 - (*r.rx)[0]) + T(r.y0 - (*r.rx)[1]) * T(r.y0 - (*r.rx)[1]) +
+                    (z - T((*r.rx)[2])) * (z - T((*r.rx)[2])));
+  spread = T(r.spread0) / (lt * lr);
+  return bistatic_path(p, *r.tx, *r.rx, r.bed);
+}
+
+// Raw I and Q of one receiver at one instant, from the common height z.
+struct JointResidual {
+  const Receiver* rcv;
+  double i, q;
+  std::array<double, kMaxCoeffs> basis;
+  template <typename T>
+  bool operator()(const T* z, const T* c, const T* amp, T* r) const {
+    using std::cos;
+    using std::sin;
+    T spread;
+    const T phi = T(rcv->k) * (path_at(*rcv, z[0], spread) - T(rcv->d0)) + c[4];
+    T a = amp[0];
+    for (int j = 1; j < kMaxCoeffs; ++j) a += amp[j] * basis[j];
+    a *= spread;
+    r[0] = T(i) - (a * cos(phi) + c[0]);
+    r[1] = T(q) - (c[2] * a * sin(phi + c[3]) + c[1]);
+    return true;
+  }
+};
+
+void chebyshev(double tau, int n, double* out) {
+  out[0] = 1.0;
+  if (n > 1) out[1] = tau;
+  for (int j = 2; j < n; ++j) out[j] = 2.0 * tau * out[j - 1] - out[j - 2];
+}
+
+}  // namespace
+
+void VerticalFitOptions::validate() const {
+  require(max_points >= 50 && max_points <= 1000000, "vertical.max_points", double(max_points), "in [50, 1e6]");
+  require(max_iterations >= 1 && max_iterations <= 1000, "vertical.max_iterations", max_iterations, "in [1, 1000]");
+  require(amplitude_degree >= 0 && amplitude_degree < kMaxCoeffs, "vertical.amplitude_degree", amplitude_degree, "in [0, 8]");
+  require(max_misfit_m > 0 && max_misfit_m <= 0.01, "vertical.max_misfit_m", max_misfit_m, "in (0, 0.01] m");
+}
+
+VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s, const MotionDetection& det,
+                               const Geometry& geom, const Scene& scene, double lambda,
+                               const std::vector<ReceiverCorrection>& initial, const VerticalFitOptions& opt) {
+  opt.validate();
+  VerticalFitResult res;
+  const std::size_t R = geom.rx.size(), nb = blocks.size() / (2 * R);
+  const Vec3 p0 = scene.initial_position_m;
+  const BedModel bed = BedModel::from_scene(scene);
+  std::vector<Receiver> rcv(R);
+  for (std::size_t k = 0; k < R; ++k)
+    rcv[k] = {&geom.tx, &geom.rx[k], bed, p0.x(), p0.y(), bistatic_path(p0, geom.tx, geom.rx[k], bed),
+              (p0 - geom.tx).norm() * (p0 - geom.rx[k]).norm(), 2 * M_PI / lambda};
+  const std::size_t nref = std::max<std::size_t>(det.reference_blocks, 1);
+  if (nb < nref + 10) {
+    res.message = "too few samples after the rest";
+    return res;
+  }
+
+  // Start: heights from the per-receiver corrections, unwrapped block by block.
+  std::vector<IqCorrector> corr;
+  for (const auto& c : initial) corr.emplace_back(c);
+  std::vector<double> phi_ref(R, 0.0), unwrapped(nb * R);
+  for (std::size_t k = 0; k < R; ++k) {
+    double prev = 0, off = 0;
+    for (std::size_t b = 0; b < nb; ++b) {
+      const double w = std::arg(corr[k](blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1]));
+      if (b) off += w - prev > M_PI ? -2 * M_PI : (w - prev < -M_PI ? 2 * M_PI : 0.0);
+      prev = w;
+      unwrapped[b * R + k] = w + off;
+      if (b < nref) phi_ref[k] += (w + off) / nref;
+    }
+  }
+  const std::size_t step = std::max<std::size_t>(1, (nb - nref + opt.max_points - 1) / opt.max_points);
+  std::vector<std::size_t> used;
+  for (std::size_t b = nref; b < nb; b += step) used.push_back(b);
+  std::vector<double> z(used.size());
+  double zc = p0.z();
+  for (std::size_t j = 0; j < used.size(); ++j) {
+    for (int it = 0; it < 8; ++it) {  // 1-D Gauss-Newton on the relative paths
+      double num = 0, den = 0;
+      for (std::size_t k = 0; k < R; ++k) {
+        double s;
+        const double h = 1e-6, d = path_at(rcv[k], zc, s) - rcv[k].d0;
+        const double slope = (path_at(rcv[k], zc + h, s) - path_at(rcv[k], zc - h, s)) / (2 * h);
+        const double meas = (unwrapped[used[j] * R + k] - phi_ref[k]) / rcv[k].k;
+        num += slope * (meas - d);
+        den += slope * slope;
+      }
+      zc += num / den;
+    }
+    z[j] = zc;
+  }
+
+  const double ts = det.start_block * block_s, te = std::max(det.stop_block * block_s, ts + block_s);
+  const int nbasis = opt.amplitude_degree + 1;
+  std::vector<std::array<double, 5>> c(R);
+  std::vector<std::array<double, kMaxCoeffs>> amp(R);
+  for (std::size_t k = 0; k < R; ++k) {
+    c[k] = {initial[k].dc_i_v, initial[k].dc_q_v, initial[k].gain, initial[k].skew_rad, std::remainder(phi_ref[k], 2 * M_PI)};
+    amp[k].fill(0.0);
+    amp[k][0] = initial[k].amplitude_v;
+  }
+  double z_rest = p0.z();
+  ceres::Problem problem;
+  auto add = [&](std::size_t b, double* zp) {
+    const double t = std::clamp((b + 0.5) * block_s, ts, te);
+    std::array<double, kMaxCoeffs> basis{};
+    chebyshev(2 * (t - ts) / (te - ts) - 1, nbasis, basis.data());
+    for (std::size_t k = 0; k < R; ++k)
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<JointResidual, 2, 1, 5, kMaxCoeffs>(
+                                   new JointResidual{&rcv[k], blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1], basis}),
+                               nullptr, zp, c[k].data(), amp[k].data());
+  };
+  const std::size_t rstep = std::max<std::size_t>(1, nref / std::max<std::size_t>(1, opt.max_points / 10));
+  std::size_t nres = 0;
+  for (std::size_t b = 0; b < nref; b += rstep, ++nres) add(b, &z_rest);
+  for (std::size_t j = 0; j < used.size(); ++j, ++nres) add(used[j], &z[j]);
+  problem.SetParameterBlockConstant(&z_rest);  // the gauge: at rest the sphere is at the release point
+  std::vector<int> fixed;
+  for (int j = nbasis; j < kMaxCoeffs; ++j) fixed.push_back(j);
+  for (std::size_t k = 0; k < R; ++k) {
+    problem.SetParameterLowerBound(c[k].data(), 2, 0.05);
+    problem.SetParameterUpperBound(c[k].data(), 2, 20.0);
+    problem.SetParameterLowerBound(c[k].data(), 3, -1.3);
+    problem.SetParameterUpperBound(c[k].data(), 3, 1.3);
+    if (!fixed.empty()) problem.SetManifold(amp[k].data(), new ceres::SubsetManifold(kMaxCoeffs, fixed));
+  }
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  auto* ordering = new ceres::ParameterBlockOrdering;
+  for (auto& zj : z) ordering->AddElementToGroup(&zj, 0);
+  for (std::size_t k = 0; k < R; ++k) {
+    ordering->AddElementToGroup(c[k].data(), 1);
+    ordering->AddElementToGroup(amp[k].data(), 1);
+  }
+  so.linear_solver_ordering.reset(ordering);
+  so.max_num_iterations = opt.max_iterations;
+  so.function_tolerance = 1e-12;
+  so.parameter_tolerance = 1e-12;
+  so.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  if (!summary.IsSolutionUsable()) {
+    res.message = "vertical joint fit failed: " + summary.message;
+    return res;
+  }
+
+  // Misfit per receiver beyond its noise, turned into path by lambda / (2 pi A).
+  std::vector<double> rss(R, 0.0);
+  ceres::Problem::EvaluateOptions eo;
+  std::vector<double> residuals;
+  problem.Evaluate(eo, nullptr, &residuals, nullptr, nullptr);
+  for (std::size_t n = 0; n < nres; ++n)
+    for (std::size_t k = 0; k < R; ++k)
+      rss[k] += residuals[(n * R + k) * 2] * residuals[(n * R + k) * 2] +
+                residuals[(n * R + k) * 2 + 1] * residuals[(n * R + k) * 2 + 1];
+  double chi2 = 0, mis2 = 0;
+  res.iq = initial;
+  for (std::size_t k = 0; k < R; ++k) {
+    const double s2 = std::pow(det.noise_sigma_v[k], 2);
+    chi2 += rss[k] / s2;
+    const double excess = std::max(0.0, rss[k] / (2.0 * nres) - s2);
+    mis2 += excess * std::pow(lambda / (2 * M_PI * amp[k][0]), 2) / R;
+    auto& q = res.iq[k];
+    q.dc_i_v = c[k][0], q.dc_q_v = c[k][1], q.gain = c[k][2], q.skew_rad = c[k][3];
+    q.amplitude_v = amp[k][0];
+    for (int j = 1; j < nbasis; ++j) q.amplitude_v += amp[k][j] * (j % 2 ? -1.0 : 1.0);  // T_j(-1)
+    q.residual_rms_v = std::sqrt(rss[k] / (2.0 * nres));
+    q.method = "vertical joint";
+  }
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::SPARSE_QR;
+  ceres::Covariance cov(co);
+  std::vector<std::pair<const double*, const double*>> cblocks;
+  for (std::size_t k = 0; k < R; ++k) cblocks.emplace_back(c[k].data(), c[k].data());
+  if (cov.Compute(cblocks, &problem)) {
+    for (std::size_t k = 0; k < R; ++k) {
+      double m[25];
+      cov.GetCovarianceBlock(c[k].data(), c[k].data(), m);
+      const double s2 = rss[k] / (2.0 * nres);  // residual variance of this receiver
+      auto& q = res.iq[k];
+      q.dc_i_sigma_v = std::sqrt(std::max(0.0, m[0] * s2));
+      q.dc_q_sigma_v = std::sqrt(std::max(0.0, m[6] * s2));
+      q.gain_sigma = std::sqrt(std::max(0.0, m[12] * s2));
+      q.skew_sigma_rad = std::sqrt(std::max(0.0, m[18] * s2));
+    }
+  }
+  const double dof = std::max(1.0, 2.0 * nres * R - double(used.size()) - R * (5.0 + nbasis));
+  res.reduced_chi2 = chi2 / dof;
+  res.misfit_m = std::sqrt(mis2);
+  res.time_s.reserve(used.size());
+  for (std::size_t j = 0; j < used.size(); ++j) res.time_s.push_back((used[j] + 0.5) * block_s);
+  res.z_m = z;
+  res.ok = true;
+  res.vertical = res.misfit_m <= opt.max_misfit_m;
+  res.message = fmt::format("vertical model: reduced chi-square {:.3g}, path misfit {:.3g} um ({})", res.reduced_chi2,
+                            1e6 * res.misfit_m, res.vertical ? "adequate" : "rejected: the motion is not vertical");
+  return res;
+}
+
+}  // namespace radar

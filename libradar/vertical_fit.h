@@ -1,0 +1,42 @@
+#pragma once
+// Joint IQ and vertical-trajectory fit ("model only what the scene requires"). When the
+// sphere falls straight down, every receiver's phase is a known function of one height z(t):
+//   phi_k = 2 pi (d_k(x0, y0, z) - d_k(p0)) / lambda + phi0_k,
+// so R receivers give 2R observations (I and Q) per instant for one unknown. Fitting the
+// raw I/Q of all receivers at once, with z pinned to the release height at rest, determines
+// each receiver's gain, skew and offsets from arcs far too short for a per-receiver ellipse.
+// The fit's misfit beyond the noise, in path terms, says whether the motion *is* vertical.
+#include <string>
+#include <vector>
+
+#include "libradar/motion_detect.h"
+#include "libradar/process_result.h"
+#include "libradar/scene.h"
+
+namespace radar {
+
+struct VerticalFitOptions {
+  std::size_t max_points = 3000;   // block means of the motion fitted, [50, 10^6]
+  int max_iterations = 100;        // LM iterations, [1, 1000]
+  int amplitude_degree = 2;        // Chebyshev degree of the amplitude beyond 1/(r_tx r_rx), [0, 8]
+  double max_misfit_m = 20e-6;     // path misfit beyond the noise that still counts as vertical, (0, 0.01] m
+  void validate() const;
+};
+
+struct VerticalFitResult {
+  bool ok = false;                 // the fit ran
+  bool vertical = false;           // ok and the misfit is within max_misfit_m
+  std::string message;
+  std::vector<ReceiverCorrection> iq;  // refined constants per receiver
+  double reduced_chi2 = 0.0;       // residual sum of squares / (noise variance * dof)
+  double misfit_m = 0.0;           // RMS path misfit beyond the noise
+  std::vector<double> time_s, z_m; // the fitted heights
+};
+
+// blocks: block means [nb * R * 2] (RecordingReader layout), noise per receiver from
+// detection; start from the per-receiver fits `initial`.
+VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s, const MotionDetection& det,
+                               const Geometry& geom, const Scene& scene, double wavelength_m,
+                               const std::vector<ReceiverCorrection>& initial, const VerticalFitOptions& opt);
+
+}  // namespace radar

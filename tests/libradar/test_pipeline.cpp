@@ -1,0 +1,133 @@
+// End to end: simulate a scene with known truth, process it, compare.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "libradar/errors.h"
+#include "libradar/pipeline.h"
+#include "libradar/recording.h"
+#include "libradar/simulator.h"
+#include "tests/support.h"
+
+using namespace radar;
+
+namespace {
+
+SimOptions scene(double height_m, std::uint64_t seed) {
+  SimOptions o = load_sim_scene(std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.json");
+  o.scene.initial_position_m.z() = o.scene.contact_z_m() + height_m;
+  o.seed = seed;
+  o.duration_s = 0.25 + std::sqrt(2 * height_m / 9.81);
+  o.truth_decimation = 5;
+  return o;
+}
+
+struct Outcome {
+  ProcessResult result;
+  Truth truth;
+  double z_rmse_m = 0;  // over the motion, against /truth
+};
+
+Outcome run(const SimOptions& o, const ProcessOptions& po = ProcessOptions{}) {
+  test::TempDir tmp("radar-test-pipeline");
+  const std::string rec = tmp.file("run.h5");
+  simulate_to_file(o, rec, Provenance::current("test"), false);
+  Outcome out;
+  out.result = process_recording(rec, po);
+  RecordingReader rd(rec);
+  out.truth = rd.read_truth();
+  const auto& tr = out.result.trajectory;
+  const double fs = out.result.sample_rate_hz;
+  double s2 = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < out.truth.time_s.size(); ++i) {
+    const double t = out.truth.time_s[i];
+    const bool moving = t >= out.truth.release_time_s && (out.truth.stop_time_s < 0 || t <= out.truth.stop_time_s);
+    if (!moving) continue;
+    const std::size_t j = std::size_t(std::lround(t * fs));  // full-rate output: the same instant
+    REQUIRE(tr.time_s[j] == Approx(t).margin(1e-12));
+    s2 += std::pow(tr.position_m[j].z() - out.truth.position_m[i].z(), 2);
+    ++n;
+  }
+  out.z_rmse_m = std::sqrt(s2 / n);
+  return out;
+}
+
+// The lab's requirement is 0.5 % (0.0025 m/s below 0.5 m/s) and 0.5 mm; the pipeline is held
+// five times tighter: with g known the fit's statistical error is ~1e-4 m/s (12 sigma^2 /
+// N T^2) and systematic height errors of tens of micrometres add g dz / v.
+void check_impact(const Outcome& o) {
+  REQUIRE(o.result.impact.found);
+  const double v = o.result.impact.speed_mps, vt = o.truth.impact_speed_mps;
+  if (vt >= 0.5)
+    CHECK(std::abs(v - vt) < 1e-3 * vt);
+  else
+    CHECK(std::abs(v - vt) < 5e-4);
+  CHECK(o.z_rmse_m < 1e-4);
+}
+
+}  // namespace
+
+TEST_CASE("Pipeline: sim then process recovers the impact speed and the trajectory, several heights and seeds") {
+  for (double h : {0.05, 0.3})
+    for (std::uint64_t seed : {101u, 102u}) {
+      INFO("height " << h << " seed " << seed);
+      check_impact(run(scene(h, seed)));
+    }
+}
+
+TEST_CASE("Pipeline: release at the surface gives a speed near zero and the penetration") {
+  for (std::uint64_t seed : {103u, 104u}) {
+    INFO("seed " << seed);
+    const Outcome o = run(scene(0.0, seed));
+    check_impact(o);
+    CHECK(o.result.motion_model == "vertical");  // short arcs: only the joint fit determines gain and skew
+  }
+}
+
+TEST_CASE("Pipeline: int16 recordings and low SNR") {
+  SimOptions o = scene(0.15, 105);
+  o.sample_type = SampleType::Int16;
+  o.snr_db = 28;
+  check_impact(run(o));
+}
+
+TEST_CASE("Pipeline: lateral drift is detected and the free 3-D model used") {
+  SimOptions o = scene(0.2, 106);
+  o.lateral_velocity_mps = Vec3(0.01, -0.005, 0);
+  const Outcome out = run(o);
+  CHECK(out.result.motion_model == "free");
+  // Free 3-D per sample: the one-sided geometry's GDOP (~7) multiplies path noise; smoothing
+  // over 2 ms brings the vertical error to ~0.1 mm, below the 0.5 mm requirement.
+  REQUIRE(out.result.impact.found);
+  CHECK(out.result.impact.speed_mps == Approx(out.truth.impact_speed_mps).epsilon(1e-3));
+  CHECK(out.z_rmse_m < 3e-4);
+}
+
+TEST_CASE("Pipeline: a declared bed index is applied inside the bed") {
+  SimOptions o = scene(0.2, 107);
+  o.scene.bed_refractive_index = 1.03;
+  const Outcome out = run(o);
+  check_impact(out);
+  // Ignoring n = 1.03 would read ~3 mm of false depth at 9 cm (DESIGN.md §3).
+  CHECK(out.z_rmse_m < 1e-4);
+}
+
+TEST_CASE("Pipeline: reading in small blocks gives exactly the batch result") {
+  const SimOptions o = scene(0.1, 108);
+  ProcessOptions small;
+  small.read_samples = 1000;
+  const Outcome a = run(o), b = run(o, small);
+  CHECK(a.result.impact.speed_mps == b.result.impact.speed_mps);
+  CHECK(a.result.trajectory.position_m == b.result.trajectory.position_m);
+}
+
+TEST_CASE("Pipeline: no motion is a processing error naming the file") {
+  SimOptions o = scene(0.1, 109);
+  o.release_time_s = o.duration_s - 1e-3;  // still at rest until the very end
+  test::TempDir tmp("radar-test-pipeline");
+  const std::string rec = tmp.file("still.h5");
+  simulate_to_file(o, rec, Provenance::current("test"), false);
+  CHECK_THROWS_AS(process_recording(rec, ProcessOptions{}), ProcessingError);
+  CHECK_THROWS_WITH(process_recording(rec, ProcessOptions{}), Catch::Contains("still.h5") && Catch::Contains("no motion"));
+}

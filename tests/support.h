@@ -1,0 +1,25 @@
+#pragma once
+// Shared by the test files: a scratch directory removed at the end of the test.
+#include <unistd.h>
+
+#include <filesystem>
+#include <string>
+
+namespace radar::test {
+
+struct TempDir {
+  std::filesystem::path dir;
+  explicit TempDir(const std::string& tag = "radar-test") {
+    static int counter = 0;
+    dir = std::filesystem::temp_directory_path() /
+          (tag + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+    std::filesystem::create_directories(dir);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(dir, ec);
+  }
+  std::string file(const std::string& name) const { return (dir / name).string(); }
+};
+
+}  // namespace radar::test
