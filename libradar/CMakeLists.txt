@@ -9,5 +9,5 @@ target_include_directories(radar_core PUBLIC
   ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_include_directories(radar_core SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_link_libraries(radar_core PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES} nlohmann_json::nlohmann_json fmt::fmt
-                                 PRIVATE Ceres::ceres)
+                                 PRIVATE Ceres::ceres PkgConfig::FFTW3)
 target_compile_definitions(radar_core PUBLIC ${HDF5_C_DEFINITIONS})

@@ -252,7 +252,7 @@ ImportFormat format_from_extension(const std::string& path) {
   const std::string ext = dot == std::string::npos || (slash != std::string::npos && dot < slash) ? "" : lower(path.substr(dot));
   if (ext == ".csv" || ext == ".txt" || ext == ".tsv") return ImportFormat::Text;
   if (ext == ".bin" || ext == ".dat" || ext == ".raw") return ImportFormat::Binary;
-  bad_option("format", ext, "given (text or binary): the extension is none of .csv .txt .tsv .bin .dat .raw");
+  bad_option("format", ext, "text or binary, given as such (--format): the extension is none of .csv .txt .tsv .bin .dat .raw");
 }
 
 char parse_delimiter(const std::string& text) {

@@ -220,7 +220,10 @@ std::string describe_result(const std::string& path) {
     line(s, "motion", "{:.6g} .. {:.6g} s, {} rest samples before it", r.motion.start_time_s, r.motion.stop_time_s, r.motion.rest_samples);
   else
     line(s, "motion", "not found");
-  line(s, "locate", "path residual RMS {:.3g} m, GDOP at rest {:.3g}", r.locate_residual_rms_m, r.gdop_at_rest);
+  line(s, "locate", "{} motion, path residual RMS {:.3g} m, GDOP at rest {:.3g}", r.motion_model,
+       r.locate_residual_rms_m, r.gdop_at_rest);
+  line(s, "vertical fit", "reduced chi-square {:.3g}, path misfit {:.3g} um", r.vertical_reduced_chi2,
+       1e6 * r.vertical_misfit_m);
   if (!r.iq.empty()) {
     line(s, "iq correction", "per receiver, 1-sigma after +-");
     line(s, "", "{:>3} {:>17} {:>17} {:>10} {:>10} {:>10} {:>10} {:>6}  method", "rx", "gain", "skew [deg]",

@@ -31,7 +31,8 @@ std::string ProcessOptions::to_json() const {
   nlohmann::json j = {
       {"motion_model", models[int(motion_model)]},
       {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
-                    {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m}}},
+                    {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},
+                    {"warn_depth_sigma_m", vertical.warn_depth_sigma_m}}},
       {"block_s", block_s}, {"max_fit_points", max_fit_points}, {"read_samples", read_samples},
       {"output_decimation", output_decimation}, {"ideal_fallback", ideal_fallback},
       {"motion", {{"noise_window_s", motion.noise_window_s}, {"threshold_sigma", motion.threshold_sigma},
@@ -153,9 +154,16 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   if (opt.motion_model != ProcessOptions::Motion::Free) {
     const VerticalFitResult vf =
         fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
-    res.diagnostics.push_back(vf.ok ? vf.message : "vertical model: " + vf.message);
     vertical = vf.ok && (vf.vertical || opt.motion_model == ProcessOptions::Motion::Vertical);
+    if (!vf.ok || !vf.vertical) res.diagnostics.push_back(vf.message);
+    res.vertical_reduced_chi2 = vf.reduced_chi2;
+    res.vertical_misfit_m = vf.misfit_m;
     if (vertical) res.iq = vf.iq;
+    if (vertical && vf.deepest_sigma_m > opt.vertical.warn_depth_sigma_m)
+      res.diagnostics.push_back(fmt::format(
+          "vertical model: the I/Q arcs are short, so the depth scale is poorly determined: the lowest point is "
+          "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
+          1e3 * vf.deepest_sigma_m));
   }
   res.motion_model = vertical ? "vertical" : "free";
   for (const auto& m : short_arcs)

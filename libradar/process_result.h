@@ -55,6 +55,8 @@ struct ProcessResult {
   MotionSummary motion;
   double locate_residual_rms_m = 0.0;  // RMS path residual of the position solutions
   std::string motion_model;            // "vertical" or "free": what the locate solved for
+  double vertical_reduced_chi2 = 0.0;  // of the joint vertical fit (0: not tried)
+  double vertical_misfit_m = 0.0;      // its path misfit beyond the noise
   double gdop_at_rest = 0.0;           // sqrt(trace((H^T H)^-1)) at the initial position
   std::vector<std::string> diagnostics;  // warnings, in order
 };

@@ -82,6 +82,9 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
     h5::write_double_attr(f, "sample_rate_hz", r.sample_rate_hz);
     h5::write_double_attr(f, "locate_residual_rms_m", r.locate_residual_rms_m);
     h5::write_double_attr(f, "gdop_at_rest", r.gdop_at_rest);
+    h5::write_string_attr(f, "motion_model", r.motion_model);
+    h5::write_double_attr(f, "vertical_reduced_chi2", r.vertical_reduced_chi2);
+    h5::write_double_attr(f, "vertical_misfit_m", r.vertical_misfit_m);
     std::string diag;
     for (std::size_t i = 0; i < r.diagnostics.size(); ++i) diag += (i ? "\n" : "") + r.diagnostics[i];
     h5::write_string_attr(f, "diagnostics", diag);
@@ -146,6 +149,9 @@ ProcessResult read_result(const std::string& path) {
   r.sample_rate_hz = h5::read_double_attr(f, "sample_rate_hz");
   r.locate_residual_rms_m = h5::read_double_attr(f, "locate_residual_rms_m");
   r.gdop_at_rest = h5::read_double_attr(f, "gdop_at_rest");
+  r.motion_model = h5::read_string_attr_or(f, "motion_model", "");
+  r.vertical_reduced_chi2 = h5::read_double_attr_or(f, "vertical_reduced_chi2", 0.0);
+  r.vertical_misfit_m = h5::read_double_attr_or(f, "vertical_misfit_m", 0.0);
   std::istringstream diag(h5::read_string_attr(f, "diagnostics"));
   for (std::string line; std::getline(diag, line);) r.diagnostics.push_back(line);
 

@@ -1,11 +1,21 @@
 #include "libradar/smoothing.h"
 
 #include <Eigen/Dense>
+#include <fftw3.h>
+
 #include <cmath>
+#include <complex>
+#include <mutex>
 
 #include "libradar/errors.h"
 
 namespace radar {
+namespace {
+std::mutex& fftw_planner() {  // FFTW's planner is global state: one plan made at a time
+  static std::mutex m;
+  return m;
+}
+}  // namespace
 
 void SmoothingOptions::validate() const {
   require(window_s >= 0 && window_s <= 1, "smoothing.window_s", window_s, "in [0, 1] s");
@@ -59,26 +69,63 @@ void SavitzkyGolay::apply(const double* in, std::size_t count, std::size_t is, d
     }
     return;
   }
-  for (std::size_t n = 0; n < count; ++n) {
-    const double* w;
-    const double* x;
-    double sign = 1;
-    bool reversed = false;
-    if (n < half_) {
-      w = edge_[n].data(), x = in;
-    } else if (n + half_ >= count) {  // mirror of the leading edge; odd derivatives flip sign
-      w = edge_[count - 1 - n].data(), x = in + (count - 1) * is, reversed = true;
-      sign = (deriv_ % 2) ? -1 : 1;
-    } else {
-      w = centre_.data(), x = in + (n - half_) * is;
+  for (std::size_t n = 0; n < half_; ++n) {  // the ends: off-centre fits
+    double a = 0, b = 0;
+    for (std::size_t j = 0; j < len; ++j) {
+      a += edge_[n][j] * in[j * is];
+      b += edge_[n][j] * in[(count - 1 - j) * is];  // mirror; odd derivatives flip sign
     }
-    double acc = 0;
-    if (!reversed)
-      for (std::size_t j = 0; j < len; ++j) acc += w[j] * x[j * is];
-    else
-      for (std::size_t j = 0; j < len; ++j) acc += w[j] * *(x - j * is);
-    out[n * os] = sign * acc;
+    out[n * os] = a;
+    out[(count - 1 - n) * os] = (deriv_ % 2 ? -b : b);
   }
+  centre_fft(in, count, is, out, os);
+}
+
+// The centred part as one convolution by overlap-save (FFTW): O(log len) per sample instead
+// of O(len). A constant is taken out of each block first, so the FFT's rounding is relative
+// to the signal's variation (micrometres of path), not its size (metres).
+void SavitzkyGolay::centre_fft(const double* in, std::size_t count, std::size_t is, double* out,
+                               std::size_t os) const {
+  const std::size_t len = 2 * half_ + 1;
+  std::size_t L = 256;
+  while (L < 4 * len) L *= 2;
+  const std::size_t step = L - len + 1, nc = L / 2 + 1;
+  double* x = fftw_alloc_real(L);
+  fftw_complex* X = fftw_alloc_complex(nc);
+  fftw_plan fwd, inv;
+  {
+    const std::lock_guard<std::mutex> lock(fftw_planner());
+    fwd = fftw_plan_dft_r2c_1d(int(L), x, X, FFTW_ESTIMATE);
+    inv = fftw_plan_dft_c2r_1d(int(L), X, x, FFTW_ESTIMATE);
+  }
+  std::vector<std::complex<double>> K(nc);  // spectrum of the flipped weights, scaled by 1/L
+  std::fill(x, x + L, 0.0);
+  for (std::size_t j = 0; j < len; ++j) x[j] = centre_[len - 1 - j] / double(L);
+  fftw_execute(fwd);
+  for (std::size_t k = 0; k < nc; ++k) K[k] = {X[k][0], X[k][1]};
+  double wsum = 0;
+  for (double w : centre_) wsum += w;
+  // Output n (half <= n < count - half) is full-convolution index n + half; block b covers
+  // input [s, s + L) with s = b * step and yields indices s + len - 1 ... s + L - 1.
+  for (std::size_t s = 0; s + len <= count; s += step) {
+    const double c = in[s * is];
+    const std::size_t avail = std::min(L, count - s);
+    for (std::size_t j = 0; j < L; ++j) x[j] = j < avail ? in[(s + j) * is] - c : 0.0;
+    fftw_execute(fwd);
+    for (std::size_t k = 0; k < nc; ++k) {
+      const std::complex<double> v = std::complex<double>(X[k][0], X[k][1]) * K[k];
+      X[k][0] = v.real(), X[k][1] = v.imag();
+    }
+    fftw_execute(inv);
+    for (std::size_t m = len - 1; m < avail; ++m) out[(s + m - half_) * os] = x[m] + c * wsum;
+  }
+  {
+    const std::lock_guard<std::mutex> lock(fftw_planner());
+    fftw_destroy_plan(fwd);
+    fftw_destroy_plan(inv);
+  }
+  fftw_free(x);
+  fftw_free(X);
 }
 
 }  // namespace radar

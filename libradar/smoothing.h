@@ -20,6 +20,7 @@ class SavitzkyGolay {
   SavitzkyGolay(std::size_t half, int degree, int deriv = 0);
   std::size_t half() const { return half_; }
   // out[n * os] = filtered in[n * is], n < count (count >= 1). in and out must not alias.
+  // Thread-safe: the FFTW planner is guarded.
   void apply(const double* in, std::size_t count, std::size_t is, double* out, std::size_t os) const;
 
  private:
@@ -27,6 +28,7 @@ class SavitzkyGolay {
   int degree_, deriv_;
   std::vector<double> centre_;              // 2 half + 1 weights
   std::vector<std::vector<double>> edge_;   // weights for the first `half` outputs
+  void centre_fft(const double* in, std::size_t count, std::size_t is, double* out, std::size_t os) const;
   static std::vector<std::vector<double>> weights(std::size_t len, const std::vector<double>& at, int degree,
                                                  int deriv);
 };

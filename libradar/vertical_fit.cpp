@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 
@@ -67,6 +68,8 @@ void VerticalFitOptions::validate() const {
   require(max_iterations >= 1 && max_iterations <= 1000, "vertical.max_iterations", max_iterations, "in [1, 1000]");
   require(amplitude_degree >= 0 && amplitude_degree < kMaxCoeffs, "vertical.amplitude_degree", amplitude_degree, "in [0, 8]");
   require(max_misfit_m > 0 && max_misfit_m <= 0.01, "vertical.max_misfit_m", max_misfit_m, "in (0, 0.01] m");
+  require(warn_depth_sigma_m > 0 && warn_depth_sigma_m <= 1, "vertical.warn_depth_sigma_m", warn_depth_sigma_m,
+          "in (0, 1] m");
 }
 
 VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s, const MotionDetection& det,
@@ -83,7 +86,7 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
               (p0 - geom.tx).norm() * (p0 - geom.rx[k]).norm(), 2 * M_PI / lambda};
   const std::size_t nref = std::max<std::size_t>(det.reference_blocks, 1);
   if (nb < nref + 10) {
-    res.message = "too few samples after the rest";
+    res.message = "vertical model: too few samples after the rest";
     return res;
   }
 
@@ -172,7 +175,7 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   if (!summary.IsSolutionUsable()) {
-    res.message = "vertical joint fit failed: " + summary.message;
+    res.message = "vertical model: the joint fit failed: " + summary.message;
     return res;
   }
 
@@ -204,7 +207,14 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
   ceres::Covariance cov(co);
   std::vector<std::pair<const double*, const double*>> cblocks;
   for (std::size_t k = 0; k < R; ++k) cblocks.emplace_back(c[k].data(), c[k].data());
+  const std::size_t deep = std::size_t(std::min_element(z.begin(), z.end()) - z.begin());
+  cblocks.emplace_back(&z[deep], &z[deep]);
   if (cov.Compute(cblocks, &problem)) {
+    double vz;
+    cov.GetCovarianceBlock(&z[deep], &z[deep], &vz);
+    double s2 = 0;  // pooled residual variance: the heights draw on every receiver
+    for (std::size_t k = 0; k < R; ++k) s2 += rss[k] / (2.0 * nres * R);
+    res.deepest_sigma_m = std::sqrt(std::max(0.0, vz * s2));
     for (std::size_t k = 0; k < R; ++k) {
       double m[25];
       cov.GetCovarianceBlock(c[k].data(), c[k].data(), m);
@@ -224,8 +234,8 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
   res.z_m = z;
   res.ok = true;
   res.vertical = res.misfit_m <= opt.max_misfit_m;
-  res.message = fmt::format("vertical model: reduced chi-square {:.3g}, path misfit {:.3g} um ({})", res.reduced_chi2,
-                            1e6 * res.misfit_m, res.vertical ? "adequate" : "rejected: the motion is not vertical");
+  res.message = fmt::format("vertical model: reduced chi-square {:.3g}, path misfit {:.3g} um: {}", res.reduced_chi2,
+                            1e6 * res.misfit_m, res.vertical ? "adequate" : "the motion is not vertical");
   return res;
 }
 

@@ -20,6 +20,7 @@ struct VerticalFitOptions {
   int max_iterations = 100;        // LM iterations, [1, 1000]
   int amplitude_degree = 2;        // Chebyshev degree of the amplitude beyond 1/(r_tx r_rx), [0, 8]
   double max_misfit_m = 20e-6;     // path misfit beyond the noise that still counts as vertical, (0, 0.01] m
+  double warn_depth_sigma_m = 1e-4;  // warn when the lowest point is known worse than this, (0, 1] m
   void validate() const;
 };
 
@@ -30,6 +31,8 @@ struct VerticalFitResult {
   std::vector<ReceiverCorrection> iq;  // refined constants per receiver
   double reduced_chi2 = 0.0;       // residual sum of squares / (noise variance * dof)
   double misfit_m = 0.0;           // RMS path misfit beyond the noise
+  double deepest_sigma_m = 0.0;    // 1-sigma of the fitted height at the lowest point: short
+                                   // arcs leave the trajectory's scale poorly determined
   std::vector<double> time_s, z_m; // the fitted heights
 };
 

@@ -2,7 +2,6 @@
 // DataError naming the file and the line or byte offset, and nothing left behind on failure.
 #include <catch2/catch.hpp>
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <cstdint>
@@ -17,6 +16,7 @@
 #include "libradar/pipeline.h"
 #include "libradar/recording.h"
 #include "libradar/simulator.h"
+#include "tests/support.h"
 
 namespace fs = std::filesystem;
 using Catch::Matchers::Contains;
@@ -25,33 +25,22 @@ using namespace radar;
 
 namespace {
 
-struct TempDir {
-  fs::path dir;
-  TempDir() {
-    static int counter = 0;
-    dir = fs::temp_directory_path() / ("radar-test-import-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~TempDir() { fs::remove_all(dir); }
-  std::string operator/(const std::string& name) const { return (dir / name).string(); }
+struct TempDir : radar::test::TempDir {
+  TempDir() : radar::test::TempDir("radar-test-import") {}
+  std::string operator/(const std::string& name) const { return file(name); }
   std::size_t files() const { return std::distance(fs::directory_iterator(dir), fs::directory_iterator()); }
 };
 
-void write_file(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary) << bytes;
-}
+void write_file(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 
-std::string setup_json(std::size_t receivers) {
+ImportSetup setup(std::size_t receivers = 3) {
   const char* rx[] = {"[1.35, 0.25, 1.05]", "[1.45, -0.25, 0.95]", "[1.40, 0.05, 0.65]"};
   std::string list;
   for (std::size_t k = 0; k < receivers; ++k) list += fmt::format("{}{}", k ? ", " : "", rx[k]);
-  return fmt::format(R"({{"geometry": {{"tx": [1.4, 0, 0.9], "rx": [{}]}},
+  return parse_import_setup(fmt::format(R"({{"geometry": {{"tx": [1.4, 0, 0.9], "rx": [{}]}},
     "scene": {{"initial_position_m": [0, 0, 0.205], "projectile_radius_m": 0.005}},
-    "carrier_frequency_hz": 1e10, "start_time": "2024-05-01T12:00:00Z"}})", list);
+    "carrier_frequency_hz": 1e10, "start_time": "2024-05-01T12:00:00Z"}})", list), "setup.json");
 }
-
-ImportSetup setup(std::size_t receivers = 3) { return parse_import_setup(setup_json(receivers), "setup.json"); }
 
 std::vector<double> read_all(const std::string& path, RecordingInfo* info = nullptr) {
   RecordingReader rec(path);
@@ -96,7 +85,17 @@ std::string error_of(const std::function<void()>& f) {
 
 ImportOptions text_options(double rate = 1000) {
   ImportOptions o;
-  return o.sample_rate_hz = rate, o;
+  o.sample_rate_hz = rate;
+  return o;
+}
+
+ImportOptions binary_options(BinarySample type, double rate, double scale = 0) {
+  ImportOptions o;
+  o.format = ImportFormat::Binary;
+  o.binary_type = type;
+  o.sample_rate_hz = rate;
+  o.scale_v_per_count = scale;
+  return o;
 }
 
 }  // namespace
@@ -243,10 +242,7 @@ TEST_CASE("Importer: binary int16 in both channel orders, with a scale and a hea
   const std::string header(16, '\x7f');
   write_file(tmp / "a.bin", header + binary_samples(counts, {0, 1, 2, 3, 4, 5}));  // I0,Q0,I1,Q1,...
   write_file(tmp / "b.bin", header + binary_samples(counts, {0, 2, 4, 1, 3, 5}));  // I0,I1,I2,Q0,...
-  ImportOptions o;
-  o.format = ImportFormat::Binary;
-  o.sample_rate_hz = 200e3;
-  o.scale_v_per_count = 1e-4;
+  ImportOptions o = binary_options(BinarySample::Int16, 200e3, 1e-4);
   o.skip_bytes = header.size();
   o.block_samples = 1024;
   run(tmp / "a.bin", tmp / "a.h5", o);
@@ -275,10 +271,7 @@ TEST_CASE("Importer: float32 binary") {
     for (int b = 0; b < 4; ++b) bytes += static_cast<char>((w >> (8 * b)) & 0xff);
   }
   write_file(tmp / "f.raw", bytes);
-  ImportOptions o;
-  o.format = format_from_extension(tmp / "f.raw");
-  o.binary_type = BinarySample::Float32;
-  o.sample_rate_hz = 50e3;
+  ImportOptions o = binary_options(BinarySample::Float32, 50e3);
   const ImportSummary s = run(tmp / "f.raw", tmp / "f.h5", o, 2);
   CHECK(s.num_samples == 500);
   const auto back = read_all(tmp / "f.h5");
@@ -308,10 +301,7 @@ TEST_CASE("Importer: bad input names the file and the line or byte offset, and l
     CHECK_THAT(fails(tmp / "empty.csv", text_options()), Contains(tmp / "empty.csv") && Contains("empty input"));
   }
 
-  ImportOptions b;
-  b.format = ImportFormat::Binary;
-  b.sample_rate_hz = 1000;
-  b.scale_v_per_count = 1e-3;
+  ImportOptions b = binary_options(BinarySample::Int16, 1000, 1e-3);
   b.skip_bytes = 8;
   write_file(tmp / "cut.bin", std::string(8 + 10 * 12 + 5, '\0'));  // 10 samples of 12 bytes, then 5
   CHECK_THAT(fails(tmp / "cut.bin", b),
@@ -346,8 +336,9 @@ TEST_CASE("Importer: setup JSON errors name the file and the key") {
 }
 
 TEST_CASE("Importer: options name the bad field") {
-  struct Case { const char* field; std::function<void(ImportOptions&)> set; };
-  const Case cases[] = {
+  using Set = std::function<void(ImportOptions&)>;
+  const Set int16 = [](ImportOptions& o) { o = binary_options(BinarySample::Int16, 0, 1); };
+  const std::pair<const char*, Set> cases[] = {
       {"sample_rate_hz", [](ImportOptions& o) { o.sample_rate_hz = -5; }},
       {"carrier_frequency_hz", [](ImportOptions& o) { o.carrier_frequency_hz = 1e13; }},
       {"block_samples", [](ImportOptions& o) { o.block_samples = 0; }},
@@ -355,17 +346,15 @@ TEST_CASE("Importer: options name the bad field") {
       {"q_columns count", [](ImportOptions& o) { o.i_columns = {"a"}; }},
       {"i_columns[0]", [](ImportOptions& o) { o.i_columns = {""}, o.q_columns = {"b"}; }},
       {"skip_bytes", [](ImportOptions& o) { o.skip_bytes = 4; }},
-      {"scale_v_per_count", [](ImportOptions& o) { o.format = ImportFormat::Binary; }},
-      {"scale_v_per_count", [](ImportOptions& o) {
-         o.format = ImportFormat::Binary, o.binary_type = BinarySample::Float32, o.scale_v_per_count = 1;
-       }},
-      {"channel_order", [](ImportOptions& o) { o.format = ImportFormat::Binary, o.scale_v_per_count = 1, o.channel_order = "I0,I0"; }},
-      {"time_column", [](ImportOptions& o) { o.format = ImportFormat::Binary, o.scale_v_per_count = 1, o.time_column = "t"; }}};
-  for (const auto& c : cases) {
+      {"scale_v_per_count", [](ImportOptions& o) { o = binary_options(BinarySample::Int16, 0); }},
+      {"scale_v_per_count", [](ImportOptions& o) { o = binary_options(BinarySample::Float32, 0, 1); }},
+      {"channel_order", [&](ImportOptions& o) { int16(o), o.channel_order = "I0,I0"; }},
+      {"time_column", [&](ImportOptions& o) { int16(o), o.time_column = "t"; }}};
+  for (const auto& [field, set] : cases) {
     ImportOptions o;
-    c.set(o);
-    INFO(c.field);
-    CHECK_THAT(error_of<ConfigError>([&] { o.validate(); }), StartsWith(c.field));
+    set(o);
+    INFO(field);
+    CHECK_THAT(error_of<ConfigError>([&] { o.validate(); }), StartsWith(field));
   }
   CHECK_NOTHROW(ImportOptions{}.validate());
   CHECK(format_from_extension("/data/run.TSV") == ImportFormat::Text);
@@ -381,23 +370,15 @@ TEST_CASE("Importer: a simulated drop exported as CSV gives the same impact spee
   sim.duration_s = 0.3;
   simulate_to_file(sim, tmp / "sim.h5", Provenance::current("test"), true);
 
-  // Exported in blocks as a lab's script would; 9 significant digits print a float32 exactly.
-  {
-    RecordingReader rec(tmp / "sim.h5");
-    const std::size_t N = rec.info().num_samples, B = 4096;
-    std::ofstream csv(tmp / "sim.csv");
-    csv << "time_s,I0,Q0,I1,Q1,I2,Q2\n";
-    std::vector<double> buf(B * 6);
-    for (std::size_t first = 0; first < N; first += B) {
-      const std::size_t n = std::min(B, N - first);
-      rec.read(first, n, buf.data());
-      for (std::size_t i = 0; i < n; ++i) {
-        csv << fmt::format("{:.17g}", (first + i) / sim.sample_rate_hz);
-        for (std::size_t j = 0; j < 6; ++j) csv << fmt::format(",{:.9g}", buf[i * 6 + j]);
-        csv << '\n';
-      }
-    }
+  // Exported as a lab's script would; 9 significant digits print a float32 exactly.
+  const auto x = read_all(tmp / "sim.h5");
+  std::string csv = "time_s,I0,Q0,I1,Q1,I2,Q2\n";
+  for (std::size_t n = 0; n < x.size() / 6; ++n) {
+    csv += fmt::format("{:.17g}", n / sim.sample_rate_hz);
+    for (std::size_t j = 0; j < 6; ++j) csv += fmt::format(",{:.9g}", x[n * 6 + j]);
+    csv += '\n';
   }
+  write_file(tmp / "sim.csv", csv);
   ImportSetup s;
   s.geometry = sim.geometry;
   s.scene = sim.scene;
@@ -405,7 +386,7 @@ TEST_CASE("Importer: a simulated drop exported as CSV gives the same impact spee
   ImportOptions o;
   o.time_column = "time_s";
   import_recording(tmp / "sim.csv", s, o, tmp / "imported.h5", "radar import test", false);
-  CHECK(read_all(tmp / "imported.h5") == read_all(tmp / "sim.h5"));
+  CHECK(read_all(tmp / "imported.h5") == x);
 
   ProcessOptions p;
   const ProcessResult a = process_recording(tmp / "sim.h5", p), b = process_recording(tmp / "imported.h5", p);
