@@ -14,7 +14,7 @@ namespace radar::app {
 namespace {
 
 struct ProcessArgs {
-  std::string input, output, csv, mode = "fast", constants;
+  std::string input, output, csv, mode = "fast", motion = "auto", constants;
   bool force = false, quiet = false;
   ProcessOptions opt;
 };
@@ -54,6 +54,8 @@ Command add_process(CLI::App& root, const std::string& command_line) {
   app->add_option("--csv", args->csv, "also write the trajectory as CSV");
   app->add_option("--mode", args->mode, "locate: fast (Gauss-Newton) or accurate (Ceres)")
       ->check(CLI::IsMember({"fast", "accurate"}));
+  app->add_option("--motion-model", args->motion, "auto (vertical if the data agree), vertical (z alone), free (3-D)")
+      ->check(CLI::IsMember({"auto", "vertical", "free"}));
   app->add_option("--smoothing-window", args->opt.smoothing.window_s, "path smoothing window [s], 0 = none");
   app->add_option("--output-decimation", args->opt.output_decimation, "keep every k-th trajectory sample");
   app->add_option("--receiver-constants", args->constants, "JSON: per-receiver gain and skew_deg (calibration)");
@@ -65,6 +67,8 @@ Command add_process(CLI::App& root, const std::string& command_line) {
   return {app, [args, command_line]() {
             auto& a = *args;
             a.opt.locate.mode = a.mode == "fast" ? LocateOptions::Mode::Fast : LocateOptions::Mode::Accurate;
+            using Motion = ProcessOptions::Motion;
+            a.opt.motion_model = a.motion == "auto" ? Motion::Auto : a.motion == "vertical" ? Motion::Vertical : Motion::Free;
             if (!a.constants.empty()) a.opt.receiver_constants = load_constants(a.constants);
             a.opt.validate();
             const ProcessResult r = process_recording(a.input, a.opt);

@@ -78,6 +78,8 @@ void EllipseFitOptions::validate() const {
   require(amplitude_degree >= 0 && amplitude_degree < kMaxCoeffs, "iq.amplitude_degree", amplitude_degree, "in [0, 8]");
   require(min_arc_turns >= 0.05 && min_arc_turns <= 5, "iq.min_arc_turns", min_arc_turns, "in [0.05, 5] turns");
   require(max_iterations >= 1 && max_iterations <= 1000, "iq.max_iterations", max_iterations, "in [1, 1000]");
+  require(max_gain >= 1.1 && max_gain <= 100, "iq.max_gain", max_gain, "in [1.1, 100]");
+  require(min_snr >= 1 && min_snr <= 1e6, "iq.min_snr", min_snr, "in [1, 1e6]");
   if (constants) {
     require(constants->gain > 0 && constants->gain <= 10, "iq.constants.gain", constants->gain, "in (0, 10]");
     require(std::abs(constants->skew_rad) < M_PI / 4, "iq.constants.skew_rad", constants->skew_rad, "in (-pi/4, pi/4)");
@@ -249,6 +251,18 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
   // The algebraic start can overstate a short arc: judge it again with the final fit.
   if (!opt.constants && c.arc_turns < opt.min_arc_turns) return short_arc(res, c, opt);
   res.amplitude_coeffs.assign(amp.begin(), amp.begin() + nb);
+  // A short arc plus noise can be fitted by an absurd ellipse (tiny, or with a gain of 10)
+  // around which the noise wraps: refuse what no receiver looks like.
+  if (!opt.constants && (c.gain > opt.max_gain || c.gain < 1 / opt.max_gain)) {
+    res.message = fmt::format("implausible fit (gain {:.3g}, outside iq.max_gain = {}): the arc is too short", c.gain,
+                              opt.max_gain);
+    return res;
+  }
+  if (c.residual_rms_v > 0 && c.amplitude_v < opt.min_snr * c.residual_rms_v) {
+    res.message = fmt::format("implausible fit (amplitude {:.3g} V, only {:.3g} times the residual): the arc is too short",
+                              c.amplitude_v, c.amplitude_v / c.residual_rms_v);
+    return res;
+  }
   res.ok = true;
   return res;
 }

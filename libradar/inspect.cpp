@@ -21,7 +21,7 @@ constexpr double kRestWindow_s = 0.02;     // assumed at rest from the first sam
 
 template <typename... Args>
 void line(std::string& s, const char* label, fmt::format_string<Args...> f, Args&&... args) {
-  fmt::format_to(std::back_inserter(s), "{:<13}", label);
+  fmt::format_to(std::back_inserter(s), "{:<14}", label);
   fmt::format_to(std::back_inserter(s), f, std::forward<Args>(args)...);
   s += '\n';
 }
@@ -68,7 +68,7 @@ std::string snr_report(RecordingReader& rd) {
   const RecordingInfo& info = rd.info();
   const std::size_t N = info.num_samples, R = info.num_receivers();
   const std::size_t n_rest = std::min<std::size_t>(N, static_cast<std::size_t>(std::lround(kRestWindow_s * info.sample_rate_hz)));
-  if (n_rest < 16) return "             too short for an estimate (needs 16 samples in the first 20 ms)\n";
+  if (n_rest < 16) return "              too short for an estimate (needs 16 samples in the first 20 ms)\n";
   std::vector<double> buf(kBlock * R * 2);
   std::vector<ReceiverStats> st(R);
 
@@ -135,7 +135,7 @@ std::string snr_report(RecordingReader& rd) {
         amp = fmt::format("amplitude ~{:.4g} V, SNR ~{:.1f} dB", radius, 10 * std::log10(radius * radius / (2 * sigma[k] * sigma[k])));
       }
     }
-    fmt::format_to(std::back_inserter(out), "             rx{}: rest (I, Q) = ({:.5g}, {:.5g}) V, noise sigma {:.3g} V, {}\n",
+    fmt::format_to(std::back_inserter(out), "              rx{}: rest (I, Q) = ({:.5g}, {:.5g}) V, noise sigma {:.3g} V, {}\n",
                    k, rest_i[k], rest_q[k], sigma[k], amp);
   }
   return out;

@@ -95,6 +95,17 @@ MotionDetection detect_motion(const std::vector<double>& blocks, std::size_t R, 
   // Detection fires once the displacement is well above the noise, after the release: keep
   // the reference clear of the first, slow part of the motion.
   det.reference_blocks = std::size_t(opt.reference_fraction * det.start_block);
+  // Now that the rests are known, learn the noise from all of them: the vertical model's
+  // adequacy test compares a misfit with this variance, so its precision matters.
+  for (std::size_t k = 0; k < R; ++k) {
+    double s2 = 0;
+    std::size_t n = 0;
+    for (auto [b0, b1] : {std::pair{std::size_t(1), det.reference_blocks}, std::pair{det.stop_block + 1, nb}})
+      for (std::size_t b = b0; b < b1; ++b, n += 2)
+        for (int c = 0; c < 2; ++c) s2 += std::pow(blocks[(b * R + k) * 2 + c] - blocks[((b - 1) * R + k) * 2 + c], 2);
+    if (n > 4 * nw) det.noise_sigma_v[k] = std::sqrt(s2 / (2.0 * n));
+    det.noise_samples = std::max(det.noise_samples, n > 4 * nw ? n : 2 * (nw - 1));
+  }
   return det;
 }
 

@@ -21,6 +21,7 @@ struct MotionDetection {
   std::size_t stop_block = 0;       // one past the last block judged moving
   std::size_t reference_blocks = 0; // blocks [0, reference_blocks) form the rest reference
   std::vector<double> noise_sigma_v;  // per receiver: per-component noise of one block mean
+  std::size_t noise_samples = 0;      // differences it was estimated from (its relative precision ~ sqrt(2/n))
 };
 
 // blocks: [nb * R * 2] means of consecutive sample blocks (layout as RecordingReader::read),

@@ -38,7 +38,8 @@ std::string ProcessOptions::to_json() const {
       {"motion", {{"noise_window_s", motion.noise_window_s}, {"threshold_sigma", motion.threshold_sigma},
                   {"average_s", motion.average_s}, {"reference_fraction", motion.reference_fraction}}},
       {"iq", {{"geometric", iq.geometric}, {"amplitude_degree", iq.amplitude_degree},
-              {"min_arc_turns", iq.min_arc_turns}, {"max_iterations", iq.max_iterations}}},
+              {"min_arc_turns", iq.min_arc_turns}, {"max_iterations", iq.max_iterations},
+              {"max_gain", iq.max_gain}, {"min_snr", iq.min_snr}}},
       {"smoothing", {{"window_s", smoothing.window_s}, {"degree", smoothing.degree}}},
       {"locate", {{"mode", locate.mode == LocateOptions::Mode::Fast ? "fast" : "accurate"},
                   {"max_iterations", locate.max_iterations}, {"tolerance_m", locate.tolerance_m}}},
@@ -221,6 +222,10 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   res.gdop_at_rest = gdop(info.geometry, p0);
   if (ls.rank_deficient)
     res.diagnostics.push_back(fmt::format("locate: {} samples with a rank-deficient geometry", ls.rank_deficient));
+  if (ls.not_converged > N / 100)  // a few slow samples are noise; many mean the model does not hold
+    throw ProcessingError(fmt::format("{}: locate did not converge on {:.1f} % of the samples ({} motion): the "
+                                      "geometry or the IQ correction does not fit the data", path,
+                                      100.0 * ls.not_converged / N, res.motion_model));
   if (ls.not_converged)
     res.diagnostics.push_back(fmt::format("locate: {} samples did not converge", ls.not_converged));
   full.velocity_mps.resize(N);

@@ -1,11 +1,15 @@
 #include "libradar/vertical_fit.h"
 
 #include <ceres/ceres.h>
+#include <Eigen/Dense>
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
+#include <memory>
+#include <tuple>
 
 #include "libradar/ellipse_fit.h"
 #include "libradar/errors.h"
@@ -20,7 +24,7 @@ struct Receiver {
   const Vec3* tx;
   const Vec3* rx;
   BedModel bed;
-  double x0, y0, d0, spread0, k;  // k = 2 pi / lambda; spread0 = |p0 - tx| |p0 - rx|
+  double x0, y0, z0, d0, spread0, k;  // k = 2 pi / lambda; spread0 = |p0 - tx| |p0 - rx|
 };
 
 template <typename T>
@@ -34,6 +38,29 @@ T path_at(const Receiver& r, const T& z, T& spread) {
   spread = T(r.spread0) / (lt * lr);
   return bistatic_path(p, *r.tx, *r.rx, r.bed);
 }
+
+double path_slope(const Receiver& r, double z) {  // d path / dz, central difference
+  double sp;
+  const double h = 1e-6;
+  return (path_at(r, z + h, sp) - path_at(r, z - h, sp)) / (2 * h);
+}
+
+// One start of the joint fit: its parameters and the problem that refers to them (so it is
+// created once and never moved).
+struct Joint {
+  Joint(std::size_t R, std::size_t n, double z0) : z(n), c(R), amp(R), z_rest(z0) {
+    for (auto& a : amp) a.fill(0.0);
+  }
+  std::vector<double> z;                     // heights of the fitted blocks
+  std::vector<std::array<double, 5>> c;      // per receiver: I0, Q0, g, psi, phi0
+  std::vector<std::array<double, 9>> amp;    // per receiver: amplitude coefficients
+  double z_rest;                             // the release height, held constant
+  ceres::Problem problem;
+  std::size_t nres = 0;
+  bool usable = false;
+  double cost = 0;
+  std::string why;
+};
 
 // Raw I and Q of one receiver at one instant, from the common height z.
 struct JointResidual {
@@ -54,6 +81,36 @@ struct JointResidual {
     return true;
   }
 };
+
+// With the heights given, each receiver's I and Q are linear in its constants:
+//   I = s (a cos u + b sin u) + I0,  Q = s (c cos u + d sin u) + Q0,  u = k (d(z) - d0), s = spread
+// with A = |(a, b)|, phi0 = atan2(-b, a), g A = |(c, d)|, phi0 + psi = atan2(c, d). One QR
+// solve gives a start in the right basin even where the receiver's own ellipse fit failed.
+std::pair<std::array<double, 5>, double> linear_start(const std::vector<double>& blocks, std::size_t R, std::size_t k, std::size_t nref,
+                                   const std::vector<std::size_t>& used, const std::vector<double>& z,
+                                   const Receiver& rcv, const ReceiverCorrection& fallback) {
+  const std::size_t rstep = std::max<std::size_t>(1, nref / 200);
+  const std::size_t n = used.size() + (nref + rstep - 1) / rstep;
+  Eigen::MatrixXd A(n, 3);
+  Eigen::MatrixXd y(n, 2);
+  std::size_t row = 0;
+  auto put = [&](std::size_t b, double zb) {
+    double sp;
+    const double u = rcv.k * (path_at(rcv, zb, sp) - rcv.d0);
+    A.row(row) << sp * std::cos(u), sp * std::sin(u), 1.0;
+    y.row(row) << blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1];
+    ++row;
+  };
+  for (std::size_t b = 0; b < nref; b += rstep) put(b, rcv.z0);
+  for (std::size_t j = 0; j < used.size(); ++j) put(used[j], z[j]);
+  const Eigen::MatrixXd x = A.topRows(row).colPivHouseholderQr().solve(y.topRows(row));
+  const double amp = std::hypot(x(0, 0), x(1, 0)), gamp = std::hypot(x(0, 1), x(1, 1));
+  const double phi0 = std::atan2(-x(1, 0), x(0, 0));
+  const double psi = std::remainder(std::atan2(x(0, 1), x(1, 1)) - phi0, 2 * M_PI);
+  if (!(amp > 0) || !(gamp > 0) || std::abs(psi) > 1.2)
+    return {{fallback.dc_i_v, fallback.dc_q_v, fallback.gain, fallback.skew_rad, 0.0}, fallback.amplitude_v};
+  return {{x(2, 0), x(2, 1), gamp / amp, psi, phi0}, amp};
+}
 
 void chebyshev(double tau, int n, double* out) {
   out[0] = 1.0;
@@ -82,7 +139,7 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
   const BedModel bed = BedModel::from_scene(scene);
   std::vector<Receiver> rcv(R);
   for (std::size_t k = 0; k < R; ++k)
-    rcv[k] = {&geom.tx, &geom.rx[k], bed, p0.x(), p0.y(), bistatic_path(p0, geom.tx, geom.rx[k], bed),
+    rcv[k] = {&geom.tx, &geom.rx[k], bed, p0.x(), p0.y(), p0.z(), bistatic_path(p0, geom.tx, geom.rx[k], bed),
               (p0 - geom.tx).norm() * (p0 - geom.rx[k]).norm(), 2 * M_PI / lambda};
   const std::size_t nref = std::max<std::size_t>(det.reference_blocks, 1);
   if (nb < nref + 10) {
@@ -107,77 +164,104 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
   const std::size_t step = std::max<std::size_t>(1, (nb - nref + opt.max_points - 1) / opt.max_points);
   std::vector<std::size_t> used;
   for (std::size_t b = nref; b < nb; b += step) used.push_back(b);
-  std::vector<double> z(used.size());
-  double zc = p0.z();
-  for (std::size_t j = 0; j < used.size(); ++j) {
-    for (int it = 0; it < 8; ++it) {  // 1-D Gauss-Newton on the relative paths
-      double num = 0, den = 0;
-      for (std::size_t k = 0; k < R; ++k) {
-        double s;
-        const double h = 1e-6, d = path_at(rcv[k], zc, s) - rcv[k].d0;
-        const double slope = (path_at(rcv[k], zc + h, s) - path_at(rcv[k], zc - h, s)) / (2 * h);
-        const double meas = (unwrapped[used[j] * R + k] - phi_ref[k]) / rcv[k].k;
-        num += slope * (meas - d);
-        den += slope * slope;
-      }
-      zc += num / den;
-    }
-    z[j] = zc;
-  }
-
   const double ts = det.start_block * block_s, te = std::max(det.stop_block * block_s, ts + block_s);
   const int nbasis = opt.amplitude_degree + 1;
-  std::vector<std::array<double, 5>> c(R);
-  std::vector<std::array<double, kMaxCoeffs>> amp(R);
-  for (std::size_t k = 0; k < R; ++k) {
-    c[k] = {initial[k].dc_i_v, initial[k].dc_q_v, initial[k].gain, initial[k].skew_rad, std::remainder(phi_ref[k], 2 * M_PI)};
-    amp[k].fill(0.0);
-    amp[k][0] = initial[k].amplitude_v;
-  }
-  double z_rest = p0.z();
-  ceres::Problem problem;
-  auto add = [&](std::size_t b, double* zp) {
-    const double t = std::clamp((b + 0.5) * block_s, ts, te);
-    std::array<double, kMaxCoeffs> basis{};
-    chebyshev(2 * (t - ts) / (te - ts) - 1, nbasis, basis.data());
-    for (std::size_t k = 0; k < R; ++k)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<JointResidual, 2, 1, 5, kMaxCoeffs>(
-                                   new JointResidual{&rcv[k], blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1], basis}),
-                               nullptr, zp, c[k].data(), amp[k].data());
-  };
   const std::size_t rstep = std::max<std::size_t>(1, nref / std::max<std::size_t>(1, opt.max_points / 10));
-  std::size_t nres = 0;
-  for (std::size_t b = 0; b < nref; b += rstep, ++nres) add(b, &z_rest);
-  for (std::size_t j = 0; j < used.size(); ++j, ++nres) add(used[j], &z[j]);
-  problem.SetParameterBlockConstant(&z_rest);  // the gauge: at rest the sphere is at the release point
-  std::vector<int> fixed;
-  for (int j = nbasis; j < kMaxCoeffs; ++j) fixed.push_back(j);
-  for (std::size_t k = 0; k < R; ++k) {
-    problem.SetParameterLowerBound(c[k].data(), 2, 0.05);
-    problem.SetParameterUpperBound(c[k].data(), 2, 20.0);
-    problem.SetParameterLowerBound(c[k].data(), 3, -1.3);
-    problem.SetParameterUpperBound(c[k].data(), 3, 1.3);
-    if (!fixed.empty()) problem.SetManifold(amp[k].data(), new ceres::SubsetManifold(kMaxCoeffs, fixed));
+  auto solve = [&](Joint& J) {
+    ceres::Problem& problem = J.problem;
+    auto add = [&](std::size_t b, double* zp) {
+      const double t = std::clamp((b + 0.5) * block_s, ts, te);
+      std::array<double, kMaxCoeffs> basis{};
+      chebyshev(2 * (t - ts) / (te - ts) - 1, nbasis, basis.data());
+      for (std::size_t k = 0; k < R; ++k)
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<JointResidual, 2, 1, 5, kMaxCoeffs>(new JointResidual{
+                                     &rcv[k], blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1], basis}),
+                                 nullptr, zp, J.c[k].data(), J.amp[k].data());
+    };
+    for (std::size_t b = 0; b < nref; b += rstep, ++J.nres) add(b, &J.z_rest);
+    for (std::size_t j = 0; j < used.size(); ++j, ++J.nres) add(used[j], &J.z[j]);
+    problem.SetParameterBlockConstant(&J.z_rest);  // the gauge: at rest the sphere is at the release point
+    std::vector<int> fixed;
+    for (int j = nbasis; j < kMaxCoeffs; ++j) fixed.push_back(j);
+    for (std::size_t k = 0; k < R; ++k) {
+      problem.SetParameterLowerBound(J.c[k].data(), 2, 0.05);
+      problem.SetParameterUpperBound(J.c[k].data(), 2, 20.0);
+      problem.SetParameterLowerBound(J.c[k].data(), 3, -1.3);
+      problem.SetParameterUpperBound(J.c[k].data(), 3, 1.3);
+      if (!fixed.empty()) problem.SetManifold(J.amp[k].data(), new ceres::SubsetManifold(kMaxCoeffs, fixed));
+    }
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_SCHUR;
+    auto* ordering = new ceres::ParameterBlockOrdering;
+    for (auto& zj : J.z) ordering->AddElementToGroup(&zj, 0);
+    for (std::size_t k = 0; k < R; ++k) {
+      ordering->AddElementToGroup(J.c[k].data(), 1);
+      ordering->AddElementToGroup(J.amp[k].data(), 1);
+    }
+    so.linear_solver_ordering.reset(ordering);
+    so.max_num_iterations = opt.max_iterations;
+    so.function_tolerance = 1e-12;
+    so.parameter_tolerance = 1e-12;
+    so.num_threads = 1;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    J.usable = summary.IsSolutionUsable();
+    J.cost = J.usable ? summary.final_cost : std::numeric_limits<double>::infinity();
+    J.why = summary.message;
+  };
+
+  // Two starts, the better kept. (a) Heights from all receivers' paths by least squares with
+  // the receivers' own corrections: right whenever those fits are sound. (b) Each receiver's
+  // own height history, their median at each instant, and constants from the linear fit
+  // against it: robust to a receiver whose ellipse fit went astray on a short arc.
+  auto a = std::make_unique<Joint>(R, used.size(), p0.z());
+  auto b = std::make_unique<Joint>(R, used.size(), p0.z());
+  std::vector<double> zk(R), zcur(R, p0.z());
+  double zls = p0.z();
+  for (std::size_t j = 0; j < used.size(); ++j) {
+    for (int it = 0; it < 8; ++it) {
+      double num = 0, den = 0;
+      for (std::size_t k = 0; k < R; ++k) {
+        const double meas = (unwrapped[used[j] * R + k] - phi_ref[k]) / rcv[k].k;
+        const double slope = path_slope(rcv[k], zls);
+        double sp;
+        num += slope * (meas - (path_at(rcv[k], zls, sp) - rcv[k].d0));
+        den += slope * slope;
+      }
+      zls += num / den;
+    }
+    a->z[j] = zls;
+    for (std::size_t k = 0; k < R; ++k) {
+      const double meas = (unwrapped[used[j] * R + k] - phi_ref[k]) / rcv[k].k;
+      for (int it = 0; it < 8; ++it) {
+        double sp;
+        const double slope = path_slope(rcv[k], zcur[k]);
+        if (std::abs(slope) < 1e-3) break;  // this receiver barely sees vertical motion here
+        zcur[k] += std::clamp((meas - (path_at(rcv[k], zcur[k], sp) - rcv[k].d0)) / slope, -0.01, 0.01);
+      }
+      zk[k] = zcur[k];
+    }
+    std::nth_element(zk.begin(), zk.begin() + R / 2, zk.end());
+    b->z[j] = zk[R / 2];
   }
-  ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_SCHUR;
-  auto* ordering = new ceres::ParameterBlockOrdering;
-  for (auto& zj : z) ordering->AddElementToGroup(&zj, 0);
   for (std::size_t k = 0; k < R; ++k) {
-    ordering->AddElementToGroup(c[k].data(), 1);
-    ordering->AddElementToGroup(amp[k].data(), 1);
+    a->c[k] = {initial[k].dc_i_v, initial[k].dc_q_v, initial[k].gain, initial[k].skew_rad,
+               std::remainder(phi_ref[k], 2 * M_PI)};
+    a->amp[k][0] = initial[k].amplitude_v;
+    std::tie(b->c[k], b->amp[k][0]) = linear_start(blocks, R, k, nref, used, b->z, rcv[k], initial[k]);
   }
-  so.linear_solver_ordering.reset(ordering);
-  so.max_num_iterations = opt.max_iterations;
-  so.function_tolerance = 1e-12;
-  so.parameter_tolerance = 1e-12;
-  so.num_threads = 1;
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  if (!summary.IsSolutionUsable()) {
-    res.message = "vertical model: the joint fit failed: " + summary.message;
+  solve(*a);
+  solve(*b);
+  const std::unique_ptr<Joint> best = std::move(b->cost < a->cost ? b : a);
+  if (!best->usable) {
+    res.message = "vertical model: the joint fit failed: " + best->why;
     return res;
   }
+  ceres::Problem& problem = best->problem;
+  std::vector<double>& z = best->z;
+  auto& c = best->c;
+  auto& amp = best->amp;
+  const std::size_t nres = best->nres;
 
   // Misfit per receiver beyond its noise, turned into path by lambda / (2 pi A).
   std::vector<double> rss(R, 0.0);
@@ -193,7 +277,10 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
   for (std::size_t k = 0; k < R; ++k) {
     const double s2 = std::pow(det.noise_sigma_v[k], 2);
     chi2 += rss[k] / s2;
-    const double excess = std::max(0.0, rss[k] / (2.0 * nres) - s2);
+    // Excess variance beyond the noise, less twice what the noise estimate's own scatter and
+    // the residual's sampling could produce by chance.
+    const double slack = 2 * s2 * std::sqrt(2.0 / std::max<std::size_t>(det.noise_samples, 1) + 1.0 / nres);
+    const double excess = std::max(0.0, rss[k] / (2.0 * nres) - s2 - slack);
     mis2 += excess * std::pow(lambda / (2 * M_PI * amp[k][0]), 2) / R;
     auto& q = res.iq[k];
     q.dc_i_v = c[k][0], q.dc_q_v = c[k][1], q.gain = c[k][2], q.skew_rad = c[k][3];
