@@ -78,7 +78,7 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             for (const auto& d : r.diagnostics) std::cerr << "radar: warning: " << d << "\n";
             if (!a.quiet) {
               if (r.impact.found)
-                fmt::print("impact speed {:.5f} +- {:.5f} m/s at t = {:.5f} s ({})\n", r.impact.speed_mps,
+                fmt::print("impact speed {:.5f} m/s +- {:.2g} m/s at t = {:.5f} s ({})\n", r.impact.speed_mps,
                            r.impact.speed_sigma_mps, r.impact.time_s, r.impact.method);
               else
                 fmt::print("no impact: the projectile never reached the bed\n");

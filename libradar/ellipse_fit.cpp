@@ -1,6 +1,6 @@
 #include "libradar/ellipse_fit.h"
 
-#include <ceres/ceres.h>
+#include "libradar/fit_common.h"
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -15,13 +15,8 @@
 namespace radar {
 namespace {
 
-constexpr int kMaxCoeffs = 9;  // amplitude degree <= 8
-
-void chebyshev(double tau, int n, double* out) {
-  out[0] = 1.0;
-  if (n > 1) out[1] = tau;
-  for (int k = 2; k < n; ++k) out[k] = 2.0 * tau * out[k - 1] - out[k - 2];
-}
+constexpr int kMaxCoeffs = fit::kMaxAmplitudeCoeffs;
+using fit::chebyshev;
 
 // Orthogonal distance of a sample to the model, to first order: the radial residual in
 // the corrected (circle) space mapped back through the local metric of the correction.
@@ -198,21 +193,9 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
                                    new GeometricResidual{iv[k], qv[k], basis[k]}),
                                nullptr, shape.data(), amp.data());
     if (opt.constants) problem.SetManifold(shape.data(), new ceres::SubsetManifold(4, {2, 3}));
-    problem.SetParameterLowerBound(shape.data(), 2, 0.05);
-    problem.SetParameterUpperBound(shape.data(), 2, 20.0);
-    problem.SetParameterLowerBound(shape.data(), 3, -1.3);
-    problem.SetParameterUpperBound(shape.data(), 3, 1.3);
-    if (nb < kMaxCoeffs) {
-      std::vector<int> fixed;
-      for (int j = nb; j < kMaxCoeffs; ++j) fixed.push_back(j);
-      problem.SetManifold(amp.data(), new ceres::SubsetManifold(kMaxCoeffs, fixed));
-    }
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_QR;
-    so.max_num_iterations = opt.max_iterations;
-    so.function_tolerance = 1e-12;
-    so.parameter_tolerance = 1e-12;
-    so.num_threads = 1;
+    fit::bound_gain_skew(problem, shape.data(), 2, 3);
+    fit::fix_unused_coeffs(problem, amp.data(), nb);
+    const ceres::Solver::Options so = fit::solver_options(ceres::DENSE_QR, opt.max_iterations);
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
     if (!summary.IsSolutionUsable()) {

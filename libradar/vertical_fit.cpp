@@ -1,6 +1,6 @@
 #include "libradar/vertical_fit.h"
 
-#include <ceres/ceres.h>
+#include "libradar/fit_common.h"
 #include <Eigen/Dense>
 #include <fmt/format.h>
 
@@ -18,7 +18,8 @@
 namespace radar {
 namespace {
 
-constexpr int kMaxCoeffs = 9;
+constexpr int kMaxCoeffs = fit::kMaxAmplitudeCoeffs;
+using fit::chebyshev;
 
 struct Receiver {
   const Vec3* tx;
@@ -53,7 +54,7 @@ struct Joint {
   }
   std::vector<double> z;                     // heights of the fitted blocks
   std::vector<std::array<double, 5>> c;      // per receiver: I0, Q0, g, psi, phi0
-  std::vector<std::array<double, 9>> amp;    // per receiver: amplitude coefficients
+  std::vector<std::array<double, fit::kMaxAmplitudeCoeffs>> amp;  // per receiver: amplitude coefficients
   double z_rest;                             // the release height, held constant
   ceres::Problem problem;
   std::size_t nres = 0;
@@ -110,12 +111,6 @@ std::pair<std::array<double, 5>, double> linear_start(const std::vector<double>&
   if (!(amp > 0) || !(gamp > 0) || std::abs(psi) > 1.2)
     return {{fallback.dc_i_v, fallback.dc_q_v, fallback.gain, fallback.skew_rad, 0.0}, fallback.amplitude_v};
   return {{x(2, 0), x(2, 1), gamp / amp, psi, phi0}, amp};
-}
-
-void chebyshev(double tau, int n, double* out) {
-  out[0] = 1.0;
-  if (n > 1) out[1] = tau;
-  for (int j = 2; j < n; ++j) out[j] = 2.0 * tau * out[j - 1] - out[j - 2];
 }
 
 }  // namespace
@@ -181,17 +176,11 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
     for (std::size_t b = 0; b < nref; b += rstep, ++J.nres) add(b, &J.z_rest);
     for (std::size_t j = 0; j < used.size(); ++j, ++J.nres) add(used[j], &J.z[j]);
     problem.SetParameterBlockConstant(&J.z_rest);  // the gauge: at rest the sphere is at the release point
-    std::vector<int> fixed;
-    for (int j = nbasis; j < kMaxCoeffs; ++j) fixed.push_back(j);
     for (std::size_t k = 0; k < R; ++k) {
-      problem.SetParameterLowerBound(J.c[k].data(), 2, 0.05);
-      problem.SetParameterUpperBound(J.c[k].data(), 2, 20.0);
-      problem.SetParameterLowerBound(J.c[k].data(), 3, -1.3);
-      problem.SetParameterUpperBound(J.c[k].data(), 3, 1.3);
-      if (!fixed.empty()) problem.SetManifold(J.amp[k].data(), new ceres::SubsetManifold(kMaxCoeffs, fixed));
+      fit::bound_gain_skew(problem, J.c[k].data(), 2, 3);
+      fit::fix_unused_coeffs(problem, J.amp[k].data(), nbasis);
     }
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_SCHUR;
+    ceres::Solver::Options so = fit::solver_options(ceres::DENSE_SCHUR, opt.max_iterations);
     auto* ordering = new ceres::ParameterBlockOrdering;
     for (auto& zj : J.z) ordering->AddElementToGroup(&zj, 0);
     for (std::size_t k = 0; k < R; ++k) {
@@ -199,10 +188,6 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
       ordering->AddElementToGroup(J.amp[k].data(), 1);
     }
     so.linear_solver_ordering.reset(ordering);
-    so.max_num_iterations = opt.max_iterations;
-    so.function_tolerance = 1e-12;
-    so.parameter_tolerance = 1e-12;
-    so.num_threads = 1;
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
     J.usable = summary.IsSolutionUsable();

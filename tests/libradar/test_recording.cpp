@@ -15,6 +15,7 @@
 #include "libradar/hdf5_io.h"
 #include "libradar/inspect.h"
 #include "libradar/recording.h"
+#include "tests/support.h"
 
 namespace fs = std::filesystem;
 using Catch::Matchers::Contains;
@@ -22,16 +23,9 @@ using namespace radar;
 
 namespace {
 
-struct TempDir {
-  fs::path dir;
-  TempDir() {
-    static int counter = 0;
-    dir = fs::temp_directory_path() / ("radar-test-recording-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~TempDir() { fs::remove_all(dir); }
-  std::string operator/(const std::string& name) const { return (dir / name).string(); }
+struct TempDir : test::TempDir {
+  TempDir() : test::TempDir("radar-test-recording") {}
+  std::string operator/(const std::string& name) const { return file(name); }
 };
 
 RecordingInfo make_info(SampleType type, std::size_t chunk = 1000) {

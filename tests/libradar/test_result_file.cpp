@@ -11,6 +11,7 @@
 #include "libradar/errors.h"
 #include "libradar/inspect.h"
 #include "libradar/recording.h"
+#include "tests/support.h"
 #include "libradar/result_file.h"
 
 namespace fs = std::filesystem;
@@ -19,16 +20,9 @@ using namespace radar;
 
 namespace {
 
-struct TempDir {
-  fs::path dir;
-  TempDir() {
-    static int counter = 0;
-    dir = fs::temp_directory_path() / ("radar-test-result-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
-    fs::remove_all(dir);
-    fs::create_directories(dir);
-  }
-  ~TempDir() { fs::remove_all(dir); }
-  std::string operator/(const std::string& name) const { return (dir / name).string(); }
+struct TempDir : test::TempDir {
+  TempDir() : test::TempDir("radar-test-result") {}
+  std::string operator/(const std::string& name) const { return file(name); }
 };
 
 ProcessResult make_result() {
