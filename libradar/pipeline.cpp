@@ -54,6 +54,13 @@ std::string ProcessOptions::to_json() const {
 
 namespace {
 
+struct Tracked {
+  Trajectory full;            // full rate: time and position (velocity added later)
+  std::vector<double> smooth; // smoothed absolute paths [N * R]
+  std::size_t half = 0;       // smoothing half-window [samples]
+  LocateSummary locate;
+};
+
 struct BlockMeans {
   std::size_t block = 1;      // samples per block
   std::vector<double> means;  // [nb * R * 2]
@@ -108,6 +115,80 @@ void fit_points(const BlockMeans& bm, std::size_t R, std::size_t k, const Motion
   take(det.stop_block, nb, max_points / 20, te, true);
 }
 
+// Pass 2 and what follows it: corrected phases at full rate, absolute paths (the rest phase
+// belongs to the known initial position), smoothing, and a position per sample.
+Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bool vertical, std::size_t rest_samples,
+              const ProcessOptions& opt) {
+  const RecordingInfo& info = rd.info();
+  const std::size_t R = info.num_receivers(), N = info.num_samples;
+  const double fs = info.sample_rate_hz;
+  const BedModel bed = BedModel::from_scene(info.scene);
+  const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
+  std::vector<IqCorrector> correctors;
+  for (const auto& c : iq) correctors.emplace_back(c);
+  std::vector<double> phase(N * R);
+  {
+    std::vector<PhaseTracker> trackers(R);
+    std::vector<double> buf(opt.read_samples * R * 2);
+    std::vector<std::complex<double>> z(opt.read_samples);
+    for (std::size_t first = 0; first < N; first += opt.read_samples) {
+      const std::size_t count = std::min(opt.read_samples, N - first);
+      rd.read(first, count, buf.data());
+      for (std::size_t k = 0; k < R; ++k) {
+        for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
+        trackers[k].process(z.data(), count, 1, &phase[first * R + k], R);
+      }
+    }
+  }
+  const Vec3 p0 = info.scene.initial_position_m;
+  const std::size_t nref = std::max<std::size_t>(1, std::min(N, rest_samples));
+  std::vector<double> paths(N * R);
+  for (std::size_t k = 0; k < R; ++k) {
+    double ref = 0;
+    for (std::size_t n = 0; n < nref; ++n) ref += phase[n * R + k];
+    ref /= double(nref);
+    const double d0 = bistatic_path(p0, info.geometry.tx, info.geometry.rx[k], bed);
+    for (std::size_t n = 0; n < N; ++n) paths[n * R + k] = d0 + lambda / (2 * M_PI) * (phase[n * R + k] - ref);
+  }
+  std::vector<double>().swap(phase);
+
+  Tracked t;
+  t.half = std::size_t(std::lround(opt.smoothing.window_s * fs / 2));
+  if (t.half > 0) {
+    t.smooth.resize(N * R);
+    const SavitzkyGolay sg(t.half, opt.smoothing.degree);
+    for (std::size_t k = 0; k < R; ++k) sg.apply(&paths[k], N, R, &t.smooth[k], R);
+  } else {
+    t.smooth = std::move(paths);
+  }
+  t.full.time_s.resize(N);
+  for (std::size_t n = 0; n < N; ++n) t.full.time_s[n] = n / fs;
+  t.full.position_m.resize(N);
+  LocateOptions lo = opt.locate;
+  lo.vertical = vertical;
+  const Locator locator(info.geometry, bed, lo);
+  t.locate = locator.locate_all(t.smooth.data(), N, p0, t.full.position_m.data());
+  return t;
+}
+
+// Why a trajectory cannot be the sphere's ("" if it can): a solve that did not converge, or a
+// path that leaves the space between the release point and the container.
+std::string implausible(const Tracked& t, const Scene& sc) {
+  const std::size_t N = t.full.size();
+  if (t.locate.not_converged > N / 100)  // a few slow samples are noise; many mean the model does not hold
+    return fmt::format("locate did not converge on {:.1f} % of the samples", 100.0 * t.locate.not_converged / N);
+  const double margin = 0.02;  // metres beyond the container that noise or drift cannot explain
+  const double rmax = std::max(sc.bed_radius_m, sc.initial_position_m.head<2>().norm()) + margin;
+  for (std::size_t n = 0; n < N; ++n) {
+    const Vec3& p = t.full.position_m[n];
+    if (p.z() > sc.initial_position_m.z() + margin || p.z() < sc.bed_surface_z_m - sc.bed_depth_m - margin ||
+        p.head<2>().norm() > rmax)
+      return fmt::format("the trajectory leaves the container at t = {:.4f} s ({:.3f}, {:.3f}, {:.3f}) m",
+                         t.full.time_s[n], p.x(), p.y(), p.z());
+  }
+  return "";
+}
+
 }  // namespace
 
 ProcessResult process_recording(const std::string& path, const ProcessOptions& opt) {
@@ -132,7 +213,6 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   res.motion = {true, det.start_block * block_s, det.stop_block * block_s, det.reference_blocks * bm.block};
   if (det.reference_blocks == 0)
     res.diagnostics.push_back("no rest before the motion: the first sample is taken as the release point");
-  std::vector<IqCorrector> correctors(R);
   res.iq.resize(R);
   std::vector<double> ft, fi, fq;
   std::vector<std::string> short_arcs;
@@ -149,9 +229,9 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     if (!fr.ok) throw ProcessingError(fmt::format("{}: receiver {}: {}", path, k, fr.message));
     res.iq[k] = fr.correction;
   }
-  const BedModel bed = BedModel::from_scene(info.scene);
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
   bool vertical = false;
+  std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit, adequate or not
   if (opt.motion_model != ProcessOptions::Motion::Free) {
     const VerticalFitResult vf =
         fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
@@ -159,73 +239,41 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     if (!vf.ok || !vf.vertical) res.diagnostics.push_back(vf.message);
     res.vertical_reduced_chi2 = vf.reduced_chi2;
     res.vertical_misfit_m = vf.misfit_m;
+    if (vf.ok) vertical_iq = vf.iq;
     if (vertical) res.iq = vf.iq;
-    if (vertical && vf.deepest_sigma_m > opt.vertical.warn_depth_sigma_m)
+    if (vf.ok && vf.deepest_sigma_m > opt.vertical.warn_depth_sigma_m)
       res.diagnostics.push_back(fmt::format(
           "vertical model: the I/Q arcs are short, so the depth scale is poorly determined: the lowest point is "
           "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
           1e3 * vf.deepest_sigma_m));
   }
+  Tracked tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt);
+  std::string why = implausible(tr, info.scene);
+  if (!why.empty() && !vertical && vertical_iq && opt.motion_model == ProcessOptions::Motion::Auto) {
+    // The one-sided geometry cannot resolve 3-D motion from these arcs: z alone is what the
+    // data support, lateral motion (if any) biasing it.
+    res.diagnostics.push_back("free 3-D model: " + why + "; solved for z alone instead");
+    vertical = true;
+    res.iq = *vertical_iq;
+    tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt);
+    why = implausible(tr, info.scene);
+  }
   res.motion_model = vertical ? "vertical" : "free";
+  if (!why.empty())
+    throw ProcessingError(fmt::format("{}: {} ({} motion): the geometry or the IQ correction does not fit the data",
+                                      path, why, res.motion_model));
   for (const auto& m : short_arcs)
     res.diagnostics.push_back(m + (vertical ? "; taken from the vertical joint fit of all receivers"
                                             : "; assuming an ideal receiver (gain 1, skew 0)"));
-  for (std::size_t k = 0; k < R; ++k) correctors[k] = IqCorrector(res.iq[k]);
-
-  // Pass 2: corrected phases at full rate.
-  std::vector<double> phase(N * R);
-  {
-    std::vector<PhaseTracker> trackers(R);
-    std::vector<double> buf(opt.read_samples * R * 2);
-    std::vector<std::complex<double>> z(opt.read_samples);
-    for (std::size_t first = 0; first < N; first += opt.read_samples) {
-      const std::size_t count = std::min(opt.read_samples, N - first);
-      rd.read(first, count, buf.data());
-      for (std::size_t k = 0; k < R; ++k) {
-        for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
-        trackers[k].process(z.data(), count, 1, &phase[first * R + k], R);
-      }
-    }
-  }
-
-  // Absolute optical paths: the rest phase belongs to the known initial position.
+  Trajectory& full = tr.full;
+  std::vector<double>& smooth = tr.smooth;
+  const std::size_t half = tr.half;
+  const LocateSummary& ls = tr.locate;
   const Vec3 p0 = info.scene.initial_position_m;
-  const std::size_t nref = std::max<std::size_t>(1, std::min(N, res.motion.rest_samples));
-  std::vector<double> paths(N * R);
-  for (std::size_t k = 0; k < R; ++k) {
-    double ref = 0;
-    for (std::size_t n = 0; n < nref; ++n) ref += phase[n * R + k];
-    ref /= double(nref);
-    const double d0 = bistatic_path(p0, info.geometry.tx, info.geometry.rx[k], bed);
-    for (std::size_t n = 0; n < N; ++n) paths[n * R + k] = d0 + lambda / (2 * M_PI) * (phase[n * R + k] - ref);
-  }
-  std::vector<double>().swap(phase);
-
-  const std::size_t half = std::size_t(std::lround(opt.smoothing.window_s * fs / 2));
-  std::vector<double> smooth(N * R);
-  if (half > 0) {
-    const SavitzkyGolay sg(half, opt.smoothing.degree);
-    for (std::size_t k = 0; k < R; ++k) sg.apply(&paths[k], N, R, &smooth[k], R);
-  } else {
-    smooth = paths;
-  }
-
-  Trajectory full;
-  full.time_s.resize(N);
-  for (std::size_t n = 0; n < N; ++n) full.time_s[n] = n / fs;
-  full.position_m.resize(N);
-  LocateOptions lo = opt.locate;
-  lo.vertical = vertical;
-  const Locator locator(info.geometry, bed, lo);
-  const LocateSummary ls = locator.locate_all(smooth.data(), N, p0, full.position_m.data());
   res.locate_residual_rms_m = ls.residual_rms_m;
   res.gdop_at_rest = gdop(info.geometry, p0);
   if (ls.rank_deficient)
     res.diagnostics.push_back(fmt::format("locate: {} samples with a rank-deficient geometry", ls.rank_deficient));
-  if (ls.not_converged > N / 100)  // a few slow samples are noise; many mean the model does not hold
-    throw ProcessingError(fmt::format("{}: locate did not converge on {:.1f} % of the samples ({} motion): the "
-                                      "geometry or the IQ correction does not fit the data", path,
-                                      100.0 * ls.not_converged / N, res.motion_model));
   if (ls.not_converged)
     res.diagnostics.push_back(fmt::format("locate: {} samples did not converge", ls.not_converged));
   full.velocity_mps.resize(N);
@@ -239,6 +287,13 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
 
   Trajectory& out = res.trajectory;
+  if (opt.output_decimation == 1) {
+    out = std::move(full);
+    out.path_m = std::move(smooth);
+    return res;
+  }
+  const std::size_t M = (N + opt.output_decimation - 1) / opt.output_decimation;
+  out.time_s.reserve(M), out.position_m.reserve(M), out.velocity_mps.reserve(M), out.path_m.reserve(M * R);
   for (std::size_t n = 0; n < N; n += opt.output_decimation) {
     out.time_s.push_back(full.time_s[n]);
     out.position_m.push_back(full.position_m[n]);

@@ -236,8 +236,10 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
     std::tie(b->c[k], b->amp[k][0]) = linear_start(blocks, R, k, nref, used, b->z, rcv[k], initial[k]);
   }
   solve(*a);
-  solve(*b);
-  const std::unique_ptr<Joint> best = std::move(b->cost < a->cost ? b : a);
+  double noise2 = 0;  // what the cost would be if only noise were left
+  for (std::size_t k = 0; k < R; ++k) noise2 += std::pow(det.noise_sigma_v[k], 2) * a->nres;
+  if (!a->usable || a->cost > 1.1 * noise2) solve(*b);  // 2 cost = sum of squares = 2 n sigma^2 per receiver
+  const std::unique_ptr<Joint> best = std::move(b->usable && b->cost < a->cost ? b : a);
   if (!best->usable) {
     res.message = "vertical model: the joint fit failed: " + best->why;
     return res;

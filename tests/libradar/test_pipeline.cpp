@@ -119,7 +119,15 @@ TEST_CASE("Pipeline: reading in small blocks gives exactly the batch result") {
   small.read_samples = 1000;
   const Outcome a = run(o), b = run(o, small);
   CHECK(a.result.impact.speed_mps == b.result.impact.speed_mps);
-  CHECK(a.result.trajectory.position_m == b.result.trajectory.position_m);
+  REQUIRE(a.result.trajectory.size() == b.result.trajectory.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < a.result.trajectory.size(); ++i)
+    worst = std::max(worst, (a.result.trajectory.position_m[i] - b.result.trajectory.position_m[i]).norm());
+  INFO("largest difference " << worst << " m");
+  // The same arithmetic on every sample, whatever the read size, but for the FFT smoothing,
+  // whose plans FFTW may choose differently from one call to the next: rounding (1e-16 m of
+  // path times a GDOP of ~10) is all that may differ.
+  CHECK(worst < 1e-12);
 }
 
 TEST_CASE("Pipeline: no motion is a processing error naming the file") {
