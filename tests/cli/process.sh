@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# radar process end to end on the command line: the bundled sample succeeds and prints the
+# impact speed; bad input exits 2, data that cannot be processed exits 1, each with one line
+# on stderr naming the file; no output is left behind and the input is never written over.
+# Usage: process.sh RADAR_BINARY SOURCE_DIR
+set -uo pipefail
+
+radar=${1:?usage: process.sh RADAR_BINARY SOURCE_DIR}
+src=${2:?usage: process.sh RADAR_BINARY SOURCE_DIR}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+# expect CODE FILE-THAT-MUST-NOT-EXIST NEEDLE -- command...
+expect() {
+  local code=$1 absent=$2 needle=$3
+  shift 4
+  "$@" >"$tmp/out" 2>"$tmp/err"
+  local rc=$?
+  [[ $rc == "$code" ]] || fail "'$*' exited $rc, expected $code: $(cat "$tmp/err")"
+  [[ -z "$absent" || ! -e "$absent" ]] || fail "'$*' left $absent behind"
+  [[ $(wc -l <"$tmp/err") -le 3 ]] || fail "'$*' printed more than a few lines on stderr"
+  grep -q -- "$needle" "$tmp/err" || fail "'$*': stderr does not name '$needle': $(cat "$tmp/err")"
+}
+
+sample="$src/data-samples/drop_h20cm.h5"
+"$radar" process "$sample" -o "$tmp/r.h5" --csv "$tmp/r.csv" >"$tmp/out" 2>"$tmp/err" || fail "sample: $(cat "$tmp/err")"
+grep -q "impact speed 1.98" "$tmp/out" || fail "sample: no impact speed printed: $(cat "$tmp/out")"
+head -1 "$tmp/r.csv" | grep -q "^time_s,x_m,y_m,z_m" || fail "csv header"
+"$radar" info "$tmp/r.h5" >/dev/null || fail "info cannot read the result"
+
+touch "$tmp/existing.h5"
+expect 2 "" "existing.h5" -- "$radar" process "$sample" -o "$tmp/existing.h5"
+expect 2 "$tmp/x.h5" "missing.h5" -- "$radar" process "$tmp/missing.h5" -o "$tmp/x.h5"
+echo "not hdf5" >"$tmp/text.h5"
+expect 2 "$tmp/x.h5" "text.h5" -- "$radar" process "$tmp/text.h5" -o "$tmp/x.h5"
+: >"$tmp/empty.h5"
+expect 2 "$tmp/x.h5" "empty.h5" -- "$radar" process "$tmp/empty.h5" -o "$tmp/x.h5"
+head -c 1000000 "$sample" >"$tmp/truncated.h5"
+expect 2 "$tmp/x.h5" "truncated.h5" -- "$radar" process "$tmp/truncated.h5" -o "$tmp/x.h5"
+expect 2 "" "--mode" -- "$radar" process "$sample" -o "$tmp/x.h5" --mode fastest
+
+cp "$sample" "$tmp/input.h5"
+before=$(sha1sum <"$tmp/input.h5")
+expect 2 "" "input" -- "$radar" process "$tmp/input.h5" -o "$tmp/input.h5" --force
+[[ $(sha1sum <"$tmp/input.h5") == "$before" ]] || fail "the input was modified"
+
+# A recording at rest throughout: valid, but nothing to process.
+sed -e 's/"release_time_s": 0.04/"release_time_s": 0.399/' "$src/data-samples/drop_h20cm.json" >"$tmp/still.json"
+"$radar" sim "$tmp/still.json" -o "$tmp/still.h5" >/dev/null || fail "sim of a still scene"
+expect 1 "$tmp/x.h5" "no motion" -- "$radar" process "$tmp/still.h5" -o "$tmp/x.h5"
+ls -A "$tmp" | grep -q '^\.' && fail "a temporary file was left: $(ls -A "$tmp")"
+echo "process.sh: all checks passed"
