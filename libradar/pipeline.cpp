@@ -142,7 +142,7 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
   }
   const Vec3 p0 = info.scene.initial_position_m;
   const std::size_t nref = std::max<std::size_t>(1, std::min(N, rest_samples));
-  std::vector<double> paths(N * R);
+  std::vector<double>& paths = phase;  // turned into paths in place: one N x R array less
   for (std::size_t k = 0; k < R; ++k) {
     double ref = 0;
     for (std::size_t n = 0; n < nref; ++n) ref += phase[n * R + k];
@@ -150,7 +150,6 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
     const double d0 = bistatic_path(p0, info.geometry.tx, info.geometry.rx[k], bed);
     for (std::size_t n = 0; n < N; ++n) paths[n * R + k] = d0 + lambda / (2 * M_PI) * (phase[n * R + k] - ref);
   }
-  std::vector<double>().swap(phase);
 
   Tracked t;
   t.half = std::size_t(std::lround(opt.smoothing.window_s * fs / 2));
@@ -158,6 +157,7 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
     t.smooth.resize(N * R);
     const SavitzkyGolay sg(t.half, opt.smoothing.degree);
     for (std::size_t k = 0; k < R; ++k) sg.apply(&paths[k], N, R, &t.smooth[k], R);
+    std::vector<double>().swap(phase);
   } else {
     t.smooth = std::move(paths);
   }
