@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <filesystem>
+#include <functional>
 #include <string>
 
 namespace radar::test {
@@ -21,5 +22,16 @@ struct TempDir {
   }
   std::string file(const std::string& name) const { return (dir / name).string(); }
 };
+
+// The message of the E that f throws, or a text that no expected message contains.
+template <typename E>
+std::string thrown_message(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const E& e) {
+    return e.what();
+  }
+  return "(nothing of the expected type thrown)";
+}
 
 }  // namespace radar::test

@@ -67,14 +67,7 @@ void write_recording(const std::string& path, const RecordingInfo& info, const s
   w.commit();
 }
 
-std::string data_error(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const DataError& e) {
-    return e.what();
-  }
-  return "(no DataError thrown)";
-}
+std::string data_error(const std::function<void()>& f) { return test::thrown_message<DataError>(f); }
 
 // Edits a valid file in place with the raw API, to make it bad in one precise way.
 void mutate(const std::string& path, const std::function<void(h5::Node&)>& edit) {

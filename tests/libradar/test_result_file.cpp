@@ -60,14 +60,7 @@ ProcessResult make_result() {
   return r;
 }
 
-std::string data_error(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const DataError& e) {
-    return e.what();
-  }
-  return "(no DataError thrown)";
-}
+std::string data_error(const std::function<void()>& f) { return test::thrown_message<DataError>(f); }
 
 }  // namespace
 

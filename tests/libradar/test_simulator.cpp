@@ -10,6 +10,7 @@
 #include "libradar/recording.h"
 #include "libradar/scene_json.h"
 #include "libradar/simulator.h"
+#include "tests/support.h"
 
 using namespace radar;
 
@@ -58,12 +59,7 @@ std::string temp_file(const std::string& name) {
 
 template <typename E>
 std::string message_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const E& e) {
-    return e.what();
-  }
-  return "(no exception)";
+  return test::thrown_message<E>(f);
 }
 
 }  // namespace
