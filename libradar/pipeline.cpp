@@ -115,6 +115,29 @@ void fit_points(const BlockMeans& bm, std::size_t R, std::size_t k, const Motion
   take(det.stop_block, nb, max_points / 20, te, true);
 }
 
+// Each receiver's own IQ fit. A receiver whose arc is too short gets ideal constants (gain 1,
+// skew 0) as a start, and a note in `short_arcs`; the joint fit may determine it later.
+std::vector<ReceiverCorrection> fit_receivers(const BlockMeans& bm, std::size_t R, const MotionDetection& det,
+                                              double block_s, const ProcessOptions& opt, const std::string& path,
+                                              std::vector<std::string>& short_arcs) {
+  std::vector<ReceiverCorrection> iq(R);
+  std::vector<double> ft, fi, fq;
+  for (std::size_t k = 0; k < R; ++k) {
+    fit_points(bm, R, k, det, block_s, opt.max_fit_points, ft, fi, fq);
+    EllipseFitOptions eo = opt.iq;
+    if (!opt.receiver_constants.empty() && opt.receiver_constants[k]) eo.constants = opt.receiver_constants[k];
+    EllipseFitResult fr = fit_iq_ellipse(ft, fi, fq, eo);
+    if (!fr.ok && !eo.constants && opt.ideal_fallback) {
+      short_arcs.push_back(fmt::format("receiver {}: {}", k, fr.message));
+      eo.constants = ReceiverConstants{};
+      fr = fit_iq_ellipse(ft, fi, fq, eo);
+    }
+    if (!fr.ok) throw ProcessingError(fmt::format("{}: receiver {}: {}", path, k, fr.message));
+    iq[k] = fr.correction;
+  }
+  return iq;
+}
+
 // Pass 2 and what follows it: corrected phases at full rate, absolute paths (the rest phase
 // belongs to the known initial position), smoothing, and a position per sample.
 Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bool vertical, std::size_t rest_samples,
@@ -213,22 +236,8 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   res.motion = {true, det.start_block * block_s, det.stop_block * block_s, det.reference_blocks * bm.block};
   if (det.reference_blocks == 0)
     res.diagnostics.push_back("no rest before the motion: the first sample is taken as the release point");
-  res.iq.resize(R);
-  std::vector<double> ft, fi, fq;
   std::vector<std::string> short_arcs;
-  for (std::size_t k = 0; k < R; ++k) {
-    fit_points(bm, R, k, det, block_s, opt.max_fit_points, ft, fi, fq);
-    EllipseFitOptions eo = opt.iq;
-    if (!opt.receiver_constants.empty() && opt.receiver_constants[k]) eo.constants = opt.receiver_constants[k];
-    EllipseFitResult fr = fit_iq_ellipse(ft, fi, fq, eo);
-    if (!fr.ok && !eo.constants && opt.ideal_fallback) {
-      short_arcs.push_back(fmt::format("receiver {}: {}", k, fr.message));
-      eo.constants = ReceiverConstants{};
-      fr = fit_iq_ellipse(ft, fi, fq, eo);
-    }
-    if (!fr.ok) throw ProcessingError(fmt::format("{}: receiver {}: {}", path, k, fr.message));
-    res.iq[k] = fr.correction;
-  }
+  res.iq = fit_receivers(bm, R, det, block_s, opt, path, short_arcs);
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
   bool vertical = false;
   std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit, adequate or not
