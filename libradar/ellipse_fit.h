@@ -27,7 +27,7 @@ struct EllipseFitOptions {
   int amplitude_degree = 4;         // Chebyshev degree of A(t), [0, 8]; lowered on short arcs
   double min_arc_turns = 0.35;      // shorter arcs do not determine g and psi, [0.05, 5] turns
   int max_iterations = 100;         // LM iterations, [1, 1000]
-  double max_gain = 3.0;            // a fitted gain outside [1/max_gain, max_gain] is no receiver's, [1.1, 100]
+  double max_gain = 5.0;            // a fitted gain outside [1/max_gain, max_gain] is no receiver's, [1.1, 100]
   double min_snr = 10.0;            // amplitude / residual RMS below this: the ellipse is noise, [1, 1e6]
   std::optional<ReceiverConstants> constants;  // known g, psi: fit the circle only
   void validate() const;            // ConfigError naming the field

@@ -16,3 +16,11 @@ foreach(script ${RADAR_CLI_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME "cli: ${name}" COMMAND bash ${script} $<TARGET_FILE:radar> ${PROJECT_SOURCE_DIR})
 endforeach()
+
+# Stability at the extremes (tests/stability): its own executable, run by ctest like the rest.
+file(GLOB RADAR_STABILITY_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/stability/*.cpp)
+add_executable(test_stability ${RADAR_STABILITY_TESTS})
+target_link_libraries(test_stability PRIVATE radar_core Catch2::Catch2WithMain)
+target_include_directories(test_stability PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(test_stability PRIVATE RADAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+catch_discover_tests(test_stability WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

@@ -39,3 +39,22 @@ TEST_CASE("PhaseTracker: 10^7 samples of a steady ramp do not drift") {
   }
   CHECK(worst < 1e-6);
 }
+
+TEST_CASE("PhaseTracker: steps just below pi per sample (a path rate near lambda fs / 2) unwrap exactly") {
+  // The conjugate-product limit: any true step below pi is unwrapped right; above it the
+  // phase aliases to the other sense (DESIGN.md §3), which this also pins down.
+  for (double step : {0.99 * M_PI, -0.99 * M_PI}) {
+    std::vector<std::complex<double>> z(1000);
+    for (std::size_t i = 0; i < z.size(); ++i) z[i] = std::polar(1.0, std::remainder(step * double(i), 2 * M_PI));
+    std::vector<double> out(z.size());
+    PhaseTracker t;
+    t.process(z.data(), z.size(), 1, out.data(), 1);
+    CHECK(out.back() - out.front() == Approx(step * 999).epsilon(1e-9));
+  }
+  std::vector<std::complex<double>> z(100);
+  for (std::size_t i = 0; i < z.size(); ++i) z[i] = std::polar(1.0, std::remainder(1.01 * M_PI * double(i), 2 * M_PI));
+  std::vector<double> out(z.size());
+  PhaseTracker t;
+  t.process(z.data(), z.size(), 1, out.data(), 1);
+  CHECK(out.back() - out.front() == Approx(-0.99 * M_PI * 99).epsilon(1e-9));  // aliased
+}
