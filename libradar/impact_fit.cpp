@@ -119,6 +119,7 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
     r.fit_end_s = t_end;
     r.fit_samples = std::size_t(m);
     r.fit_residual_rms_m = std::sqrt(s2);
+    r.fit_end_velocity_mps = v0;
     r.method = "free-fall fit (g known)";
     t_end = std::max(t_start + opt.min_window_s, r.time_s - opt.guard_s);
   }

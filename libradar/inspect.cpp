@@ -224,6 +224,11 @@ std::string describe_result(const std::string& path) {
        r.locate_residual_rms_m, r.gdop_at_rest);
   line(s, "vertical fit", "reduced chi-square {:.3g}, path misfit {:.3g} um", r.vertical_reduced_chi2,
        1e6 * r.vertical_misfit_m);
+  line(s, "bounds", "Cramer-Rao: height of one sample {:.3g} mm; impact speed {:.2g} m/s{}", 1e3 * r.crb_z_sigma_m,
+       r.crb_speed_sigma_mps,
+       r.crb_speed_sigma_mps > 0 && r.impact.speed_sigma_mps > 0
+           ? fmt::format(" (efficiency bound / sigma = {:.2f})", r.crb_speed_sigma_mps / r.impact.speed_sigma_mps)
+           : std::string());
   if (!r.iq.empty()) {
     line(s, "iq correction", "per receiver, 1-sigma after +-");
     line(s, "", "{:>3} {:>17} {:>17} {:>10} {:>10} {:>10} {:>10} {:>6}  method", "rx", "gain", "skew [deg]",

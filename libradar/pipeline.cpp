@@ -6,6 +6,7 @@
 #include <cmath>
 #include <nlohmann/json.hpp>
 
+#include "libradar/cramer_rao.h"
 #include "libradar/errors.h"
 #include "libradar/phase_tracker.h"
 #include "libradar/recording.h"
@@ -294,6 +295,15 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
 
   res.impact = fit_impact(full, res.motion.start_time_s, info.scene, 2 * half + 1, opt.impact);
   if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
+  std::vector<double> snr(R);  // per sample: A^2 / (2 sigma^2), sigma of one sample = block sigma * sqrt(block)
+  for (std::size_t k = 0; k < R; ++k)
+    snr[k] = std::pow(res.iq[k].amplitude_v, 2) / (2 * std::pow(det.noise_sigma_v[k], 2) * double(bm.block));
+  const CramerRaoBound crb = cramer_rao(info.geometry, p0, snr, lambda);
+  res.crb_z_sigma_m = vertical ? crb.z_sigma_vertical_m : crb.z_sigma_free_m;
+  const auto& im = res.impact;
+  if (im.fit_samples)
+    res.crb_speed_sigma_mps = impact_speed_bound(res.crb_z_sigma_m, fs, im.fit_end_s - im.fit_start_s,
+                                                 im.fit_end_velocity_mps, im.speed_mps, info.scene.gravity_mps2);
 
   Trajectory& out = res.trajectory;
   if (opt.output_decimation == 1) {

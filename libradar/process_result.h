@@ -28,6 +28,7 @@ struct ImpactResult {
   double fit_start_s = 0.0, fit_end_s = 0.0;  // free-fall window used
   std::size_t fit_samples = 0;
   double fit_residual_rms_m = 0.0;
+  double fit_end_velocity_mps = 0.0;  // fitted vertical velocity at fit_end_s (up positive)
   std::string method;            // "free-fall fit (g known)", "at rest", ...
 };
 
@@ -58,6 +59,8 @@ struct ProcessResult {
   double vertical_reduced_chi2 = 0.0;  // of the joint vertical fit (0: not tried)
   double vertical_misfit_m = 0.0;      // its path misfit beyond the noise
   double gdop_at_rest = 0.0;           // sqrt(trace((H^T H)^-1)) at the initial position
+  double crb_z_sigma_m = 0.0;          // Cramer-Rao bound on one sample's height at rest, model used
+  double crb_speed_sigma_mps = 0.0;    // bound on the impact speed over the fit window (0: no fit)
   std::vector<std::string> diagnostics;  // warnings, in order
 };
 

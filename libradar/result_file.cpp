@@ -85,6 +85,8 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
     h5::write_string_attr(f, "motion_model", r.motion_model);
     h5::write_double_attr(f, "vertical_reduced_chi2", r.vertical_reduced_chi2);
     h5::write_double_attr(f, "vertical_misfit_m", r.vertical_misfit_m);
+    h5::write_double_attr(f, "crb_z_sigma_m", r.crb_z_sigma_m);
+    h5::write_double_attr(f, "crb_speed_sigma_mps", r.crb_speed_sigma_mps);
     std::string diag;
     for (std::size_t i = 0; i < r.diagnostics.size(); ++i) diag += (i ? "\n" : "") + r.diagnostics[i];
     h5::write_string_attr(f, "diagnostics", diag);
@@ -108,6 +110,7 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
       h5::write_double_attr(g, "fit_end_s", im.fit_end_s);
       h5::write_int_attr(g, "fit_samples", static_cast<long long>(im.fit_samples));
       h5::write_double_attr(g, "fit_residual_rms_m", im.fit_residual_rms_m);
+      h5::write_double_attr(g, "fit_end_velocity_mps", im.fit_end_velocity_mps);
       h5::write_string_attr(g, "method", im.method);
     }
     if (!r.iq.empty()) {
@@ -152,6 +155,8 @@ ProcessResult read_result(const std::string& path) {
   r.motion_model = h5::read_string_attr_or(f, "motion_model", "");
   r.vertical_reduced_chi2 = h5::read_double_attr_or(f, "vertical_reduced_chi2", 0.0);
   r.vertical_misfit_m = h5::read_double_attr_or(f, "vertical_misfit_m", 0.0);
+  r.crb_z_sigma_m = h5::read_double_attr_or(f, "crb_z_sigma_m", 0.0);
+  r.crb_speed_sigma_mps = h5::read_double_attr_or(f, "crb_speed_sigma_mps", 0.0);
   std::istringstream diag(h5::read_string_attr(f, "diagnostics"));
   for (std::string line; std::getline(diag, line);) r.diagnostics.push_back(line);
 
@@ -175,6 +180,7 @@ ProcessResult read_result(const std::string& path) {
   im.fit_end_s = h5::read_double_attr(g, "fit_end_s");
   im.fit_samples = read_count(g, "fit_samples");
   im.fit_residual_rms_m = h5::read_double_attr(g, "fit_residual_rms_m");
+  im.fit_end_velocity_mps = h5::read_double_attr_or(g, "fit_end_velocity_mps", 0.0);
   im.method = h5::read_string_attr(g, "method");
 
   if (h5::exists(f, "iq_correction")) {

@@ -52,7 +52,7 @@ ProcessResult make_result() {
     c.method = k == 1 ? "constants" : "geometric";
     r.iq.push_back(c);
   }
-  r.impact = {true, 2.345, 0.004, 0.0312, Vec3(0.01, 0.02, 0.055), 0.01, 0.03, 4000, 2e-5, "free-fall fit (g known)"};
+  r.impact = {true, 2.345, 0.004, 0.0312, Vec3(0.01, 0.02, 0.055), 0.01, 0.03, 4000, 2e-5, -2.3, "free-fall fit (g known)"};
   r.motion = {true, 0.0102, 0.21, 2040};
   r.locate_residual_rms_m = 3e-5;
   r.gdop_at_rest = 4.2;

@@ -29,7 +29,7 @@ TEST_CASE("Smoothing: white noise falls as 1.5 / sqrt(window)") {
   SavitzkyGolay(half, 2).apply(y.data(), n, 1, out.data(), 1);
   double s2 = 0;
   for (std::size_t i = half; i < n - half; ++i) s2 += out[i] * out[i] / (n - 2 * half);
-  // Centre weight of a quadratic SG: 3(3W^2 - 7) / (4W(W^2 - 4)) = 2.24e-3 for W = 401; 2e5
+  // Centre weight of a quadratic SG: 3(3W^2 - 7) / (4W(W^2 - 4)) = 5.6e-3 for W = 401; 2e5
   // samples of a correlated series (~500 independent per W) estimate it to a few percent.
   CHECK(s2 == Approx(3.0 * (3.0 * 401 * 401 - 7) / (4.0 * 401 * (401.0 * 401 - 4))).epsilon(0.05));
 }
