@@ -2,9 +2,12 @@
 // Shared by the test files: a scratch directory removed at the end of the test.
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <functional>
 #include <string>
+
+#include "libradar/simulator.h"
 
 namespace radar::test {
 
@@ -22,6 +25,16 @@ struct TempDir {
   }
   std::string file(const std::string& name) const { return (dir / name).string(); }
 };
+
+// The bundled drop (data-samples/drop_h20cm.json) released `height_m` above contact, long
+// enough to stop in the bed.
+inline SimOptions sample_scene(double height_m, std::uint64_t seed) {
+  SimOptions o = load_sim_scene(std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.json");
+  o.scene.initial_position_m.z() = o.scene.contact_z_m() + height_m;
+  o.seed = seed;
+  o.duration_s = 0.25 + std::sqrt(2 * height_m / o.scene.gravity_mps2);
+  return o;
+}
 
 // The message of the E that f throws, or a text that no expected message contains.
 template <typename E>

@@ -14,10 +14,7 @@ using namespace radar;
 namespace {
 
 SimOptions scene(double height_m, std::uint64_t seed) {
-  SimOptions o = load_sim_scene(std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.json");
-  o.scene.initial_position_m.z() = o.scene.contact_z_m() + height_m;
-  o.seed = seed;
-  o.duration_s = 0.25 + std::sqrt(2 * height_m / 9.81);
+  SimOptions o = test::sample_scene(height_m, seed);
   o.truth_decimation = 5;
   return o;
 }

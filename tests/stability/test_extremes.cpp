@@ -14,14 +14,6 @@ using namespace radar;
 
 namespace {
 
-SimOptions base(double height_m, std::uint64_t seed) {
-  SimOptions o = load_sim_scene(std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.json");
-  o.scene.initial_position_m.z() = o.scene.contact_z_m() + height_m;
-  o.seed = seed;
-  o.duration_s = 0.25 + std::sqrt(2 * height_m / 9.81);
-  return o;
-}
-
 struct Run {
   bool ok = false;
   std::string error;
@@ -74,7 +66,7 @@ bool warns(const ProcessResult& r, const std::string& what) {
 }  // namespace
 
 TEST_CASE("Stability: DC offsets larger than the amplitude (the origin outside the ellipse)") {
-  SimOptions o = base(0.15, 301);
+  SimOptions o = test::sample_scene(0.15, 301);
   for (auto& rx : o.receivers) rx.dc_i = 1.6, rx.dc_q = -1.3;
   const Run r = run(o);
   REQUIRE(r.ok);
@@ -86,7 +78,7 @@ TEST_CASE("Stability: DC offsets larger than the amplitude (the origin outside t
 }
 
 TEST_CASE("Stability: gain imbalance from 0.3 to 3 and skew up to 45 degrees") {
-  SimOptions o = base(0.2, 302);
+  SimOptions o = test::sample_scene(0.2, 302);
   o.receivers[0].gain = 0.3, o.receivers[0].skew_deg = 44;
   o.receivers[1].gain = 3.0, o.receivers[1].skew_deg = -44;
   o.receivers[2].gain = 1.0, o.receivers[2].skew_deg = 30;
@@ -98,7 +90,7 @@ TEST_CASE("Stability: gain imbalance from 0.3 to 3 and skew up to 45 degrees") {
 }
 
 TEST_CASE("Stability: total motion under a quarter wavelength is measured or flagged") {
-  SimOptions o = base(0.0, 303);
+  SimOptions o = test::sample_scene(0.0, 303);
   o.kappa_n_per_m = 60;  // a stiff bed: the sphere sinks about 1.3 mm
   const Run r = run(o);
   if (!r.ok) {
@@ -114,7 +106,7 @@ TEST_CASE("Stability: total motion under a quarter wavelength is measured or fla
 TEST_CASE("Stability: low SNR gives a result within its stated uncertainty, or a clear error") {
   for (double snr : {10.0, 0.0}) {
     INFO("SNR " << snr << " dB");
-    SimOptions o = base(0.2, 304);
+    SimOptions o = test::sample_scene(0.2, 304);
     o.snr_db = snr;
     const Run r = run(o);
     if (!r.ok) {
@@ -129,7 +121,7 @@ TEST_CASE("Stability: low SNR gives a result within its stated uncertainty, or a
 }
 
 TEST_CASE("Stability: float32 and int16 recordings of the same signal agree") {
-  SimOptions o = base(0.1, 305);
+  SimOptions o = test::sample_scene(0.1, 305);
   const Run f = run(o);
   o.sample_type = SampleType::Int16;
   const Run i = run(o);
@@ -142,7 +134,7 @@ TEST_CASE("Stability: float32 and int16 recordings of the same signal agree") {
 }
 
 TEST_CASE("Stability: antennas nearly coplanar with the target") {
-  SimOptions o = base(0.1, 306);
+  SimOptions o = test::sample_scene(0.1, 306);
   // Receivers and transmitter all at the height of the bed surface: z is barely seen at rest.
   o.geometry.tx.z() = 0.01;
   for (auto& rx : o.geometry.rx) rx.z() = 0.0 + 0.02 * (&rx - &o.geometry.rx[0]);
