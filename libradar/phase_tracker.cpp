@@ -1,22 +1,216 @@
 #include "libradar/phase_tracker.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "libradar/errors.h"
 
 namespace radar {
+namespace {
+constexpr double kTwoPi = 2.0 * M_PI;
+// Marks an increment outside the small-angle range in the scratch buffer (|increment| < pi).
+constexpr double kExactMark = 100.0;
+
+
+// The kernels are templates over the lane type: double (scalar) or V2 (two lanes), so the
+// scalar function and the block are the same arithmetic, bit for bit.
+typedef double V2 __attribute__((vector_size(16)));
+typedef std::int64_t M2 __attribute__((vector_size(16)));  // what a V2 comparison gives
+
+inline double sel(bool m, double a, double b) { return m ? a : b; }
+inline V2 sel(M2 m, V2 a, V2 b) { return m ? a : b; }
+inline double abs_of(double a) { return std::fabs(a); }
+inline V2 abs_of(V2 a) { return V2(M2(a) & M2{INT64_MAX, INT64_MAX}); }
+inline double with_sign_of(double a, double s) { return std::copysign(a, s); }
+inline V2 with_sign_of(V2 a, V2 s) {
+  const M2 sign{INT64_MIN, INT64_MIN};
+  return V2((M2(a) & ~sign) | (M2(s) & sign));
+}
+template <class V> V splat(double c) { return V{} + c; }
+
+template <class V>
+inline V atan2_kernel(V y, V x) {
+  constexpr double kPi = 3.14159265358979323846, kPi2 = 1.57079632679489661923, kPi4 = 0.78539816339744830962;
+  constexpr double kTan8 = 0.41421356237309504880;  // tan(pi / 8)
+  const V zero = splat<V>(0.0), one = splat<V>(1.0);
+  const V ax = abs_of(x), ay = abs_of(y);
+  const auto swap = ay > ax;
+  const V mx = sel(swap, ay, ax), mn = sel(swap, ax, ay);
+  // Reduce atan(mn / mx) in [0, pi/4] to atan(u), |u| <= tan(pi/8), with one division:
+  // atan(t) = pi/4 + atan((t - 1) / (t + 1)).
+  const auto up = mn > kTan8 * mx;
+  const V num = sel(up, mn - mx, mn);
+  const V den0 = sel(up, mn + mx, mx);
+  const V den = sel(den0 == zero, one, den0);  // (0, 0): u = 0
+  const V u = num / den, s = u * u;
+  // atan(u) / u as a polynomial in s = u^2 on [0, tan^2(pi/8)]: minimax (iteratively
+  // reweighted least squares), max error of u * P(s) 4.1e-12.
+  V p = splat<V>(0.045558013746380695);
+  p = p * s - 0.08371455101586998;
+  p = p * s + 0.1102225538866396;
+  p = p * s - 0.14279704049823094;
+  p = p * s + 0.1999978905709366;
+  p = p * s - 0.3333333005096622;
+  p = p * s + 0.9999999998518697;
+  V r = sel(up, splat<V>(kPi4), zero) + u * p;
+  r = sel(swap, kPi2 - r, r);
+  r = sel(x < zero, kPi - r, r);
+  return with_sign_of(r, y);
+}
+
+// arg(z1 conj(z0)) by the small-angle rational approximation where |tan| <= kIncrementMaxTan,
+// else kExactMark.
+template <class V>
+inline V increment_kernel(V re1, V im1, V re0, V im0) {
+  const V zero = splat<V>(0.0);
+  const V a = re1 * re0 + im1 * im0;
+  const V b = im1 * re0 - re1 * im0;
+  const V a2 = a * a, b2 = b * b;
+  const V lim = kIncrementMaxTan * a;
+  const auto small = (a > zero) & (b <= lim) & (-b <= lim);
+  const V num = b * (15.0 * a2 + 4.0 * b2);
+  const V den = a * (15.0 * a2 + 9.0 * b2);
+  const V q = num / sel(small, den, splat<V>(1.0));
+  return sel(small, q, splat<V>(kExactMark));
+}
+
+inline V2 load2(const double* p) {
+  V2 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline void store2(double* p, V2 v) { std::memcpy(p, &v, sizeof v); }
+}  // namespace
+
+double fast_atan2(double y, double x) { return atan2_kernel(y, x); }
+
+void fast_atan2_block(const double* y, const double* x, std::size_t count, double* out) {
+  std::size_t n = 0;
+  for (; n + 2 <= count; n += 2) store2(out + n, atan2_kernel(load2(y + n), load2(x + n)));
+  for (; n < count; ++n) out[n] = atan2_kernel(y[n], x[n]);
+}
+
+void PhaseOptions::validate() const {
+  require(method == Method::Atan2 || method == Method::Increments, "phase.method", double(int(method)),
+          "Atan2 or Increments");
+  require(arctan == Arctan::Std || arctan == Arctan::Polynomial, "phase.arctan", double(int(arctan)),
+          "Std or Polynomial");
+  require(anchor_interval >= 1 && anchor_interval <= 10000000, "phase.anchor_interval", double(anchor_interval),
+          "in [1, 10^7] samples");
+  require(block_samples >= 16 && block_samples <= (std::size_t(1) << 20), "phase.block_samples",
+          double(block_samples), "in [16, 2^20] samples");
+}
+
+PhaseTracker::PhaseTracker(const PhaseOptions& opt) : opt_(opt) {
+  opt_.validate();
+  re_.assign(opt_.block_samples + 1, 0.0);
+  im_.assign(opt_.block_samples + 1, 0.0);
+  scratch_.assign(opt_.block_samples + 1, 0.0);
+}
+
+void PhaseTracker::reset() {
+  started_ = false;
+  cycles_ = 0;
+  prev_ = 0.0;
+  prev_z_ = {1.0, 0.0};
+  total_ = 0;
+  exact_increments_ = 0;
+}
+
+double PhaseTracker::wrapped(double y, double x) const {
+  return opt_.arctan == PhaseOptions::Arctan::Std ? std::atan2(y, x) : fast_atan2(y, x);
+}
 
 void PhaseTracker::process(const std::complex<double>* z, std::size_t count, std::size_t stride, double* out,
                            std::size_t out_stride) {
-  for (std::size_t n = 0; n < count; ++n) {
-    const double w = std::atan2(z[n * stride].imag(), z[n * stride].real());
-    if (started_) {
-      const double d = w - prev_;
-      if (d > M_PI) --cycles_;
-      else if (d < -M_PI) ++cycles_;
-    }
-    started_ = true;
-    prev_ = w;
-    out[n * out_stride] = 2.0 * M_PI * double(cycles_) + w;
+  for (std::size_t first = 0; first < count; first += opt_.block_samples) {
+    const std::size_t c = std::min(opt_.block_samples, count - first);
+    if (opt_.method == PhaseOptions::Method::Atan2)
+      block_atan2(z + first * stride, c, stride, out + first * out_stride, out_stride);
+    else
+      block_increments(z + first * stride, c, stride, out + first * out_stride, out_stride);
+    total_ += c;
   }
+}
+
+void PhaseTracker::block_atan2(const std::complex<double>* z, std::size_t count, std::size_t stride, double* out,
+                               std::size_t out_stride) {
+  double* w = scratch_.data();
+  if (opt_.arctan == PhaseOptions::Arctan::Std) {
+    for (std::size_t n = 0; n < count; ++n) w[n] = std::atan2(z[n * stride].imag(), z[n * stride].real());
+  } else {
+    double *re = re_.data(), *im = im_.data();
+    for (std::size_t n = 0; n < count; ++n) re[n] = z[n * stride].real(), im[n] = z[n * stride].imag();
+    fast_atan2_block(im, re, count, w);  // the vectorised pass
+  }
+  std::size_t n = 0;
+  if (!started_ && count > 0) {
+    started_ = true;
+    prev_ = w[0];
+    out[0] = w[0];
+    n = 1;
+  }
+  std::int64_t k = cycles_;
+  double prev = prev_;
+  for (; n < count; ++n) {  // the cycle counter: branch-free compare-and-add
+    const double d = w[n] - prev;
+    k += std::int64_t(d < -M_PI) - std::int64_t(d > M_PI);
+    prev = w[n];
+    out[n * out_stride] = kTwoPi * double(k) + w[n];
+  }
+  cycles_ = k;
+  prev_ = prev;
+}
+
+// Increments: inc[n] = arg(z[n] conj(z[n-1])). The vectorised pass computes the small-angle
+// rational approximation where |tan(inc)| <= kIncrementMaxTan and marks the rest; the scalar
+// pass computes the marked ones exactly, sums, and at every anchor (global index a multiple of
+// anchor_interval) replaces the running offset by the wrapped phase, moving the 2 pi k it was
+// away from it into the integer counter. So the result equals the Atan2 rung's to within
+// anchor_interval * kIncrementMaxError (same cycle decisions: both take the step in (-pi, pi]).
+void PhaseTracker::block_increments(const std::complex<double>* z, std::size_t count, std::size_t stride,
+                                    double* out, std::size_t out_stride) {
+  if (count == 0) return;
+  double *re = re_.data(), *im = im_.data(), *inc = scratch_.data();
+  re[0] = prev_z_.real(), im[0] = prev_z_.imag();
+  for (std::size_t n = 0; n < count; ++n) re[n + 1] = z[n * stride].real(), im[n + 1] = z[n * stride].imag();
+  std::size_t i = 0;  // the vectorised pass: no branches, one division
+  for (; i + 2 <= count; i += 2)
+    store2(inc + i, increment_kernel(load2(re + i + 1), load2(im + i + 1), load2(re + i), load2(im + i)));
+  for (; i < count; ++i) inc[i] = increment_kernel(re[i + 1], im[i + 1], re[i], im[i]);
+  std::size_t n = 0;
+  if (!started_) {
+    started_ = true;
+    prev_ = wrapped(im[1], re[1]);  // the first sample is an anchor (total_ == 0)
+    out[0] = prev_;
+    n = 1;
+  }
+  const std::uint64_t M = opt_.anchor_interval;
+  std::uint64_t r = (total_ + n) % M;  // global index modulo M: 0 at an anchor
+  double o = prev_;
+  std::int64_t k = cycles_;
+  for (; n < count; ++n) {
+    double d = inc[n];
+    if (d == kExactMark) {
+      const double a = re[n + 1] * re[n] + im[n + 1] * im[n];
+      const double b = im[n + 1] * re[n] - re[n + 1] * im[n];
+      d = wrapped(b, a);
+      ++exact_increments_;
+    }
+    o += d;
+    if (r == 0) {
+      const double w = wrapped(im[n + 1], re[n + 1]);
+      k += std::llround((o - w) / kTwoPi);
+      o = w;
+    }
+    r = r + 1 == M ? 0 : r + 1;
+    out[n * out_stride] = kTwoPi * double(k) + o;
+  }
+  cycles_ = k;
+  prev_ = o;
+  prev_z_ = {re[count], im[count]};
 }
 
 }  // namespace radar
