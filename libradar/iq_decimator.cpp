@@ -9,11 +9,13 @@
 #include "libradar/errors.h"
 
 namespace radar {
-namespace {
-std::mutex& fftw_planner() {  // FFTW's planner is global state: one plan made at a time
+
+std::mutex& fftw_planner_mutex() {
   static std::mutex m;
   return m;
 }
+
+namespace {
 
 double bessel_i0(double x) {  // power series, converges fast for the betas used (< 15)
   double sum = 1, term = 1;
@@ -85,7 +87,7 @@ IqDecimator::IqDecimator(const IqDecimatorOptions& opt) : opt_(opt), design_(des
   spec_ = reinterpret_cast<std::complex<double>*>(fftw_alloc_complex(L_));
   auto* s = reinterpret_cast<fftw_complex*>(spec_);
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner());
+    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
     fwd_ = fftw_plan_dft_1d(int(L_), s, s, FFTW_FORWARD, FFTW_ESTIMATE);
     inv_ = fftw_plan_dft_1d(int(L_), s, s, FFTW_BACKWARD, FFTW_ESTIMATE);
   }
@@ -98,7 +100,7 @@ IqDecimator::IqDecimator(const IqDecimatorOptions& opt) : opt_(opt), design_(des
 
 IqDecimator::~IqDecimator() {
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner());
+    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
     fftw_destroy_plan(static_cast<fftw_plan>(fwd_));
     fftw_destroy_plan(static_cast<fftw_plan>(inv_));
   }
