@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <fmt/format.h>
+
 #include "libradar/errors.h"
 
 namespace radar {
@@ -12,6 +14,8 @@ void ImpactFitOptions::validate() const {
   require(guard_s >= 0 && guard_s <= 0.1, "impact.guard_s", guard_s, "in [0, 0.1] s");
   require(max_window_s >= 0 && max_window_s <= 100, "impact.max_window_s", max_window_s, "in [0, 100] s");
   require(min_window_s >= 1e-4 && min_window_s <= 1, "impact.min_window_s", min_window_s, "in [1e-4, 1] s");
+  require(gravity == Gravity::Known || gravity == Gravity::Free, "impact.gravity", double(int(gravity)),
+          "Known or Free");
 }
 
 namespace {
@@ -65,7 +69,9 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
   opt.validate();
   ImpactResult r;
   if (tr.size() < 3) return r;
-  const double zc = scene.contact_z_m(), g = scene.gravity_mps2;
+  const double zc = scene.contact_z_m();
+  const bool free_g = opt.gravity == ImpactFitOptions::Gravity::Free;
+  const Eigen::Index np = free_g ? 3 : 2;  // parameters (z0, v0[, g])
   std::size_t ic = tr.size();
   for (std::size_t i = 0; i < tr.size(); ++i)
     if (tr.position_m[i].z() <= zc) {
@@ -87,31 +93,44 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
   for (int pass = 0; pass < 2; ++pass) {
     const std::size_t i0 = index_at(tr.time_s, t_start), i1 = index_at(tr.time_s, t_end);
     const Eigen::Index m = Eigen::Index((i1 - i0) / step);
-    if (m < 3) {
+    if (m < np + 1) {
       from_release_height(tr, ic, motion_start_s, scene, r);
       return r;
     }
-    Eigen::MatrixXd A(m, 2);
+    const double g_known = scene.gravity_mps2;
+    Eigen::MatrixXd A(m, np);
     Eigen::VectorXd y(m);
     for (Eigen::Index j = 0; j < m; ++j) {
       const std::size_t i = i0 + std::size_t(j) * step;
       const double tau = tr.time_s[i] - t_end;  // centred at the window's end: well conditioned
       A(j, 0) = 1.0;
       A(j, 1) = tau;
-      y[j] = tr.position_m[i].z() + 0.5 * g * tau * tau;
+      if (free_g) A(j, 2) = -0.5 * tau * tau;
+      y[j] = tr.position_m[i].z() + (free_g ? 0.0 : 0.5 * g_known * tau * tau);
     }
     const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
-    const Eigen::Vector2d x = qr.solve(y);
+    const Eigen::VectorXd x = qr.solve(y);
     const Eigen::VectorXd e = y - A * x;
-    const double s2 = e.squaredNorm() / double(std::max<Eigen::Index>(m - 2, 1)) * correlation_inflation(e);
-    const Eigen::Matrix2d Rm = qr.matrixQR().topRows(2).triangularView<Eigen::Upper>();
-    const Eigen::Matrix2d Rinv = Rm.inverse();
-    const Eigen::Matrix2d cov = s2 * Rinv * Rinv.transpose();
-    const double z0 = x[0], v0 = x[1];
+    const double s2 = e.squaredNorm() / double(std::max<Eigen::Index>(m - np, 1)) * correlation_inflation(e);
+    const Eigen::MatrixXd Rm = qr.matrixQR().topRows(np).triangularView<Eigen::Upper>();
+    const Eigen::MatrixXd Rinv = Rm.inverse();
+    const Eigen::MatrixXd cov = s2 * Rinv * Rinv.transpose();
+    const double z0 = x[0], v0 = x[1], g = free_g ? x[2] : g_known;
+    if (!(g > 0)) {  // a fitted g <= 0: the window holds no free fall (noise, or at rest)
+      from_release_height(tr, ic, motion_start_s, scene, r);
+      r.method += fmt::format("; the g-free fit gave g = {:.3g} m/s^2", g);
+      return r;
+    }
     const double disc = v0 * v0 + 2 * g * (z0 - zc);
     const double speed = std::sqrt(std::max(disc, 0.0));
     const double tau_c = (v0 + speed) / g;
-    const Eigen::RowVector2d J = speed > 0 ? Eigen::RowVector2d(g / speed, v0 / speed) : Eigen::RowVector2d(0, 0);
+    // d speed / d (z0, v0, g) of speed = sqrt(v0^2 + 2 g (z0 - zc)).
+    Eigen::RowVectorXd J = Eigen::RowVectorXd::Zero(np);
+    if (speed > 0) {
+      J[0] = g / speed;
+      J[1] = v0 / speed;
+      if (free_g) J[2] = (z0 - zc) / speed;
+    }
     r.speed_mps = speed;
     r.speed_sigma_mps = std::sqrt(std::max(0.0, double(J * cov * J.transpose())));
     r.time_s = t_end + tau_c;
@@ -120,7 +139,10 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
     r.fit_samples = std::size_t(m);
     r.fit_residual_rms_m = std::sqrt(s2);
     r.fit_end_velocity_mps = v0;
-    r.method = "free-fall fit (g known)";
+    r.fit_end_velocity_sigma_mps = std::sqrt(std::max(0.0, cov(1, 1)));
+    r.fitted_gravity_mps2 = free_g ? g : 0.0;
+    r.fitted_gravity_sigma_mps2 = free_g ? std::sqrt(std::max(0.0, cov(2, 2))) : 0.0;
+    r.method = free_g ? "free-fall fit (g free)" : "free-fall fit (g known)";
     t_end = std::max(t_start + opt.min_window_s, r.time_s - opt.guard_s);
   }
   const Vec3 p = interpolate(tr, r.time_s);

@@ -1,9 +1,12 @@
 #pragma once
 // Impact: first contact (centre at bed surface + projectile radius) and the speed there,
-// from a least-squares fit of the free fall before it with g known:
-//   z(t) = z0 + v0 tau - g tau^2 / 2,   linear in (z0, v0), solved by QR.
-// var(v) follows from the fit's covariance; with g known it is 12 sigma^2 / (N T^2)
-// (DESIGN.md §3), far below what a free-g parabola gives.
+// from a least-squares fit of the free fall before it:
+//   z(t) = z0 + v0 tau - g tau^2 / 2,   linear in (z0, v0) with g known, in (z0, v0, g) with
+//   g free; solved by QR.
+// var(v) follows from the fit's covariance; at the window's end it is 12 sigma^2 / (N T^2)
+// with g known and 192 sigma^2 / (N T^2) with g free (DESIGN.md §3): g free costs a factor
+// 4 in sigma, but does not trust the scene's g (a drag in the air, a tilted frame, a wrong
+// depth scale all show as an apparent g; the fitted g and its sigma are reported).
 #include <cstddef>
 
 #include "libradar/process_result.h"
@@ -11,6 +14,8 @@
 namespace radar {
 
 struct ImpactFitOptions {
+  enum class Gravity { Known, Free };
+  Gravity gravity = Gravity::Known;  // Known: the scene's g; Free: g fitted with z0, v0
   double guard_s = 2e-3;       // left out after the release and before contact, [0, 0.1] s
   double max_window_s = 0.0;   // fit at most this long before contact; 0 = the whole fall, [0, 100] s
   double min_window_s = 4e-3;  // shorter falls take the speed from the trajectory, [1e-4, 1] s

@@ -30,6 +30,10 @@ struct ImpactResult {
   double fit_residual_rms_m = 0.0;
   double fit_end_velocity_mps = 0.0;  // fitted vertical velocity at fit_end_s (up positive)
   std::string method;            // "free-fall fit (g known)", "at rest", ...
+  // Added last, so that aggregate initialisers of the fields above still compile.
+  double fit_end_velocity_sigma_mps = 0.0;  // 1-sigma of fit_end_velocity_mps (12 or 192 sigma^2/(N T^2), DESIGN.md §3)
+  double fitted_gravity_mps2 = 0.0;         // g from the fit with g free (0: g known, not fitted)
+  double fitted_gravity_sigma_mps2 = 0.0;   // its 1-sigma
 };
 
 struct MotionSummary {

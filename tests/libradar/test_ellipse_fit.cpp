@@ -4,6 +4,8 @@
 #include <random>
 
 #include "libradar/ellipse_fit.h"
+#include "libradar/errors.h"
+#include "tests/support.h"
 
 using namespace radar;
 
@@ -30,6 +32,46 @@ Arc make_arc(double turns, double drift, double snr_db, double g, double psi, do
   }
   return arc;
 }
+
+// RMS phase error of the corrected trace against the truth, its mean removed (a constant
+// phase offset belongs to the unknown path reference).
+double phase_rms(const Arc& arc, const ReceiverCorrection& c) {
+  IqCorrector corr(c);
+  std::vector<double> e;
+  for (std::size_t k = 0; k < arc.i.size(); ++k)
+    e.push_back(std::remainder(std::arg(corr(arc.i[k], arc.q[k])) - arc.phi[k], 2 * M_PI));
+  double mean = 0, s2 = 0;
+  for (double x : e) mean += x / e.size();
+  for (double x : e) s2 += (x - mean) * (x - mean) / e.size();
+  return std::sqrt(s2);
+}
+
+// Phase RMS per rung on one arc: direct, taubin, hyper (algebraic only), geometric (LM from
+// hyper, short-arc refusal off), and the floor (the true correction).
+struct Ladder {
+  double direct, taubin, hyper, geometric, floor;
+};
+Ladder ladder(const Arc& arc, double g, double psi, double i0, double q0) {
+  Ladder l{};
+  ReceiverCorrection c;
+  auto alg = [&](AlgebraicFit m) {
+    const auto r = fit_ellipse_algebraic(arc.i, arc.q, m, c);
+    return r.ok ? phase_rms(arc, c) : 1e9;
+  };
+  l.direct = alg(AlgebraicFit::Direct);
+  l.taubin = alg(AlgebraicFit::Taubin);
+  l.hyper = alg(AlgebraicFit::Hyper);
+  EllipseFitOptions o;
+  o.min_arc_turns = 0.05;
+  o.max_gain = 100;
+  o.min_snr = 1;
+  const auto geo = fit_iq_ellipse(arc.t, arc.i, arc.q, o);
+  l.geometric = geo.ok ? phase_rms(arc, geo.correction) : 1e9;
+  ReceiverCorrection truth;
+  truth.gain = g, truth.skew_rad = psi, truth.dc_i_v = i0, truth.dc_q_v = q0;
+  l.floor = phase_rms(arc, truth);
+  return l;
+}
 }  // namespace
 
 TEST_CASE("EllipseFit: direct fit is exact on a noise-free ellipse") {
@@ -42,6 +84,43 @@ TEST_CASE("EllipseFit: direct fit is exact on a noise-free ellipse") {
   CHECK(c.dc_i_v == Approx(0.3).epsilon(1e-9));
   CHECK(c.dc_q_v == Approx(-0.2).epsilon(1e-9));
   CHECK(c.amplitude_v == Approx(1.0).epsilon(1e-9));
+}
+
+TEST_CASE("EllipseFit: taubin and hyper are exact on a noise-free ellipse") {
+  const Arc arc = make_arc(0.6, 0.0, 300, 0.9, -0.25, -0.4, 0.7, 500, 2);
+  for (AlgebraicFit m : {AlgebraicFit::Taubin, AlgebraicFit::Hyper}) {
+    ReceiverCorrection c;
+    const auto r = fit_ellipse_algebraic(arc.i, arc.q, m, c);
+    REQUIRE(r.ok);
+    CHECK_FALSE(r.fell_back);
+    CHECK(r.discriminant < 0);
+    CHECK(c.method == (m == AlgebraicFit::Taubin ? "taubin" : "hyper"));
+    // Noise-free points on a conic: the design matrix's null vector, exact to rounding
+    // (SNR 300 dB leaves 1e-15 V of noise).
+    CHECK(c.gain == Approx(0.9).epsilon(1e-9));
+    CHECK(c.skew_rad == Approx(-0.25).epsilon(1e-9));
+    CHECK(c.dc_i_v == Approx(-0.4).epsilon(1e-9));
+    CHECK(c.dc_q_v == Approx(0.7).epsilon(1e-9));
+    CHECK(c.amplitude_v == Approx(1.0).epsilon(1e-9));
+  }
+}
+
+TEST_CASE("EllipseFit: a hyperbola is reported and falls back to the direct fit") {
+  // Points on x^2 - y^2 = 1 (both branches): Taubin and Hyper find the hyperbola exactly.
+  std::vector<double> i, q;
+  for (int k = -50; k <= 50; ++k)
+    for (double sgn : {-1.0, 1.0}) {
+      i.push_back(sgn * std::cosh(0.02 * k));
+      q.push_back(std::sinh(0.02 * k));
+    }
+  for (AlgebraicFit m : {AlgebraicFit::Taubin, AlgebraicFit::Hyper}) {
+    ReceiverCorrection c;
+    const auto r = fit_ellipse_algebraic(i, q, m, c);
+    CHECK(r.fell_back);
+    CHECK(r.discriminant > 0);  // b^2 - 4ac of the exact hyperbola: 4 / 2 (normalised)
+    CHECK_THAT(r.message, Catch::Contains("no ellipse") && Catch::Contains("b^2 - 4ac"));
+    if (r.ok) CHECK(c.method == "algebraic");  // what Direct forced, if it could
+  }
 }
 
 TEST_CASE("EllipseFit: geometric fit recovers the receiver on full turns with a drifting amplitude") {
@@ -118,10 +197,63 @@ TEST_CASE("EllipseFit: too short an arc is refused, and known constants fit the 
 }
 
 TEST_CASE("EllipseFit: options name the bad field") {
-  EllipseFitOptions o;
-  o.amplitude_degree = 12;
-  CHECK_THROWS_WITH(o.validate(), Catch::Contains("iq.amplitude_degree"));
-  o = {};
-  o.min_arc_turns = 0;
-  CHECK_THROWS_WITH(o.validate(), Catch::Contains("iq.min_arc_turns"));
+  auto bad = [](auto set) {
+    EllipseFitOptions o;
+    set(o);
+    return radar::test::thrown_message<ConfigError>([&] { o.validate(); });
+  };
+  CHECK_THAT(bad([](auto& o) { o.amplitude_degree = 12; }), Catch::Contains("iq.amplitude_degree"));
+  CHECK_THAT(bad([](auto& o) { o.min_arc_turns = 0; }), Catch::Contains("iq.min_arc_turns"));
+  CHECK_THAT(bad([](auto& o) { o.max_iterations = 0; }), Catch::Contains("iq.max_iterations"));
+  CHECK_THAT(bad([](auto& o) { o.max_gain = 1; }), Catch::Contains("iq.max_gain"));
+  CHECK_THAT(bad([](auto& o) { o.min_snr = 0; }), Catch::Contains("iq.min_snr"));
+  CHECK_THAT(bad([](auto& o) { o.algebraic = static_cast<AlgebraicFit>(5); }), Catch::Contains("iq.algebraic"));
+  CHECK_THAT(bad([](auto& o) { o.hyper_iterations = 0; }), Catch::Contains("iq.hyper_iterations"));
+  CHECK_THAT(bad([](auto& o) { o.constants = ReceiverConstants{0, 0}; }), Catch::Contains("iq.constants.gain"));
+  CHECK_THAT(bad([](auto& o) { o.constants = ReceiverConstants{1, 1}; }), Catch::Contains("iq.constants.skew_rad"));
+}
+
+// The ladder on synthetic arcs (4000 samples, SNR 30 dB, gain 1.2, skew 0.15 rad, DC offsets,
+// phase accelerating as in a fall), mean phase RMS over seeds 100..109 [mrad]:
+//
+//   amplitude drift   turns   direct   taubin   hyper   geometric   floor
+//        15 %          0.25    397.5    146.0    148.8     147.7      20.4
+//        15 %          0.50     54.8     39.4     39.8      39.6      19.8
+//        15 %          1.00     35.9     36.1     34.8      19.7      19.7
+//         0            0.25    416.8     30.1     30.3      29.8      21.9
+//         0            0.50     34.0     21.4     21.4      21.4      21.1
+//         0            1.00     21.1     21.1     21.1      21.1      21.1
+//
+// Direct (Halir-Flusser) is the rung DESIGN.md §3 measured at ~430 mrad on a quarter turn:
+// its noise bias flattens short arcs. Taubin and Hyper remove it (equal here: at 30 dB the
+// second-order bias that Hyper also removes is small). None models the drift; on short arcs
+// the geometric fit keeps the amplitude constant too (degree lowered to the turns covered),
+// so it gains only from a full turn on, where it reaches the floor.
+TEST_CASE("EllipseFit: the ladder against the noise floor on quarter, half and full turns") {
+  const double g = 1.2, psi = 0.15, i0 = 0.3, q0 = -0.2;
+  auto mean_ladder = [&](double turns, double drift) {
+    Ladder m{};
+    const int seeds = 10;
+    for (int seed = 0; seed < seeds; ++seed) {
+      const Arc arc = make_arc(turns, drift, 30, g, psi, i0, q0, 4000, 100 + seed);
+      const Ladder l = ladder(arc, g, psi, i0, q0);
+      m.direct += l.direct / seeds, m.taubin += l.taubin / seeds, m.hyper += l.hyper / seeds;
+      m.geometric += l.geometric / seeds, m.floor += l.floor / seeds;
+    }
+    return m;
+  };
+  // The margins below are a third or more of the measured gaps above (fixed seeds: the
+  // numbers are reproducible; the margins guard against rounding and solver changes).
+  const Ladder q = mean_ladder(0.25, 0.15), h = mean_ladder(0.5, 0.15), f = mean_ladder(1.0, 0.15);
+  CHECK(q.hyper < 0.5 * q.direct);     // 149 vs 398
+  CHECK(q.taubin < 0.5 * q.direct);    // 146 vs 398
+  CHECK(h.hyper < 0.85 * h.direct);    // 40 vs 55
+  CHECK(h.taubin < 0.85 * h.direct);   // 39 vs 55
+  CHECK(f.geometric < 1.05 * f.floor);  // the drift modelled: at the floor
+  CHECK(f.hyper > 1.5 * f.floor);      // the spiral does not close: 35 vs 20
+  const Ladder q0d = mean_ladder(0.25, 0.0), f0d = mean_ladder(1.0, 0.0);
+  CHECK(q0d.hyper < 1.6 * q0d.floor);  // 30 vs 22: a short arc's variance, not a bias
+  CHECK(q0d.direct > 10 * q0d.floor);  // 417: Direct's bias
+  // One full turn without drift: every rung at the floor (within 2 %).
+  for (double x : {f0d.direct, f0d.taubin, f0d.hyper, f0d.geometric}) CHECK(x < 1.02 * f0d.floor);
 }
