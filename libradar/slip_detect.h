@@ -82,7 +82,8 @@ class SlipDetector {
   // paths [n * R] row-major; out [n * R] receives the corrected rows delayed by latency()
   // (out may equal paths). Returns the rows written.
   std::size_t process(const double* paths, std::size_t n, double* out);
-  // Writes the rows still held (at most latency()); returns how many.
+  // Ends the record: writes the rows still held (at most latency()); returns how many.
+  // reset() before the next record.
   std::size_t flush(double* out);
   std::size_t latency() const { return 2 * w_ - 1; }
   const SlipSummary& summary() const { return sum_; }
