@@ -1,6 +1,7 @@
 // radar process RECORDING.h5 -o RESULT.h5 [--csv FILE] [--mode fast|accurate] ...
 #include <fmt/format.h>
 
+#include <chrono>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -15,7 +16,7 @@ namespace {
 
 struct ProcessArgs {
   std::string input, output, csv, mode = "fast", motion = "auto", constants;
-  bool force = false, quiet = false;
+  bool force = false, quiet = false, timings = false;
   ProcessOptions opt;
 };
 
@@ -64,6 +65,7 @@ Command add_process(CLI::App& root, const std::string& command_line) {
                 "fail when an arc is too short to fit, instead of assuming an ideal receiver");
   app->add_flag("-f,--force", args->force, "overwrite an existing output");
   app->add_flag("-q,--quiet", args->quiet, "print nothing on success");
+  app->add_flag("--timings", args->timings, "print the wall time of each stage");
   return {app, [args, command_line]() {
             auto& a = *args;
             a.opt.locate.mode = a.mode == "fast" ? LocateOptions::Mode::Fast : LocateOptions::Mode::Accurate;
@@ -71,10 +73,15 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             a.opt.motion_model = a.motion == "auto" ? Motion::Auto : a.motion == "vertical" ? Motion::Vertical : Motion::Free;
             if (!a.constants.empty()) a.opt.receiver_constants = load_constants(a.constants);
             a.opt.validate();
-            const ProcessResult r = process_recording(a.input, a.opt);
+            ProcessResult r = process_recording(a.input, a.opt);
             const Provenance prov = Provenance::current(command_line, a.opt.to_json());
+            const auto write_start = std::chrono::steady_clock::now();
             write_result(a.output, r, prov, a.input, a.force);
             if (!a.csv.empty()) write_trajectory_csv(a.csv, r, a.input, a.force);
+            r.stage_seconds.emplace_back(
+                "write", std::chrono::duration<double>(std::chrono::steady_clock::now() - write_start).count());
+            if (a.timings)
+              for (const auto& [stage, s] : r.stage_seconds) fmt::print(stderr, "{:>24}: {:8.2f} ms\n", stage, 1e3 * s);
             for (const auto& d : r.diagnostics) std::cerr << "radar: warning: " << d << "\n";
             if (!a.quiet) {
               if (r.impact.found)

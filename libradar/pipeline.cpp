@@ -3,6 +3,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cassert>
+#include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -17,14 +19,19 @@ void ProcessOptions::validate() const {
   require(block_s >= 0 && block_s <= 0.01, "block_s", block_s, "in [0, 0.01] s");
   require(max_fit_points >= 100 && max_fit_points <= 10000000, "max_fit_points", double(max_fit_points), "in [100, 1e7]");
   require(read_samples >= 256 && read_samples <= 10000000, "read_samples", double(read_samples), "in [256, 1e7]");
-  require(output_decimation >= 1 && output_decimation <= 1000000, "output_decimation", double(output_decimation),
-          "in [1, 1e6]");
+  require(output_decimation <= 1000000, "output_decimation", double(output_decimation), "in [0, 1e6]");
   motion.validate();
   iq.validate();
   smoothing.validate();
   locate.validate();
   impact.validate();
   vertical.validate();
+}
+
+std::size_t ProcessOptions::decimation(double sample_rate_hz) const {
+  if (output_decimation) return output_decimation;
+  const double window = std::round(smoothing.window_s * sample_rate_hz / 2) * 2 + 1;
+  return std::max<std::size_t>(1, std::size_t(window / kOutputsPerWindow));
 }
 
 std::string ProcessOptions::to_json() const {
@@ -55,10 +62,25 @@ std::string ProcessOptions::to_json() const {
 
 namespace {
 
+// Wall time per stage, for `radar process --timings` and the benchmark.
+class Laps {
+ public:
+  explicit Laps(std::vector<std::pair<std::string, double>>& out) : out_(out) {}
+  void operator()(const std::string& stage) {
+    const auto now = std::chrono::steady_clock::now();
+    out_.emplace_back(stage, std::chrono::duration<double>(now - last_).count());
+    last_ = now;
+  }
+
+ private:
+  std::vector<std::pair<std::string, double>>& out_;
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
+
 struct Tracked {
-  Trajectory full;            // full rate: time and position (velocity added later)
-  std::vector<double> smooth; // smoothed absolute paths [N * R]
-  std::size_t half = 0;       // smoothing half-window [samples]
+  Trajectory traj;             // at the output samples: time, position, smoothed paths (velocity later)
+  std::size_t half = 0;        // smoothing half-window [full-rate samples]
+  std::size_t decimation = 1;  // full-rate samples per output sample
   LocateSummary locate;
 };
 
@@ -139,76 +161,80 @@ std::vector<ReceiverCorrection> fit_receivers(const BlockMeans& bm, std::size_t 
   return iq;
 }
 
-// Pass 2 and what follows it: corrected phases at full rate, absolute paths (the rest phase
-// belongs to the known initial position), smoothing, and a position per sample.
+// Pass 2, streamed in blocks: corrected phases at full rate, smoothed and evaluated at the
+// output samples; then absolute paths (the rest phase belongs to the known initial position)
+// and a position per output sample. Memory: the read block plus the output.
 Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bool vertical, std::size_t rest_samples,
-              const ProcessOptions& opt) {
+              const ProcessOptions& opt, Laps& lap) {
   const RecordingInfo& info = rd.info();
-  const std::size_t R = info.num_receivers(), N = info.num_samples;
+  const std::size_t R = info.num_receivers(), N = info.num_samples, B = opt.read_samples;
   const double fs = info.sample_rate_hz;
   const BedModel bed = BedModel::from_scene(info.scene);
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
-  std::vector<IqCorrector> correctors;
-  for (const auto& c : iq) correctors.emplace_back(c);
-  std::vector<double> phase(N * R);
-  {
-    std::vector<PhaseTracker> trackers(R);
-    std::vector<double> buf(opt.read_samples * R * 2);
-    std::vector<std::complex<double>> z(opt.read_samples);
-    for (std::size_t first = 0; first < N; first += opt.read_samples) {
-      const std::size_t count = std::min(opt.read_samples, N - first);
-      rd.read(first, count, buf.data());
-      for (std::size_t k = 0; k < R; ++k) {
-        for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
-        trackers[k].process(z.data(), count, 1, &phase[first * R + k], R);
-      }
-    }
-  }
-  const Vec3 p0 = info.scene.initial_position_m;
-  const std::size_t nref = std::max<std::size_t>(1, std::min(N, rest_samples));
-  std::vector<double>& paths = phase;  // turned into paths in place: one N x R array less
-  for (std::size_t k = 0; k < R; ++k) {
-    double ref = 0;
-    for (std::size_t n = 0; n < nref; ++n) ref += phase[n * R + k];
-    ref /= double(nref);
-    const double d0 = bistatic_path(p0, info.geometry.tx, info.geometry.rx[k], bed);
-    for (std::size_t n = 0; n < N; ++n) paths[n * R + k] = d0 + lambda / (2 * M_PI) * (phase[n * R + k] - ref);
-  }
-
   Tracked t;
   t.half = std::size_t(std::lround(opt.smoothing.window_s * fs / 2));
-  if (t.half > 0) {
-    t.smooth.resize(N * R);
-    const SavitzkyGolay sg(t.half, opt.smoothing.degree);
-    for (std::size_t k = 0; k < R; ++k) sg.apply(&paths[k], N, R, &t.smooth[k], R);
-    std::vector<double>().swap(phase);
-  } else {
-    t.smooth = std::move(paths);
+  t.decimation = opt.decimation(fs);
+  const std::size_t D = t.decimation, M = (N + D - 1) / D;
+  const std::size_t nref = std::max<std::size_t>(1, std::min(N, rest_samples));
+  std::vector<IqCorrector> correctors;
+  std::vector<PhaseTracker> trackers(R);
+  std::vector<DecimatingSmoother> smoothers;
+  for (std::size_t k = 0; k < R; ++k) {
+    correctors.emplace_back(iq[k]);
+    smoothers.emplace_back(t.half, opt.smoothing.degree, D, B);
   }
-  t.full.time_s.resize(N);
-  for (std::size_t n = 0; n < N; ++n) t.full.time_s[n] = n / fs;
-  t.full.position_m.resize(N);
+  std::vector<double> ref(R, 0.0), buf(B * R * 2), phase(B), dec(B / D + 2);
+  std::vector<std::complex<double>> z(B);
+  std::vector<std::size_t> filled(R, 0);
+  std::vector<double>& paths = t.traj.path_m;
+  paths.resize(M * R);
+  auto store = [&](std::size_t k, std::size_t m) {
+    for (std::size_t j = 0; j < m; ++j) paths[(filled[k] + j) * R + k] = dec[j];
+    filled[k] += m;
+  };
+  for (std::size_t first = 0; first < N; first += B) {
+    const std::size_t count = std::min(B, N - first);
+    rd.read(first, count, buf.data());
+    for (std::size_t k = 0; k < R; ++k) {
+      for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
+      trackers[k].process(z.data(), count, 1, phase.data(), 1);
+      for (std::size_t n = first; n < std::min(first + count, nref); ++n) ref[k] += phase[n - first];
+      store(k, smoothers[k].process(phase.data(), count, 1, dec.data()));
+    }
+  }
+  for (std::size_t k = 0; k < R; ++k) {
+    store(k, smoothers[k].finish(dec.data()));
+    assert(filled[k] == M);
+    const double d0 = bistatic_path(info.scene.initial_position_m, info.geometry.tx, info.geometry.rx[k], bed);
+    const double rk = ref[k] / double(nref);
+    for (std::size_t j = 0; j < M; ++j) paths[j * R + k] = d0 + lambda / (2 * M_PI) * (paths[j * R + k] - rk);
+  }
+  lap("phase and smoothing");
+  t.traj.time_s.resize(M);
+  for (std::size_t j = 0; j < M; ++j) t.traj.time_s[j] = double(j * D) / fs;
+  t.traj.position_m.resize(M);
   LocateOptions lo = opt.locate;
   lo.vertical = vertical;
   const Locator locator(info.geometry, bed, lo);
-  t.locate = locator.locate_all(t.smooth.data(), N, p0, t.full.position_m.data());
+  t.locate = locator.locate_all(paths.data(), M, info.scene.initial_position_m, t.traj.position_m.data());
+  lap("locate");
   return t;
 }
 
 // Why a trajectory cannot be the sphere's ("" if it can): a solve that did not converge, or a
 // path that leaves the space between the release point and the container.
 std::string implausible(const Tracked& t, const Scene& sc) {
-  const std::size_t N = t.full.size();
+  const std::size_t N = t.traj.size();
   if (t.locate.not_converged > N / 100)  // a few slow samples are noise; many mean the model does not hold
     return fmt::format("locate did not converge on {:.1f} % of the samples", 100.0 * t.locate.not_converged / N);
   const double margin = 0.02;  // metres beyond the container that noise or drift cannot explain
   const double rmax = std::max(sc.bed_radius_m, sc.initial_position_m.head<2>().norm()) + margin;
   for (std::size_t n = 0; n < N; ++n) {
-    const Vec3& p = t.full.position_m[n];
+    const Vec3& p = t.traj.position_m[n];
     if (p.z() > sc.initial_position_m.z() + margin || p.z() < sc.bed_surface_z_m - sc.bed_depth_m - margin ||
         p.head<2>().norm() > rmax)
       return fmt::format("the trajectory leaves the container at t = {:.4f} s ({:.3f}, {:.3f}, {:.3f}) m",
-                         t.full.time_s[n], p.x(), p.y(), p.z());
+                         t.traj.time_s[n], p.x(), p.y(), p.z());
   }
   return "";
 }
@@ -226,11 +252,13 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   if (!opt.receiver_constants.empty() && opt.receiver_constants.size() != R)
     throw ConfigError(fmt::format("receiver_constants: {} given for {} receivers", opt.receiver_constants.size(), R));
   ProcessResult res;
+  Laps lap(res.stage_seconds);
   res.num_receivers = R;
   res.sample_rate_hz = fs;
 
   // Pass 1: where the motion is, and the receivers' IQ constants.
   const BlockMeans bm = read_block_means(rd, opt);
+  lap("read block means");
   const double block_s = bm.block / fs;
   const MotionDetection det = detect_motion(bm.means, R, block_s, opt.motion);
   if (!det.found) throw ProcessingError(fmt::format("{}: no motion found ({} samples)", path, N));
@@ -239,6 +267,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.diagnostics.push_back("no rest before the motion: the first sample is taken as the release point");
   std::vector<std::string> short_arcs;
   res.iq = fit_receivers(bm, R, det, block_s, opt, path, short_arcs);
+  lap("IQ fit per receiver");
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
   bool vertical = false;
   std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit, adequate or not
@@ -256,8 +285,9 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
           "vertical model: the I/Q arcs are short, so the depth scale is poorly determined: the lowest point is "
           "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
           1e3 * vf.deepest_sigma_m));
+    lap("joint vertical fit");
   }
-  Tracked tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt);
+  Tracked tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt, lap);
   std::string why = implausible(tr, info.scene);
   if (!why.empty() && !vertical && vertical_iq && opt.motion_model == ProcessOptions::Motion::Auto) {
     // The one-sided geometry cannot resolve 3-D motion from these arcs: z alone is what the
@@ -265,7 +295,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.diagnostics.push_back("free 3-D model: " + why + "; solved for z alone instead");
     vertical = true;
     res.iq = *vertical_iq;
-    tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt);
+    tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt, lap);
     why = implausible(tr, info.scene);
   }
   res.motion_model = vertical ? "vertical" : "free";
@@ -275,9 +305,8 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   for (const auto& m : short_arcs)
     res.diagnostics.push_back(m + (vertical ? "; taken from the vertical joint fit of all receivers"
                                             : "; assuming an ideal receiver (gain 1, skew 0)"));
-  Trajectory& full = tr.full;
-  std::vector<double>& smooth = tr.smooth;
-  const std::size_t half = tr.half;
+  Trajectory& traj = tr.traj;
+  const std::size_t D = tr.decimation, M = traj.size();
   const LocateSummary& ls = tr.locate;
   const Vec3 p0 = info.scene.initial_position_m;
   res.locate_residual_rms_m = ls.residual_rms_m;
@@ -286,14 +315,16 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.diagnostics.push_back(fmt::format("locate: {} samples with a rank-deficient geometry", ls.rank_deficient));
   if (ls.not_converged)
     res.diagnostics.push_back(fmt::format("locate: {} samples did not converge", ls.not_converged));
-  full.velocity_mps.resize(N);
-  {
-    const SavitzkyGolay dsg(std::max<std::size_t>(half, 2), opt.smoothing.degree, 1);
-    for (int c = 0; c < 3; ++c) dsg.apply(full.position_m[0].data() + c, N, 3, full.velocity_mps[0].data() + c, 3);
-    for (auto& v : full.velocity_mps) v *= fs;
+  traj.velocity_mps.assign(M, Vec3::Zero());
+  {  // the same window in output samples; a vertical solve leaves x and y constant
+    const SavitzkyGolay dsg(std::max<std::size_t>(tr.half / D, 2), opt.smoothing.degree, 1);
+    for (int c = vertical ? 2 : 0; c < 3; ++c)
+      dsg.apply(traj.position_m[0].data() + c, M, 3, traj.velocity_mps[0].data() + c, 3);
+    for (auto& v : traj.velocity_mps) v *= fs / double(D);
   }
-
-  res.impact = fit_impact(full, res.motion.start_time_s, info.scene, 2 * half + 1, opt.impact);
+  lap("velocity");
+  res.impact = fit_impact(traj, res.motion.start_time_s, info.scene, std::max<std::size_t>(1, (2 * tr.half + 1) / D),
+                          opt.impact);
   if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
   std::vector<double> snr(R);  // per sample: A^2 / (2 sigma^2), sigma of one sample = block sigma * sqrt(block)
   for (std::size_t k = 0; k < R; ++k)
@@ -305,20 +336,8 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.crb_speed_sigma_mps = impact_speed_bound(res.crb_z_sigma_m, fs, im.fit_end_s - im.fit_start_s,
                                                  im.fit_end_velocity_mps, im.speed_mps, info.scene.gravity_mps2);
 
-  Trajectory& out = res.trajectory;
-  if (opt.output_decimation == 1) {
-    out = std::move(full);
-    out.path_m = std::move(smooth);
-    return res;
-  }
-  const std::size_t M = (N + opt.output_decimation - 1) / opt.output_decimation;
-  out.time_s.reserve(M), out.position_m.reserve(M), out.velocity_mps.reserve(M), out.path_m.reserve(M * R);
-  for (std::size_t n = 0; n < N; n += opt.output_decimation) {
-    out.time_s.push_back(full.time_s[n]);
-    out.position_m.push_back(full.position_m[n]);
-    out.velocity_mps.push_back(full.velocity_mps[n]);
-    out.path_m.insert(out.path_m.end(), &smooth[n * R], &smooth[n * R] + R);
-  }
+  lap("impact and bounds");
+  res.trajectory = std::move(traj);
   return res;
 }
 

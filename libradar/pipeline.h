@@ -25,7 +25,10 @@ struct ProcessOptions {
   double block_s = 50e-6;             // block-mean length for detection and the IQ fit, [0, 0.01] s (0 = one sample)
   std::size_t max_fit_points = 20000; // block means given to each IQ fit, [100, 10^7]
   std::size_t read_samples = 16384;   // samples per read, [256, 10^7]: bounds the reader's memory
-  std::size_t output_decimation = 1;  // keep every k-th trajectory sample, [1, 10^6]
+  // Full-rate samples per output sample, [0, 10^6]; 0 = auto: kOutputsPerWindow per smoothing
+  // window (the smoothed trajectory holds nothing faster), 1 without smoothing.
+  std::size_t output_decimation = 0;
+  static constexpr double kOutputsPerWindow = 20;
   bool ideal_fallback = true;         // arc too short and no constants: assume g = 1, psi = 0
   std::vector<std::optional<ReceiverConstants>> receiver_constants;  // [R] or empty
   MotionDetectOptions motion;
@@ -35,6 +38,7 @@ struct ProcessOptions {
   ImpactFitOptions impact;
   VerticalFitOptions vertical;
   void validate() const;
+  std::size_t decimation(double sample_rate_hz) const;  // output_decimation, resolved
   std::string to_json() const;        // the effective options, for provenance
 };
 

@@ -2,6 +2,7 @@
 // What `radar process` produces (docs/format.md, "result"): the trajectory, the impact and
 // the per-receiver IQ correction, with diagnostics.
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "libradar/scene.h"
@@ -62,6 +63,7 @@ struct ProcessResult {
   double crb_z_sigma_m = 0.0;          // Cramer-Rao bound on one sample's height at rest, model used
   double crb_speed_sigma_mps = 0.0;    // bound on the impact speed over the fit window (0: no fit)
   std::vector<std::string> diagnostics;  // warnings, in order
+  std::vector<std::pair<std::string, double>> stage_seconds;  // wall time of each stage, in order
 };
 
 }  // namespace radar

@@ -128,4 +128,60 @@ void SavitzkyGolay::centre_fft(const double* in, std::size_t count, std::size_t 
   fftw_free(X);
 }
 
+DecimatingSmoother::DecimatingSmoother(std::size_t half, int degree, std::size_t decimation, std::size_t max_block)
+    : sg_(half, degree), dec_(decimation), max_block_(max_block) {
+  if (decimation < 1) throw ConfigError("smoothing decimation = 0: must be >= 1");
+  buf_.reserve(2 * half + 1 + max_block);
+}
+
+void DecimatingSmoother::reset() {
+  buf_.clear();
+  base_ = next_ = 0;
+}
+
+double DecimatingSmoother::dot(const std::vector<double>& w, std::size_t first) const {
+  const double* x = buf_.data() + (first - base_);
+  double acc = 0;
+  for (std::size_t j = 0; j < w.size(); ++j) acc += w[j] * x[j];
+  return acc;
+}
+
+std::size_t DecimatingSmoother::process(const double* in, std::size_t count, std::size_t is, double* out) {
+  if (count > max_block_) throw ConfigError("smoothing block of " + std::to_string(count) + " samples: above max_block");
+  const std::size_t h = sg_.half_, len = 2 * h + 1;
+  for (std::size_t n = 0; n < count; ++n) buf_.push_back(in[n * is]);
+  const std::size_t total = base_ + buf_.size();
+  std::size_t m = 0;
+  if (total < len) return 0;  // the start's off-centre fits need a whole window
+  for (; next_ < h; next_ += dec_) out[m++] = dot(sg_.edge_[next_], 0);
+  for (; next_ + h < total; next_ += dec_) out[m++] = dot(sg_.centre_, next_ - h);
+  // Keep what later outputs need: the last window (the next centred output and the end's fits lie in it).
+  const std::size_t keep_from = total >= len ? total - len : 0;
+  if (keep_from > base_) {
+    buf_.erase(buf_.begin(), buf_.begin() + std::ptrdiff_t(keep_from - base_));
+    base_ = keep_from;
+  }
+  return m;
+}
+
+std::size_t DecimatingSmoother::finish(double* out) {
+  const std::size_t h = sg_.half_, len = 2 * h + 1, total = base_ + buf_.size();
+  std::size_t m = 0;
+  if (total == 0) return 0;
+  if (total < len) {  // the whole stream is shorter than one window: one fit over all of it
+    std::vector<double> at;
+    for (; next_ < total; next_ += dec_) at.push_back(double(next_));
+    for (const auto& w : SavitzkyGolay::weights(total, at, sg_.degree_, 0)) out[m++] = dot(w, 0);
+    return m;
+  }
+  for (; next_ < total; next_ += dec_) {  // the end's off-centre fits, mirrored
+    const auto& w = sg_.edge_[total - 1 - next_];
+    const double* x = buf_.data() + (total - 1 - base_);
+    double acc = 0;
+    for (std::size_t j = 0; j < len; ++j) acc += w[j] * x[-std::ptrdiff_t(j)];
+    out[m++] = acc;
+  }
+  return m;
+}
+
 }  // namespace radar

@@ -24,6 +24,7 @@ class SavitzkyGolay {
   void apply(const double* in, std::size_t count, std::size_t is, double* out, std::size_t os) const;
 
  private:
+  friend class DecimatingSmoother;
   std::size_t half_;
   int degree_, deriv_;
   std::vector<double> centre_;              // 2 half + 1 weights
@@ -31,6 +32,30 @@ class SavitzkyGolay {
   void centre_fft(const double* in, std::size_t count, std::size_t is, double* out, std::size_t os) const;
   static std::vector<std::vector<double>> weights(std::size_t len, const std::vector<double>& at, int degree,
                                                  int deriv);
+};
+
+// The same filter on a stream that arrives in blocks, evaluated only at samples n = 0, D,
+// 2D, ...: what SavitzkyGolay::apply gives there, at (2 half + 1) / D multiply-adds per input
+// sample. Smoothing is a low-pass, so the decimated output keeps what the window passes when
+// D is well below the window (the pipeline takes ~20 outputs per window).
+class DecimatingSmoother {
+ public:
+  // max_block: the largest block process() is given (the buffer is sized once).
+  DecimatingSmoother(std::size_t half, int degree, std::size_t decimation, std::size_t max_block);
+  void reset();
+  std::size_t decimation() const { return dec_; }
+  // Takes in[n * is], n < count (count <= max_block); writes the outputs now complete to
+  // out and returns how many.
+  std::size_t process(const double* in, std::size_t count, std::size_t is, double* out);
+  // After the last block: writes the remaining outputs (at most half / D + 2) and returns how many.
+  std::size_t finish(double* out);
+
+ private:
+  SavitzkyGolay sg_;
+  std::size_t dec_, max_block_;
+  std::vector<double> buf_;  // samples [base_, base_ + buf_.size()) of the stream
+  std::size_t base_ = 0, next_ = 0;  // index of buf_[0]; next output sample
+  double dot(const std::vector<double>& w, std::size_t first) const;
 };
 
 }  // namespace radar

@@ -33,20 +33,7 @@ Outcome run(const SimOptions& o, const ProcessOptions& po = ProcessOptions{}) {
   out.result = process_recording(rec, po);
   RecordingReader rd(rec);
   out.truth = rd.read_truth();
-  const auto& tr = out.result.trajectory;
-  const double fs = out.result.sample_rate_hz;
-  double s2 = 0;
-  std::size_t n = 0;
-  for (std::size_t i = 0; i < out.truth.time_s.size(); ++i) {
-    const double t = out.truth.time_s[i];
-    const bool moving = t >= out.truth.release_time_s && (out.truth.stop_time_s < 0 || t <= out.truth.stop_time_s);
-    if (!moving) continue;
-    const std::size_t j = std::size_t(std::lround(t * fs));  // full-rate output: the same instant
-    REQUIRE(tr.time_s[j] == Approx(t).margin(1e-12));
-    s2 += std::pow(tr.position_m[j].z() - out.truth.position_m[i].z(), 2);
-    ++n;
-  }
-  out.z_rmse_m = std::sqrt(s2 / n);
+  out.z_rmse_m = test::z_rmse_m(out.result.trajectory, out.truth);
   return out;
 }
 

@@ -35,17 +35,7 @@ Run run(const SimOptions& o) {
     r.error = e.what();
     return r;
   }
-  const auto& tr = r.result.trajectory;
-  double s2 = 0;
-  std::size_t n = 0;
-  for (std::size_t i = 0; i < r.truth.time_s.size(); ++i) {
-    const double t = r.truth.time_s[i];
-    if (t < r.truth.release_time_s || (r.truth.stop_time_s >= 0 && t > r.truth.stop_time_s)) continue;
-    const std::size_t j = std::size_t(std::lround(t * r.result.sample_rate_hz));
-    s2 += std::pow(tr.position_m[j].z() - r.truth.position_m[i].z(), 2);
-    ++n;
-  }
-  r.z_rmse_m = std::sqrt(s2 / n);
+  r.z_rmse_m = test::z_rmse_m(r.result.trajectory, r.truth);
   return r;
 }
 
