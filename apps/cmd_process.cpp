@@ -15,7 +15,7 @@ namespace radar::app {
 namespace {
 
 struct ProcessArgs {
-  std::string input, output, csv, mode = "fast", motion = "auto", constants;
+  std::string input, output, csv, mode = "fast", motion = "auto", joint = "auto", constants;
   bool force = false, quiet = false, timings = false;
   ProcessOptions opt;
 };
@@ -57,8 +57,13 @@ Command add_process(CLI::App& root, const std::string& command_line) {
       ->check(CLI::IsMember({"fast", "accurate"}));
   app->add_option("--motion-model", args->motion, "auto (vertical if the data agree), vertical (z alone), free (3-D)")
       ->check(CLI::IsMember({"auto", "vertical", "free"}));
+  app->add_option("--joint-fit", args->joint,
+                  "joint vertical fit of all receivers: auto (accurate mode, or arcs too short), always, never")
+      ->check(CLI::IsMember({"auto", "always", "never"}));
   app->add_option("--smoothing-window", args->opt.smoothing.window_s, "path smoothing window [s], 0 = none");
   app->add_option("--output-decimation", args->opt.output_decimation, "keep every k-th trajectory sample");
+  app->add_option("--iq-fit-points", args->opt.max_fit_points, "block means given to each receiver's IQ fit");
+  app->add_option("--joint-fit-points", args->opt.vertical.max_points, "block means of the motion in the joint vertical fit");
   app->add_option("--receiver-constants", args->constants, "JSON: per-receiver gain and skew_deg (calibration)");
   app->add_flag("--algebraic-iq", [args](int) { args->opt.iq.geometric = false; }, "IQ: direct ellipse fit only (fast)");
   app->add_flag("--no-ideal-fallback", [args](int) { args->opt.ideal_fallback = false; },
@@ -71,6 +76,8 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             a.opt.locate.mode = a.mode == "fast" ? LocateOptions::Mode::Fast : LocateOptions::Mode::Accurate;
             using Motion = ProcessOptions::Motion;
             a.opt.motion_model = a.motion == "auto" ? Motion::Auto : a.motion == "vertical" ? Motion::Vertical : Motion::Free;
+            using Joint = ProcessOptions::JointFit;
+            a.opt.joint_fit = a.joint == "auto" ? Joint::Auto : a.joint == "always" ? Joint::Always : Joint::Never;
             if (!a.constants.empty()) a.opt.receiver_constants = load_constants(a.constants);
             a.opt.validate();
             ProcessResult r = process_recording(a.input, a.opt);

@@ -16,5 +16,6 @@ Command add_sim(CLI::App& root, const std::string& command_line);
 Command add_process(CLI::App& root, const std::string& command_line);
 Command add_info(CLI::App& root, const std::string& command_line);
 Command add_import(CLI::App& root, const std::string& command_line);
+Command add_bench(CLI::App& root, const std::string& command_line);
 
 }  // namespace radar::app

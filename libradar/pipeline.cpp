@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <chrono>
 #include <cmath>
@@ -38,6 +39,7 @@ std::string ProcessOptions::to_json() const {
   const char* models[] = {"auto", "vertical", "free"};
   nlohmann::json j = {
       {"motion_model", models[int(motion_model)]},
+      {"joint_fit", std::array<const char*, 3>{"auto", "always", "never"}[int(joint_fit)]},
       {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
                     {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},
                     {"warn_depth_sigma_m", vertical.warn_depth_sigma_m}}},
@@ -239,6 +241,31 @@ std::string implausible(const Tracked& t, const Scene& sc) {
   return "";
 }
 
+// Per-sample SNR of each receiver, A^2 / (2 sigma^2), sigma of one sample = block sigma * sqrt(block).
+std::vector<double> per_sample_snr(const std::vector<ReceiverCorrection>& iq, const MotionDetection& det,
+                                   std::size_t block) {
+  std::vector<double> snr(iq.size());
+  for (std::size_t k = 0; k < iq.size(); ++k)
+    snr[k] = std::pow(iq[k].amplitude_v, 2) / (2 * std::pow(det.noise_sigma_v[k], 2) * double(block));
+  return snr;
+}
+
+// How well the located model explains the smoothed paths: the RMS residual against what the
+// noise alone leaves (R - unknowns of R paths' variance, each path's per-sample sigma
+// lambda / (2 pi sqrt(2 SNR)) times the smoothing's noise gain).
+struct Adequacy {
+  double reduced_chi2 = 0, misfit_m = 0;
+};
+Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambda, int degree, int unknowns) {
+  const double gain = SavitzkyGolay(t.half, degree).noise_gain();
+  const std::size_t R = snr.size();
+  double var = 0;
+  for (double s : snr) var += std::pow(lambda / (2 * M_PI) * gain, 2) / (2 * s) / double(R);
+  const double expected = var * double(R - unknowns) / double(R);
+  const double rms2 = std::pow(t.locate.residual_rms_m, 2);
+  return {expected > 0 ? rms2 / expected : 0.0, std::sqrt(std::max(0.0, rms2 - expected))};
+}
+
 }  // namespace
 
 ProcessResult process_recording(const std::string& path, const ProcessOptions& opt) {
@@ -271,10 +298,15 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
   bool vertical = false;
   std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit, adequate or not
-  if (opt.motion_model != ProcessOptions::Motion::Free) {
+  using Motion = ProcessOptions::Motion;
+  const bool joint = opt.motion_model != Motion::Free &&
+                     (opt.joint_fit == ProcessOptions::JointFit::Always ||
+                      (opt.joint_fit == ProcessOptions::JointFit::Auto &&
+                       (opt.locate.mode == LocateOptions::Mode::Accurate || !short_arcs.empty())));
+  if (joint) {
     const VerticalFitResult vf =
         fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
-    vertical = vf.ok && (vf.vertical || opt.motion_model == ProcessOptions::Motion::Vertical);
+    vertical = vf.ok && (vf.vertical || opt.motion_model == Motion::Vertical);
     if (!vf.ok || !vf.vertical) res.diagnostics.push_back(vf.message);
     res.vertical_reduced_chi2 = vf.reduced_chi2;
     res.vertical_misfit_m = vf.misfit_m;
@@ -286,10 +318,27 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
           "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
           1e3 * vf.deepest_sigma_m));
     lap("joint vertical fit");
+  } else if (opt.motion_model != Motion::Free) {
+    vertical = true;  // judged below by what the z-only solve leaves unexplained
+    vertical_iq = res.iq;
   }
+  const std::vector<double> snr = per_sample_snr(res.iq, det, bm.block);
   Tracked tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt, lap);
+  if (vertical && !joint && opt.motion_model == Motion::Auto) {
+    const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 1);
+    res.vertical_reduced_chi2 = a.reduced_chi2;
+    res.vertical_misfit_m = a.misfit_m;
+    if (a.misfit_m > opt.vertical.max_misfit_m) {
+      res.diagnostics.push_back(fmt::format(
+          "the motion is not vertical: solving for z alone leaves {:.1f} um of path misfit beyond the noise "
+          "(reduced chi-square {:.1f}); solved in 3-D",
+          1e6 * a.misfit_m, a.reduced_chi2));
+      vertical = false;
+      tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt, lap);
+    }
+  }
   std::string why = implausible(tr, info.scene);
-  if (!why.empty() && !vertical && vertical_iq && opt.motion_model == ProcessOptions::Motion::Auto) {
+  if (!why.empty() && !vertical && vertical_iq && opt.motion_model == Motion::Auto) {
     // The one-sided geometry cannot resolve 3-D motion from these arcs: z alone is what the
     // data support, lateral motion (if any) biasing it.
     res.diagnostics.push_back("free 3-D model: " + why + "; solved for z alone instead");
@@ -326,9 +375,6 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   res.impact = fit_impact(traj, res.motion.start_time_s, info.scene, std::max<std::size_t>(1, (2 * tr.half + 1) / D),
                           opt.impact);
   if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
-  std::vector<double> snr(R);  // per sample: A^2 / (2 sigma^2), sigma of one sample = block sigma * sqrt(block)
-  for (std::size_t k = 0; k < R; ++k)
-    snr[k] = std::pow(res.iq[k].amplitude_v, 2) / (2 * std::pow(det.noise_sigma_v[k], 2) * double(bm.block));
   const CramerRaoBound crb = cramer_rao(info.geometry, p0, snr, lambda);
   res.crb_z_sigma_m = vertical ? crb.z_sigma_vertical_m : crb.z_sigma_free_m;
   const auto& im = res.impact;

@@ -22,6 +22,11 @@ struct ProcessOptions {
   // vertical when that fit leaves no misfit beyond vertical.max_misfit_m, else free.
   enum class Motion { Auto, Vertical, Free };
   Motion motion_model = Motion::Auto;
+  // The joint vertical fit of all receivers' raw I/Q: auto runs it in accurate mode, and in
+  // fast mode only when an arc is too short for a receiver's own fit (fast mode otherwise
+  // judges the vertical model by the residuals of the z-only solve).
+  enum class JointFit { Auto, Always, Never };
+  JointFit joint_fit = JointFit::Auto;
   double block_s = 50e-6;             // block-mean length for detection and the IQ fit, [0, 0.01] s (0 = one sample)
   std::size_t max_fit_points = 20000; // block means given to each IQ fit, [100, 10^7]
   std::size_t read_samples = 16384;   // samples per read, [256, 10^7]: bounds the reader's memory

@@ -56,6 +56,12 @@ SavitzkyGolay::SavitzkyGolay(std::size_t half, int degree, int deriv) : half_(ha
   edge_.pop_back();
 }
 
+double SavitzkyGolay::noise_gain() const {
+  double s2 = 0;
+  for (double w : centre_) s2 += w * w;
+  return std::sqrt(s2);
+}
+
 void SavitzkyGolay::apply(const double* in, std::size_t count, std::size_t is, double* out, std::size_t os) const {
   const std::size_t len = 2 * half_ + 1;
   if (count < len) {  // too short for the window: one fit over everything
@@ -140,10 +146,8 @@ void DecimatingSmoother::reset() {
 }
 
 double DecimatingSmoother::dot(const std::vector<double>& w, std::size_t first) const {
-  const double* x = buf_.data() + (first - base_);
-  double acc = 0;
-  for (std::size_t j = 0; j < w.size(); ++j) acc += w[j] * x[j];
-  return acc;
+  const Eigen::Index n = Eigen::Index(w.size());  // Eigen's dot is vectorised (several partial sums)
+  return Eigen::Map<const Eigen::VectorXd>(w.data(), n).dot(Eigen::Map<const Eigen::VectorXd>(&buf_[first - base_], n));
 }
 
 std::size_t DecimatingSmoother::process(const double* in, std::size_t count, std::size_t is, double* out) {

@@ -19,6 +19,7 @@ class SavitzkyGolay {
   // half: window half-width in samples; deriv: 0 value, 1 first derivative (per sample).
   SavitzkyGolay(std::size_t half, int degree, int deriv = 0);
   std::size_t half() const { return half_; }
+  double noise_gain() const;  // sigma out / sigma in for white noise, centred part
   // out[n * os] = filtered in[n * is], n < count (count >= 1). in and out must not alias.
   // Thread-safe: the FFTW planner is guarded.
   void apply(const double* in, std::size_t count, std::size_t is, double* out, std::size_t os) const;

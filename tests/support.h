@@ -7,8 +7,7 @@
 #include <functional>
 #include <string>
 
-#include "libradar/process_result.h"
-#include "libradar/recording.h"
+#include "libradar/bench.h"
 #include "libradar/simulator.h"
 
 namespace radar::test {
@@ -38,23 +37,7 @@ inline SimOptions sample_scene(double height_m, std::uint64_t seed) {
   return o;
 }
 
-// RMS height error over the motion (release to stop) against the truth, the trajectory
-// interpolated linearly between its output samples: the interpolation adds at most
-// a dt^2 / 8 (0.4 um at dt = 0.1 ms and the bed's ~300 m/s^2), far below the errors tested.
-inline double z_rmse_m(const Trajectory& tr, const Truth& truth) {
-  double s2 = 0;
-  std::size_t n = 0, j = 0;
-  for (std::size_t i = 0; i < truth.time_s.size(); ++i) {
-    const double t = truth.time_s[i];
-    if (t < truth.release_time_s || (truth.stop_time_s >= 0 && t > truth.stop_time_s)) continue;
-    while (j + 2 < tr.size() && tr.time_s[j + 1] <= t) ++j;
-    const double w = (t - tr.time_s[j]) / (tr.time_s[j + 1] - tr.time_s[j]);
-    const double z = (1 - w) * tr.position_m[j].z() + w * tr.position_m[j + 1].z();
-    s2 += std::pow(z - truth.position_m[i].z(), 2);
-    ++n;
-  }
-  return std::sqrt(s2 / double(n));
-}
+inline double z_rmse_m(const Trajectory& tr, const Truth& truth) { return height_rmse_m(tr, truth); }
 
 // The message of the E that f throws, or a text that no expected message contains.
 template <typename E>

@@ -1,0 +1,98 @@
+// `radar bench [--quick] [-o DIR]`: every rung of the estimator ladder on synthetic scenes
+// (docs/benchmarks.md): a Markdown and a CSV table, and the Pareto front as a PNG.
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "apps/commands.h"
+#include "libradar/bench.h"
+#include "libradar/errors.h"
+
+namespace radar::app {
+namespace {
+
+std::string machine() {
+  std::ifstream in("/proc/cpuinfo");
+  std::string line, model = "unknown CPU";
+  while (std::getline(in, line))
+    if (line.rfind("model name", 0) == 0) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  return fmt::format("{}, {} hardware threads", model, std::thread::hardware_concurrency());
+}
+
+// Independent recordings processed at once, one per thread: the aggregate throughput, and
+// whether every thread got exactly the one-thread result (no shared state in libradar).
+std::string all_cores(const BenchScene& scene, const BenchRung& rung, const std::string& dir) {
+  const unsigned n = std::max(2u, std::thread::hardware_concurrency());
+  const BenchRow one = bench_run(scene, rung, {1}, dir);
+  std::vector<BenchRow> rows(n);
+  std::vector<std::thread> pool;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (unsigned i = 0; i < n; ++i) pool.emplace_back([&, i] { rows[i] = bench_run(scene, rung, {1}, dir); });
+  for (auto& t : pool) t.join();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  bool same = true;
+  for (const auto& r : rows) same = same && r.speed_error_rms_mps == one.speed_error_rms_mps && r.z_rmse_m == one.z_rmse_m;
+  return fmt::format("All cores: {} `{}` runs of `{}` at once, {:.1f} × real time in aggregate ({:.1f} on one thread); "
+                     "results {} the one-thread run's.\n",
+                     n, rung.name, scene.name, n * scene.sim.duration_s / wall, one.realtime,
+                     same ? "identical to" : "DIFFERENT from");
+}
+
+}  // namespace
+
+Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
+  struct Args {
+    bool quick = false, plot = true;
+    std::string dir = "bench-results", script = std::string(RADAR_SOURCE_DIR) + "/apps/pareto_plot.py";
+    std::size_t seeds = 0;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* app = root.add_subcommand("bench", "Measure every rung of the estimator ladder on synthetic scenes");
+  app->add_flag("--quick", args->quick, "few scenes, 2 seeds (under a minute)");
+  app->add_option("-o,--output-dir", args->dir, "where bench.md, bench.csv and pareto.png go");
+  app->add_option("--seeds", args->seeds, "runs per scene and rung (default 2 quick, 4 full)");
+  app->add_flag("!--no-plot", args->plot, "skip the Pareto PNG");
+  app->add_option("--plot-script", args->script, "the matplotlib script that draws the Pareto front");
+  return {app, [args] {
+            const Args& a = *args;
+            std::filesystem::create_directories(a.dir);
+            const std::string work = (std::filesystem::path(a.dir) / "recordings").string();
+            std::filesystem::create_directories(work);
+            std::vector<std::uint64_t> seeds;
+            for (std::size_t i = 0; i < (a.seeds ? a.seeds : a.quick ? 2 : 4); ++i) seeds.push_back(1000 + i);
+            const auto scenes = bench_scenes(a.quick);
+            const auto rungs = bench_rungs();
+            std::vector<BenchRow> rows;
+            for (const auto& s : scenes)
+              for (const auto& r : rungs) {
+                rows.push_back(bench_run(s, r, seeds, work));
+                fmt::print(stderr, "bench: {:>10} {:>15}: {:.1f} x real time\n", s.name, r.name, rows.back().realtime);
+              }
+            std::string md = "# Estimator ladder\n\n";
+            for (const auto& r : rungs) md += fmt::format("- `{}`: {}\n", r.name, r.when);
+            md += "\n";
+            for (const auto& s : scenes) md += fmt::format("- scene `{}`: {}\n", s.name, s.what);
+            md += "\n" + bench_markdown(rows, machine()) + "\n" + all_cores(scenes[0], rungs[0], work);
+            std::filesystem::remove_all(work);
+            const std::string csv = (std::filesystem::path(a.dir) / "bench.csv").string();
+            std::ofstream(std::filesystem::path(a.dir) / "bench.md") << md;
+            std::ofstream(csv) << bench_csv(rows);
+            fmt::print("{}", md);
+            if (a.plot) {
+              const std::string png = (std::filesystem::path(a.dir) / "pareto.png").string();
+              const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}' '{}'", a.script, csv, png);
+              if (std::system(cmd.c_str()) != 0)
+                fmt::print(stderr, "radar: warning: no Pareto plot ({} failed: needs python3-matplotlib)\n", cmd);
+            }
+            return 0;
+          }};
+}
+
+}  // namespace radar::app

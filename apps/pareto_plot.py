@@ -1,0 +1,52 @@
+"""Pareto front of `radar bench`: error against throughput, one panel per error measure.
+
+Usage: pareto_plot.py bench.csv pareto.png   (called by `radar bench`)
+"""
+import csv
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def front(points):
+    """Indices of the points no other point beats in both speed and error."""
+    best, out = float("inf"), []
+    for i in sorted(range(len(points)), key=lambda i: -points[i][0]):
+        if points[i][1] < best:
+            best = points[i][1]
+            out.append(i)
+    return out
+
+
+def main(csv_path, png_path):
+    rows = [r for r in csv.DictReader(open(csv_path)) if float(r["realtime"]) > 0]
+    scenes = sorted({r["scene"] for r in rows}, key=[r["scene"] for r in rows].index)
+    panels = [("speed_error_rms_mps", "impact speed error [m/s]"), ("z_rmse_m", "height RMSE [m]")]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
+    for ax, (key, label) in zip(axes, panels):
+        for s in scenes:
+            pts = [(float(r["realtime"]), float(r[key]), r["rung"]) for r in rows if r["scene"] == s and float(r[key]) > 0]
+            if not pts:
+                continue
+            line = ax.scatter([p[0] for p in pts], [p[1] for p in pts], label=s, s=18)
+            f = sorted((pts[i] for i in front(pts)), key=lambda p: p[0])
+            ax.plot([p[0] for p in f], [p[1] for p in f], color=line.get_facecolor()[0], lw=1)
+            if s == scenes[0]:
+                for p in pts:
+                    ax.annotate(p[2], (p[0], p[1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("throughput [× real time, one thread]")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle("radar bench: error against throughput (lines: the Pareto front per scene)")
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=110)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2])
