@@ -15,7 +15,7 @@ namespace radar::app {
 namespace {
 
 struct ProcessArgs {
-  std::string input, output, csv, mode = "fast", motion = "auto", joint = "auto", constants;
+  std::string input, output, csv, mode = "fast", motion = "auto", joint = "auto", phase = "atan2", constants;
   bool force = false, quiet = false, timings = false;
   ProcessOptions opt;
 };
@@ -60,6 +60,10 @@ Command add_process(CLI::App& root, const std::string& command_line) {
   app->add_option("--joint-fit", args->joint,
                   "joint vertical fit of all receivers: auto (accurate mode, or arcs too short), always, never")
       ->check(CLI::IsMember({"auto", "always", "never"}));
+  app->add_option("--phase", args->phase,
+                  "phase: atan2 (polynomial, unwrapped), increments (conjugate products), doppler (aided unwrapping, low SNR)")
+      ->check(CLI::IsMember({"atan2", "increments", "doppler"}));
+  app->add_option("--iq-decimation", args->opt.iq_decimation, "low-pass and decimate the I/Q by this before unwrapping");
   app->add_option("--smoothing-window", args->opt.smoothing.window_s, "path smoothing window [s], 0 = none");
   app->add_option("--output-decimation", args->opt.output_decimation, "keep every k-th trajectory sample");
   app->add_option("--iq-fit-points", args->opt.max_fit_points, "block means given to each receiver's IQ fit");
@@ -76,6 +80,8 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             a.opt.locate.mode = a.mode == "fast" ? LocateOptions::Mode::Fast : LocateOptions::Mode::Accurate;
             using Motion = ProcessOptions::Motion;
             a.opt.motion_model = a.motion == "auto" ? Motion::Auto : a.motion == "vertical" ? Motion::Vertical : Motion::Free;
+            if (a.phase == "increments") a.opt.phase.method = PhaseOptions::Method::Increments;
+            a.opt.doppler = a.phase == "doppler";
             using Joint = ProcessOptions::JointFit;
             a.opt.joint_fit = a.joint == "auto" ? Joint::Auto : a.joint == "always" ? Joint::Always : Joint::Never;
             if (!a.constants.empty()) a.opt.receiver_constants = load_constants(a.constants);

@@ -141,6 +141,12 @@ std::vector<BenchRung> bench_rungs() {
       [](BenchRung& b) { b.opt.locate.mode = LocateOptions::Mode::Accurate; });
   add("free-3d", "motion not known to be vertical: x, y, z per sample (GDOP applies)",
       [](BenchRung& b) { b.opt.motion_model = ProcessOptions::Motion::Free; });
+  add("increments", "phase from conjugate-product increments (no arctangent per sample), re-anchored",
+      [](BenchRung& b) { b.opt.phase.method = PhaseOptions::Method::Increments; });
+  add("iq-lowpass", "FFT low-pass and 20x decimation of the I/Q before unwrapping: bandwidth traded for SNR",
+      [](BenchRung& b) { b.opt.iq_decimation = 20; });
+  add("doppler", "low SNR where unwrapping slips: the short-time spectrum picks each cycle",
+      [](BenchRung& b) { b.opt.doppler = true; });
   add("per-sample", "every sample, no smoothing: the per-sample path error against its bound", [](BenchRung& b) {
     b.per_sample = true;
     b.opt.smoothing.window_s = 0;

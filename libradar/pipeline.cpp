@@ -6,11 +6,15 @@
 #include <array>
 #include <cassert>
 #include <chrono>
+#include <deque>
 #include <cmath>
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "libradar/cramer_rao.h"
 #include "libradar/errors.h"
+#include "libradar/doppler.h"
+#include "libradar/iq_decimator.h"
 #include "libradar/phase_tracker.h"
 #include "libradar/recording.h"
 
@@ -20,6 +24,8 @@ void ProcessOptions::validate() const {
   require(block_s >= 0 && block_s <= 0.01, "block_s", block_s, "in [0, 0.01] s");
   require(max_fit_points >= 100 && max_fit_points <= 10000000, "max_fit_points", double(max_fit_points), "in [100, 1e7]");
   require(read_samples >= 256 && read_samples <= 10000000, "read_samples", double(read_samples), "in [256, 1e7]");
+  require(iq_decimation >= 1 && iq_decimation <= 1000, "iq_decimation", double(iq_decimation), "in [1, 1000]");
+  phase.validate();
   require(output_decimation <= 1000000, "output_decimation", double(output_decimation), "in [0, 1e6]");
   motion.validate();
   iq.validate();
@@ -39,6 +45,9 @@ std::string ProcessOptions::to_json() const {
   const char* models[] = {"auto", "vertical", "free"};
   nlohmann::json j = {
       {"motion_model", models[int(motion_model)]},
+      {"phase", {{"method", phase.method == PhaseOptions::Method::Atan2 ? "atan2" : "increments"},
+                 {"arctan", phase.arctan == PhaseOptions::Arctan::Std ? "std" : "polynomial"},
+                 {"anchor_interval", phase.anchor_interval}, {"iq_decimation", iq_decimation}, {"doppler", doppler}}},
       {"joint_fit", std::array<const char*, 3>{"auto", "always", "never"}[int(joint_fit)]},
       {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
                     {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},
@@ -163,6 +172,18 @@ std::vector<ReceiverCorrection> fit_receivers(const BlockMeans& bm, std::size_t 
   return iq;
 }
 
+// Doppler-aided unwrapping of one receiver's whole run (the robust rung at low SNR: the
+// short-time spectrum's frequency picks each sample's cycle), handed on in blocks.
+void doppler_phases(const std::vector<std::complex<double>>& z, double fs, double lambda, std::size_t block,
+                    const std::function<void(const double*, std::size_t)>& out) {
+  DopplerOptions d;
+  d.sample_rate_hz = fs, d.wavelength_m = lambda;
+  std::vector<double> phase(z.size());
+  const DopplerUnwrapSummary s = doppler_unwrap(z.data(), z.size(), d, phase.data());
+  if (!s.ok) throw ProcessingError("Doppler unwrapping: " + s.message);
+  for (std::size_t i = 0; i < phase.size(); i += block) out(&phase[i], std::min(block, phase.size() - i));
+}
+
 // Pass 2, streamed in blocks: corrected phases at full rate, smoothed and evaluated at the
 // output samples; then absolute paths (the rest phase belongs to the known initial position)
 // and a position per output sample. Memory: the read block plus the output.
@@ -173,39 +194,61 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
   const double fs = info.sample_rate_hz;
   const BedModel bed = BedModel::from_scene(info.scene);
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
+  // With an IQ low-pass the phases stream at fs / Q; the smoothing and the output follow.
+  const std::size_t Q = opt.iq_decimation;
+  const double fq = fs / double(Q);
   Tracked t;
-  t.half = std::size_t(std::lround(opt.smoothing.window_s * fs / 2));
-  t.decimation = opt.decimation(fs);
-  const std::size_t D = t.decimation, M = (N + D - 1) / D;
-  const std::size_t nref = std::max<std::size_t>(1, std::min(N, rest_samples));
+  t.half = std::size_t(std::lround(opt.smoothing.window_s * fq / 2));
+  const std::size_t Dq = std::max<std::size_t>(1, opt.decimation(fs) / Q), Nq = (N + Q - 1) / Q;
+  const std::size_t M = (Nq + Dq - 1) / Dq;
+  t.decimation = Dq * Q;
+  t.half *= Q;  // in full-rate samples, as the rest of the pipeline counts
+  const std::size_t nref = std::max<std::size_t>(1, std::min(Nq, rest_samples / Q));
+  IqDecimatorOptions qo;
+  qo.sample_rate_hz = fs, qo.factor = int(Q), qo.cutoff_hz = 0.2 * fq, qo.transition_hz = 0.2 * fq;
   std::vector<IqCorrector> correctors;
-  std::vector<PhaseTracker> trackers(R);
-  std::vector<DecimatingSmoother> smoothers;
+  std::deque<PhaseTracker> trackers;  // deques: the stages own buffers and FFTW plans, built in place
+  std::deque<DecimatingSmoother> smoothers;
+  std::deque<IqDecimator> lowpass;
   for (std::size_t k = 0; k < R; ++k) {
     correctors.emplace_back(iq[k]);
-    smoothers.emplace_back(t.half, opt.smoothing.degree, D, B);
+    trackers.emplace_back(opt.phase);
+    smoothers.emplace_back(t.half / Q, opt.smoothing.degree, Dq, B);
+    if (Q > 1) lowpass.emplace_back(qo);
   }
-  std::vector<double> ref(R, 0.0), buf(B * R * 2), phase(B), dec(B / D + 2);
-  std::vector<std::complex<double>> z(B);
-  std::vector<std::size_t> filled(R, 0);
+  std::vector<double> ref(R, 0.0), buf(B * R * 2), phase(B), dec(B / Dq + 2);
+  std::vector<std::complex<double>> z(B), zq(Q > 1 ? std::max(lowpass[0].max_output(B), lowpass[0].max_flush()) : 0);
+  std::vector<std::vector<std::complex<double>>> whole(opt.doppler ? R : 0);  // Doppler: batch per receiver
+  std::vector<std::size_t> filled(R, 0), seen(R, 0);
   std::vector<double>& paths = t.traj.path_m;
   paths.resize(M * R);
-  auto store = [&](std::size_t k, std::size_t m) {
+  auto feed = [&](std::size_t k, const double* ph, std::size_t count) {  // phases in stream order
+    for (std::size_t n = seen[k]; n < std::min(seen[k] + count, nref); ++n) ref[k] += ph[n - seen[k]];
+    seen[k] += count;
+    const std::size_t m = smoothers[k].process(ph, count, 1, dec.data());
     for (std::size_t j = 0; j < m; ++j) paths[(filled[k] + j) * R + k] = dec[j];
     filled[k] += m;
+  };
+  auto unwrap = [&](std::size_t k, const std::complex<double>* zk, std::size_t count) {
+    if (opt.doppler) return whole[k].insert(whole[k].end(), zk, zk + count), void();
+    trackers[k].process(zk, count, 1, phase.data(), 1);
+    feed(k, phase.data(), count);
   };
   for (std::size_t first = 0; first < N; first += B) {
     const std::size_t count = std::min(B, N - first);
     rd.read(first, count, buf.data());
     for (std::size_t k = 0; k < R; ++k) {
       for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
-      trackers[k].process(z.data(), count, 1, phase.data(), 1);
-      for (std::size_t n = first; n < std::min(first + count, nref); ++n) ref[k] += phase[n - first];
-      store(k, smoothers[k].process(phase.data(), count, 1, dec.data()));
+      if (Q == 1) unwrap(k, z.data(), count);
+      else unwrap(k, zq.data(), lowpass[k].process(z.data(), count, zq.data()));
     }
   }
   for (std::size_t k = 0; k < R; ++k) {
-    store(k, smoothers[k].finish(dec.data()));
+    if (Q > 1) unwrap(k, zq.data(), lowpass[k].flush(zq.data()));
+    if (opt.doppler) doppler_phases(whole[k], fq, lambda, B, [&](const double* ph, std::size_t n) { feed(k, ph, n); });
+    const std::size_t m = smoothers[k].finish(dec.data());
+    for (std::size_t j = 0; j < m; ++j) paths[(filled[k] + j) * R + k] = dec[j];
+    filled[k] += m;
     assert(filled[k] == M);
     const double d0 = bistatic_path(info.scene.initial_position_m, info.geometry.tx, info.geometry.rx[k], bed);
     const double rk = ref[k] / double(nref);
@@ -213,7 +256,7 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
   }
   lap("phase and smoothing");
   t.traj.time_s.resize(M);
-  for (std::size_t j = 0; j < M; ++j) t.traj.time_s[j] = double(j * D) / fs;
+  for (std::size_t j = 0; j < M; ++j) t.traj.time_s[j] = double(j * t.decimation) / fs;
   t.traj.position_m.resize(M);
   LocateOptions lo = opt.locate;
   lo.vertical = vertical;

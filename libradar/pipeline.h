@@ -11,6 +11,7 @@
 #include "libradar/impact_fit.h"
 #include "libradar/locate.h"
 #include "libradar/motion_detect.h"
+#include "libradar/phase_tracker.h"
 #include "libradar/process_result.h"
 #include "libradar/smoothing.h"
 #include "libradar/vertical_fit.h"
@@ -36,12 +37,20 @@ struct ProcessOptions {
   static constexpr double kOutputsPerWindow = 20;
   bool ideal_fallback = true;         // arc too short and no constants: assume g = 1, psi = 0
   std::vector<std::optional<ReceiverConstants>> receiver_constants;  // [R] or empty
+  PhaseOptions phase = fast_phase();  // polynomial atan2 (|error| <= 1e-11 rad): exact for all purposes
+  std::size_t iq_decimation = 1;  // low-pass and decimate the corrected I/Q by this before unwrapping, [1, 1000]
+  bool doppler = false;           // Doppler-aided unwrapping (low SNR; holds each receiver's run in memory)
   MotionDetectOptions motion;
   EllipseFitOptions iq;
   SmoothingOptions smoothing;
   LocateOptions locate;
   ImpactFitOptions impact;
   VerticalFitOptions vertical;
+  static PhaseOptions fast_phase() {
+    PhaseOptions p;
+    p.arctan = PhaseOptions::Arctan::Polynomial;
+    return p;
+  }
   void validate() const;
   std::size_t decimation(double sample_rate_hz) const;  // output_decimation, resolved
   std::string to_json() const;        // the effective options, for provenance

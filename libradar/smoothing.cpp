@@ -8,15 +8,9 @@
 #include <mutex>
 
 #include "libradar/errors.h"
+#include "libradar/iq_decimator.h"  // fftw_planner_mutex
 
 namespace radar {
-namespace {
-std::mutex& fftw_planner() {  // FFTW's planner is global state: one plan made at a time
-  static std::mutex m;
-  return m;
-}
-}  // namespace
-
 void SmoothingOptions::validate() const {
   require(window_s >= 0 && window_s <= 1, "smoothing.window_s", window_s, "in [0, 1] s");
   require(degree >= 1 && degree <= 6, "smoothing.degree", degree, "in [1, 6]");
@@ -100,7 +94,7 @@ void SavitzkyGolay::centre_fft(const double* in, std::size_t count, std::size_t 
   fftw_complex* X = fftw_alloc_complex(nc);
   fftw_plan fwd, inv;
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner());
+    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
     fwd = fftw_plan_dft_r2c_1d(int(L), x, X, FFTW_ESTIMATE);
     inv = fftw_plan_dft_c2r_1d(int(L), X, x, FFTW_ESTIMATE);
   }
@@ -126,7 +120,7 @@ void SavitzkyGolay::centre_fft(const double* in, std::size_t count, std::size_t 
     for (std::size_t m = len - 1; m < avail; ++m) out[(s + m - half_) * os] = x[m] + c * wsum;
   }
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner());
+    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
     fftw_destroy_plan(fwd);
     fftw_destroy_plan(inv);
   }
