@@ -1,6 +1,7 @@
 // radar process RECORDING.h5 -o RESULT.h5 [--csv FILE] [--mode fast|accurate] ...
 #include <fmt/format.h>
 
+#include <chrono>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -14,8 +15,8 @@ namespace radar::app {
 namespace {
 
 struct ProcessArgs {
-  std::string input, output, csv, mode = "fast", motion = "auto", constants;
-  bool force = false, quiet = false;
+  std::string input, output, csv, mode = "fast", motion = "auto", joint = "auto", phase = "atan2", constants;
+  bool force = false, quiet = false, timings = false;
   ProcessOptions opt;
 };
 
@@ -56,25 +57,44 @@ Command add_process(CLI::App& root, const std::string& command_line) {
       ->check(CLI::IsMember({"fast", "accurate"}));
   app->add_option("--motion-model", args->motion, "auto (vertical if the data agree), vertical (z alone), free (3-D)")
       ->check(CLI::IsMember({"auto", "vertical", "free"}));
+  app->add_option("--joint-fit", args->joint,
+                  "joint vertical fit of all receivers: auto (accurate mode, or arcs too short), always, never")
+      ->check(CLI::IsMember({"auto", "always", "never"}));
+  app->add_option("--phase", args->phase,
+                  "phase: atan2 (polynomial, unwrapped), increments (conjugate products), doppler (aided unwrapping, low SNR)")
+      ->check(CLI::IsMember({"atan2", "increments", "doppler"}));
+  app->add_option("--iq-decimation", args->opt.iq_decimation, "low-pass and decimate the I/Q by this before unwrapping");
   app->add_option("--smoothing-window", args->opt.smoothing.window_s, "path smoothing window [s], 0 = none");
   app->add_option("--output-decimation", args->opt.output_decimation, "keep every k-th trajectory sample");
+  app->add_option("--iq-fit-points", args->opt.max_fit_points, "block means given to each receiver's IQ fit");
+  app->add_option("--joint-fit-points", args->opt.vertical.max_points, "block means of the motion in the joint vertical fit");
   app->add_option("--receiver-constants", args->constants, "JSON: per-receiver gain and skew_deg (calibration)");
   app->add_flag("--algebraic-iq", [args](int) { args->opt.iq.geometric = false; }, "IQ: direct ellipse fit only (fast)");
   app->add_flag("--no-ideal-fallback", [args](int) { args->opt.ideal_fallback = false; },
                 "fail when an arc is too short to fit, instead of assuming an ideal receiver");
   app->add_flag("-f,--force", args->force, "overwrite an existing output");
   app->add_flag("-q,--quiet", args->quiet, "print nothing on success");
+  app->add_flag("--timings", args->timings, "print the wall time of each stage");
   return {app, [args, command_line]() {
             auto& a = *args;
             a.opt.locate.mode = a.mode == "fast" ? LocateOptions::Mode::Fast : LocateOptions::Mode::Accurate;
             using Motion = ProcessOptions::Motion;
             a.opt.motion_model = a.motion == "auto" ? Motion::Auto : a.motion == "vertical" ? Motion::Vertical : Motion::Free;
+            if (a.phase == "increments") a.opt.phase.method = PhaseOptions::Method::Increments;
+            a.opt.doppler = a.phase == "doppler";
+            using Joint = ProcessOptions::JointFit;
+            a.opt.joint_fit = a.joint == "auto" ? Joint::Auto : a.joint == "always" ? Joint::Always : Joint::Never;
             if (!a.constants.empty()) a.opt.receiver_constants = load_constants(a.constants);
             a.opt.validate();
-            const ProcessResult r = process_recording(a.input, a.opt);
+            ProcessResult r = process_recording(a.input, a.opt);
             const Provenance prov = Provenance::current(command_line, a.opt.to_json());
+            const auto write_start = std::chrono::steady_clock::now();
             write_result(a.output, r, prov, a.input, a.force);
             if (!a.csv.empty()) write_trajectory_csv(a.csv, r, a.input, a.force);
+            r.stage_seconds.emplace_back(
+                "write", std::chrono::duration<double>(std::chrono::steady_clock::now() - write_start).count());
+            if (a.timings)
+              for (const auto& [stage, s] : r.stage_seconds) fmt::print(stderr, "{:>24}: {:8.2f} ms\n", stage, 1e3 * s);
             for (const auto& d : r.diagnostics) std::cerr << "radar: warning: " << d << "\n";
             if (!a.quiet) {
               if (r.impact.found)

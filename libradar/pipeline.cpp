@@ -3,11 +3,18 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
+#include <cassert>
+#include <chrono>
+#include <deque>
 #include <cmath>
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "libradar/cramer_rao.h"
 #include "libradar/errors.h"
+#include "libradar/doppler.h"
+#include "libradar/iq_decimator.h"
 #include "libradar/phase_tracker.h"
 #include "libradar/recording.h"
 
@@ -17,8 +24,9 @@ void ProcessOptions::validate() const {
   require(block_s >= 0 && block_s <= 0.01, "block_s", block_s, "in [0, 0.01] s");
   require(max_fit_points >= 100 && max_fit_points <= 10000000, "max_fit_points", double(max_fit_points), "in [100, 1e7]");
   require(read_samples >= 256 && read_samples <= 10000000, "read_samples", double(read_samples), "in [256, 1e7]");
-  require(output_decimation >= 1 && output_decimation <= 1000000, "output_decimation", double(output_decimation),
-          "in [1, 1e6]");
+  require(iq_decimation >= 1 && iq_decimation <= 1000, "iq_decimation", double(iq_decimation), "in [1, 1000]");
+  phase.validate();
+  require(output_decimation <= 1000000, "output_decimation", double(output_decimation), "in [0, 1e6]");
   motion.validate();
   iq.validate();
   smoothing.validate();
@@ -27,10 +35,20 @@ void ProcessOptions::validate() const {
   vertical.validate();
 }
 
+std::size_t ProcessOptions::decimation(double sample_rate_hz) const {
+  if (output_decimation) return output_decimation;
+  const double window = std::round(smoothing.window_s * sample_rate_hz / 2) * 2 + 1;
+  return std::max<std::size_t>(1, std::size_t(window / kOutputsPerWindow));
+}
+
 std::string ProcessOptions::to_json() const {
   const char* models[] = {"auto", "vertical", "free"};
   nlohmann::json j = {
       {"motion_model", models[int(motion_model)]},
+      {"phase", {{"method", phase.method == PhaseOptions::Method::Atan2 ? "atan2" : "increments"},
+                 {"arctan", phase.arctan == PhaseOptions::Arctan::Std ? "std" : "polynomial"},
+                 {"anchor_interval", phase.anchor_interval}, {"iq_decimation", iq_decimation}, {"doppler", doppler}}},
+      {"joint_fit", std::array<const char*, 3>{"auto", "always", "never"}[int(joint_fit)]},
       {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
                     {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},
                     {"warn_depth_sigma_m", vertical.warn_depth_sigma_m}}},
@@ -55,10 +73,25 @@ std::string ProcessOptions::to_json() const {
 
 namespace {
 
+// Wall time per stage, for `radar process --timings` and the benchmark.
+class Laps {
+ public:
+  explicit Laps(std::vector<std::pair<std::string, double>>& out) : out_(out) {}
+  void operator()(const std::string& stage) {
+    const auto now = std::chrono::steady_clock::now();
+    out_.emplace_back(stage, std::chrono::duration<double>(now - last_).count());
+    last_ = now;
+  }
+
+ private:
+  std::vector<std::pair<std::string, double>>& out_;
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
+
 struct Tracked {
-  Trajectory full;            // full rate: time and position (velocity added later)
-  std::vector<double> smooth; // smoothed absolute paths [N * R]
-  std::size_t half = 0;       // smoothing half-window [samples]
+  Trajectory traj;             // at the output samples: time, position, smoothed paths (velocity later)
+  std::size_t half = 0;        // smoothing half-window [full-rate samples]
+  std::size_t decimation = 1;  // full-rate samples per output sample
   LocateSummary locate;
 };
 
@@ -139,78 +172,141 @@ std::vector<ReceiverCorrection> fit_receivers(const BlockMeans& bm, std::size_t 
   return iq;
 }
 
-// Pass 2 and what follows it: corrected phases at full rate, absolute paths (the rest phase
-// belongs to the known initial position), smoothing, and a position per sample.
+// Doppler-aided unwrapping of one receiver's whole run (the robust rung at low SNR: the
+// short-time spectrum's frequency picks each sample's cycle), handed on in blocks.
+void doppler_phases(const std::vector<std::complex<double>>& z, double fs, double lambda, std::size_t block,
+                    const std::function<void(const double*, std::size_t)>& out) {
+  DopplerOptions d;
+  d.sample_rate_hz = fs, d.wavelength_m = lambda;
+  std::vector<double> phase(z.size());
+  const DopplerUnwrapSummary s = doppler_unwrap(z.data(), z.size(), d, phase.data());
+  if (!s.ok) throw ProcessingError("Doppler unwrapping: " + s.message);
+  for (std::size_t i = 0; i < phase.size(); i += block) out(&phase[i], std::min(block, phase.size() - i));
+}
+
+// Pass 2, streamed in blocks: corrected phases at full rate, smoothed and evaluated at the
+// output samples; then absolute paths (the rest phase belongs to the known initial position)
+// and a position per output sample. Memory: the read block plus the output.
 Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bool vertical, std::size_t rest_samples,
-              const ProcessOptions& opt) {
+              const ProcessOptions& opt, Laps& lap) {
   const RecordingInfo& info = rd.info();
-  const std::size_t R = info.num_receivers(), N = info.num_samples;
+  const std::size_t R = info.num_receivers(), N = info.num_samples, B = opt.read_samples;
   const double fs = info.sample_rate_hz;
   const BedModel bed = BedModel::from_scene(info.scene);
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
+  // With an IQ low-pass the phases stream at fs / Q; the smoothing and the output follow.
+  const std::size_t Q = opt.iq_decimation;
+  const double fq = fs / double(Q);
+  Tracked t;
+  t.half = std::size_t(std::lround(opt.smoothing.window_s * fq / 2));
+  const std::size_t Dq = std::max<std::size_t>(1, opt.decimation(fs) / Q), Nq = (N + Q - 1) / Q;
+  const std::size_t M = (Nq + Dq - 1) / Dq;
+  t.decimation = Dq * Q;
+  t.half *= Q;  // in full-rate samples, as the rest of the pipeline counts
+  const std::size_t nref = std::max<std::size_t>(1, std::min(Nq, rest_samples / Q));
+  IqDecimatorOptions qo;
+  qo.sample_rate_hz = fs, qo.factor = int(Q), qo.cutoff_hz = 0.2 * fq, qo.transition_hz = 0.2 * fq;
   std::vector<IqCorrector> correctors;
-  for (const auto& c : iq) correctors.emplace_back(c);
-  std::vector<double> phase(N * R);
-  {
-    std::vector<PhaseTracker> trackers(R);
-    std::vector<double> buf(opt.read_samples * R * 2);
-    std::vector<std::complex<double>> z(opt.read_samples);
-    for (std::size_t first = 0; first < N; first += opt.read_samples) {
-      const std::size_t count = std::min(opt.read_samples, N - first);
-      rd.read(first, count, buf.data());
-      for (std::size_t k = 0; k < R; ++k) {
-        for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
-        trackers[k].process(z.data(), count, 1, &phase[first * R + k], R);
-      }
+  std::deque<PhaseTracker> trackers;  // deques: the stages own buffers and FFTW plans, built in place
+  std::deque<DecimatingSmoother> smoothers;
+  std::deque<IqDecimator> lowpass;
+  for (std::size_t k = 0; k < R; ++k) {
+    correctors.emplace_back(iq[k]);
+    trackers.emplace_back(opt.phase);
+    smoothers.emplace_back(t.half / Q, opt.smoothing.degree, Dq, B);
+    if (Q > 1) lowpass.emplace_back(qo);
+  }
+  std::vector<double> ref(R, 0.0), buf(B * R * 2), phase(B), dec(B / Dq + 2);
+  std::vector<std::complex<double>> z(B), zq(Q > 1 ? std::max(lowpass[0].max_output(B), lowpass[0].max_flush()) : 0);
+  std::vector<std::vector<std::complex<double>>> whole(opt.doppler ? R : 0);  // Doppler: batch per receiver
+  std::vector<std::size_t> filled(R, 0), seen(R, 0);
+  std::vector<double>& paths = t.traj.path_m;
+  paths.resize(M * R);
+  auto feed = [&](std::size_t k, const double* ph, std::size_t count) {  // phases in stream order
+    for (std::size_t n = seen[k]; n < std::min(seen[k] + count, nref); ++n) ref[k] += ph[n - seen[k]];
+    seen[k] += count;
+    const std::size_t m = smoothers[k].process(ph, count, 1, dec.data());
+    for (std::size_t j = 0; j < m; ++j) paths[(filled[k] + j) * R + k] = dec[j];
+    filled[k] += m;
+  };
+  auto unwrap = [&](std::size_t k, const std::complex<double>* zk, std::size_t count) {
+    if (opt.doppler) return whole[k].insert(whole[k].end(), zk, zk + count), void();
+    trackers[k].process(zk, count, 1, phase.data(), 1);
+    feed(k, phase.data(), count);
+  };
+  for (std::size_t first = 0; first < N; first += B) {
+    const std::size_t count = std::min(B, N - first);
+    rd.read(first, count, buf.data());
+    for (std::size_t k = 0; k < R; ++k) {
+      for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
+      if (Q == 1) unwrap(k, z.data(), count);
+      else unwrap(k, zq.data(), lowpass[k].process(z.data(), count, zq.data()));
     }
   }
-  const Vec3 p0 = info.scene.initial_position_m;
-  const std::size_t nref = std::max<std::size_t>(1, std::min(N, rest_samples));
-  std::vector<double>& paths = phase;  // turned into paths in place: one N x R array less
   for (std::size_t k = 0; k < R; ++k) {
-    double ref = 0;
-    for (std::size_t n = 0; n < nref; ++n) ref += phase[n * R + k];
-    ref /= double(nref);
-    const double d0 = bistatic_path(p0, info.geometry.tx, info.geometry.rx[k], bed);
-    for (std::size_t n = 0; n < N; ++n) paths[n * R + k] = d0 + lambda / (2 * M_PI) * (phase[n * R + k] - ref);
+    if (Q > 1) unwrap(k, zq.data(), lowpass[k].flush(zq.data()));
+    if (opt.doppler) doppler_phases(whole[k], fq, lambda, B, [&](const double* ph, std::size_t n) { feed(k, ph, n); });
+    const std::size_t m = smoothers[k].finish(dec.data());
+    for (std::size_t j = 0; j < m; ++j) paths[(filled[k] + j) * R + k] = dec[j];
+    filled[k] += m;
+    assert(filled[k] == M);
+    const double d0 = bistatic_path(info.scene.initial_position_m, info.geometry.tx, info.geometry.rx[k], bed);
+    const double rk = ref[k] / double(nref);
+    for (std::size_t j = 0; j < M; ++j) paths[j * R + k] = d0 + lambda / (2 * M_PI) * (paths[j * R + k] - rk);
   }
-
-  Tracked t;
-  t.half = std::size_t(std::lround(opt.smoothing.window_s * fs / 2));
-  if (t.half > 0) {
-    t.smooth.resize(N * R);
-    const SavitzkyGolay sg(t.half, opt.smoothing.degree);
-    for (std::size_t k = 0; k < R; ++k) sg.apply(&paths[k], N, R, &t.smooth[k], R);
-    std::vector<double>().swap(phase);
-  } else {
-    t.smooth = std::move(paths);
-  }
-  t.full.time_s.resize(N);
-  for (std::size_t n = 0; n < N; ++n) t.full.time_s[n] = n / fs;
-  t.full.position_m.resize(N);
+  lap("phase and smoothing");
+  t.traj.time_s.resize(M);
+  for (std::size_t j = 0; j < M; ++j) t.traj.time_s[j] = double(j * t.decimation) / fs;
+  t.traj.position_m.resize(M);
   LocateOptions lo = opt.locate;
   lo.vertical = vertical;
   const Locator locator(info.geometry, bed, lo);
-  t.locate = locator.locate_all(t.smooth.data(), N, p0, t.full.position_m.data());
+  t.locate = locator.locate_all(paths.data(), M, info.scene.initial_position_m, t.traj.position_m.data());
+  lap("locate");
   return t;
 }
 
 // Why a trajectory cannot be the sphere's ("" if it can): a solve that did not converge, or a
 // path that leaves the space between the release point and the container.
 std::string implausible(const Tracked& t, const Scene& sc) {
-  const std::size_t N = t.full.size();
+  const std::size_t N = t.traj.size();
   if (t.locate.not_converged > N / 100)  // a few slow samples are noise; many mean the model does not hold
     return fmt::format("locate did not converge on {:.1f} % of the samples", 100.0 * t.locate.not_converged / N);
   const double margin = 0.02;  // metres beyond the container that noise or drift cannot explain
   const double rmax = std::max(sc.bed_radius_m, sc.initial_position_m.head<2>().norm()) + margin;
   for (std::size_t n = 0; n < N; ++n) {
-    const Vec3& p = t.full.position_m[n];
+    const Vec3& p = t.traj.position_m[n];
     if (p.z() > sc.initial_position_m.z() + margin || p.z() < sc.bed_surface_z_m - sc.bed_depth_m - margin ||
         p.head<2>().norm() > rmax)
       return fmt::format("the trajectory leaves the container at t = {:.4f} s ({:.3f}, {:.3f}, {:.3f}) m",
-                         t.full.time_s[n], p.x(), p.y(), p.z());
+                         t.traj.time_s[n], p.x(), p.y(), p.z());
   }
   return "";
+}
+
+// Per-sample SNR of each receiver, A^2 / (2 sigma^2), sigma of one sample = block sigma * sqrt(block).
+std::vector<double> per_sample_snr(const std::vector<ReceiverCorrection>& iq, const MotionDetection& det,
+                                   std::size_t block) {
+  std::vector<double> snr(iq.size());
+  for (std::size_t k = 0; k < iq.size(); ++k)
+    snr[k] = std::pow(iq[k].amplitude_v, 2) / (2 * std::pow(det.noise_sigma_v[k], 2) * double(block));
+  return snr;
+}
+
+// How well the located model explains the smoothed paths: the RMS residual against what the
+// noise alone leaves (R - unknowns of R paths' variance, each path's per-sample sigma
+// lambda / (2 pi sqrt(2 SNR)) times the smoothing's noise gain).
+struct Adequacy {
+  double reduced_chi2 = 0, misfit_m = 0;
+};
+Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambda, int degree, int unknowns) {
+  const double gain = SavitzkyGolay(t.half, degree).noise_gain();
+  const std::size_t R = snr.size();
+  double var = 0;
+  for (double s : snr) var += std::pow(lambda / (2 * M_PI) * gain, 2) / (2 * s) / double(R);
+  const double expected = var * double(R - unknowns) / double(R);
+  const double rms2 = std::pow(t.locate.residual_rms_m, 2);
+  return {expected > 0 ? rms2 / expected : 0.0, std::sqrt(std::max(0.0, rms2 - expected))};
 }
 
 }  // namespace
@@ -226,11 +322,13 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   if (!opt.receiver_constants.empty() && opt.receiver_constants.size() != R)
     throw ConfigError(fmt::format("receiver_constants: {} given for {} receivers", opt.receiver_constants.size(), R));
   ProcessResult res;
+  Laps lap(res.stage_seconds);
   res.num_receivers = R;
   res.sample_rate_hz = fs;
 
   // Pass 1: where the motion is, and the receivers' IQ constants.
   const BlockMeans bm = read_block_means(rd, opt);
+  lap("read block means");
   const double block_s = bm.block / fs;
   const MotionDetection det = detect_motion(bm.means, R, block_s, opt.motion);
   if (!det.found) throw ProcessingError(fmt::format("{}: no motion found ({} samples)", path, N));
@@ -239,13 +337,19 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.diagnostics.push_back("no rest before the motion: the first sample is taken as the release point");
   std::vector<std::string> short_arcs;
   res.iq = fit_receivers(bm, R, det, block_s, opt, path, short_arcs);
+  lap("IQ fit per receiver");
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
   bool vertical = false;
   std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit, adequate or not
-  if (opt.motion_model != ProcessOptions::Motion::Free) {
+  using Motion = ProcessOptions::Motion;
+  const bool joint = opt.motion_model != Motion::Free &&
+                     (opt.joint_fit == ProcessOptions::JointFit::Always ||
+                      (opt.joint_fit == ProcessOptions::JointFit::Auto &&
+                       (opt.locate.mode == LocateOptions::Mode::Accurate || !short_arcs.empty())));
+  if (joint) {
     const VerticalFitResult vf =
         fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
-    vertical = vf.ok && (vf.vertical || opt.motion_model == ProcessOptions::Motion::Vertical);
+    vertical = vf.ok && (vf.vertical || opt.motion_model == Motion::Vertical);
     if (!vf.ok || !vf.vertical) res.diagnostics.push_back(vf.message);
     res.vertical_reduced_chi2 = vf.reduced_chi2;
     res.vertical_misfit_m = vf.misfit_m;
@@ -256,16 +360,34 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
           "vertical model: the I/Q arcs are short, so the depth scale is poorly determined: the lowest point is "
           "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
           1e3 * vf.deepest_sigma_m));
+    lap("joint vertical fit");
+  } else if (opt.motion_model != Motion::Free) {
+    vertical = true;  // judged below by what the z-only solve leaves unexplained
+    vertical_iq = res.iq;
   }
-  Tracked tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt);
+  const std::vector<double> snr = per_sample_snr(res.iq, det, bm.block);
+  Tracked tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt, lap);
+  if (vertical && !joint && opt.motion_model == Motion::Auto) {
+    const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 1);
+    res.vertical_reduced_chi2 = a.reduced_chi2;
+    res.vertical_misfit_m = a.misfit_m;
+    if (a.misfit_m > opt.vertical.max_misfit_m) {
+      res.diagnostics.push_back(fmt::format(
+          "the motion is not vertical: solving for z alone leaves {:.1f} um of path misfit beyond the noise "
+          "(reduced chi-square {:.1f}); solved in 3-D",
+          1e6 * a.misfit_m, a.reduced_chi2));
+      vertical = false;
+      tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt, lap);
+    }
+  }
   std::string why = implausible(tr, info.scene);
-  if (!why.empty() && !vertical && vertical_iq && opt.motion_model == ProcessOptions::Motion::Auto) {
+  if (!why.empty() && !vertical && vertical_iq && opt.motion_model == Motion::Auto) {
     // The one-sided geometry cannot resolve 3-D motion from these arcs: z alone is what the
     // data support, lateral motion (if any) biasing it.
     res.diagnostics.push_back("free 3-D model: " + why + "; solved for z alone instead");
     vertical = true;
     res.iq = *vertical_iq;
-    tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt);
+    tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt, lap);
     why = implausible(tr, info.scene);
   }
   res.motion_model = vertical ? "vertical" : "free";
@@ -275,9 +397,8 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   for (const auto& m : short_arcs)
     res.diagnostics.push_back(m + (vertical ? "; taken from the vertical joint fit of all receivers"
                                             : "; assuming an ideal receiver (gain 1, skew 0)"));
-  Trajectory& full = tr.full;
-  std::vector<double>& smooth = tr.smooth;
-  const std::size_t half = tr.half;
+  Trajectory& traj = tr.traj;
+  const std::size_t D = tr.decimation, M = traj.size();
   const LocateSummary& ls = tr.locate;
   const Vec3 p0 = info.scene.initial_position_m;
   res.locate_residual_rms_m = ls.residual_rms_m;
@@ -286,18 +407,17 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.diagnostics.push_back(fmt::format("locate: {} samples with a rank-deficient geometry", ls.rank_deficient));
   if (ls.not_converged)
     res.diagnostics.push_back(fmt::format("locate: {} samples did not converge", ls.not_converged));
-  full.velocity_mps.resize(N);
-  {
-    const SavitzkyGolay dsg(std::max<std::size_t>(half, 2), opt.smoothing.degree, 1);
-    for (int c = 0; c < 3; ++c) dsg.apply(full.position_m[0].data() + c, N, 3, full.velocity_mps[0].data() + c, 3);
-    for (auto& v : full.velocity_mps) v *= fs;
+  traj.velocity_mps.assign(M, Vec3::Zero());
+  {  // the same window in output samples; a vertical solve leaves x and y constant
+    const SavitzkyGolay dsg(std::max<std::size_t>(tr.half / D, 2), opt.smoothing.degree, 1);
+    for (int c = vertical ? 2 : 0; c < 3; ++c)
+      dsg.apply(traj.position_m[0].data() + c, M, 3, traj.velocity_mps[0].data() + c, 3);
+    for (auto& v : traj.velocity_mps) v *= fs / double(D);
   }
-
-  res.impact = fit_impact(full, res.motion.start_time_s, info.scene, 2 * half + 1, opt.impact);
+  lap("velocity");
+  res.impact = fit_impact(traj, res.motion.start_time_s, info.scene, std::max<std::size_t>(1, (2 * tr.half + 1) / D),
+                          opt.impact);
   if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
-  std::vector<double> snr(R);  // per sample: A^2 / (2 sigma^2), sigma of one sample = block sigma * sqrt(block)
-  for (std::size_t k = 0; k < R; ++k)
-    snr[k] = std::pow(res.iq[k].amplitude_v, 2) / (2 * std::pow(det.noise_sigma_v[k], 2) * double(bm.block));
   const CramerRaoBound crb = cramer_rao(info.geometry, p0, snr, lambda);
   res.crb_z_sigma_m = vertical ? crb.z_sigma_vertical_m : crb.z_sigma_free_m;
   const auto& im = res.impact;
@@ -305,20 +425,8 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.crb_speed_sigma_mps = impact_speed_bound(res.crb_z_sigma_m, fs, im.fit_end_s - im.fit_start_s,
                                                  im.fit_end_velocity_mps, im.speed_mps, info.scene.gravity_mps2);
 
-  Trajectory& out = res.trajectory;
-  if (opt.output_decimation == 1) {
-    out = std::move(full);
-    out.path_m = std::move(smooth);
-    return res;
-  }
-  const std::size_t M = (N + opt.output_decimation - 1) / opt.output_decimation;
-  out.time_s.reserve(M), out.position_m.reserve(M), out.velocity_mps.reserve(M), out.path_m.reserve(M * R);
-  for (std::size_t n = 0; n < N; n += opt.output_decimation) {
-    out.time_s.push_back(full.time_s[n]);
-    out.position_m.push_back(full.position_m[n]);
-    out.velocity_mps.push_back(full.velocity_mps[n]);
-    out.path_m.insert(out.path_m.end(), &smooth[n * R], &smooth[n * R] + R);
-  }
+  lap("impact and bounds");
+  res.trajectory = std::move(traj);
   return res;
 }
 

@@ -11,6 +11,7 @@
 #include "libradar/impact_fit.h"
 #include "libradar/locate.h"
 #include "libradar/motion_detect.h"
+#include "libradar/phase_tracker.h"
 #include "libradar/process_result.h"
 #include "libradar/smoothing.h"
 #include "libradar/vertical_fit.h"
@@ -22,19 +23,36 @@ struct ProcessOptions {
   // vertical when that fit leaves no misfit beyond vertical.max_misfit_m, else free.
   enum class Motion { Auto, Vertical, Free };
   Motion motion_model = Motion::Auto;
+  // The joint vertical fit of all receivers' raw I/Q: auto runs it in accurate mode, and in
+  // fast mode only when an arc is too short for a receiver's own fit (fast mode otherwise
+  // judges the vertical model by the residuals of the z-only solve).
+  enum class JointFit { Auto, Always, Never };
+  JointFit joint_fit = JointFit::Auto;
   double block_s = 50e-6;             // block-mean length for detection and the IQ fit, [0, 0.01] s (0 = one sample)
   std::size_t max_fit_points = 20000; // block means given to each IQ fit, [100, 10^7]
   std::size_t read_samples = 16384;   // samples per read, [256, 10^7]: bounds the reader's memory
-  std::size_t output_decimation = 1;  // keep every k-th trajectory sample, [1, 10^6]
+  // Full-rate samples per output sample, [0, 10^6]; 0 = auto: kOutputsPerWindow per smoothing
+  // window (the smoothed trajectory holds nothing faster), 1 without smoothing.
+  std::size_t output_decimation = 0;
+  static constexpr double kOutputsPerWindow = 20;
   bool ideal_fallback = true;         // arc too short and no constants: assume g = 1, psi = 0
   std::vector<std::optional<ReceiverConstants>> receiver_constants;  // [R] or empty
+  PhaseOptions phase = fast_phase();  // polynomial atan2 (|error| <= 1e-11 rad): exact for all purposes
+  std::size_t iq_decimation = 1;  // low-pass and decimate the corrected I/Q by this before unwrapping, [1, 1000]
+  bool doppler = false;           // Doppler-aided unwrapping (low SNR; holds each receiver's run in memory)
   MotionDetectOptions motion;
   EllipseFitOptions iq;
   SmoothingOptions smoothing;
   LocateOptions locate;
   ImpactFitOptions impact;
   VerticalFitOptions vertical;
+  static PhaseOptions fast_phase() {
+    PhaseOptions p;
+    p.arctan = PhaseOptions::Arctan::Polynomial;
+    return p;
+  }
   void validate() const;
+  std::size_t decimation(double sample_rate_hz) const;  // output_decimation, resolved
   std::string to_json() const;        // the effective options, for provenance
 };
 

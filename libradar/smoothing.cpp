@@ -8,15 +8,9 @@
 #include <mutex>
 
 #include "libradar/errors.h"
+#include "libradar/iq_decimator.h"  // fftw_planner_mutex
 
 namespace radar {
-namespace {
-std::mutex& fftw_planner() {  // FFTW's planner is global state: one plan made at a time
-  static std::mutex m;
-  return m;
-}
-}  // namespace
-
 void SmoothingOptions::validate() const {
   require(window_s >= 0 && window_s <= 1, "smoothing.window_s", window_s, "in [0, 1] s");
   require(degree >= 1 && degree <= 6, "smoothing.degree", degree, "in [1, 6]");
@@ -54,6 +48,12 @@ SavitzkyGolay::SavitzkyGolay(std::size_t half, int degree, int deriv) : half_(ha
   edge_ = weights(2 * half + 1, at, degree, deriv);
   centre_ = edge_.back();
   edge_.pop_back();
+}
+
+double SavitzkyGolay::noise_gain() const {
+  double s2 = 0;
+  for (double w : centre_) s2 += w * w;
+  return std::sqrt(s2);
 }
 
 void SavitzkyGolay::apply(const double* in, std::size_t count, std::size_t is, double* out, std::size_t os) const {
@@ -94,7 +94,7 @@ void SavitzkyGolay::centre_fft(const double* in, std::size_t count, std::size_t 
   fftw_complex* X = fftw_alloc_complex(nc);
   fftw_plan fwd, inv;
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner());
+    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
     fwd = fftw_plan_dft_r2c_1d(int(L), x, X, FFTW_ESTIMATE);
     inv = fftw_plan_dft_c2r_1d(int(L), X, x, FFTW_ESTIMATE);
   }
@@ -120,12 +120,66 @@ void SavitzkyGolay::centre_fft(const double* in, std::size_t count, std::size_t 
     for (std::size_t m = len - 1; m < avail; ++m) out[(s + m - half_) * os] = x[m] + c * wsum;
   }
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner());
+    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
     fftw_destroy_plan(fwd);
     fftw_destroy_plan(inv);
   }
   fftw_free(x);
   fftw_free(X);
+}
+
+DecimatingSmoother::DecimatingSmoother(std::size_t half, int degree, std::size_t decimation, std::size_t max_block)
+    : sg_(half, degree), dec_(decimation), max_block_(max_block) {
+  if (decimation < 1) throw ConfigError("smoothing decimation = 0: must be >= 1");
+  buf_.reserve(2 * half + 1 + max_block);
+}
+
+void DecimatingSmoother::reset() {
+  buf_.clear();
+  base_ = next_ = 0;
+}
+
+double DecimatingSmoother::dot(const std::vector<double>& w, std::size_t first) const {
+  const Eigen::Index n = Eigen::Index(w.size());  // Eigen's dot is vectorised (several partial sums)
+  return Eigen::Map<const Eigen::VectorXd>(w.data(), n).dot(Eigen::Map<const Eigen::VectorXd>(&buf_[first - base_], n));
+}
+
+std::size_t DecimatingSmoother::process(const double* in, std::size_t count, std::size_t is, double* out) {
+  if (count > max_block_) throw ConfigError("smoothing block of " + std::to_string(count) + " samples: above max_block");
+  const std::size_t h = sg_.half_, len = 2 * h + 1;
+  for (std::size_t n = 0; n < count; ++n) buf_.push_back(in[n * is]);
+  const std::size_t total = base_ + buf_.size();
+  std::size_t m = 0;
+  if (total < len) return 0;  // the start's off-centre fits need a whole window
+  for (; next_ < h; next_ += dec_) out[m++] = dot(sg_.edge_[next_], 0);
+  for (; next_ + h < total; next_ += dec_) out[m++] = dot(sg_.centre_, next_ - h);
+  // Keep what later outputs need: the last window (the next centred output and the end's fits lie in it).
+  const std::size_t keep_from = total >= len ? total - len : 0;
+  if (keep_from > base_) {
+    buf_.erase(buf_.begin(), buf_.begin() + std::ptrdiff_t(keep_from - base_));
+    base_ = keep_from;
+  }
+  return m;
+}
+
+std::size_t DecimatingSmoother::finish(double* out) {
+  const std::size_t h = sg_.half_, len = 2 * h + 1, total = base_ + buf_.size();
+  std::size_t m = 0;
+  if (total == 0) return 0;
+  if (total < len) {  // the whole stream is shorter than one window: one fit over all of it
+    std::vector<double> at;
+    for (; next_ < total; next_ += dec_) at.push_back(double(next_));
+    for (const auto& w : SavitzkyGolay::weights(total, at, sg_.degree_, 0)) out[m++] = dot(w, 0);
+    return m;
+  }
+  for (; next_ < total; next_ += dec_) {  // the end's off-centre fits, mirrored
+    const auto& w = sg_.edge_[total - 1 - next_];
+    const double* x = buf_.data() + (total - 1 - base_);
+    double acc = 0;
+    for (std::size_t j = 0; j < len; ++j) acc += w[j] * x[-std::ptrdiff_t(j)];
+    out[m++] = acc;
+  }
+  return m;
 }
 
 }  // namespace radar

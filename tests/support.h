@@ -7,6 +7,7 @@
 #include <functional>
 #include <string>
 
+#include "libradar/bench.h"
 #include "libradar/simulator.h"
 
 namespace radar::test {
@@ -35,6 +36,8 @@ inline SimOptions sample_scene(double height_m, std::uint64_t seed) {
   o.duration_s = 0.25 + std::sqrt(2 * height_m / o.scene.gravity_mps2);
   return o;
 }
+
+inline double z_rmse_m(const Trajectory& tr, const Truth& truth) { return height_rmse_m(tr, truth); }
 
 // The message of the E that f throws, or a text that no expected message contains.
 template <typename E>
