@@ -9,8 +9,8 @@
 //   |mean_n d(p_n) - d(mean_n p_n)| <= (1/|p - tx| + 1/|p - rx_k|) |v|^2 var(t) / 2,
 //   var(t) = (m^2 - 1) / (12 fs^2),
 // plus the bed term's kink in the one block where a leg crosses the surface. At |v| = 3 m/s,
-// antennas >= 1 m away, K = 20 at 200 kHz: 2 * 9 * 8.3e-10 / 2 = 7.5e-9 m, against a block
-// noise sigma_d / sqrt(20) ~ 2e-5 m for sigma_d ~ 1e-4 m.
+// antennas >= 1 m away, K = 40 at 200 kHz: 2 * 9 * 3.3e-9 / 2 = 3e-8 m, against a block
+// noise sigma_d / sqrt(40) ~ 1.6e-5 m for sigma_d ~ 1e-4 m.
 #include "libradar/batch_track.h"
 
 #include <fmt/format.h>
@@ -343,6 +343,7 @@ PassOutcome<D> solve_pass(const Setup& s, Model<D>& m, bool fit_flight, bool ful
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // the interior prior is shared
   po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.disable_all_safety_checks = true;  // every block is built here, consistently: saves ~1 us per block
   ceres::Problem problem(po), near(po);  // near: the flight and the knots it sees, for the covariance
   const bool want_cov = full && fit_flight && s.opt.covariance;
   const long W = want_cov ? long(near_knots(s, m)) : -1;
@@ -424,7 +425,7 @@ PassOutcome<D> solve_pass(const Setup& s, Model<D>& m, bool fit_flight, bool ful
 
   ceres::Solver::Options so =
       fit::solver_options(full ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR, s.opt.max_iterations);
-  so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+  so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;  // measured faster than EIGEN_SPARSE here (free mode 0.5 vs 0.7 s)
   so.logging_type = ceres::SILENT;
   // The problem is nearly linear but, with the prior, badly conditioned along the knot chain:
   // LM's default damping (radius 1e4) holds the smooth modes back for a dozen iterations.

@@ -25,9 +25,12 @@ namespace radar {
 
 struct BatchTrackOptions {
   bool vertical = false;          // fit z alone, x and y held at the release point
-  int knot_spacing = 20;          // K: samples between knots after contact, [2, 100000]
+  int knot_spacing = 40;          // K: samples between knots after contact, [2, 100000]; linear
+                                  // interpolation errs by h^2 |a| / 8 = 1.5e-7 m at h = K / fs =
+                                  // 0.2 ms, |a| = 30 m/s^2 (measured: K = 20 and 40 give the same
+                                  // height RMSE, 40 is 3x faster)
   bool average_observations = true;  // fit K-sample means of the paths (the error is bounded in
-                                     // batch_track.cpp, < 1e-8 m at K = 20, 200 kHz); false: every
+                                     // batch_track.cpp, < 3e-8 m at K = 40, 200 kHz); false: every
                                      // sample (about K times slower)
   int smoothing_order = 3;        // differences the prior acts on: 2 = white acceleration, 3 = white jerk
   double smoothing_psd = 1e6;     // spectral density of that white process, (0, 1e20]:

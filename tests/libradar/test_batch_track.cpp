@@ -127,7 +127,7 @@ TEST_CASE("BatchTrack: vertical drop, impact speed at the Cramer-Rao bound and h
               r.iterations, r.total_time_s);
   CHECK(fast_rmse == Approx(per_sample).epsilon(0.15));  // the fast locate sits at the bound (sanity of the scene)
   CHECK(fall_rmse < 0.05 * per_sample);  // N ~ 4e4 samples, 2 parameters: ~ sqrt(2 / N) ~ 0.007 of it
-  CHECK(pen_rmse < 0.3 * per_sample);    // knots of K = 20 samples alone would give 1/sqrt(20) = 0.22
+  CHECK(pen_rmse < 0.3 * per_sample);    // knots of K = 40 samples alone would give 1/sqrt(40) = 0.16
   // Velocity from the model: the fall's is exact to the parabola's sigma.
   const std::size_t before = nc - 200;
   CHECK(std::abs(vel[before].z() - (-d.sim.scene.gravity_mps2 * (before / d.sim.sample_rate_hz - d.sim.release_time_s))) <
@@ -309,13 +309,16 @@ TEST_CASE("Bench: BatchTrack throughput on 500k samples x 3 receivers", "[.bench
   Drop d = make_drop(0.20, 18, 200e3, Vec3::Zero(), 2.5);
   BatchTrackOptions opt;
   opt.vertical = true;
-  for (int vertical = 1; vertical >= 0; --vertical) {
+  for (int run = 0; run < 3; ++run) {
+    const bool vertical = run < 2;
     opt.vertical = vertical;
+    opt.knot_spacing = run == 1 ? 20 : 40;  // the default, and 20 for comparison
     if (!vertical) d = make_drop(0.20, 18, 200e3, Vec3(0.02, 0.01, 0), 2.5, false);
     std::vector<Vec3> pos(d.N), vel(d.N);
     const BatchTrackResult r = batch_track(d.sim.geometry, d.sim.scene, input_of(d), opt, pos.data(), vel.data());
-    std::printf("BatchTrack bench (%s): %zu samples, %s\n  solve %.3f s, covariance %.3f s, total %.3f s = %.1f x real time\n",
-                vertical ? "vertical" : "free", d.N, r.brief().c_str(), r.solve_time_s, r.covariance_time_s,
+    const double rmse_z = rmse(pos, d.truth, 2, d.release, d.N);
+    std::printf("BatchTrack bench (%s, K = %d): %zu samples, z RMSE %.2e m, %s\n  solve %.3f s, covariance %.3f s, total %.3f s = %.1f x real time\n",
+                vertical ? "vertical" : "free", opt.knot_spacing, d.N, rmse_z, r.brief().c_str(), r.solve_time_s, r.covariance_time_s,
                 r.total_time_s, d.sim.duration_s / r.total_time_s);
     CHECK(r.ok);
   }
