@@ -169,7 +169,6 @@ void RtsSmoother::filter(const Vec3* positions, const Eigen::Matrix3d* covs, std
 template <int A>
 void RtsSmoother::smooth_impl(const RtsStorage& st, Vec3* position, Vec3* velocity, Vec3* position_sigma,
                               Vec3* velocity_sigma) const {
-  constexpr int S = 3 * A;
   Cov<A> F, Q;
   model<A>(dt_ / T_, opt_.jerk_psd * std::pow(T_, 5), F, Q);
   auto emit = [&](std::size_t n, const State<A>& x, const Cov<A>& P) {
