@@ -15,7 +15,7 @@ namespace radar::app {
 namespace {
 
 struct ProcessArgs {
-  std::string input, output, csv, mode = "fast", motion = "auto", joint = "auto", phase = "atan2", constants;
+  std::string input, output, csv, mode = "fast", motion = "auto", joint = "auto", phase = "atan2", algebraic = "hyper", constants;
   bool force = false, quiet = false, timings = false;
   ProcessOptions opt;
 };
@@ -53,8 +53,10 @@ Command add_process(CLI::App& root, const std::string& command_line) {
   app->add_option("recording", args->input, "radar-iq v1 recording (HDF5)")->required();
   app->add_option("-o,--output", args->output, "result file (HDF5)")->required();
   app->add_option("--csv", args->csv, "also write the trajectory as CSV");
-  app->add_option("--mode", args->mode, "locate: fast (Gauss-Newton) or accurate (Ceres)")
-      ->check(CLI::IsMember({"fast", "accurate"}));
+  app->add_option("--mode", args->mode,
+                  "fast (per-sample Gauss-Newton), accurate (joint IQ fit, Ceres per sample), batch (joint IQ fit, "
+                  "one Ceres fit of the whole trajectory with the free-fall model)")
+      ->check(CLI::IsMember({"fast", "accurate", "batch"}));
   app->add_option("--motion-model", args->motion, "auto (vertical if the data agree), vertical (z alone), free (3-D)")
       ->check(CLI::IsMember({"auto", "vertical", "free"}));
   app->add_option("--joint-fit", args->joint,
@@ -69,7 +71,12 @@ Command add_process(CLI::App& root, const std::string& command_line) {
   app->add_option("--iq-fit-points", args->opt.max_fit_points, "block means given to each receiver's IQ fit");
   app->add_option("--joint-fit-points", args->opt.vertical.max_points, "block means of the motion in the joint vertical fit");
   app->add_option("--receiver-constants", args->constants, "JSON: per-receiver gain and skew_deg (calibration)");
-  app->add_flag("--algebraic-iq", [args](int) { args->opt.iq.geometric = false; }, "IQ: direct ellipse fit only (fast)");
+  app->add_flag("--algebraic-iq", [args](int) { args->opt.iq.geometric = false; },
+                "IQ: the algebraic fit only, no geometric LM (fast; biased on drifting spirals)");
+  app->add_option("--iq-algebraic", args->algebraic, "algebraic ellipse fit: hyper (default), taubin, direct")
+      ->check(CLI::IsMember({"direct", "taubin", "hyper"}));
+  app->add_flag("--free-g", [args](int) { args->opt.impact.gravity = ImpactFitOptions::Gravity::Free; },
+                "impact: fit g too (4x the speed sigma; checks the free fall)");
   app->add_flag("--no-ideal-fallback", [args](int) { args->opt.ideal_fallback = false; },
                 "fail when an arc is too short to fit, instead of assuming an ideal receiver");
   app->add_flag("-f,--force", args->force, "overwrite an existing output");
@@ -77,9 +84,13 @@ Command add_process(CLI::App& root, const std::string& command_line) {
   app->add_flag("--timings", args->timings, "print the wall time of each stage");
   return {app, [args, command_line]() {
             auto& a = *args;
-            a.opt.locate.mode = a.mode == "fast" ? LocateOptions::Mode::Fast : LocateOptions::Mode::Accurate;
+            a.opt.locate.mode = a.mode == "accurate" ? LocateOptions::Mode::Accurate : LocateOptions::Mode::Fast;
+            a.opt.batch = a.mode == "batch";
             using Motion = ProcessOptions::Motion;
             a.opt.motion_model = a.motion == "auto" ? Motion::Auto : a.motion == "vertical" ? Motion::Vertical : Motion::Free;
+            a.opt.iq.algebraic = a.algebraic == "direct"   ? AlgebraicFit::Direct
+                                 : a.algebraic == "taubin" ? AlgebraicFit::Taubin
+                                                           : AlgebraicFit::Hyper;
             if (a.phase == "increments") a.opt.phase.method = PhaseOptions::Method::Increments;
             a.opt.doppler = a.phase == "doppler";
             using Joint = ProcessOptions::JointFit;
@@ -98,8 +109,12 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             for (const auto& d : r.diagnostics) std::cerr << "radar: warning: " << d << "\n";
             if (!a.quiet) {
               if (r.impact.found)
-                fmt::print("impact speed {:.5f} m/s +- {:.2g} m/s at t = {:.5f} s ({})\n", r.impact.speed_mps,
-                           r.impact.speed_sigma_mps, r.impact.time_s, r.impact.method);
+                fmt::print("impact speed {:.5f} m/s +- {:.2g} m/s at t = {:.5f} s ({}){}\n", r.impact.speed_mps,
+                           r.impact.speed_sigma_mps, r.impact.time_s, r.impact.method,
+                           r.impact.fitted_gravity_mps2 > 0 ? fmt::format("; g = {:.4f} +- {:.2g} m/s^2",
+                                                                          r.impact.fitted_gravity_mps2,
+                                                                          r.impact.fitted_gravity_sigma_mps2)
+                                                            : "");
               else
                 fmt::print("no impact: the projectile never reached the bed\n");
             }

@@ -133,12 +133,18 @@ std::vector<BenchRung> bench_rungs() {
     r.push_back(b);
   };
   add("fast", "default: receivers' own geometric IQ fits, z-only solve judged by its residuals", [](BenchRung&) {});
-  add("fast-algebraic", "several turns per receiver and speed first: direct ellipse fit, no LM",
+  add("iq-direct", "reference only: Halir-Flusser direct ellipse fit, no LM (biased on short and drifting arcs)",
+      [](BenchRung& b) { b.opt.iq.geometric = false, b.opt.iq.algebraic = AlgebraicFit::Direct; });
+  add("iq-taubin", "several turns and speed first: Taubin's bias-corrected algebraic fit, no LM",
+      [](BenchRung& b) { b.opt.iq.geometric = false, b.opt.iq.algebraic = AlgebraicFit::Taubin; });
+  add("iq-hyper", "as iq-taubin, hyper-renormalisation (also the LM's start in every other rung)",
       [](BenchRung& b) { b.opt.iq.geometric = false; });
   add("circle", "calibrated receivers (gain, skew known): a 3-parameter circle fit, good on short arcs",
       [](BenchRung& b) { b.known_constants = true; });
   add("accurate", "short arcs or best accuracy: joint IQ fit of all receivers, Ceres-polished solve",
       [](BenchRung& b) { b.opt.locate.mode = LocateOptions::Mode::Accurate; });
+  add("batch", "best trajectory and impact: joint IQ fit, then one Ceres fit of rest, free fall and penetration",
+      [](BenchRung& b) { b.opt.batch = true; });
   add("free-3d", "motion not known to be vertical: x, y, z per sample (GDOP applies)",
       [](BenchRung& b) { b.opt.motion_model = ProcessOptions::Motion::Free; });
   add("increments", "phase from conjugate-product increments (no arctangent per sample), re-anchored",
@@ -147,6 +153,8 @@ std::vector<BenchRung> bench_rungs() {
       [](BenchRung& b) { b.opt.iq_decimation = 20; });
   add("doppler", "low SNR where unwrapping slips: the short-time spectrum picks each cycle",
       [](BenchRung& b) { b.opt.doppler = true; });
+  add("free-g", "checking the free fall itself: g fitted with the impact (4x the speed sigma)",
+      [](BenchRung& b) { b.opt.impact.gravity = ImpactFitOptions::Gravity::Free; });
   add("per-sample", "every sample, no smoothing: the per-sample path error against its bound", [](BenchRung& b) {
     b.per_sample = true;
     b.opt.smoothing.window_s = 0;

@@ -11,6 +11,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 
+#include "libradar/batch_track.h"
 #include "libradar/cramer_rao.h"
 #include "libradar/errors.h"
 #include "libradar/doppler.h"
@@ -48,6 +49,7 @@ std::string ProcessOptions::to_json() const {
       {"phase", {{"method", phase.method == PhaseOptions::Method::Atan2 ? "atan2" : "increments"},
                  {"arctan", phase.arctan == PhaseOptions::Arctan::Std ? "std" : "polynomial"},
                  {"anchor_interval", phase.anchor_interval}, {"iq_decimation", iq_decimation}, {"doppler", doppler}}},
+      {"batch", batch},
       {"joint_fit", std::array<const char*, 3>{"auto", "always", "never"}[int(joint_fit)]},
       {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
                     {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},
@@ -56,13 +58,16 @@ std::string ProcessOptions::to_json() const {
       {"output_decimation", output_decimation}, {"ideal_fallback", ideal_fallback},
       {"motion", {{"noise_window_s", motion.noise_window_s}, {"threshold_sigma", motion.threshold_sigma},
                   {"average_s", motion.average_s}, {"reference_fraction", motion.reference_fraction}}},
-      {"iq", {{"geometric", iq.geometric}, {"amplitude_degree", iq.amplitude_degree},
+      {"iq", {{"geometric", iq.geometric},
+              {"algebraic", std::array<const char*, 3>{"direct", "taubin", "hyper"}[int(iq.algebraic)]},
+              {"hyper_iterations", iq.hyper_iterations}, {"amplitude_degree", iq.amplitude_degree},
               {"min_arc_turns", iq.min_arc_turns}, {"max_iterations", iq.max_iterations},
               {"max_gain", iq.max_gain}, {"min_snr", iq.min_snr}}},
       {"smoothing", {{"window_s", smoothing.window_s}, {"degree", smoothing.degree}}},
       {"locate", {{"mode", locate.mode == LocateOptions::Mode::Fast ? "fast" : "accurate"},
                   {"max_iterations", locate.max_iterations}, {"tolerance_m", locate.tolerance_m}}},
-      {"impact", {{"guard_s", impact.guard_s}, {"max_window_s", impact.max_window_s},
+      {"impact", {{"gravity", impact.gravity == ImpactFitOptions::Gravity::Known ? "known" : "free"},
+                  {"guard_s", impact.guard_s}, {"max_window_s", impact.max_window_s},
                   {"min_window_s", impact.min_window_s}}}};
   nlohmann::json rc = nlohmann::json::array();
   for (const auto& c : receiver_constants)
@@ -93,6 +98,8 @@ struct Tracked {
   std::size_t half = 0;        // smoothing half-window [full-rate samples]
   std::size_t decimation = 1;  // full-rate samples per output sample
   LocateSummary locate;
+  std::vector<double> raw;     // batch mode: unsmoothed absolute paths [N * R] at the phase rate
+  double raw_rate_hz = 0;
 };
 
 struct BlockMeans {
@@ -222,8 +229,11 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
   std::vector<std::size_t> filled(R, 0), seen(R, 0);
   std::vector<double>& paths = t.traj.path_m;
   paths.resize(M * R);
+  if (opt.batch) t.raw.resize(Nq * R), t.raw_rate_hz = fq;
   auto feed = [&](std::size_t k, const double* ph, std::size_t count) {  // phases in stream order
     for (std::size_t n = seen[k]; n < std::min(seen[k] + count, nref); ++n) ref[k] += ph[n - seen[k]];
+    if (opt.batch)
+      for (std::size_t n = 0; n < count; ++n) t.raw[(seen[k] + n) * R + k] = ph[n];
     seen[k] += count;
     const std::size_t m = smoothers[k].process(ph, count, 1, dec.data());
     for (std::size_t j = 0; j < m; ++j) paths[(filled[k] + j) * R + k] = dec[j];
@@ -253,6 +263,8 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
     const double d0 = bistatic_path(info.scene.initial_position_m, info.geometry.tx, info.geometry.rx[k], bed);
     const double rk = ref[k] / double(nref);
     for (std::size_t j = 0; j < M; ++j) paths[j * R + k] = d0 + lambda / (2 * M_PI) * (paths[j * R + k] - rk);
+    for (std::size_t n = 0; n < t.raw.size() / R; ++n)
+      t.raw[n * R + k] = d0 + lambda / (2 * M_PI) * (t.raw[n * R + k] - rk);
   }
   lap("phase and smoothing");
   t.traj.time_s.resize(M);
@@ -309,6 +321,53 @@ Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambd
   return {expected > 0 ? rms2 / expected : 0.0, std::sqrt(std::max(0.0, rms2 - expected))};
 }
 
+// The batch trajectory solve (--mode batch): one fit of rest, free-fall parabola and smoothed
+// penetration to every unsmoothed path; replaces the per-sample trajectory at the output
+// samples and gives the impact from the parabola's covariance. false (with a diagnostic) when
+// the model does not fit: the per-sample result stands.
+bool batch_solve(const Tracked& t, const RecordingInfo& info, bool vertical, double motion_start_s,
+                 const std::vector<double>& snr, double lambda, Trajectory& traj, ImpactResult& impact,
+                 std::vector<std::string>& diagnostics) {
+  const std::size_t R = info.num_receivers(), n = t.raw.size() / R;
+  const double fr = t.raw_rate_hz, step = double(t.decimation) * fr / info.sample_rate_hz;
+  BatchTrackInput in;
+  in.paths_m = t.raw.data(), in.samples = n, in.sample_rate_hz = fr;
+  in.release_index = std::min(n - 1, std::size_t(motion_start_s * fr));
+  const double decimated = info.sample_rate_hz / fr;  // a low-pass before unwrapping averaged this many
+  for (double s : snr) in.path_sigma_m.push_back(lambda / (2 * M_PI) / std::sqrt(2 * s * decimated));
+  std::vector<Vec3> guess(n), position(n), velocity(n);  // the per-sample track, interpolated
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = double(i) / step;
+    const std::size_t j = std::min(traj.size() - 2, std::size_t(x));
+    guess[i] = traj.position_m[j] + (x - double(j)) * (traj.position_m[j + 1] - traj.position_m[j]);
+  }
+  in.positions_m = guess.data();
+  BatchTrackOptions bo;
+  bo.vertical = vertical;
+  const BatchTrackResult b = batch_track(info.geometry, info.scene, in, bo, position.data(), velocity.data());
+  if (!b.ok) {
+    diagnostics.push_back("batch solve: " + b.message + "; the per-sample trajectory is given instead");
+    return false;
+  }
+  for (std::size_t j = 0; j < traj.size(); ++j) {
+    const std::size_t i = std::min(n - 1, std::size_t(std::lround(double(j) * step)));
+    traj.position_m[j] = position[i], traj.velocity_mps[j] = velocity[i];
+  }
+  if (!b.flight_fitted) return true;  // too short a fall: the per-sample impact (from rest) stands
+  impact = ImpactResult{};
+  impact.found = b.impact_found;
+  if (!b.impact_found) return true;
+  impact.speed_mps = b.impact_speed_mps, impact.speed_sigma_mps = b.impact_speed_sigma_mps;
+  impact.time_s = b.contact_time_s;
+  impact.position_m = position[std::min(n - 1, b.contact_index)];
+  impact.position_m.z() = info.scene.contact_z_m();
+  impact.fit_start_s = double(b.release_index) / fr, impact.fit_end_s = b.contact_time_s;
+  impact.fit_samples = b.contact_index - std::min(b.contact_index, b.release_index);
+  impact.fit_end_velocity_mps = b.impact_velocity_mps.z();
+  impact.method = "batch trajectory fit (g known)";
+  return true;
+}
+
 }  // namespace
 
 ProcessResult process_recording(const std::string& path, const ProcessOptions& opt) {
@@ -345,7 +404,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   const bool joint = opt.motion_model != Motion::Free &&
                      (opt.joint_fit == ProcessOptions::JointFit::Always ||
                       (opt.joint_fit == ProcessOptions::JointFit::Auto &&
-                       (opt.locate.mode == LocateOptions::Mode::Accurate || !short_arcs.empty())));
+                       (opt.locate.mode == LocateOptions::Mode::Accurate || opt.batch || !short_arcs.empty())));
   if (joint) {
     const VerticalFitResult vf =
         fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
@@ -417,6 +476,10 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   lap("velocity");
   res.impact = fit_impact(traj, res.motion.start_time_s, info.scene, std::max<std::size_t>(1, (2 * tr.half + 1) / D),
                           opt.impact);
+  if (opt.batch) {
+    batch_solve(tr, info, vertical, res.motion.start_time_s, snr, lambda, traj, res.impact, res.diagnostics);
+    lap("batch solve");
+  }
   if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
   const CramerRaoBound crb = cramer_rao(info.geometry, p0, snr, lambda);
   res.crb_z_sigma_m = vertical ? crb.z_sigma_vertical_m : crb.z_sigma_free_m;

@@ -111,6 +111,9 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
       h5::write_int_attr(g, "fit_samples", static_cast<long long>(im.fit_samples));
       h5::write_double_attr(g, "fit_residual_rms_m", im.fit_residual_rms_m);
       h5::write_double_attr(g, "fit_end_velocity_mps", im.fit_end_velocity_mps);
+      h5::write_double_attr(g, "fit_end_velocity_sigma_mps", im.fit_end_velocity_sigma_mps);
+      h5::write_double_attr(g, "fitted_gravity_mps2", im.fitted_gravity_mps2);
+      h5::write_double_attr(g, "fitted_gravity_sigma_mps2", im.fitted_gravity_sigma_mps2);
       h5::write_string_attr(g, "method", im.method);
     }
     if (!r.iq.empty()) {
@@ -181,6 +184,9 @@ ProcessResult read_result(const std::string& path) {
   im.fit_samples = read_count(g, "fit_samples");
   im.fit_residual_rms_m = h5::read_double_attr(g, "fit_residual_rms_m");
   im.fit_end_velocity_mps = h5::read_double_attr_or(g, "fit_end_velocity_mps", 0.0);
+  im.fit_end_velocity_sigma_mps = h5::read_double_attr_or(g, "fit_end_velocity_sigma_mps", 0.0);
+  im.fitted_gravity_mps2 = h5::read_double_attr_or(g, "fitted_gravity_mps2", 0.0);
+  im.fitted_gravity_sigma_mps2 = h5::read_double_attr_or(g, "fitted_gravity_sigma_mps2", 0.0);
   im.method = h5::read_string_attr(g, "method");
 
   if (h5::exists(f, "iq_correction")) {
