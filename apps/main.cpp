@@ -2,6 +2,8 @@
 // usage or bad input; failures print one line on stderr.
 #include <fmt/format.h>
 
+#include <malloc.h>
+
 #include <iostream>
 #include <vector>
 
@@ -10,6 +12,10 @@
 #include "radar/version.h"
 
 int main(int argc, char** argv) {
+  // Keep large buffers in the heap once freed instead of returning them to the kernel: each
+  // fresh mapping costs a page fault per 4 KiB, which is most of a fast run's time otherwise.
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   std::string command_line;
   for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + std::string(argv[i]);
 

@@ -119,18 +119,21 @@ BlockMeans read_block_means(RecordingReader& rd, const ProcessOptions& opt) {
   for (std::size_t first = 0; first + bm.block <= N; first += chunk) {
     const std::size_t count = std::min(chunk, (N - first) / bm.block * bm.block);
     rd.read(first, count, buf.data());
-    for (std::size_t b = 0; b < count / bm.block; ++b)
-      for (std::size_t c = 0; c < R * 2; ++c) {
-        double s = 0;
-        for (std::size_t j = 0; j < bm.block; ++j) {
-          const double v = buf[(b * bm.block + j) * R * 2 + c];
-          if (!std::isfinite(v))
-            throw DataError(rd.path(), fmt::format("/iq sample {} receiver {}: not a finite number",
-                                                   first + b * bm.block + j, c / 2));
-          s += v;
-        }
-        bm.means.push_back(s / double(bm.block));
+    const std::size_t C = R * 2;
+    std::vector<double> sum(C);
+    for (std::size_t b = 0; b < count / bm.block; ++b) {
+      std::fill(sum.begin(), sum.end(), 0.0);
+      for (std::size_t j = 0; j < bm.block; ++j)  // in memory order; a non-finite sample makes its sum one
+        for (std::size_t c = 0; c < C; ++c) sum[c] += buf[(b * bm.block + j) * C + c];
+      for (std::size_t c = 0; c < C; ++c) {
+        if (!std::isfinite(sum[c]))
+          for (std::size_t j = 0; j < bm.block; ++j)
+            if (!std::isfinite(buf[(b * bm.block + j) * C + c]))
+              throw DataError(rd.path(), fmt::format("/iq sample {} receiver {}: not a finite number",
+                                                     first + b * bm.block + j, c / 2));
+        bm.means.push_back(sum[c] / double(bm.block));
       }
+    }
   }
   return bm;
 }

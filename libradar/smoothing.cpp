@@ -18,7 +18,7 @@ void SmoothingOptions::validate() const {
 
 // For samples at positions 0..len-1, rows w(at) such that sum_j w_j y_j is the fitted
 // polynomial's deriv-th derivative at `at`: e(at) times the pseudo-inverse of the scaled
-// Vandermonde matrix (computed once, by QR).
+// Vandermonde matrix V = Q R (thin QR, computed once), i.e. w = Q R^-T e.
 std::vector<std::vector<double>> SavitzkyGolay::weights(std::size_t len, const std::vector<double>& at, int degree,
                                                         int deriv) {
   const int p = std::min<int>(degree, int(len) - 1);
@@ -26,17 +26,19 @@ std::vector<std::vector<double>> SavitzkyGolay::weights(std::size_t len, const s
   Eigen::MatrixXd V(len, p + 1);
   for (std::size_t j = 0; j < len; ++j)
     for (int k = 0; k <= p; ++k) V(j, k) = std::pow((j - c) / s, k);
-  const Eigen::MatrixXd pinv = V.colPivHouseholderQr().solve(Eigen::MatrixXd::Identity(len, len));
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(V);
+  const Eigen::MatrixXd Q = qr.householderQ() * Eigen::MatrixXd::Identity(Eigen::Index(len), p + 1);
+  const auto R = qr.matrixQR().topLeftCorner(p + 1, p + 1).triangularView<Eigen::Upper>();
   std::vector<std::vector<double>> rows;
   for (double a : at) {
-    Eigen::RowVectorXd e = Eigen::RowVectorXd::Zero(p + 1);
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(p + 1);
     const double x = (a - c) / s;
     for (int k = deriv; k <= p; ++k) {
       double f = 1;
       for (int m = 0; m < deriv; ++m) f *= (k - m);
       e[k] = f * std::pow(x, k - deriv) / std::pow(s, deriv);
     }
-    const Eigen::RowVectorXd w = e * pinv;
+    const Eigen::VectorXd w = Q * R.transpose().solve(e);
     rows.emplace_back(w.data(), w.data() + len);
   }
   return rows;
