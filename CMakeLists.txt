@@ -18,6 +18,9 @@ endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
+# Debian's shared HDF5 pulls in libcurl and its ~30 libraries (the S3 driver): linking the
+# static archive halves `radar`'s start-up (20 -> 10 ms), a tenth of a fast run.
+set(HDF5_USE_STATIC_LIBRARIES ON)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(Boost 1.74 REQUIRED)
 find_package(PkgConfig REQUIRED)

@@ -45,12 +45,40 @@ std::string all_cores(const BenchScene& scene, const BenchRung& rung, const std:
                      same ? "identical to" : "DIFFERENT from");
 }
 
+// Whole-process wall time of `radar process --mode fast` and of the numpy/scipy reference
+// (tests/reference/numpy_pipeline.py) on one 2.5 s recording, side by side, best of three.
+std::string against_numpy(const std::string& dir, const std::string& script) {
+  BenchScene s = bench_scenes(true)[0];
+  s.sim.duration_s = 2.5;
+  const std::string rec = (std::filesystem::path(dir) / "numpy-2.5s.h5").string();
+  const std::string out = (std::filesystem::path(dir) / "numpy-2.5s-result.h5").string();
+  simulate_to_file(s.sim, rec, Provenance::current("radar bench"), true);
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+  auto best = [](const std::string& cmd) {
+    double b = 1e300;
+    for (int i = 0; i < 3; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      if (std::system((cmd + " > /dev/null 2>&1").c_str()) != 0) return -1.0;
+      b = std::min(b, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    return b;
+  };
+  const double ours = best(fmt::format("'{}' process '{}' -o '{}' --force --mode fast", self, rec, out));
+  const double ref = best(fmt::format("/usr/bin/python3 '{}' '{}'", script, rec));
+  if (ours <= 0 || ref <= 0) return "Side by side with numpy: not run (radar or /usr/bin/python3 with numpy, scipy, h5py failed).\n";
+  return fmt::format("Side by side on one 2.5 s, 3-receiver recording (whole process, best of 3): `radar process "
+                     "--mode fast` {:.3f} s ({:.0f} × real time), the numpy/scipy reference {:.2f} s: **{:.0f} × "
+                     "faster**.\n",
+                     ours, 2.5 / ours, ref, ref / ours);
+}
+
 }  // namespace
 
 Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
   struct Args {
     bool quick = false, plot = true;
     std::string dir = "bench-results", script = std::string(RADAR_SOURCE_DIR) + "/apps/pareto_plot.py";
+    std::string reference = std::string(RADAR_SOURCE_DIR) + "/tests/reference/numpy_pipeline.py";
     std::size_t seeds = 0;
   };
   auto args = std::make_shared<Args>();
@@ -60,6 +88,7 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
   app->add_option("--seeds", args->seeds, "runs per scene and rung (default 2 quick, 4 full)");
   app->add_flag("!--no-plot", args->plot, "skip the Pareto PNG");
   app->add_option("--plot-script", args->script, "the matplotlib script that draws the Pareto front");
+  app->add_option("--numpy-reference", args->reference, "the numpy/scipy pipeline timed side by side");
   return {app, [args] {
             const Args& a = *args;
             std::filesystem::create_directories(a.dir);
@@ -79,7 +108,8 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
             for (const auto& r : rungs) md += fmt::format("- `{}`: {}\n", r.name, r.when);
             md += "\n";
             for (const auto& s : scenes) md += fmt::format("- scene `{}`: {}\n", s.name, s.what);
-            md += "\n" + bench_markdown(rows, machine()) + "\n" + all_cores(scenes[0], rungs[0], work);
+            md += "\n" + bench_markdown(rows, machine()) + "\n" + all_cores(scenes[0], rungs[0], work) + "\n" +
+                  against_numpy(work, a.reference);
             std::filesystem::remove_all(work);
             const std::string csv = (std::filesystem::path(a.dir) / "bench.csv").string();
             std::ofstream(std::filesystem::path(a.dir) / "bench.md") << md;

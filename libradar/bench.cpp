@@ -132,7 +132,8 @@ std::vector<BenchRung> bench_rungs() {
     edit(b);
     r.push_back(b);
   };
-  add("fast", "default: receivers' own geometric IQ fits, z-only solve judged by its residuals", [](BenchRung&) {});
+  add("fast", "default: receivers' own geometric IQ fits on 1000 points, z-only solve judged by its residuals",
+      [](BenchRung& b) { b.opt.max_fit_points = ProcessOptions::kFastFitPoints; });
   add("iq-direct", "reference only: Halir-Flusser direct ellipse fit, no LM (biased on short and drifting arcs)",
       [](BenchRung& b) { b.opt.iq.geometric = false, b.opt.iq.algebraic = AlgebraicFit::Direct; });
   add("iq-taubin", "several turns and speed first: Taubin's bias-corrected algebraic fit, no LM",

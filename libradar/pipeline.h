@@ -30,6 +30,9 @@ struct ProcessOptions {
   JointFit joint_fit = JointFit::Auto;
   double block_s = 50e-6;             // block-mean length for detection and the IQ fit, [0, 0.01] s (0 = one sample)
   std::size_t max_fit_points = 20000; // block means given to each IQ fit, [100, 10^7]
+  // What `radar process --mode fast` gives each receiver's fit: a tenth of the time, the
+  // trade measured in docs/benchmarks.md (bench rungs `fast` and `accurate`).
+  static constexpr std::size_t kFastFitPoints = 1000;
   std::size_t read_samples = 16384;   // samples per read, [256, 10^7]: bounds the reader's memory
   // Full-rate samples per output sample, [0, 10^6]; 0 = auto: kOutputsPerWindow per smoothing
   // window (the smoothed trajectory holds nothing faster), 1 without smoothing.
