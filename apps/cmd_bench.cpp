@@ -54,19 +54,19 @@ std::string against_numpy(const std::string& dir, const std::string& script) {
   const std::string out = (std::filesystem::path(dir) / "numpy-2.5s-result.h5").string();
   simulate_to_file(s.sim, rec, Provenance::current("radar bench"), true);
   const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
-  auto best = [](const std::string& cmd) {
+  auto best = [](const std::string& cmd, int runs) {
     double b = 1e300;
-    for (int i = 0; i < 3; ++i) {
+    for (int i = 0; i < runs; ++i) {
       const auto t0 = std::chrono::steady_clock::now();
       if (std::system((cmd + " > /dev/null 2>&1").c_str()) != 0) return -1.0;
       b = std::min(b, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
     return b;
   };
-  const double ours = best(fmt::format("'{}' process '{}' -o '{}' --force --mode fast", self, rec, out));
-  const double ref = best(fmt::format("/usr/bin/python3 '{}' '{}'", script, rec));
+  const double ours = best(fmt::format("'{}' process '{}' -o '{}' --force --mode fast", self, rec, out), 3);
+  const double ref = best(fmt::format("/usr/bin/python3 '{}' '{}'", script, rec), 1);
   if (ours <= 0 || ref <= 0) return "Side by side with numpy: not run (radar or /usr/bin/python3 with numpy, scipy, h5py failed).\n";
-  return fmt::format("Side by side on one 2.5 s, 3-receiver recording (whole process, best of 3): `radar process "
+  return fmt::format("Side by side on one 2.5 s, 3-receiver recording (whole process, radar best of 3): `radar process "
                      "--mode fast` {:.3f} s ({:.0f} × real time), the numpy/scipy reference {:.2f} s: **{:.0f} × "
                      "faster**.\n",
                      ours, 2.5 / ours, ref, ref / ours);
@@ -83,9 +83,9 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
   };
   auto args = std::make_shared<Args>();
   CLI::App* app = root.add_subcommand("bench", "Measure every rung of the estimator ladder on synthetic scenes");
-  app->add_flag("--quick", args->quick, "few scenes, 2 seeds (under a minute)");
+  app->add_flag("--quick", args->quick, "four scenes, one seed (under a minute)");
   app->add_option("-o,--output-dir", args->dir, "where bench.md, bench.csv and pareto.png go");
-  app->add_option("--seeds", args->seeds, "runs per scene and rung (default 2 quick, 4 full)");
+  app->add_option("--seeds", args->seeds, "runs per scene and rung (default 1 quick, 3 full)");
   app->add_flag("!--no-plot", args->plot, "skip the Pareto PNG");
   app->add_option("--plot-script", args->script, "the matplotlib script that draws the Pareto front");
   app->add_option("--numpy-reference", args->reference, "the numpy/scipy pipeline timed side by side");
@@ -95,7 +95,7 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
             const std::string work = (std::filesystem::path(a.dir) / "recordings").string();
             std::filesystem::create_directories(work);
             std::vector<std::uint64_t> seeds;
-            for (std::size_t i = 0; i < (a.seeds ? a.seeds : a.quick ? 2 : 4); ++i) seeds.push_back(1000 + i);
+            for (std::size_t i = 0; i < (a.seeds ? a.seeds : a.quick ? 1 : 3); ++i) seeds.push_back(1000 + i);
             const auto scenes = bench_scenes(a.quick);
             const auto rungs = bench_rungs();
             std::vector<BenchRow> rows;

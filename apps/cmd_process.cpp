@@ -70,7 +70,8 @@ Command add_process(CLI::App& root, const std::string& command_line) {
   app->add_option("--output-decimation", args->opt.output_decimation, "keep every k-th trajectory sample");
   CLI::Option* fit_points = app->add_option("--iq-fit-points", args->opt.max_fit_points,
                                             "block means given to each receiver's IQ fit (default 1000 fast, 20000 otherwise)");
-  app->add_option("--joint-fit-points", args->opt.vertical.max_points, "block means of the motion in the joint vertical fit");
+  CLI::Option* joint_points = app->add_option("--joint-fit-points", args->opt.vertical.max_points,
+                                              "block means of the motion in the joint vertical fit (1000 fast, 3000 otherwise)");
   app->add_option("--receiver-constants", args->constants, "JSON: per-receiver gain and skew_deg (calibration)");
   app->add_flag("--algebraic-iq", [args](int) { args->opt.iq.geometric = false; },
                 "IQ: the algebraic fit only, no geometric LM (fast; biased on drifting spirals)");
@@ -83,11 +84,15 @@ Command add_process(CLI::App& root, const std::string& command_line) {
   app->add_flag("-f,--force", args->force, "overwrite an existing output");
   app->add_flag("-q,--quiet", args->quiet, "print nothing on success");
   app->add_flag("--timings", args->timings, "print the wall time of each stage");
-  return {app, [args, command_line, fit_points]() {
+  return {app, [args, command_line, fit_points, joint_points]() {
             auto& a = *args;
-            a.opt.locate.mode = a.mode == "accurate" ? LocateOptions::Mode::Accurate : LocateOptions::Mode::Fast;
-            a.opt.batch = a.mode == "batch";
-            if (a.mode == "fast" && !fit_points->count()) a.opt.max_fit_points = ProcessOptions::kFastFitPoints;
+            using Mode = ProcessOptions::Mode;
+            const ProcessOptions preset =
+                ProcessOptions::preset(a.mode == "fast" ? Mode::Fast : a.mode == "accurate" ? Mode::Accurate : Mode::Batch);
+            a.opt.locate.mode = preset.locate.mode;
+            a.opt.batch = preset.batch;
+            if (!fit_points->count()) a.opt.max_fit_points = preset.max_fit_points;
+            if (!joint_points->count()) a.opt.vertical.max_points = preset.vertical.max_points;
             using Motion = ProcessOptions::Motion;
             a.opt.motion_model = a.motion == "auto" ? Motion::Auto : a.motion == "vertical" ? Motion::Vertical : Motion::Free;
             a.opt.iq.algebraic = a.algebraic == "direct"   ? AlgebraicFit::Direct

@@ -100,7 +100,6 @@ double height_rmse_m(const Trajectory& tr, const Truth& truth) {
 std::vector<BenchScene> bench_scenes(bool quick) {
   std::vector<BenchScene> s = {
       make("nominal", "0.2 m drop, 3 receivers, 33 dB, arcs of 2-5 turns", [](SimOptions&) {}),
-      make("snr20", "the nominal drop at 20 dB", [](SimOptions& o) { o.snr_db = 20; }),
       make("snr10", "the nominal drop at 10 dB", [](SimOptions& o) { o.snr_db = 10; }),
       make("short-arc", "release at the surface into a stiff bed: arcs of 0.1-0.3 turns",
            [](SimOptions& o) { height(o, 0.0), o.kappa_n_per_m = 20; }),
@@ -109,7 +108,7 @@ std::vector<BenchScene> bench_scenes(bool quick) {
         o.receivers.push_back({0.95, 3.0, -0.15, 0.05, 0.7});
       })};
   if (quick) return s;
-  for (double snr : {0.0, 60.0})
+  for (double snr : {0.0, 20.0, 60.0})
     s.push_back(make(fmt::format("snr{:.0f}", snr), fmt::format("the nominal drop at {:.0f} dB", snr),
                      [snr](SimOptions& o) { o.snr_db = snr; }));
   for (double h : {0.05, 0.3})
@@ -128,12 +127,12 @@ std::vector<BenchScene> bench_scenes(bool quick) {
 std::vector<BenchRung> bench_rungs() {
   std::vector<BenchRung> r;
   auto add = [&](const std::string& name, const std::string& when, const std::function<void(BenchRung&)>& edit) {
-    BenchRung b{name, when, ProcessOptions{}};
+    BenchRung b{name, when, ProcessOptions::preset(ProcessOptions::Mode::Fast)};
     edit(b);
     r.push_back(b);
   };
   add("fast", "default: receivers' own geometric IQ fits on 1000 points, z-only solve judged by its residuals",
-      [](BenchRung& b) { b.opt.max_fit_points = ProcessOptions::kFastFitPoints; });
+      [](BenchRung&) {});
   add("iq-direct", "reference only: Halir-Flusser direct ellipse fit, no LM (biased on short and drifting arcs)",
       [](BenchRung& b) { b.opt.iq.geometric = false, b.opt.iq.algebraic = AlgebraicFit::Direct; });
   add("iq-taubin", "several turns and speed first: Taubin's bias-corrected algebraic fit, no LM",
@@ -143,9 +142,9 @@ std::vector<BenchRung> bench_rungs() {
   add("circle", "calibrated receivers (gain, skew known): a 3-parameter circle fit, good on short arcs",
       [](BenchRung& b) { b.known_constants = true; });
   add("accurate", "short arcs or best accuracy: joint IQ fit of all receivers, Ceres-polished solve",
-      [](BenchRung& b) { b.opt.locate.mode = LocateOptions::Mode::Accurate; });
+      [](BenchRung& b) { b.opt = ProcessOptions::preset(ProcessOptions::Mode::Accurate); });
   add("batch", "best trajectory and impact: joint IQ fit, then one Ceres fit of rest, free fall and penetration",
-      [](BenchRung& b) { b.opt.batch = true; });
+      [](BenchRung& b) { b.opt = ProcessOptions::preset(ProcessOptions::Mode::Batch); });
   add("free-3d", "motion not known to be vertical: x, y, z per sample (GDOP applies)",
       [](BenchRung& b) { b.opt.motion_model = ProcessOptions::Motion::Free; });
   add("increments", "phase from conjugate-product increments (no arctangent per sample), re-anchored",
@@ -221,7 +220,7 @@ BenchRow bench_run(const BenchScene& scene, const BenchRung& rung, const std::ve
 }
 
 namespace {
-std::string num(double v, const char* f = "{:.3g}") { return v > 0 ? fmt::format(fmt::runtime(f), v) : "—"; }
+std::string num(double v, const char* f = "{:.3g}") { return v >= 0 ? fmt::format(fmt::runtime(f), v) : "—"; }
 }  // namespace
 
 std::string bench_markdown(const std::vector<BenchRow>& rows, const std::string& machine) {
@@ -239,9 +238,10 @@ std::string bench_markdown(const std::vector<BenchRow>& rows, const std::string&
     md << fmt::format("| {} | {} | {} ({}) | {:.2f} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1f} | {:.0f} |\n",
                       r.scene, r.rung, r.runs, r.failed, r.arc_turns_min, num(1e3 * r.speed_error_rms_mps),
                       r.speed_error_rel > 0 ? fmt::format("{:.3f} %", 100 * r.speed_error_rel) : "—",
-                      num(1e3 * r.speed_sigma_mps), num(1e3 * r.speed_bound_mps), num(r.speed_efficiency(), "{:.2f}"),
+                      num(1e3 * r.speed_sigma_mps), num(1e3 * r.speed_bound_mps),
+                      r.speed_error_rms_mps > 0 ? num(r.speed_efficiency(), "{:.2f}") : "—",
                       num(1e6 * r.z_rmse_m), num(1e6 * r.z_bound_m), num(r.z_efficiency(), "{:.2f}"),
-                      num(r.path_efficiency(), "{:.2f}"), r.realtime, r.peak_mb);
+                      r.path_rmse_m > 0 ? num(r.path_efficiency(), "{:.2f}") : "—", r.realtime, r.peak_mb);
   }
   return md.str();
 }

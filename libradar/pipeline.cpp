@@ -36,6 +36,14 @@ void ProcessOptions::validate() const {
   vertical.validate();
 }
 
+ProcessOptions ProcessOptions::preset(Mode mode) {
+  ProcessOptions o;
+  if (mode == Mode::Fast) o.max_fit_points = kFastFitPoints, o.vertical.max_points = 1000;
+  if (mode == Mode::Accurate) o.locate.mode = LocateOptions::Mode::Accurate;
+  o.batch = mode == Mode::Batch;
+  return o;
+}
+
 std::size_t ProcessOptions::decimation(double sample_rate_hz) const {
   if (output_decimation) return output_decimation;
   const double window = std::round(smoothing.window_s * sample_rate_hz / 2) * 2 + 1;

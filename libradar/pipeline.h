@@ -55,6 +55,11 @@ struct ProcessOptions {
     p.arctan = PhaseOptions::Arctan::Polynomial;
     return p;
   }
+  // The modes of `radar process --mode`: fast (per-receiver fits on kFastFitPoints, per-sample
+  // Gauss-Newton; the joint fit only for arcs too short, on fewer points), accurate (joint
+  // fit, Ceres polish per sample), batch (joint fit, batch trajectory solve).
+  enum class Mode { Fast, Accurate, Batch };
+  static ProcessOptions preset(Mode mode);
   void validate() const;
   std::size_t decimation(double sample_rate_hz) const;  // output_decimation, resolved
   std::string to_json() const;        // the effective options, for provenance
