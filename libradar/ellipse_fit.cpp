@@ -389,7 +389,7 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
     return res;
   }
   if (c.residual_rms_v > 0 && c.amplitude_v < opt.min_snr * c.residual_rms_v) {
-    res.message = fmt::format("implausible fit (amplitude {:.3g} V, only {:.3g} times the residual): the arc is too short",
+    res.message = fmt::format("implausible fit (amplitude {:.3g} V, only {:.3g} times the residual): the arc is too short or the SNR too low",
                               c.amplitude_v, c.amplitude_v / c.residual_rms_v);
     return res;
   }

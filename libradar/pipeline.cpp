@@ -18,6 +18,7 @@
 #include "libradar/iq_decimator.h"
 #include "libradar/phase_tracker.h"
 #include "libradar/recording.h"
+#include "libradar/slip_detect.h"
 
 namespace radar {
 
@@ -336,7 +337,7 @@ Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambd
 // penetration to every unsmoothed path; replaces the per-sample trajectory at the output
 // samples and gives the impact from the parabola's covariance. false (with a diagnostic) when
 // the model does not fit: the per-sample result stands.
-bool batch_solve(const Tracked& t, const RecordingInfo& info, bool vertical, double motion_start_s,
+bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double motion_start_s,
                  const std::vector<double>& snr, double lambda, Trajectory& traj, ImpactResult& impact,
                  std::vector<std::string>& diagnostics) {
   const std::size_t R = info.num_receivers(), n = t.raw.size() / R;
@@ -346,6 +347,14 @@ bool batch_solve(const Tracked& t, const RecordingInfo& info, bool vertical, dou
   in.release_index = std::min(n - 1, std::size_t(motion_start_s * fr));
   const double decimated = info.sample_rate_hz / fr;  // a low-pass before unwrapping averaged this many
   for (double s : snr) in.path_sigma_m.push_back(lambda / (2 * M_PI) / std::sqrt(2 * s * decimated));
+  if (R >= 4) {  // redundant receivers: cycle slips show in the locate residual and are undone
+    SlipDetectOptions so;
+    so.wavelength_m = lambda;
+    so.noise_sigma_m = std::min(lambda / 20, *std::max_element(in.path_sigma_m.begin(), in.path_sigma_m.end()));
+    const SlipSummary slips =
+        correct_slips(info.geometry, BedModel::from_scene(info.scene), info.scene.initial_position_m, t.raw.data(), n, so);
+    if (!slips.ok || slips.corrected) diagnostics.push_back("cycle slips: " + slips.brief());
+  }
   std::vector<Vec3> guess(n), position(n), velocity(n);  // the per-sample track, interpolated
   for (std::size_t i = 0; i < n; ++i) {
     const double x = double(i) / step;
