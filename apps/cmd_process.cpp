@@ -15,7 +15,7 @@ namespace radar::app {
 namespace {
 
 struct ProcessArgs {
-  std::string input, output, csv, mode = "fast", motion = "auto", joint = "auto", phase = "atan2", algebraic = "hyper", constants;
+  std::string input, output, csv, mode = "fast", motion = "auto", joint = "auto", phase, algebraic = "hyper", constants;
   bool force = false, quiet = false, timings = false;
   ProcessOptions opt;
 };
@@ -63,13 +63,14 @@ Command add_process(CLI::App& root, const std::string& command_line) {
                   "joint vertical fit of all receivers: auto (accurate mode, or arcs too short), always, never")
       ->check(CLI::IsMember({"auto", "always", "never"}));
   app->add_option("--phase", args->phase,
-                  "phase: atan2 (polynomial, unwrapped), increments (conjugate products), doppler (aided unwrapping, low SNR)")
+                  "phase: atan2 (polynomial, unwrapped; accurate and batch), increments (conjugate products; fast), "
+                  "doppler (aided unwrapping, low SNR)")
       ->check(CLI::IsMember({"atan2", "increments", "doppler"}));
   app->add_option("--iq-decimation", args->opt.iq_decimation, "low-pass and decimate the I/Q by this before unwrapping");
   app->add_option("--smoothing-window", args->opt.smoothing.window_s, "path smoothing window [s], 0 = none");
   app->add_option("--output-decimation", args->opt.output_decimation, "keep every k-th trajectory sample");
   CLI::Option* fit_points = app->add_option("--iq-fit-points", args->opt.max_fit_points,
-                                            "block means given to each receiver's IQ fit (default 1000 fast, 20000 otherwise)");
+                                            "block means given to each receiver's IQ fit (default 500 fast, 20000 otherwise)");
   CLI::Option* joint_points = app->add_option("--joint-fit-points", args->opt.vertical.max_points,
                                               "block means of the motion in the joint vertical fit (1000 fast, 3000 otherwise)");
   app->add_option("--receiver-constants", args->constants, "JSON: per-receiver gain and skew_deg (calibration)");
@@ -98,6 +99,8 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             a.opt.iq.algebraic = a.algebraic == "direct"   ? AlgebraicFit::Direct
                                  : a.algebraic == "taubin" ? AlgebraicFit::Taubin
                                                            : AlgebraicFit::Hyper;
+            a.opt.phase.method = preset.phase.method;  // increments when fast, unless told
+            if (a.phase == "atan2") a.opt.phase.method = PhaseOptions::Method::Atan2;
             if (a.phase == "increments") a.opt.phase.method = PhaseOptions::Method::Increments;
             a.opt.doppler = a.phase == "doppler";
             using Joint = ProcessOptions::JointFit;

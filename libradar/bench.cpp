@@ -131,7 +131,7 @@ std::vector<BenchRung> bench_rungs() {
     edit(b);
     r.push_back(b);
   };
-  add("fast", "default: receivers' own geometric IQ fits on 1000 points, z-only solve judged by its residuals",
+  add("fast", "default: receivers' own geometric IQ fits on 500 points, z-only solve judged by its residuals",
       [](BenchRung&) {});
   add("iq-direct", "reference only: Halir-Flusser direct ellipse fit, no LM (biased on short and drifting arcs)",
       [](BenchRung& b) { b.opt.iq.geometric = false, b.opt.iq.algebraic = AlgebraicFit::Direct; });

@@ -39,7 +39,10 @@ void ProcessOptions::validate() const {
 
 ProcessOptions ProcessOptions::preset(Mode mode) {
   ProcessOptions o;
-  if (mode == Mode::Fast) o.max_fit_points = kFastFitPoints, o.vertical.max_points = 1000;
+  if (mode == Mode::Fast) {
+    o.max_fit_points = kFastFitPoints, o.vertical.max_points = 1000;
+    o.phase.method = PhaseOptions::Method::Increments;  // no arctangent per sample; 1e-5 rad at most between anchors
+  }
   if (mode == Mode::Accurate) o.locate.mode = LocateOptions::Mode::Accurate;
   o.batch = mode == Mode::Batch;
   return o;

@@ -32,7 +32,7 @@ struct ProcessOptions {
   std::size_t max_fit_points = 20000; // block means given to each IQ fit, [100, 10^7]
   // What `radar process --mode fast` gives each receiver's fit: a tenth of the time, the
   // trade measured in docs/benchmarks.md (bench rungs `fast` and `accurate`).
-  static constexpr std::size_t kFastFitPoints = 1000;
+  static constexpr std::size_t kFastFitPoints = 500;
   std::size_t read_samples = 16384;   // samples per read, [256, 10^7]: bounds the reader's memory
   // Full-rate samples per output sample, [0, 10^6]; 0 = auto: kOutputsPerWindow per smoothing
   // window (the smoothed trajectory holds nothing faster), 1 without smoothing.
@@ -55,8 +55,9 @@ struct ProcessOptions {
     p.arctan = PhaseOptions::Arctan::Polynomial;
     return p;
   }
-  // The modes of `radar process --mode`: fast (per-receiver fits on kFastFitPoints, per-sample
-  // Gauss-Newton; the joint fit only for arcs too short, on fewer points), accurate (joint
+  // The modes of `radar process --mode`: fast (per-receiver fits on kFastFitPoints, phase by
+  // increments, per-sample Gauss-Newton; the joint fit only for arcs too short, on fewer
+  // points), accurate (joint
   // fit, Ceres polish per sample), batch (joint fit, batch trajectory solve).
   enum class Mode { Fast, Accurate, Batch };
   static ProcessOptions preset(Mode mode);
