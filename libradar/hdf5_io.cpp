@@ -243,7 +243,11 @@ Node create_group(const Node& parent, const std::string& name) {
 
 Node open_dataset(const Node& parent, const std::string& name) {
   if (!exists(parent, name)) fail(parent.source, parent.child(name), "missing");
-  Node d{Handle(H5Dopen2(parent.id(), name.c_str(), H5P_DEFAULT), H5Dclose), parent.source, parent.child(name)};
+  // No chunk cache: the readers stream through each dataset once, and whole chunks then go
+  // straight into the caller's buffer instead of through a cached copy.
+  const Handle dapl(H5Pcreate(H5P_DATASET_ACCESS), H5Pclose);
+  H5Pset_chunk_cache(dapl.id(), H5D_CHUNK_CACHE_NSLOTS_DEFAULT, 0, H5D_CHUNK_CACHE_W0_DEFAULT);
+  Node d{Handle(H5Dopen2(parent.id(), name.c_str(), dapl.id()), H5Dclose), parent.source, parent.child(name)};
   if (!d.handle.valid()) fail(parent.source, d.name, with_cause("cannot open as a dataset"));
   return d;
 }

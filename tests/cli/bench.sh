@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# radar bench --quick: runs, writes the Markdown and CSV tables with every rung of the ladder
+# for every scene (error, efficiency, throughput), the Pareto PNG, and the side-by-side
+# timing against the numpy reference.
+# Usage: bench.sh RADAR_BINARY SOURCE_DIR
+set -uo pipefail
+
+radar=${1:?usage: bench.sh RADAR_BINARY SOURCE_DIR}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+"$radar" bench --quick -o "$tmp/b" >"$tmp/out" 2>"$tmp/err" || fail "bench --quick: $(tail -3 "$tmp/err")"
+for f in bench.md bench.csv pareto.png; do [[ -s "$tmp/b/$f" ]] || fail "no $f written"; done
+[[ ! -e "$tmp/b/recordings" ]] || fail "the scratch recordings were left behind"
+rungs=$(grep -c '^- `' "$tmp/b/bench.md")
+scenes=$(cut -d, -f1 "$tmp/b/bench.csv" | tail -n +2 | sort -u | wc -l)
+rows=$(tail -n +2 "$tmp/b/bench.csv" | wc -l)
+[[ $rows -eq $(( (rungs - scenes) * scenes )) ]] || fail "$rows rows for $((rungs - scenes)) rungs x $scenes scenes"
+# every row that worked has a throughput; the nominal scene's rungs all work
+awk -F, 'NR > 1 && $1 == "nominal" && ($4 != 0 || $17 <= 0) { bad = 1 } END { exit bad }' "$tmp/b/bench.csv" ||
+  fail "a rung failed or has no throughput on the nominal scene: $(grep nominal "$tmp/b/bench.csv")"
+grep -q "faster\*\*" "$tmp/b/bench.md" || fail "no side-by-side timing against numpy: $(tail -2 "$tmp/b/bench.md")"
+exit 0
