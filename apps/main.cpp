@@ -3,6 +3,11 @@
 #include <fmt/format.h>
 
 #include <malloc.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdlib>
 
 #include <iostream>
 #include <vector>
@@ -11,11 +16,29 @@
 #include "libradar/errors.h"
 #include "radar/version.h"
 
-int main(int argc, char** argv) {
-  // Keep large buffers in the heap once freed instead of returning them to the kernel: each
-  // fresh mapping costs a page fault per 4 KiB, which is most of a fast run's time otherwise.
+namespace {
+
+// Large buffers stay in the heap once freed (not returned to the kernel), and the first 64 MiB
+// of heap is backed by transparent huge pages: each fresh 4 KiB page otherwise costs a page
+// fault, a quarter of a fast run on a virtual machine (what GLIBC_TUNABLES=glibc.malloc.hugetlb=1
+// does; here without asking the user to set it). Advice only: ignored where unsupported.
+void use_huge_pages() {
+  constexpr std::uintptr_t pad = 64 << 20, huge = 2 << 20;
   mallopt(M_MMAP_THRESHOLD, 256 << 20);
   mallopt(M_TRIM_THRESHOLD, 512 << 20);
+  mallopt(M_TOP_PAD, int(pad));
+  const auto start = reinterpret_cast<std::uintptr_t>(sbrk(0));
+  void* volatile grow = malloc(1 << 20);  // volatile: the heap must really grow by the pad
+  free(grow);
+  const auto top = reinterpret_cast<std::uintptr_t>(sbrk(0));
+  const std::uintptr_t lo = (start + huge - 1) / huge * huge, hi = top / huge * huge;
+  if (hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  use_huge_pages();
   std::string command_line;
   for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + std::string(argv[i]);
 

@@ -28,7 +28,8 @@ std::vector<double> displacement(const std::vector<double>& blocks, std::size_t 
   std::vector<double> d(nb);
   for (std::size_t b = 0; b < nb; ++b) {
     const std::size_t lo = b > h ? b - h : 0, hi = std::min(nb, b + h + 1);
-    d[b] = std::hypot(ci[hi] - ci[lo], cq[hi] - cq[lo]) / double(hi - lo);
+    const double di = ci[hi] - ci[lo], dq = cq[hi] - cq[lo];  // volts: no overflow to guard against
+    d[b] = std::sqrt(di * di + dq * dq) / double(hi - lo);
   }
   return d;
 }

@@ -16,7 +16,7 @@ for f in bench.md bench.csv pareto.png; do [[ -s "$tmp/b/$f" ]] || fail "no $f w
 rungs=$(grep -c '^- `' "$tmp/b/bench.md")
 scenes=$(cut -d, -f1 "$tmp/b/bench.csv" | tail -n +2 | sort -u | wc -l)
 rows=$(tail -n +2 "$tmp/b/bench.csv" | wc -l)
-[[ $rows -eq $(( (rungs - scenes) * scenes )) ]] || fail "$rows rows for $((rungs - scenes)) rungs x $scenes scenes"
+[[ $rows -eq $((rungs * scenes)) ]] || fail "$rows rows for $rungs rungs x $scenes scenes"
 # every row that worked has a throughput; the nominal scene's rungs all work
 awk -F, 'NR > 1 && $1 == "nominal" && ($4 != 0 || $17 <= 0) { bad = 1 } END { exit bad }' "$tmp/b/bench.csv" ||
   fail "a rung failed or has no throughput on the nominal scene: $(grep nominal "$tmp/b/bench.csv")"
