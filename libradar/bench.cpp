@@ -167,7 +167,7 @@ BenchRow bench_run(const BenchScene& scene, const BenchRung& rung, const std::ve
                    const std::string& dir) {
   BenchRow row;
   row.scene = scene.name, row.rung = rung.name;
-  double sv2 = 0, sr2 = 0, sz2 = 0, sp2 = 0, sb2 = 0, seconds = 0, recorded = 0;
+  double sv2 = 0, sr2 = 0, sz2 = 0, sp2 = 0, sb2 = 0, seconds = 0, streaming = 0, recorded = 0;
   for (std::uint64_t seed : seeds) {
     ++row.runs;
     SimOptions sim = scene.sim;
@@ -190,6 +190,8 @@ BenchRow bench_run(const BenchScene& scene, const BenchRung& rung, const std::ve
     }
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     recorded += sim.duration_s;
+    for (const auto& [stage, sec] : r.stage_seconds)
+      if (stage == "phase and smoothing" || stage == "locate") streaming += sec;
     row.peak_mb = std::max(row.peak_mb, peak_memory_mb());
     const double dv = r.impact.speed_mps - truth.impact_speed_mps;
     sv2 += dv * dv;
@@ -215,6 +217,7 @@ BenchRow bench_run(const BenchScene& scene, const BenchRung& rung, const std::ve
     row.z_rmse_m = std::sqrt(sz2 / ok);
     row.path_rmse_m = std::sqrt(sp2 / ok), row.path_bound_m = std::sqrt(sb2 / ok);
     row.realtime = recorded / seconds;
+    row.stream_realtime = streaming > 0 ? recorded / streaming : 0;
   }
   return row;
 }
@@ -227,21 +230,22 @@ std::string bench_markdown(const std::vector<BenchRow>& rows, const std::string&
   std::ostringstream md;
   md << "Machine: " << machine << "\n\n"
      << "| scene | rung | runs (failed) | arc turns | speed error [mm/s] | rel. | sigma [mm/s] | bound [mm/s] | "
-        "eff. | z RMSE [µm] | z bound [µm] | eff. | path eff. | × real time | peak MB |\n"
-     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "eff. | z RMSE [µm] | z bound [µm] | eff. | path eff. | × real time | pass 2 × real time | peak MB |\n"
+     << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& r : rows) {
     if (r.failed == r.runs) {
-      md << fmt::format("| {} | {} | {} ({}) | | {} |||||||||||\n", r.scene, r.rung, r.runs, r.failed,
+      md << fmt::format("| {} | {} | {} ({}) | | {} ||||||||||||\n", r.scene, r.rung, r.runs, r.failed,
                         r.failure.substr(r.failure.find(": ") + 2, 90));
       continue;
     }
-    md << fmt::format("| {} | {} | {} ({}) | {:.2f} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1f} | {:.0f} |\n",
+    md << fmt::format("| {} | {} | {} ({}) | {:.2f} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.1f} | {:.0f} | {:.0f} |\n",
                       r.scene, r.rung, r.runs, r.failed, r.arc_turns_min, num(1e3 * r.speed_error_rms_mps),
                       r.speed_error_rel > 0 ? fmt::format("{:.3f} %", 100 * r.speed_error_rel) : "—",
                       num(1e3 * r.speed_sigma_mps), num(1e3 * r.speed_bound_mps),
                       r.speed_error_rms_mps > 0 ? num(r.speed_efficiency(), "{:.2f}") : "—",
                       num(1e6 * r.z_rmse_m), num(1e6 * r.z_bound_m), num(r.z_efficiency(), "{:.2f}"),
-                      r.path_rmse_m > 0 ? num(r.path_efficiency(), "{:.2f}") : "—", r.realtime, r.peak_mb);
+                      r.path_rmse_m > 0 ? num(r.path_efficiency(), "{:.2f}") : "—", r.realtime, r.stream_realtime,
+                      r.peak_mb);
   }
   return md.str();
 }
@@ -249,13 +253,15 @@ std::string bench_markdown(const std::vector<BenchRow>& rows, const std::string&
 std::string bench_csv(const std::vector<BenchRow>& rows) {
   std::ostringstream c;
   c << "scene,rung,runs,failed,arc_turns_min,speed_error_rms_mps,speed_error_rel,speed_sigma_mps,speed_bound_mps,"
-       "speed_efficiency,z_rmse_m,z_bound_m,z_efficiency,path_rmse_m,path_bound_m,path_efficiency,realtime,peak_mb\n";
+       "speed_efficiency,z_rmse_m,z_bound_m,z_efficiency,path_rmse_m,path_bound_m,path_efficiency,realtime,peak_mb,"
+       "stream_realtime\n";
   for (const auto& r : rows)
     c << fmt::format("{},{},{},{},{:.4g},{:.6g},{:.6g},{:.6g},{:.6g},{:.4g},{:.6g},{:.6g},{:.4g},{:.6g},{:.6g},{:.4g},"
-                     "{:.4g},{:.4g}\n",
+                     "{:.4g},{:.4g},{:.4g}\n",
                      r.scene, r.rung, r.runs, r.failed, r.arc_turns_min, r.speed_error_rms_mps, r.speed_error_rel,
                      r.speed_sigma_mps, r.speed_bound_mps, r.speed_efficiency(), r.z_rmse_m, r.z_bound_m,
-                     r.z_efficiency(), r.path_rmse_m, r.path_bound_m, r.path_efficiency(), r.realtime, r.peak_mb);
+                     r.z_efficiency(), r.path_rmse_m, r.path_bound_m, r.path_efficiency(), r.realtime, r.peak_mb,
+                     r.stream_realtime);
   return c.str();
 }
 
