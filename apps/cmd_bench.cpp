@@ -11,6 +11,7 @@
 #include "apps/commands.h"
 #include "libradar/bench.h"
 #include "libradar/errors.h"
+#include "libradar/pipeline.h"
 
 namespace radar::app {
 namespace {
@@ -30,19 +31,27 @@ std::string machine() {
 // whether every thread got exactly the one-thread result (no shared state in libradar).
 std::string all_cores(const BenchScene& scene, const BenchRung& rung, const std::string& dir) {
   const unsigned n = std::max(2u, std::thread::hardware_concurrency());
-  const BenchRow one = bench_run(scene, rung, {1}, dir);
-  std::vector<BenchRow> rows(n);
+  const std::string file = (std::filesystem::path(dir) / "all-cores.h5").string();
+  simulate_to_file(scene.sim, file, Provenance::current("radar bench"), true);
+  auto t0 = std::chrono::steady_clock::now();
+  const ProcessResult one = process_recording(file, rung.opt);
+  const double single = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::vector<ProcessResult> results(n);
   std::vector<std::thread> pool;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (unsigned i = 0; i < n; ++i) pool.emplace_back([&, i] { rows[i] = bench_run(scene, rung, {1}, dir); });
+  t0 = std::chrono::steady_clock::now();
+  for (unsigned i = 0; i < n; ++i) pool.emplace_back([&, i] { results[i] = process_recording(file, rung.opt); });
   for (auto& t : pool) t.join();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   bool same = true;
-  for (const auto& r : rows) same = same && r.speed_error_rms_mps == one.speed_error_rms_mps && r.z_rmse_m == one.z_rmse_m;
-  return fmt::format("All cores: {} `{}` runs of `{}` at once, {:.1f} × real time in aggregate ({:.1f} on one thread); "
-                     "results {} the one-thread run's.\n",
-                     n, rung.name, scene.name, n * scene.sim.duration_s / wall, one.realtime,
-                     same ? "identical to" : "DIFFERENT from");
+  for (const auto& r : results) {
+    same = same && r.impact.speed_mps == one.impact.speed_mps && r.trajectory.size() == one.trajectory.size();
+    for (std::size_t i = 0; same && i < r.trajectory.size(); ++i)
+      same = r.trajectory.position_m[i] == one.trajectory.position_m[i];
+  }
+  return fmt::format("All cores: {} `{}` runs of `{}` at once, {:.1f} × real time in aggregate ({:.1f} on one "
+                     "thread); every thread's trajectory and impact {} the one-thread run's, bit for bit.\n",
+                     n, rung.name, scene.name, n * scene.sim.duration_s / wall, scene.sim.duration_s / single,
+                     same ? "equal" : "DIFFER FROM");
 }
 
 // Whole-process wall time of `radar process --mode fast` and of the numpy/scipy reference
@@ -99,6 +108,7 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
             const auto scenes = bench_scenes(a.quick);
             const auto rungs = bench_rungs();
             std::vector<BenchRow> rows;
+            bench_run(scenes[0], rungs[0], {seeds[0]}, work);  // warm-up: the first run pays the process's first touches
             for (const auto& s : scenes)
               for (const auto& r : rungs) {
                 rows.push_back(bench_run(s, r, seeds, work));

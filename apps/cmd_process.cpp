@@ -15,7 +15,7 @@ namespace radar::app {
 namespace {
 
 struct ProcessArgs {
-  std::string input, output, csv, mode = "fast", motion = "auto", joint = "auto", phase, algebraic = "hyper", constants;
+  std::string input, output, csv, mode = "fast", motion = "scene", joint = "auto", phase, algebraic = "hyper", constants;
   bool force = false, quiet = false, timings = false;
   ProcessOptions opt;
 };
@@ -57,8 +57,10 @@ Command add_process(CLI::App& root, const std::string& command_line) {
                   "fast (per-sample Gauss-Newton), accurate (joint IQ fit, Ceres per sample), batch (joint IQ fit, "
                   "one Ceres fit of the whole trajectory with the free-fall model)")
       ->check(CLI::IsMember({"fast", "accurate", "batch"}));
-  app->add_option("--motion-model", args->motion, "auto (vertical if the data agree), vertical (z alone), free (3-D)")
-      ->check(CLI::IsMember({"auto", "vertical", "free"}));
+  app->add_option("--motion-model", args->motion,
+                  "scene (what the recording declares, else auto), auto (vertical if the data agree), vertical (z alone), "
+                  "free (3-D)")
+      ->check(CLI::IsMember({"scene", "auto", "vertical", "free"}));
   app->add_option("--joint-fit", args->joint,
                   "joint vertical fit of all receivers: auto (accurate mode, or arcs too short), always, never")
       ->check(CLI::IsMember({"auto", "always", "never"}));
@@ -67,6 +69,9 @@ Command add_process(CLI::App& root, const std::string& command_line) {
                   "doppler (aided unwrapping, low SNR)")
       ->check(CLI::IsMember({"atan2", "increments", "doppler"}));
   app->add_option("--iq-decimation", args->opt.iq_decimation, "low-pass and decimate the I/Q by this before unwrapping");
+  app->add_option("--block", args->opt.block_s,
+                  "block-mean length for motion detection and the IQ fits [s] (longer at low SNR: averaging scales "
+                  "the ellipse, never its shape)");
   app->add_option("--smoothing-window", args->opt.smoothing.window_s, "path smoothing window [s], 0 = none");
   app->add_option("--output-decimation", args->opt.output_decimation, "keep every k-th trajectory sample");
   CLI::Option* fit_points = app->add_option("--iq-fit-points", args->opt.max_fit_points,
@@ -95,7 +100,10 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             if (!fit_points->count()) a.opt.max_fit_points = preset.max_fit_points;
             if (!joint_points->count()) a.opt.vertical.max_points = preset.vertical.max_points;
             using Motion = ProcessOptions::Motion;
-            a.opt.motion_model = a.motion == "auto" ? Motion::Auto : a.motion == "vertical" ? Motion::Vertical : Motion::Free;
+            a.opt.motion_model = a.motion == "auto"       ? Motion::Auto
+                               : a.motion == "vertical" ? Motion::Vertical
+                               : a.motion == "free"     ? Motion::Free
+                                                        : Motion::Scene;
             a.opt.iq.algebraic = a.algebraic == "direct"   ? AlgebraicFit::Direct
                                  : a.algebraic == "taubin" ? AlgebraicFit::Taubin
                                                            : AlgebraicFit::Hyper;

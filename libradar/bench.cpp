@@ -147,12 +147,16 @@ std::vector<BenchRung> bench_rungs() {
       [](BenchRung& b) { b.opt = ProcessOptions::preset(ProcessOptions::Mode::Batch); });
   add("free-3d", "motion not known to be vertical: x, y, z per sample (GDOP applies)",
       [](BenchRung& b) { b.opt.motion_model = ProcessOptions::Motion::Free; });
-  add("increments", "phase from conjugate-product increments (no arctangent per sample), re-anchored",
-      [](BenchRung& b) { b.opt.phase.method = PhaseOptions::Method::Increments; });
+  add("atan2", "phase by the polynomial arctangent of every sample (the accurate modes'; fast uses increments)",
+      [](BenchRung& b) { b.opt.phase.method = PhaseOptions::Method::Atan2; });
   add("iq-lowpass", "FFT low-pass and 20x decimation of the I/Q before unwrapping: bandwidth traded for SNR",
       [](BenchRung& b) { b.opt.iq_decimation = 20; });
-  add("doppler", "low SNR where unwrapping slips: the short-time spectrum picks each cycle",
-      [](BenchRung& b) { b.opt.doppler = true; });
+  add("doppler", "low SNR (0-10 dB) where unwrapping slips: 0.5 ms blocks for the fits, Doppler-aided unwrapping, "
+      "batch solve", [](BenchRung& b) {
+        b.opt = ProcessOptions::preset(ProcessOptions::Mode::Batch);
+        b.opt.doppler = true;
+        b.opt.block_s = 5e-4;
+      });
   add("free-g", "checking the free fall itself: g fitted with the impact (4x the speed sigma)",
       [](BenchRung& b) { b.opt.impact.gravity = ImpactFitOptions::Gravity::Free; });
   add("per-sample", "every sample, no smoothing: the per-sample path error against its bound", [](BenchRung& b) {

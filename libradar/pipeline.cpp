@@ -55,7 +55,7 @@ std::size_t ProcessOptions::decimation(double sample_rate_hz) const {
 }
 
 std::string ProcessOptions::to_json() const {
-  const char* models[] = {"auto", "vertical", "free"};
+  const char* models[] = {"auto", "vertical", "free", "scene"};
   nlohmann::json j = {
       {"motion_model", models[int(motion_model)]},
       {"phase", {{"method", phase.method == PhaseOptions::Method::Atan2 ? "atan2" : "increments"},
@@ -393,12 +393,17 @@ bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double mo
 
 }  // namespace
 
-ProcessResult process_recording(const std::string& path, const ProcessOptions& opt) {
-  opt.validate();
+ProcessResult process_recording(const std::string& path, const ProcessOptions& options) {
+  options.validate();
   RecordingReader rd(path);
   const RecordingInfo& info = rd.info();
   const std::size_t R = info.num_receivers(), N = info.num_samples;
   const double fs = info.sample_rate_hz;
+  ProcessOptions opt = options;  // the scene's declared motion model, unless told otherwise
+  if (opt.motion_model == ProcessOptions::Motion::Scene)
+    opt.motion_model = info.scene.motion_model == "vertical" ? ProcessOptions::Motion::Vertical
+                       : info.scene.motion_model == "free"   ? ProcessOptions::Motion::Free
+                                                             : ProcessOptions::Motion::Auto;
   if (R < 3)
     throw ProcessingError(fmt::format("{}: {} receiver(s): locating in 3-D needs at least 3", path, R));
   if (!opt.receiver_constants.empty() && opt.receiver_constants.size() != R)

@@ -21,8 +21,9 @@ namespace radar {
 struct ProcessOptions {
   // free: 3-D per sample; vertical: z alone after a joint IQ fit of all receivers; auto:
   // vertical when that fit leaves no misfit beyond vertical.max_misfit_m, else free.
-  enum class Motion { Auto, Vertical, Free };
-  Motion motion_model = Motion::Auto;
+  // Scene: what the recording's scene declares (scene.motion_model), auto when it declares nothing.
+  enum class Motion { Auto, Vertical, Free, Scene };
+  Motion motion_model = Motion::Scene;
   // The joint vertical fit of all receivers' raw I/Q: auto runs it in accurate mode, and in
   // fast mode only when an arc is too short for a receiver's own fit (fast mode otherwise
   // judges the vertical model by the residuals of the z-only solve).

@@ -163,6 +163,7 @@ RecordingReader::RecordingReader(const std::string& path) : impl_(std::make_uniq
   info.scene.bed_surface_z_m = h5::read_double_attr(scene, "bed_surface_z_m");
   for (const auto& f : kOptionalScene)
     info.scene.*f.member = h5::read_double_attr_or(scene, f.name, info.scene.*f.member);
+  info.scene.motion_model = h5::read_string_attr_or(scene, "motion_model", "auto");
 
   info.has_truth = h5::exists(m.file, "truth");
   try {
@@ -278,6 +279,7 @@ RecordingWriter::RecordingWriter(const std::string& path, const RecordingInfo& i
     // A negative mass means "the steel sphere of the radius": leave it to the default.
     if (f.member != &Scene::projectile_mass_kg || info.scene.projectile_mass_kg > 0)
       h5::write_double_attr(scene, f.name, info.scene.*f.member);
+  if (info.scene.motion_model != "auto") h5::write_string_attr(scene, "motion_model", info.scene.motion_model);
 }
 
 RecordingWriter::~RecordingWriter() = default;

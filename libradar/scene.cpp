@@ -42,6 +42,8 @@ void Scene::validate() const {
   require(bed_radius_m > 0 && std::isfinite(bed_radius_m), "scene.bed_radius_m", bed_radius_m, "> 0 m");
   require(bed_depth_m > 0 && std::isfinite(bed_depth_m), "scene.bed_depth_m", bed_depth_m, "> 0 m");
   require(bed_refractive_index >= 1 && bed_refractive_index <= 2, "scene.bed_refractive_index", bed_refractive_index, "in [1, 2]");
+  if (motion_model != "auto" && motion_model != "vertical" && motion_model != "free")
+    throw ConfigError("scene.motion_model = \"" + motion_model + "\": must be auto, vertical or free");
 }
 
 double wavelength_m(double carrier_frequency_hz, const Scene& scene) {

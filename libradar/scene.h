@@ -31,6 +31,9 @@ struct Scene {
   double bed_radius_m = 0.15;              // [m], > 0
   double bed_depth_m = 0.23;               // below the surface [m], > 0
   double bed_refractive_index = 1.0;       // of the beads, [1, 2]; 1 = not modelled
+  // What the scene declares of the motion, the processing's default model: "auto" (the data
+  // decide), "vertical" (a drop straight down: z alone), "free" (x, y, z).
+  std::string motion_model = "auto";
 
   double mass_kg() const;                  // the stored mass, or the steel sphere's
   double contact_z_m() const { return bed_surface_z_m + projectile_radius_m; }

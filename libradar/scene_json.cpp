@@ -82,7 +82,8 @@ class Walker {
 void parse_scene(const Walker& w, const json& j, Scene& sc) {
   w.only_keys(j, "scene",
               {"initial_position_m", "bed_surface_z_m", "projectile_radius_m", "projectile_mass_kg", "gravity_mps2",
-               "drag_length_m", "refractive_index", "bed_radius_m", "bed_depth_m", "bed_refractive_index"});
+               "drag_length_m", "refractive_index", "bed_radius_m", "bed_depth_m", "bed_refractive_index",
+               "motion_model"});
   if (j.contains("initial_position_m")) sc.initial_position_m = w.vec3(j["initial_position_m"], "scene.initial_position_m");
   w.get(j, "scene", "bed_surface_z_m", sc.bed_surface_z_m);
   w.get(j, "scene", "projectile_radius_m", sc.projectile_radius_m);
@@ -93,6 +94,10 @@ void parse_scene(const Walker& w, const json& j, Scene& sc) {
   w.get(j, "scene", "bed_radius_m", sc.bed_radius_m);
   w.get(j, "scene", "bed_depth_m", sc.bed_depth_m);
   w.get(j, "scene", "bed_refractive_index", sc.bed_refractive_index);
+  if (j.contains("motion_model")) {
+    if (!j["motion_model"].is_string()) w.fail("key 'scene.motion_model' must be a string: auto, vertical or free");
+    sc.motion_model = j["motion_model"].get<std::string>();
+  }
 }
 
 void parse_geometry(const Walker& w, const json& j, Geometry& g) {
@@ -212,7 +217,8 @@ std::string to_scene_json(const SimOptions& opt) {
         {"refractive_index", sc.refractive_index},
         {"bed_radius_m", sc.bed_radius_m},
         {"bed_depth_m", sc.bed_depth_m},
-        {"bed_refractive_index", sc.bed_refractive_index}}},
+        {"bed_refractive_index", sc.bed_refractive_index},
+        {"motion_model", sc.motion_model}}},
       {"drag", {{"gamma_kg_per_m", opt.gamma_kg_per_m}, {"kappa_n_per_m", opt.kappa_n_per_m}}},
       {"lateral_velocity_mps", json::array({opt.lateral_velocity_mps.x(), opt.lateral_velocity_mps.y()})},
       {"receivers", receivers}};
