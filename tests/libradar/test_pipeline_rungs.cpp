@@ -97,3 +97,16 @@ TEST_CASE("Pipeline: two threads processing at once get exactly the one-thread r
     CHECK(same);
   }
 }
+
+TEST_CASE("Pipeline: the scene's declared motion model is the default, and an explicit one wins") {
+  SimOptions o = test::sample_scene(0.1, 302);
+  o.scene.motion_model = "free";
+  const Drop d(o);
+  CHECK(RecordingReader(d.file).info().scene.motion_model == "free");  // stored in /scene
+  CHECK(process_recording(d.file, ProcessOptions{}).motion_model == "free");
+  ProcessOptions vertical;
+  vertical.motion_model = ProcessOptions::Motion::Vertical;
+  CHECK(process_recording(d.file, vertical).motion_model == "vertical");
+  o.scene.motion_model = "planar";
+  CHECK_THROWS_WITH(o.validate(), Catch::Contains("scene.motion_model") && Catch::Contains("planar"));
+}
