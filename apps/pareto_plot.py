@@ -25,15 +25,16 @@ def main(csv_path, png_path):
     rows = [r for r in csv.DictReader(open(csv_path)) if float(r["realtime"]) > 0]
     scenes = sorted({r["scene"] for r in rows}, key=[r["scene"] for r in rows].index)
     panels = [("speed_error_rms_mps", "impact speed error [m/s]"), ("z_rmse_m", "height RMSE [m]")]
+    colour = {s: plt.cm.tab20(i % 20) for i, s in enumerate(scenes)}  # one colour per scene in both panels
     fig, axes = plt.subplots(1, 2, figsize=(12, 5))
     for ax, (key, label) in zip(axes, panels):
         for s in scenes:
             pts = [(float(r["realtime"]), float(r[key]), r["rung"]) for r in rows if r["scene"] == s and float(r[key]) > 0]
             if not pts:
                 continue
-            line = ax.scatter([p[0] for p in pts], [p[1] for p in pts], label=s, s=18)
+            ax.scatter([p[0] for p in pts], [p[1] for p in pts], label=s, s=18, color=colour[s])
             f = sorted((pts[i] for i in front(pts)), key=lambda p: p[0])
-            ax.plot([p[0] for p in f], [p[1] for p in f], color=line.get_facecolor()[0], lw=1)
+            ax.plot([p[0] for p in f], [p[1] for p in f], color=colour[s], lw=1)
             if s == scenes[0]:
                 for p in pts:
                     ax.annotate(p[2], (p[0], p[1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
@@ -42,7 +43,7 @@ def main(csv_path, png_path):
         ax.set_xlabel("throughput [× real time, one thread]")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=7)
+    axes[1].legend(fontsize=7)  # the height panel has every scene (a release at the surface has no speed error)
     fig.suptitle("radar bench: error against throughput (lines: the Pareto front per scene)")
     fig.tight_layout()
     fig.savefig(png_path, dpi=110)
