@@ -1,5 +1,7 @@
 #include "libradar/cramer_rao.h"
 
+#include <fmt/format.h>
+
 #include <Eigen/Dense>
 #include <cmath>
 
@@ -36,6 +38,21 @@ double impact_speed_bound(double sigma_z, double fs, double window_s, double v_e
   info << n, s1, s1, s2;
   const Eigen::Vector2d J(g / speed, v_end / speed);  // d speed / d(z, v) at t_end
   return sigma_z * std::sqrt(J.dot(info.ldlt().solve(J)));
+}
+
+std::string poorly_determined(const Eigen::Matrix3d& cov, double scale, double max_ratio) {
+  if (!cov.allFinite()) return "the geometry does not determine x, y, z at all (rank-deficient Jacobian)";
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  const Eigen::Vector3d l = eig.eigenvalues().cwiseMax(0.0);  // ascending
+  if (l[0] > 0 && std::sqrt(l[2] / l[0]) <= max_ratio) return "";
+  Eigen::Vector3d w = eig.eigenvectors().col(2);
+  Eigen::Index i;
+  w.cwiseAbs().maxCoeff(&i);
+  if (w[i] < 0) w = -w;  // the sign that makes the dominant axis positive
+  return fmt::format("x is determined to {:.2g} mm, y to {:.2g} mm, z to {:.2g} mm; worst along "
+                     "({:.2f}, {:.2f}, {:.2f}): {:.2g} mm",
+                     1e3 * scale * std::sqrt(cov(0, 0)), 1e3 * scale * std::sqrt(cov(1, 1)),
+                     1e3 * scale * std::sqrt(cov(2, 2)), w.x(), w.y(), w.z(), 1e3 * scale * std::sqrt(l[2]));
 }
 
 }  // namespace radar

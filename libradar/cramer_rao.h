@@ -4,6 +4,7 @@
 // sigma_phi; position Cov >= (H^T W H)^-1 with W = diag(1/sigma_d^2); impact speed from a
 // free fall with g known var >= 12 sigma_z^2 / (N T^2).
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 #include "libradar/scene.h"
@@ -26,5 +27,12 @@ CramerRaoBound cramer_rao(const Geometry& g, const Vec3& p, const std::vector<do
 // the contact height, so it is below DESIGN.md's 12 sigma^2 / (N T^2) for the slope alone.
 double impact_speed_bound(double sigma_z_m, double fs, double window_s, double v_end_mps, double speed_mps,
                           double g_mps2);
+
+// How well a position covariance determines each axis, in words, when it is ill-conditioned
+// (the worst direction's sigma more than `max_ratio` times the best's) or singular: e.g.
+// "x is determined to 0.4 mm, y to 3.1 mm, z to 0.4 mm; worst along (0.05, 1.00,
+// 0.02): 3.1 mm". Empty when the covariance is well conditioned. `scale` multiplies the sigmas
+// (the smoothing's noise gain).
+std::string poorly_determined(const Eigen::Matrix3d& cov, double scale, double max_ratio = 5.0);
 
 }  // namespace radar

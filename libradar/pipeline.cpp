@@ -511,6 +511,11 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
   const CramerRaoBound crb = cramer_rao(info.geometry, p0, snr, lambda);
   res.crb_z_sigma_m = vertical ? crb.z_sigma_vertical_m : crb.z_sigma_free_m;
+  if (!vertical) {  // the richer model: say which direction the geometry leaves poorly determined
+    const std::string weak =
+        poorly_determined(crb.position_cov, SavitzkyGolay(tr.half, opt.smoothing.degree).noise_gain());
+    if (!weak.empty()) res.diagnostics.push_back("free 3-D model: after smoothing, " + weak);
+  }
   const auto& im = res.impact;
   if (im.fit_samples)
     res.crb_speed_sigma_mps = impact_speed_bound(res.crb_z_sigma_m, fs, im.fit_end_s - im.fit_start_s,

@@ -79,3 +79,14 @@ TEST_CASE("CramerRao: the impact fit on raw samples attains the speed bound") {
   CHECK(reported == Approx(bound).epsilon(0.12));
   CHECK(m == Approx(std::sqrt(2 * g * 0.1)).margin(4 * bound / std::sqrt(runs)));  // unbiased
 }
+
+TEST_CASE("CramerRao: a poorly determined direction is named in words, a well determined geometry is not") {
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Identity() * 1e-8;  // 0.1 mm on every axis
+  CHECK(radar::poorly_determined(cov, 1.0).empty());
+  cov(1, 1) = 1e-5;  // y to 3.2 mm: 32 times the others
+  const std::string s = radar::poorly_determined(cov, 1.0);
+  CHECK_THAT(s, Catch::Contains("y to 3.2 mm") && Catch::Contains("worst along (0.00, 1.00, 0.00)"));
+  CHECK_THAT(radar::poorly_determined(cov, 0.5), Catch::Contains("y to 1.6 mm"));  // the smoothing's gain
+  cov(0, 0) = NAN;
+  CHECK_THAT(radar::poorly_determined(cov, 1.0), Catch::Contains("rank-deficient"));
+}
