@@ -145,6 +145,8 @@ std::vector<BenchRung> bench_rungs() {
       [](BenchRung& b) { b.opt = ProcessOptions::preset(ProcessOptions::Mode::Accurate); });
   add("batch", "best trajectory and impact: joint IQ fit, then one Ceres fit of rest, free fall and penetration",
       [](BenchRung& b) { b.opt = ProcessOptions::preset(ProcessOptions::Mode::Batch); });
+  add("rts", "the middle rung: every sample located unsmoothed, then a white-jerk Kalman filter and RTS pass",
+      [](BenchRung& b) { b.opt.rts = true; });
   add("free-3d", "motion not known to be vertical: x, y, z per sample (GDOP applies)",
       [](BenchRung& b) { b.opt.motion_model = ProcessOptions::Motion::Free; });
   add("atan2", "phase by the polynomial arctangent of every sample (the accurate modes'; fast uses increments)",

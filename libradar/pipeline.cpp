@@ -18,6 +18,7 @@
 #include "libradar/iq_decimator.h"
 #include "libradar/phase_tracker.h"
 #include "libradar/recording.h"
+#include "libradar/rts_smoother.h"
 #include "libradar/slip_detect.h"
 
 namespace radar {
@@ -61,7 +62,7 @@ std::string ProcessOptions::to_json() const {
       {"phase", {{"method", phase.method == PhaseOptions::Method::Atan2 ? "atan2" : "increments"},
                  {"arctan", phase.arctan == PhaseOptions::Arctan::Std ? "std" : "polynomial"},
                  {"anchor_interval", phase.anchor_interval}, {"iq_decimation", iq_decimation}, {"doppler", doppler}}},
-      {"batch", batch},
+      {"batch", batch}, {"rts", rts},
       {"joint_fit", std::array<const char*, 3>{"auto", "always", "never"}[int(joint_fit)]},
       {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
                     {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},
@@ -336,6 +337,38 @@ Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambd
   return {expected > 0 ? rms2 / expected : 0.0, std::sqrt(std::max(0.0, rms2 - expected))};
 }
 
+// The RTS rung: a white-jerk Kalman filter and Rauch-Tung-Striebel pass over the unsmoothed
+// per-sample positions, each with its Cramer-Rao covariance; then the output samples. The
+// smoother's velocity replaces the Savitzky-Golay derivative.
+void rts_smooth(Tracked& t, const RecordingInfo& info, bool vertical, const std::vector<double>& snr, double lambda,
+                const ProcessOptions& opt, std::vector<std::string>& diagnostics) {
+  Trajectory& tr = t.traj;
+  const std::size_t n = tr.size(), R = info.num_receivers();
+  std::vector<double> sigma;
+  for (double s : snr) sigma.push_back(lambda / (2 * M_PI) / std::sqrt(2 * s * double(t.decimation)));
+  const Eigen::Matrix3d cov = locate_covariance(info.geometry, info.scene.initial_position_m, sigma.data(), vertical);
+  RtsOptions ro;
+  ro.vertical = vertical;
+  RtsSmoother filter(ro, info.sample_rate_hz / double(t.decimation));
+  RtsStorage storage(n, vertical);
+  filter.reset(tr.position_m[0], cov, storage);
+  filter.filter(tr.position_m.data(), &cov, 0, n, storage);
+  std::vector<Vec3> p(n), v(n);
+  const RtsSummary sum = filter.smooth(storage, p.data(), v.data(), nullptr, nullptr);
+  if (sum.skipped) diagnostics.push_back(fmt::format("RTS smoother: {} samples skipped", sum.skipped));
+  const std::size_t D = std::max<std::size_t>(1, opt.decimation(info.sample_rate_hz) / t.decimation);
+  Trajectory out;
+  for (std::size_t i = 0; i < n; i += D) {
+    out.time_s.push_back(tr.time_s[i]);
+    out.position_m.push_back(p[i]);
+    out.velocity_mps.push_back(v[i]);
+    out.path_m.insert(out.path_m.end(), &tr.path_m[i * R], &tr.path_m[i * R] + R);
+  }
+  tr = std::move(out);
+  t.decimation *= D;
+  t.half = std::size_t(std::lround(opt.smoothing.window_s * info.sample_rate_hz / 2));  // for the impact's spacing
+}
+
 // The batch trajectory solve (--mode batch): one fit of rest, free-fall parabola and smoothed
 // penetration to every unsmoothed path; replaces the per-sample trajectory at the output
 // samples and gives the impact from the parabola's covariance. false (with a diagnostic) when
@@ -432,7 +465,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   const bool joint = opt.motion_model != Motion::Free &&
                      (opt.joint_fit == ProcessOptions::JointFit::Always ||
                       (opt.joint_fit == ProcessOptions::JointFit::Auto &&
-                       (opt.locate.mode == LocateOptions::Mode::Accurate || opt.batch || !short_arcs.empty())));
+                       (opt.locate.mode == LocateOptions::Mode::Accurate || opt.batch || opt.rts || !short_arcs.empty())));
   if (joint) {
     const VerticalFitResult vf =
         fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
@@ -453,7 +486,9 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     vertical_iq = res.iq;
   }
   const std::vector<double> snr = per_sample_snr(res.iq, det, bm.block);
-  Tracked tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt, lap);
+  ProcessOptions topt = opt;  // the RTS smoother takes every sample, unsmoothed
+  if (opt.rts) topt.smoothing.window_s = 0, topt.output_decimation = 1;
+  Tracked tr = track(rd, res.iq, vertical, res.motion.rest_samples, topt, lap);
   if (vertical && !joint && opt.motion_model == Motion::Auto) {
     const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 1);
     res.vertical_reduced_chi2 = a.reduced_chi2;
@@ -464,7 +499,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
           "(reduced chi-square {:.1f}); solved in 3-D",
           1e6 * a.misfit_m, a.reduced_chi2));
       vertical = false;
-      tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt, lap);
+      tr = track(rd, res.iq, vertical, res.motion.rest_samples, topt, lap);
     }
   }
   std::string why = implausible(tr, info.scene);
@@ -474,7 +509,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.diagnostics.push_back("free 3-D model: " + why + "; solved for z alone instead");
     vertical = true;
     res.iq = *vertical_iq;
-    tr = track(rd, res.iq, vertical, res.motion.rest_samples, opt, lap);
+    tr = track(rd, res.iq, vertical, res.motion.rest_samples, topt, lap);
     why = implausible(tr, info.scene);
   }
   res.motion_model = vertical ? "vertical" : "free";
@@ -484,6 +519,10 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   for (const auto& m : short_arcs)
     res.diagnostics.push_back(m + (vertical ? "; taken from the vertical joint fit of all receivers"
                                             : "; assuming an ideal receiver (gain 1, skew 0)"));
+  if (opt.rts) {
+    rts_smooth(tr, info, vertical, snr, lambda, opt, res.diagnostics);
+    lap("RTS smoother");
+  }
   Trajectory& traj = tr.traj;
   const std::size_t D = tr.decimation, M = traj.size();
   const LocateSummary& ls = tr.locate;
@@ -494,8 +533,8 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.diagnostics.push_back(fmt::format("locate: {} samples with a rank-deficient geometry", ls.rank_deficient));
   if (ls.not_converged)
     res.diagnostics.push_back(fmt::format("locate: {} samples did not converge", ls.not_converged));
-  traj.velocity_mps.assign(M, Vec3::Zero());
-  {  // the same window in output samples; a vertical solve leaves x and y constant
+  if (!opt.rts) {  // the same window in output samples; a vertical solve leaves x and y constant
+    traj.velocity_mps.assign(M, Vec3::Zero());
     const SavitzkyGolay dsg(std::max<std::size_t>(tr.half / D, 2), opt.smoothing.degree, 1);
     for (int c = vertical ? 2 : 0; c < 3; ++c)
       dsg.apply(traj.position_m[0].data() + c, M, 3, traj.velocity_mps[0].data() + c, 3);
