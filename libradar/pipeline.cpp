@@ -3,18 +3,16 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <array>
 #include <cassert>
 #include <chrono>
-#include <deque>
 #include <cmath>
+#include <deque>
 #include <functional>
-#include <nlohmann/json.hpp>
 
 #include "libradar/batch_track.h"
 #include "libradar/cramer_rao.h"
-#include "libradar/errors.h"
 #include "libradar/doppler.h"
+#include "libradar/errors.h"
 #include "libradar/iq_decimator.h"
 #include "libradar/phase_tracker.h"
 #include "libradar/recording.h"
@@ -22,72 +20,6 @@
 #include "libradar/slip_detect.h"
 
 namespace radar {
-
-void ProcessOptions::validate() const {
-  require(block_s >= 0 && block_s <= 0.01, "block_s", block_s, "in [0, 0.01] s");
-  require(max_fit_points >= 100 && max_fit_points <= 10000000, "max_fit_points", double(max_fit_points), "in [100, 1e7]");
-  require(read_samples >= 256 && read_samples <= 10000000, "read_samples", double(read_samples), "in [256, 1e7]");
-  require(iq_decimation >= 1 && iq_decimation <= 1000, "iq_decimation", double(iq_decimation), "in [1, 1000]");
-  phase.validate();
-  require(output_decimation <= 1000000, "output_decimation", double(output_decimation), "in [0, 1e6]");
-  motion.validate();
-  iq.validate();
-  smoothing.validate();
-  locate.validate();
-  impact.validate();
-  vertical.validate();
-}
-
-ProcessOptions ProcessOptions::preset(Mode mode) {
-  ProcessOptions o;
-  if (mode == Mode::Fast) {
-    o.max_fit_points = kFastFitPoints, o.vertical.max_points = 1000;
-    o.phase.method = PhaseOptions::Method::Increments;  // no arctangent per sample; 1e-5 rad at most between anchors
-  }
-  if (mode == Mode::Accurate) o.locate.mode = LocateOptions::Mode::Accurate;
-  o.batch = mode == Mode::Batch;
-  return o;
-}
-
-std::size_t ProcessOptions::decimation(double sample_rate_hz) const {
-  if (output_decimation) return output_decimation;
-  const double window = std::round(smoothing.window_s * sample_rate_hz / 2) * 2 + 1;
-  return std::max<std::size_t>(1, std::size_t(window / kOutputsPerWindow));
-}
-
-std::string ProcessOptions::to_json() const {
-  const char* models[] = {"auto", "vertical", "free", "scene"};
-  nlohmann::json j = {
-      {"motion_model", models[int(motion_model)]},
-      {"phase", {{"method", phase.method == PhaseOptions::Method::Atan2 ? "atan2" : "increments"},
-                 {"arctan", phase.arctan == PhaseOptions::Arctan::Std ? "std" : "polynomial"},
-                 {"anchor_interval", phase.anchor_interval}, {"iq_decimation", iq_decimation}, {"doppler", doppler}}},
-      {"batch", batch}, {"rts", rts},
-      {"joint_fit", std::array<const char*, 3>{"auto", "always", "never"}[int(joint_fit)]},
-      {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
-                    {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},
-                    {"warn_depth_sigma_m", vertical.warn_depth_sigma_m}}},
-      {"block_s", block_s}, {"max_fit_points", max_fit_points}, {"read_samples", read_samples},
-      {"output_decimation", output_decimation}, {"ideal_fallback", ideal_fallback},
-      {"motion", {{"noise_window_s", motion.noise_window_s}, {"threshold_sigma", motion.threshold_sigma},
-                  {"average_s", motion.average_s}, {"reference_fraction", motion.reference_fraction}}},
-      {"iq", {{"geometric", iq.geometric},
-              {"algebraic", std::array<const char*, 3>{"direct", "taubin", "hyper"}[int(iq.algebraic)]},
-              {"hyper_iterations", iq.hyper_iterations}, {"amplitude_degree", iq.amplitude_degree},
-              {"min_arc_turns", iq.min_arc_turns}, {"max_iterations", iq.max_iterations},
-              {"max_gain", iq.max_gain}, {"min_snr", iq.min_snr}}},
-      {"smoothing", {{"window_s", smoothing.window_s}, {"degree", smoothing.degree}}},
-      {"locate", {{"mode", locate.mode == LocateOptions::Mode::Fast ? "fast" : "accurate"},
-                  {"max_iterations", locate.max_iterations}, {"tolerance_m", locate.tolerance_m}}},
-      {"impact", {{"gravity", impact.gravity == ImpactFitOptions::Gravity::Known ? "known" : "free"},
-                  {"guard_s", impact.guard_s}, {"max_window_s", impact.max_window_s},
-                  {"min_window_s", impact.min_window_s}}}};
-  nlohmann::json rc = nlohmann::json::array();
-  for (const auto& c : receiver_constants)
-    rc.push_back(c ? nlohmann::json{{"gain", c->gain}, {"skew_rad", c->skew_rad}} : nlohmann::json());
-  j["receiver_constants"] = rc;
-  return j.dump();
-}
 
 namespace {
 
