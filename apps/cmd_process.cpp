@@ -83,6 +83,8 @@ Command add_process(CLI::App& root, const std::string& command_line) {
                 "IQ: the algebraic fit only, no geometric LM (fast; biased on drifting spirals)");
   app->add_option("--iq-algebraic", args->algebraic, "algebraic ellipse fit: hyper (default), taubin, direct")
       ->check(CLI::IsMember({"direct", "taubin", "hyper"}));
+  app->add_flag("--estimate-bed-index", args->opt.estimate_bed_index,
+                "estimate the bed's refractive index from the receivers' disagreement, then locate with it");
   app->add_flag("--rts", args->opt.rts,
                 "locate every sample unsmoothed, then a Rauch-Tung-Striebel smoother (white jerk) instead of Savitzky-Golay");
   app->add_flag("--free-g", [args](int) { args->opt.impact.gravity = ImpactFitOptions::Gravity::Free; },

@@ -10,6 +10,7 @@
 #include <functional>
 
 #include "libradar/batch_track.h"
+#include "libradar/bed_index.h"
 #include "libradar/cramer_rao.h"
 #include "libradar/doppler.h"
 #include "libradar/errors.h"
@@ -301,6 +302,28 @@ void rts_smooth(Tracked& t, const RecordingInfo& info, bool vertical, const std:
   t.half = std::size_t(std::lround(opt.smoothing.window_s * info.sample_rate_hz / 2));  // for the impact's spacing
 }
 
+// The bed's index from the smoothed paths of the samples deep in the bed; with it, every
+// output sample is located again.
+void refit_bed_index(Tracked& t, const RecordingInfo& info, bool vertical, const std::vector<double>& snr,
+                     double lambda, const ProcessOptions& opt, ProcessResult& res) {
+  Trajectory& tr = t.traj;
+  const double gain = SavitzkyGolay(t.half, opt.smoothing.degree).noise_gain();  // full-rate noise to one output
+  double sigma = 0;  // of one output sample's smoothed path, the receivers' mean
+  for (double s : snr) sigma += lambda / (2 * M_PI) / std::sqrt(2 * s) * gain / double(snr.size());
+  LocateOptions lo = opt.locate;
+  lo.vertical = vertical;
+  const double independent = std::max(1.0, double(2 * t.half + 1) / double(t.decimation));
+  const BedIndexResult b = estimate_bed_index(info.geometry, info.scene, lo, tr.path_m.data(), tr.position_m.data(),
+                                              tr.size(), sigma, independent, BedIndexOptions{});
+  res.diagnostics.push_back(b.message);
+  if (!b.ok) return;
+  res.bed_index = b.index, res.bed_index_sigma = b.sigma;
+  Scene sc = info.scene;
+  sc.bed_refractive_index = b.index * sc.refractive_index;
+  t.locate = Locator(info.geometry, BedModel::from_scene(sc), lo)
+                 .locate_all(tr.path_m.data(), tr.size(), info.scene.initial_position_m, tr.position_m.data());
+}
+
 // The batch trajectory solve (--mode batch): one fit of rest, free-fall parabola and smoothed
 // penetration to every unsmoothed path; replaces the per-sample trajectory at the output
 // samples and gives the impact from the parabola's covariance. false (with a diagnostic) when
@@ -451,6 +474,10 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   for (const auto& m : short_arcs)
     res.diagnostics.push_back(m + (vertical ? "; taken from the vertical joint fit of all receivers"
                                             : "; assuming an ideal receiver (gain 1, skew 0)"));
+  if (opt.estimate_bed_index) {
+    refit_bed_index(tr, info, vertical, snr, lambda, opt, res);
+    lap("bed index");
+  }
   if (opt.rts) {
     rts_smooth(tr, info, vertical, snr, lambda, opt, res.diagnostics);
     lap("RTS smoother");

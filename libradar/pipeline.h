@@ -44,6 +44,7 @@ struct ProcessOptions {
   PhaseOptions phase = fast_phase();  // polynomial atan2 (|error| <= 1e-11 rad): exact for all purposes
   std::size_t iq_decimation = 1;  // low-pass and decimate the corrected I/Q by this before unwrapping, [1, 1000]
   bool batch = false;             // batch trajectory solve (batch_track.h) after the per-sample one
+  bool estimate_bed_index = false;  // estimate the bed's index from the receivers' disagreement (bed_index.h)
   bool rts = false;               // RTS smoother (rts_smoother.h) over unsmoothed per-sample positions
   bool doppler = false;           // Doppler-aided unwrapping (low SNR; holds each receiver's run in memory)
   MotionDetectOptions motion;

@@ -48,7 +48,7 @@ std::string ProcessOptions::to_json() const {
       {"phase", {{"method", phase.method == PhaseOptions::Method::Atan2 ? "atan2" : "increments"},
                  {"arctan", phase.arctan == PhaseOptions::Arctan::Std ? "std" : "polynomial"},
                  {"anchor_interval", phase.anchor_interval}, {"iq_decimation", iq_decimation}, {"doppler", doppler}}},
-      {"batch", batch}, {"rts", rts},
+      {"batch", batch}, {"rts", rts}, {"estimate_bed_index", estimate_bed_index},
       {"joint_fit", std::array<const char*, 3>{"auto", "always", "never"}[int(joint_fit)]},
       {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
                     {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},

@@ -66,6 +66,8 @@ struct ProcessResult {
   double gdop_at_rest = 0.0;           // sqrt(trace((H^T H)^-1)) at the initial position
   double crb_z_sigma_m = 0.0;          // Cramer-Rao bound on one sample's height at rest, model used
   double crb_speed_sigma_mps = 0.0;    // bound on the impact speed over the fit window (0: no fit)
+  double bed_index = 0.0;              // estimated n_bed / n_air (--estimate-bed-index; 0: not estimated)
+  double bed_index_sigma = 0.0;        // its 1-sigma
   std::vector<std::string> diagnostics;  // warnings, in order
   std::vector<std::pair<std::string, double>> stage_seconds;  // wall time of each stage, in order
 };

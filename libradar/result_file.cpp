@@ -87,6 +87,10 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
     h5::write_double_attr(f, "vertical_misfit_m", r.vertical_misfit_m);
     h5::write_double_attr(f, "crb_z_sigma_m", r.crb_z_sigma_m);
     h5::write_double_attr(f, "crb_speed_sigma_mps", r.crb_speed_sigma_mps);
+    if (r.bed_index > 0) {
+      h5::write_double_attr(f, "bed_index", r.bed_index);
+      h5::write_double_attr(f, "bed_index_sigma", r.bed_index_sigma);
+    }
     std::string diag;
     for (std::size_t i = 0; i < r.diagnostics.size(); ++i) diag += (i ? "\n" : "") + r.diagnostics[i];
     h5::write_string_attr(f, "diagnostics", diag);
@@ -160,6 +164,8 @@ ProcessResult read_result(const std::string& path) {
   r.vertical_misfit_m = h5::read_double_attr_or(f, "vertical_misfit_m", 0.0);
   r.crb_z_sigma_m = h5::read_double_attr_or(f, "crb_z_sigma_m", 0.0);
   r.crb_speed_sigma_mps = h5::read_double_attr_or(f, "crb_speed_sigma_mps", 0.0);
+  r.bed_index = h5::read_double_attr_or(f, "bed_index", 0.0);
+  r.bed_index_sigma = h5::read_double_attr_or(f, "bed_index_sigma", 0.0);
   std::istringstream diag(h5::read_string_attr(f, "diagnostics"));
   for (std::string line; std::getline(diag, line);) r.diagnostics.push_back(line);
 
