@@ -87,6 +87,8 @@ Command add_process(CLI::App& root, const std::string& command_line) {
                 "estimate the bed's refractive index from the receivers' disagreement, then locate with it");
   app->add_flag("--rts", args->opt.rts,
                 "locate every sample unsmoothed, then a Rauch-Tung-Striebel smoother (white jerk) instead of Savitzky-Golay");
+  app->add_option("--impact-window", args->opt.impact.max_window_s,
+                  "fit at most this long before contact [s], 0 = the whole fall");
   app->add_flag("--free-g", [args](int) { args->opt.impact.gravity = ImpactFitOptions::Gravity::Free; },
                 "impact: fit g too (4x the speed sigma; checks the free fall)");
   app->add_flag("--no-ideal-fallback", [args](int) { args->opt.ideal_fallback = false; },

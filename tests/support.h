@@ -8,6 +8,7 @@
 #include <string>
 
 #include "libradar/bench.h"
+#include "libradar/errors.h"
 #include "libradar/simulator.h"
 
 namespace radar::test {
@@ -48,6 +49,15 @@ std::string thrown_message(const std::function<void()>& f) {
     return e.what();
   }
   return "(nothing of the expected type thrown)";
+}
+
+// The ConfigError message of building a T from default options with one change applied:
+// for the tests that try every invalid field of a stage constructed from its options.
+template <typename T, typename Options, typename Change>
+std::string construction_error(Change change) {
+  Options o;
+  change(o);
+  return thrown_message<ConfigError>([&] { T t(o); });
 }
 
 }  // namespace radar::test

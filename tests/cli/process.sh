@@ -28,6 +28,9 @@ sample="$src/data-samples/drop_h20cm.h5"
 grep -q "impact speed 1.98" "$tmp/out" || fail "sample: no impact speed printed: $(cat "$tmp/out")"
 head -1 "$tmp/r.csv" | grep -q "^time_s,x_m,y_m,z_m" || fail "csv header"
 "$radar" info "$tmp/r.h5" >/dev/null || fail "info cannot read the result"
+# The rung options parse and run: a shorter impact window, g free, the batch mode.
+"$radar" process "$sample" -o "$tmp/w.h5" --impact-window 0.05 --free-g -q || fail "--impact-window --free-g"
+"$radar" process "$sample" -o "$tmp/b.h5" --mode batch -q || fail "--mode batch"
 
 touch "$tmp/existing.h5"
 expect 2 "" "existing.h5" -- "$radar" process "$sample" -o "$tmp/existing.h5"

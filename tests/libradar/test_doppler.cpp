@@ -162,13 +162,7 @@ TEST_CASE("Doppler: shorter than a frame falls back to plain unwrapping") {
 }
 
 TEST_CASE("Doppler: every invalid option is a config error naming its field") {
-  using radar::ConfigError;
-  using radar::test::thrown_message;
-  auto bad = [](auto change) {
-    DopplerOptions o;
-    change(o);
-    return thrown_message<ConfigError>([&] { DopplerAnalyzer a(o); });
-  };
+  auto bad = [](auto change) { return radar::test::construction_error<DopplerAnalyzer, DopplerOptions>(change); };
   using O = DopplerOptions;
   CHECK_THAT(bad([](O& o) { o.sample_rate_hz = 0; }), Catch::Contains("doppler.sample_rate_hz"));
   CHECK_THAT(bad([](O& o) { o.wavelength_m = 0; }), Catch::Contains("doppler.wavelength_m"));

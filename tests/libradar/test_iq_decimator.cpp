@@ -164,13 +164,7 @@ TEST_CASE("IqDecimator: white noise variance falls by the filter's bandwidth rat
 }
 
 TEST_CASE("IqDecimator: every invalid option is a config error naming its field") {
-  using radar::ConfigError;
-  using radar::test::thrown_message;
-  auto bad = [](auto change) {
-    IqDecimatorOptions o;
-    change(o);
-    return thrown_message<ConfigError>([&] { IqDecimator d(o); });
-  };
+  auto bad = [](auto change) { return radar::test::construction_error<IqDecimator, IqDecimatorOptions>(change); };
   using O = IqDecimatorOptions;
   CHECK_THAT(bad([](O& o) { o.sample_rate_hz = 0.5; }), Catch::Contains("decimator.sample_rate_hz"));
   CHECK_THAT(bad([](O& o) { o.sample_rate_hz = 2e9; }), Catch::Contains("decimator.sample_rate_hz"));

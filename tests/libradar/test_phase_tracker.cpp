@@ -204,13 +204,7 @@ TEST_CASE("PhaseTracker: increments unwrap steps just below pi and alias above i
 }
 
 TEST_CASE("PhaseTracker: every invalid option is a config error naming its field") {
-  using radar::ConfigError;
-  using radar::test::thrown_message;
-  auto bad = [](auto change) {
-    PhaseOptions o;
-    change(o);
-    return thrown_message<ConfigError>([&] { PhaseTracker t(o); });
-  };
+  auto bad = [](auto change) { return radar::test::construction_error<PhaseTracker, PhaseOptions>(change); };
   CHECK_THAT(bad([](PhaseOptions& o) { o.method = PhaseOptions::Method(7); }), Catch::Contains("phase.method"));
   CHECK_THAT(bad([](PhaseOptions& o) { o.arctan = PhaseOptions::Arctan(7); }), Catch::Contains("phase.arctan"));
   CHECK_THAT(bad([](PhaseOptions& o) { o.anchor_interval = 0; }), Catch::Contains("phase.anchor_interval"));
