@@ -46,13 +46,22 @@ bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations)
   const Eigen::Index R = Eigen::Index(geom_.rx.size());
   Jac H(R, 3);
   Res r(R);
-  double model[kMaxRx];
   bool full_rank = true;
   iterations = 0;
+  const bool bed = bed_.excess_index != 0.0;
   for (int it = 0; it < opt_.max_iterations; ++it) {
-    model_paths(geom_, bed_, p, model);
-    for (Eigen::Index k = 0; k < R; ++k) r[k] = paths[k] - model[k];
-    jacobian(geom_, p, H);
+    // Legs once per iteration, for both the model and its Jacobian.
+    const Vec3 dt = p - geom_.tx;
+    const double lt = dt.norm();
+    const Vec3 ut = dt / lt;
+    for (Eigen::Index k = 0; k < R; ++k) {
+      const Vec3 dr = p - geom_.rx[std::size_t(k)];
+      const double lr = dr.norm();
+      const double model = bed ? bistatic_path(p, geom_.tx, geom_.rx[std::size_t(k)], bed_) : lt + lr;
+      r[k] = paths[k] - model;
+      H.row(k) = (ut + dr / lr).transpose();
+    }
+    res2 = r.squaredNorm();
     Vec3 step = Vec3::Zero();
     if (opt_.vertical) {  // one column: least squares is a projection
       const double hh = H.col(2).squaredNorm();
@@ -65,8 +74,11 @@ bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations)
     }
     p += step;
     iterations = it + 1;
-    if (step.norm() < opt_.tolerance_m) break;
+    // Converged: the residual before this last step differs from the one after it by
+    // |H step| < 2 tolerance, far below any path noise, so it is not evaluated again.
+    if (step.norm() < opt_.tolerance_m) return full_rank;
   }
+  double model[kMaxRx];
   model_paths(geom_, bed_, p, model);
   res2 = 0;
   for (Eigen::Index k = 0; k < R; ++k) res2 += (paths[k] - model[k]) * (paths[k] - model[k]);

@@ -35,7 +35,7 @@ class Locator {
   Locator(const Geometry& g, const BedModel& bed, const LocateOptions& opt);
   // Solves in place from the guess p; returns false if the Jacobian was rank deficient.
   // Vertical: x and y of p stay as given.
-  // res2 receives the sum of squared path residuals.
+  // res2 receives the sum of squared path residuals (at the solution, to within the tolerance).
   bool solve(const double* paths, Vec3& p, double& res2, int& iterations) const;
   // Locates every sample: paths [n * R], positions [n], warm-starting from `start`.
   LocateSummary locate_all(const double* paths, std::size_t n, const Vec3& start, Vec3* positions) const;

@@ -16,22 +16,23 @@ void MotionDetectOptions::validate() const {
 
 namespace {
 
-// Displacement of the moving average (half-width h blocks) from `ref`, per block, for one
-// receiver, computed with a prefix sum so the cost does not grow with the window.
-std::vector<double> displacement(const std::vector<double>& blocks, std::size_t nb, std::size_t R, std::size_t k,
-                                 std::size_t h, double ref_i, double ref_q) {
-  std::vector<double> ci(nb + 1, 0.0), cq(nb + 1, 0.0);
+// The first block (scanning forward, or backward from the end) whose moving average
+// (half-width h blocks) lies further than thr from `ref`, or nb if none. The window's sum
+// slides, so the cost does not grow with it, and the scan stops at the motion: a long rest is
+// read only once.
+std::size_t first_displaced(const std::vector<double>& blocks, std::size_t nb, std::size_t R, std::size_t k,
+                            std::size_t h, double ref_i, double ref_q, double thr, bool backward) {
+  auto at = [&](std::size_t b, int c) { return blocks[((backward ? nb - 1 - b : b) * R + k) * 2 + c] - (c ? ref_q : ref_i); };
+  double si = 0, sq = 0;  // sum over scan positions [lo, hi)
+  std::size_t hi = 0;
   for (std::size_t b = 0; b < nb; ++b) {
-    ci[b + 1] = ci[b] + blocks[(b * R + k) * 2] - ref_i;
-    cq[b + 1] = cq[b] + blocks[(b * R + k) * 2 + 1] - ref_q;
+    for (; hi < std::min(nb, b + h + 1); ++hi) si += at(hi, 0), sq += at(hi, 1);
+    const std::size_t lo = b > h ? b - h : 0;
+    if (b > h) si -= at(lo - 1, 0), sq -= at(lo - 1, 1);
+    // volts: no overflow to guard against; the sliding sum's rounding is ~1e-16 of the signal
+    if (std::sqrt(si * si + sq * sq) / double(hi - lo) > thr) return backward ? nb - 1 - b : b;
   }
-  std::vector<double> d(nb);
-  for (std::size_t b = 0; b < nb; ++b) {
-    const std::size_t lo = b > h ? b - h : 0, hi = std::min(nb, b + h + 1);
-    const double di = ci[hi] - ci[lo], dq = cq[hi] - cq[lo];  // volts: no overflow to guard against
-    d[b] = std::sqrt(di * di + dq * dq) / double(hi - lo);
-  }
-  return d;
+  return nb;
 }
 
 void mean_iq(const std::vector<double>& blocks, std::size_t R, std::size_t k, std::size_t b0, std::size_t b1,
@@ -74,19 +75,11 @@ MotionDetection detect_motion(const std::vector<double>& blocks, std::size_t R, 
     const double thr = opt.threshold_sigma * sigma / std::sqrt(avg_n);
     double ri, rq;
     mean_iq(blocks, R, k, 0, nw, ri, rq);
-    const auto d0 = displacement(blocks, nb, R, k, h, ri, rq);
-    for (std::size_t b = 0; b < nb; ++b)
-      if (d0[b] > thr) {
-        det.start_block = std::min(det.start_block, b > h ? b - h : 0);
-        break;
-      }
+    const std::size_t b0 = first_displaced(blocks, nb, R, k, h, ri, rq, thr, false);
+    if (b0 < nb) det.start_block = std::min(det.start_block, b0 > h ? b0 - h : 0);
     mean_iq(blocks, R, k, nb - nw, nb, ri, rq);
-    const auto d1 = displacement(blocks, nb, R, k, h, ri, rq);
-    for (std::size_t b = nb; b-- > 0;)
-      if (d1[b] > thr) {
-        det.stop_block = std::max(det.stop_block, std::min(nb, b + h + 1));
-        break;
-      }
+    const std::size_t b1 = first_displaced(blocks, nb, R, k, h, ri, rq, thr, true);
+    if (b1 < nb) det.stop_block = std::max(det.stop_block, std::min(nb, b1 + h + 1));
   }
   det.found = det.start_block < nb && det.stop_block > det.start_block;
   if (!det.found) {

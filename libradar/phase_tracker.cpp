@@ -191,22 +191,32 @@ void PhaseTracker::block_increments(const std::complex<double>* z, std::size_t c
   std::uint64_t r = (total_ + n) % M;  // global index modulo M: 0 at an anchor
   double o = prev_;
   std::int64_t k = cycles_;
-  for (; n < count; ++n) {
-    double d = inc[n];
-    if (d == kExactMark) {
-      const double a = re[n + 1] * re[n] + im[n + 1] * im[n];
-      const double b = im[n + 1] * re[n] - re[n + 1] * im[n];
-      d = wrapped(b, a);
-      ++exact_increments_;
-    }
-    o += d;
+  auto increment = [&](std::size_t i) {
+    if (inc[i] != kExactMark) return inc[i];
+    ++exact_increments_;
+    const double a = re[i + 1] * re[i] + im[i + 1] * im[i];
+    const double b = im[i + 1] * re[i] - re[i + 1] * im[i];
+    return wrapped(b, a);
+  };
+  while (n < count) {
     if (r == 0) {
+      o += increment(n);
       const double w = wrapped(im[n + 1], re[n + 1]);
       k += std::llround((o - w) / kTwoPi);
       o = w;
+      out[n * out_stride] = kTwoPi * double(k) + o;
+      ++n;
+      r = M == 1 ? 0 : 1;
+      continue;
     }
-    r = r + 1 == M ? 0 : r + 1;
-    out[n * out_stride] = kTwoPi * double(k) + o;
+    // Up to the next anchor the count is fixed: only the offset runs.
+    const std::size_t end = std::min<std::size_t>(count, n + std::size_t(M - r));
+    const double base = kTwoPi * double(k);
+    r = (r + (end - n)) % M;
+    for (; n < end; ++n) {
+      o += increment(n);
+      out[n * out_stride] = base + o;
+    }
   }
   cycles_ = k;
   prev_ = o;

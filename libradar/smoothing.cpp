@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <fftw3.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <mutex>
@@ -133,12 +134,60 @@ void SavitzkyGolay::centre_fft(const double* in, std::size_t count, std::size_t 
 DecimatingSmoother::DecimatingSmoother(std::size_t half, int degree, std::size_t decimation, std::size_t max_block)
     : sg_(half, degree), dec_(decimation), max_block_(max_block) {
   if (decimation < 1) throw ConfigError("smoothing decimation = 0: must be >= 1");
-  buf_.reserve(2 * half + 1 + max_block);
+  const std::size_t len = 2 * half + 1, D = decimation, p1 = std::size_t(degree) + 1;
+  buf_.reserve(len + max_block);
+  if (D < 2 * p1 || len < D) return;  // the moments would cost more than they save
+  Eigen::MatrixXd P(D, p1);
+  for (std::size_t u = 0; u < D; ++u)
+    for (std::size_t i = 0; i < p1; ++i) P(Eigen::Index(u), Eigen::Index(i)) = std::pow(double(u) / double(D), double(i));
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(P);
+  const std::size_t blocks = len / D;
+  double worst = 0, scale = 0;
+  for (std::size_t b = 0; b < blocks; ++b) {
+    const Eigen::Map<const Eigen::VectorXd> w(&sg_.centre_[b * D], Eigen::Index(D));
+    const Eigen::VectorXd beta = qr.solve(w);
+    worst = std::max(worst, (P * beta - w).cwiseAbs().maxCoeff());
+    scale = std::max(scale, w.cwiseAbs().maxCoeff());
+    beta_.insert(beta_.end(), beta.data(), beta.data() + p1);
+  }
+  // The weights are a degree-p polynomial, so the fit is exact to rounding; if it were not,
+  // the moments would change the filter: keep the direct sums.
+  if (worst > 1e-10 * scale) {
+    beta_.clear();
+    return;
+  }
+  p1_ = p1, blocks_ = blocks, shift_ = half % D;
+  powers_.assign(P.data(), P.data() + P.size());  // column-major: each power contiguous
+  moments_.reserve((len + max_block) / D * p1 + p1);
+  reset();
 }
 
 void DecimatingSmoother::reset() {
   buf_.clear();
   base_ = next_ = 0;
+  moments_.clear();
+  mbase_ = mnext_ = shift_ > 0;  // block 0 would start before the stream
+}
+
+void DecimatingSmoother::add_moments(std::size_t total) {
+  const std::size_t D = dec_, end = (total + shift_) / D;  // blocks before `end` are complete
+  const Eigen::Index n = Eigen::Index(D);
+  for (; mnext_ < end; ++mnext_) {  // Eigen's dots keep several partial sums: not latency-bound
+    const Eigen::Map<const Eigen::VectorXd> x(&buf_[mnext_ * D - shift_ - base_], n);
+    for (std::size_t i = 0; i < p1_; ++i)
+      moments_.push_back(Eigen::Map<const Eigen::VectorXd>(&powers_[i * D], n).dot(x));
+  }
+}
+
+double DecimatingSmoother::centred(std::size_t n) const {
+  const std::size_t h = sg_.half_, first = n - h;
+  if (!p1_) return dot(sg_.centre_, first);
+  const std::size_t k0 = (first + shift_) / dec_, whole = blocks_ * dec_, len = 2 * h + 1;
+  const Eigen::Index nm = Eigen::Index(blocks_ * p1_);
+  double y = Eigen::Map<const Eigen::VectorXd>(beta_.data(), nm)
+                 .dot(Eigen::Map<const Eigen::VectorXd>(&moments_[(k0 - mbase_) * p1_], nm));
+  for (std::size_t t = whole; t < len; ++t) y += sg_.centre_[t] * buf_[first + t - base_];
+  return y;
 }
 
 double DecimatingSmoother::dot(const std::vector<double>& w, std::size_t first) const {
@@ -149,17 +198,26 @@ double DecimatingSmoother::dot(const std::vector<double>& w, std::size_t first) 
 std::size_t DecimatingSmoother::process(const double* in, std::size_t count, std::size_t is, double* out) {
   if (count > max_block_) throw ConfigError("smoothing block of " + std::to_string(count) + " samples: above max_block");
   const std::size_t h = sg_.half_, len = 2 * h + 1;
-  for (std::size_t n = 0; n < count; ++n) buf_.push_back(in[n * is]);
+  const std::size_t had = buf_.size();
+  buf_.resize(had + count);
+  for (std::size_t n = 0; n < count; ++n) buf_[had + n] = in[n * is];
   const std::size_t total = base_ + buf_.size();
+  if (p1_) add_moments(total);
   std::size_t m = 0;
   if (total < len) return 0;  // the start's off-centre fits need a whole window
   for (; next_ < h; next_ += dec_) out[m++] = dot(sg_.edge_[next_], 0);
-  for (; next_ + h < total; next_ += dec_) out[m++] = dot(sg_.centre_, next_ - h);
+  for (; next_ + h < total; next_ += dec_) out[m++] = centred(next_);
   // Keep what later outputs need: the last window (the next centred output and the end's fits lie in it).
-  const std::size_t keep_from = total >= len ? total - len : 0;
+  const std::size_t keep_from = total - len;
   if (keep_from > base_) {
     buf_.erase(buf_.begin(), buf_.begin() + std::ptrdiff_t(keep_from - base_));
     base_ = keep_from;
+  }
+  const std::size_t first_needed = (keep_from + shift_ + dec_ - 1) / dec_;  // first block starting in the buffer
+  if (p1_ && first_needed > mbase_) {
+    const std::size_t drop = std::min(first_needed, mnext_) - mbase_;
+    moments_.erase(moments_.begin(), moments_.begin() + std::ptrdiff_t(drop * p1_));
+    mbase_ += drop;
   }
   return m;
 }

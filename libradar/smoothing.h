@@ -36,9 +36,13 @@ class SavitzkyGolay {
 };
 
 // The same filter on a stream that arrives in blocks, evaluated only at samples n = 0, D,
-// 2D, ...: what SavitzkyGolay::apply gives there, at (2 half + 1) / D multiply-adds per input
-// sample. Smoothing is a low-pass, so the decimated output keeps what the window passes when
-// D is well below the window (the pipeline takes ~20 outputs per window).
+// 2D, ...: what SavitzkyGolay::apply gives there. Smoothing is a low-pass, so the decimated
+// output keeps what the window passes when D is well below the window (the pipeline takes
+// ~20 outputs per window). The centred weights are a polynomial of the filter's degree p, so
+// on each block of D samples they are one in the block's own offset u: the window's sum is
+// then a combination of the blocks' moments sum u^i x, i <= p, each computed once. That is
+// p + 1 multiply-adds per input sample plus (p + 1) (2 half + 1) / D^2 for the outputs,
+// instead of (2 half + 1) / D (6 instead of 20 in the pipeline).
 class DecimatingSmoother {
  public:
   // max_block: the largest block process() is given (the buffer is sized once).
@@ -56,7 +60,16 @@ class DecimatingSmoother {
   std::size_t dec_, max_block_;
   std::vector<double> buf_;  // samples [base_, base_ + buf_.size()) of the stream
   std::size_t base_ = 0, next_ = 0;  // index of buf_[0]; next output sample
+  // Block moments (empty when D is too small for them to pay): block k holds the samples
+  // [k D - shift_, (k + 1) D - shift_), so that a centred window starts at a block's start.
+  std::size_t p1_ = 0, blocks_ = 0, shift_ = 0;  // moments per block; whole blocks per window
+  std::vector<double> powers_;                   // [p1][D]: (u / D)^i
+  std::vector<double> beta_;                     // [blocks_][p1]: weights of the window's moments
+  std::vector<double> moments_;                  // of blocks [mbase_, mnext_), p1 each
+  std::size_t mbase_ = 0, mnext_ = 0;
   double dot(const std::vector<double>& w, std::size_t first) const;
+  double centred(std::size_t n) const;  // the output at centred sample n
+  void add_moments(std::size_t total);
 };
 
 }  // namespace radar

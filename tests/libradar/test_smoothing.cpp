@@ -46,24 +46,34 @@ TEST_CASE("Smoothing: strided data and a series shorter than the window") {
 TEST_CASE("Smoothing: the decimating stream equals the batch filter at every D-th sample, whatever the blocks") {
   std::mt19937_64 rng(11);
   std::normal_distribution<double> noise(0, 1e-3);
-  for (std::size_t n : {5ul, 40ul, 401ul, 402ul, 5003ul}) {
-    std::vector<double> y(n), batch(n);
-    for (std::size_t i = 0; i < n; ++i) y[i] = 100.0 + 1e-3 * i - 2e-7 * double(i) * i + noise(rng);
-    SavitzkyGolay(200, 2).apply(y.data(), n, 1, batch.data(), 1);
-    for (std::size_t dec : {1ul, 7ul, 20ul}) {
-      for (std::size_t block : {1ul, 97ul, 4096ul}) {
-        radar::DecimatingSmoother ds(200, 2, dec, block);
-        std::vector<double> out(n / dec + 4);
-        std::size_t m = 0;
-        for (std::size_t i = 0; i < n; i += block) m += ds.process(&y[i], std::min(block, n - i), 1, &out[m]);
-        m += ds.finish(&out[m]);
-        REQUIRE(m == (n + dec - 1) / dec);
-        double worst = 0;
-        for (std::size_t j = 0; j < m; ++j) worst = std::max(worst, std::abs(out[j] - batch[j * dec]));
-        INFO("n " << n << " decimation " << dec << " block " << block);
-        // Same weights, summed directly instead of by FFT: equal to the FFT's rounding,
-        // ~1e-16 of the 100-unit offset times the weights' absolute sum (~2).
-        CHECK(worst < 1e-11);
+  struct Filter {
+    std::size_t half;
+    int degree;
+  };
+  // (200, 2): the pipeline's; (37, 4) with D = 12: blocks offset from the stream's start.
+  for (const Filter f : {Filter{200, 2}, Filter{37, 4}}) {
+    for (std::size_t n : {5ul, 40ul, 401ul, 402ul, 5003ul}) {
+      std::vector<double> y(n), batch(n);
+      for (std::size_t i = 0; i < n; ++i) y[i] = 100.0 + 1e-3 * i - 2e-7 * double(i) * i + noise(rng);
+      SavitzkyGolay(f.half, f.degree).apply(y.data(), n, 1, batch.data(), 1);
+      // D = 1 and 7 sum the weights directly; 12 and 20 go by the blocks' moments.
+      for (std::size_t dec : {1ul, 7ul, 12ul, 20ul}) {
+        for (std::size_t block : {1ul, 97ul, 4096ul}) {
+          radar::DecimatingSmoother ds(f.half, f.degree, dec, block);
+          std::vector<double> out(n / dec + 4);
+          std::size_t m = 0;
+          for (std::size_t i = 0; i < n; i += block) m += ds.process(&y[i], std::min(block, n - i), 1, &out[m]);
+          m += ds.finish(&out[m]);
+          REQUIRE(m == (n + dec - 1) / dec);
+          double worst = 0;
+          for (std::size_t j = 0; j < m; ++j) worst = std::max(worst, std::abs(out[j] - batch[j * dec]));
+          INFO("half " << f.half << " degree " << f.degree << " n " << n << " decimation " << dec << " block "
+                       << block);
+          // Same weights, summed directly or by moments instead of by FFT: equal to the
+          // rounding, ~1e-16 of the 100-unit offset times the weights' absolute sum (~2),
+          // amplified by the moments' basis conditioning (< 1e3 for degree 4).
+          CHECK(worst < 1e-11);
+        }
       }
     }
   }
