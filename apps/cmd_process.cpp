@@ -93,6 +93,7 @@ Command add_process(CLI::App& root, const std::string& command_line) {
                 "impact: fit g too (4x the speed sigma; checks the free fall)");
   app->add_flag("--no-ideal-fallback", [args](int) { args->opt.ideal_fallback = false; },
                 "fail when an arc is too short to fit, instead of assuming an ideal receiver");
+  app->add_option("--threads", args->opt.num_threads, "threads, 0 = all cores (the results do not depend on it)");
   app->add_flag("-f,--force", args->force, "overwrite an existing output");
   app->add_flag("-q,--quiet", args->quiet, "print nothing on success");
   app->add_flag("--timings", args->timings, "print the wall time of each stage");

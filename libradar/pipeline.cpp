@@ -8,9 +8,11 @@
 #include <cmath>
 #include <deque>
 #include <functional>
+#include <thread>
 
 #include "libradar/batch_track.h"
 #include "libradar/bed_index.h"
+#include "libradar/block_reader.h"
 #include "libradar/cramer_rao.h"
 #include "libradar/doppler.h"
 #include "libradar/errors.h"
@@ -60,11 +62,11 @@ BlockMeans read_block_means(RecordingReader& rd, const ProcessOptions& opt) {
   BlockMeans bm;
   bm.block = std::max<std::size_t>(1, std::size_t(std::lround(opt.block_s * info.sample_rate_hz)));
   const std::size_t chunk = std::max(bm.block, opt.read_samples / bm.block * bm.block);
-  std::vector<double> buf(chunk * R * 2);
   bm.means.reserve(N / bm.block * R * 2);
-  for (std::size_t first = 0; first + bm.block <= N; first += chunk) {
-    const std::size_t count = std::min(chunk, (N - first) / bm.block * bm.block);
-    rd.read(first, count, buf.data());
+  BlockReader blocks(rd, N / bm.block * bm.block, chunk, opt.threads() > 1);
+  for (BlockReader::Block blk; (blk = blocks.next()).count;) {
+    const double* buf = blk.data;
+    const std::size_t first = blk.first, count = blk.count;
     const std::size_t C = R * 2;
     std::vector<double> sum(C);
     for (std::size_t b = 0; b < count / bm.block; ++b) {
@@ -105,26 +107,49 @@ void fit_points(const BlockMeans& bm, std::size_t R, std::size_t k, const Motion
   take(det.stop_block, nb, max_points / 20, te, true);
 }
 
+// Runs f(0) ... f(n - 1) on up to `threads` threads (f(i) on thread i % threads); rethrows the
+// lowest index's exception, as a loop would have thrown it.
+void parallel_for(std::size_t n, unsigned threads, const std::function<void(std::size_t)>& f) {
+  std::vector<std::exception_ptr> errors(n);
+  auto work = [&](std::size_t t, std::size_t T) {
+    for (std::size_t i = t; i < n; i += T) try {
+        f(i);
+      } catch (...) {
+        errors[i] = std::current_exception();
+      }
+  };
+  const std::size_t T = std::max<std::size_t>(1, std::min<std::size_t>(threads, n));
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < T; ++t) pool.emplace_back(work, t, T);
+  work(0, T);
+  for (auto& th : pool) th.join();
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
+
 // Each receiver's own IQ fit. A receiver whose arc is too short gets ideal constants (gain 1,
 // skew 0) as a start, and a note in `short_arcs`; the joint fit may determine it later.
 std::vector<ReceiverCorrection> fit_receivers(const BlockMeans& bm, std::size_t R, const MotionDetection& det,
                                               double block_s, const ProcessOptions& opt, const std::string& path,
                                               std::vector<std::string>& short_arcs) {
   std::vector<ReceiverCorrection> iq(R);
-  std::vector<double> ft, fi, fq;
-  for (std::size_t k = 0; k < R; ++k) {
+  std::vector<std::string> notes(R);
+  parallel_for(R, opt.threads(), [&](std::size_t k) {
+    std::vector<double> ft, fi, fq;
     fit_points(bm, R, k, det, block_s, opt.max_fit_points, ft, fi, fq);
     EllipseFitOptions eo = opt.iq;
     if (!opt.receiver_constants.empty() && opt.receiver_constants[k]) eo.constants = opt.receiver_constants[k];
     EllipseFitResult fr = fit_iq_ellipse(ft, fi, fq, eo);
     if (!fr.ok && !eo.constants && opt.ideal_fallback) {
-      short_arcs.push_back(fmt::format("receiver {}: {}", k, fr.message));
+      notes[k] = fmt::format("receiver {}: {}", k, fr.message);
       eo.constants = ReceiverConstants{};
       fr = fit_iq_ellipse(ft, fi, fq, eo);
     }
     if (!fr.ok) throw ProcessingError(fmt::format("{}: receiver {}: {}", path, k, fr.message));
     iq[k] = fr.correction;
-  }
+  });
+  for (auto& n : notes)
+    if (!n.empty()) short_arcs.push_back(std::move(n));
   return iq;
 }
 
@@ -172,7 +197,7 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
     smoothers.emplace_back(t.half / Q, opt.smoothing.degree, Dq, B);
     if (Q > 1) lowpass.emplace_back(qo);
   }
-  std::vector<double> ref(R, 0.0), buf(B * R * 2), phase(B), dec(B / Dq + 2);
+  std::vector<double> ref(R, 0.0), phase(B), dec(B / Dq + 2);
   std::vector<std::complex<double>> z(B), zq(Q > 1 ? std::max(lowpass[0].max_output(B), lowpass[0].max_flush()) : 0);
   std::vector<std::vector<std::complex<double>>> whole(opt.doppler ? R : 0);  // Doppler: batch per receiver
   std::vector<std::size_t> filled(R, 0), seen(R, 0);
@@ -193,9 +218,10 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
     trackers[k].process(zk, count, 1, phase.data(), 1);
     feed(k, phase.data(), count);
   };
-  for (std::size_t first = 0; first < N; first += B) {
-    const std::size_t count = std::min(B, N - first);
-    rd.read(first, count, buf.data());
+  BlockReader blocks(rd, N, B, opt.threads() > 1);
+  for (BlockReader::Block blk; (blk = blocks.next()).count;) {
+    const double* buf = blk.data;
+    const std::size_t count = blk.count;
     for (std::size_t k = 0; k < R; ++k) {
       for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
       if (Q == 1) unwrap(k, z.data(), count);

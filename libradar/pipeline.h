@@ -47,6 +47,10 @@ struct ProcessOptions {
   bool estimate_bed_index = false;  // estimate the bed's index from the receivers' disagreement (bed_index.h)
   bool rts = false;               // RTS smoother (rts_smoother.h) over unsmoothed per-sample positions
   bool doppler = false;           // Doppler-aided unwrapping (low SNR; holds each receiver's run in memory)
+  // Threads, [0, 64]; 0 = all cores. The results do not depend on it: a second thread reads
+  // the file one block ahead, and the receivers' IQ fits run side by side.
+  unsigned num_threads = 0;
+  unsigned threads() const;  // num_threads, resolved
   MotionDetectOptions motion;
   EllipseFitOptions iq;
   SmoothingOptions smoothing;

@@ -3,6 +3,7 @@
 #include <array>
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "libradar/errors.h"
 #include "libradar/pipeline.h"
@@ -13,6 +14,7 @@ void ProcessOptions::validate() const {
   require(block_s >= 0 && block_s <= 0.01, "block_s", block_s, "in [0, 0.01] s");
   require(max_fit_points >= 100 && max_fit_points <= 10000000, "max_fit_points", double(max_fit_points), "in [100, 1e7]");
   require(read_samples >= 256 && read_samples <= 10000000, "read_samples", double(read_samples), "in [256, 1e7]");
+  require(num_threads <= 64, "num_threads", double(num_threads), "in [0, 64]");
   require(iq_decimation >= 1 && iq_decimation <= 1000, "iq_decimation", double(iq_decimation), "in [1, 1000]");
   phase.validate();
   require(output_decimation <= 1000000, "output_decimation", double(output_decimation), "in [0, 1e6]");
@@ -39,6 +41,10 @@ std::size_t ProcessOptions::decimation(double sample_rate_hz) const {
   if (output_decimation) return output_decimation;
   const double window = std::round(smoothing.window_s * sample_rate_hz / 2) * 2 + 1;
   return std::max<std::size_t>(1, std::size_t(window / kOutputsPerWindow));
+}
+
+unsigned ProcessOptions::threads() const {
+  return num_threads ? num_threads : std::max(1u, std::thread::hardware_concurrency());
 }
 
 std::string ProcessOptions::to_json() const {

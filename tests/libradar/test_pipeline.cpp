@@ -114,6 +114,23 @@ TEST_CASE("Pipeline: reading in small blocks gives exactly the batch result") {
   CHECK(worst < 1e-12);
 }
 
+TEST_CASE("Pipeline: one thread and two give the same result, bit for bit") {
+  const SimOptions o = scene(0.1, 109);
+  for (auto mode : {ProcessOptions::Mode::Fast, ProcessOptions::Mode::Accurate}) {
+    ProcessOptions one = ProcessOptions::preset(mode), two = one;
+    one.num_threads = 1, two.num_threads = 2;
+    const Outcome a = run(o, one), b = run(o, two);
+    CHECK(a.result.impact.speed_mps == b.result.impact.speed_mps);
+    CHECK(a.result.impact.speed_sigma_mps == b.result.impact.speed_sigma_mps);
+    REQUIRE(a.result.trajectory.size() == b.result.trajectory.size());
+    std::size_t differ = 0;  // the threads read ahead and fit receivers side by side: nothing else changes
+    for (std::size_t i = 0; i < a.result.trajectory.size(); ++i)
+      differ += a.result.trajectory.position_m[i] != b.result.trajectory.position_m[i];
+    CHECK(differ == 0);
+    for (std::size_t k = 0; k < a.result.iq.size(); ++k) CHECK(a.result.iq[k].gain == b.result.iq[k].gain);
+  }
+}
+
 TEST_CASE("Pipeline: no motion is a processing error naming the file") {
   SimOptions o = scene(0.1, 109);
   o.release_time_s = o.duration_s - 1e-3;  // still at rest until the very end
