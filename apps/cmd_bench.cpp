@@ -12,6 +12,7 @@
 #include "libradar/bench.h"
 #include "libradar/errors.h"
 #include "libradar/pipeline.h"
+#include "libradar/recording.h"
 
 namespace radar::app {
 namespace {
@@ -33,13 +34,15 @@ std::string all_cores(const BenchScene& scene, const BenchRung& rung, const std:
   const unsigned n = std::max(2u, std::thread::hardware_concurrency());
   const std::string file = (std::filesystem::path(dir) / "all-cores.h5").string();
   simulate_to_file(scene.sim, file, Provenance::current("radar bench"), true);
+  ProcessOptions opt = rung.opt;
+  opt.num_threads = 1;  // one recording per thread
   auto t0 = std::chrono::steady_clock::now();
-  const ProcessResult one = process_recording(file, rung.opt);
+  const ProcessResult one = process_recording(file, opt);
   const double single = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   std::vector<ProcessResult> results(n);
   std::vector<std::thread> pool;
   t0 = std::chrono::steady_clock::now();
-  for (unsigned i = 0; i < n; ++i) pool.emplace_back([&, i] { results[i] = process_recording(file, rung.opt); });
+  for (unsigned i = 0; i < n; ++i) pool.emplace_back([&, i] { results[i] = process_recording(file, opt); });
   for (auto& t : pool) t.join();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   bool same = true;
@@ -52,6 +55,43 @@ std::string all_cores(const BenchScene& scene, const BenchRung& rung, const std:
                      "thread); every thread's trajectory and impact {} the one-thread run's, bit for bit.\n",
                      n, rung.name, scene.name, n * scene.sim.duration_s / wall, scene.sim.duration_s / single,
                      same ? "equal" : "DIFFER FROM");
+}
+
+// The streaming path on a long recording, where the fixed-cost fits no longer dominate: whole
+// process and pass 2 (IQ correction, phase, smoothing, per-sample locate, with the reading)
+// as multiples of real time, on one thread and with all cores (the file read ahead, the
+// receivers' fits side by side).
+std::string long_recording(const BenchScene& scene, const std::vector<BenchRung>& rungs, double duration_s,
+                           const std::string& dir) {
+  BenchScene s = scene;
+  s.sim.duration_s = duration_s;
+  const std::string file = (std::filesystem::path(dir) / "long.h5").string();
+  simulate_to_file(s.sim, file, Provenance::current("radar bench"), true);
+  const unsigned all = std::max(2u, std::thread::hardware_concurrency());
+  std::string md = fmt::format("Throughput on one {:.1f} s recording of scene `{}` (3 receivers at 200 kHz), best of "
+                               "three:\n\n| rung | threads | × real time | pass 2 × real time | speed error [mm/s] |\n"
+                               "|---|---|---|---|---|\n",
+                               duration_s, scene.name);
+  const Truth truth = RecordingReader(file).read_truth();
+  for (const auto& r : rungs)
+    for (unsigned threads : {1u, all}) {
+      ProcessOptions opt = r.opt;
+      opt.num_threads = threads;
+      double whole = 1e300, stream = 1e300;
+      ProcessResult res;
+      for (int i = 0; i < 3; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        res = process_recording(file, opt);
+        whole = std::min(whole, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        double st = 0;
+        for (const auto& [stage, sec] : res.stage_seconds)
+          if (stage == "phase and smoothing" || stage == "locate") st += sec;
+        stream = std::min(stream, st);
+      }
+      md += fmt::format("| {} | {} | {:.0f} | {:.0f} | {:.3g} |\n", r.name, threads, duration_s / whole,
+                        duration_s / stream, 1e3 * std::abs(res.impact.speed_mps - truth.impact_speed_mps));
+    }
+  return md;
 }
 
 // Whole-process wall time of `radar process --mode fast` and of the numpy/scipy reference
@@ -118,7 +158,11 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
             for (const auto& r : rungs) md += fmt::format("- `{}`: {}\n", r.name, r.when);
             md += "\n";
             for (const auto& s : scenes) md += fmt::format("- scene `{}`: {}\n", s.name, s.what);
+            std::vector<BenchRung> streaming;
+            for (const auto& r : rungs)
+              if (r.name == "fast" || (r.name == "batch" && !a.quick)) streaming.push_back(r);
             md += "\n" + bench_markdown(rows, machine()) + "\n" + all_cores(scenes[0], rungs[0], work) + "\n" +
+                  long_recording(scenes[0], streaming, a.quick ? 2.5 : 10.0, work) + "\n" +
                   against_numpy(work, a.reference);
             std::filesystem::remove_all(work);
             const std::string csv = (std::filesystem::path(a.dir) / "bench.csv").string();

@@ -182,6 +182,7 @@ BenchRow bench_run(const BenchScene& scene, const BenchRung& rung, const std::ve
     if (!std::filesystem::exists(file)) simulate_to_file(sim, file, Provenance::current("radar bench"), true);
     const Truth truth = RecordingReader(file).read_truth();
     ProcessOptions opt = rung.opt;
+    opt.num_threads = 1;  // the table's throughput is one thread's; all cores are measured apart
     if (rung.known_constants)
       for (std::size_t k = 0; k < truth.gain.size(); ++k)
         opt.receiver_constants.push_back(ReceiverConstants{truth.gain[k], truth.skew_rad[k]});
