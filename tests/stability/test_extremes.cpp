@@ -2,11 +2,18 @@
 // error; never a silent wrong number, a NaN or a hang.
 #include <catch2/catch.hpp>
 
+#include <Eigen/Dense>
 #include <cmath>
+#include <limits>
+#include <random>
 
+#include "libradar/cramer_rao.h"
 #include "libradar/errors.h"
+#include "libradar/locate.h"
+#include "libradar/locate_closed_form.h"
 #include "libradar/pipeline.h"
 #include "libradar/recording.h"
+#include "libradar/rts_smoother.h"
 #include "libradar/simulator.h"
 #include "tests/support.h"
 
@@ -136,4 +143,85 @@ TEST_CASE("Stability: antennas nearly coplanar with the target") {
   REQUIRE(all_finite(r.result));
   const double err = std::abs(r.result.impact.speed_mps - r.truth.impact_speed_mps);
   CHECK(err < std::max(5 * r.result.impact.speed_sigma_mps, 5e-3 * r.truth.impact_speed_mps));
+}
+
+TEST_CASE("Stability: a target close to a transmitter-receiver baseline") {
+  // A forward receiver across the bed, so that its baseline with tx passes through pstar:
+  // there the unit vectors to tx and to that receiver cancel, and its path is at its minimum.
+  const Vec3 pstar(0.0, 0.0, 0.1);
+  Geometry g;
+  g.tx = {1.4, 0.0, 0.9};
+  g.rx = {g.tx + 2 * (pstar - g.tx), {1.45, -0.25, 0.95}, {1.40, 0.05, 0.65}};
+  const Vec3 axis = (g.rx[0] - g.tx).normalized();
+  const Vec3 across = axis.cross(Vec3::UnitY()).normalized();  // one direction off the baseline
+  const double sigma = 1e-4;  // path noise per sample at 33 dB (test_locate_closed_form.cpp)
+  const double sig[3] = {sigma, sigma, sigma};
+  // Off the baseline by rho the path is |tx - rx| + c rho^2 / 2, c = 1/|p - tx| + 1/|p - rx|
+  // (pstar is the midpoint: both legs equal).
+  const double c = 2 / (pstar - g.tx).norm();
+
+  // (a) The diagnostics blow up, finitely, as 1/rho; on the baseline they are infinite, not NaN.
+  const double g4 = gdop(g, pstar + 1e-4 * across), g6 = gdop(g, pstar + 1e-6 * across);
+  REQUIRE(std::isfinite(g6));
+  CHECK(g6 > 1e5);
+  // The row of that receiver is c rho (the offset's direction) to first order, with relative
+  // corrections of order rho / 1.6 m: the product gdop rho is constant to far better than 1 %.
+  CHECK(g6 * 1e-6 == Approx(g4 * 1e-4).epsilon(0.01));
+  CHECK(gdop(g, pstar) == std::numeric_limits<double>::infinity());
+  const Eigen::Matrix3d on = locate_covariance(g, pstar, sig, false);
+  CHECK_FALSE(on.array().isNaN().any());
+  CHECK_THAT(poorly_determined(on, 1.0), Catch::Contains("rank-deficient"));
+  CHECK_FALSE(poorly_determined(locate_covariance(g, pstar + 1e-4 * across, sig, false), 1.0).empty());
+
+  // (b) Located from noisy paths: flagged, or within 5 sigma. Near the baseline the error is
+  // not the linearised one: a path error delta moves the solution up to sqrt(2 |delta| / c)
+  // across the baseline, far beyond the 1/rho linear sigma once rho < sqrt(sigma / c). So
+  // the covariance is the CRB at the truth plus that second-order spread across the
+  // baseline, 2 sigma / c on the plane normal to it.
+  const Eigen::Matrix3d across_plane = Eigen::Matrix3d::Identity() - axis * axis.transpose();
+  const Locator gn(g, BedModel{}, LocateOptions{});
+  const ClosedFormLocator cf(g, false);
+  std::mt19937_64 rng(307);
+  std::normal_distribution<double> noise(0, sigma);
+  for (double rho : {0.0, 1e-6, 1e-4, 1e-2, 3e-2}) {
+    INFO("off the baseline by " << rho << " m");
+    const Vec3 truth = pstar + rho * across;
+    const Eigen::Matrix3d crb = locate_covariance(g, truth, sig, false);
+    const Eigen::Matrix3d cov = crb.allFinite() ? Eigen::Matrix3d(crb + 2 * sigma / c * across_plane) : crb;
+    const auto within_5_sigma = [&](const Vec3& p) {
+      const Vec3 e = p - truth;
+      return !cov.allFinite() || e.dot(cov.ldlt().solve(e)) < 25;
+    };
+    double d0[3];
+    model_paths(g, BedModel{}, truth, d0);
+    int gn_flagged = 0, cf_flagged = 0;
+    const int n = 500;
+    for (int i = 0; i < n; ++i) {
+      double d[3];
+      for (int k = 0; k < 3; ++k) d[k] = d0[k] + noise(rng);
+      Vec3 p = truth, q;
+      double res2;
+      int iterations;
+      const bool full_rank = gn.solve(d, p, res2, iterations);
+      REQUIRE(p.allFinite());
+      // GN flags these by rank or by running out of iterations (LocateSummary::not_converged).
+      if (!full_rank || iterations >= LocateOptions{}.max_iterations)
+        ++gn_flagged;
+      else
+        CHECK(within_5_sigma(p));
+      const ClosedFormStatus st = cf.solve(d, truth, q);
+      REQUIRE(q.allFinite());
+      if (!st.ok)
+        ++cf_flagged;
+      else
+        CHECK(within_5_sigma(q));
+    }
+    // Within sigma of the baseline half the draws make that path shorter than any position
+    // allows (the minimum is |tx - rx|): no solution exists, and both must say so. 40 % is
+    // 4.5 binomial sigmas (2.2 % for 500 draws) below one half.
+    if (c * rho * rho / 2 < 0.1 * sigma) {
+      CHECK(gn_flagged > 0.4 * n);
+      CHECK(cf_flagged > 0.4 * n);
+    }
+  }
 }
