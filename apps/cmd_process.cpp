@@ -15,7 +15,7 @@ namespace radar::app {
 namespace {
 
 struct ProcessArgs {
-  std::string input, output, csv, mode = "fast", motion = "scene", joint = "auto", phase, algebraic = "hyper", constants;
+  std::string input, output, csv, mode = "fast", motion = "scene", joint = "auto", phase, algebraic = "hyper", constants, locate;
   bool force = false, quiet = false, timings = false;
   ProcessOptions opt;
 };
@@ -57,6 +57,10 @@ Command add_process(CLI::App& root, const std::string& command_line) {
                   "fast (per-sample Gauss-Newton), accurate (joint IQ fit, Ceres per sample), batch (joint IQ fit, "
                   "one Ceres fit of the whole trajectory with the free-fall model)")
       ->check(CLI::IsMember({"fast", "accurate", "batch"}));
+  app->add_option("--locate", args->locate,
+                  "per-sample locate, overriding the mode's: gauss-newton (fast), ceres (accurate), closed-form (no "
+                  "iteration; ignores the bed)")
+      ->check(CLI::IsMember({"gauss-newton", "ceres", "closed-form"}));
   app->add_option("--motion-model", args->motion,
                   "scene (what the recording declares, else auto), auto (vertical if the data agree), vertical (z alone), "
                   "free (3-D)")
@@ -102,7 +106,10 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             using Mode = ProcessOptions::Mode;
             const ProcessOptions preset =
                 ProcessOptions::preset(a.mode == "fast" ? Mode::Fast : a.mode == "accurate" ? Mode::Accurate : Mode::Batch);
-            a.opt.locate.mode = preset.locate.mode;
+            a.opt.locate.mode = a.locate == "closed-form"    ? LocateOptions::Mode::ClosedForm
+                                : a.locate == "gauss-newton" ? LocateOptions::Mode::Fast
+                                : a.locate == "ceres"        ? LocateOptions::Mode::Accurate
+                                                             : preset.locate.mode;
             a.opt.batch = preset.batch;
             if (!fit_points->count()) a.opt.max_fit_points = preset.max_fit_points;
             if (!joint_points->count()) a.opt.vertical.max_points = preset.vertical.max_points;

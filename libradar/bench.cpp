@@ -149,6 +149,8 @@ std::vector<BenchRung> bench_rungs() {
       [](BenchRung& b) { b.opt.rts = true; });
   add("free-3d", "motion not known to be vertical: x, y, z per sample (GDOP applies)",
       [](BenchRung& b) { b.opt.motion_model = ProcessOptions::Motion::Free; });
+  add("closed-form", "the cheapest locate: each sample in closed form, no iteration (in air: it ignores the bed)",
+      [](BenchRung& b) { b.opt.locate.mode = LocateOptions::Mode::ClosedForm; });
   add("atan2", "phase by the polynomial arctangent of every sample (the accurate modes'; fast uses increments)",
       [](BenchRung& b) { b.opt.phase.method = PhaseOptions::Method::Atan2; });
   add("iq-lowpass", "FFT low-pass and 20x decimation of the I/Q before unwrapping: bandwidth traded for SNR",

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "libradar/errors.h"
+#include "libradar/locate_closed_form.h"
 
 namespace radar {
 namespace {
@@ -86,6 +87,8 @@ bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations)
 }
 
 LocateSummary Locator::locate_all(const double* paths, std::size_t n, const Vec3& start, Vec3* positions) const {
+  if (opt_.mode == LocateOptions::Mode::ClosedForm)
+    return ClosedFormLocator(geom_, opt_.vertical).locate_all(paths, n, start, positions);
   LocateSummary s;
   s.samples = n;
   const std::size_t R = geom_.rx.size();

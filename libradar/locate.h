@@ -3,7 +3,9 @@
 //   fast:     Gauss-Newton (Eigen fixed-size, no allocation), warm-started from the previous
 //             sample, Jacobian of the geometric legs (the bed's small correction is in the
 //             residual, so the fixed point is exact);
-//   accurate: the GN solution polished by Ceres with the exact, autodiff Jacobian.
+//   accurate: the GN solution polished by Ceres with the exact, autodiff Jacobian;
+//   closed:   the closed form alone (locate_closed_form.h): no iteration, geometric paths
+//             (the bed ignored).
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -14,7 +16,7 @@
 namespace radar {
 
 struct LocateOptions {
-  enum class Mode { Fast, Accurate };
+  enum class Mode { Fast, Accurate, ClosedForm };
   Mode mode = Mode::Fast;
   bool vertical = false;         // solve z alone, x and y held at the start (a vertical fall)
   int max_iterations = 20;       // GN iterations per sample, [1, 200]

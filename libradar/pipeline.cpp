@@ -494,6 +494,10 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     why = implausible(tr, info.scene);
   }
   res.motion_model = vertical ? "vertical" : "free";
+  if (opt.locate.mode == LocateOptions::Mode::ClosedForm && info.scene.models_bed())
+    res.diagnostics.push_back(fmt::format(
+        "closed-form locate ignores the bed (index {}): samples in it are placed too deep by about (n - 1) x depth",
+        info.scene.bed_refractive_index));
   if (!why.empty())
     throw ProcessingError(fmt::format("{}: {} ({} motion): the geometry or the IQ correction does not fit the data",
                                       path, why, res.motion_model));

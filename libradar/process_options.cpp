@@ -69,7 +69,7 @@ std::string ProcessOptions::to_json() const {
               {"min_arc_turns", iq.min_arc_turns}, {"max_iterations", iq.max_iterations},
               {"max_gain", iq.max_gain}, {"min_snr", iq.min_snr}}},
       {"smoothing", {{"window_s", smoothing.window_s}, {"degree", smoothing.degree}}},
-      {"locate", {{"mode", locate.mode == LocateOptions::Mode::Fast ? "fast" : "accurate"},
+      {"locate", {{"mode", std::array<const char*, 3>{"gauss-newton", "ceres", "closed-form"}[int(locate.mode)]},
                   {"max_iterations", locate.max_iterations}, {"tolerance_m", locate.tolerance_m}}},
       {"impact", {{"gravity", impact.gravity == ImpactFitOptions::Gravity::Known ? "known" : "free"},
                   {"guard_s", impact.guard_s}, {"max_window_s", impact.max_window_s},

@@ -43,7 +43,8 @@ TEST_CASE("Pipeline: every rung recovers the nominal drop within its own bound")
   // m/s, per-sample z bound 50 um smoothed 13x); the increments and the low-pass change the
   // phase by far less than the noise; g free multiplies the speed sigma by ~6 (contact beyond
   // the window, 192/12 in variance at the window's end); Doppler-aided unwrapping picks the
-  // same cycles at 33 dB; the batch solve is held to its parabola's far smaller sigma; the
+  // same cycles at 33 dB; the closed form solves the same equations as Gauss-Newton (no bed
+// here); the batch solve is held to its parabola's far smaller sigma; the
   // RTS smoother to the default's (its white-jerk prior smooths about as much as the window).
   const Rung rungs[] = {
       {"default", [](ProcessOptions&) {}, 1e-4, 5e-5},
@@ -54,6 +55,7 @@ TEST_CASE("Pipeline: every rung recovers the nominal drop within its own bound")
       {"g free", [](ProcessOptions& o) { o.impact.gravity = ImpactFitOptions::Gravity::Free; }, 3e-4, 5e-5},
       {"taubin start", [](ProcessOptions& o) { o.iq.algebraic = AlgebraicFit::Taubin; }, 1e-4, 5e-5},
       {"accurate", [](ProcessOptions& o) { o.locate.mode = LocateOptions::Mode::Accurate; }, 1e-4, 5e-5},
+      {"closed form", [](ProcessOptions& o) { o.locate.mode = LocateOptions::Mode::ClosedForm; }, 1e-4, 5e-5},
       {"batch", [](ProcessOptions& o) { o.batch = true; }, 5e-5, 2e-5},
       {"rts", [](ProcessOptions& o) { o.rts = true; }, 1e-4, 5e-5},
   };
