@@ -2,48 +2,23 @@
 #include <fmt/format.h>
 
 #include <chrono>
-#include <fstream>
 #include <iostream>
-#include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
 #include "libradar/errors.h"
 #include "libradar/pipeline.h"
 #include "libradar/result_file.h"
+#include "libradar/scene_json.h"
 
 namespace radar::app {
 namespace {
 
 struct ProcessArgs {
   std::string input, output, csv, mode = "fast", motion = "scene", joint = "auto", phase, algebraic = "hyper", constants;
+  std::string bed_index = "scene", drift = "scene";
   bool force = false, quiet = false, timings = false;
   ProcessOptions opt;
 };
-
-// [{"gain": 1.1, "skew_deg": 4.0}, null, ...]: one entry per receiver, null = estimate.
-std::vector<std::optional<ReceiverConstants>> load_constants(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw DataError(path, "cannot open");
-  nlohmann::json j;
-  try {
-    in >> j;
-  } catch (const std::exception& e) {
-    throw DataError(path, std::string("not valid JSON: ") + e.what());
-  }
-  if (!j.is_array()) throw DataError(path, "expected an array with one entry per receiver");
-  std::vector<std::optional<ReceiverConstants>> out;
-  for (const auto& e : j) {
-    if (e.is_null()) {
-      out.emplace_back();
-      continue;
-    }
-    if (!e.is_object() || !e.contains("gain") || !e.contains("skew_deg") || !e["gain"].is_number() ||
-        !e["skew_deg"].is_number())
-      throw DataError(path, "each entry needs numbers \"gain\" and \"skew_deg\" (or null)");
-    out.push_back(ReceiverConstants{e["gain"].get<double>(), e["skew_deg"].get<double>() * M_PI / 180});
-  }
-  return out;
-}
 
 }  // namespace
 
@@ -78,13 +53,27 @@ Command add_process(CLI::App& root, const std::string& command_line) {
                                             "block means given to each receiver's IQ fit (default 500 fast, 20000 otherwise)");
   CLI::Option* joint_points = app->add_option("--joint-fit-points", args->opt.vertical.max_points,
                                               "block means of the motion in the joint vertical fit (1000 fast, 3000 otherwise)");
-  app->add_option("--receiver-constants", args->constants, "JSON: per-receiver gain and skew_deg (calibration)");
+  CLI::Option* constants =
+      app->add_option("--receiver-constants", args->constants,
+                      "JSON: per-receiver gain and skew_deg (calibration); overrides the scene's receiver_constants");
+  app->add_flag("--estimate-iq", [args](int) { args->opt.scene_receiver_constants = false; },
+                "ignore the scene's receiver_constants: estimate every receiver's gain and skew")
+      ->excludes(constants);
   app->add_flag("--algebraic-iq", [args](int) { args->opt.iq.geometric = false; },
                 "IQ: the algebraic fit only, no geometric LM (fast; biased on drifting spirals)");
   app->add_option("--iq-algebraic", args->algebraic, "algebraic ellipse fit: hyper (default), taubin, direct")
       ->check(CLI::IsMember({"direct", "taubin", "hyper"}));
-  app->add_flag("--estimate-bed-index", args->opt.estimate_bed_index,
-                "estimate the bed's refractive index from the receivers' disagreement, then locate with it");
+  CLI::Option* bed_index =
+      app->add_option("--bed-index", args->bed_index,
+                      "scene (the scene's bed_index_model), known (its bed_refractive_index), estimate (from the "
+                      "receivers' disagreement, then locate with it)")
+          ->check(CLI::IsMember({"scene", "known", "estimate"}));
+  app->add_flag("--estimate-bed-index", [args](int) { args->bed_index = "estimate"; }, "the same as --bed-index estimate")
+      ->excludes(bed_index);
+  app->add_option("--lateral-drift", args->drift,
+                  "scene (the scene's lateral_drift), on (vertical model with a constant lateral drift while moving, "
+                  "estimated), off")
+      ->check(CLI::IsMember({"scene", "on", "off"}));
   app->add_flag("--rts", args->opt.rts,
                 "locate every sample unsmoothed, then a Rauch-Tung-Striebel smoother (white jerk) instead of Savitzky-Golay");
   app->add_option("--impact-window", args->opt.impact.max_window_s,
@@ -119,7 +108,12 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             a.opt.doppler = a.phase == "doppler";
             using Joint = ProcessOptions::JointFit;
             a.opt.joint_fit = a.joint == "auto" ? Joint::Auto : a.joint == "always" ? Joint::Always : Joint::Never;
-            if (!a.constants.empty()) a.opt.receiver_constants = load_constants(a.constants);
+            using Declared = ProcessOptions::Declared;
+            a.opt.estimate_bed_index = a.bed_index == "known"      ? Declared::No
+                                       : a.bed_index == "estimate" ? Declared::Yes
+                                                                   : Declared::Scene;
+            a.opt.lateral_drift = a.drift == "off" ? Declared::No : a.drift == "on" ? Declared::Yes : Declared::Scene;
+            if (!a.constants.empty()) a.opt.receiver_constants = load_receiver_constants(a.constants);
             a.opt.validate();
             ProcessResult r = process_recording(a.input, a.opt);
             const Provenance prov = Provenance::current(command_line, a.opt.to_json());

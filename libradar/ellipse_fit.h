@@ -25,11 +25,6 @@
 
 namespace radar {
 
-struct ReceiverConstants {
-  double gain = 1.0;      // g, (0, 10]
-  double skew_rad = 0.0;  // psi, (-pi/4, pi/4)
-};
-
 // The algebraic conic fits (see above).
 enum class AlgebraicFit { Direct, Taubin, Hyper };
 

@@ -47,6 +47,8 @@ void from_release_height(const Trajectory& tr, std::size_t ic, double motion_sta
   r.method = "from rest at the release height (fall too short to fit)";
 }
 
+}  // namespace
+
 // Residuals left by slow systematic errors (IQ mismatch repeats every turn) are correlated
 // beyond the smoothing window: the variance of a mean grows by 1 + 2 sum rho_k (summed
 // while the autocorrelation stays positive), so the sigma stays honest.
@@ -61,8 +63,6 @@ double correlation_inflation(const Eigen::VectorXd& e) {
   }
   return f;
 }
-
-}  // namespace
 
 ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene& scene, std::size_t independent,
                         const ImpactFitOptions& opt) {

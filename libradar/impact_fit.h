@@ -7,6 +7,7 @@
 // with g known and 192 sigma^2 / (N T^2) with g free (DESIGN.md §3): g free costs a factor
 // 4 in sigma, but does not trust the scene's g (a drag in the air, a tilted frame, a wrong
 // depth scale all show as an apparent g; the fitted g and its sigma are reported).
+#include <Eigen/Core>
 #include <cstddef>
 
 #include "libradar/process_result.h"
@@ -21,6 +22,10 @@ struct ImpactFitOptions {
   double min_window_s = 4e-3;  // shorter falls take the speed from the trajectory, [1e-4, 1] s
   void validate() const;
 };
+
+// The factor by which correlated residuals e (in time order) inflate a fit's variance: 1 + 2
+// sum of their autocorrelations while positive. 1 for white residuals.
+double correlation_inflation(const Eigen::VectorXd& e);
 
 // t, position, velocity at full rate; motion_start_s from motion detection; `independent`
 // samples apart the smoothed positions have independent noise (the smoothing window).

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <deque>
 #include <functional>
+#include <numeric>
 
 #include "libradar/batch_track.h"
 #include "libradar/bed_index.h"
@@ -302,14 +303,79 @@ void rts_smooth(Tracked& t, const RecordingInfo& info, bool vertical, const std:
   t.half = std::size_t(std::lround(opt.smoothing.window_s * info.sample_rate_hz / 2));  // for the impact's spacing
 }
 
+// Every output sample located again (bed model or x, y changed): with a drift, z alone with x
+// and y from the drift line at the sample's time, warm-started in z; else from the release point.
+void relocate(Tracked& t, const RecordingInfo& info, const BedModel& bed, const LocateOptions& lo,
+              const LateralDrift* drift) {
+  Trajectory& tr = t.traj;
+  const Locator locator(info.geometry, bed, lo);
+  if (!drift) {
+    t.locate = locator.locate_all(tr.path_m.data(), tr.size(), info.scene.initial_position_m, tr.position_m.data());
+    return;
+  }
+  const std::size_t R = info.num_receivers();
+  LocateSummary& s = t.locate;
+  s = LocateSummary{};
+  s.samples = tr.size();
+  double sum2 = 0;
+  Vec3 p = info.scene.initial_position_m;
+  for (std::size_t i = 0; i < tr.size(); ++i) {  // one sample at a time: each its own x, y
+    p.head<2>() = drift->at(tr.time_s[i]);
+    const LocateSummary one = locator.locate_all(&tr.path_m[i * R], 1, p, &tr.position_m[i]);
+    p = tr.position_m[i];
+    s.not_converged += one.not_converged, s.rank_deficient += one.rank_deficient;
+    s.max_residual_m = std::max(s.max_residual_m, one.max_residual_m);
+    sum2 += one.residual_rms_m * one.residual_rms_m;
+  }
+  s.residual_rms_m = tr.size() ? std::sqrt(sum2 / double(tr.size())) : 0.0;
+}
+
+// Each receiver's path sigma after the smoothing: per-sample lambda / (2 pi sqrt(2 SNR)) times
+// the window's noise gain.
+std::vector<double> smoothed_path_sigma(const Tracked& t, const std::vector<double>& snr, double lambda, int degree) {
+  const double gain = SavitzkyGolay(t.half, degree).noise_gain();
+  std::vector<double> sigma;
+  for (double s : snr) sigma.push_back(lambda / (2 * M_PI) / std::sqrt(2 * s) * gain);
+  return sigma;
+}
+
+// The vertical model with a lateral drift: the drift line fitted to the free 3-D solve t holds,
+// then z located alone on it. false (with a diagnostic) when the fit fails: t stays free.
+bool model_lateral_drift(Tracked& t, const RecordingInfo& info, const std::vector<double>& snr, double lambda,
+                         const ProcessOptions& opt, ProcessResult& res, LateralDrift& drift) {
+  const Trajectory& tr = t.traj;
+  const std::vector<double> sigma = smoothed_path_sigma(t, snr, lambda, opt.smoothing.degree);
+  const std::size_t independent = std::max<std::size_t>(1, (2 * t.half + 1) / t.decimation);
+  // The detected start lags the release by milliseconds (a fall from rest moves slowly at
+  // first) and the drift runs from the release: the free fall's vertex gives it to microseconds.
+  double start = res.motion.start_time_s;
+  t.traj.velocity_mps.assign(tr.size(), Vec3::Zero());  // read by the fit's fallback only; computed later
+  const ImpactResult fall = fit_impact(tr, start, info.scene, independent, opt.impact);
+  const double g = fall.fitted_gravity_mps2 > 0 ? fall.fitted_gravity_mps2 : info.scene.gravity_mps2;
+  if (fall.fit_samples > 0) start = std::clamp(fall.fit_end_s + fall.fit_end_velocity_mps / g, 0.0, start);
+  drift = fit_lateral_drift(info.geometry, tr.time_s.data(), tr.position_m.data(), tr.size(),
+                            info.scene.initial_position_m, start, res.motion.stop_time_s, sigma.data(), independent,
+                            opt.drift);
+  if (!drift.ok) {
+    res.diagnostics.push_back(drift.message + "; solved in 3-D");
+    return false;
+  }
+  res.diagnostics.push_back(drift.message);
+  res.lateral_drift = true;
+  res.lateral_drift_mps = drift.velocity_mps, res.lateral_drift_sigma_mps = drift.sigma_mps;
+  LocateOptions lo = opt.locate;
+  lo.vertical = true;
+  relocate(t, info, BedModel::from_scene(info.scene), lo, &drift);
+  return true;
+}
+
 // The bed's index from the smoothed paths of the samples deep in the bed; with it, every
 // output sample is located again.
-void refit_bed_index(Tracked& t, const RecordingInfo& info, bool vertical, const std::vector<double>& snr,
-                     double lambda, const ProcessOptions& opt, ProcessResult& res) {
+void refit_bed_index(Tracked& t, const RecordingInfo& info, bool vertical, const LateralDrift* drift,
+                     const std::vector<double>& snr, double lambda, const ProcessOptions& opt, ProcessResult& res) {
   Trajectory& tr = t.traj;
-  const double gain = SavitzkyGolay(t.half, opt.smoothing.degree).noise_gain();  // full-rate noise to one output
-  double sigma = 0;  // of one output sample's smoothed path, the receivers' mean
-  for (double s : snr) sigma += lambda / (2 * M_PI) / std::sqrt(2 * s) * gain / double(snr.size());
+  const std::vector<double> each = smoothed_path_sigma(t, snr, lambda, opt.smoothing.degree);
+  const double sigma = std::accumulate(each.begin(), each.end(), 0.0) / double(each.size());  // the receivers' mean
   LocateOptions lo = opt.locate;
   lo.vertical = vertical;
   const double independent = std::max(1.0, double(2 * t.half + 1) / double(t.decimation));
@@ -320,8 +386,7 @@ void refit_bed_index(Tracked& t, const RecordingInfo& info, bool vertical, const
   res.bed_index = b.index, res.bed_index_sigma = b.sigma;
   Scene sc = info.scene;
   sc.bed_refractive_index = b.index * sc.refractive_index;
-  t.locate = Locator(info.geometry, BedModel::from_scene(sc), lo)
-                 .locate_all(tr.path_m.data(), tr.size(), info.scene.initial_position_m, tr.position_m.data());
+  relocate(t, info, BedModel::from_scene(sc), lo, drift);
 }
 
 // The batch trajectory solve (--mode batch): one fit of rest, free-fall parabola and smoothed
@@ -387,11 +452,18 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   const RecordingInfo& info = rd.info();
   const std::size_t R = info.num_receivers(), N = info.num_samples;
   const double fs = info.sample_rate_hz;
-  ProcessOptions opt = options;  // the scene's declared motion model, unless told otherwise
+  ProcessOptions opt = options;  // what the scene declares, unless told otherwise
   if (opt.motion_model == ProcessOptions::Motion::Scene)
     opt.motion_model = info.scene.motion_model == "vertical" ? ProcessOptions::Motion::Vertical
                        : info.scene.motion_model == "free"   ? ProcessOptions::Motion::Free
                                                              : ProcessOptions::Motion::Auto;
+  if (opt.receiver_constants.empty() && opt.scene_receiver_constants) opt.receiver_constants = info.scene.receiver_constants;
+  using Declared = ProcessOptions::Declared;
+  auto declared = [](Declared d, bool scene) { return d == Declared::Scene ? scene : d == Declared::Yes; };
+  const bool estimate_bed = declared(opt.estimate_bed_index, info.scene.bed_index_model == "estimate");
+  // A free 3-D solve has x and y already: the drift is a model of the vertical drop.
+  const bool drifting =
+      declared(opt.lateral_drift, info.scene.lateral_drift) && opt.motion_model != ProcessOptions::Motion::Free;
   if (R < 3)
     throw ProcessingError(fmt::format("{}: {} receiver(s): locating in 3-D needs at least 3", path, R));
   if (!opt.receiver_constants.empty() && opt.receiver_constants.size() != R)
@@ -417,7 +489,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   bool vertical = false;
   std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit, adequate or not
   using Motion = ProcessOptions::Motion;
-  const bool joint = opt.motion_model != Motion::Free &&
+  const bool joint = opt.motion_model != Motion::Free && !drifting &&  // the joint fit has no drift in its model
                      (opt.joint_fit == ProcessOptions::JointFit::Always ||
                       (opt.joint_fit == ProcessOptions::JointFit::Auto &&
                        (opt.locate.mode == LocateOptions::Mode::Accurate || opt.batch || opt.rts || !short_arcs.empty())));
@@ -436,7 +508,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
           "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
           1e3 * vf.deepest_sigma_m));
     lap("joint vertical fit");
-  } else if (opt.motion_model != Motion::Free) {
+  } else if (opt.motion_model != Motion::Free && !drifting) {
     vertical = true;  // judged below by what the z-only solve leaves unexplained
     vertical_iq = res.iq;
   }
@@ -471,15 +543,24 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   if (!why.empty())
     throw ProcessingError(fmt::format("{}: {} ({} motion): the geometry or the IQ correction does not fit the data",
                                       path, why, res.motion_model));
+  LateralDrift drift;  // the free 3-D solve's x, y fitted by a line, then z alone on it
+  if (drifting && model_lateral_drift(tr, info, snr, lambda, opt, res, drift)) {
+    vertical = true;
+    res.motion_model = "vertical+drift";
+    lap("lateral drift");
+  }
+  const LateralDrift* on_drift = res.lateral_drift ? &drift : nullptr;
   for (const auto& m : short_arcs)
     res.diagnostics.push_back(m + (vertical ? "; taken from the vertical joint fit of all receivers"
                                             : "; assuming an ideal receiver (gain 1, skew 0)"));
-  if (opt.estimate_bed_index) {
-    refit_bed_index(tr, info, vertical, snr, lambda, opt, res);
+  if (estimate_bed) {
+    refit_bed_index(tr, info, vertical, on_drift, snr, lambda, opt, res);
     lap("bed index");
   }
   if (opt.rts) {
     rts_smooth(tr, info, vertical, snr, lambda, opt, res.diagnostics);
+    if (on_drift)  // the smoother's vertical model holds x, y at the start: they are the line's
+      for (std::size_t i = 0; i < tr.traj.size(); ++i) tr.traj.position_m[i].head<2>() = drift.at(tr.traj.time_s[i]);
     lap("RTS smoother");
   }
   Trajectory& traj = tr.traj;
@@ -495,7 +576,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   if (!opt.rts) {  // the same window in output samples; a vertical solve leaves x and y constant
     traj.velocity_mps.assign(M, Vec3::Zero());
     const SavitzkyGolay dsg(std::max<std::size_t>(tr.half / D, 2), opt.smoothing.degree, 1);
-    for (int c = vertical ? 2 : 0; c < 3; ++c)
+    for (int c = vertical && !on_drift ? 2 : 0; c < 3; ++c)
       dsg.apply(traj.position_m[0].data() + c, M, 3, traj.velocity_mps[0].data() + c, 3);
     for (auto& v : traj.velocity_mps) v *= fs / double(D);
   }
@@ -503,7 +584,9 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   res.impact = fit_impact(traj, res.motion.start_time_s, info.scene, std::max<std::size_t>(1, (2 * tr.half + 1) / D),
                           opt.impact);
   if (opt.batch) {
-    batch_solve(tr, info, vertical, res.motion.start_time_s, snr, lambda, traj, res.impact, res.diagnostics);
+    // The batch model's flight is a 3-D parabola: free, it holds a drift in flight.
+    batch_solve(tr, info, vertical && !on_drift, res.motion.start_time_s, snr, lambda, traj, res.impact,
+                res.diagnostics);
     lap("batch solve");
   }
   if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");

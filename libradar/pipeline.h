@@ -9,6 +9,7 @@
 
 #include "libradar/ellipse_fit.h"
 #include "libradar/impact_fit.h"
+#include "libradar/lateral_drift.h"
 #include "libradar/locate.h"
 #include "libradar/motion_detect.h"
 #include "libradar/phase_tracker.h"
@@ -40,11 +41,22 @@ struct ProcessOptions {
   std::size_t output_decimation = 0;
   static constexpr double kOutputsPerWindow = 20;
   bool ideal_fallback = true;         // arc too short and no constants: assume g = 1, psi = 0
-  std::vector<std::optional<ReceiverConstants>> receiver_constants;  // [R] or empty
+  // [R] or empty; given, they override the scene's receiver_constants.
+  std::vector<std::optional<ReceiverConstants>> receiver_constants;
+  // With receiver_constants empty, take the scene's (a circle fit for each receiver it
+  // calibrates); false: estimate every receiver's gain and skew.
+  bool scene_receiver_constants = true;
   PhaseOptions phase = fast_phase();  // polynomial atan2 (|error| <= 1e-11 rad): exact for all purposes
   std::size_t iq_decimation = 1;  // low-pass and decimate the corrected I/Q by this before unwrapping, [1, 1000]
   bool batch = false;             // batch trajectory solve (batch_track.h) after the per-sample one
-  bool estimate_bed_index = false;  // estimate the bed's index from the receivers' disagreement (bed_index.h)
+  // What a scene declares and the options may override: Scene = as the recording's scene says.
+  enum class Declared { Scene, No, Yes };
+  // Yes: estimate the bed's index from the receivers' disagreement (bed_index.h); No: the
+  // scene's bed_refractive_index as given; Scene: as its bed_index_model says.
+  Declared estimate_bed_index = Declared::Scene;
+  // Yes: the vertical model with a lateral drift, estimated (lateral_drift.h); Scene: as
+  // scene.lateral_drift says. Moot with motion_model free, which solves x and y anyway.
+  Declared lateral_drift = Declared::Scene;
   bool rts = false;               // RTS smoother (rts_smoother.h) over unsmoothed per-sample positions
   bool doppler = false;           // Doppler-aided unwrapping (low SNR; holds each receiver's run in memory)
   MotionDetectOptions motion;
@@ -53,6 +65,7 @@ struct ProcessOptions {
   LocateOptions locate;
   ImpactFitOptions impact;
   VerticalFitOptions vertical;
+  LateralDriftOptions drift;
   static PhaseOptions fast_phase() {
     PhaseOptions p;
     p.arctan = PhaseOptions::Arctan::Polynomial;

@@ -22,6 +22,7 @@ void ProcessOptions::validate() const {
   locate.validate();
   impact.validate();
   vertical.validate();
+  drift.validate();
 }
 
 ProcessOptions ProcessOptions::preset(Mode mode) {
@@ -48,7 +49,11 @@ std::string ProcessOptions::to_json() const {
       {"phase", {{"method", phase.method == PhaseOptions::Method::Atan2 ? "atan2" : "increments"},
                  {"arctan", phase.arctan == PhaseOptions::Arctan::Std ? "std" : "polynomial"},
                  {"anchor_interval", phase.anchor_interval}, {"iq_decimation", iq_decimation}, {"doppler", doppler}}},
-      {"batch", batch}, {"rts", rts}, {"estimate_bed_index", estimate_bed_index},
+      {"batch", batch}, {"rts", rts},
+      {"bed_index", std::array<const char*, 3>{"scene", "known", "estimate"}[int(estimate_bed_index)]},
+      {"lateral_drift", std::array<const char*, 3>{"scene", "off", "on"}[int(lateral_drift)]},
+      {"drift", {{"min_motion_s", drift.min_motion_s}, {"min_samples", drift.min_samples}}},
+      {"scene_receiver_constants", scene_receiver_constants},
       {"joint_fit", std::array<const char*, 3>{"auto", "always", "never"}[int(joint_fit)]},
       {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
                     {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},

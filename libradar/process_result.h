@@ -60,7 +60,7 @@ struct ProcessResult {
   ImpactResult impact;
   MotionSummary motion;
   double locate_residual_rms_m = 0.0;  // RMS path residual of the position solutions
-  std::string motion_model;            // "vertical" or "free": what the locate solved for
+  std::string motion_model;            // "vertical", "vertical+drift" or "free": what the locate solved for
   double vertical_reduced_chi2 = 0.0;  // of the joint vertical fit (0: not tried)
   double vertical_misfit_m = 0.0;      // its path misfit beyond the noise
   double gdop_at_rest = 0.0;           // sqrt(trace((H^T H)^-1)) at the initial position
@@ -68,6 +68,9 @@ struct ProcessResult {
   double crb_speed_sigma_mps = 0.0;    // bound on the impact speed over the fit window (0: no fit)
   double bed_index = 0.0;              // estimated n_bed / n_air (--estimate-bed-index; 0: not estimated)
   double bed_index_sigma = 0.0;        // its 1-sigma
+  bool lateral_drift = false;          // a lateral drift was modelled (the scene's lateral_drift)
+  Eigen::Vector2d lateral_drift_mps = Eigen::Vector2d::Zero();        // its velocity (vx, vy) while moving
+  Eigen::Vector2d lateral_drift_sigma_mps = Eigen::Vector2d::Zero();  // 1-sigma
   std::vector<std::string> diagnostics;  // warnings, in order
   std::vector<std::pair<std::string, double>> stage_seconds;  // wall time of each stage, in order
 };

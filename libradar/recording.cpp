@@ -39,6 +39,38 @@ constexpr SceneField kOptionalScene[] = {
     {"refractive_index", &Scene::refractive_index},       {"bed_radius_m", &Scene::bed_radius_m},
     {"bed_depth_m", &Scene::bed_depth_m},                 {"bed_refractive_index", &Scene::bed_refractive_index}};
 
+// Receiver constants as two [R] arrays, NaN in both for a receiver to estimate (a JSON null).
+constexpr const char* kConstantsGain = "receiver_constants_gain";
+constexpr const char* kConstantsSkew = "receiver_constants_skew_deg";
+
+void read_receiver_constants(const h5::Node& scene, std::size_t receivers, Scene& sc) {
+  const bool gain = h5::has_attr(scene, kConstantsGain), skew = h5::has_attr(scene, kConstantsSkew);
+  if (!gain && !skew) return;
+  if (gain != skew)
+    h5::fail(scene.source, h5::attr_label(scene, gain ? kConstantsSkew : kConstantsGain),
+             fmt::format("missing (needed with {})", gain ? kConstantsGain : kConstantsSkew));
+  const auto g = h5::read_doubles_attr(scene, kConstantsGain, receivers);
+  const auto s = h5::read_doubles_attr(scene, kConstantsSkew, receivers);
+  sc.receiver_constants.assign(receivers, std::nullopt);
+  for (std::size_t k = 0; k < receivers; ++k) {
+    if (std::isnan(g[k]) != std::isnan(s[k]))
+      h5::fail(scene.source, h5::attr_label(scene, std::isnan(g[k]) ? kConstantsGain : kConstantsSkew),
+               fmt::format("receiver {}: NaN (estimate) in one of gain and skew only", k));
+    if (!std::isnan(g[k])) sc.receiver_constants[k] = ReceiverConstants{g[k], s[k] * M_PI / 180};
+  }
+}
+
+void write_receiver_constants(const h5::Node& scene, const Scene& sc) {
+  if (sc.receiver_constants.empty()) return;
+  std::vector<double> g, s;
+  for (const auto& c : sc.receiver_constants) {
+    g.push_back(c ? c->gain : NAN);
+    s.push_back(c ? c->skew_rad * 180 / M_PI : NAN);
+  }
+  h5::write_doubles_attr(scene, kConstantsGain, g.data(), g.size());
+  h5::write_doubles_attr(scene, kConstantsSkew, s.data(), s.size());
+}
+
 struct TruthField { const char* name; double Truth::*member; };
 constexpr TruthField kTruthScalars[] = {
     {"release_time_s", &Truth::release_time_s}, {"contact_time_s", &Truth::contact_time_s},
@@ -66,7 +98,7 @@ void RecordingInfo::validate() const {
     require(std::isfinite(scale) && scale > 0, "scale", scale, "> 0 V/count for int16 samples");
   require(chunk_samples >= 1, "chunk_samples", static_cast<double>(chunk_samples), ">= 1");
   geometry.validate();
-  scene.validate();
+  scene.validate(num_receivers());
 }
 
 // ---------------------------------------------------------------------------------------- reader
@@ -164,6 +196,14 @@ RecordingReader::RecordingReader(const std::string& path) : impl_(std::make_uniq
   for (const auto& f : kOptionalScene)
     info.scene.*f.member = h5::read_double_attr_or(scene, f.name, info.scene.*f.member);
   info.scene.motion_model = h5::read_string_attr_or(scene, "motion_model", "auto");
+  info.scene.bed_index_model = h5::read_string_attr_or(scene, "bed_index_model", "known");
+  if (h5::has_attr(scene, "lateral_drift")) {
+    const long long drift = h5::read_int_attr(scene, "lateral_drift");
+    if (drift != 0 && drift != 1)
+      h5::fail(path, h5::attr_label(scene, "lateral_drift"), fmt::format("{}, must be 0 or 1", drift));
+    info.scene.lateral_drift = drift == 1;
+  }
+  read_receiver_constants(scene, receivers, info.scene);
 
   info.has_truth = h5::exists(m.file, "truth");
   try {
@@ -280,6 +320,9 @@ RecordingWriter::RecordingWriter(const std::string& path, const RecordingInfo& i
     if (f.member != &Scene::projectile_mass_kg || info.scene.projectile_mass_kg > 0)
       h5::write_double_attr(scene, f.name, info.scene.*f.member);
   if (info.scene.motion_model != "auto") h5::write_string_attr(scene, "motion_model", info.scene.motion_model);
+  if (info.scene.bed_index_model != "known") h5::write_string_attr(scene, "bed_index_model", info.scene.bed_index_model);
+  if (info.scene.lateral_drift) h5::write_int_attr(scene, "lateral_drift", 1);
+  write_receiver_constants(scene, info.scene);
 }
 
 RecordingWriter::~RecordingWriter() = default;

@@ -87,6 +87,10 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
     h5::write_double_attr(f, "vertical_misfit_m", r.vertical_misfit_m);
     h5::write_double_attr(f, "crb_z_sigma_m", r.crb_z_sigma_m);
     h5::write_double_attr(f, "crb_speed_sigma_mps", r.crb_speed_sigma_mps);
+    if (r.lateral_drift) {
+      h5::write_doubles_attr(f, "lateral_drift_mps", r.lateral_drift_mps.data(), 2);
+      h5::write_doubles_attr(f, "lateral_drift_sigma_mps", r.lateral_drift_sigma_mps.data(), 2);
+    }
     if (r.bed_index > 0) {
       h5::write_double_attr(f, "bed_index", r.bed_index);
       h5::write_double_attr(f, "bed_index_sigma", r.bed_index_sigma);
@@ -166,6 +170,12 @@ ProcessResult read_result(const std::string& path) {
   r.crb_speed_sigma_mps = h5::read_double_attr_or(f, "crb_speed_sigma_mps", 0.0);
   r.bed_index = h5::read_double_attr_or(f, "bed_index", 0.0);
   r.bed_index_sigma = h5::read_double_attr_or(f, "bed_index_sigma", 0.0);
+  r.lateral_drift = h5::has_attr(f, "lateral_drift_mps");
+  if (r.lateral_drift) {
+    const auto v = h5::read_doubles_attr(f, "lateral_drift_mps", 2);
+    const auto sd = h5::read_doubles_attr(f, "lateral_drift_sigma_mps", 2);
+    r.lateral_drift_mps = Eigen::Vector2d(v[0], v[1]), r.lateral_drift_sigma_mps = Eigen::Vector2d(sd[0], sd[1]);
+  }
   std::istringstream diag(h5::read_string_attr(f, "diagnostics"));
   for (std::string line; std::getline(diag, line);) r.diagnostics.push_back(line);
 

@@ -30,7 +30,7 @@ double Scene::mass_kg() const {
   return kSteelDensity_kgpm3 * 4.0 / 3.0 * M_PI * std::pow(projectile_radius_m, 3);
 }
 
-void Scene::validate() const {
+void Scene::validate(std::size_t num_receivers) const {
   require_finite(initial_position_m, "scene.initial_position_m");
   require(std::isfinite(bed_surface_z_m), "scene.bed_surface_z_m", bed_surface_z_m, "finite");
   require(projectile_radius_m >= 0 && projectile_radius_m < 1, "scene.projectile_radius_m", projectile_radius_m, "in [0, 1) m");
@@ -44,6 +44,19 @@ void Scene::validate() const {
   require(bed_refractive_index >= 1 && bed_refractive_index <= 2, "scene.bed_refractive_index", bed_refractive_index, "in [1, 2]");
   if (motion_model != "auto" && motion_model != "vertical" && motion_model != "free")
     throw ConfigError("scene.motion_model = \"" + motion_model + "\": must be auto, vertical or free");
+  if (bed_index_model != "known" && bed_index_model != "estimate")
+    throw ConfigError("scene.bed_index_model = \"" + bed_index_model + "\": must be known or estimate");
+  if (num_receivers > 0 && !receiver_constants.empty())
+    require(receiver_constants.size() == num_receivers, "scene.receiver_constants count",
+            double(receiver_constants.size()), "0 or the number of receivers (" + std::to_string(num_receivers) + ")");
+  for (std::size_t k = 0; k < receiver_constants.size(); ++k) {
+    if (!receiver_constants[k]) continue;
+    const std::string name = "scene.receiver_constants[" + std::to_string(k) + "].";
+    const ReceiverConstants& c = *receiver_constants[k];
+    // The ranges of the IQ fit (ellipse_fit.h): beyond them the receiver model folds onto itself.
+    require(c.gain > 0 && c.gain <= 10, name + "gain", c.gain, "in (0, 10]");
+    require(std::abs(c.skew_rad) < M_PI / 4, name + "skew_deg", c.skew_rad * 180 / M_PI, "in (-45, 45) deg");
+  }
 }
 
 double wavelength_m(double carrier_frequency_hz, const Scene& scene) {

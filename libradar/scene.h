@@ -2,6 +2,7 @@
 // The antenna geometry and the scene of a recording (docs/format.md). Lab frame: metres,
 // right-handed, z up; the bed is a cylinder around the lab z axis (x = y = 0).
 #include <Eigen/Core>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -20,6 +21,12 @@ struct Geometry {
   void validate() const;
 };
 
+// A receiver's IQ hardware constants (DESIGN.md §3): calibrate once, reuse.
+struct ReceiverConstants {
+  double gain = 1.0;      // g, (0, 10]
+  double skew_rad = 0.0;  // psi, (-pi/4, pi/4)
+};
+
 struct Scene {
   Vec3 initial_position_m = Vec3::Zero();  // projectile centre at rest before release [m]
   double bed_surface_z_m = 0.0;            // height of the bed surface [m]
@@ -34,11 +41,22 @@ struct Scene {
   // What the scene declares of the motion, the processing's default model: "auto" (the data
   // decide), "vertical" (a drop straight down: z alone), "free" (x, y, z).
   std::string motion_model = "auto";
+  // What the scene declares of the receivers: calibrated constants per receiver ([R]; nullopt =
+  // estimate that one), or empty (estimate all). Known constants leave the per-run IQ problem a
+  // circle fit, far better conditioned on short arcs.
+  std::vector<std::optional<ReceiverConstants>> receiver_constants;
+  // "known": bed_refractive_index as given; "estimate": the processing estimates it from the
+  // receivers' disagreement (bed_refractive_index only the first guess).
+  std::string bed_index_model = "known";
+  // The vertical model with a constant lateral velocity while moving (from release to stop),
+  // estimated: a drop that drifts need not pay the free 3-D model's GDOP on z.
+  bool lateral_drift = false;
 
   double mass_kg() const;                  // the stored mass, or the steel sphere's
   double contact_z_m() const { return bed_surface_z_m + projectile_radius_m; }
   bool models_bed() const { return bed_refractive_index != refractive_index; }
-  void validate() const;
+  // ConfigError naming the bad field; num_receivers > 0 also checks receiver_constants' length.
+  void validate(std::size_t num_receivers = 0) const;
 };
 
 // Wavelength in the air of the scene: c / (n_air f).

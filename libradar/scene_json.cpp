@@ -62,6 +62,13 @@ class Walker {
     out = obj[key].get<std::string>();
   }
 
+  void get(const json& obj, const std::string& prefix, const char* key, bool& out) const {
+    if (!obj.contains(key)) return;
+    if (!obj[key].is_boolean())
+      fail(fmt::format("key '{}' must be true or false, got {}", join(prefix, key), obj[key].dump()));
+    out = obj[key].get<bool>();
+  }
+
   const json& array(const json& v, const std::string& path, std::size_t size = 0) const {
     if (!v.is_array()) fail(fmt::format("key '{}' must be an array, got {}", path, v.type_name()));
     if (size && v.size() != size) fail(fmt::format("key '{}' must have {} elements, got {}", path, size, v.size()));
@@ -79,11 +86,60 @@ class Walker {
   std::string source_;
 };
 
+// [{"gain": 1.1, "skew_deg": 4.0}, null, ...]: one entry per receiver, null = estimate it.
+std::vector<std::optional<ReceiverConstants>> parse_constants(const Walker& w, const json& j, const std::string& path) {
+  const json& arr = w.array(j, path);
+  std::vector<std::optional<ReceiverConstants>> out;
+  for (std::size_t k = 0; k < arr.size(); ++k) {
+    const std::string p = fmt::format("{}[{}]", path, k);
+    if (arr[k].is_null()) {
+      out.emplace_back();
+      continue;
+    }
+    w.only_keys(arr[k], p, {"gain", "skew_deg"});
+    // A skew left out would silently be 0: a calibration names both constants.
+    if (!arr[k].contains("gain") || !arr[k].contains("skew_deg"))
+      w.fail(fmt::format("key '{}' must contain 'gain' and 'skew_deg' (or be null: estimate that receiver)", p));
+    ReceiverConstants c;
+    c.gain = w.number(arr[k]["gain"], p + ".gain");
+    c.skew_rad = w.number(arr[k]["skew_deg"], p + ".skew_deg") * M_PI / 180;
+    out.push_back(c);
+  }
+  return out;
+}
+
+json constants_json(const std::vector<std::optional<ReceiverConstants>>& constants) {
+  json out = json::array();
+  for (const auto& c : constants)
+    out.push_back(c ? json{{"gain", c->gain}, {"skew_deg", c->skew_rad * 180 / M_PI}} : json());
+  return out;
+}
+
+json parse_document(const Walker& w, const std::string& text) {
+  try {
+    return json::parse(text);
+  } catch (const json::parse_error& e) {
+    const std::string what = e.what();  // "[json.exception.parse_error.101] parse error at ..."
+    const std::size_t tag_end = what.find("] ");
+    w.fail(fmt::format("JSON syntax error at byte {}: {}", e.byte,
+                       tag_end == std::string::npos ? what : what.substr(tag_end + 2)));
+  }
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw DataError(path, fmt::format("cannot open: {}", std::strerror(errno)));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw DataError(path, "read failed");
+  return text.str();
+}
+
 void parse_scene(const Walker& w, const json& j, Scene& sc) {
   w.only_keys(j, "scene",
               {"initial_position_m", "bed_surface_z_m", "projectile_radius_m", "projectile_mass_kg", "gravity_mps2",
                "drag_length_m", "refractive_index", "bed_radius_m", "bed_depth_m", "bed_refractive_index",
-               "motion_model"});
+               "motion_model", "receiver_constants", "bed_index_model", "lateral_drift"});
   if (j.contains("initial_position_m")) sc.initial_position_m = w.vec3(j["initial_position_m"], "scene.initial_position_m");
   w.get(j, "scene", "bed_surface_z_m", sc.bed_surface_z_m);
   w.get(j, "scene", "projectile_radius_m", sc.projectile_radius_m);
@@ -98,6 +154,10 @@ void parse_scene(const Walker& w, const json& j, Scene& sc) {
     if (!j["motion_model"].is_string()) w.fail("key 'scene.motion_model' must be a string: auto, vertical or free");
     sc.motion_model = j["motion_model"].get<std::string>();
   }
+  if (j.contains("receiver_constants"))
+    sc.receiver_constants = parse_constants(w, j["receiver_constants"], "scene.receiver_constants");
+  w.get(j, "scene", "bed_index_model", sc.bed_index_model);
+  w.get(j, "scene", "lateral_drift", sc.lateral_drift);
 }
 
 void parse_geometry(const Walker& w, const json& j, Geometry& g) {
@@ -129,15 +189,7 @@ void parse_receivers(const Walker& w, const json& j, std::vector<SimReceiver>& o
 
 SimOptions parse_sim_scene(const std::string& json_text, const std::string& source_name) {
   const Walker w(source_name);
-  json j;
-  try {
-    j = json::parse(json_text);
-  } catch (const json::parse_error& e) {
-    const std::string what = e.what();  // "[json.exception.parse_error.101] parse error at ..."
-    const std::size_t tag_end = what.find("] ");
-    w.fail(fmt::format("JSON syntax error at byte {}: {}", e.byte,
-                       tag_end == std::string::npos ? what : what.substr(tag_end + 2)));
-  }
+  const json j = parse_document(w, json_text);
   w.only_keys(j, "",
               {"sample_rate_hz", "carrier_frequency_hz", "duration_s", "release_time_s", "amplitude_v", "snr_db",
                "seed", "sample_type", "int16_scale_v", "truth_decimation", "description", "geometry", "scene",
@@ -176,13 +228,11 @@ SimOptions parse_sim_scene(const std::string& json_text, const std::string& sour
   return opt;
 }
 
-SimOptions load_sim_scene(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw DataError(path, fmt::format("cannot open: {}", std::strerror(errno)));
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw DataError(path, "read failed");
-  return parse_sim_scene(text.str(), path);
+SimOptions load_sim_scene(const std::string& path) { return parse_sim_scene(read_text(path), path); }
+
+std::vector<std::optional<ReceiverConstants>> load_receiver_constants(const std::string& path) {
+  const Walker w(path);
+  return parse_constants(w, parse_document(w, read_text(path)), "receiver_constants");
 }
 
 std::string to_scene_json(const SimOptions& opt) {
@@ -218,7 +268,10 @@ std::string to_scene_json(const SimOptions& opt) {
         {"bed_radius_m", sc.bed_radius_m},
         {"bed_depth_m", sc.bed_depth_m},
         {"bed_refractive_index", sc.bed_refractive_index},
-        {"motion_model", sc.motion_model}}},
+        {"motion_model", sc.motion_model},
+        {"receiver_constants", constants_json(sc.receiver_constants)},
+        {"bed_index_model", sc.bed_index_model},
+        {"lateral_drift", sc.lateral_drift}}},
       {"drag", {{"gamma_kg_per_m", opt.gamma_kg_per_m}, {"kappa_n_per_m", opt.kappa_n_per_m}}},
       {"lateral_velocity_mps", json::array({opt.lateral_velocity_mps.x(), opt.lateral_velocity_mps.y()})},
       {"receivers", receivers}};

@@ -96,7 +96,7 @@ void SimOptions::validate() const {
     require(finite(r.phase0_rad), name + "phase0_rad", r.phase0_rad, "finite");
   }
   geometry.validate();
-  scene.validate();
+  scene.validate(geometry.rx.size());
 }
 
 MotionModel::MotionModel(const SimOptions& opt) : opt_(opt) {

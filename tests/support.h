@@ -5,10 +5,12 @@
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <stdexcept>
 #include <string>
 
 #include "libradar/bench.h"
 #include "libradar/errors.h"
+#include "libradar/hdf5_io.h"
 #include "libradar/simulator.h"
 
 namespace radar::test {
@@ -36,6 +38,13 @@ inline SimOptions sample_scene(double height_m, std::uint64_t seed) {
   o.seed = seed;
   o.duration_s = 0.25 + std::sqrt(2 * height_m / o.scene.gravity_mps2);
   return o;
+}
+
+// Edits a valid HDF5 file in place with the raw API, to change it in one precise way.
+inline void mutate(const std::string& path, const std::function<void(h5::Node&)>& edit) {
+  h5::Node root{h5::Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose), path, "/"};
+  if (!root.handle.valid()) throw std::runtime_error(path + ": cannot open for writing");
+  edit(root);
 }
 
 inline double z_rmse_m(const Trajectory& tr, const Truth& truth) { return height_rmse_m(tr, truth); }

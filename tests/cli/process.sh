@@ -31,6 +31,17 @@ head -1 "$tmp/r.csv" | grep -q "^time_s,x_m,y_m,z_m" || fail "csv header"
 # The rung options parse and run: a shorter impact window, g free, the batch mode.
 "$radar" process "$sample" -o "$tmp/w.h5" --impact-window 0.05 --free-g -q || fail "--impact-window --free-g"
 "$radar" process "$sample" -o "$tmp/b.h5" --mode batch -q || fail "--mode batch"
+# The scene's declarations overridden: a drift modelled on the vertical drop (none found), the
+# index estimated, constants from a file; contradicting overrides are bad usage.
+"$radar" process "$sample" -o "$tmp/d.h5" --lateral-drift on -q 2>"$tmp/err" || fail "--lateral-drift on: $(cat "$tmp/err")"
+grep -q "lateral drift: (" "$tmp/err" || fail "--lateral-drift on: no drift line: $(cat "$tmp/err")"
+"$radar" process "$sample" -o "$tmp/e.h5" --bed-index estimate --lateral-drift off -q 2>/dev/null || fail "--bed-index estimate"
+echo '[{"gain": 1.1, "skew_deg": 5}, null, {"gain": 1.2, "skew_deg": 10}]' >"$tmp/constants.json"
+"$radar" process "$sample" -o "$tmp/c.h5" --receiver-constants "$tmp/constants.json" -q || fail "--receiver-constants"
+expect 2 "$tmp/x.h5" "estimate-iq" -- "$radar" process "$sample" -o "$tmp/x.h5" --estimate-iq --receiver-constants "$tmp/constants.json"
+expect 2 "$tmp/x.h5" "bed-index" -- "$radar" process "$sample" -o "$tmp/x.h5" --estimate-bed-index --bed-index known
+echo '[{"gain": 1.1}]' >"$tmp/bad-constants.json"
+expect 2 "$tmp/x.h5" "receiver_constants\[0\]" -- "$radar" process "$sample" -o "$tmp/x.h5" --receiver-constants "$tmp/bad-constants.json"
 
 touch "$tmp/existing.h5"
 expect 2 "" "existing.h5" -- "$radar" process "$sample" -o "$tmp/existing.h5"

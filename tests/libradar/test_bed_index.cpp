@@ -70,9 +70,38 @@ TEST_CASE("BedIndex: radar process --estimate-bed-index finds the beads' index a
   SimOptions o;
   const std::string rec = drop_into(1.05, 402, tmp, o);
   ProcessOptions po;
-  po.estimate_bed_index = true;
+  po.estimate_bed_index = ProcessOptions::Declared::Yes;
   const ProcessResult r = process_recording(rec, po);
   CHECK(r.bed_index == Approx(1.05).margin(4 * r.bed_index_sigma + 1e-4));  // as above
   CHECK(r.bed_index_sigma > 0);
   CHECK(test::z_rmse_m(r.trajectory, RecordingReader(rec).read_truth()) < 5e-5);  // the default rung's bound
+}
+
+TEST_CASE("BedIndex: a scene declaring bed_index_model estimate has its index estimated by default") {
+  test::TempDir tmp("radar-test-bed-index");
+  SimOptions o;
+  const std::string rec = drop_into(1.03, 403, tmp, o);
+  // The lab knows the beads slow the wave but not by how much: the recording declares the
+  // index to be estimated, with 1.0 (no bed) as its first guess, and the drop vertical (in auto,
+  // the wrong first index's misfit would send it to the free 3-D model, where 3 receivers leave
+  // no disagreement to estimate from).
+  test::mutate(rec, [](h5::Node& f) {
+    const h5::Node scene = h5::open_group(f, "scene");
+    h5::write_double_attr(scene, "bed_refractive_index", 1.0);
+    h5::write_string_attr(scene, "bed_index_model", "estimate");
+    h5::write_string_attr(scene, "motion_model", "vertical");
+  });
+  REQUIRE(RecordingReader(rec).info().scene.bed_index_model == "estimate");
+  const Truth truth = RecordingReader(rec).read_truth();
+  const ProcessResult r = process_recording(rec, ProcessOptions{});
+  CHECK(r.bed_index == Approx(1.03).margin(4 * r.bed_index_sigma + 1e-4));  // as above
+  const double estimated = test::z_rmse_m(r.trajectory, truth);
+  ProcessOptions known;  // the CLI's --bed-index known: the declared 1.0 as given
+  known.estimate_bed_index = ProcessOptions::Declared::No;
+  const ProcessResult k = process_recording(rec, known);
+  CHECK(k.bed_index == 0);
+  const double ignored = test::z_rmse_m(k.trajectory, truth);
+  INFO("z RMSE: estimated " << estimated << " m, index ignored " << ignored << " m");
+  CHECK(estimated < 5e-5);          // the default rung's bound
+  CHECK(ignored > 20 * estimated);  // ~2 mm of false depth at 9 cm (DESIGN.md §3)
 }

@@ -123,3 +123,20 @@ TEST_CASE("Pipeline: no motion is a processing error naming the file") {
   CHECK_THROWS_AS(process_recording(rec, ProcessOptions{}), ProcessingError);
   CHECK_THROWS_WITH(process_recording(rec, ProcessOptions{}), Catch::Contains("still.h5") && Catch::Contains("no motion"));
 }
+
+TEST_CASE("Pipeline: a scene's receiver constants give the circle fit by default and a better depth on short arcs") {
+  SimOptions o = scene(0.0, 110);  // released at the surface into a stiff bed (the bench's
+  o.kappa_n_per_m = 20;            // short-arc scene): arcs of 0.1-0.3 turns
+  for (const SimReceiver& r : o.receivers) o.scene.receiver_constants.push_back(ReceiverConstants{r.gain, r.skew_deg * M_PI / 180});
+  const Outcome declared = run(o);
+  ProcessOptions estimate;  // the CLI's --estimate-iq
+  estimate.scene_receiver_constants = false;
+  const Outcome estimated = run(o, estimate);
+  for (const ReceiverCorrection& c : declared.result.iq) CHECK(c.method == "constants");
+  for (const ReceiverCorrection& c : estimated.result.iq) CHECK(c.method != "constants");
+  INFO("z RMSE: scene's constants " << declared.z_rmse_m << " m, estimated " << estimated.z_rmse_m << " m");
+  // docs/processing.md: the joint fit leaves the depth scale known to 0.5-1 mm on such arcs;
+  // the circle fit with the calibrated constants to micrometres.
+  CHECK(declared.z_rmse_m < 5e-5);
+  CHECK(declared.z_rmse_m < 0.5 * estimated.z_rmse_m);
+}

@@ -69,12 +69,7 @@ void write_recording(const std::string& path, const RecordingInfo& info, const s
 
 std::string data_error(const std::function<void()>& f) { return test::thrown_message<DataError>(f); }
 
-// Edits a valid file in place with the raw API, to make it bad in one precise way.
-void mutate(const std::string& path, const std::function<void(h5::Node&)>& edit) {
-  h5::Node root{h5::Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT), H5Fclose), path, "/"};
-  REQUIRE(root.handle.valid());
-  edit(root);
-}
+using test::mutate;
 
 bool have_h5py() { return std::system("/usr/bin/python3 -c 'import h5py' >/dev/null 2>&1") == 0; }
 
@@ -365,4 +360,53 @@ TEST_CASE("Recording: info reports completeness and the SNR of a synthetic run")
     H5Dset_extent(iq.id(), dims);
   });
   CHECK_THAT(describe_file(path), Contains("INCOMPLETE") && Contains("never written"));
+}
+
+TEST_CASE("Recording: the scene's declarations round-trip through /scene, and bad ones name the attribute") {
+  TempDir tmp;
+  const std::string path = tmp / "declared.h5";
+  RecordingInfo info = make_info(SampleType::Float32);
+  info.scene.receiver_constants = {ReceiverConstants{1.1, 0.07}, std::nullopt, ReceiverConstants{0.9, -0.1}};
+  info.scene.bed_index_model = "estimate";
+  info.scene.lateral_drift = true;
+  write_recording(path, info, make_samples(100, 3));
+  {
+    const RecordingReader rd(path);
+    const Scene& got = rd.info().scene;
+    REQUIRE(got.receiver_constants.size() == 3);
+    CHECK(got.receiver_constants[0]->gain == 1.1);
+    CHECK(got.receiver_constants[0]->skew_rad == Approx(0.07).epsilon(1e-14));  // stored in degrees
+    CHECK_FALSE(got.receiver_constants[1]);
+    CHECK(got.receiver_constants[2]->gain == 0.9);
+    CHECK(got.bed_index_model == "estimate");
+    CHECK(got.lateral_drift);
+  }
+  const std::string plain = tmp / "plain.h5";  // nothing declared: nothing written, defaults read
+  write_recording(plain, make_info(SampleType::Float32), make_samples(100, 3));
+  {
+    const RecordingReader rd(plain);
+    const Scene& got = rd.info().scene;
+    CHECK(got.receiver_constants.empty());
+    CHECK(got.bed_index_model == "known");
+    CHECK_FALSE(got.lateral_drift);
+  }
+  int edits = 0;
+  const auto edit_scene = [&](const std::function<void(const h5::Node&)>& f) {
+    const std::string edited = tmp / ("edited" + std::to_string(edits++) + ".h5");
+    write_recording(edited, info, make_samples(100, 3));
+    mutate(edited, [&](h5::Node& root) { f(h5::open_group(root, "scene")); });
+    return data_error([&] { RecordingReader r(edited); });
+  };
+  const double two[2] = {1.0, 1.0};
+  CHECK_THAT(edit_scene([&](const h5::Node& s) { h5::write_doubles_attr(s, "receiver_constants_gain", two, 2); }),
+             Catch::Contains("receiver_constants_gain") && Catch::Contains("expected 3 values"));
+  CHECK_THAT(edit_scene([](const h5::Node& s) { H5Adelete(s.id(), "receiver_constants_skew_deg"); }),
+             Catch::Contains("receiver_constants_skew_deg") && Catch::Contains("missing"));
+  const double bad_gain[3] = {1.1, NAN, -1.0};
+  CHECK_THAT(edit_scene([&](const h5::Node& s) { h5::write_doubles_attr(s, "receiver_constants_gain", bad_gain, 3); }),
+             Catch::Contains("scene.receiver_constants[2].gain"));
+  CHECK_THAT(edit_scene([](const h5::Node& s) { h5::write_string_attr(s, "bed_index_model", "guess"); }),
+             Catch::Contains("scene.bed_index_model") && Catch::Contains("guess"));
+  CHECK_THAT(edit_scene([](const h5::Node& s) { h5::write_int_attr(s, "lateral_drift", 2); }),
+             Catch::Contains("lateral_drift") && Catch::Contains("must be 0 or 1"));
 }

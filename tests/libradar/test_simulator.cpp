@@ -375,3 +375,49 @@ TEST_CASE("Simulator: the bundled recording matches its scene") {
   CHECK(truth.stop_time_s == mm.stop_time_s());
   CHECK(rec.info().num_samples == static_cast<std::size_t>(std::llround(o.duration_s * o.sample_rate_hz)));
 }
+
+TEST_CASE("Simulator: the scene's declarations parse, round-trip, and bad ones name the key") {
+  const std::string head = R"({"geometry":{"tx":[1,0,1],"rx":[[1,0.2,1],[1,-0.2,1],[1,0,0.7]]},"scene":)";
+  const SimOptions o = parse_sim_scene(
+      head + R"({"receiver_constants":[{"gain":1.1,"skew_deg":4},null,{"gain":0.9,"skew_deg":-3}],)"
+             R"("bed_index_model":"estimate","lateral_drift":true}})",
+      "scene.json");
+  REQUIRE(o.scene.receiver_constants.size() == 3);
+  CHECK(o.scene.receiver_constants[0]->gain == 1.1);
+  CHECK(o.scene.receiver_constants[0]->skew_rad == Approx(4 * M_PI / 180).epsilon(1e-15));
+  CHECK_FALSE(o.scene.receiver_constants[1]);
+  CHECK(o.scene.bed_index_model == "estimate");
+  CHECK(o.scene.lateral_drift);
+  o.validate();
+  const SimOptions r = parse_sim_scene(to_scene_json(o), "effective");
+  REQUIRE(r.scene.receiver_constants.size() == 3);
+  CHECK(r.scene.receiver_constants[2]->skew_rad == Approx(o.scene.receiver_constants[2]->skew_rad).epsilon(1e-15));
+  CHECK_FALSE(r.scene.receiver_constants[1]);
+  CHECK(r.scene.bed_index_model == "estimate");
+  CHECK(r.scene.lateral_drift);
+
+  const auto data_error = [&](const std::string& scene) {
+    return test::thrown_message<DataError>([&] { parse_sim_scene(head + scene + "}", "scene.json"); });
+  };
+  CHECK(data_error(R"({"lateral_drfit":true})") == "scene.json: unknown key 'scene.lateral_drfit'");
+  CHECK_THAT(data_error(R"({"lateral_drift":1})"), Catch::Contains("'scene.lateral_drift' must be true or false"));
+  CHECK_THAT(data_error(R"({"bed_index_model":2})"), Catch::Contains("'scene.bed_index_model' must be a string"));
+  CHECK_THAT(data_error(R"({"receiver_constants":{"gain":1}})"),
+             Catch::Contains("'scene.receiver_constants' must be an array"));
+  CHECK_THAT(data_error(R"({"receiver_constants":[null,{"gain":1}]})"),
+             Catch::Contains("'scene.receiver_constants[1]' must contain 'gain' and 'skew_deg'"));
+  CHECK_THAT(data_error(R"({"receiver_constants":[{"gain":1,"skew_deg":0,"dc_i":0}]})"),
+             Catch::Contains("unknown key 'scene.receiver_constants[0].dc_i'"));
+
+  const auto config_error = [&](const std::string& scene) {
+    return test::thrown_message<ConfigError>([&] { parse_sim_scene(head + scene + "}", "scene.json").validate(); });
+  };
+  CHECK_THAT(config_error(R"({"receiver_constants":[null,null]})"),
+             Catch::Contains("scene.receiver_constants count") && Catch::Contains("number of receivers (3)"));
+  CHECK_THAT(config_error(R"({"receiver_constants":[null,{"gain":0,"skew_deg":0},null]})"),
+             Catch::Contains("scene.receiver_constants[1].gain"));
+  CHECK_THAT(config_error(R"({"receiver_constants":[null,null,{"gain":1,"skew_deg":50}]})"),
+             Catch::Contains("scene.receiver_constants[2].skew_deg"));
+  CHECK_THAT(config_error(R"({"bed_index_model":"unknown"})"),
+             Catch::Contains("scene.bed_index_model") && Catch::Contains("known or estimate"));
+}
