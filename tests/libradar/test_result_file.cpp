@@ -56,6 +56,8 @@ ProcessResult make_result() {
   r.motion = {true, 0.0102, 0.21, 2040};
   r.locate_residual_rms_m = 3e-5;
   r.gdop_at_rest = 4.2;
+  r.lateral_drift = true;
+  r.lateral_drift_mps = Eigen::Vector2d(0.01, -0.005), r.lateral_drift_sigma_mps = Eigen::Vector2d(1.3e-5, 1.8e-5);
   r.diagnostics = {"receiver 1: arc shorter than a turn, used stored constants", "second line"};
   return r;
 }
@@ -92,6 +94,9 @@ TEST_CASE("ResultFile: round trip keeps every field") {
   CHECK(g.impact.position_m == r.impact.position_m);
   CHECK(g.impact.fit_samples == 4000);
   CHECK(g.impact.method == r.impact.method);
+  CHECK(g.lateral_drift);
+  CHECK(g.lateral_drift_mps == r.lateral_drift_mps);
+  CHECK(g.lateral_drift_sigma_mps == r.lateral_drift_sigma_mps);
   CHECK(g.motion.found);
   CHECK(g.motion.stop_time_s == r.motion.stop_time_s);
   CHECK(g.motion.rest_samples == 2040);
