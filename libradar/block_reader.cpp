@@ -4,9 +4,9 @@
 
 namespace radar {
 
-BlockReader::BlockReader(RecordingReader& rd, std::size_t num_samples, std::size_t block, bool ahead)
-    : rd_(rd), n_(num_samples), block_(std::max<std::size_t>(1, block)), values_(rd.info().num_receivers() * 2),
-      blocks_((num_samples + block_ - 1) / block_) {
+BlockReader::BlockReader(RecordingReader& rd, std::size_t first, std::size_t count, std::size_t block, bool ahead)
+    : rd_(rd), first_(first), n_(count), block_(std::max<std::size_t>(1, block)), values_(rd.info().num_receivers() * 2),
+      blocks_((count + block_ - 1) / block_) {
   for (auto& b : buf_) b.resize(std::min(block_, n_) * values_);
   if (ahead && blocks_ > 1) thread_ = std::thread([this] { run(); });
 }
@@ -22,8 +22,8 @@ BlockReader::~BlockReader() {
 }
 
 void BlockReader::fill(std::size_t j) {
-  const std::size_t first = j * block_;
-  rd_.read(first, std::min(block_, n_ - first), buf_[j % 2].data());
+  const std::size_t at = j * block_;
+  rd_.read(first_ + at, std::min(block_, n_ - at), buf_[j % 2].data());
 }
 
 void BlockReader::run() {
@@ -64,8 +64,8 @@ BlockReader::Block BlockReader::next() {
     fill(j);
   }
   ++given_;
-  const std::size_t first = j * block_;
-  return {buf_[j % 2].data(), first, std::min(block_, n_ - first)};
+  const std::size_t at = j * block_;
+  return {buf_[j % 2].data(), first_ + at, std::min(block_, n_ - at)};
 }
 
 }  // namespace radar

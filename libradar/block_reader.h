@@ -16,16 +16,16 @@ namespace radar {
 
 class BlockReader {
  public:
-  // Samples [0, num_samples) in blocks of `block` samples (the last may be shorter).
+  // Samples [first, first + count) in blocks of `block` samples (the last may be shorter).
   // ahead: read the next block in a thread of its own while the caller works on this one.
-  BlockReader(RecordingReader& rd, std::size_t num_samples, std::size_t block, bool ahead);
+  BlockReader(RecordingReader& rd, std::size_t first, std::size_t count, std::size_t block, bool ahead);
   ~BlockReader();
   BlockReader(const BlockReader&) = delete;
   BlockReader& operator=(const BlockReader&) = delete;
 
   struct Block {
     const double* data = nullptr;  // [count * R * 2], as RecordingReader::read
-    std::size_t first = 0, count = 0;
+    std::size_t first = 0, count = 0;  // samples [first, first + count) of the recording
   };
   // The next block (count 0 after the last); valid until the next call. Rethrows what reading
   // it threw (DataError naming the file and offset).
@@ -33,7 +33,7 @@ class BlockReader {
 
  private:
   RecordingReader& rd_;
-  std::size_t n_, block_, values_, blocks_;
+  std::size_t first_, n_, block_, values_, blocks_;
   std::vector<double> buf_[2];  // block j in buf_[j % 2]
   std::size_t given_ = 0;       // blocks handed to the caller
   // Shared with the thread: blocks read, and blocks the caller has finished with.

@@ -53,38 +53,64 @@ struct Tracked {
 
 struct BlockMeans {
   std::size_t block = 1;      // samples per block
+  std::size_t first = 0;      // the recording's sample at the start of block 0
   std::vector<double> means;  // [nb * R * 2]
+  double t0(double fs) const { return double(first) / fs; }
 };
 
-// Pass 1: means of consecutive blocks; refuses non-finite samples, naming the offset.
-BlockMeans read_block_means(RecordingReader& rd, const ProcessOptions& opt) {
-  const auto& info = rd.info();
-  const std::size_t R = info.num_receivers(), N = info.num_samples;
+// Means of consecutive blocks over samples [first, first + count); refuses non-finite
+// samples, naming the offset.
+BlockMeans read_block_means(RecordingReader& rd, std::size_t first, std::size_t count, std::size_t block,
+                            const ProcessOptions& opt) {
+  const std::size_t R = rd.info().num_receivers(), C = R * 2;
   BlockMeans bm;
-  bm.block = std::max<std::size_t>(1, std::size_t(std::lround(opt.block_s * info.sample_rate_hz)));
-  const std::size_t chunk = std::max(bm.block, opt.read_samples / bm.block * bm.block);
-  bm.means.reserve(N / bm.block * R * 2);
-  BlockReader blocks(rd, N / bm.block * bm.block, chunk, opt.threads() > 1);
+  bm.block = block, bm.first = first;
+  const std::size_t chunk = std::max(block, opt.read_samples / block * block);
+  bm.means.reserve(count / block * C);
+  BlockReader blocks(rd, first, count / block * block, chunk, opt.threads() > 1);
+  std::vector<double> sum(C);
   for (BlockReader::Block blk; (blk = blocks.next()).count;) {
     const double* buf = blk.data;
-    const std::size_t first = blk.first, count = blk.count;
-    const std::size_t C = R * 2;
-    std::vector<double> sum(C);
-    for (std::size_t b = 0; b < count / bm.block; ++b) {
+    for (std::size_t b = 0; b < blk.count / block; ++b) {
       std::fill(sum.begin(), sum.end(), 0.0);
-      for (std::size_t j = 0; j < bm.block; ++j)  // in memory order; a non-finite sample makes its sum one
-        for (std::size_t c = 0; c < C; ++c) sum[c] += buf[(b * bm.block + j) * C + c];
+      for (std::size_t j = 0; j < block; ++j)  // in memory order; a non-finite sample makes its sum one
+        for (std::size_t c = 0; c < C; ++c) sum[c] += buf[(b * block + j) * C + c];
       for (std::size_t c = 0; c < C; ++c) {
         if (!std::isfinite(sum[c]))
-          for (std::size_t j = 0; j < bm.block; ++j)
-            if (!std::isfinite(buf[(b * bm.block + j) * C + c]))
+          for (std::size_t j = 0; j < block; ++j)
+            if (!std::isfinite(buf[(b * block + j) * C + c]))
               throw DataError(rd.path(), fmt::format("/iq sample {} receiver {}: not a finite number",
-                                                     first + b * bm.block + j, c / 2));
-        bm.means.push_back(sum[c] / double(bm.block));
+                                                     blk.first + b * block + j, c / 2));
+        bm.means.push_back(sum[c] / double(block));
       }
     }
   }
   return bm;
+}
+
+// Pass 1: the block means the motion detection and the IQ fits work on. A long recording is
+// first scanned in coarse blocks (kCoarse fine ones) to find the motion; the fine means are
+// then read over the motion and the rests beside it only (kRestMargin_s, or a tenth of the
+// motion, each side), so their memory follows the motion, not the recording.
+BlockMeans pass1_means(RecordingReader& rd, const ProcessOptions& opt) {
+  constexpr std::size_t kCoarse = 20;
+  constexpr double kRestMargin_s = 0.1;
+  const RecordingInfo& info = rd.info();
+  const std::size_t N = info.num_samples, R = info.num_receivers();
+  const double fs = info.sample_rate_hz;
+  const std::size_t fine = std::max<std::size_t>(1, std::size_t(std::lround(opt.block_s * fs)));
+  if (N <= opt.fine_means_max_samples) return read_block_means(rd, 0, N, fine, opt);
+  const BlockMeans coarse = read_block_means(rd, 0, N, fine * kCoarse, opt);
+  MotionDetectOptions mo = opt.motion;
+  mo.noise_window_s = std::max(mo.noise_window_s, 0.02);  // enough coarse blocks to learn the noise from
+  const double cb_s = double(coarse.block) / fs;
+  const MotionDetection cd = detect_motion(coarse.means, R, cb_s, mo);
+  if (!cd.found) return BlockMeans{fine, 0, {}};  // nothing moves: the caller says so
+  const double margin_s = std::max(kRestMargin_s, 0.1 * (cd.stop_block - cd.start_block) * cb_s);
+  const std::size_t margin = std::size_t(margin_s * fs);
+  const std::size_t s0 = (cd.start_block * coarse.block > margin ? cd.start_block * coarse.block - margin : 0) / fine * fine;
+  const std::size_t s1 = std::min(N, cd.stop_block * coarse.block + margin);
+  return read_block_means(rd, s0, s1 - s0, fine, opt);
 }
 
 // Fit points of receiver k: the motion's blocks, plus some of the rests before and after
@@ -219,7 +245,7 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
     trackers[k].process(zk, count, 1, phase.data(), 1);
     feed(k, phase.data(), count);
   };
-  BlockReader blocks(rd, N, B, opt.threads() > 1);
+  BlockReader blocks(rd, 0, N, B, opt.threads() > 1);
   for (BlockReader::Block blk; (blk = blocks.next()).count;) {
     const double* buf = blk.data;
     const std::size_t count = blk.count;
@@ -500,13 +526,14 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   res.sample_rate_hz = fs;
 
   // Pass 1: where the motion is, and the receivers' IQ constants.
-  const BlockMeans bm = read_block_means(rd, opt);
+  const BlockMeans bm = pass1_means(rd, opt);
   lap("read block means");
   const double block_s = bm.block / fs;
   const MotionDetection det = detect_motion(bm.means, R, block_s, opt.motion);
   if (!det.found) throw ProcessingError(fmt::format("{}: no motion found ({} samples)", path, N));
-  res.motion = {true, det.start_block * block_s, det.stop_block * block_s, det.reference_blocks * bm.block};
-  if (det.reference_blocks == 0)
+  res.motion = {true, bm.t0(fs) + det.start_block * block_s, bm.t0(fs) + det.stop_block * block_s,
+                bm.first + det.reference_blocks * bm.block};
+  if (det.reference_blocks == 0 && bm.first == 0)
     res.diagnostics.push_back("no rest before the motion: the first sample is taken as the release point");
   std::vector<std::string> short_arcs;
   res.iq = fit_receivers(bm, R, det, block_s, opt, path, short_arcs);

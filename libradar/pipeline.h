@@ -36,6 +36,10 @@ struct ProcessOptions {
   // trade measured in docs/benchmarks.md (bench rungs `fast` and `accurate`).
   static constexpr std::size_t kFastFitPoints = 500;
   std::size_t read_samples = 16384;   // samples per read, [256, 10^7]: bounds the reader's memory
+  // Recordings longer than this find the motion from coarse block means first and keep the
+  // fine ones around it only (pass 1's memory then follows the motion, not the recording),
+  // [0, 2^40] samples; the default keeps at most ~40 MB of block means for 3 receivers.
+  std::size_t fine_means_max_samples = std::size_t(1) << 23;
   // Full-rate samples per output sample, [0, 10^6]; 0 = auto: kOutputsPerWindow per smoothing
   // window (the smoothed trajectory holds nothing faster), 1 without smoothing.
   std::size_t output_decimation = 0;

@@ -25,7 +25,7 @@ TEST_CASE("BlockReader: the blocks are the file's samples in order, with or with
   rd.read(0, N, all.data());
   for (bool ahead : {false, true})
     for (std::size_t block : {1000ul, 777ul, N, 2 * N}) {
-      BlockReader br(rd, N, block, ahead);
+      BlockReader br(rd, 0, N, block, ahead);
       std::size_t next = 0, mismatched = 0;
       for (BlockReader::Block b; (b = br.next()).count;) {
         REQUIRE(b.first == next);
@@ -40,11 +40,27 @@ TEST_CASE("BlockReader: the blocks are the file's samples in order, with or with
     }
 }
 
+TEST_CASE("BlockReader: a range inside the recording") {
+  test::TempDir tmp("radar-test-block-reader");
+  RecordingReader rd(short_recording(tmp));
+  const std::size_t V = rd.info().num_receivers() * 2, first = 1234, count = 5000;
+  std::vector<double> want(count * V);
+  rd.read(first, count, want.data());
+  BlockReader br(rd, first, count, 999, true);
+  std::size_t seen = 0, mismatched = 0;
+  for (BlockReader::Block b; (b = br.next()).count; seen += b.count) {
+    REQUIRE(b.first == first + seen);
+    for (std::size_t i = 0; i < b.count * V; ++i) mismatched += b.data[i] != want[seen * V + i];
+  }
+  CHECK(seen == count);
+  CHECK(mismatched == 0);
+}
+
 TEST_CASE("BlockReader: stopping before the end leaves no thread behind") {
   test::TempDir tmp("radar-test-block-reader");
   RecordingReader rd(short_recording(tmp));
   {
-    BlockReader br(rd, rd.info().num_samples, 500, true);
+    BlockReader br(rd, 0, rd.info().num_samples, 500, true);
     CHECK(br.next().count == 500);
   }  // the destructor stops the thread, which may be waiting for a free slot
   std::vector<double> one(rd.info().num_receivers() * 2);

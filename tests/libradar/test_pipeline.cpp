@@ -131,6 +131,21 @@ TEST_CASE("Pipeline: one thread and two give the same result, bit for bit") {
   }
 }
 
+TEST_CASE("Pipeline: a long rest is scanned in coarse blocks and only the motion's read finely") {
+  SimOptions o = scene(0.1, 110);
+  o.release_time_s = 1.5, o.duration_s = 2.2;  // 1.5 s of rest before the drop, 0.4 s after it
+  ProcessOptions coarse;
+  coarse.fine_means_max_samples = 0;  // every recording takes the coarse scan
+  const Outcome a = run(o), b = run(o, coarse);
+  // Both find the same motion (to a block) and the same answer: the fine means cover the
+  // motion and 0.1 s of rest each side, which is all the fits and the noise estimate need.
+  CHECK(b.result.motion.start_time_s == Approx(a.result.motion.start_time_s).margin(1e-4));
+  CHECK(b.result.motion.stop_time_s == Approx(a.result.motion.stop_time_s).margin(1e-3));
+  CHECK(std::abs(b.result.impact.speed_mps - b.truth.impact_speed_mps) < 1e-4);
+  CHECK(b.z_rmse_m < 5e-5);
+  CHECK(std::abs(b.result.impact.speed_mps - a.result.impact.speed_mps) < 2e-5);  // a few sigma (5e-6 m/s)
+}
+
 TEST_CASE("Pipeline: no motion is a processing error naming the file") {
   SimOptions o = scene(0.1, 109);
   o.release_time_s = o.duration_s - 1e-3;  // still at rest until the very end
