@@ -6,10 +6,14 @@
 #include <complex>
 #include <cstdint>
 #include <fstream>
+#include <string>
 #include <vector>
 
 #include "libradar/phase_tracker.h"
+#include "libradar/pipeline.h"
+#include "libradar/recording.h"
 #include "libradar/smoothing.h"
+#include "tests/support.h"
 
 using namespace radar;
 
@@ -77,4 +81,60 @@ TEST_CASE("Stability: a recording of 10^8 samples does not drift and runs in bou
     // Nothing grows with the run: the block buffers only (a few MB of slack for the allocator).
     CHECK(resident_mb() - rss0 < 8);
   }
+}
+
+namespace {
+// Peak resident memory since the last reset (Linux: /proc/self/clear_refs, VmHWM).
+void reset_peak() { std::ofstream("/proc/self/clear_refs") << "5"; }
+double peak_mb() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  return 0;
+}
+}  // namespace
+
+TEST_CASE("Stability: a 10^8-sample recording through the whole pipeline, from the file, in bounded memory") {
+  // 500 s at 200 kHz (1.2 GB of int16), the drop 400 s in, 100 s of rest after it: pass 1 scans the rest in coarse
+  // blocks and reads fine ones around the motion only; pass 2 streams.
+  test::TempDir tmp("radar-test-long");
+  SimOptions o = test::sample_scene(0.1, 17);
+  o.sample_type = SampleType::Int16;
+  o.release_time_s = 400.0, o.duration_s = 500.0;
+  o.truth_decimation = 200;  // 1 kHz truth
+  const std::string rec = tmp.file("long.h5");
+  simulate_to_file(o, rec, Provenance::current("test"), false);
+  ProcessOptions po;
+  po.output_decimation = 2000;  // 100 Hz: the output is what grows with the recording (80 B a sample)
+  po.num_threads = 1;
+  reset_peak();
+  const double rss0 = resident_mb();
+  const ProcessResult r = process_recording(rec, po);
+  const double grew = peak_mb() - rss0;
+  const Truth truth = RecordingReader(rec).read_truth();
+  REQUIRE(r.trajectory.size() == 100'000'000 / 2000 + (100'000'000 % 2000 ? 1 : 0));
+  CHECK(r.motion.start_time_s == Approx(400.0).margin(0.01));
+  // The 100 Hz output gives the fall ~14 points: the fit's sigma is ~1e-4 m/s.
+  CHECK(std::abs(r.impact.speed_mps - truth.impact_speed_mps) < 5 * r.impact.speed_sigma_mps + 1e-4);
+  // 400 s of rest: the phase reference and the unwrapping carry no drift into the drop.
+  // Compared at the output samples themselves (every 10th truth sample): interpolating 10 ms
+  // apart would add a dt^2 / 8 of the bed's deceleration, millimetres.
+  double s2 = 0;
+  std::size_t n = 0;
+  for (std::size_t j = 0; j < r.trajectory.size(); ++j) {
+    const double t = r.trajectory.time_s[j];
+    if (t < r.motion.start_time_s || t > r.motion.stop_time_s) continue;
+    const std::size_t i = std::size_t(std::lround(t * 1000.0));
+    REQUIRE(std::abs(truth.time_s[i] - t) < 1e-9);
+    s2 += std::pow(r.trajectory.position_m[j].z() - truth.position_m[i].z(), 2), ++n;
+  }
+  REQUIRE(n > 20);
+  CHECK(std::sqrt(s2 / double(n)) < 5e-5);  // the nominal drop's 5-20 um, with margin
+  const Vec3 end = r.trajectory.position_m.back();
+  CHECK(std::abs(end.z() - truth.position_m.back().z()) < 5e-5);
+  INFO("peak memory grew by " << grew << " MB");
+  // Bounded: coarse block means (10^8 / 200 x 48 B = 24 MB), the fine ones around the motion
+  // (~2 MB), the read block (0.8 MB) and the output (4 MB), against a 1.2 GB recording.
+  CHECK(grew < 80);
 }
