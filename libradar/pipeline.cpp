@@ -47,7 +47,11 @@ struct Tracked {
   std::size_t half = 0;        // smoothing half-window [full-rate samples]
   std::size_t decimation = 1;  // full-rate samples per output sample
   LocateSummary locate;
-  std::vector<double> raw;     // batch mode: unsmoothed absolute paths [N * R] at the phase rate
+  // Batch mode: unsmoothed absolute paths [n * R] at the phase rate, over the motion and
+  // kBatchRest_s of rest each side only (the batch fit needs no more: memory and time follow
+  // the motion, not the recording); raw_first is the phase-rate index of the first.
+  std::vector<double> raw;
+  std::size_t raw_first = 0;
   double raw_rate_hz = 0;
 };
 
@@ -195,8 +199,11 @@ void doppler_phases(const std::vector<std::complex<double>>& z, double fs, doubl
 // Pass 2, streamed in blocks: corrected phases at full rate, smoothed and evaluated at the
 // output samples; then absolute paths (the rest phase belongs to the known initial position)
 // and a position per output sample. Memory: the read block plus the output.
-Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bool vertical, std::size_t rest_samples,
+constexpr double kBatchRest_s = 0.05;
+
+Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bool vertical, const MotionSummary& motion,
               const ProcessOptions& opt, Laps& lap) {
+  const std::size_t rest_samples = motion.rest_samples;
   const RecordingInfo& info = rd.info();
   const std::size_t R = info.num_receivers(), N = info.num_samples, B = opt.read_samples;
   const double fs = info.sample_rate_hz;
@@ -230,11 +237,17 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
   std::vector<std::size_t> filled(R, 0), seen(R, 0);
   std::vector<double>& paths = t.traj.path_m;
   paths.resize(M * R);
-  if (opt.batch) t.raw.resize(Nq * R), t.raw_rate_hz = fq;
+  std::size_t raw_end = 0;
+  if (opt.batch) {
+    t.raw_first = std::size_t(std::max(0.0, (motion.start_time_s - kBatchRest_s) * fq));
+    raw_end = std::min(Nq, std::size_t((motion.stop_time_s + kBatchRest_s) * fq) + 1);
+    t.raw.resize((raw_end - std::min(raw_end, t.raw_first)) * R), t.raw_rate_hz = fq;
+  }
   auto feed = [&](std::size_t k, const double* ph, std::size_t count) {  // phases in stream order
     for (std::size_t n = seen[k]; n < std::min(seen[k] + count, nref); ++n) ref[k] += ph[n - seen[k]];
     if (opt.batch)
-      for (std::size_t n = 0; n < count; ++n) t.raw[(seen[k] + n) * R + k] = ph[n];
+      for (std::size_t n = std::max(seen[k], t.raw_first); n < std::min(seen[k] + count, raw_end); ++n)
+        t.raw[(n - t.raw_first) * R + k] = ph[n - seen[k]];
     seen[k] += count;
     const std::size_t m = smoothers[k].process(ph, count, 1, dec.data());
     for (std::size_t j = 0; j < m; ++j) paths[(filled[k] + j) * R + k] = dec[j];
@@ -448,11 +461,11 @@ void refit_bed_index(Tracked& t, const RecordingInfo& info, bool vertical, const
 bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double motion_start_s,
                  const std::vector<double>& snr, double lambda, Trajectory& traj, ImpactResult& impact,
                  std::vector<std::string>& diagnostics) {
-  const std::size_t R = info.num_receivers(), n = t.raw.size() / R;
-  const double fr = t.raw_rate_hz, step = double(t.decimation) * fr / info.sample_rate_hz;
-  BatchTrackInput in;
+  const std::size_t R = info.num_receivers(), n = t.raw.size() / R, first = t.raw_first;
+  const double fr = t.raw_rate_hz, step = double(t.decimation) * fr / info.sample_rate_hz, t0 = double(first) / fr;
+  BatchTrackInput in;  // its sample 0 is the segment's first: times from t0
   in.paths_m = t.raw.data(), in.samples = n, in.sample_rate_hz = fr;
-  in.release_index = std::min(n - 1, std::size_t(motion_start_s * fr));
+  in.release_index = std::min(n - 1, std::size_t(std::max(0.0, motion_start_s - t0) * fr));
   const double decimated = info.sample_rate_hz / fr;  // a low-pass before unwrapping averaged this many
   for (double s : snr) in.path_sigma_m.push_back(lambda / (2 * M_PI) / std::sqrt(2 * s * decimated));
   if (R >= 4) {  // redundant receivers: cycle slips show in the locate residual and are undone
@@ -465,7 +478,7 @@ bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double mo
   }
   std::vector<Vec3> guess(n), position(n), velocity(n);  // the per-sample track, interpolated
   for (std::size_t i = 0; i < n; ++i) {
-    const double x = double(i) / step;
+    const double x = double(first + i) / step;
     const std::size_t j = std::min(traj.size() - 2, std::size_t(x));
     guess[i] = traj.position_m[j] + (x - double(j)) * (traj.position_m[j + 1] - traj.position_m[j]);
   }
@@ -477,19 +490,19 @@ bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double mo
     diagnostics.push_back("batch solve: " + b.message + "; the per-sample trajectory is given instead");
     return false;
   }
-  for (std::size_t j = 0; j < traj.size(); ++j) {
-    const std::size_t i = std::min(n - 1, std::size_t(std::lround(double(j) * step)));
-    traj.position_m[j] = position[i], traj.velocity_mps[j] = velocity[i];
+  for (std::size_t j = 0; j < traj.size(); ++j) {  // outside the segment the per-sample rest stands
+    const std::size_t i = std::size_t(std::lround(double(j) * step));
+    if (i >= first && i < first + n) traj.position_m[j] = position[i - first], traj.velocity_mps[j] = velocity[i - first];
   }
   if (!b.flight_fitted) return true;  // too short a fall: the per-sample impact (from rest) stands
   impact = ImpactResult{};
   impact.found = b.impact_found;
   if (!b.impact_found) return true;
   impact.speed_mps = b.impact_speed_mps, impact.speed_sigma_mps = b.impact_speed_sigma_mps;
-  impact.time_s = b.contact_time_s;
+  impact.time_s = t0 + b.contact_time_s;
   impact.position_m = position[std::min(n - 1, b.contact_index)];
   impact.position_m.z() = info.scene.contact_z_m();
-  impact.fit_start_s = double(b.release_index) / fr, impact.fit_end_s = b.contact_time_s;
+  impact.fit_start_s = t0 + double(b.release_index) / fr, impact.fit_end_s = t0 + b.contact_time_s;
   impact.fit_samples = b.contact_index - std::min(b.contact_index, b.release_index);
   impact.fit_end_velocity_mps = b.impact_velocity_mps.z();
   impact.method = "batch trajectory fit (g known)";
@@ -568,7 +581,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   const std::vector<double> snr = per_sample_snr(res.iq, det, bm.block);
   ProcessOptions topt = opt;  // the RTS smoother takes every sample, unsmoothed
   if (opt.rts) topt.smoothing.window_s = 0, topt.output_decimation = 1;
-  Tracked tr = track(rd, res.iq, vertical, res.motion.rest_samples, topt, lap);
+  Tracked tr = track(rd, res.iq, vertical, res.motion, topt, lap);
   if (vertical && !joint && opt.motion_model == Motion::Auto) {
     const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 1);
     res.vertical_reduced_chi2 = a.reduced_chi2;
@@ -579,7 +592,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
           "(reduced chi-square {:.1f}); solved in 3-D",
           1e6 * a.misfit_m, a.reduced_chi2));
       vertical = false;
-      tr = track(rd, res.iq, vertical, res.motion.rest_samples, topt, lap);
+      tr = track(rd, res.iq, vertical, res.motion, topt, lap);
     }
   }
   std::string why = implausible(tr, info.scene);
@@ -589,7 +602,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.diagnostics.push_back("free 3-D model: " + why + "; solved for z alone instead");
     vertical = true;
     res.iq = *vertical_iq;
-    tr = track(rd, res.iq, vertical, res.motion.rest_samples, topt, lap);
+    tr = track(rd, res.iq, vertical, res.motion, topt, lap);
     why = implausible(tr, info.scene);
   }
   res.motion_model = vertical ? "vertical" : "free";
