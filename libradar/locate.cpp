@@ -43,7 +43,39 @@ Locator::Locator(const Geometry& g, const BedModel& bed, const LocateOptions& op
     throw ConfigError("locate: needs 3 to 16 receivers, the geometry has " + std::to_string(g.rx.size()));
 }
 
+// z alone: the one-column least squares is a projection, in scalars (the fast path's locate).
+bool Locator::solve_vertical(const double* paths, Vec3& p, double& res2, int& iterations) const {
+  const std::size_t R = geom_.rx.size();
+  const bool bed = bed_.excess_index != 0.0;
+  bool full_rank = true;
+  iterations = 0;
+  for (int it = 0; it < opt_.max_iterations; ++it) {
+    const Vec3 dt = p - geom_.tx;
+    const double lt = dt.norm(), ht = dt.z() / lt;
+    double hr = 0, hh = 0;
+    res2 = 0;
+    for (std::size_t k = 0; k < R; ++k) {
+      const Vec3 dr = p - geom_.rx[k];
+      const double lr = dr.norm();
+      const double r = paths[k] - (bed ? bistatic_path(p, geom_.tx, geom_.rx[k], bed_) : lt + lr);
+      const double h = ht + dr.z() / lr;
+      hr += h * r, hh += h * h, res2 += r * r;
+    }
+    full_rank = hh > 1e-12;
+    const double step = full_rank ? hr / hh : 0.0;
+    p.z() += step;
+    iterations = it + 1;
+    if (std::abs(step) < opt_.tolerance_m) return full_rank;  // res2: as in solve()
+  }
+  double model[kMaxRx];
+  model_paths(geom_, bed_, p, model);
+  res2 = 0;
+  for (std::size_t k = 0; k < R; ++k) res2 += (paths[k] - model[k]) * (paths[k] - model[k]);
+  return full_rank;
+}
+
 bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations) const {
+  if (opt_.vertical) return solve_vertical(paths, p, res2, iterations);
   const Eigen::Index R = Eigen::Index(geom_.rx.size());
   Jac H(R, 3);
   Res r(R);
@@ -63,16 +95,9 @@ bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations)
       H.row(k) = (ut + dr / lr).transpose();
     }
     res2 = r.squaredNorm();
-    Vec3 step = Vec3::Zero();
-    if (opt_.vertical) {  // one column: least squares is a projection
-      const double hh = H.col(2).squaredNorm();
-      full_rank = hh > 1e-12;
-      step.z() = full_rank ? H.col(2).dot(r) / hh : 0.0;
-    } else {
-      const Eigen::ColPivHouseholderQR<Jac> qr(H);
-      full_rank = qr.rank() == 3;
-      step = qr.solve(r);
-    }
+    const Eigen::ColPivHouseholderQR<Jac> qr(H);
+    full_rank = qr.rank() == 3;
+    const Vec3 step = qr.solve(r);
     p += step;
     iterations = it + 1;
     // Converged: the residual before this last step differs from the one after it by

@@ -46,6 +46,7 @@ class Locator {
   Geometry geom_;
   BedModel bed_;
   LocateOptions opt_;
+  bool solve_vertical(const double* paths, Vec3& p, double& res2, int& iterations) const;
 };
 
 // Ceres polish of one solution with the exact Jacobian (locate_ceres.cpp); vertical: z only.

@@ -31,9 +31,11 @@ namespace {
 class Laps {
  public:
   explicit Laps(std::vector<std::pair<std::string, double>>& out) : out_(out) {}
-  void operator()(const std::string& stage) {
+  // The time since the last lap; `part_s` of it, spent in `part`, is recorded apart.
+  void operator()(const std::string& stage, const std::string& part = "", double part_s = 0) {
     const auto now = std::chrono::steady_clock::now();
-    out_.emplace_back(stage, std::chrono::duration<double>(now - last_).count());
+    if (!part.empty()) out_.emplace_back(part, part_s);
+    out_.emplace_back(stage, std::chrono::duration<double>(now - last_).count() - part_s);
     last_ = now;
   }
 
@@ -259,7 +261,14 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
     feed(k, phase.data(), count);
   };
   BlockReader blocks(rd, 0, N, B, opt.threads() > 1);
-  for (BlockReader::Block blk; (blk = blocks.next()).count;) {
+  double read_s = 0;  // waiting for the file: with a second thread, what reading ahead did not hide
+  auto next = [&] {
+    const auto t0 = std::chrono::steady_clock::now();
+    const BlockReader::Block b = blocks.next();
+    read_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return b;
+  };
+  for (BlockReader::Block blk; (blk = next()).count;) {
     const double* buf = blk.data;
     const std::size_t count = blk.count;
     for (std::size_t k = 0; k < R; ++k) {
@@ -281,7 +290,7 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
     for (std::size_t n = 0; n < t.raw.size() / R; ++n)
       t.raw[n * R + k] = d0 + lambda / (2 * M_PI) * (t.raw[n * R + k] - rk);
   }
-  lap("phase and smoothing");
+  lap("phase and smoothing", "pass 2 read", read_s);
   t.traj.time_s.resize(M);
   for (std::size_t j = 0; j < M; ++j) t.traj.time_s[j] = double(j * t.decimation) / fs;
   t.traj.position_m.resize(M);
