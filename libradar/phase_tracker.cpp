@@ -12,6 +12,8 @@ namespace {
 constexpr double kTwoPi = 2.0 * M_PI;
 // Marks an increment outside the small-angle range in the scratch buffer (|increment| < pi).
 constexpr double kExactMark = 100.0;
+// Samples per group of the increments' sum (block_increments).
+constexpr std::uint64_t kGroup = 8;
 
 
 // The kernels are templates over the lane type: double (scalar) or V2 (two lanes), so the
@@ -114,6 +116,7 @@ void PhaseTracker::reset() {
   started_ = false;
   cycles_ = 0;
   prev_ = 0.0;
+  group_sum_ = 0.0;
   prev_z_ = {1.0, 0.0};
   total_ = 0;
   exact_increments_ = 0;
@@ -187,39 +190,43 @@ void PhaseTracker::block_increments(const std::complex<double>* z, std::size_t c
     out[0] = prev_;
     n = 1;
   }
-  const std::uint64_t M = opt_.anchor_interval;
-  std::uint64_t r = (total_ + n) % M;  // global index modulo M: 0 at an anchor
-  double o = prev_;
+  for (std::size_t i = n; i < count; ++i)  // the rare marked ones first, so the sums below do not branch
+    if (inc[i] == kExactMark) {
+      const double a = re[i + 1] * re[i] + im[i + 1] * im[i];
+      const double b = im[i + 1] * re[i] - re[i + 1] * im[i];
+      inc[i] = wrapped(b, a);
+      ++exact_increments_;
+    }
+  // The offset is summed in groups of G samples aligned to the global index: within a group
+  // the partial sum L runs from zero, and the group's base O takes one addition per group.
+  // The groups' chains are independent, so the processor overlaps them (a plain running sum
+  // waits one addition latency per sample). Aligned to the global index, the arithmetic does
+  // not depend on the blocks; anchors must then fall on group starts.
+  const std::uint64_t M = opt_.anchor_interval, G = M % kGroup == 0 ? kGroup : 1;
+  std::uint64_t g = total_ + n;  // global index of sample n
+  double O = prev_, L = group_sum_;
   std::int64_t k = cycles_;
-  auto increment = [&](std::size_t i) {
-    if (inc[i] != kExactMark) return inc[i];
-    ++exact_increments_;
-    const double a = re[i + 1] * re[i] + im[i + 1] * im[i];
-    const double b = im[i + 1] * re[i] - re[i + 1] * im[i];
-    return wrapped(b, a);
-  };
+  double base = kTwoPi * double(k);
   while (n < count) {
-    if (r == 0) {
-      o += increment(n);
+    if (g % G == 0) O += L, L = 0;
+    if (g % M == 0) {  // o += d, then snapped to the wrapped phase; the count takes the difference
       const double w = wrapped(im[n + 1], re[n + 1]);
-      k += std::llround((o - w) / kTwoPi);
-      o = w;
-      out[n * out_stride] = kTwoPi * double(k) + o;
-      ++n;
-      r = M == 1 ? 0 : 1;
+      k += std::llround((O + inc[n] - w) / kTwoPi);
+      base = kTwoPi * double(k);
+      O = w;
+      out[n * out_stride] = base + O;
+      ++n, ++g;
       continue;
     }
-    // Up to the next anchor the count is fixed: only the offset runs.
-    const std::size_t end = std::min<std::size_t>(count, n + std::size_t(M - r));
-    const double base = kTwoPi * double(k);
-    r = (r + (end - n)) % M;
-    for (; n < end; ++n) {
-      o += increment(n);
-      out[n * out_stride] = base + o;
+    const std::size_t end = std::min<std::size_t>(count, n + std::size_t(G - g % G));  // to the group's end
+    for (; n < end; ++n, ++g) {
+      L += inc[n];
+      out[n * out_stride] = base + (O + L);
     }
   }
   cycles_ = k;
-  prev_ = o;
+  prev_ = O;
+  group_sum_ = L;
   prev_z_ = {re[count], im[count]};
 }
 

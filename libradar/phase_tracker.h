@@ -82,7 +82,8 @@ class PhaseTracker {
   PhaseOptions opt_;
   bool started_ = false;
   std::int64_t cycles_ = 0;
-  double prev_ = 0.0;     // Atan2: previous wrapped phase; Increments: phase offset since anchor
+  double prev_ = 0.0;       // Atan2: previous wrapped phase; Increments: the current group's base offset
+  double group_sum_ = 0.0;  // Increments: the current group's increments so far
   std::complex<double> prev_z_{1.0, 0.0};  // Increments: previous sample
   std::uint64_t total_ = 0;
   std::uint64_t exact_increments_ = 0;
