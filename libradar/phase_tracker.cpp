@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "libradar/errors.h"
+#include "libradar/simd.h"
 
 namespace radar {
 namespace {
@@ -16,24 +17,12 @@ constexpr double kExactMark = 100.0;
 constexpr std::uint64_t kGroup = 8;
 
 
-// The kernels are templates over the lane type: double (scalar) or V2 (two lanes), so the
-// scalar function and the block are the same arithmetic, bit for bit.
-typedef double V2 __attribute__((vector_size(16)));
-typedef std::int64_t M2 __attribute__((vector_size(16)));  // what a V2 comparison gives
-
-inline double sel(bool m, double a, double b) { return m ? a : b; }
-inline V2 sel(M2 m, V2 a, V2 b) { return m ? a : b; }
-inline double abs_of(double a) { return std::fabs(a); }
-inline V2 abs_of(V2 a) { return V2(M2(a) & M2{INT64_MAX, INT64_MAX}); }
-inline double with_sign_of(double a, double s) { return std::copysign(a, s); }
-inline V2 with_sign_of(V2 a, V2 s) {
-  const M2 sign{INT64_MIN, INT64_MIN};
-  return V2((M2(a) & ~sign) | (M2(s) & sign));
-}
-template <class V> V splat(double c) { return V{} + c; }
+// The kernels are written once over the lane type (libradar/simd.h): double (scalar), V2
+// (SSE2) or V4 (AVX2 where the processor has it); the results are equal bit for bit.
+using namespace simd;
 
 template <class V>
-inline V atan2_kernel(V y, V x) {
+RADAR_LANES V atan2_kernel(V y, V x) {
   constexpr double kPi = 3.14159265358979323846, kPi2 = 1.57079632679489661923, kPi4 = 0.78539816339744830962;
   constexpr double kTan8 = 0.41421356237309504880;  // tan(pi / 8)
   const V zero = splat<V>(0.0), one = splat<V>(1.0);
@@ -65,7 +54,7 @@ inline V atan2_kernel(V y, V x) {
 // arg(z1 conj(z0)) by the small-angle rational approximation where |tan| <= kIncrementMaxTan,
 // else kExactMark.
 template <class V>
-inline V increment_kernel(V re1, V im1, V re0, V im0) {
+RADAR_LANES V increment_kernel(V re1, V im1, V re0, V im0) {
   const V zero = splat<V>(0.0);
   const V a = re1 * re0 + im1 * im0;
   const V b = im1 * re0 - re1 * im0;
@@ -78,20 +67,37 @@ inline V increment_kernel(V re1, V im1, V re0, V im0) {
   return sel(small, q, splat<V>(kExactMark));
 }
 
-inline V2 load2(const double* p) {
-  V2 v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
+template <class V>
+RADAR_LANES void atan2_lanes(const double* y, const double* x, std::size_t count, double* out) {
+  constexpr std::size_t L = sizeof(V) / sizeof(double);
+  std::size_t n = 0;
+  for (; n + L <= count; n += L) store(out + n, atan2_kernel(load<V>(y + n), load<V>(x + n)));
+  for (; n < count; ++n) out[n] = atan2_kernel(y[n], x[n]);
 }
-inline void store2(double* p, V2 v) { std::memcpy(p, &v, sizeof v); }
+
+// inc[i] = increment of (re, im)[i] -> [i + 1], i < count.
+template <class V>
+RADAR_LANES void increment_lanes(const double* re, const double* im, std::size_t count, double* inc) {
+  constexpr std::size_t L = sizeof(V) / sizeof(double);
+  std::size_t i = 0;  // no branches, one division
+  for (; i + L <= count; i += L)
+    store(inc + i, increment_kernel(load<V>(re + i + 1), load<V>(im + i + 1), load<V>(re + i), load<V>(im + i)));
+  for (; i < count; ++i) inc[i] = increment_kernel(re[i + 1], im[i + 1], re[i], im[i]);
+}
+
+RADAR_AVX2 void atan2_avx2(const double* y, const double* x, std::size_t count, double* out) {
+  atan2_lanes<V4>(y, x, count, out);
+}
+RADAR_AVX2 void increments_avx2(const double* re, const double* im, std::size_t count, double* inc) {
+  increment_lanes<V4>(re, im, count, inc);
+}
 }  // namespace
 
 double fast_atan2(double y, double x) { return atan2_kernel(y, x); }
 
 void fast_atan2_block(const double* y, const double* x, std::size_t count, double* out) {
-  std::size_t n = 0;
-  for (; n + 2 <= count; n += 2) store2(out + n, atan2_kernel(load2(y + n), load2(x + n)));
-  for (; n < count; ++n) out[n] = atan2_kernel(y[n], x[n]);
+  if (has_avx2()) return atan2_avx2(y, x, count, out);
+  atan2_lanes<V2>(y, x, count, out);
 }
 
 void PhaseOptions::validate() const {
@@ -179,10 +185,10 @@ void PhaseTracker::block_increments(const std::complex<double>* z, std::size_t c
   double *re = re_.data(), *im = im_.data(), *inc = scratch_.data();
   re[0] = prev_z_.real(), im[0] = prev_z_.imag();
   for (std::size_t n = 0; n < count; ++n) re[n + 1] = z[n * stride].real(), im[n + 1] = z[n * stride].imag();
-  std::size_t i = 0;  // the vectorised pass: no branches, one division
-  for (; i + 2 <= count; i += 2)
-    store2(inc + i, increment_kernel(load2(re + i + 1), load2(im + i + 1), load2(re + i), load2(im + i)));
-  for (; i < count; ++i) inc[i] = increment_kernel(re[i + 1], im[i + 1], re[i], im[i]);
+  if (has_avx2())  // the vectorised pass
+    increments_avx2(re, im, count, inc);
+  else
+    increment_lanes<V2>(re, im, count, inc);
   std::size_t n = 0;
   if (!started_) {
     started_ = true;
@@ -203,26 +209,28 @@ void PhaseTracker::block_increments(const std::complex<double>* z, std::size_t c
   // waits one addition latency per sample). Aligned to the global index, the arithmetic does
   // not depend on the blocks; anchors must then fall on group starts.
   const std::uint64_t M = opt_.anchor_interval, G = M % kGroup == 0 ? kGroup : 1;
-  std::uint64_t g = total_ + n;  // global index of sample n
+  std::uint64_t rM = (total_ + n) % M, rG = (total_ + n) % G;  // the global index modulo M and G
   double O = prev_, L = group_sum_;
   std::int64_t k = cycles_;
   double base = kTwoPi * double(k);
   while (n < count) {
-    if (g % G == 0) O += L, L = 0;
-    if (g % M == 0) {  // o += d, then snapped to the wrapped phase; the count takes the difference
+    if (rG == 0) O += L, L = 0;
+    if (rM == 0) {  // o += d, then snapped to the wrapped phase; the count takes the difference
       const double w = wrapped(im[n + 1], re[n + 1]);
       k += std::llround((O + inc[n] - w) / kTwoPi);
       base = kTwoPi * double(k);
       O = w;
       out[n * out_stride] = base + O;
-      ++n, ++g;
+      ++n, rM = 1 % M, rG = 1 % G;
       continue;
     }
-    const std::size_t end = std::min<std::size_t>(count, n + std::size_t(G - g % G));  // to the group's end
-    for (; n < end; ++n, ++g) {
+    const std::size_t len = std::min<std::size_t>(count - n, std::size_t(G - rG));  // to the group's end
+    for (const std::size_t end = n + len; n < end; ++n) {
       L += inc[n];
       out[n * out_stride] = base + (O + L);
     }
+    rG = rG + len == G ? 0 : rG + len;
+    rM = rM + len == M ? 0 : rM + len;  // a group never passes an anchor: they fall on group starts
   }
   cycles_ = k;
   prev_ = O;

@@ -10,6 +10,7 @@
 
 #include "libradar/errors.h"
 #include "libradar/iq_decimator.h"  // fftw_planner_mutex
+#include "libradar/simd.h"
 
 namespace radar {
 void SmoothingOptions::validate() const {
@@ -169,23 +170,43 @@ void DecimatingSmoother::reset() {
   mbase_ = mnext_ = shift_ > 0;  // block 0 would start before the stream
 }
 
+namespace {
+// The blocks' moments and the windows' sums with SIMD lanes (simd.h): the same results with
+// AVX2 or without, bit for bit.
+template <class V>
+RADAR_LANES void moments_lanes(const double* x, std::size_t blocks, std::size_t D, std::size_t p1,
+                               const double* powers, double* out) {
+  for (std::size_t b = 0; b < blocks; ++b, x += D)
+    for (std::size_t i = 0; i < p1; ++i) *out++ = simd::dot<V>(powers + i * D, x, D);
+}
+RADAR_AVX2 void moments_avx2(const double* x, std::size_t blocks, std::size_t D, std::size_t p1, const double* powers,
+                             double* out) {
+  moments_lanes<simd::V4>(x, blocks, D, p1, powers, out);
+}
+RADAR_AVX2 double dot_avx2(const double* a, const double* b, std::size_t n) { return simd::dot<simd::V4>(a, b, n); }
+double lanes_dot(const double* a, const double* b, std::size_t n) {
+  return simd::has_avx2() ? dot_avx2(a, b, n) : simd::dot<simd::V2>(a, b, n);
+}
+}  // namespace
+
 void DecimatingSmoother::add_moments(std::size_t total) {
   const std::size_t D = dec_, end = (total + shift_) / D;  // blocks before `end` are complete
-  const Eigen::Index n = Eigen::Index(D);
-  for (; mnext_ < end; ++mnext_) {  // Eigen's dots keep several partial sums: not latency-bound
-    const Eigen::Map<const Eigen::VectorXd> x(&buf_[mnext_ * D - shift_ - base_], n);
-    for (std::size_t i = 0; i < p1_; ++i)
-      moments_.push_back(Eigen::Map<const Eigen::VectorXd>(&powers_[i * D], n).dot(x));
-  }
+  if (end <= mnext_) return;
+  const double* x = &buf_[mnext_ * D - shift_ - base_];
+  const std::size_t nb = end - mnext_, have = moments_.size();
+  moments_.resize(have + nb * p1_);
+  if (simd::has_avx2())
+    moments_avx2(x, nb, D, p1_, powers_.data(), &moments_[have]);
+  else
+    moments_lanes<simd::V2>(x, nb, D, p1_, powers_.data(), &moments_[have]);
+  mnext_ = end;
 }
 
 double DecimatingSmoother::centred(std::size_t n) const {
   const std::size_t h = sg_.half_, first = n - h;
   if (!p1_) return dot(sg_.centre_, first);
   const std::size_t k0 = (first + shift_) / dec_, whole = blocks_ * dec_, len = 2 * h + 1;
-  const Eigen::Index nm = Eigen::Index(blocks_ * p1_);
-  double y = Eigen::Map<const Eigen::VectorXd>(beta_.data(), nm)
-                 .dot(Eigen::Map<const Eigen::VectorXd>(&moments_[(k0 - mbase_) * p1_], nm));
+  double y = lanes_dot(beta_.data(), &moments_[(k0 - mbase_) * p1_], blocks_ * p1_);
   for (std::size_t t = whole; t < len; ++t) y += sg_.centre_[t] * buf_[first + t - base_];
   return y;
 }
