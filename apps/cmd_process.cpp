@@ -38,8 +38,10 @@ Command add_process(CLI::App& root, const std::string& command_line) {
       ->check(CLI::IsMember({"gauss-newton", "ceres", "closed-form"}));
   app->add_option("--motion-model", args->motion,
                   "scene (what the recording declares, else auto), auto (vertical if the data agree), vertical (z alone), "
-                  "free (3-D)")
-      ->check(CLI::IsMember({"scene", "auto", "vertical", "free"}));
+                  "planar (in a vertical plane: --plane-azimuth, else the scene's), free (3-D)")
+      ->check(CLI::IsMember({"scene", "auto", "vertical", "planar", "free"}));
+  app->add_option("--plane-azimuth", args->opt.plane_azimuth_deg,
+                  "planar model: the plane's horizontal axis [deg from +x towards +y], overriding the scene's");
   app->add_option("--joint-fit", args->joint,
                   "joint vertical fit of all receivers: auto (accurate mode, or arcs too short), always, never")
       ->check(CLI::IsMember({"auto", "always", "never"}));
@@ -105,6 +107,7 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             using Motion = ProcessOptions::Motion;
             a.opt.motion_model = a.motion == "auto"       ? Motion::Auto
                                : a.motion == "vertical" ? Motion::Vertical
+                               : a.motion == "planar"   ? Motion::Planar
                                : a.motion == "free"     ? Motion::Free
                                                         : Motion::Scene;
             a.opt.iq.algebraic = a.algebraic == "direct"   ? AlgebraicFit::Direct

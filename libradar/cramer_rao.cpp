@@ -7,7 +7,8 @@
 
 namespace radar {
 
-CramerRaoBound cramer_rao(const Geometry& g, const Vec3& p, const std::vector<double>& snr, double lambda) {
+CramerRaoBound cramer_rao(const Geometry& g, const Vec3& p, const std::vector<double>& snr, double lambda,
+                          double plane_azimuth_rad) {
   CramerRaoBound b;
   const Eigen::Index R = Eigen::Index(g.rx.size());
   Eigen::MatrixXd Hw(R, 3);  // rows scaled by 1 / sigma_d: the Fisher information is Hw^T Hw
@@ -26,6 +27,17 @@ CramerRaoBound cramer_rao(const Geometry& g, const Vec3& p, const std::vector<do
   }
   const double fz = Hw.col(2).squaredNorm();
   if (fz > 0) b.z_sigma_vertical_m = 1 / std::sqrt(fz);
+  if (std::isfinite(plane_azimuth_rad)) {  // the plane's two columns, by SVD as above
+    Eigen::MatrixXd Hp(R, 2);
+    Hp.col(0) = Hw * Vec3(std::cos(plane_azimuth_rad), std::sin(plane_azimuth_rad), 0);
+    Hp.col(1) = Hw.col(2);
+    const Eigen::JacobiSVD<Eigen::MatrixXd> sp(Hp, Eigen::ComputeFullV);
+    const auto& q = sp.singularValues();
+    if (q[1] > 1e-12 * q[0]) {
+      const Eigen::Matrix2d V = sp.matrixV();
+      b.z_sigma_planar_m = std::sqrt((V * q.cwiseInverse().cwiseAbs2().asDiagonal() * V.transpose())(1, 1));
+    }
+  }
   return b;
 }
 

@@ -16,10 +16,12 @@ struct CramerRaoBound {
   Eigen::Matrix3d position_cov = Eigen::Matrix3d::Constant(NAN);  // per sample, x y z free
   double z_sigma_free_m = NAN;         // sqrt of position_cov(2, 2)
   double z_sigma_vertical_m = NAN;     // z alone (x, y known)
+  double z_sigma_planar_m = NAN;       // z with the offset along a vertical plane (when one is given)
 };
 
-// snr[k] = A_k^2 / (2 sigma_k^2) per sample.
-CramerRaoBound cramer_rao(const Geometry& g, const Vec3& p, const std::vector<double>& snr, double wavelength_m);
+// snr[k] = A_k^2 / (2 sigma_k^2) per sample; plane_azimuth_rad: the planar model's plane.
+CramerRaoBound cramer_rao(const Geometry& g, const Vec3& p, const std::vector<double>& snr, double wavelength_m,
+                          double plane_azimuth_rad = NAN);
 
 // Bound on the speed at a known contact height, sqrt(v^2 + 2 g (z - z_c)) at the end of a
 // free-fall window [t_end - window_s, t_end] sampled at fs with independent height noise

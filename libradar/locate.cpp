@@ -22,6 +22,8 @@ void jacobian(const Geometry& g, const Vec3& p, Jac& H) {
 void LocateOptions::validate() const {
   require(max_iterations >= 1 && max_iterations <= 200, "locate.max_iterations", max_iterations, "in [1, 200]");
   require(tolerance_m > 0 && tolerance_m <= 1e-3, "locate.tolerance_m", tolerance_m, "in (0, 1e-3] m");
+  require(std::isnan(plane_azimuth_rad) || std::abs(plane_azimuth_rad) <= M_PI + 1e-12, "locate.plane_azimuth_rad",
+          plane_azimuth_rad, "NaN (not planar) or in [-pi, pi]");
 }
 
 void model_paths(const Geometry& g, const BedModel& bed, const Vec3& p, double* out) {
@@ -41,6 +43,8 @@ Locator::Locator(const Geometry& g, const BedModel& bed, const LocateOptions& op
   opt_.validate();
   if (g.rx.size() < 3 || g.rx.size() > kMaxRx)
     throw ConfigError("locate: needs 3 to 16 receivers, the geometry has " + std::to_string(g.rx.size()));
+  if (opt_.planar() && opt_.mode != LocateOptions::Mode::Fast)
+    throw ConfigError("locate: the planar model is solved by Gauss-Newton only (locate.mode fast)");
 }
 
 // z alone: the one-column least squares is a projection, in scalars (the fast path's locate).
@@ -74,8 +78,40 @@ bool Locator::solve_vertical(const double* paths, Vec3& p, double& res2, int& it
   return full_rank;
 }
 
+// In the plane: unknowns (offset along u, z), the Jacobian's two columns H u and H e_z.
+bool Locator::solve_planar(const double* paths, Vec3& p, double& res2, int& iterations) const {
+  using Jac2 = Eigen::Matrix<double, Eigen::Dynamic, 2, 0, kMaxRx, 2>;
+  const Eigen::Index R = Eigen::Index(geom_.rx.size());
+  const Vec3 u(std::cos(opt_.plane_azimuth_rad), std::sin(opt_.plane_azimuth_rad), 0.0);
+  Jac H(R, 3);
+  Jac2 J(R, 2);
+  Res r(R);
+  double model[kMaxRx];
+  bool full_rank = true;
+  iterations = 0;
+  for (int it = 0; it < opt_.max_iterations; ++it) {
+    model_paths(geom_, bed_, p, model);
+    for (Eigen::Index k = 0; k < R; ++k) r[k] = paths[k] - model[k];
+    res2 = r.squaredNorm();
+    jacobian(geom_, p, H);
+    J.col(0) = H * u, J.col(1) = H.col(2);
+    const Eigen::ColPivHouseholderQR<Jac2> qr(J);
+    full_rank = qr.rank() == 2;
+    const Eigen::Vector2d d = qr.solve(r);
+    const Vec3 step = d[0] * u + Vec3(0, 0, d[1]);
+    p += step;
+    iterations = it + 1;
+    if (step.norm() < opt_.tolerance_m) return full_rank;  // res2: as in solve()
+  }
+  model_paths(geom_, bed_, p, model);
+  res2 = 0;
+  for (Eigen::Index k = 0; k < R; ++k) res2 += (paths[k] - model[k]) * (paths[k] - model[k]);
+  return full_rank;
+}
+
 bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations) const {
   if (opt_.vertical) return solve_vertical(paths, p, res2, iterations);
+  if (opt_.planar()) return solve_planar(paths, p, res2, iterations);
   const Eigen::Index R = Eigen::Index(geom_.rx.size());
   Jac H(R, 3);
   Res r(R);

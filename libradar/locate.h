@@ -6,7 +6,9 @@
 //   accurate: the GN solution polished by Ceres with the exact, autodiff Jacobian;
 //   closed:   the closed form alone (locate_closed_form.h): no iteration, geometric paths
 //             (the bed ignored).
+#include <cmath>
 #include <cstddef>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -19,6 +21,10 @@ struct LocateOptions {
   enum class Mode { Fast, Accurate, ClosedForm };
   Mode mode = Mode::Fast;
   bool vertical = false;         // solve z alone, x and y held at the start (a vertical fall)
+  // Planar (when finite and not vertical): solve the offset along the horizontal axis at this
+  // azimuth [rad, from +x towards +y] and z, in the vertical plane through the start.
+  double plane_azimuth_rad = std::numeric_limits<double>::quiet_NaN();
+  bool planar() const { return !vertical && std::isfinite(plane_azimuth_rad); }
   int max_iterations = 20;       // GN iterations per sample, [1, 200]
   double tolerance_m = 1e-10;    // stop when the step is below this, (0, 1e-3] m
   void validate() const;
@@ -47,6 +53,7 @@ class Locator {
   BedModel bed_;
   LocateOptions opt_;
   bool solve_vertical(const double* paths, Vec3& p, double& res2, int& iterations) const;
+  bool solve_planar(const double* paths, Vec3& p, double& res2, int& iterations) const;
 };
 
 // Ceres polish of one solution with the exact Jacobian (locate_ceres.cpp); vertical: z only.

@@ -529,15 +529,23 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   ProcessOptions opt = options;  // what the scene declares, unless told otherwise
   if (opt.motion_model == ProcessOptions::Motion::Scene)
     opt.motion_model = info.scene.motion_model == "vertical" ? ProcessOptions::Motion::Vertical
+                       : info.scene.motion_model == "planar" ? ProcessOptions::Motion::Planar
                        : info.scene.motion_model == "free"   ? ProcessOptions::Motion::Free
                                                              : ProcessOptions::Motion::Auto;
+  const bool planar = opt.motion_model == ProcessOptions::Motion::Planar;
+  if (planar) {
+    if (opt.batch || opt.rts || opt.locate.mode != LocateOptions::Mode::Fast)
+      throw ConfigError("motion_model planar: solved per sample by Gauss-Newton only (--mode fast, no --rts or --locate)");
+    const double deg = std::isfinite(opt.plane_azimuth_deg) ? opt.plane_azimuth_deg : info.scene.plane_azimuth_deg;
+    opt.locate.plane_azimuth_rad = deg * M_PI / 180;
+  }
   if (opt.receiver_constants.empty() && opt.scene_receiver_constants) opt.receiver_constants = info.scene.receiver_constants;
   using Declared = ProcessOptions::Declared;
   auto declared = [](Declared d, bool scene) { return d == Declared::Scene ? scene : d == Declared::Yes; };
   const bool estimate_bed = declared(opt.estimate_bed_index, info.scene.bed_index_model == "estimate");
   // A free 3-D solve has x and y already: the drift is a model of the vertical drop.
   const bool drifting =
-      declared(opt.lateral_drift, info.scene.lateral_drift) && opt.motion_model != ProcessOptions::Motion::Free;
+      declared(opt.lateral_drift, info.scene.lateral_drift) && opt.motion_model != ProcessOptions::Motion::Free && !planar;
   if (R < 3)
     throw ProcessingError(fmt::format("{}: {} receiver(s): locating in 3-D needs at least 3", path, R));
   if (!opt.receiver_constants.empty() && opt.receiver_constants.size() != R)
@@ -564,7 +572,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   bool vertical = false;
   std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit, adequate or not
   using Motion = ProcessOptions::Motion;
-  const bool joint = opt.motion_model != Motion::Free && !drifting &&  // the joint fit has no drift in its model
+  const bool joint = opt.motion_model != Motion::Free && !planar && !drifting &&  // the joint fit: vertical, no drift
                      (opt.joint_fit == ProcessOptions::JointFit::Always ||
                       (opt.joint_fit == ProcessOptions::JointFit::Auto &&
                        (opt.locate.mode == LocateOptions::Mode::Accurate || opt.batch || opt.rts || !short_arcs.empty())));
@@ -583,7 +591,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
           "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
           1e3 * vf.deepest_sigma_m));
     lap("joint vertical fit");
-  } else if (opt.motion_model != Motion::Free && !drifting) {
+  } else if (opt.motion_model != Motion::Free && !planar && !drifting) {
     vertical = true;  // judged below by what the z-only solve leaves unexplained
     vertical_iq = res.iq;
   }
@@ -604,6 +612,14 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
       tr = track(rd, res.iq, vertical, res.motion, topt, lap);
     }
   }
+  if (planar) {  // the richer model's own adequacy: what the plane leaves beyond the noise
+    const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 2);
+    if (a.misfit_m > opt.vertical.max_misfit_m)
+      res.diagnostics.push_back(fmt::format(
+          "the motion leaves the plane: solving in it leaves {:.1f} um of path misfit beyond the noise (reduced "
+          "chi-square {:.1f}); --motion-model free models it",
+          1e6 * a.misfit_m, a.reduced_chi2));
+  }
   std::string why = implausible(tr, info.scene);
   if (!why.empty() && !vertical && vertical_iq && opt.motion_model == Motion::Auto) {
     // The one-sided geometry cannot resolve 3-D motion from these arcs: z alone is what the
@@ -614,7 +630,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     tr = track(rd, res.iq, vertical, res.motion, topt, lap);
     why = implausible(tr, info.scene);
   }
-  res.motion_model = vertical ? "vertical" : "free";
+  res.motion_model = vertical ? "vertical" : planar ? "planar" : "free";
   if (opt.locate.mode == LocateOptions::Mode::ClosedForm && info.scene.models_bed())
     res.diagnostics.push_back(fmt::format(
         "closed-form locate ignores the bed (index {}): samples in it are placed too deep by about (n - 1) x depth",
@@ -669,9 +685,9 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     lap("batch solve");
   }
   if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
-  const CramerRaoBound crb = cramer_rao(info.geometry, p0, snr, lambda);
-  res.crb_z_sigma_m = vertical ? crb.z_sigma_vertical_m : crb.z_sigma_free_m;
-  if (!vertical) {  // the richer model: say which direction the geometry leaves poorly determined
+  const CramerRaoBound crb = cramer_rao(info.geometry, p0, snr, lambda, planar ? opt.locate.plane_azimuth_rad : NAN);
+  res.crb_z_sigma_m = vertical ? crb.z_sigma_vertical_m : planar ? crb.z_sigma_planar_m : crb.z_sigma_free_m;
+  if (!vertical && !planar) {  // the richer model: say which direction the geometry leaves poorly determined
     const std::string weak =
         poorly_determined(crb.position_cov, SavitzkyGolay(tr.half, opt.smoothing.degree).noise_gain());
     if (!weak.empty()) res.diagnostics.push_back("free 3-D model: after smoothing, " + weak);

@@ -3,6 +3,7 @@
 //   pass 1: block means -> motion detection -> IQ fit per receiver
 //   pass 2: full rate: IQ correction -> phase tracking -> absolute paths
 //   then:   path smoothing -> locate per sample -> velocity -> impact fit.
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -23,8 +24,10 @@ struct ProcessOptions {
   // free: 3-D per sample; vertical: z alone after a joint IQ fit of all receivers; auto:
   // vertical when that fit leaves no misfit beyond vertical.max_misfit_m, else free.
   // Scene: what the recording's scene declares (scene.motion_model), auto when it declares nothing.
-  enum class Motion { Auto, Vertical, Free, Scene };
+  // Planar: in the vertical plane through the release point at plane_azimuth_deg (fast mode).
+  enum class Motion { Auto, Vertical, Free, Scene, Planar };
   Motion motion_model = Motion::Scene;
+  double plane_azimuth_deg = std::numeric_limits<double>::quiet_NaN();  // planar, [-180, 180]; NaN = the scene's
   // The joint vertical fit of all receivers' raw I/Q: auto runs it in accurate mode, and in
   // fast mode only when an arc is too short for a receiver's own fit (fast mode otherwise
   // judges the vertical model by the residuals of the z-only solve).

@@ -16,6 +16,8 @@ void ProcessOptions::validate() const {
   require(read_samples >= 256 && read_samples <= 10000000, "read_samples", double(read_samples), "in [256, 1e7]");
   require(fine_means_max_samples <= (std::size_t(1) << 40), "fine_means_max_samples", double(fine_means_max_samples),
           "in [0, 2^40]");
+  require(std::isnan(plane_azimuth_deg) || (plane_azimuth_deg >= -180 && plane_azimuth_deg <= 180), "plane_azimuth_deg",
+          plane_azimuth_deg, "NaN (the scene's) or in [-180, 180] deg");
   require(num_threads <= 64, "num_threads", double(num_threads), "in [0, 64]");
   require(iq_decimation >= 1 && iq_decimation <= 1000, "iq_decimation", double(iq_decimation), "in [1, 1000]");
   phase.validate();
@@ -53,9 +55,9 @@ unsigned ProcessOptions::threads() const {
 }
 
 std::string ProcessOptions::to_json() const {
-  const char* models[] = {"auto", "vertical", "free", "scene"};
+  const char* models[] = {"auto", "vertical", "free", "scene", "planar"};
   nlohmann::json j = {
-      {"motion_model", models[int(motion_model)]},
+      {"motion_model", models[int(motion_model)]}, {"plane_azimuth_deg", plane_azimuth_deg},
       {"phase", {{"method", phase.method == PhaseOptions::Method::Atan2 ? "atan2" : "increments"},
                  {"arctan", phase.arctan == PhaseOptions::Arctan::Std ? "std" : "polynomial"},
                  {"anchor_interval", phase.anchor_interval}, {"iq_decimation", iq_decimation}, {"doppler", doppler}}},

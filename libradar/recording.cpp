@@ -37,7 +37,8 @@ constexpr SceneField kOptionalScene[] = {
     {"projectile_radius_m", &Scene::projectile_radius_m}, {"projectile_mass_kg", &Scene::projectile_mass_kg},
     {"gravity_mps2", &Scene::gravity_mps2},               {"drag_length_m", &Scene::drag_length_m},
     {"refractive_index", &Scene::refractive_index},       {"bed_radius_m", &Scene::bed_radius_m},
-    {"bed_depth_m", &Scene::bed_depth_m},                 {"bed_refractive_index", &Scene::bed_refractive_index}};
+    {"bed_depth_m", &Scene::bed_depth_m},                 {"bed_refractive_index", &Scene::bed_refractive_index},
+    {"plane_azimuth_deg", &Scene::plane_azimuth_deg}};
 
 // Receiver constants as two [R] arrays, NaN in both for a receiver to estimate (a JSON null).
 constexpr const char* kConstantsGain = "receiver_constants_gain";

@@ -39,8 +39,10 @@ struct Scene {
   double bed_depth_m = 0.23;               // below the surface [m], > 0
   double bed_refractive_index = 1.0;       // of the beads, [1, 2]; 1 = not modelled
   // What the scene declares of the motion, the processing's default model: "auto" (the data
-  // decide), "vertical" (a drop straight down: z alone), "free" (x, y, z).
+  // decide), "vertical" (a drop straight down: z alone), "planar" (in the vertical plane
+  // through the release point at plane_azimuth_deg: the offset along it and z), "free" (x, y, z).
   std::string motion_model = "auto";
+  double plane_azimuth_deg = 0.0;  // planar: the plane's horizontal axis, from +x towards +y, [-180, 180]
   // What the scene declares of the receivers: calibrated constants per receiver ([R]; nullopt =
   // estimate that one), or empty (estimate all). Known constants leave the per-run IQ problem a
   // circle fit, far better conditioned on short arcs.

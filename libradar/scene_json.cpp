@@ -139,7 +139,7 @@ void parse_scene(const Walker& w, const json& j, Scene& sc) {
   w.only_keys(j, "scene",
               {"initial_position_m", "bed_surface_z_m", "projectile_radius_m", "projectile_mass_kg", "gravity_mps2",
                "drag_length_m", "refractive_index", "bed_radius_m", "bed_depth_m", "bed_refractive_index",
-               "motion_model", "receiver_constants", "bed_index_model", "lateral_drift"});
+               "motion_model", "plane_azimuth_deg", "receiver_constants", "bed_index_model", "lateral_drift"});
   if (j.contains("initial_position_m")) sc.initial_position_m = w.vec3(j["initial_position_m"], "scene.initial_position_m");
   w.get(j, "scene", "bed_surface_z_m", sc.bed_surface_z_m);
   w.get(j, "scene", "projectile_radius_m", sc.projectile_radius_m);
@@ -151,9 +151,11 @@ void parse_scene(const Walker& w, const json& j, Scene& sc) {
   w.get(j, "scene", "bed_depth_m", sc.bed_depth_m);
   w.get(j, "scene", "bed_refractive_index", sc.bed_refractive_index);
   if (j.contains("motion_model")) {
-    if (!j["motion_model"].is_string()) w.fail("key 'scene.motion_model' must be a string: auto, vertical or free");
+    if (!j["motion_model"].is_string())
+      w.fail("key 'scene.motion_model' must be a string: auto, vertical, planar or free");
     sc.motion_model = j["motion_model"].get<std::string>();
   }
+  w.get(j, "scene", "plane_azimuth_deg", sc.plane_azimuth_deg);
   if (j.contains("receiver_constants"))
     sc.receiver_constants = parse_constants(w, j["receiver_constants"], "scene.receiver_constants");
   w.get(j, "scene", "bed_index_model", sc.bed_index_model);
@@ -269,6 +271,7 @@ std::string to_scene_json(const SimOptions& opt) {
         {"bed_depth_m", sc.bed_depth_m},
         {"bed_refractive_index", sc.bed_refractive_index},
         {"motion_model", sc.motion_model},
+        {"plane_azimuth_deg", sc.plane_azimuth_deg},
         {"receiver_constants", constants_json(sc.receiver_constants)},
         {"bed_index_model", sc.bed_index_model},
         {"lateral_drift", sc.lateral_drift}}},

@@ -48,6 +48,33 @@ TEST_CASE("CramerRao: per-sample locate attains the position bound, free and ver
   }
 }
 
+TEST_CASE("CramerRao: the planar locate attains its bound, between the vertical and the free one") {
+  const Geometry g = one_side();
+  const double lambda = 0.03, snr = 1000, az = M_PI / 2;  // the plane across the line of sight
+  const CramerRaoBound b = cramer_rao(g, Vec3(0, 0, 0.1), {snr, snr, snr}, lambda, az);
+  CHECK(b.z_sigma_vertical_m <= b.z_sigma_planar_m);  // one more unknown than vertical,
+  CHECK(b.z_sigma_planar_m <= b.z_sigma_free_m);      // one fewer than free
+  std::mt19937_64 rng(43);
+  std::normal_distribution<double> noise(0, b.path_sigma_m[0]);
+  double d0[3];
+  model_paths(g, BedModel{}, Vec3(0, 0, 0.1), d0);
+  LocateOptions lo;
+  lo.plane_azimuth_rad = az;
+  const Locator loc(g, BedModel{}, lo);
+  double s2 = 0;
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    double d[3] = {d0[0] + noise(rng), d0[1] + noise(rng), d0[2] + noise(rng)};
+    Vec3 p(0, 0, 0.1);
+    double r2;
+    int it;
+    loc.solve(d, p, r2, it);
+    REQUIRE(p.x() == Approx(0).margin(1e-15));  // never leaves the plane x = 0
+    s2 += std::pow(p.z() - 0.1, 2) / n;
+  }
+  CHECK(std::sqrt(s2) == Approx(b.z_sigma_planar_m).epsilon(0.03));  // as for free and vertical above
+}
+
 TEST_CASE("CramerRao: the impact fit on raw samples attains the speed bound") {
   Scene s;
   s.initial_position_m = {0, 0, 0.105};

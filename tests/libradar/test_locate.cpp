@@ -2,6 +2,7 @@
 
 #include <random>
 
+#include "libradar/errors.h"
 #include "libradar/locate.h"
 
 using namespace radar;
@@ -36,6 +37,29 @@ TEST_CASE("Locate: recovers points across the field of view from exact paths") {
           CHECK((p - truth).norm() < 1e-8);
         }
   }
+}
+
+TEST_CASE("Locate: the planar model recovers points of its plane exactly, and only Gauss-Newton solves it") {
+  const Geometry g = one_side();
+  LocateOptions opt;
+  opt.plane_azimuth_rad = M_PI / 6;
+  const Vec3 u(std::cos(M_PI / 6), std::sin(M_PI / 6), 0), start(0.01, -0.02, 0.1);
+  const Locator loc(g, BedModel{}, opt);
+  for (double s : {-0.08, 0.0, 0.05})
+    for (double z : {-0.15, 0.0, 0.25}) {
+      const Vec3 truth = start + s * u + Vec3(0, 0, z - start.z());
+      double d[4];
+      model_paths(g, BedModel{}, truth, d);
+      Vec3 p = start;
+      double res2;
+      int it;
+      REQUIRE(loc.solve(d, p, res2, it));
+      CHECK((p - truth).norm() < 1e-8);  // exact paths: the GN tolerance times the GDOP
+    }
+  opt.mode = LocateOptions::Mode::Accurate;
+  CHECK_THROWS_AS(Locator(g, BedModel{}, opt), ConfigError);
+  opt.mode = LocateOptions::Mode::Fast, opt.plane_azimuth_rad = 4;
+  CHECK_THROWS_WITH(Locator(g, BedModel{}, opt), Catch::Contains("locate.plane_azimuth_rad"));
 }
 
 TEST_CASE("Locate: the bed's slower wave is in the model, so a deep point is found where it is") {

@@ -111,6 +111,32 @@ TEST_CASE("Pipeline: the scene's declared motion model is the default, and an ex
   ProcessOptions vertical;
   vertical.motion_model = ProcessOptions::Motion::Vertical;
   CHECK(process_recording(d.file, vertical).motion_model == "vertical");
-  o.scene.motion_model = "planar";
+  o.scene.motion_model = "sideways";
   CHECK_THROWS_WITH(o.validate(), Catch::Contains("scene.motion_model") && Catch::Contains("planar"));
+  o.scene.motion_model = "planar", o.scene.plane_azimuth_deg = 200;
+  CHECK_THROWS_WITH(o.validate(), Catch::Contains("scene.plane_azimuth_deg"));
+}
+
+TEST_CASE("Pipeline: a declared planar motion is solved in its plane, better than in 3-D") {
+  // Drifting along y at 20 mm/s: across the antennas' line of sight, which the one-sided
+  // geometry resolves worst; the plane (azimuth 90 deg) removes x, which z is tied to.
+  SimOptions o = test::sample_scene(0.2, 303);
+  o.lateral_velocity_mps = Vec3(0, 0.02, 0);
+  o.scene.motion_model = "planar", o.scene.plane_azimuth_deg = 90;
+  const Drop d(o);
+  CHECK(RecordingReader(d.file).info().scene.plane_azimuth_deg == 90);  // stored in /scene
+  const ProcessResult planar = process_recording(d.file, ProcessOptions{});
+  ProcessOptions free_opt;
+  free_opt.motion_model = ProcessOptions::Motion::Free;
+  const ProcessResult free3d = process_recording(d.file, free_opt);
+  CHECK(planar.motion_model == "planar");
+  const double zp = test::z_rmse_m(planar.trajectory, d.truth), zf = test::z_rmse_m(free3d.trajectory, d.truth);
+  INFO("z RMSE planar " << zp << " m, free " << zf << " m");
+  // Measured 4-5 um against 36-47 um: the bound's ratio (crb) is ~8; hold it to 3.
+  CHECK(zp < 15e-6);
+  CHECK(zp * 3 < zf);
+  CHECK(planar.crb_z_sigma_m < free3d.crb_z_sigma_m);
+  CHECK(std::abs(planar.impact.speed_mps - d.truth.impact_speed_mps) < 1e-4);
+  ProcessOptions batch = ProcessOptions::preset(ProcessOptions::Mode::Batch);
+  CHECK_THROWS_WITH(process_recording(d.file, batch), Catch::Contains("planar") && Catch::Contains("--mode fast"));
 }
