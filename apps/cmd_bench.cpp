@@ -58,9 +58,9 @@ std::string all_cores(const BenchScene& scene, const BenchRung& rung, const std:
 }
 
 // The streaming path on a long recording, where the fixed-cost fits no longer dominate: whole
-// process and pass 2 (IQ correction, phase, smoothing, per-sample locate, with the reading)
-// as multiples of real time, on one thread and with all cores (the file read ahead, the
-// receivers' fits side by side).
+// process, pass 2 with its reading, and the fast path alone (IQ correction, phase,
+// smoothing, per-sample locate) as multiples of real time, on one thread and with all cores
+// (the file read ahead, the receivers' fits side by side).
 std::string long_recording(const BenchScene& scene, const std::vector<BenchRung>& rungs, double duration_s,
                            const std::string& dir) {
   BenchScene s = scene;
@@ -69,27 +69,30 @@ std::string long_recording(const BenchScene& scene, const std::vector<BenchRung>
   simulate_to_file(s.sim, file, Provenance::current("radar bench"), true);
   const unsigned all = std::max(2u, std::thread::hardware_concurrency());
   std::string md = fmt::format("Throughput on one {:.1f} s recording of scene `{}` (3 receivers at 200 kHz), best of "
-                               "three:\n\n| rung | threads | × real time | pass 2 × real time | speed error [mm/s] |\n"
-                               "|---|---|---|---|---|\n",
+                               "three:\n\n| rung | threads | × real time | pass 2 with the read × real time | fast path × real time | "
+                               "speed error [mm/s] |\n|---|---|---|---|---|---|\n",
                                duration_s, scene.name);
   const Truth truth = RecordingReader(file).read_truth();
   for (const auto& r : rungs)
     for (unsigned threads : {1u, all}) {
       ProcessOptions opt = r.opt;
       opt.num_threads = threads;
-      double whole = 1e300, stream = 1e300;
+      double whole = 1e300, stream = 1e300, kernel = 1e300;
       ProcessResult res;
       for (int i = 0; i < 3; ++i) {
         const auto t0 = std::chrono::steady_clock::now();
         res = process_recording(file, opt);
         whole = std::min(whole, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-        double st = 0;
-        for (const auto& [stage, sec] : res.stage_seconds)
-          if (stage == "phase and smoothing" || stage == "locate") st += sec;
-        stream = std::min(stream, st);
+        double k = 0, read = 0;
+        for (const auto& [stage, sec] : res.stage_seconds) {
+          if (stage == "phase and smoothing" || stage == "locate") k += sec;
+          if (stage == "pass 2 read") read += sec;
+        }
+        kernel = std::min(kernel, k), stream = std::min(stream, k + read);
       }
-      md += fmt::format("| {} | {} | {:.0f} | {:.0f} | {:.3g} |\n", r.name, threads, duration_s / whole,
-                        duration_s / stream, 1e3 * std::abs(res.impact.speed_mps - truth.impact_speed_mps));
+      md += fmt::format("| {} | {} | {:.0f} | {:.0f} | {:.0f} | {:.3g} |\n", r.name, threads, duration_s / whole,
+                        duration_s / stream, duration_s / kernel,
+                        1e3 * std::abs(res.impact.speed_mps - truth.impact_speed_mps));
     }
   return md;
 }

@@ -114,6 +114,8 @@ std::vector<BenchScene> bench_scenes(bool quick) {
   for (double h : {0.05, 0.3})
     s.push_back(make(fmt::format("h{:.0f}cm", 100 * h), fmt::format("a {:.2f} m drop", h),
                      [h](SimOptions& o) { height(o, h); }));
+  s.push_back(make("drift-y", "the nominal drop drifting at 20 mm/s along y, across the line of sight",
+                   [](SimOptions& o) { o.lateral_velocity_mps = Vec3(0, 0.02, 0); }));
   s.push_back(make("clustered", "all antennas within 6 cm of each other: lateral poorly determined", [](SimOptions& o) {
     o.geometry.rx = {Vec3(1.4, 0.05, 0.93), Vec3(1.42, -0.04, 0.88), Vec3(1.38, 0.0, 0.95)};
   }));
@@ -149,6 +151,13 @@ std::vector<BenchRung> bench_rungs() {
       [](BenchRung& b) { b.opt.rts = true; });
   add("free-3d", "motion not known to be vertical: x, y, z per sample (GDOP applies)",
       [](BenchRung& b) { b.opt.motion_model = ProcessOptions::Motion::Free; });
+  add("planar", "a drop that drifts in a known vertical plane (here x = 0): its offset and z per sample",
+      [](BenchRung& b) {
+        b.opt.motion_model = ProcessOptions::Motion::Planar;
+        b.opt.plane_azimuth_deg = 90;
+      });
+  add("drift", "a drop that drifts at a constant velocity: the vertical model with the drift estimated",
+      [](BenchRung& b) { b.opt.lateral_drift = ProcessOptions::Declared::Yes; });
   add("closed-form", "the cheapest locate: each sample in closed form, no iteration (in air: it ignores the bed)",
       [](BenchRung& b) { b.opt.locate.mode = LocateOptions::Mode::ClosedForm; });
   add("atan2", "phase by the polynomial arctangent of every sample (the accurate modes'; fast uses increments)",

@@ -42,8 +42,8 @@ struct BenchRow {
   double path_bound_m = 0;          // per-sample bound lambda / (2 pi sqrt(2 SNR))
   double arc_turns_min = 0;         // shortest receiver arc of the scene
   double realtime = 0;              // recording seconds per wall second, one thread, whole process_recording
-  double stream_realtime = 0;       // the same for the streaming part alone (pass 2: IQ correction,
-                                    // phase, smoothing, per-sample locate), without the fixed-cost fits
+  double stream_realtime = 0;       // the same for the fast path alone (pass 2's IQ correction, phase,
+                                    // smoothing, per-sample locate; not its reading, not the fixed-cost fits)
   double peak_mb = 0;               // peak resident memory of a run (where the OS tells)
   // efficiencies: bound / achieved error (1 = attains the bound; > 1 for z and speed when the
   // motion model beats the per-sample bound)
