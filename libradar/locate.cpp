@@ -55,21 +55,28 @@ bool Locator::solve_vertical(const double* paths, Vec3& p, double& res2, int& it
   iterations = 0;
   for (int it = 0; it < opt_.max_iterations; ++it) {
     const Vec3 dt = p - geom_.tx;
-    const double lt = dt.norm(), ht = dt.z() / lt;
-    double hr = 0, hh = 0;
+    const double lt = dt.norm(), ht = dt.z() / lt, ct = (1 - ht * ht) / lt;
+    double hr = 0, hh = 0, hc = 0;
     res2 = 0;
     for (std::size_t k = 0; k < R; ++k) {
       const Vec3 dr = p - geom_.rx[k];
-      const double lr = dr.norm();
+      const double lr = dr.norm(), hk = dr.z() / lr;
       const double r = paths[k] - (bed ? bistatic_path(p, geom_.tx, geom_.rx[k], bed_) : lt + lr);
-      const double h = ht + dr.z() / lr;
-      hr += h * r, hh += h * h, res2 += r * r;
+      const double h = ht + hk, c = ct + (1 - hk * hk) / lr;  // d path / dz and d^2 path / dz^2
+      hr += h * r, hh += h * h, hc += h * c, res2 += r * r;
     }
     full_rank = hh > 1e-12;
     const double step = full_rank ? hr / hh : 0.0;
     p.z() += step;
     iterations = it + 1;
-    if (std::abs(step) < opt_.tolerance_m) return full_rank;  // res2: as in solve()
+    // Converged when the next step would be below the tolerance: the paths' curvature leaves
+    // |sum h c| step^2 / (2 sum h^2) after this one (Gauss-Newton on a nearly linear model).
+    // Warm-started at rest that is one step, in flight two. The residual follows the step to
+    // first order (its second-order part is that same negligible amount).
+    if (std::abs(hc) * step * step / (2 * hh) < opt_.tolerance_m || std::abs(step) < opt_.tolerance_m) {
+      if (full_rank) res2 = std::max(0.0, res2 - hr * hr / hh);
+      return full_rank;
+    }
   }
   double model[kMaxRx];
   model_paths(geom_, bed_, p, model);
