@@ -13,6 +13,12 @@
 #include "libradar/simd.h"
 
 namespace radar {
+namespace {
+// Up to this window the centred part is summed directly: cheaper than planning and running
+// the FFTs (the velocity's 21-output window; the paths' 401-sample one goes by FFT).
+constexpr std::size_t kDirectMaxLen = 64;
+}  // namespace
+
 void SmoothingOptions::validate() const {
   require(window_s >= 0 && window_s <= 1, "smoothing.window_s", window_s, "in [0, 1] s");
   require(degree >= 1 && degree <= 6, "smoothing.degree", degree, "in [1, 6]");
@@ -82,7 +88,12 @@ void SavitzkyGolay::apply(const double* in, std::size_t count, std::size_t is, d
     out[n * os] = a;
     out[(count - 1 - n) * os] = (deriv_ % 2 ? -b : b);
   }
-  centre_fft(in, count, is, out, os);
+  if (len > kDirectMaxLen) return centre_fft(in, count, is, out, os);
+  for (std::size_t n = half_; n + half_ < count; ++n) {  // short windows: summed directly, no plans
+    double acc = 0;
+    for (std::size_t j = 0; j < len; ++j) acc += centre_[j] * in[(n - half_ + j) * is];
+    out[n * os] = acc;
+  }
 }
 
 // The centred part as one convolution by overlap-save (FFTW): O(log len) per sample instead
