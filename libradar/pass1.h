@@ -1,0 +1,36 @@
+#pragma once
+// Pass 1 of the offline pipeline (pipeline.h): block means of the raw I/Q, for the motion
+// detection and the IQ fits, and each receiver's own IQ fit.
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "libradar/ellipse_fit.h"
+#include "libradar/motion_detect.h"
+#include "libradar/pipeline.h"
+#include "libradar/recording.h"
+
+namespace radar {
+
+struct BlockMeans {
+  std::size_t block = 1;      // samples per block
+  std::size_t first = 0;      // the recording's sample at the start of block 0
+  std::vector<double> means;  // [nb * R * 2]
+  double t0(double fs) const { return double(first) / fs; }
+};
+
+// The block means the motion detection and the IQ fits work on. A long recording (more than
+// opt.fine_means_max_samples) is first scanned in coarse blocks to find the motion; the fine
+// means are then read over the motion and the rests beside it only, so their memory follows
+// the motion, not the recording. Refuses non-finite samples (DataError naming the offset).
+// No motion found: the means are empty.
+BlockMeans pass1_means(RecordingReader& rd, const ProcessOptions& opt);
+
+// Each receiver's own IQ fit, side by side on opt.threads(). A receiver whose arc is too short
+// gets ideal constants (gain 1, skew 0) as a start, and a note in `short_arcs`; the joint fit
+// may determine it later. ProcessingError when a fit fails.
+std::vector<ReceiverCorrection> fit_receivers(const BlockMeans& bm, std::size_t R, const MotionDetection& det,
+                                              double block_s, const ProcessOptions& opt, const std::string& path,
+                                              std::vector<std::string>& short_arcs);
+
+}  // namespace radar
