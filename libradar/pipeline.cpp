@@ -58,7 +58,7 @@ struct Tracked {
   double raw_rate_hz = 0;
 };
 
-// Doppler-aided unwrapping of one receiver's whole run (the robust rung at low SNR: the
+// Doppler-aided unwrapping of one receiver's segment (the robust rung at low SNR: the
 // short-time spectrum's frequency picks each sample's cycle), handed on in blocks.
 void doppler_phases(const std::vector<std::complex<double>>& z, double fs, double lambda, std::size_t block,
                     const std::function<void(const double*, std::size_t)>& out) {
@@ -107,14 +107,16 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
   }
   std::vector<double> ref(R, 0.0), phase(B), dec(B / Dq + 2);
   std::vector<std::complex<double>> z(B), zq(Q > 1 ? std::max(lowpass[0].max_output(B), lowpass[0].max_flush()) : 0);
-  std::vector<std::vector<std::complex<double>>> whole(opt.doppler ? R : 0);  // Doppler: batch per receiver
   std::vector<std::size_t> filled(R, 0), seen(R, 0);
   std::vector<double>& paths = t.traj.path_m;
   paths.resize(M * R);
+  // The motion and kBatchRest_s of rest each side, in phase-rate samples: the batch fit's
+  // unsmoothed paths and the Doppler rung's I/Q, both held in memory, span it only.
+  const std::size_t seg0 = std::size_t(std::max(0.0, (motion.start_time_s - kBatchRest_s) * fq));
+  const std::size_t seg1 = std::min(Nq, std::size_t((motion.stop_time_s + kBatchRest_s) * fq) + 1);
   std::size_t raw_end = 0;
   if (opt.batch) {
-    t.raw_first = std::size_t(std::max(0.0, (motion.start_time_s - kBatchRest_s) * fq));
-    raw_end = std::min(Nq, std::size_t((motion.stop_time_s + kBatchRest_s) * fq) + 1);
+    t.raw_first = seg0, raw_end = seg1;
     t.raw.resize((raw_end - std::min(raw_end, t.raw_first)) * R), t.raw_rate_hz = fq;
   }
   auto feed = [&](std::size_t k, const double* ph, std::size_t count) {  // phases in stream order
@@ -127,10 +129,48 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
     for (std::size_t j = 0; j < m; ++j) paths[(filled[k] + j) * R + k] = dec[j];
     filled[k] += m;
   };
+  // Doppler: the run unwrapped in pieces, so that memory stays bounded: the segment whole, the
+  // rests on either side in pieces of kDopplerPiece. Each piece continues the phase where the
+  // last ended: the pieces meet in rest, where the nearest 2 pi k between the means of
+  // kDopplerJoin phases either side joins them (their noise, ~1/8 rad at 0 dB, cannot slip it).
+  constexpr std::size_t kDopplerPiece = std::size_t(1) << 18, kDopplerJoin = 64;
+  std::vector<std::vector<std::complex<double>>> piece(opt.doppler ? R : 0);
+  std::vector<std::size_t> given(R, 0);  // phase-rate samples given to unwrap
+  std::vector<double> tail(R, 0.0);      // mean of the last kDopplerJoin phases fed
+  std::vector<bool> joined(R, false);    // a piece was fed: the next one joins it
+  // The segment takes in rests too short to be pieces of their own, and a rest's last piece
+  // takes in a remainder under half a piece (a Doppler frame must fit in every piece).
+  const std::size_t d0 = seg0 < kDopplerPiece / 2 ? 0 : seg0, d1 = Nq - seg1 < kDopplerPiece / 2 ? Nq : seg1;
+  auto piece_end = [&](std::size_t n) {
+    if (n >= d0 && n < d1) return d1;
+    const std::size_t from = n < d0 ? 0 : d1, to = n < d0 ? d0 : Nq;
+    const std::size_t end = from + ((n - from) / kDopplerPiece + 1) * kDopplerPiece;
+    return to - std::min(to, end) < kDopplerPiece / 2 ? to : end;
+  };
+  auto doppler_piece = [&](std::size_t k) {
+    std::vector<double> ph;
+    doppler_phases(piece[k], fq, lambda, B, [&](const double* p, std::size_t n) { ph.insert(ph.end(), p, p + n); });
+    const std::size_t J = std::min(kDopplerJoin, ph.size());
+    const double head = std::accumulate(ph.begin(), ph.begin() + std::ptrdiff_t(J), 0.0) / double(J);
+    const double off = joined[k] ? 2 * M_PI * std::round((tail[k] - head) / (2 * M_PI)) : 0.0;
+    joined[k] = true;
+    for (double& v : ph) v += off;
+    for (std::size_t i = 0; i < ph.size(); i += B) feed(k, &ph[i], std::min(B, ph.size() - i));
+    tail[k] = std::accumulate(ph.end() - std::ptrdiff_t(J), ph.end(), 0.0) / double(J);
+    piece[k].clear();
+  };
   auto unwrap = [&](std::size_t k, const std::complex<double>* zk, std::size_t count) {
-    if (opt.doppler) return whole[k].insert(whole[k].end(), zk, zk + count), void();
-    trackers[k].process(zk, count, 1, phase.data(), 1);
-    feed(k, phase.data(), count);
+    if (!opt.doppler) {
+      trackers[k].process(zk, count, 1, phase.data(), 1);
+      return feed(k, phase.data(), count);
+    }
+    for (std::size_t i = 0; i < count;) {
+      const std::size_t n = given[k] + i, end = std::min(count, i + (piece_end(n) - n));
+      piece[k].insert(piece[k].end(), zk + i, zk + end);
+      i = end;
+      if (given[k] + i == piece_end(given[k] + i - 1)) doppler_piece(k);
+    }
+    given[k] += count;
   };
   BlockReader blocks(rd, 0, N, B, opt.threads() > 1);
   double read_s = 0;  // waiting for the file: with a second thread, what reading ahead did not hide
@@ -151,7 +191,7 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
   }
   for (std::size_t k = 0; k < R; ++k) {
     if (Q > 1) unwrap(k, zq.data(), lowpass[k].flush(zq.data()));
-    if (opt.doppler) doppler_phases(whole[k], fq, lambda, B, [&](const double* ph, std::size_t n) { feed(k, ph, n); });
+    if (opt.doppler && !piece[k].empty()) doppler_piece(k);  // a piece up to the end
     const std::size_t m = smoothers[k].finish(dec.data());
     for (std::size_t j = 0; j < m; ++j) paths[(filled[k] + j) * R + k] = dec[j];
     filled[k] += m;

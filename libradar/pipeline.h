@@ -69,7 +69,7 @@ struct ProcessOptions {
   // scene.lateral_drift says. Moot with motion_model free, which solves x and y anyway.
   Declared lateral_drift = Declared::Scene;
   bool rts = false;               // RTS smoother (rts_smoother.h) over unsmoothed per-sample positions
-  bool doppler = false;           // Doppler-aided unwrapping (low SNR; holds each receiver's run in memory)
+  bool doppler = false;           // Doppler-aided unwrapping (low SNR), the run in pieces (memory bounded)
   // Threads, [0, 64]; 0 = all cores. The results do not depend on it: a second thread reads
   // the file one block ahead, and the receivers' IQ fits run side by side.
   unsigned num_threads = 0;

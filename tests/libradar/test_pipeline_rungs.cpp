@@ -71,6 +71,23 @@ TEST_CASE("Pipeline: every rung recovers the nominal drop within its own bound")
   }
 }
 
+TEST_CASE("Pipeline: the Doppler rung unwraps a long run in pieces joined in rest, in bounded memory") {
+  // 1.5 s of rest before the drop: pieces of 2^18 samples (1.3 s), then the motion's segment,
+  // each continuing the last; at 10 dB a bad join would show as a 2 pi step, 4.8 mm of path.
+  SimOptions o = test::sample_scene(0.2, 304);
+  o.release_time_s = 1.5, o.duration_s = 2.2, o.snr_db = 10;
+  const Drop d(o);
+  ProcessOptions po = ProcessOptions::preset(ProcessOptions::Mode::Batch);  // as docs/processing.md uses it
+  po.doppler = true;
+  const ProcessResult r = process_recording(d.file, po);
+  const double z = test::z_rmse_m(r.trajectory, d.truth);
+  INFO("z RMSE " << z << " m");
+  // The bench's 10 dB batch rung: 28 um and 0.1 mm/s; a slipped join would move the rest's
+  // reference and every height after it by millimetres.
+  CHECK(z < 1e-4);
+  CHECK(std::abs(r.impact.speed_mps - d.truth.impact_speed_mps) < 5e-4);
+}
+
 TEST_CASE("Pipeline: the phase rungs give the default's answer to far below the noise") {
   const Drop& d = nominal();
   const ProcessResult a = process_recording(d.file, ProcessOptions{});
