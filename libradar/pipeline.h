@@ -35,13 +35,11 @@ struct ProcessOptions {
   JointFit joint_fit = JointFit::Auto;
   double block_s = 50e-6;             // block-mean length for detection and the IQ fit, [0, 0.01] s (0 = one sample)
   std::size_t max_fit_points = 20000; // block means given to each IQ fit, [100, 10^7]
-  // What `radar process --mode fast` gives each receiver's fit: a tenth of the time, the
-  // trade measured in docs/benchmarks.md (bench rungs `fast` and `accurate`).
+  // What every `radar process --mode` gives each receiver's own fit: a tenth of the time, the
+  // trade measured in docs/benchmarks.md. In accurate and batch modes the joint fit that
+  // follows refines the constants, so more points buy nothing there (heights 1.2-1.5 um and
+  // impact speeds within 5e-6 m/s with 500 or 20000 on the nominal drop).
   static constexpr std::size_t kFastFitPoints = 500;
-  // What --mode accurate and batch give them: the joint fit that follows refines the constants,
-  // so 20000 points buy nothing there (heights 1.2-1.7 um and impact speeds within 1e-5 m/s
-  // either way on the nominal drop) but cost 2.5 times the fixed time.
-  static constexpr std::size_t kJointStartFitPoints = 2000;
   std::size_t read_samples = 16384;   // samples per read, [256, 10^7]: bounds the reader's memory
   // Recordings longer than this find the motion from coarse block means first and keep the
   // fine ones around it only (pass 1's memory then follows the motion, not the recording),

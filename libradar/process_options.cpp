@@ -33,13 +33,10 @@ void ProcessOptions::validate() const {
 
 ProcessOptions ProcessOptions::preset(Mode mode) {
   ProcessOptions o;
-  if (mode == Mode::Fast) {
-    o.max_fit_points = kFastFitPoints, o.vertical.max_points = 1000;
+  o.max_fit_points = kFastFitPoints, o.vertical.max_points = 1000;
+  if (mode == Mode::Fast)
     o.phase.method = PhaseOptions::Method::Increments;  // no arctangent per sample; 1e-5 rad at most between anchors
-  }
   if (mode == Mode::Accurate) o.locate.mode = LocateOptions::Mode::Accurate;
-  if (mode != Mode::Fast)  // the joint fit re-determines the constants: the own fits are its start
-    o.max_fit_points = kJointStartFitPoints, o.vertical.max_points = 1000;
   o.batch = mode == Mode::Batch;
   return o;
 }

@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <complex>
 #include <limits>
 #include <random>
 
@@ -11,6 +12,7 @@
 #include "libradar/errors.h"
 #include "libradar/locate.h"
 #include "libradar/locate_closed_form.h"
+#include "libradar/phase_tracker.h"
 #include "libradar/pipeline.h"
 #include "libradar/recording.h"
 #include "libradar/rts_smoother.h"
@@ -223,5 +225,47 @@ TEST_CASE("Stability: a target close to a transmitter-receiver baseline") {
       CHECK(gn_flagged > 0.4 * n);
       CHECK(cf_flagged > 0.4 * n);
     }
+  }
+}
+
+TEST_CASE("Stability: no motion at all is a clear error naming the file, not a trajectory") {
+  SimOptions o = test::sample_scene(0.1, 31);
+  o.release_time_s = o.duration_s - 1e-3;  // at rest until the last millisecond
+  const Run r = run(o);
+  CHECK_FALSE(r.ok);
+  CHECK_THAT(r.error, Catch::Contains("run.h5") && Catch::Contains("no motion"));
+}
+
+TEST_CASE("Stability: path rates near the aliasing limit lambda fs / 2 unwrap exactly, both phase rungs") {
+  // A step of 0.99 pi per sample is 1.5 km/s of path at 10 GHz and 200 kHz: far beyond any
+  // drop, but the tracker must not slip below the limit (above it the sense is ambiguous in
+  // the samples themselves: no method can tell). With 20 dB of noise (0.07 rad per sample)
+  // a step of pi / 2 leaves a margin of 11 noise sigmas of the increment: no slip in 10^5.
+  for (const auto method : {PhaseOptions::Method::Atan2, PhaseOptions::Method::Increments}) {
+    PhaseOptions po;
+    po.method = method;
+    po.arctan = PhaseOptions::Arctan::Polynomial;
+    for (const double step : {0.99 * M_PI, -0.99 * M_PI}) {
+      std::vector<std::complex<double>> z(2000);
+      for (std::size_t i = 0; i < z.size(); ++i) z[i] = std::polar(1.0, std::remainder(step * double(i), 2 * M_PI));
+      std::vector<double> out(z.size());
+      PhaseTracker t(po);
+      t.process(z.data(), z.size(), 1, out.data(), 1);
+      CHECK(out.back() - out.front() == Approx(step * 1999).epsilon(1e-9));
+      // The increments rung says these are outside its small-angle range (computed exactly).
+      if (method == PhaseOptions::Method::Increments) CHECK(t.exact_increments() + 1 >= z.size() - 1);
+    }
+    std::mt19937_64 rng(7);
+    std::normal_distribution<double> noise(0, 0.07);
+    const std::size_t n = 100000;
+    std::vector<std::complex<double>> z(n);
+    for (std::size_t i = 0; i < n; ++i)
+      z[i] = std::polar(1.0, std::remainder(M_PI / 2 * double(i), 2 * M_PI) + noise(rng));
+    std::vector<double> out(n);
+    PhaseTracker t(po);
+    t.process(z.data(), n, 1, out.data(), 1);
+    std::size_t slips = 0;
+    for (std::size_t i = 1; i < n; ++i) slips += std::abs(out[i] - out[i - 1] - M_PI / 2) > M_PI;
+    CHECK(slips == 0);
   }
 }
