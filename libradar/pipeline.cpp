@@ -7,18 +7,16 @@
 #include <chrono>
 #include <cmath>
 #include <deque>
-#include <functional>
 #include <numeric>
-#include <thread>
 
 #include "libradar/batch_track.h"
 #include "libradar/bed_index.h"
 #include "libradar/block_reader.h"
-#include "libradar/pass1.h"
 #include "libradar/cramer_rao.h"
 #include "libradar/doppler.h"
 #include "libradar/errors.h"
 #include "libradar/iq_decimator.h"
+#include "libradar/pass1.h"
 #include "libradar/phase_tracker.h"
 #include "libradar/recording.h"
 #include "libradar/rts_smoother.h"
@@ -57,18 +55,6 @@ struct Tracked {
   std::size_t raw_first = 0;
   double raw_rate_hz = 0;
 };
-
-// Doppler-aided unwrapping of one receiver's segment (the robust rung at low SNR: the
-// short-time spectrum's frequency picks each sample's cycle), handed on in blocks.
-void doppler_phases(const std::vector<std::complex<double>>& z, double fs, double lambda, std::size_t block,
-                    const std::function<void(const double*, std::size_t)>& out) {
-  DopplerOptions d;
-  d.sample_rate_hz = fs, d.wavelength_m = lambda;
-  std::vector<double> phase(z.size());
-  const DopplerUnwrapSummary s = doppler_unwrap(z.data(), z.size(), d, phase.data());
-  if (!s.ok) throw ProcessingError("Doppler unwrapping: " + s.message);
-  for (std::size_t i = 0; i < phase.size(); i += block) out(&phase[i], std::min(block, phase.size() - i));
-}
 
 // Pass 2, streamed in blocks: corrected phases at full rate, smoothed and evaluated at the
 // output samples; then absolute paths (the rest phase belongs to the known initial position)
@@ -147,9 +133,12 @@ Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bo
     const std::size_t end = from + ((n - from) / kDopplerPiece + 1) * kDopplerPiece;
     return to - std::min(to, end) < kDopplerPiece / 2 ? to : end;
   };
-  auto doppler_piece = [&](std::size_t k) {
-    std::vector<double> ph;
-    doppler_phases(piece[k], fq, lambda, B, [&](const double* p, std::size_t n) { ph.insert(ph.end(), p, p + n); });
+  DopplerOptions dop;
+  dop.sample_rate_hz = fq, dop.wavelength_m = lambda;
+  auto doppler_piece = [&](std::size_t k) {  // the short-time spectrum's frequency picks each sample's cycle
+    std::vector<double> ph(piece[k].size());
+    const DopplerUnwrapSummary ds = doppler_unwrap(piece[k].data(), piece[k].size(), dop, ph.data());
+    if (!ds.ok) throw ProcessingError("Doppler unwrapping: " + ds.message);
     const std::size_t J = std::min(kDopplerJoin, ph.size());
     const double head = std::accumulate(ph.begin(), ph.begin() + std::ptrdiff_t(J), 0.0) / double(J);
     const double off = joined[k] ? 2 * M_PI * std::round((tail[k] - head) / (2 * M_PI)) : 0.0;
