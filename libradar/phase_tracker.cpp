@@ -75,21 +75,43 @@ RADAR_LANES void atan2_lanes(const double* y, const double* x, std::size_t count
   for (; n < count; ++n) out[n] = atan2_kernel(y[n], x[n]);
 }
 
-// inc[i] = increment of (re, im)[i] -> [i + 1], i < count.
+// inc[i] = increment of (re, im)[i] -> [i + 1], i < count. With `exact`, the increments
+// outside the small-angle range are computed in the same pass by the polynomial atan2 (what
+// PhaseTracker::wrapped gives them, lane for lane), and their number from index `from` on is
+// returned; without, they are left marked (kExactMark). Rare, so tested per vector.
 template <class V>
-RADAR_LANES void increment_lanes(const double* re, const double* im, std::size_t count, double* inc) {
-  constexpr std::size_t L = sizeof(V) / sizeof(double);
-  std::size_t i = 0;  // no branches, one division
-  for (; i + L <= count; i += L)
-    store(inc + i, increment_kernel(load<V>(re + i + 1), load<V>(im + i + 1), load<V>(re + i), load<V>(im + i)));
-  for (; i < count; ++i) inc[i] = increment_kernel(re[i + 1], im[i + 1], re[i], im[i]);
+RADAR_LANES std::size_t increment_lanes(const double* re, const double* im, std::size_t count, double* inc, bool exact,
+                                        std::size_t from) {
+  constexpr std::size_t L = lanes<V>();
+  std::size_t i = 0, marked = 0;
+  for (; i + L <= count; i += L) {
+    const V re1 = load<V>(re + i + 1), im1 = load<V>(im + i + 1), re0 = load<V>(re + i), im0 = load<V>(im + i);
+    V q = increment_kernel(re1, im1, re0, im0);
+    if (exact) {
+      const auto m = q == splat<V>(kExactMark);
+      bool any = false;
+      for (std::size_t j = 0; j < L; ++j) any |= m[j] != 0, marked += m[j] != 0 && i + j >= from;
+      if (any) q = sel(m, atan2_kernel(im1 * re0 - re1 * im0, re1 * re0 + im1 * im0), q);
+    }
+    store(inc + i, q);
+  }
+  for (; i < count; ++i) {
+    double q = increment_kernel(re[i + 1], im[i + 1], re[i], im[i]);
+    if (exact && q == kExactMark) {
+      q = atan2_kernel(im[i + 1] * re[i] - re[i + 1] * im[i], re[i + 1] * re[i] + im[i + 1] * im[i]);
+      marked += i >= from;
+    }
+    inc[i] = q;
+  }
+  return marked;
 }
 
 RADAR_AVX2 void atan2_avx2(const double* y, const double* x, std::size_t count, double* out) {
   atan2_lanes<V4>(y, x, count, out);
 }
-RADAR_AVX2 void increments_avx2(const double* re, const double* im, std::size_t count, double* inc) {
-  increment_lanes<V4>(re, im, count, inc);
+RADAR_AVX2 std::size_t increments_avx2(const double* re, const double* im, std::size_t count, double* inc, bool exact,
+                                       std::size_t from) {
+  return increment_lanes<V4>(re, im, count, inc, exact, from);
 }
 }  // namespace
 
@@ -185,18 +207,16 @@ void PhaseTracker::block_increments(const std::complex<double>* z, std::size_t c
   double *re = re_.data(), *im = im_.data(), *inc = scratch_.data();
   re[0] = prev_z_.real(), im[0] = prev_z_.imag();
   for (std::size_t n = 0; n < count; ++n) re[n + 1] = z[n * stride].real(), im[n + 1] = z[n * stride].imag();
-  if (has_avx2())  // the vectorised pass
-    increments_avx2(re, im, count, inc);
-  else
-    increment_lanes<V2>(re, im, count, inc);
-  std::size_t n = 0;
+  std::size_t n = started_ ? 0 : 1;  // the very first sample has no increment: an anchor (total_ == 0)
+  const bool poly = opt_.arctan == PhaseOptions::Arctan::Polynomial;  // then the vectorised pass resolves them
+  exact_increments_ += has_avx2() ? increments_avx2(re, im, count, inc, poly, n)
+                                  : increment_lanes<V2>(re, im, count, inc, poly, n);
   if (!started_) {
     started_ = true;
-    prev_ = wrapped(im[1], re[1]);  // the first sample is an anchor (total_ == 0)
+    prev_ = wrapped(im[1], re[1]);
     out[0] = prev_;
-    n = 1;
   }
-  for (std::size_t i = n; i < count; ++i)  // the rare marked ones first, so the sums below do not branch
+  for (std::size_t i = n; !poly && i < count; ++i)  // std::atan2 for the marked ones, before the sums
     if (inc[i] == kExactMark) {
       const double a = re[i + 1] * re[i] + im[i + 1] * im[i];
       const double b = im[i + 1] * re[i] - re[i + 1] * im[i];
