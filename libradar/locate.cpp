@@ -13,6 +13,20 @@ constexpr int kMaxRx = 16;
 using Jac = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxRx, 3>;
 using Res = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRx, 1>;
 
+// One Gauss-Newton step by Householder QR, fixed-size for the usual 3 and 4 receivers (the
+// dynamic-size factorisation costs several times more on so small a matrix); false when R is
+// near singular (its diagonal's ratio below 1e-12).
+template <int Rows>
+bool householder_step(const Jac& H, const Res& r, Vec3& step) {
+  using M = Eigen::Matrix<double, Rows, 3, 0, Rows == Eigen::Dynamic ? kMaxRx : Rows, 3>;
+  using V = Eigen::Matrix<double, Rows, 1, 0, Rows == Eigen::Dynamic ? kMaxRx : Rows, 1>;
+  const Eigen::HouseholderQR<M> qr{M(H)};
+  const Vec3 d = qr.matrixQR().diagonal().cwiseAbs();
+  if (!(d.minCoeff() > 1e-12 * d.maxCoeff())) return false;
+  step = qr.solve(V(r));
+  return true;
+}
+
 void jacobian(const Geometry& g, const Vec3& p, Jac& H) {
   const Vec3 ut = (p - g.tx).normalized();
   for (std::size_t k = 0; k < g.rx.size(); ++k) H.row(k) = (ut + (p - g.rx[k]).normalized()).transpose();
@@ -138,9 +152,18 @@ bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations)
       H.row(k) = (ut + dr / lr).transpose();
     }
     res2 = r.squaredNorm();
-    const Eigen::ColPivHouseholderQR<Jac> qr(H);
-    full_rank = qr.rank() == 3;
-    const Vec3 step = qr.solve(r);
+    // Householder QR: the columns are sums of unit vectors, alike in scale, so pivoting buys
+    // nothing but its cost; a near-singular one goes to the pivoted QR, which finds the rank
+    // and a basic solution.
+    Vec3 step;
+    if (R == 3 ? householder_step<3>(H, r, step) : R == 4 ? householder_step<4>(H, r, step)
+                                                       : householder_step<Eigen::Dynamic>(H, r, step)) {
+      full_rank = true;
+    } else {
+      const Eigen::ColPivHouseholderQR<Jac> piv(H);
+      full_rank = piv.rank() == 3;
+      step = piv.solve(r);
+    }
     p += step;
     iterations = it + 1;
     // Converged: the residual before this last step differs from the one after it by
