@@ -43,16 +43,6 @@ BenchScene make(const std::string& name, const std::string& what, const std::fun
 
 void height(SimOptions& o, double h) { o.scene.initial_position_m.z() = o.scene.contact_z_m() + h; }
 
-// Peak resident memory since the last reset, where Linux tells it (/proc/self/status VmHWM).
-void reset_peak_memory() { std::ofstream("/proc/self/clear_refs") << "5"; }
-double peak_memory_mb() {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-  return 0;
-}
-
 // Per-sample path error of a full-rate, unsmoothed result against the truth, and the bound
 // lambda / (2 pi sqrt(2 SNR(t))) with the amplitude following 1 / (r_tx r_rx) as simulated.
 void per_sample_paths(const ProcessResult& r, const Truth& truth, const SimOptions& sim, double& rmse, double& bound) {
@@ -243,6 +233,15 @@ BenchRow bench_run(const BenchScene& scene, const BenchRung& rung, const std::ve
 namespace {
 std::string num(double v, const char* f = "{:.3g}") { return v >= 0 ? fmt::format(fmt::runtime(f), v) : "—"; }
 }  // namespace
+
+void reset_peak_memory() { std::ofstream("/proc/self/clear_refs") << "5"; }
+double peak_memory_mb() {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  return 0;
+}
 
 std::string bench_markdown(const std::vector<BenchRow>& rows, const std::string& machine) {
   std::ostringstream md;

@@ -61,6 +61,11 @@ BenchRow bench_run(const BenchScene& scene, const BenchRung& rung, const std::ve
 // dt = 0.1 ms and the bed's ~300 m/s^2).
 double height_rmse_m(const Trajectory& tr, const Truth& truth);
 
+// Peak resident memory [MB] since the last reset, where Linux tells it (/proc/self/clear_refs,
+// VmHWM); 0 elsewhere.
+void reset_peak_memory();
+double peak_memory_mb();
+
 std::string bench_markdown(const std::vector<BenchRow>& rows, const std::string& machine);
 std::string bench_csv(const std::vector<BenchRow>& rows);
 

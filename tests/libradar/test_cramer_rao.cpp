@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -16,6 +17,27 @@ Geometry one_side() {
   g.rx = {{1.35, 0.25, 1.05}, {1.45, -0.25, 0.95}, {1.40, 0.05, 0.65}};
   return g;
 }
+
+// Spread of the located z over n noisy draws of the paths of (0, 0, 0.1); the largest |x|.
+double z_spread(const Geometry& g, const LocateOptions& lo, double sigma, std::mt19937_64& rng, double& max_x) {
+  std::normal_distribution<double> noise(0, sigma);
+  double d0[3];
+  model_paths(g, BedModel{}, Vec3(0, 0, 0.1), d0);
+  const Locator loc(g, BedModel{}, lo);
+  double s2 = 0;
+  max_x = 0;
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    double d[3] = {d0[0] + noise(rng), d0[1] + noise(rng), d0[2] + noise(rng)};
+    Vec3 p(0, 0, 0.1);
+    double r2;
+    int it;
+    loc.solve(d, p, r2, it);
+    max_x = std::max(max_x, std::abs(p.x()));
+    s2 += std::pow(p.z() - 0.1, 2) / n;
+  }
+  return std::sqrt(s2);
+}
 }  // namespace
 
 TEST_CASE("CramerRao: per-sample locate attains the position bound, free and vertical") {
@@ -25,26 +47,14 @@ TEST_CASE("CramerRao: per-sample locate attains the position bound, free and ver
   CHECK(b.path_sigma_m[0] == Approx(lambda / (2 * M_PI) / std::sqrt(2 * snr)));
   CHECK(b.z_sigma_vertical_m < b.z_sigma_free_m);  // knowing x and y can only help
   std::mt19937_64 rng(41);
-  std::normal_distribution<double> noise(0, b.path_sigma_m[0]);
-  double d0[3];
-  model_paths(g, BedModel{}, Vec3(0, 0, 0.1), d0);
   for (bool vertical : {false, true}) {
     LocateOptions lo;
     lo.vertical = vertical;
-    const Locator loc(g, BedModel{}, lo);
-    double s2 = 0;
-    const int n = 20000;
-    for (int i = 0; i < n; ++i) {
-      double d[3] = {d0[0] + noise(rng), d0[1] + noise(rng), d0[2] + noise(rng)};
-      Vec3 p(0, 0, 0.1);
-      double r2;
-      int it;
-      loc.solve(d, p, r2, it);
-      s2 += std::pow(p.z() - 0.1, 2) / n;
-    }
+    double max_x;
     // Least squares on equal-noise paths is efficient (linear near the truth): the spread
     // equals the bound; 20000 draws estimate a sigma to 0.5 %, 3 % allows for it.
-    CHECK(std::sqrt(s2) == Approx(vertical ? b.z_sigma_vertical_m : b.z_sigma_free_m).epsilon(0.03));
+    CHECK(z_spread(g, lo, b.path_sigma_m[0], rng, max_x) ==
+          Approx(vertical ? b.z_sigma_vertical_m : b.z_sigma_free_m).epsilon(0.03));
   }
 }
 
@@ -55,24 +65,12 @@ TEST_CASE("CramerRao: the planar locate attains its bound, between the vertical 
   CHECK(b.z_sigma_vertical_m <= b.z_sigma_planar_m);  // one more unknown than vertical,
   CHECK(b.z_sigma_planar_m <= b.z_sigma_free_m);      // one fewer than free
   std::mt19937_64 rng(43);
-  std::normal_distribution<double> noise(0, b.path_sigma_m[0]);
-  double d0[3];
-  model_paths(g, BedModel{}, Vec3(0, 0, 0.1), d0);
   LocateOptions lo;
   lo.plane_azimuth_rad = az;
-  const Locator loc(g, BedModel{}, lo);
-  double s2 = 0;
-  const int n = 20000;
-  for (int i = 0; i < n; ++i) {
-    double d[3] = {d0[0] + noise(rng), d0[1] + noise(rng), d0[2] + noise(rng)};
-    Vec3 p(0, 0, 0.1);
-    double r2;
-    int it;
-    loc.solve(d, p, r2, it);
-    REQUIRE(p.x() == Approx(0).margin(1e-15));  // never leaves the plane x = 0
-    s2 += std::pow(p.z() - 0.1, 2) / n;
-  }
-  CHECK(std::sqrt(s2) == Approx(b.z_sigma_planar_m).epsilon(0.03));  // as for free and vertical above
+  double max_x;
+  const double spread = z_spread(g, lo, b.path_sigma_m[0], rng, max_x);
+  REQUIRE(max_x == Approx(0).margin(1e-15));  // never leaves the plane x = 0
+  CHECK(spread == Approx(b.z_sigma_planar_m).epsilon(0.03));  // as for free and vertical above
 }
 
 TEST_CASE("CramerRao: the impact fit on raw samples attains the speed bound") {

@@ -83,18 +83,6 @@ TEST_CASE("Stability: a recording of 10^8 samples does not drift and runs in bou
   }
 }
 
-namespace {
-// Peak resident memory since the last reset (Linux: /proc/self/clear_refs, VmHWM).
-void reset_peak() { std::ofstream("/proc/self/clear_refs") << "5"; }
-double peak_mb() {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-  return 0;
-}
-}  // namespace
-
 TEST_CASE("Stability: a 10^8-sample recording through the whole pipeline, from the file, in bounded memory") {
   // 500 s at 200 kHz (1.2 GB of int16), the drop 400 s in, 100 s of rest after it: pass 1 scans the rest in coarse
   // blocks and reads fine ones around the motion only; pass 2 streams.
@@ -108,10 +96,10 @@ TEST_CASE("Stability: a 10^8-sample recording through the whole pipeline, from t
   ProcessOptions po;
   po.output_decimation = 2000;  // 100 Hz: the output is what grows with the recording (80 B a sample)
   po.num_threads = 1;
-  reset_peak();
+  reset_peak_memory();
   const double rss0 = resident_mb();
   const ProcessResult r = process_recording(rec, po);
-  const double grew = peak_mb() - rss0;
+  const double grew = peak_memory_mb() - rss0;
   const Truth truth = RecordingReader(rec).read_truth();
   REQUIRE(r.trajectory.size() == 100'000'000 / 2000 + (100'000'000 % 2000 ? 1 : 0));
   CHECK(r.motion.start_time_s == Approx(400.0).margin(0.01));
