@@ -32,6 +32,7 @@ find_package(nlohmann_json 3 REQUIRED)
 add_compile_options(-Wall -Wextra)
 
 add_subdirectory(libradar)
+add_subdirectory(daq)
 add_subdirectory(apps)
 
 include(CTest)

@@ -189,53 +189,88 @@ MotionState MotionModel::at(double t) const {
   return st;
 }
 
-void simulate_to_file(const SimOptions& opt, const std::string& path, const Provenance& prov, bool overwrite) {
-  opt.validate();
-  const MotionModel motion(opt);
-  const std::size_t R = opt.geometry.rx.size();
-  const std::size_t N = static_cast<std::size_t>(std::llround(opt.duration_s * opt.sample_rate_hz));
-  const Vec3& tx = opt.geometry.tx;
-  const Vec3& p0 = opt.scene.initial_position_m;
-  const BedModel bed = BedModel::from_scene(opt.scene);
-  const double lambda = wavelength_m(opt.carrier_frequency_hz, opt.scene);
-  const double A = opt.amplitude_v;
-  const double sigma = A / std::sqrt(2 * std::pow(10.0, opt.snr_db / 10));
-  std::vector<SimReceiver> rcv = opt.receivers.empty() ? std::vector<SimReceiver>(R) : opt.receivers;
-  std::vector<double> rest_product(R), skew(R);
+SignalSynth::SignalSynth(const SimOptions& opt)
+    : opt_(opt),
+      bed_(BedModel::from_scene(opt.scene)),
+      lambda_(wavelength_m(opt.carrier_frequency_hz, opt.scene)),
+      sigma_(opt.amplitude_v / std::sqrt(2 * std::pow(10.0, opt.snr_db / 10))),
+      rng_(opt.seed),
+      noise_(0.0, sigma_) {
+  opt_.validate();
+  const std::size_t R = opt_.geometry.rx.size();
+  receivers_ = opt_.receivers.empty() ? std::vector<SimReceiver>(R) : opt_.receivers;
+  const Vec3& p0 = opt_.scene.initial_position_m;
   for (std::size_t k = 0; k < R; ++k) {
-    rest_product[k] = (p0 - tx).norm() * (p0 - opt.geometry.rx[k]).norm();
-    skew[k] = rcv[k].skew_deg * M_PI / 180;
+    rest_product_.push_back((p0 - opt_.geometry.tx).norm() * (p0 - opt_.geometry.rx[k]).norm());
+    skew_rad_.push_back(receivers_[k].skew_deg * M_PI / 180);
   }
-  auto amplitude_factor = [&](const Vec3& p, std::size_t k) {
-    return rest_product[k] / ((p - tx).norm() * (p - opt.geometry.rx[k]).norm());
-  };
+}
 
+double SignalSynth::amplitude_v(const Vec3& p, std::size_t k) const {
+  const Geometry& g = opt_.geometry;
+  return opt_.amplitude_v * (rest_product_[k] / ((p - g.tx).norm() * (p - g.rx[k]).norm()));
+}
+
+double SignalSynth::int16_scale_v(const MotionModel& motion) const {
+  if (opt_.int16_scale_v > 0) return opt_.int16_scale_v;
+  // The amplitude swells as the sphere nears the antennas: scan the motion (no IQ kept).
+  const double A = opt_.amplitude_v;
+  const std::size_t N = static_cast<std::size_t>(std::llround(opt_.duration_s * opt_.sample_rate_hz));
+  double peak = 0;
+  for (std::size_t n = 0; n < N; ++n) {
+    const Vec3 p = motion.at(n / opt_.sample_rate_hz).position_m;
+    for (std::size_t k = 0; k < receivers_.size(); ++k) {
+      const SimReceiver& r = receivers_[k];
+      const double a = amplitude_v(p, k);
+      peak = std::max({peak, a + std::abs(r.dc_i) * A, r.gain * a + std::abs(r.dc_q) * A});
+    }
+  }
+  return (peak + 5 * sigma_) / kInt16TargetCounts;
+}
+
+void SignalSynth::generate(const Vec3* positions, std::size_t count, double* out, double* paths) {
+  const std::size_t R = receivers_.size();
+  const double A = opt_.amplitude_v;
+  for (std::size_t j = 0; j < count; ++j) {
+    for (std::size_t k = 0; k < R; ++k) {
+      const SimReceiver& r = receivers_[k];
+      const double path = bistatic_path(positions[j], opt_.geometry.tx, opt_.geometry.rx[k], bed_);
+      if (paths) paths[j * R + k] = path;
+      // Only the fractional cycle matters; taking it before scaling by 2 pi keeps the
+      // phase exact to ~1e-14 rad even for paths of many wavelengths.
+      const double cycles = path / lambda_;
+      const double phi = 2 * M_PI * (cycles - std::floor(cycles)) + r.phase0_rad;
+      const double a = amplitude_v(positions[j], k);
+      double* iq = &out[(j * R + k) * 2];
+      iq[0] = a * std::cos(phi) + r.dc_i * A + noise_(rng_);
+      iq[1] = r.gain * a * std::sin(phi + skew_rad_[k]) + r.dc_q * A + noise_(rng_);
+    }
+  }
+}
+
+RecordingInfo sim_recording_info(const SimOptions& opt) {
   RecordingInfo info;
   info.sample_rate_hz = opt.sample_rate_hz;
   info.carrier_frequency_hz = opt.carrier_frequency_hz;
   info.start_time = utc_now_iso8601();
   info.description = opt.description;
-  info.num_samples = N;
+  info.num_samples = static_cast<std::size_t>(std::llround(opt.duration_s * opt.sample_rate_hz));
   info.sample_type = opt.sample_type;
   info.chunk_samples = 4096;
   info.geometry = opt.geometry;
   info.scene = opt.scene;
+  return info;
+}
+
+void simulate_to_file(const SimOptions& opt, const std::string& path, const Provenance& prov, bool overwrite) {
+  opt.validate();
+  const MotionModel motion(opt);
+  SignalSynth synth(opt);
+  const std::size_t R = opt.geometry.rx.size();
+  RecordingInfo info = sim_recording_info(opt);
+  const std::size_t N = info.num_samples;
   info.has_truth = true;
-  if (opt.sample_type == SampleType::Int16) {
-    info.scale = opt.int16_scale_v;
-    if (info.scale == 0) {
-      // The amplitude swells as the sphere nears the antennas: scan the motion (no IQ kept).
-      double peak = 0;
-      for (std::size_t n = 0; n < N; ++n) {
-        const Vec3 p = motion.at(n / opt.sample_rate_hz).position_m;
-        for (std::size_t k = 0; k < R; ++k) {
-          const double a = A * amplitude_factor(p, k);
-          peak = std::max({peak, a + std::abs(rcv[k].dc_i) * A, rcv[k].gain * a + std::abs(rcv[k].dc_q) * A});
-        }
-      }
-      info.scale = (peak + 5 * sigma) / kInt16TargetCounts;
-    }
-  }
+  if (opt.sample_type == SampleType::Int16) info.scale = synth.int16_scale_v(motion);
 
   RecordingWriter writer(path, info, prov, overwrite);
   Truth truth;
@@ -244,32 +279,23 @@ void simulate_to_file(const SimOptions& opt, const std::string& path, const Prov
   truth.position_m.reserve(M);
   truth.velocity_mps.reserve(M);
   truth.path_m.reserve(M * R);
-  std::mt19937_64 rng(opt.seed);
-  std::normal_distribution<double> noise(0.0, sigma);
-  std::vector<double> block(kBlockSamples * R * 2), path_k(R);
+  std::vector<double> block(kBlockSamples * R * 2), paths(kBlockSamples * R);
+  std::vector<MotionState> states(kBlockSamples);
+  std::vector<Vec3> positions(kBlockSamples);
   for (std::size_t first = 0; first < N; first += kBlockSamples) {
     const std::size_t count = std::min(kBlockSamples, N - first);
     for (std::size_t j = 0; j < count; ++j) {
+      states[j] = motion.at((first + j) / opt.sample_rate_hz);
+      positions[j] = states[j].position_m;
+    }
+    synth.generate(positions.data(), count, block.data(), paths.data());
+    for (std::size_t j = 0; j < count; ++j) {
       const std::size_t n = first + j;
-      const double t = n / opt.sample_rate_hz;
-      const MotionState st = motion.at(t);
-      for (std::size_t k = 0; k < R; ++k) {
-        path_k[k] = bistatic_path(st.position_m, tx, opt.geometry.rx[k], bed);
-        // Only the fractional cycle matters; taking it before scaling by 2 pi keeps the
-        // phase exact to ~1e-14 rad even for paths of many wavelengths.
-        const double cycles = path_k[k] / lambda;
-        const double phi = 2 * M_PI * (cycles - std::floor(cycles)) + rcv[k].phase0_rad;
-        const double a = A * amplitude_factor(st.position_m, k);
-        double* out = &block[(j * R + k) * 2];
-        out[0] = a * std::cos(phi) + rcv[k].dc_i * A + noise(rng);
-        out[1] = rcv[k].gain * a * std::sin(phi + skew[k]) + rcv[k].dc_q * A + noise(rng);
-      }
-      if (n % opt.truth_decimation == 0) {
-        truth.time_s.push_back(t);
-        truth.position_m.push_back(st.position_m);
-        truth.velocity_mps.push_back(st.velocity_mps);
-        truth.path_m.insert(truth.path_m.end(), path_k.begin(), path_k.end());
-      }
+      if (n % opt.truth_decimation != 0) continue;
+      truth.time_s.push_back(n / opt.sample_rate_hz);
+      truth.position_m.push_back(states[j].position_m);
+      truth.velocity_mps.push_back(states[j].velocity_mps);
+      truth.path_m.insert(truth.path_m.end(), &paths[j * R], &paths[j * R] + R);
     }
     writer.append(block.data(), count);
   }
@@ -284,11 +310,12 @@ void simulate_to_file(const SimOptions& opt, const std::string& path, const Prov
   truth.gamma_kg_per_m = opt.gamma_kg_per_m;
   truth.kappa_n_per_m = opt.kappa_n_per_m;
   for (std::size_t k = 0; k < R; ++k) {
-    truth.gain.push_back(rcv[k].gain);
-    truth.skew_rad.push_back(skew[k]);
-    truth.dc_i_v.push_back(rcv[k].dc_i * A);
-    truth.dc_q_v.push_back(rcv[k].dc_q * A);
-    truth.amplitude_v.push_back(A);
+    const SimReceiver& r = synth.receiver(k);
+    truth.gain.push_back(r.gain);
+    truth.skew_rad.push_back(r.skew_deg * M_PI / 180);
+    truth.dc_i_v.push_back(r.dc_i * opt.amplitude_v);
+    truth.dc_q_v.push_back(r.dc_q * opt.amplitude_v);
+    truth.amplitude_v.push_back(opt.amplitude_v);
     truth.snr_db.push_back(opt.snr_db);
   }
   writer.write_truth(truth);

@@ -2,9 +2,11 @@
 // The physically faithful simulator of DESIGN.md §3 (docs/scene.md): rest, release, free
 // fall, penetration under the seed's drag law until the sphere stops, rest.
 #include <cstdint>
+#include <random>
 #include <string>
 #include <vector>
 
+#include "libradar/optics.h"
 #include "libradar/recording.h"
 
 namespace radar {
@@ -57,6 +59,32 @@ class MotionModel {
   double contact_time_ = -1, stop_time_ = -1, impact_speed_ = 0, z_max_ = 0;
   std::vector<double> pen_t_, pen_z_, pen_v_;  // penetration integrated on a fine grid
 };
+
+// The receivers' I/Q samples for a sequence of positions, generated in order: the noise
+// stream continues across calls, so any split into blocks gives the same samples.
+// simulate_to_file writes them; the simulated DAQ device (daq/) streams them.
+class SignalSynth {
+ public:
+  explicit SignalSynth(const SimOptions& opt);  // ConfigError naming the bad field
+  // out[(j * R + k) * 2 + c] volts for positions[j]; paths[j * R + k] [m] when not null.
+  void generate(const Vec3* positions, std::size_t count, double* out, double* paths = nullptr);
+  // Volts per count that keeps the whole motion within int16 (opt.int16_scale_v if set).
+  double int16_scale_v(const MotionModel& motion) const;
+  const SimReceiver& receiver(std::size_t k) const { return receivers_[k]; }
+
+ private:
+  double amplitude_v(const Vec3& p, std::size_t k) const;
+  SimOptions opt_;
+  BedModel bed_;
+  double lambda_, sigma_;
+  std::vector<SimReceiver> receivers_;
+  std::vector<double> rest_product_, skew_rad_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> noise_;
+};
+
+// The recording attributes of a simulated run (start time now, no truth flag).
+RecordingInfo sim_recording_info(const SimOptions& opt);
 
 // Simulates the whole recording and writes it (with /truth) to `path`.
 void simulate_to_file(const SimOptions& opt, const std::string& path, const Provenance& prov,

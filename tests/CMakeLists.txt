@@ -24,3 +24,12 @@ target_link_libraries(test_stability PRIVATE radar_core Catch2::Catch2WithMain)
 target_include_directories(test_stability PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(test_stability PRIVATE RADAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 catch_discover_tests(test_stability WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+# Acquisition (tests/daq): protocol, sources, server and clients over loopback.
+file(GLOB RADAR_DAQ_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/daq/*.cpp)
+add_executable(test_daq ${RADAR_DAQ_TESTS})
+target_link_libraries(test_daq PRIVATE radar_daq Catch2::Catch2WithMain)
+target_include_directories(test_daq PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(test_daq PRIVATE RADAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RADAR_BINARY="$<TARGET_FILE:radar>")
+add_dependencies(test_daq radar)
+catch_discover_tests(test_daq WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

@@ -1,0 +1,230 @@
+#include "daq/protocol.h"
+
+#include <boost/crc.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <cstring>
+
+#include "libradar/errors.h"
+#include "libradar/scene_json.h"
+#include "radar/version.h"
+
+// Frames are little-endian on the wire and copied with memcpy: a big-endian host would need
+// byte swaps, and none of the lab's machines is one.
+static_assert(__BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__, "the protocol code assumes a little-endian host");
+
+namespace radar::daq::protocol {
+namespace {
+
+using json = nlohmann::json;
+constexpr std::uint8_t kMagic[4] = {'R', 'D', 'R', 'S'};
+constexpr std::uint8_t kTypeInt16 = 1, kTypeFloat32 = 2;
+
+template <typename T>
+void put(std::uint8_t* at, T v) {
+  std::memcpy(at, &v, sizeof v);
+}
+template <typename T>
+T get(const std::uint8_t* at) {
+  T v;
+  std::memcpy(&v, at, sizeof v);
+  return v;
+}
+
+std::uint32_t crc32(const std::uint8_t* data, std::size_t bytes) {
+  boost::crc_32_type crc;
+  crc.process_bytes(data, bytes);
+  return crc.checksum();
+}
+
+void write_header(std::uint8_t* at, FrameType type, std::uint64_t sequence, std::size_t payload_bytes) {
+  std::memcpy(at, kMagic, 4);
+  put<std::uint16_t>(at + 4, kVersion);
+  put<std::uint16_t>(at + 6, static_cast<std::uint16_t>(type));
+  put<std::uint32_t>(at + 8, static_cast<std::uint32_t>(payload_bytes));
+  put<std::uint64_t>(at + 12, sequence);
+}
+
+void seal(std::vector<std::uint8_t>& frame) {
+  const std::size_t body = frame.size() - kTrailerBytes;
+  put<std::uint32_t>(frame.data() + body, crc32(frame.data(), body));
+}
+
+}  // namespace
+
+const char* name(FrameType t) {
+  switch (t) {
+    case FrameType::Hello: return "hello";
+    case FrameType::Data: return "data";
+    case FrameType::Notice: return "notice";
+    case FrameType::Control: return "control";
+    case FrameType::Reply: return "reply";
+    case FrameType::End: return "end";
+  }
+  return "unknown";
+}
+
+std::vector<std::uint8_t> encode(FrameType type, std::uint64_t sequence, const void* payload, std::size_t bytes) {
+  if (bytes > kMaxPayloadBytes) throw ConfigError(fmt::format("frame payload of {} bytes: must be <= {}", bytes, kMaxPayloadBytes));
+  std::vector<std::uint8_t> frame(kHeaderBytes + bytes + kTrailerBytes);
+  write_header(frame.data(), type, sequence, bytes);
+  if (bytes) std::memcpy(frame.data() + kHeaderBytes, payload, bytes);
+  seal(frame);
+  return frame;
+}
+
+std::vector<std::uint8_t> encode_json(FrameType type, const std::string& json_text) {
+  return encode(type, 0, json_text.data(), json_text.size());
+}
+
+std::vector<std::uint8_t> encode_data(const StreamInfo& info, const Block& block) {
+  const std::size_t sample_bytes = std::size_t(block.num_samples) * info.bytes_per_sample();
+  if (block.samples.size() != sample_bytes)
+    throw ConfigError(fmt::format("block {}: {} sample bytes for {} samples of {} bytes", block.sequence,
+                                  block.samples.size(), block.num_samples, info.bytes_per_sample()));
+  const std::size_t payload = kDataMetaBytes + sample_bytes;
+  if (payload > kMaxPayloadBytes) throw ConfigError(fmt::format("block of {} samples exceeds the frame limit", block.num_samples));
+  std::vector<std::uint8_t> frame(kHeaderBytes + payload + kTrailerBytes);
+  std::uint8_t* p = frame.data();
+  write_header(p, FrameType::Data, block.sequence, payload);
+  std::uint8_t* meta = p + kHeaderBytes;
+  put<std::uint64_t>(meta, block.first_index);
+  put<std::int64_t>(meta + 8, block.timestamp_ns);
+  put<std::uint32_t>(meta + 16, block.num_samples);
+  put<std::uint16_t>(meta + 20, static_cast<std::uint16_t>(info.num_receivers()));
+  meta[22] = info.recording.sample_type == SampleType::Int16 ? kTypeInt16 : kTypeFloat32;
+  meta[23] = 0;
+  std::memcpy(meta + kDataMetaBytes, block.samples.data(), sample_bytes);
+  seal(frame);
+  return frame;
+}
+
+std::string hello_json(const StreamInfo& info) {
+  const RecordingInfo& r = info.recording;
+  SimOptions setup;  // the scene-file form (docs/scene.md) carries rates, geometry and scene
+  setup.sample_rate_hz = r.sample_rate_hz;
+  setup.carrier_frequency_hz = r.carrier_frequency_hz;
+  setup.sample_type = r.sample_type;
+  setup.description = r.description;
+  setup.geometry = r.geometry;
+  setup.scene = r.scene;
+  const json j = {{"protocol_version", kVersion},
+                  {"toolkit_version", std::string(kToolkitVersion)},
+                  {"source", info.source},
+                  {"block_samples", info.block_samples},
+                  {"start_time", r.start_time},
+                  {"scale", r.scale},
+                  {"setup", json::parse(to_scene_json(setup))}};
+  return j.dump();
+}
+
+StreamInfo parse_hello(const std::string& json_text, const std::string& peer) {
+  const json j = json::parse(json_text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw DataError(peer, "hello: not a JSON object");
+  auto need = [&](const char* key) -> const json& {
+    if (!j.contains(key)) throw DataError(peer, fmt::format("hello: missing key '{}'", key));
+    return j[key];
+  };
+  if (!need("protocol_version").is_number_integer() || j["protocol_version"].get<int>() != kVersion)
+    throw DataError(peer, fmt::format("hello: unsupported protocol_version {} (this side knows {})",
+                                      j["protocol_version"].dump(), kVersion));
+  StreamInfo info;
+  try {
+    const SimOptions setup = parse_sim_scene(need("setup").dump(), peer + ": hello setup");
+    RecordingInfo& r = info.recording;
+    r.sample_rate_hz = setup.sample_rate_hz;
+    r.carrier_frequency_hz = setup.carrier_frequency_hz;
+    r.sample_type = setup.sample_type;
+    r.description = setup.description;
+    r.geometry = setup.geometry;
+    r.scene = setup.scene;
+    info.source = need("source").get<std::string>();
+    info.block_samples = need("block_samples").get<std::size_t>();
+    r.start_time = need("start_time").get<std::string>();
+    r.scale = need("scale").get<double>();
+  } catch (const json::exception& e) {
+    throw DataError(peer, fmt::format("hello: {}", e.what()));
+  } catch (const std::runtime_error& e) {  // the scene parser's ConfigError or DataError
+    throw DataError(peer, fmt::format("hello: {}", e.what()));
+  }
+  if (info.block_samples == 0 || info.block_samples * info.bytes_per_sample() + kDataMetaBytes > kMaxPayloadBytes)
+    throw DataError(peer, fmt::format("hello: block_samples = {}: must be in [1, frame limit]", info.block_samples));
+  if (info.recording.sample_type == SampleType::Int16 && !(info.recording.scale > 0))
+    throw DataError(peer, fmt::format("hello: scale = {}: must be > 0 V per count for int16", info.recording.scale));
+  return info;
+}
+
+void decode_data(const StreamInfo& info, const Frame& frame, Block& out, const std::string& peer) {
+  const std::vector<std::uint8_t>& p = frame.payload;
+  if (p.size() < kDataMetaBytes) throw DataError(peer, fmt::format("data frame {}: {} bytes, shorter than its meta", frame.sequence, p.size()));
+  out.sequence = frame.sequence;
+  out.first_index = get<std::uint64_t>(p.data());
+  out.timestamp_ns = get<std::int64_t>(p.data() + 8);
+  out.num_samples = get<std::uint32_t>(p.data() + 16);
+  const std::uint16_t receivers = get<std::uint16_t>(p.data() + 20);
+  const std::uint8_t type = p[22];
+  const std::uint8_t want = info.recording.sample_type == SampleType::Int16 ? kTypeInt16 : kTypeFloat32;
+  if (receivers != info.num_receivers())
+    throw DataError(peer, fmt::format("data frame {}: {} receivers, the stream has {}", frame.sequence, receivers, info.num_receivers()));
+  if (type != want) throw DataError(peer, fmt::format("data frame {}: sample type {}, the stream's is {}", frame.sequence, type, want));
+  const std::size_t bytes = std::size_t(out.num_samples) * info.bytes_per_sample();
+  if (p.size() != kDataMetaBytes + bytes)
+    throw DataError(peer, fmt::format("data frame {}: {} sample bytes for {} samples", frame.sequence, p.size() - kDataMetaBytes, out.num_samples));
+  out.samples.assign(p.begin() + kDataMetaBytes, p.end());
+}
+
+void FrameDecoder::feed(const void* data, std::size_t bytes) {
+  if (pos_ > 0 && pos_ * 2 >= buf_.size()) {  // compact: keeps the buffer near one frame
+    buf_.erase(buf_.begin(), buf_.begin() + pos_);
+    pos_ = 0;
+  }
+  const auto* b = static_cast<const std::uint8_t*>(data);
+  buf_.insert(buf_.end(), b, b + bytes);
+}
+
+void FrameDecoder::reject(const std::string& why) {
+  ++malformed_;
+  last_error_ = why;
+  // Resynchronise: the next frame starts at the next magic after this one's.
+  const auto from = buf_.begin() + pos_ + 1;
+  pos_ = std::search(from, buf_.end(), std::begin(kMagic), std::end(kMagic)) - buf_.begin();
+}
+
+bool FrameDecoder::next(Frame& out) {
+  while (buffered_bytes() >= kHeaderBytes) {
+    const std::uint8_t* h = buf_.data() + pos_;
+    if (std::memcmp(h, kMagic, 4) != 0) {
+      reject("bad magic");
+      continue;
+    }
+    const auto version = get<std::uint16_t>(h + 4), type = get<std::uint16_t>(h + 6);
+    const auto bytes = get<std::uint32_t>(h + 8);
+    if (version != kVersion) {
+      reject(fmt::format("protocol version {} (this side knows {})", version, kVersion));
+      continue;
+    }
+    if (type < 1 || type > 6) {
+      reject(fmt::format("unknown frame type {}", type));
+      continue;
+    }
+    if (bytes > kMaxPayloadBytes) {
+      reject(fmt::format("payload of {} bytes exceeds {}", bytes, kMaxPayloadBytes));
+      continue;
+    }
+    const std::size_t total = kHeaderBytes + bytes + kTrailerBytes;
+    if (buffered_bytes() < total) return false;
+    if (get<std::uint32_t>(h + kHeaderBytes + bytes) != crc32(h, kHeaderBytes + bytes)) {
+      reject(fmt::format("checksum mismatch in a {} frame", name(static_cast<FrameType>(type))));
+      continue;
+    }
+    out.type = static_cast<FrameType>(type);
+    out.sequence = get<std::uint64_t>(h + 12);
+    out.payload.assign(h + kHeaderBytes, h + kHeaderBytes + bytes);
+    pos_ += total;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace radar::daq::protocol

@@ -1,0 +1,62 @@
+#pragma once
+// The stream protocol of docs/protocol.md: framed binary over TCP, little-endian.
+//   header  magic "RDRS", u16 version, u16 type, u32 payload bytes, u64 sequence  (20 bytes)
+//   payload
+//   trailer u32 CRC-32 (IEEE, as zlib's crc32) of header and payload
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "daq/stream.h"
+
+namespace radar::daq::protocol {
+
+inline constexpr std::uint16_t kVersion = 1;
+inline constexpr std::size_t kHeaderBytes = 20, kTrailerBytes = 4, kDataMetaBytes = 24;
+inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
+
+enum class FrameType : std::uint16_t {
+  Hello = 1,    // JSON: the stream description (server to client, front end to server)
+  Data = 2,     // a block: meta (kDataMetaBytes) then samples
+  Notice = 3,   // JSON: drops, warnings, state changes (server to client)
+  Control = 4,  // JSON: {"command": ..., "token": ...} (client to server)
+  Reply = 5,    // JSON: the answer to a Control frame
+  End = 6,      // JSON: the stream ended, {"reason": ...}
+};
+const char* name(FrameType t);
+
+struct Frame {
+  FrameType type = FrameType::Notice;
+  std::uint64_t sequence = 0;  // Data: the block's sequence; other frames: 0
+  std::vector<std::uint8_t> payload;
+};
+
+std::vector<std::uint8_t> encode(FrameType type, std::uint64_t sequence, const void* payload, std::size_t bytes);
+std::vector<std::uint8_t> encode_json(FrameType type, const std::string& json_text);
+std::vector<std::uint8_t> encode_data(const StreamInfo& info, const Block& block);
+
+std::string hello_json(const StreamInfo& info);
+// DataError naming `peer` and the bad key.
+StreamInfo parse_hello(const std::string& json_text, const std::string& peer);
+// Checks the meta against the stream (receivers, type, sizes); DataError naming `peer`.
+void decode_data(const StreamInfo& info, const Frame& frame, Block& out, const std::string& peer);
+
+// Splits a byte stream into frames. A frame with a bad magic, version, type, length or
+// checksum is counted as malformed and skipped: decoding resumes at the next magic.
+class FrameDecoder {
+ public:
+  void feed(const void* data, std::size_t bytes);
+  bool next(Frame& out);  // false: more bytes needed
+  std::uint64_t malformed() const { return malformed_; }
+  const std::string& last_error() const { return last_error_; }
+  std::size_t buffered_bytes() const { return buf_.size() - pos_; }
+
+ private:
+  void reject(const std::string& why);
+  std::vector<std::uint8_t> buf_;
+  std::size_t pos_ = 0;
+  std::uint64_t malformed_ = 0;
+  std::string last_error_;
+};
+
+}  // namespace radar::daq::protocol

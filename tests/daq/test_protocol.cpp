@@ -1,0 +1,135 @@
+#include <catch2/catch.hpp>
+
+#include <cstring>
+#include <random>
+
+#include "daq/protocol.h"
+#include "libradar/errors.h"
+#include "tests/support.h"
+
+using namespace radar;
+using namespace radar::daq;
+namespace proto = radar::daq::protocol;
+
+namespace {
+
+StreamInfo int16_stream() {
+  StreamInfo info;
+  const SimOptions o = test::sample_scene(0.2, 1);
+  info.recording = sim_recording_info(o);
+  info.recording.sample_type = SampleType::Int16;
+  info.recording.scale = 3.0e-5;
+  info.source = "test";
+  info.block_samples = 100;
+  return info;
+}
+
+Block counting_block(const StreamInfo& info, std::uint64_t seq, std::uint32_t n) {
+  Block b;
+  b.sequence = seq;
+  b.first_index = seq * n;
+  b.timestamp_ns = 1'700'000'000'000'000'000 + std::int64_t(seq);
+  b.num_samples = n;
+  b.samples.resize(n * info.bytes_per_sample());
+  for (std::size_t i = 0; i < b.samples.size(); ++i) b.samples[i] = std::uint8_t(i * 7 + seq);
+  return b;
+}
+
+}  // namespace
+
+TEST_CASE("Protocol: a data frame round-trips bit for bit") {
+  const StreamInfo info = int16_stream();
+  const Block b = counting_block(info, 42, 100);
+  const auto frame = proto::encode_data(info, b);
+  CHECK(frame.size() == proto::kHeaderBytes + proto::kDataMetaBytes + b.samples.size() + proto::kTrailerBytes);
+  proto::FrameDecoder dec;
+  dec.feed(frame.data(), frame.size());
+  proto::Frame f;
+  REQUIRE(dec.next(f));
+  CHECK(f.type == proto::FrameType::Data);
+  Block back;
+  proto::decode_data(info, f, back, "peer");
+  CHECK(back.sequence == 42);
+  CHECK(back.first_index == b.first_index);
+  CHECK(back.timestamp_ns == b.timestamp_ns);
+  CHECK(back.samples == b.samples);
+  CHECK_FALSE(dec.next(f));
+  CHECK(dec.malformed() == 0);
+}
+
+TEST_CASE("Protocol: frames split at every byte boundary decode the same") {
+  const StreamInfo info = int16_stream();
+  std::vector<std::uint8_t> wire;
+  for (std::uint64_t s = 0; s < 3; ++s) {
+    const auto f = proto::encode_data(info, counting_block(info, s, 10));
+    wire.insert(wire.end(), f.begin(), f.end());
+  }
+  const auto hello = proto::encode_json(proto::FrameType::Hello, proto::hello_json(info));
+  wire.insert(wire.end(), hello.begin(), hello.end());
+  for (std::size_t step : {1, 7, 1000}) {
+    proto::FrameDecoder dec;
+    std::vector<proto::FrameType> types;
+    proto::Frame f;
+    for (std::size_t at = 0; at < wire.size(); at += step) {
+      dec.feed(wire.data() + at, std::min(step, wire.size() - at));
+      while (dec.next(f)) types.push_back(f.type);
+    }
+    CHECK(types.size() == 4);
+    CHECK(types.back() == proto::FrameType::Hello);
+    CHECK(dec.malformed() == 0);
+  }
+}
+
+TEST_CASE("Protocol: corrupted frames are counted and the stream resynchronises") {
+  const StreamInfo info = int16_stream();
+  std::vector<std::uint8_t> good = proto::encode_data(info, counting_block(info, 1, 10));
+  auto bad_crc = proto::encode_data(info, counting_block(info, 2, 10));
+  bad_crc[proto::kHeaderBytes + 30] ^= 0x01;  // one flipped bit in the samples
+  auto bad_version = proto::encode_data(info, counting_block(info, 3, 10));
+  bad_version[4] = 9;
+  std::vector<std::uint8_t> garbage = {'x', 'R', 'D', 'R', 0, 1, 2};
+  std::vector<std::uint8_t> wire;
+  for (const std::vector<std::uint8_t>* part : {&garbage, &bad_crc, &good, &bad_version, &good})
+    wire.insert(wire.end(), part->begin(), part->end());
+  proto::FrameDecoder dec;
+  dec.feed(wire.data(), wire.size());
+  proto::Frame f;
+  int decoded = 0;
+  while (dec.next(f)) {
+    CHECK(f.sequence == 1);
+    ++decoded;
+  }
+  CHECK(decoded == 2);
+  CHECK(dec.malformed() == 3);  // the garbage, the flipped bit, the version
+}
+
+TEST_CASE("Protocol: the hello carries rates, geometry and scene") {
+  const StreamInfo info = int16_stream();
+  const StreamInfo back = proto::parse_hello(proto::hello_json(info), "peer");
+  CHECK(back.recording.sample_rate_hz == info.recording.sample_rate_hz);
+  CHECK(back.recording.sample_type == SampleType::Int16);
+  CHECK(back.recording.scale == info.recording.scale);
+  CHECK(back.block_samples == 100);
+  REQUIRE(back.num_receivers() == info.num_receivers());
+  CHECK(back.recording.geometry.rx[2] == info.recording.geometry.rx[2]);
+  CHECK(back.recording.scene.bed_surface_z_m == info.recording.scene.bed_surface_z_m);
+}
+
+TEST_CASE("Protocol: bad hellos and mismatched data frames name what is wrong") {
+  const StreamInfo info = int16_stream();
+  CHECK_THROWS_WITH(proto::parse_hello("[1,2]", "fe"), Catch::Contains("not a JSON object"));
+  CHECK_THROWS_WITH(proto::parse_hello(R"({"protocol_version": 2})", "fe"), Catch::Contains("protocol_version 2"));
+  std::string j = proto::hello_json(info);
+  j.replace(j.find("\"block_samples\":100"), 19, "\"block_samples\":0");
+  CHECK_THROWS_WITH(proto::parse_hello(j, "fe"), Catch::Contains("block_samples = 0"));
+
+  StreamInfo float_stream = info;
+  float_stream.recording.sample_type = SampleType::Float32;
+  const auto frame = proto::encode_data(float_stream, counting_block(float_stream, 0, 4));
+  proto::FrameDecoder dec;
+  dec.feed(frame.data(), frame.size());
+  proto::Frame f;
+  REQUIRE(dec.next(f));
+  Block b;
+  CHECK_THROWS_WITH(proto::decode_data(info, f, b, "fe"), Catch::Contains("sample type 2"));
+}
