@@ -1,0 +1,174 @@
+#include "daq/sources.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "libradar/errors.h"
+
+namespace radar::daq {
+
+bool Pacer::wait_for_sample(std::uint64_t index, bool paced) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (!started_) {
+    started_ = true;
+    t0_ = std::chrono::steady_clock::now();
+    unix0_ns_ = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                    std::chrono::system_clock::now().time_since_epoch()).count();
+  }
+  if (paced) {
+    const auto due = t0_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                               std::chrono::duration<double>(index / rate_));
+    wake_.wait_until(lock, due, [&] { return stopped_; });
+  }
+  return !stopped_;
+}
+
+void Pacer::stop() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopped_ = true;
+  }
+  wake_.notify_all();
+}
+
+bool Pacer::stopped() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stopped_;
+}
+
+std::int64_t Pacer::unix_ns(std::uint64_t index) const {
+  return unix0_ns_ + std::llround(index * 1e9 / rate_);
+}
+
+void from_volts(const StreamInfo& info, const double* volts, std::size_t count, std::vector<std::uint8_t>& out) {
+  const std::size_t values = count * info.num_receivers() * 2;
+  out.resize(count * info.bytes_per_sample());
+  if (info.recording.sample_type == SampleType::Int16) {
+    const double scale = info.recording.scale;
+    for (std::size_t i = 0; i < values; ++i) {
+      const double q = std::isnan(volts[i]) ? 0.0 : volts[i] / scale;
+      const auto c = static_cast<std::int16_t>(std::lround(std::clamp(q, -32768.0, 32767.0)));
+      std::memcpy(&out[2 * i], &c, 2);
+    }
+  } else {
+    for (std::size_t i = 0; i < values; ++i) {
+      const float v = static_cast<float>(volts[i]);
+      std::memcpy(&out[4 * i], &v, 4);
+    }
+  }
+}
+
+void SimSourceOptions::validate() const {
+  require(block_samples >= 1 && block_samples <= 1000000, "sim_source.block_samples", double(block_samples), "in [1, 1e6]");
+  require(drop_period_s >= 0 && drop_period_s <= 3600, "sim_source.drop_period_s", drop_period_s, "in [0, 3600] s");
+  require(first_drop_s >= 0 && first_drop_s <= 3600, "sim_source.first_drop_s", first_drop_s, "in [0, 3600] s");
+  require(lift_s > 0 && lift_s <= 60, "sim_source.lift_s", lift_s, "in (0, 60] s");
+}
+
+SimSource::SimSource(const SimOptions& scene, const SimSourceOptions& opt, const std::string& name)
+    : scene_(scene), opt_(opt), motion_((opt.validate(), scene)), synth_(scene), pacer_(scene.sample_rate_hz) {
+  const double fs = scene_.sample_rate_hz;
+  info_.recording = sim_recording_info(scene_);
+  info_.recording.num_samples = 0;
+  if (scene_.sample_type == SampleType::Int16) info_.recording.scale = synth_.int16_scale_v(motion_);
+  info_.source = name;
+  info_.block_samples = opt_.block_samples;
+  release_offset_ = static_cast<std::uint64_t>(std::ceil(scene_.release_time_s * fs));
+  // A drop plays the scene's recording from the release to its end (duration_s).
+  const auto end = static_cast<std::uint64_t>(std::llround(scene_.duration_s * fs));
+  drop_samples_ = end - std::min(release_offset_, end);
+  rest_in_bed_ = motion_.at((release_offset_ + drop_samples_) / fs).position_m;
+  lift_samples_ = static_cast<std::uint64_t>(std::llround(opt_.lift_s * fs));
+  const double cycle_s = (drop_samples_ + lift_samples_) / fs;
+  if (opt_.drop_period_s > 0 && opt_.drop_period_s < cycle_s)
+    throw ConfigError(fmt::format("sim_source.drop_period_s = {}: must be >= the drop and the lift ({:.3f} s)",
+                                  opt_.drop_period_s, cycle_s));
+  next_timer_ = static_cast<std::uint64_t>(std::llround(opt_.first_drop_s * fs));
+  positions_.resize(opt_.block_samples);
+  volts_.resize(opt_.block_samples * info_.num_receivers() * 2);
+}
+
+Vec3 SimSource::position(std::uint64_t n) {
+  if (drop_start_ < 0) {
+    if (opt_.drop_period_s <= 0 || n < next_timer_) return scene_.scene.initial_position_m;
+    drop_start_ = static_cast<std::int64_t>(n);
+    ++drops_;
+    while (next_timer_ <= n) next_timer_ += std::llround(opt_.drop_period_s * scene_.sample_rate_hz);
+  }
+  std::uint64_t m = n - static_cast<std::uint64_t>(drop_start_.load());
+  if (m < drop_samples_) return motion_.at((m + release_offset_) / scene_.sample_rate_hz).position_m;
+  m -= drop_samples_;
+  if (m < lift_samples_) {
+    const double u = 0.5 * (1 - std::cos(M_PI * m / lift_samples_));
+    return rest_in_bed_ + u * (scene_.scene.initial_position_m - rest_in_bed_);
+  }
+  drop_start_ = -1;
+  return scene_.scene.initial_position_m;
+}
+
+bool SimSource::next(Block& out) {
+  const std::size_t count = opt_.block_samples;
+  if (!pacer_.wait_for_sample(next_index_ + count, opt_.paced)) return false;
+  if (trigger_requested_.exchange(false) && drop_start_ < 0) {
+    drop_start_ = static_cast<std::int64_t>(next_index_);
+    ++drops_;
+  }
+  for (std::size_t j = 0; j < count; ++j) positions_[j] = position(next_index_ + j);
+  synth_.generate(positions_.data(), count, volts_.data());
+  out.sequence = sequence_++;
+  out.first_index = next_index_;
+  out.timestamp_ns = pacer_.unix_ns(next_index_);
+  out.num_samples = static_cast<std::uint32_t>(count);
+  from_volts(info_, volts_.data(), count, out.samples);
+  next_index_ += count;
+  return true;
+}
+
+bool SimSource::trigger() {
+  if (drop_start_ >= 0) return false;  // a drop or a lift in progress
+  trigger_requested_ = true;
+  return true;
+}
+
+std::string SimSource::status() const {
+  return fmt::format("{}, {} drops, {:.1f} s streamed", drop_start_ >= 0 ? "dropping" : "at rest", drops_.load(),
+                     next_index_ / scene_.sample_rate_hz);
+}
+
+ReplaySource::ReplaySource(const std::string& path, std::size_t block_samples, bool paced)
+    : reader_(std::make_unique<RecordingReader>(path)), paced_(paced), pacer_(reader_->info().sample_rate_hz) {
+  require(block_samples >= 1 && block_samples <= 1000000, "replay.block_samples", double(block_samples), "in [1, 1e6]");
+  info_.recording = reader_->info();
+  info_.source = "replay:" + path;
+  info_.block_samples = block_samples;
+  volts_.resize(block_samples * info_.num_receivers() * 2);
+}
+
+ReplaySource::~ReplaySource() = default;
+
+bool ReplaySource::next(Block& out) {
+  const std::uint64_t total = info_.recording.num_samples;
+  if (next_index_ >= total) return false;
+  const std::size_t count = std::min<std::uint64_t>(info_.block_samples, total - next_index_);
+  if (!pacer_.wait_for_sample(next_index_ + count, paced_)) return false;
+  reader_->read(next_index_, count, volts_.data());
+  out.sequence = sequence_++;
+  out.first_index = next_index_;
+  out.timestamp_ns = pacer_.unix_ns(next_index_);
+  out.num_samples = static_cast<std::uint32_t>(count);
+  // count * scale read back to counts is exact (|error| << scale / 2): the stream carries
+  // the file's own numbers.
+  from_volts(info_, volts_.data(), count, out.samples);
+  next_index_ += count;
+  return true;
+}
+
+std::string ReplaySource::status() const {
+  return fmt::format("replayed {:.1f} of {:.1f} s", next_index_ / info_.recording.sample_rate_hz,
+                     info_.recording.duration_s());
+}
+
+}  // namespace radar::daq
