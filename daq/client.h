@@ -1,0 +1,37 @@
+#pragma once
+// The client side of docs/protocol.md: connect, read the hello, then frames one by one with
+// a timeout. Used by `radar record` and `radar watch`, and by the network source to read a
+// front end (which speaks the same protocol).
+#include <memory>
+#include <string>
+
+#include "daq/stream.h"
+
+namespace radar::daq {
+
+class StreamClient {
+ public:
+  // Connects and reads the hello within timeout_s; DataError naming host:port otherwise.
+  StreamClient(const std::string& host, unsigned short port, double timeout_s = 5.0);
+  ~StreamClient();
+  const StreamInfo& info() const;
+  const std::string& peer() const;  // "host:port"
+
+  enum class Event { Data, Notice, Reply, End, Timeout, Closed };
+  // The next frame within timeout_s: a data frame fills `block`, the others' JSON `text`.
+  // Closed: the connection was lost (or the peer closed it without an end frame).
+  Event next(Block& block, std::string& text, double timeout_s);
+  void send_control(const std::string& command, const std::string& token = "");
+  std::uint64_t malformed() const;  // frames rejected so far (docs/protocol.md)
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// One control command on a connection of its own; returns the reply's JSON text.
+// DataError when the server cannot be reached or does not answer within timeout_s.
+std::string control(const std::string& host, unsigned short port, const std::string& command,
+                    const std::string& token = "", double timeout_s = 5.0);
+
+}  // namespace radar::daq

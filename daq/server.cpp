@@ -1,0 +1,329 @@
+#include "daq/server.h"
+
+#include <boost/asio.hpp>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <condition_variable>
+#include <mutex>
+#include <deque>
+#include <future>
+#include <list>
+#include <thread>
+
+#include "daq/protocol.h"
+#include "libradar/errors.h"
+
+namespace radar::daq {
+namespace {
+
+namespace asio = boost::asio;
+using asio::ip::tcp;
+using json = nlohmann::json;
+using FramePtr = std::shared_ptr<const std::vector<std::uint8_t>>;
+namespace proto = protocol;
+
+constexpr std::size_t kWriteBatch = 64;           // frames per gathered write
+constexpr std::size_t kOverloadFrames = 100000;   // posted to the network thread, not yet fanned out
+constexpr auto kEndGrace = std::chrono::seconds(2);
+
+FramePtr json_frame(proto::FrameType type, const json& j) {
+  return std::make_shared<const std::vector<std::uint8_t>>(proto::encode_json(type, j.dump()));
+}
+
+struct Client {
+  tcp::socket socket;
+  std::string peer;
+  std::deque<FramePtr> queue;
+  std::vector<FramePtr> in_flight;
+  std::uint64_t sent = 0, dropped = 0, unreported_blocks = 0, unreported_samples = 0;
+  std::uint64_t unexpected = 0, counted_malformed = 0;
+  proto::FrameDecoder decoder;
+  std::array<std::uint8_t, 4096> read_buffer{};
+  bool closing = false;  // an end frame is queued: close once it is written
+  std::uint64_t malformed() const { return unexpected + decoder.malformed(); }
+  explicit Client(tcp::socket s) : socket(std::move(s)) {
+    boost::system::error_code ec;
+    const auto ep = socket.remote_endpoint(ec);
+    peer = ec ? "?" : fmt::format("{}:{}", ep.address().to_string(), ep.port());
+  }
+};
+using ClientPtr = std::shared_ptr<Client>;
+
+}  // namespace
+
+void ServerOptions::validate() const {
+  boost::system::error_code ec;
+  const auto address = asio::ip::make_address(bind_address, ec);
+  if (ec) throw ConfigError(fmt::format("serve.bind_address = '{}': must be an IPv4 or IPv6 address", bind_address));
+  if (!address.is_loopback() && token.empty())
+    throw ConfigError(fmt::format("serve.token: required when binding beyond loopback ({}); give --token or RADAR_TOKEN",
+                                  bind_address));
+  require(client_queue_blocks >= 1 && client_queue_blocks <= 100000, "serve.client_queue_blocks",
+          double(client_queue_blocks), "in [1, 100000]");
+  require(max_clients >= 1 && max_clients <= 1000, "serve.max_clients", double(max_clients), "in [1, 1000]");
+  require(wait_for_clients <= max_clients, "serve.wait_for_clients", double(wait_for_clients), "in [0, max_clients]");
+}
+
+std::string ServerStatus::json() const {
+  nlohmann::json clients_json = nlohmann::json::array();
+  for (const ClientStats& c : clients)
+    clients_json.push_back({{"peer", c.peer}, {"sent_blocks", c.sent_blocks}, {"dropped_blocks", c.dropped_blocks},
+                            {"malformed_frames", c.malformed_frames}, {"queued_blocks", c.queued_blocks}});
+  return nlohmann::json{{"ok", true},           {"source", source},
+                        {"state", source_state}, {"streaming", streaming},
+                        {"blocks", blocks},       {"samples", samples},
+                        {"discarded_blocks", discarded_blocks}, {"overload_blocks", overload_blocks},
+                        {"malformed_frames", malformed_frames}, {"clients", clients_json}}
+      .dump();
+}
+
+struct Server::Impl {
+  std::unique_ptr<Source> source;
+  ServerOptions opt;
+  asio::io_context io;
+  tcp::acceptor acceptor{io};
+  asio::steady_timer end_timer{io};
+  FramePtr hello;
+  std::list<ClientPtr> clients;
+  std::atomic<bool> streaming{true}, ended{false};
+  std::atomic<std::uint64_t> blocks{0}, samples{0}, discarded{0}, overload{0}, posted{0}, malformed_total{0};
+  std::thread acquisition;
+  std::mutex start_mutex;
+  std::condition_variable start_wake;
+  bool start_allowed = false, stop_requested = false;
+
+  void accept() {
+    acceptor.async_accept([this](boost::system::error_code ec, tcp::socket socket) {
+      if (ec) return;  // the acceptor was closed
+      auto c = std::make_shared<Client>(std::move(socket));
+      c->socket.set_option(tcp::no_delay(true), ec);
+      clients.push_back(c);
+      if (clients.size() >= opt.wait_for_clients) {
+        std::lock_guard<std::mutex> lock(start_mutex);
+        start_allowed = true;
+        start_wake.notify_all();
+      }
+      if (ended || clients.size() > opt.max_clients) {
+        end_client(c, ended ? "the stream has ended" : fmt::format("too many clients (at most {})", opt.max_clients));
+      } else {
+        c->queue.push_back(hello);
+        write(c);
+        read(c);
+      }
+      accept();
+    });
+  }
+
+  void read(const ClientPtr& c) {
+    c->socket.async_read_some(asio::buffer(c->read_buffer), [this, c](boost::system::error_code ec, std::size_t n) {
+      if (ec) return drop_client(c);
+      c->decoder.feed(c->read_buffer.data(), n);
+      proto::Frame f;
+      while (c->decoder.next(f)) {
+        if (f.type == proto::FrameType::Control)
+          enqueue(c, json_frame(proto::FrameType::Reply, control(std::string(f.payload.begin(), f.payload.end()))));
+        else
+          ++c->unexpected;  // well-formed, but not a frame a client may send
+      }
+      malformed_total += c->malformed() - c->counted_malformed;
+      c->counted_malformed = c->malformed();
+      read(c);
+    });
+  }
+
+  json control(const std::string& text) {
+    const json j = json::parse(text, nullptr, false);
+    if (!j.is_object() || !j.contains("command") || !j["command"].is_string())
+      return {{"ok", false}, {"error", "a control frame must be a JSON object with a string 'command'"}};
+    const std::string cmd = j["command"];
+    if (cmd == "status") return json::parse(status_now().json());
+    if (cmd != "start" && cmd != "stop" && cmd != "trigger")
+      return {{"ok", false}, {"error", fmt::format("unknown command '{}' (status, start, stop, trigger)", cmd)}};
+    if (!opt.token.empty() && (!j.contains("token") || !j["token"].is_string() || j["token"] != opt.token))
+      return {{"ok", false}, {"error", fmt::format("'{}' needs the server's token", cmd)}};
+    if (cmd == "trigger") {
+      if (!source->trigger()) return {{"ok", false}, {"error", "the source cannot be triggered now: " + source->status()}};
+      broadcast(json_frame(proto::FrameType::Notice, {{"event", "source"}, {"state", "triggered"}}));
+      return {{"ok", true}};
+    }
+    streaming = cmd == "start";
+    broadcast(json_frame(proto::FrameType::Notice, {{"event", "streaming"}, {"state", cmd == "start" ? "started" : "stopped"}}));
+    return {{"ok", true}};
+  }
+
+  void enqueue(const ClientPtr& c, FramePtr frame) {
+    c->queue.push_back(std::move(frame));
+    write(c);
+  }
+  void broadcast(const FramePtr& frame) {
+    for (const ClientPtr& c : clients)
+      if (!c->closing) enqueue(c, frame);
+  }
+
+  void distribute(const FramePtr& frame, std::uint32_t num_samples) {
+    --posted;
+    for (const ClientPtr& c : clients) {
+      if (c->closing) continue;
+      if (c->queue.size() >= opt.client_queue_blocks) {
+        ++c->dropped;
+        ++c->unreported_blocks;
+        c->unreported_samples += num_samples;
+        continue;
+      }
+      if (c->queue.size() < opt.client_queue_blocks / 2 + 1) report_drops(c);
+      enqueue(c, frame);
+    }
+  }
+
+  // Tells the client what it missed, before the next frame it does get.
+  void report_drops(const ClientPtr& c) {
+    if (!c->unreported_blocks) return;
+    c->queue.push_back(json_frame(proto::FrameType::Notice, {{"event", "dropped"}, {"blocks", c->unreported_blocks},
+                                                              {"samples", c->unreported_samples}, {"total_blocks", c->dropped}}));
+    c->unreported_blocks = c->unreported_samples = 0;
+  }
+
+  void write(const ClientPtr& c) {
+    if (!c->in_flight.empty() || c->queue.empty() || !c->socket.is_open()) return;
+    std::vector<asio::const_buffer> buffers;
+    while (!c->queue.empty() && c->in_flight.size() < kWriteBatch) {
+      c->in_flight.push_back(std::move(c->queue.front()));
+      c->queue.pop_front();
+      buffers.push_back(asio::buffer(*c->in_flight.back()));
+    }
+    asio::async_write(c->socket, buffers, [this, c](boost::system::error_code ec, std::size_t) {
+      for (const FramePtr& f : c->in_flight)
+        if (f->size() > proto::kHeaderBytes && (*f)[6] == std::uint8_t(proto::FrameType::Data)) ++c->sent;
+      c->in_flight.clear();
+      if (ec) return drop_client(c);
+      if (c->closing && c->queue.empty()) return drop_client(c);
+      write(c);
+    });
+  }
+
+  void end_client(const ClientPtr& c, const std::string& reason) {
+    c->closing = true;
+    report_drops(c);
+    c->queue.push_back(json_frame(proto::FrameType::End, {{"reason", reason}}));
+    write(c);
+  }
+
+  void drop_client(const ClientPtr& c) {
+    boost::system::error_code ec;
+    c->socket.shutdown(tcp::socket::shutdown_both, ec);
+    c->socket.close(ec);
+    clients.remove(c);
+    if (ended && clients.empty()) end_timer.cancel();
+  }
+
+  void end_stream(const std::string& reason) {
+    ended = true;
+    acceptor.close();
+    for (const ClientPtr& c : std::list<ClientPtr>(clients)) end_client(c, reason);
+    end_timer.expires_after(kEndGrace);
+    end_timer.async_wait([this](boost::system::error_code) {
+      for (const ClientPtr& c : std::list<ClientPtr>(clients)) drop_client(c);
+    });
+  }
+
+  void acquire() {
+    {
+      std::unique_lock<std::mutex> lock(start_mutex);
+      start_wake.wait(lock, [this] { return start_allowed || stop_requested; });
+    }
+    std::string reason = "the source ended: " + source->status();
+    try {
+      Block block;
+      while (source->next(block)) {
+        ++blocks;
+        samples += block.num_samples;
+        if (!streaming) {
+          ++discarded;
+          continue;
+        }
+        if (posted >= kOverloadFrames) {
+          ++overload;
+          continue;
+        }
+        ++posted;
+        auto frame = std::make_shared<const std::vector<std::uint8_t>>(proto::encode_data(source->info(), block));
+        asio::post(io, [this, frame, n = block.num_samples] { distribute(frame, n); });
+      }
+    } catch (const std::exception& e) {
+      reason = fmt::format("source failed: {}", e.what());
+    }
+    asio::post(io, [this, reason] { end_stream(reason); });
+  }
+
+  ServerStatus status_now() const {
+    ServerStatus s;
+    s.source = source->info().source;
+    s.source_state = source->status();
+    s.streaming = streaming;
+    s.blocks = blocks;
+    s.samples = samples;
+    s.discarded_blocks = discarded;
+    s.overload_blocks = overload;
+    s.malformed_frames = malformed_total;
+    for (const ClientPtr& c : clients)
+      s.clients.push_back({c->peer, c->sent, c->dropped, c->malformed(), c->queue.size()});
+    return s;
+  }
+};
+
+Server::Server(std::unique_ptr<Source> source, const ServerOptions& opt) : impl_(std::make_unique<Impl>()) {
+  opt.validate();
+  Impl& m = *impl_;
+  m.source = std::move(source);
+  m.opt = opt;
+  m.streaming = !opt.start_stopped;
+  m.start_allowed = opt.wait_for_clients == 0;
+  m.hello = json_frame(proto::FrameType::Hello, json::parse(proto::hello_json(m.source->info())));
+  const tcp::endpoint ep(asio::ip::make_address(opt.bind_address), opt.port);
+  boost::system::error_code ec;
+  m.acceptor.open(ep.protocol(), ec);
+  if (!ec) m.acceptor.set_option(tcp::acceptor::reuse_address(true), ec);
+  if (!ec) m.acceptor.bind(ep, ec);
+  if (!ec) m.acceptor.listen(asio::socket_base::max_listen_connections, ec);
+  if (ec) throw DataError(fmt::format("{}:{}", opt.bind_address, opt.port), "cannot listen: " + ec.message());
+}
+
+Server::~Server() {
+  stop();
+  if (impl_->acquisition.joinable()) impl_->acquisition.join();
+}
+
+unsigned short Server::port() const { return impl_->acceptor.local_endpoint().port(); }
+
+void Server::run() {
+  Impl& m = *impl_;
+  m.accept();
+  m.acquisition = std::thread([&m] { m.acquire(); });
+  m.io.run();
+  m.acquisition.join();
+}
+
+void Server::stop() {
+  Impl& m = *impl_;
+  {
+    std::lock_guard<std::mutex> lock(m.start_mutex);
+    m.stop_requested = true;
+  }
+  m.start_wake.notify_all();
+  m.source->stop();
+}
+
+ServerStatus Server::status() const {
+  Impl& m = *impl_;
+  if (m.io.stopped()) return m.status_now();
+  std::promise<ServerStatus> promise;
+  auto result = promise.get_future();
+  asio::post(m.io, [&m, &promise] { promise.set_value(m.status_now()); });
+  if (result.wait_for(std::chrono::seconds(2)) != std::future_status::ready)
+    throw ProcessingError("server status: the network thread did not answer within 2 s");
+  return result.get();
+}
+
+}  // namespace radar::daq

@@ -1,0 +1,106 @@
+#pragma once
+// Shared by the daq tests: a server on its own thread, a source that ends, a client that
+// reads everything and checks continuity.
+#include <boost/asio.hpp>
+#include <boost/crc.hpp>
+#include <nlohmann/json.hpp>
+
+#include <map>
+#include <memory>
+#include <thread>
+
+#include "daq/client.h"
+#include "daq/server.h"
+#include "tests/support.h"
+
+namespace radar::test {
+
+// Ends the wrapped source after `blocks` blocks.
+class LimitedSource : public daq::Source {
+ public:
+  LimitedSource(std::unique_ptr<daq::Source> inner, std::uint64_t blocks) : inner_(std::move(inner)), left_(blocks) {}
+  const daq::StreamInfo& info() const override { return inner_->info(); }
+  bool next(daq::Block& out) override { return left_ > 0 && (--left_, inner_->next(out)); }
+  void stop() override { inner_->stop(); }
+  bool trigger() override { return inner_->trigger(); }
+  std::string status() const override { return inner_->status(); }
+
+ private:
+  std::unique_ptr<daq::Source> inner_;
+  std::uint64_t left_;
+};
+
+class RunningServer {
+ public:
+  RunningServer(std::unique_ptr<daq::Source> source, const daq::ServerOptions& opt)
+      : server_(std::move(source), opt), thread_([this] { server_.run(); }) {}
+  ~RunningServer() {
+    server_.stop();
+    thread_.join();
+  }
+  unsigned short port() const { return server_.port(); }
+  daq::Server& server() { return server_; }
+
+ private:
+  daq::Server server_;
+  std::thread thread_;
+};
+
+struct Received {
+  std::uint64_t blocks = 0, gaps = 0, dropped_reported = 0, last_sequence = 0;
+  bool ended = false;
+  std::map<std::uint64_t, std::uint32_t> crc_by_sequence;
+  // The blocks both clients received are the same bytes.
+  bool checksum_of_tail(const Received& other) const {
+    std::size_t common = 0;
+    for (const auto& [seq, crc] : crc_by_sequence) {
+      const auto it = other.crc_by_sequence.find(seq);
+      if (it == other.crc_by_sequence.end()) continue;
+      if (it->second != crc) return false;
+      ++common;
+    }
+    return common > 0;
+  }
+};
+
+// delay_s after each block: a deliberately slow reader.
+inline Received receive_all(daq::StreamClient& client, double delay_s = 0, double timeout_s = 10) {
+  Received r;
+  daq::Block b;
+  std::string text;
+  bool first = true;
+  std::uint64_t next_first = 0;
+  for (;;) {
+    const auto ev = client.next(b, text, timeout_s);
+    if (ev == daq::StreamClient::Event::Data) {
+      if (!first && (b.sequence != r.last_sequence + 1 || b.first_index != next_first)) ++r.gaps;
+      first = false;
+      r.last_sequence = b.sequence;
+      next_first = b.first_index + b.num_samples;
+      ++r.blocks;
+      boost::crc_32_type crc;
+      crc.process_bytes(b.samples.data(), b.samples.size());
+      r.crc_by_sequence[b.sequence] = crc.checksum();
+      if (delay_s > 0) std::this_thread::sleep_for(std::chrono::duration<double>(delay_s));
+    } else if (ev == daq::StreamClient::Event::Notice) {
+      const auto j = nlohmann::json::parse(text);
+      if (j["event"] == "dropped") r.dropped_reported += j["blocks"].get<std::uint64_t>();
+    } else if (ev == daq::StreamClient::Event::End) {
+      r.ended = true;
+      return r;
+    } else if (ev != daq::StreamClient::Event::Reply) {
+      return r;  // timeout or closed without an end frame
+    }
+  }
+}
+
+// Opens a connection, writes `bytes`, and keeps it open long enough for the server to read.
+inline void send_raw(const std::string& host, unsigned short port, const std::string& bytes) {
+  boost::asio::io_context io;
+  boost::asio::ip::tcp::socket s(io);
+  s.connect({boost::asio::ip::make_address(host), port});
+  boost::asio::write(s, boost::asio::buffer(bytes));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+}
+
+}  // namespace radar::test

@@ -1,0 +1,99 @@
+#include <catch2/catch.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <thread>
+
+#include "daq/client.h"
+#include "daq/protocol.h"
+#include "daq/server.h"
+#include "daq/sources.h"
+#include "tests/daq/daq_support.h"
+
+using namespace radar;
+using namespace radar::daq;
+using json = nlohmann::json;
+
+TEST_CASE("Server: every client gets the hello, then every block in order, then the end") {
+  const SimOptions scene = test::sample_scene(0.05, 2);
+  SimSourceOptions so;
+  so.paced = false;
+  ServerOptions opt;
+  opt.wait_for_clients = 2;
+  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), 300), opt);
+  StreamClient a("127.0.0.1", srv.port()), b("127.0.0.1", srv.port());
+  CHECK(a.info().num_receivers() == 3);
+  CHECK(a.info().source == "sim");
+  const test::Received ra = test::receive_all(a), rb = test::receive_all(b);
+  for (const test::Received* r : {&ra, &rb}) {
+    CHECK(r->ended);
+    CHECK(r->gaps == 0);
+    CHECK(r->dropped_reported == 0);
+  }
+  CHECK(ra.blocks == 300);
+  CHECK(ra.last_sequence == 299);
+  CHECK(rb.last_sequence == 299);
+  CHECK(ra.checksum_of_tail(rb));
+}
+
+TEST_CASE("Server: a slow client is told what it missed; the others and the source never wait") {
+  const SimOptions scene = test::sample_scene(0.05, 2);
+  SimSourceOptions so;
+  so.paced = false;
+  ServerOptions opt;
+  opt.client_queue_blocks = 64;
+  opt.wait_for_clients = 2;
+  const std::uint64_t total = 2000;  // 20 s of samples, produced as fast as the synthesis goes
+  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), total), opt);
+  StreamClient fast("127.0.0.1", srv.port()), slow("127.0.0.1", srv.port());
+  std::thread fast_reader([&] {
+    const test::Received r = test::receive_all(fast);
+    CHECK(r.ended);
+    CHECK(r.gaps == 0);
+    CHECK(r.blocks == total);
+  });
+  const test::Received r = test::receive_all(slow, 0.002);  // 2 ms a block: 20x too slow
+  fast_reader.join();
+  CHECK(r.ended);
+  CHECK(r.dropped_reported > 0);
+  CHECK(r.gaps > 0);  // the drops show as sequence gaps, as the notices said
+  CHECK(r.blocks + r.dropped_reported == total);
+}
+
+TEST_CASE("Server: control commands, the token, and malformed frames") {
+  const SimOptions scene = test::sample_scene(0.05, 2);
+  ServerOptions opt;
+  opt.token = "s3cret";
+  test::RunningServer srv(std::make_unique<SimSource>(scene, SimSourceOptions{}, "sim"), opt);
+  const json status = json::parse(control("127.0.0.1", srv.port(), "status"));
+  CHECK(status["ok"] == true);
+  CHECK(status["source"] == "sim");
+  const json refused = json::parse(control("127.0.0.1", srv.port(), "trigger"));
+  CHECK(refused["ok"] == false);
+  CHECK(refused["error"].get<std::string>().find("token") != std::string::npos);
+  CHECK(json::parse(control("127.0.0.1", srv.port(), "trigger", "s3cret"))["ok"] == true);
+  CHECK(json::parse(control("127.0.0.1", srv.port(), "fly"))["error"].get<std::string>().find("unknown command") !=
+        std::string::npos);
+  CHECK(json::parse(control("127.0.0.1", srv.port(), "stop", "s3cret"))["ok"] == true);
+  CHECK(srv.server().status().streaming == false);
+
+  // Garbage and a frame of a type clients may not send: both counted, the server carries on.
+  test::send_raw("127.0.0.1", srv.port(), "this is not a frame at all, but it is long enough");
+  const auto data = protocol::encode_json(protocol::FrameType::Data, "{}");
+  test::send_raw("127.0.0.1", srv.port(), std::string(data.begin(), data.end()));
+  for (int i = 0; i < 100 && srv.server().status().malformed_frames < 2; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  CHECK(srv.server().status().malformed_frames == 2);
+  CHECK(json::parse(control("127.0.0.1", srv.port(), "status"))["ok"] == true);
+}
+
+TEST_CASE("Server: binding beyond loopback without a token is refused") {
+  const SimOptions scene = test::sample_scene(0.05, 2);
+  ServerOptions opt;
+  opt.bind_address = "0.0.0.0";
+  CHECK_THROWS_WITH(Server(std::make_unique<SimSource>(scene, SimSourceOptions{}, "sim"), opt),
+                    Catch::Contains("serve.token"));
+  opt.bind_address = "localhost";
+  CHECK_THROWS_WITH(Server(std::make_unique<SimSource>(scene, SimSourceOptions{}, "sim"), opt),
+                    Catch::Contains("serve.bind_address = 'localhost'"));
+}
