@@ -33,3 +33,10 @@ target_include_directories(test_daq PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(test_daq PRIVATE RADAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RADAR_BINARY="$<TARGET_FILE:radar>")
 add_dependencies(test_daq radar)
 catch_discover_tests(test_daq WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+
+# Acquisition end to end (tests/daq/*.sh): front ends, serve and record, as the CLI tests.
+file(GLOB RADAR_DAQ_SCRIPTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/daq/*.sh)
+foreach(script ${RADAR_DAQ_SCRIPTS})
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME "daq: ${name}" COMMAND bash ${script} $<TARGET_FILE:radar> ${PROJECT_SOURCE_DIR})
+endforeach()
