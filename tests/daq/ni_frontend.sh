@@ -84,10 +84,48 @@ expect_error bad_block 2 "key 'block_samples' must be an integer"
 cp "$tmp/int16.json" "$tmp/no_nidaqmx.json"
 PYTHONPATH= expect_error no_nidaqmx 1 "cannot import nidaqmx"
 
-# ---- radar serve --network / radar record: the C++ side reads the same stream ----------
-# PENDING: enabled once `radar serve --network` and `radar record` are on main. The block
-# starts the front end, serves it and records one second, then checks the file's samples.
-if "$radar" serve --help 2>/dev/null | grep -q -- "--network"; then
-  : # see the block below (written when the commands exist)
+# ---- radar serve --network / radar record: the toolkit reads the same stream -------------
+# Runs once `radar serve --network` exists (the lead's daq/ work); until then it is skipped
+# with a note. One second recorded through serve must hold the stand-in's samples.
+if ! "$radar" serve --help 2>&1 | grep -q -- "--network"; then
+  echo "note: radar serve --network not built yet: the serve/record check is skipped"
+  echo "ok"
+  exit 0
 fi
+config serve 200000 2000 int16
+start serve
+sport=$("$py" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+"$radar" serve --network "127.0.0.1:$port" --port "$sport" > "$tmp/serve.out" 2> "$tmp/serve.err" &
+serve_pid=$!
+trap '[[ -n $fe_pid ]] && kill $fe_pid 2>/dev/null; kill $serve_pid 2>/dev/null; rm -rf "$tmp"' EXIT
+for _ in $(seq 100); do
+  "$py" -c "import socket; socket.create_connection(('127.0.0.1', $sport), timeout=1)" 2>/dev/null && break
+  kill -0 $serve_pid 2>/dev/null || fail "radar serve exited: $(cat "$tmp/serve.err")"
+  sleep 0.1
+done
+"$radar" record --port "$sport" --seconds 1 -o "$tmp/rec.h5" > "$tmp/record.out" 2> "$tmp/record.err" ||
+  fail "radar record: $(cat "$tmp/record.err")"
+"$py" - "$tmp/rec.h5" "$tmp/serve.json" <<'EOF_PY' || fail "the recording does not hold the front end's samples"
+import json, sys
+import h5py, numpy as np
+from nidaqmx import fake_signal
+cfg = json.load(open(sys.argv[2]))
+n, rate = cfg["block_samples"], cfg["sample_rate_hz"]
+with h5py.File(sys.argv[1], "r") as f:
+    iq, scale = f["/iq"][...], f["/iq"].attrs["scale"]
+    assert f.attrs["format"] in ("radar-iq", b"radar-iq"), f.attrs["format"]
+    assert f.attrs["sample_rate_hz"] == rate and iq.dtype == np.int16 and iq.shape[1:] == (3, 2), iq.shape
+assert abs(scale - 1 / 32767) < 1e-15 and iq.shape[0] >= 0.9 * rate, (scale, iq.shape)
+# The recording starts at a block boundary of the stream: find which one by the first sample.
+counts = lambda c, idx: np.clip(np.rint(fake_signal.volts(c, idx, rate) / scale), -32768, 32767).astype(np.int16)
+starts = np.arange(0, 10**6) * n
+match = np.all([counts(c, starts) == iq[0, c // 2, c % 2] for c in range(6)], axis=0)
+assert match.any(), "the first sample is no block of the stand-in's signal"
+first = starts[np.argmax(match)]
+idx = np.arange(first, first + iq.shape[0])
+for c in range(6):
+    assert np.array_equal(iq[:, c // 2, c % 2], counts(c, idx)), "receiver %d component %d" % (c // 2, c % 2)
+EOF_PY
+kill -TERM $serve_pid
+wait $serve_pid || true
 echo "ok"
