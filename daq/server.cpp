@@ -87,7 +87,7 @@ struct Server::Impl {
   asio::steady_timer end_timer{io};
   FramePtr hello;
   std::list<ClientPtr> clients;
-  std::atomic<bool> streaming{true}, ended{false};
+  std::atomic<bool> streaming{true}, ended{false}, running{false};
   std::atomic<std::uint64_t> blocks{0}, samples{0}, discarded{0}, overload{0}, posted{0}, malformed_total{0};
   std::thread acquisition;
   std::mutex start_mutex;
@@ -296,13 +296,16 @@ Server::~Server() {
 }
 
 unsigned short Server::port() const { return impl_->acceptor.local_endpoint().port(); }
+const StreamInfo& Server::info() const { return impl_->source->info(); }
 
 void Server::run() {
   Impl& m = *impl_;
   m.accept();
+  m.running = true;
   m.acquisition = std::thread([&m] { m.acquire(); });
   m.io.run();
   m.acquisition.join();
+  m.running = false;
 }
 
 void Server::stop() {
@@ -317,7 +320,7 @@ void Server::stop() {
 
 ServerStatus Server::status() const {
   Impl& m = *impl_;
-  if (m.io.stopped()) return m.status_now();
+  if (!m.running) return m.status_now();
   std::promise<ServerStatus> promise;
   auto result = promise.get_future();
   asio::post(m.io, [&m, &promise] { promise.set_value(m.status_now()); });

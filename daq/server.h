@@ -47,6 +47,7 @@ class Server {
   Server(std::unique_ptr<Source> source, const ServerOptions& opt);
   ~Server();
   unsigned short port() const;
+  const StreamInfo& info() const;  // the source's
   // Streams until stop() or the end of the source, then sends every client an end frame
   // (after what it has queued, for at most 2 s) and returns.
   void run();

@@ -1,0 +1,115 @@
+// `radar serve`: the acquisition daemon (docs/daq.md). One source, any number of clients.
+#include <fmt/format.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <memory>
+
+#include "apps/commands.h"
+#include "apps/signals.h"
+#include "daq/comedi_source.h"
+#include "daq/network_source.h"
+#include "daq/server.h"
+#include "daq/sources.h"
+#include "libradar/errors.h"
+
+namespace radar::app {
+namespace {
+
+struct ServeArgs {
+  std::string simulate, replay, comedi, comedi_config, network;
+  daq::ServerOptions server;
+  daq::SimSourceOptions sim;
+  double block_ms = 10;
+  bool fast = false;
+  std::uint64_t seed = 0;
+};
+
+std::pair<std::string, unsigned short> host_port(const std::string& s) {
+  const auto colon = s.rfind(':');
+  if (colon == std::string::npos) throw ConfigError(fmt::format("--network = '{}': must be HOST:PORT", s));
+  const std::string port = s.substr(colon + 1);
+  char* end = nullptr;
+  const long p = std::strtol(port.c_str(), &end, 10);
+  if (port.empty() || *end || p < 1 || p > 65535)
+    throw ConfigError(fmt::format("--network = '{}': the port must be in [1, 65535]", s));
+  return {s.substr(0, colon), static_cast<unsigned short>(p)};
+}
+
+std::unique_ptr<daq::Source> open_source(const ServeArgs& a, const CLI::Option* seed) {
+  const auto block = [&](double fs) { return static_cast<std::size_t>(std::max(1.0, std::round(a.block_ms * 1e-3 * fs))); };
+  if (!a.replay.empty()) {
+    RecordingReader probe(a.replay);
+    return std::make_unique<daq::ReplaySource>(a.replay, block(probe.info().sample_rate_hz), !a.fast);
+  }
+  if (!a.comedi.empty()) return daq::open_comedi(a.comedi, a.comedi_config);
+  if (!a.network.empty()) {
+    const auto [host, port] = host_port(a.network);
+    return std::make_unique<daq::NetworkSource>(host, port);
+  }
+  const std::string scene = a.simulate.empty() ? std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.json" : a.simulate;
+  SimOptions opt = load_sim_scene(scene);
+  if (seed->count()) opt.seed = a.seed;
+  daq::SimSourceOptions so = a.sim;
+  so.block_samples = block(opt.sample_rate_hz);
+  so.paced = !a.fast;
+  return std::make_unique<daq::SimSource>(opt, so, "simulate:" + scene);
+}
+
+}  // namespace
+
+Command add_serve(CLI::App& root, const std::string&) {
+  auto a = std::make_shared<ServeArgs>();
+  CLI::App* app = root.add_subcommand("serve", "Stream a source to TCP clients (docs/protocol.md)");
+  auto* sim = app->add_option("--simulate", a->simulate, "the simulator as a device, from a scene (default: the bundled drop)")
+                  ->expected(0, 1);
+  auto* replay = app->add_option("--replay", a->replay, "replay a recording");
+  auto* comedi = app->add_option("--comedi", a->comedi, "a Comedi DAQ card, e.g. /dev/comedi0 (docs/daq.md)");
+  auto* network = app->add_option("--network", a->network, "a front end streaming the protocol, HOST:PORT");
+  sim->excludes(replay)->excludes(comedi)->excludes(network);
+  replay->excludes(comedi)->excludes(network);
+  comedi->excludes(network);
+  app->add_option("--comedi-config", a->comedi_config, "the card's channels and ranges (JSON, docs/daq.md)");
+  app->add_option("--port", a->server.port, "TCP port to listen on (0 = any free port, printed)")->capture_default_str();
+  app->add_option("--bind", a->server.bind_address, "address to listen on; beyond loopback needs --token")->capture_default_str();
+  app->add_option("--token", a->server.token, "token for start/stop/trigger (default: $RADAR_TOKEN)");
+  app->add_option("--client-queue", a->server.client_queue_blocks, "blocks queued per client before it loses some")
+      ->capture_default_str();
+  app->add_option("--wait-clients", a->server.wait_for_clients, "start acquiring once this many clients are connected")
+      ->capture_default_str();
+  app->add_flag("--stopped", a->server.start_stopped, "begin with streaming stopped (`start` resumes)");
+  app->add_option("--block-ms", a->block_ms, "block length [ms], (0, 1000]")->capture_default_str();
+  app->add_flag("--fast", a->fast, "simulate or replay as fast as possible, not in real time");
+  app->add_option("--drop-every", a->sim.drop_period_s, "simulator: a drop every S seconds (0 = on trigger only)")
+      ->capture_default_str();
+  app->add_option("--first-drop", a->sim.first_drop_s, "simulator: the first timed drop after S seconds")->capture_default_str();
+  auto* seed = app->add_option("--seed", a->seed, "simulator: noise seed, overrides the scene's");
+
+  return {app, [a, seed] {
+            require(a->block_ms > 0 && a->block_ms <= 1000, "--block-ms", a->block_ms, "in (0, 1000] ms");
+            if (a->server.token.empty())
+              if (const char* t = std::getenv("RADAR_TOKEN")) a->server.token = t;
+            // Signals are blocked before any thread exists (the source's, the server's).
+            std::atomic<daq::Server*> running{nullptr};
+            StopOnSignals signals([&running] {
+              if (daq::Server* s = running.load()) s->stop();
+            });
+            daq::Server server(open_source(*a, seed), a->server);
+            running = &server;
+            if (signals.received()) server.stop();
+            const daq::StreamInfo& info = server.info();
+            fmt::print("radar serve: {} ({} receivers, {:g} Hz, {}) on {}:{}\n", info.source, info.num_receivers(),
+                       info.recording.sample_rate_hz, info.recording.sample_type == SampleType::Int16 ? "int16" : "float32",
+                       a->server.bind_address, server.port());
+            std::fflush(stdout);
+            server.run();
+            running = nullptr;
+            const daq::ServerStatus s = server.status();
+            fmt::print("radar serve: stopped after {} blocks ({} samples){}\n", s.blocks, s.samples,
+                       signals.received() ? " on a signal" : "");
+            return 0;
+          }};
+}
+
+}  // namespace radar::app

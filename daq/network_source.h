@@ -1,0 +1,35 @@
+#pragma once
+// A front end on the network (an FPGA box, a microcontroller, daq/frontends/ni_frontend.py)
+// that listens and streams docs/protocol.md: `radar serve --network HOST:PORT` reads it.
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include "daq/client.h"
+
+namespace radar::daq {
+
+class NetworkSource : public Source {
+ public:
+  // Connects at once (DataError naming HOST:PORT when the front end is not there).
+  NetworkSource(const std::string& host, unsigned short port, double stall_timeout_s = 5.0);
+  const StreamInfo& info() const override { return info_; }
+  // Passes the front end's blocks through, sequence and first_index included, so samples lost
+  // on the link show downstream as a gap. A lost or stalled link is reconnected every 0.5 s;
+  // a front end that comes back with another stream description is a DataError.
+  bool next(Block& out) override;
+  void stop() override { stopped_ = true; }
+  std::string status() const override;
+
+ private:
+  void reconnect();
+  std::string host_;
+  unsigned short port_;
+  double stall_timeout_s_;
+  std::unique_ptr<StreamClient> client_;
+  StreamInfo info_;
+  std::atomic<bool> stopped_{false};
+  std::atomic<std::uint64_t> blocks_{0}, reconnects_{0};
+};
+
+}  // namespace radar::daq
