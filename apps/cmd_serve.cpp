@@ -20,7 +20,11 @@ namespace {
 struct ServeArgs {
   std::string simulate, replay, comedi, comedi_config, network;
   daq::ServerOptions server;
-  daq::SimSourceOptions sim;
+  daq::SimSourceOptions sim = [] {
+    daq::SimSourceOptions o;
+    o.drop_period_s = 5;  // something to watch and record without asking
+    return o;
+  }();
   double block_ms = 10;
   bool fast = false;
   std::uint64_t seed = 0;

@@ -65,7 +65,6 @@ void SimSourceOptions::validate() const {
   require(block_samples >= 1 && block_samples <= 1000000, "sim_source.block_samples", double(block_samples), "in [1, 1e6]");
   require(drop_period_s >= 0 && drop_period_s <= 3600, "sim_source.drop_period_s", drop_period_s, "in [0, 3600] s");
   require(first_drop_s >= 0 && first_drop_s <= 3600, "sim_source.first_drop_s", first_drop_s, "in [0, 3600] s");
-  require(lift_s > 0 && lift_s <= 60, "sim_source.lift_s", lift_s, "in (0, 60] s");
 }
 
 SimSource::SimSource(const SimOptions& scene, const SimSourceOptions& opt, const std::string& name)
@@ -80,12 +79,9 @@ SimSource::SimSource(const SimOptions& scene, const SimSourceOptions& opt, const
   // A drop plays the scene's recording from the release to its end (duration_s).
   const auto end = static_cast<std::uint64_t>(std::llround(scene_.duration_s * fs));
   drop_samples_ = end - std::min(release_offset_, end);
-  rest_in_bed_ = motion_.at((release_offset_ + drop_samples_) / fs).position_m;
-  lift_samples_ = static_cast<std::uint64_t>(std::llround(opt_.lift_s * fs));
-  const double cycle_s = (drop_samples_ + lift_samples_) / fs;
-  if (opt_.drop_period_s > 0 && opt_.drop_period_s < cycle_s)
-    throw ConfigError(fmt::format("sim_source.drop_period_s = {}: must be >= the drop and the lift ({:.3f} s)",
-                                  opt_.drop_period_s, cycle_s));
+  const double drop_s = drop_samples_ / fs;
+  if (opt_.drop_period_s > 0 && opt_.drop_period_s < drop_s)
+    throw ConfigError(fmt::format("sim_source.drop_period_s = {}: must be >= the drop ({:.3f} s)", opt_.drop_period_s, drop_s));
   next_timer_ = static_cast<std::uint64_t>(std::llround(opt_.first_drop_s * fs));
   positions_.resize(opt_.block_samples);
   volts_.resize(opt_.block_samples * info_.num_receivers() * 2);
@@ -98,13 +94,8 @@ Vec3 SimSource::position(std::uint64_t n) {
     ++drops_;
     while (next_timer_ <= n) next_timer_ += std::llround(opt_.drop_period_s * scene_.sample_rate_hz);
   }
-  std::uint64_t m = n - static_cast<std::uint64_t>(drop_start_.load());
+  const std::uint64_t m = n - static_cast<std::uint64_t>(drop_start_.load());
   if (m < drop_samples_) return motion_.at((m + release_offset_) / scene_.sample_rate_hz).position_m;
-  m -= drop_samples_;
-  if (m < lift_samples_) {
-    const double u = 0.5 * (1 - std::cos(M_PI * m / lift_samples_));
-    return rest_in_bed_ + u * (scene_.scene.initial_position_m - rest_in_bed_);
-  }
   drop_start_ = -1;
   return scene_.scene.initial_position_m;
 }
@@ -128,7 +119,7 @@ bool SimSource::next(Block& out) {
 }
 
 bool SimSource::trigger() {
-  if (drop_start_ >= 0) return false;  // a drop or a lift in progress
+  if (drop_start_ >= 0) return false;  // a drop in progress
   trigger_requested_ = true;
   return true;
 }

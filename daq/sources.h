@@ -33,16 +33,16 @@ struct SimSourceOptions {
   std::size_t block_samples = 2000;  // samples per block, [1, 1e6]: 10 ms at 200 kHz
   bool paced = true;                 // real time; false = as fast as the synthesis goes
   // Drops: on trigger() always; on a timer when drop_period_s > 0 (the first after first_drop_s).
-  double drop_period_s = 0.0;        // [0, 3600] s; 0 = on trigger only; >= the drop plus the lift
+  double drop_period_s = 0.0;        // [0, 3600] s; 0 = on trigger only; >= the scene's drop
   double first_drop_s = 1.0;         // [0, 3600] s after the start, when drop_period_s > 0
-  double lift_s = 2.0;               // the sphere lifted back to its release point, (0, 60] s
   void validate() const;             // ConfigError naming the bad field
 };
 
 // The simulator as a device: the sphere rests at its release point until a drop is asked,
-// falls into the bed exactly as `radar sim` simulates it (until the scene's duration_s), and is lifted back
-// (raised-cosine, slow enough not to look like a drop). The first drop of a source whose
-// timer fires at release_time_s reproduces `radar sim`'s file sample for sample.
+// falls into the bed exactly as `radar sim` simulates it (until the scene's duration_s), and
+// is put back at once, as by a magnet: a step in the signal, shorter than any motion a
+// trigger takes for a drop. The first drop of a source whose timer fires at release_time_s
+// reproduces `radar sim`'s file sample for sample.
 class SimSource : public Source {
  public:
   SimSource(const SimOptions& scene, const SimSourceOptions& opt, const std::string& name);
@@ -60,12 +60,11 @@ class SimSource : public Source {
   MotionModel motion_;
   SignalSynth synth_;
   Pacer pacer_;
-  std::uint64_t sequence_ = 0, release_offset_ = 0, drop_samples_ = 0, lift_samples_ = 0, next_timer_ = 0;
+  std::uint64_t sequence_ = 0, release_offset_ = 0, drop_samples_ = 0, next_timer_ = 0;
   std::atomic<std::uint64_t> next_index_{0};
   std::atomic<std::int64_t> drop_start_{-1};  // sample of the current drop's start; -1 = at rest above the bed
   std::atomic<bool> trigger_requested_{false};
   std::atomic<std::uint64_t> drops_{0};
-  Vec3 rest_in_bed_;
   std::vector<Vec3> positions_;
   std::vector<double> volts_;
 };

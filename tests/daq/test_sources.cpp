@@ -73,7 +73,6 @@ TEST_CASE("SimSource: a trigger starts a drop, refused while one is under way") 
   const SimOptions scene = test::sample_scene(0.05, 3);
   SimSourceOptions o;
   o.paced = false;
-  o.lift_s = 0.1;
   SimSource src(scene, o, "sim");
   Block b;
   REQUIRE(src.next(b));
@@ -82,15 +81,15 @@ TEST_CASE("SimSource: a trigger starts a drop, refused while one is under way") 
   REQUIRE(src.next(b));
   CHECK_FALSE(src.trigger());
   CHECK(src.status().find("dropping, 1 drops") == 0);
-  for (int i = 0; i < 100; ++i) REQUIRE(src.next(b));  // 1 s: past the drop (0.35 s) and the lift (0.1 s)
+  for (int i = 0; i < 40; ++i) REQUIRE(src.next(b));  // 0.4 s: past the drop (0.35 s)
   CHECK(src.status().find("at rest, 1 drops") == 0);
   CHECK(src.trigger());
 }
 
-TEST_CASE("SimSource: a timer shorter than the drop and the lift is refused") {
+TEST_CASE("SimSource: a timer shorter than the drop is refused") {
   const SimOptions scene = test::sample_scene(0.1, 1);
   SimSourceOptions o;
-  o.drop_period_s = 1.0;  // the lift alone takes 2 s
+  o.drop_period_s = 0.2;  // the drop lasts 0.34 s
   CHECK_THROWS_WITH(SimSource(scene, o, "sim"), Catch::Contains("sim_source.drop_period_s = 1"));
   o.drop_period_s = 0;
   o.block_samples = 0;
