@@ -89,8 +89,8 @@ TEST_CASE("SimSource: a trigger starts a drop, refused while one is under way") 
 TEST_CASE("SimSource: a timer shorter than the drop is refused") {
   const SimOptions scene = test::sample_scene(0.1, 1);
   SimSourceOptions o;
-  o.drop_period_s = 0.2;  // the drop lasts 0.34 s
-  CHECK_THROWS_WITH(SimSource(scene, o, "sim"), Catch::Contains("sim_source.drop_period_s = 1"));
+  o.drop_period_s = 0.2;  // the drop lasts 0.35 s
+  CHECK_THROWS_WITH(SimSource(scene, o, "sim"), Catch::Contains("sim_source.drop_period_s = 0.2"));
   o.drop_period_s = 0;
   o.block_samples = 0;
   CHECK_THROWS_WITH(SimSource(scene, o, "sim"), Catch::Contains("sim_source.block_samples"));
