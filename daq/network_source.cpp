@@ -12,11 +12,6 @@ namespace radar::daq {
 namespace {
 constexpr double kPoll_s = 0.2;  // how often a waiting next() looks at stop()
 
-bool same_stream(const StreamInfo& a, const StreamInfo& b) {
-  const RecordingInfo &x = a.recording, &y = b.recording;
-  return x.sample_rate_hz == y.sample_rate_hz && x.sample_type == y.sample_type && x.scale == y.scale &&
-         a.num_receivers() == b.num_receivers();
-}
 }  // namespace
 
 NetworkSource::NetworkSource(const std::string& host, unsigned short port, double stall_timeout_s)

@@ -8,6 +8,12 @@ std::size_t StreamInfo::bytes_per_sample() const {
   return num_receivers() * 2 * (recording.sample_type == SampleType::Int16 ? 2 : 4);
 }
 
+bool same_stream(const StreamInfo& a, const StreamInfo& b) {
+  const RecordingInfo &x = a.recording, &y = b.recording;
+  return x.sample_rate_hz == y.sample_rate_hz && x.sample_type == y.sample_type && x.scale == y.scale &&
+         a.num_receivers() == b.num_receivers();
+}
+
 void to_volts(const StreamInfo& info, const Block& block, double* out) {
   const std::size_t values = std::size_t(block.num_samples) * info.num_receivers() * 2;
   const std::uint8_t* in = block.samples.data();

@@ -31,6 +31,9 @@ struct Block {
   std::vector<std::uint8_t> samples;
 };
 
+// The same stream as far as samples go: rate, receivers, sample type and scale.
+bool same_stream(const StreamInfo& a, const StreamInfo& b);
+
 // Converts a block's samples to volts, out[(n * R + k) * 2 + c] (the RecordingReader layout).
 void to_volts(const StreamInfo& info, const Block& block, double* out);
 
