@@ -23,6 +23,13 @@ class AtomicFile {
   bool committed_ = false;
 };
 
+// What AtomicFile checks before writing: DataError if `path` exists and !overwrite, names
+// `protect`, or lies in a directory that does not exist. For writers that write in place.
+void check_output_path(const std::string& path, bool overwrite, const std::string& protect = "");
+
+// fsync(path): written data survive a power cut. DataError naming `source` on failure.
+void sync_to_disk(const std::string& path, const std::string& source);
+
 // True when both paths name the same existing file (after links and ./ are resolved).
 bool same_file(const std::string& a, const std::string& b);
 

@@ -10,39 +10,18 @@
 #include "libradar/atomic_file.h"
 #include "libradar/errors.h"
 #include "libradar/hdf5_io.h"
+#include "libradar/recording_layout.h"
 #include "radar/version.h"
 
 namespace radar {
+using namespace detail;
 namespace {
-
-constexpr const char* kFormat = "radar-iq";
-constexpr long long kFormatVersion = 1;
 
 std::vector<Vec3> to_vec3(const std::vector<double>& v) {
   std::vector<Vec3> out(v.size() / 3);
   for (std::size_t i = 0; i < out.size(); ++i) out[i] = Vec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
   return out;
 }
-
-std::vector<double> flatten(const std::vector<Vec3>& v) {
-  std::vector<double> out;
-  out.reserve(3 * v.size());
-  for (const auto& p : v) out.insert(out.end(), {p.x(), p.y(), p.z()});
-  return out;
-}
-
-// The /scene attribute names and where each lives in Scene: one table for reader and writer.
-struct SceneField { const char* name; double Scene::*member; };
-constexpr SceneField kOptionalScene[] = {
-    {"projectile_radius_m", &Scene::projectile_radius_m}, {"projectile_mass_kg", &Scene::projectile_mass_kg},
-    {"gravity_mps2", &Scene::gravity_mps2},               {"drag_length_m", &Scene::drag_length_m},
-    {"refractive_index", &Scene::refractive_index},       {"bed_radius_m", &Scene::bed_radius_m},
-    {"bed_depth_m", &Scene::bed_depth_m},                 {"bed_refractive_index", &Scene::bed_refractive_index},
-    {"plane_azimuth_deg", &Scene::plane_azimuth_deg}};
-
-// Receiver constants as two [R] arrays, NaN in both for a receiver to estimate (a JSON null).
-constexpr const char* kConstantsGain = "receiver_constants_gain";
-constexpr const char* kConstantsSkew = "receiver_constants_skew_deg";
 
 void read_receiver_constants(const h5::Node& scene, std::size_t receivers, Scene& sc) {
   const bool gain = h5::has_attr(scene, kConstantsGain), skew = h5::has_attr(scene, kConstantsSkew);
@@ -61,17 +40,6 @@ void read_receiver_constants(const h5::Node& scene, std::size_t receivers, Scene
   }
 }
 
-void write_receiver_constants(const h5::Node& scene, const Scene& sc) {
-  if (sc.receiver_constants.empty()) return;
-  std::vector<double> g, s;
-  for (const auto& c : sc.receiver_constants) {
-    g.push_back(c ? c->gain : NAN);
-    s.push_back(c ? c->skew_rad * 180 / M_PI : NAN);
-  }
-  h5::write_doubles_attr(scene, kConstantsGain, g.data(), g.size());
-  h5::write_doubles_attr(scene, kConstantsSkew, s.data(), s.size());
-}
-
 struct TruthField { const char* name; double Truth::*member; };
 constexpr TruthField kTruthScalars[] = {
     {"release_time_s", &Truth::release_time_s}, {"contact_time_s", &Truth::contact_time_s},
@@ -88,6 +56,12 @@ constexpr TruthArray kTruthPerReceiver[] = {
 
 Provenance Provenance::current(const std::string& command_line, const std::string& options_json) {
   return Provenance{kToolkitVersion, command_line, options_json};
+}
+
+std::uint64_t RecordingInfo::missing_samples() const {
+  std::uint64_t n = 0;
+  for (const auto& g : gaps) n += g.missing;
+  return n;
 }
 
 void RecordingInfo::validate() const {
@@ -270,60 +244,18 @@ struct RecordingWriter::Impl {
   RecordingInfo info;
   h5::Node file, iq;
   std::size_t written = 0;
-  std::vector<float> f32;
-  std::vector<std::int16_t> i16;
+  SampleEncoder encoder;
   bool committed = false;
   Impl(const std::string& path, const RecordingInfo& i, bool overwrite) : out(path, overwrite), info(i) {}
 };
 
 RecordingWriter::RecordingWriter(const std::string& path, const RecordingInfo& info, const Provenance& prov,
                                  bool overwrite) {
-  info.validate();
-  const std::size_t receivers = info.num_receivers();
-  // HDF5 caps a chunk at 4 GiB; far smaller chunks already stream at full speed.
-  require(info.chunk_samples * receivers * 2 * 4 <= (std::size_t{1} << 30), "chunk_samples",
-          static_cast<double>(info.chunk_samples), "small enough for a chunk of <= 1 GiB");
+  validate_for_writing(info);
   impl_ = std::make_unique<Impl>(path, info, overwrite);
   Impl& m = *impl_;
   m.file = h5::create_file(m.out.temp_path(), path);
-
-  h5::write_string_attr(m.file, "format", kFormat);
-  h5::write_int_attr(m.file, "format_version", kFormatVersion);
-  h5::write_double_attr(m.file, "sample_rate_hz", info.sample_rate_hz);
-  h5::write_double_attr(m.file, "carrier_frequency_hz", info.carrier_frequency_hz);
-  h5::write_string_attr(m.file, "start_time", info.start_time);
-  if (!info.description.empty()) h5::write_string_attr(m.file, "description", info.description);
-  h5::write_string_attr(m.file, "toolkit_version", prov.toolkit_version);
-  h5::write_string_attr(m.file, "command_line", prov.command_line);
-  if (!prov.options_json.empty()) h5::write_string_attr(m.file, "options", prov.options_json);
-
-  const hsize_t dims[3] = {0, receivers, 2}, maxdims[3] = {H5S_UNLIMITED, receivers, 2};
-  const hsize_t chunk[3] = {info.chunk_samples, receivers, 2};
-  const h5::Handle space(H5Screate_simple(3, dims, maxdims), H5Sclose);
-  const h5::Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
-  H5Pset_chunk(dcpl.id(), 3, chunk);
-  const bool is_int16 = info.sample_type == SampleType::Int16;
-  m.iq = h5::Node{h5::Handle(H5Dcreate2(m.file.id(), "iq", is_int16 ? H5T_STD_I16LE : H5T_IEEE_F32LE, space.id(),
-                                        H5P_DEFAULT, dcpl.id(), H5P_DEFAULT), H5Dclose),
-                  path, "/iq"};
-  if (!m.iq.handle.valid()) h5::fail(path, "/iq", "cannot create dataset: " + h5::hdf5_error());
-  if (is_int16) h5::write_double_attr(m.iq, "scale", info.scale);
-
-  const h5::Node geom = h5::create_group(m.file, "geometry");
-  h5::write_doubles(geom, "tx", info.geometry.tx.data(), {3});
-  h5::write_doubles(geom, "rx", flatten(info.geometry.rx).data(), {receivers, 3});
-
-  const h5::Node scene = h5::create_group(m.file, "scene");
-  h5::write_doubles_attr(scene, "initial_position_m", info.scene.initial_position_m.data(), 3);
-  h5::write_double_attr(scene, "bed_surface_z_m", info.scene.bed_surface_z_m);
-  for (const auto& f : kOptionalScene)
-    // A negative mass means "the steel sphere of the radius": leave it to the default.
-    if (f.member != &Scene::projectile_mass_kg || info.scene.projectile_mass_kg > 0)
-      h5::write_double_attr(scene, f.name, info.scene.*f.member);
-  if (info.scene.motion_model != "auto") h5::write_string_attr(scene, "motion_model", info.scene.motion_model);
-  if (info.scene.bed_index_model != "known") h5::write_string_attr(scene, "bed_index_model", info.scene.bed_index_model);
-  if (info.scene.lateral_drift) h5::write_int_attr(scene, "lateral_drift", 1);
-  write_receiver_constants(scene, info.scene);
+  m.iq = write_layout(m.file, info, prov);
 }
 
 RecordingWriter::~RecordingWriter() = default;
@@ -332,34 +264,8 @@ void RecordingWriter::append(const double* volts, std::size_t count) {
   Impl& m = *impl_;
   if (m.committed) throw std::logic_error("RecordingWriter::append after commit()");
   if (count == 0) return;
-  const std::size_t receivers = m.info.num_receivers(), n = count * receivers * 2;
-  const void* buf;
-  hid_t mem_type;
-  if (m.info.sample_type == SampleType::Float32) {
-    if (m.f32.size() < n) m.f32.resize(n);
-    for (std::size_t i = 0; i < n; ++i) m.f32[i] = static_cast<float>(volts[i]);
-    buf = m.f32.data();
-    mem_type = H5T_NATIVE_FLOAT;
-  } else {
-    if (m.i16.size() < n) m.i16.resize(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      const double q = volts[i] / m.info.scale;
-      if (std::isnan(q))
-        throw DataError(m.out.final_path(), fmt::format("/iq: sample {} is NaN, which int16 cannot store",
-                                                        m.written + i / (2 * receivers)));
-      m.i16[i] = static_cast<std::int16_t>(std::lround(std::clamp(q, -32768.0, 32767.0)));
-    }
-    buf = m.i16.data();
-    mem_type = H5T_NATIVE_INT16;
-  }
-  const hsize_t new_dims[3] = {m.written + count, receivers, 2};
-  const hsize_t start[3] = {m.written, 0, 0}, extent[3] = {count, receivers, 2};
-  if (H5Dset_extent(m.iq.id(), new_dims) < 0) h5::fail(m.out.final_path(), "/iq", "cannot extend: " + h5::hdf5_error());
-  const h5::Handle fspace(H5Dget_space(m.iq.id()), H5Sclose);
-  const h5::Handle mspace(H5Screate_simple(3, extent, nullptr), H5Sclose);
-  H5Sselect_hyperslab(fspace.id(), H5S_SELECT_SET, start, nullptr, extent, nullptr);
-  if (H5Dwrite(m.iq.id(), mem_type, mspace.id(), fspace.id(), H5P_DEFAULT, buf) < 0)
-    h5::fail(m.out.final_path(), "/iq", "cannot write (disk full?): " + h5::hdf5_error());
+  const auto enc = m.encoder.encode(m.info, volts, count, m.written, m.out.final_path());
+  append_rows(m.iq, m.written, count, enc.mem_type, enc.data);
   m.written += count;
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // The radar-iq v1 recording (docs/format.md): reading in bounded chunks and writing.
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -19,6 +20,13 @@ struct Provenance {
   static Provenance current(const std::string& command_line, const std::string& options_json = "");
 };
 
+// Samples that never arrived (/gaps): they keep their stream position and read as zeros.
+struct RecordingGap {
+  std::uint64_t file_index = 0;  // file sample index of the first missing sample
+  std::uint64_t missing = 0;     // how many are missing, >= 1
+  bool operator==(const RecordingGap& o) const { return file_index == o.file_index && missing == o.missing; }
+};
+
 struct RecordingInfo {
   double sample_rate_hz = 200e3;        // > 0
   double carrier_frequency_hz = 10e9;   // > 0
@@ -32,9 +40,14 @@ struct RecordingInfo {
   Scene scene;
   std::string writer_version, writer_command_line;  // provenance found in the file, if any
   bool has_truth = false;
+  // Written by LiveRecordingWriter (radar record); absent from other files, read as below.
+  std::uint64_t stream_first_index = 0;  // stream index of file sample 0 (both writers store it if set)
+  bool complete = true;                  // reader: false when recording_complete = 0 (interrupted)
+  std::vector<RecordingGap> gaps;        // reader: /gaps in file order; ignored by the writers
 
   std::size_t num_receivers() const { return geometry.rx.size(); }
   double duration_s() const { return num_samples / sample_rate_hz; }
+  std::uint64_t missing_samples() const;  // in all gaps
   void validate() const;  // ConfigError naming the bad field
 };
 

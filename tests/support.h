@@ -11,6 +11,7 @@
 #include "libradar/bench.h"
 #include "libradar/errors.h"
 #include "libradar/hdf5_io.h"
+#include "libradar/recording.h"
 #include "libradar/simulator.h"
 
 namespace radar::test {
@@ -38,6 +39,25 @@ inline SimOptions sample_scene(double height_m, std::uint64_t seed) {
   o.seed = seed;
   o.duration_s = 0.25 + std::sqrt(2 * height_m / o.scene.gravity_mps2);
   return o;
+}
+
+// A valid 3-receiver recording description for the recording tests.
+inline RecordingInfo make_info(SampleType type, std::size_t chunk = 1000) {
+  RecordingInfo info;
+  info.sample_rate_hz = 200e3;
+  info.carrier_frequency_hz = 10.5e9;
+  info.start_time = "2024-05-01T12:00:00Z";
+  info.description = "unit test";
+  info.sample_type = type;
+  info.scale = 1e-4;
+  info.chunk_samples = chunk;
+  info.geometry.tx = Vec3(0.0, -0.3, 0.6);
+  info.geometry.rx = {Vec3(0.3, 0.0, 0.6), Vec3(-0.3, 0.0, 0.6), Vec3(0.0, 0.3, 0.65)};
+  info.scene.initial_position_m = Vec3(0.0, 0.0, 0.4);
+  info.scene.bed_surface_z_m = 0.05;
+  info.scene.projectile_radius_m = 0.005;
+  info.scene.bed_refractive_index = 1.03;
+  return info;
 }
 
 // Edits a valid HDF5 file in place with the raw API, to change it in one precise way.

@@ -28,23 +28,7 @@ struct TempDir : test::TempDir {
   std::string operator/(const std::string& name) const { return file(name); }
 };
 
-RecordingInfo make_info(SampleType type, std::size_t chunk = 1000) {
-  RecordingInfo info;
-  info.sample_rate_hz = 200e3;
-  info.carrier_frequency_hz = 10.5e9;
-  info.start_time = "2024-05-01T12:00:00Z";
-  info.description = "unit test";
-  info.sample_type = type;
-  info.scale = 1e-4;
-  info.chunk_samples = chunk;
-  info.geometry.tx = Vec3(0.0, -0.3, 0.6);
-  info.geometry.rx = {Vec3(0.3, 0.0, 0.6), Vec3(-0.3, 0.0, 0.6), Vec3(0.0, 0.3, 0.65)};
-  info.scene.initial_position_m = Vec3(0.0, 0.0, 0.4);
-  info.scene.bed_surface_z_m = 0.05;
-  info.scene.projectile_radius_m = 0.005;
-  info.scene.bed_refractive_index = 1.03;
-  return info;
-}
+using test::make_info;
 
 // A slowly rotating phasor per receiver, in volts, laid out as RecordingReader::read.
 std::vector<double> make_samples(std::size_t n, std::size_t receivers) {
