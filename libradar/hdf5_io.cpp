@@ -200,18 +200,43 @@ Node open_file(const std::string& path) {
     fail(path, "", std::filesystem::file_size(path, ec) == 0 ? "empty file, not HDF5" : "not an HDF5 file");
   }
   Node f{Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose), path, "/"};
-  if (!f.handle.valid()) fail(path, "", with_cause("cannot open as HDF5 (truncated or corrupt?)"));
-  return f;
+  if (f.handle.valid()) return f;
+  const std::string cause = hdf5_error();
+  // A SWMR writer that is still writing, or was killed, leaves the superblock marked "open
+  // for write": a plain open refuses the file, a SWMR read opens it. Only then, because a
+  // SWMR read skips the end-of-file check that catches truncated files.
+  if (cause.find("already open for write") != std::string::npos) {
+    f.handle = Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY | H5F_ACC_SWMR_READ, H5P_DEFAULT), H5Fclose);
+    if (f.handle.valid()) return f;
+    H5Eclear2(H5E_DEFAULT);
+  }
+  fail(path, "", "cannot open as HDF5 (truncated or corrupt?)" + (cause.empty() ? "" : " (HDF5: " + cause + ")"));
 }
 
-Node create_file(const std::string& path, const std::string& source) {
-  quiet();
+namespace {
+Handle file_access(bool latest_format) {
   // STRONG: closing the file closes whatever is still open under it, so a close really
   // flushes before the temporary is renamed into place.
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose);
   H5Pset_fclose_degree(fapl.id(), H5F_CLOSE_STRONG);
+  if (latest_format) H5Pset_libver_bounds(fapl.id(), H5F_LIBVER_LATEST, H5F_LIBVER_LATEST);
+  return fapl;
+}
+}  // namespace
+
+Node create_file(const std::string& path, const std::string& source, bool latest_format) {
+  quiet();
+  const Handle fapl = file_access(latest_format);
   Node f{Handle(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.id()), H5Fclose), source, "/"};
   if (!f.handle.valid()) fail(source, "", with_cause("cannot create " + path));
+  return f;
+}
+
+Node open_file_for_update(const std::string& path) {
+  quiet();
+  const Handle fapl = file_access(false);
+  Node f{Handle(H5Fopen(path.c_str(), H5F_ACC_RDWR, fapl.id()), H5Fclose), path, "/"};
+  if (!f.handle.valid()) fail(path, "", with_cause("cannot open for writing"));
   return f;
 }
 

@@ -52,9 +52,13 @@ std::string attr_label(const Node& obj, const std::string& name);
 std::string hdf5_error();
 std::string shape_string(const std::vector<hsize_t>& dims);  // "[N, R, 2]"
 
-Node open_file(const std::string& path);  // read-only; DataError if missing or not HDF5
+// Read-only; DataError if missing or not HDF5. A file a SWMR writer holds open (or held when
+// it was killed) is opened for SWMR reading: it holds what the writer last flushed.
+Node open_file(const std::string& path);
 // Creates (truncates) `path`; errors name `source` (the final path of an AtomicFile).
-Node create_file(const std::string& path, const std::string& source);
+// latest_format: HDF5 1.10's file format (libver bounds LATEST), which SWMR writing needs.
+Node create_file(const std::string& path, const std::string& source, bool latest_format = false);
+Node open_file_for_update(const std::string& path);  // read-write, not SWMR
 void close_file(Node& file);  // closes everything under it; DataError if HDF5 cannot flush
 
 bool exists(const Node& parent, const std::string& name);  // a link of that name

@@ -128,6 +128,31 @@ void read_iq_layout(const h5::Node& iq, RecordingInfo& info, std::size_t& receiv
   }
 }
 
+// What LiveRecordingWriter adds (docs/format.md); files without it are complete, gap-free.
+void read_stream_state(const h5::Node& file, RecordingInfo& info) {
+  if (h5::has_attr(file, kComplete)) info.complete = h5::read_int_attr(file, kComplete) != 0;
+  if (h5::has_attr(file, kStreamFirstIndex)) {
+    const long long first = h5::read_int_attr(file, kStreamFirstIndex);
+    if (first < 0) h5::fail(file.source, h5::attr_label(file, kStreamFirstIndex), fmt::format("{}, must be >= 0", first));
+    info.stream_first_index = static_cast<std::uint64_t>(first);
+  }
+  if (!h5::exists(file, "gaps")) return;
+  const auto g = h5::read_doubles(file, "gaps", {h5::kAnyDim, 2});
+  double end = 0;  // of the previous gap
+  for (std::size_t i = 0; i < g.size(); i += 2) {
+    const double first = g[i], missing = g[i + 1];
+    if (!(first >= end && missing >= 1 && std::floor(first) == first && std::floor(missing) == missing))
+      h5::fail(file.source, "/gaps", fmt::format("row {} ({}, {}): gaps are whole numbers, in order, not "
+                                                 "overlapping, each of >= 1 sample", i / 2, first, missing));
+    // An interrupted writer may have recorded a gap before flushing the zeros that fill it.
+    if (info.complete && first + missing > info.num_samples)
+      h5::fail(file.source, "/gaps", fmt::format("row {} ({}, {}): beyond the {} samples of /iq", i / 2, first,
+                                                 missing, info.num_samples));
+    info.gaps.push_back({static_cast<std::uint64_t>(first), static_cast<std::uint64_t>(missing)});
+    end = first + missing;
+  }
+}
+
 }  // namespace
 
 RecordingReader::RecordingReader(const std::string& path) : impl_(std::make_unique<Impl>()) {
@@ -181,6 +206,7 @@ RecordingReader::RecordingReader(const std::string& path) : impl_(std::make_uniq
   read_receiver_constants(scene, receivers, info.scene);
 
   info.has_truth = h5::exists(m.file, "truth");
+  read_stream_state(m.file, info);
   try {
     info.validate();
   } catch (const ConfigError& e) {

@@ -1,0 +1,118 @@
+#include "libradar/recording_live.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <stdexcept>
+
+#include "libradar/atomic_file.h"
+#include "libradar/errors.h"
+#include "libradar/hdf5_io.h"
+#include "libradar/recording_layout.h"
+
+namespace radar {
+using namespace detail;
+
+struct LiveRecordingWriter::Impl {
+  std::string path;
+  RecordingInfo info;
+  h5::Node file, iq, gaps;
+  std::size_t written = 0;
+  std::uint64_t gaps_end = 0;  // end of the last gap recorded
+  hsize_t num_gaps = 0;
+  SampleEncoder encoder;
+  std::vector<std::uint8_t> zeros;  // one chunk of zero samples, for append_zeros
+  bool finished = false;
+
+  void check_open(const char* what) const {
+    if (finished) throw std::logic_error(std::string("LiveRecordingWriter::") + what + " after finish()");
+  }
+  void append(const void* buf, hid_t mem_type, std::size_t count) {
+    append_rows(iq, written, count, mem_type, buf);
+    written += count;
+  }
+};
+
+LiveRecordingWriter::LiveRecordingWriter(const std::string& path, const RecordingInfo& info, const Provenance& prov,
+                                         bool overwrite)
+    : impl_(std::make_unique<Impl>()) {
+  validate_for_writing(info);
+  check_output_path(path, overwrite);
+  Impl& m = *impl_;
+  m.path = path;
+  m.info = info;
+  m.file = h5::create_file(path, path, true);
+  try {
+    // Every object and attribute exists before SWMR writing starts, which forbids adding any.
+    m.iq = write_layout(m.file, info, prov, true);
+    m.gaps = create_extendable(m.file, "gaps", H5T_STD_I64LE, {2}, 64);
+    if (H5Fstart_swmr_write(m.file.id()) < 0) h5::fail(path, "", "cannot start SWMR writing: " + h5::hdf5_error());
+  } catch (...) {
+    // Nothing recorded yet: a half-made file would only be in the way.
+    m.gaps.handle.close(), m.iq.handle.close(), m.file.handle.close();
+    std::remove(path.c_str());
+    throw;
+  }
+}
+
+LiveRecordingWriter::~LiveRecordingWriter() = default;  // HDF5 closes the file cleanly, complete = 0
+
+void LiveRecordingWriter::append_raw(const void* samples, std::size_t count) {
+  Impl& m = *impl_;
+  m.check_open("append_raw");
+  // The file's own (little-endian) type as the memory type: HDF5 copies without converting.
+  if (count) m.append(samples, file_sample_type(m.info.sample_type), count);
+}
+
+void LiveRecordingWriter::append_volts(const double* volts, std::size_t count) {
+  Impl& m = *impl_;
+  m.check_open("append_volts");
+  if (count == 0) return;
+  const auto enc = m.encoder.encode(m.info, volts, count, m.written, m.path);
+  m.append(enc.data, enc.mem_type, count);
+}
+
+void LiveRecordingWriter::append_zeros(std::size_t count) {
+  Impl& m = *impl_;
+  m.check_open("append_zeros");
+  // All-zero bytes are 0 in int16 and 0.0 in float32.
+  const std::size_t chunk = m.info.chunk_samples, bytes_per_sample = m.info.num_receivers() * 2 * 4;
+  if (m.zeros.empty()) m.zeros.assign(chunk * bytes_per_sample, 0);
+  for (std::size_t done = 0; done < count; done += chunk)
+    m.append(m.zeros.data(), file_sample_type(m.info.sample_type), std::min(chunk, count - done));
+}
+
+void LiveRecordingWriter::add_gap(std::uint64_t file_index, std::uint64_t missing) {
+  Impl& m = *impl_;
+  m.check_open("add_gap");
+  if (missing < 1 || file_index < m.gaps_end)
+    throw std::invalid_argument("LiveRecordingWriter::add_gap: gaps in order, not overlapping, of >= 1 sample");
+  const std::int64_t row[2] = {static_cast<std::int64_t>(file_index), static_cast<std::int64_t>(missing)};
+  append_rows(m.gaps, m.num_gaps, 1, H5T_NATIVE_INT64, row);
+  ++m.num_gaps;
+  m.gaps_end = file_index + missing;
+}
+
+void LiveRecordingWriter::flush() {
+  Impl& m = *impl_;
+  m.check_open("flush");
+  if (H5Fflush(m.file.id(), H5F_SCOPE_LOCAL) < 0) h5::fail(m.path, "", "cannot flush (disk full?): " + h5::hdf5_error());
+}
+
+std::size_t LiveRecordingWriter::samples_written() const { return impl_->written; }
+const std::string& LiveRecordingWriter::path() const { return impl_->path; }
+
+void LiveRecordingWriter::finish() {
+  Impl& m = *impl_;
+  if (m.finished) return;
+  flush();
+  m.finished = true;
+  m.gaps.handle.close(), m.iq.handle.close();
+  h5::close_file(m.file);
+  // Attributes cannot change under SWMR: mark the file complete in a plain read-write open.
+  h5::Node f = h5::open_file_for_update(m.path);
+  h5::write_int_attr(f, kComplete, 1);
+  h5::close_file(f);
+  sync_to_disk(m.path, m.path);
+}
+
+}  // namespace radar
