@@ -141,6 +141,20 @@ std::string snr_report(RecordingReader& rd) {
   return out;
 }
 
+// Samples that never arrived, written as zeros (docs/format.md /gaps): the count, then the
+// first few, since a bad link may leave thousands.
+std::string gaps_report(const RecordingInfo& info) {
+  constexpr std::size_t kListed = 10;
+  std::string s;
+  line(s, "gaps", "{} ({} samples missing, stored as zeros)", info.gaps.size(), info.missing_samples());
+  for (std::size_t i = 0; i < std::min(kListed, info.gaps.size()); ++i)
+    line(s, "", "samples {} .. {} (t = {:.6f} s, {} missing)", info.gaps[i].file_index,
+         info.gaps[i].file_index + info.gaps[i].missing - 1, info.gaps[i].file_index / info.sample_rate_hz,
+         info.gaps[i].missing);
+  if (info.gaps.size() > kListed) line(s, "", "... and {} more", info.gaps.size() - kListed);
+  return s;
+}
+
 std::size_t count_non_finite(RecordingReader& rd, std::size_t first, std::size_t count) {
   const std::size_t R = rd.info().num_receivers();
   std::vector<double> buf(kBlock * R * 2);
@@ -164,6 +178,9 @@ std::string describe_recording(const std::string& path) {
   const std::size_t edge = std::min(N, info.chunk_samples);
   const std::size_t bad = count_non_finite(rd, 0, edge) + count_non_finite(rd, N - edge, edge);
   if (bad) problem += fmt::format("{}{} non-finite values in the first and last chunk", problem.empty() ? "" : "; ", bad);
+  if (!info.complete)
+    problem = fmt::format("the recording was interrupted or is still being written ({} samples up to the last flush){}{}",
+                          N, problem.empty() ? "" : "; ", problem);
   line(s, "format", "radar-iq v1, {}", problem.empty() ? std::string("complete") : "INCOMPLETE: " + problem);
   line(s, "samples", "N = {}, {:.6g} s at {:.6g} Hz, R = {} receivers", N, info.duration_s(), info.sample_rate_hz, R);
   if (info.sample_type == SampleType::Int16)
@@ -173,6 +190,8 @@ std::string describe_recording(const std::string& path) {
   line(s, "carrier", "{:.6g} GHz, wavelength {:.4f} mm in air (n = {})", info.carrier_frequency_hz / 1e9,
        1e3 * wavelength_m(info.carrier_frequency_hz, sc), sc.refractive_index);
   line(s, "start time", "{}", info.start_time);
+  if (info.stream_first_index) line(s, "stream", "file sample 0 is stream sample {}", info.stream_first_index);
+  if (!info.gaps.empty()) s += gaps_report(info);
   if (!info.description.empty()) line(s, "description", "{}", info.description);
   line(s, "geometry", "tx  {}, {:.4f} m from the initial position", vec(info.geometry.tx),
        (info.geometry.tx - sc.initial_position_m).norm());

@@ -272,6 +272,12 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   Laps lap(res.stage_seconds);
   res.num_receivers = R;
   res.sample_rate_hz = fs;
+  if (!info.complete)
+    res.diagnostics.push_back(fmt::format("the recording is incomplete (interrupted, or still being written): "
+                                          "processed its {} samples up to the last flush", N));
+  if (!info.gaps.empty())
+    res.diagnostics.push_back(fmt::format("the recording has {} gap{} ({} samples missing, processed as zeros)",
+                                          info.gaps.size(), info.gaps.size() == 1 ? "" : "s", info.missing_samples()));
 
   // Pass 1: where the motion is, and the receivers' IQ constants.
   const BlockMeans bm = pass1_means(rd, opt);

@@ -18,6 +18,8 @@
 
 #include "libradar/errors.h"
 #include "libradar/hdf5_io.h"
+#include "libradar/inspect.h"
+#include "libradar/pipeline.h"
 #include "libradar/recording.h"
 #include "libradar/recording_live.h"
 #include "tests/support.h"
@@ -206,6 +208,12 @@ TEST_CASE("LiveRecording: a writer killed with SIGKILL leaves a readable file up
   CHECK(std::equal(stored.begin(), stored.begin() + flushed_bytes, written.begin()));
   for (std::size_t i = flushed_bytes; i < stored.size(); ++i) REQUIRE((stored[i] == written[i] || stored[i] == 0));
 
+  const std::string text = describe_file(path);
+  CHECK_THAT(text, Contains("INCOMPLETE: the recording was interrupted"));
+  CHECK_THAT(text, Contains(std::to_string(info.num_samples) + " samples up to the last flush"));
+  CHECK_THAT(text, Contains("1 (3 samples missing, stored as zeros)"));
+  CHECK_THAT(text, Contains(fmt::format("samples {} .. {}", gap_at, gap_at + 2)));
+
   if (!have_h5py()) {
     WARN("skipped the h5py part: /usr/bin/python3 cannot import h5py (apt-get install python3-h5py)");
     return;
@@ -229,6 +237,22 @@ with h5py.File(path, 'r', swmr=True) as f:
     assert f['gaps'].shape == (1, 2)
 )PY";
   CHECK(std::system(fmt::format("/usr/bin/python3 {} {} {} {}", script, path, flushed + 3, sum).c_str()) == 0);
+}
+
+TEST_CASE("LiveRecording: a writer killed before its first flush leaves an empty, readable recording") {
+  test::TempDir tmp("radar-test-live");
+  const std::string path = tmp.file("early.h5");
+  const RawBlocks raw(SampleType::Float32, 1, 17);
+  const int status = run_child([&] {
+    LiveRecordingWriter w(path, test::make_info(SampleType::Float32, 500), Provenance::current("radar test"));
+    w.append_raw(raw.blocks[0].data(), raw.counts[0]);
+    ::kill(::getpid(), SIGKILL);
+  });
+  REQUIRE(WIFSIGNALED(status));
+  RecordingReader rd(path);  // starting SWMR writing flushed the layout
+  CHECK_FALSE(rd.info().complete);
+  CHECK(rd.info().num_samples <= raw.counts[0]);
+  CHECK(rd.info().gaps.empty());
 }
 
 TEST_CASE("LiveRecording: a reader sees the flushed samples while the writer is still writing") {
@@ -310,4 +334,26 @@ TEST_CASE("LiveRecording: refuses an existing file unless told to overwrite, and
   CHECK_THAT(test::thrown_message<ConfigError>([&] { LiveRecordingWriter w2(tmp.file("bad.h5"), bad, Provenance{}); }),
              Contains("sample_rate_hz"));
   CHECK_FALSE(std::filesystem::exists(tmp.file("bad.h5")));
+}
+
+TEST_CASE("LiveRecording: an interrupted recording is processed like a finished one, with a warning") {
+  test::TempDir tmp("radar-test-live");
+  const std::string sample = std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.h5";
+  const std::string path = tmp.file("interrupted.h5");
+  {
+    RecordingReader rd(sample);
+    LiveRecordingWriter w(path, rd.info(), Provenance::current("radar test"));
+    std::vector<double> volts(4096 * kR * 2);
+    for (std::size_t first = 0; first < rd.info().num_samples; first += 4096) {
+      const std::size_t n = std::min<std::size_t>(4096, rd.info().num_samples - first);
+      rd.read(first, n, volts.data());
+      w.append_volts(volts.data(), n);  // float32 to float32 through double: unchanged
+    }
+    w.flush();
+  }  // destroyed without finish(): recording_complete stays 0
+  REQUIRE_FALSE(RecordingReader(path).info().complete);
+  const ProcessResult a = process_recording(sample, ProcessOptions{}), b = process_recording(path, ProcessOptions{});
+  CHECK(b.impact.speed_mps == a.impact.speed_mps);  // the same samples: the same result to the bit
+  REQUIRE(b.diagnostics.size() == a.diagnostics.size() + 1);
+  CHECK_THAT(b.diagnostics[0], Contains("the recording is incomplete") && Contains("80000 samples"));
 }
