@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "apps/commands.h"
+#include "daq/stream_bench.h"
 #include "libradar/bench.h"
 #include "libradar/errors.h"
 #include "libradar/pipeline.h"
@@ -166,7 +167,9 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
               if (r.name == "fast" || (r.name == "batch" && !a.quick)) streaming.push_back(r);
             md += "\n" + bench_markdown(rows, machine()) + "\n" + all_cores(scenes[0], rungs[0], work) + "\n" +
                   long_recording(scenes[0], streaming, a.quick ? 2.5 : 10.0, work) + "\n" +
-                  against_numpy(work, a.reference);
+                  against_numpy(work, a.reference) + "\n" +
+                  daq::stream_bench_markdown(std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.json",
+                                             a.quick ? 10.0 : 60.0, work);
             std::filesystem::remove_all(work);
             const std::string csv = (std::filesystem::path(a.dir) / "bench.csv").string();
             std::ofstream(std::filesystem::path(a.dir) / "bench.md") << md;

@@ -65,6 +65,7 @@ std::unique_ptr<daq::Source> open_source(const ServeArgs& a, const CLI::Option* 
 
 Command add_serve(CLI::App& root, const std::string&) {
   auto a = std::make_shared<ServeArgs>();
+  a->server.port = 5500;  // what `radar record` and `radar watch` try by default
   CLI::App* app = root.add_subcommand("serve", "Stream a source to TCP clients (docs/protocol.md)");
   auto* sim = app->add_option("--simulate", a->simulate, "the simulator as a device, from a scene (default: the bundled drop)")
                   ->expected(0, 1);

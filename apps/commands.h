@@ -18,5 +18,6 @@ Command add_info(CLI::App& root, const std::string& command_line);
 Command add_import(CLI::App& root, const std::string& command_line);
 Command add_bench(CLI::App& root, const std::string& command_line);
 Command add_serve(CLI::App& root, const std::string& command_line);
+Command add_record(CLI::App& root, const std::string& command_line);
 
 }  // namespace radar::app

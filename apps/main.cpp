@@ -48,7 +48,8 @@ int main(int argc, char** argv) {
   std::vector<radar::app::Command> commands = {
       radar::app::add_sim(root, command_line), radar::app::add_process(root, command_line),
       radar::app::add_info(root, command_line), radar::app::add_import(root, command_line),
-      radar::app::add_bench(root, command_line), radar::app::add_serve(root, command_line)};
+      radar::app::add_bench(root, command_line), radar::app::add_serve(root, command_line),
+      radar::app::add_record(root, command_line)};
   try {
     root.parse(argc, argv);
   } catch (const CLI::Success& e) {

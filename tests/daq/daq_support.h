@@ -3,6 +3,7 @@
 // reads everything and checks continuity.
 #include <boost/asio.hpp>
 #include <boost/crc.hpp>
+#include <sys/socket.h>
 #include <nlohmann/json.hpp>
 
 #include <map>
@@ -102,5 +103,78 @@ inline void send_raw(const std::string& host, unsigned short port, const std::st
   boost::asio::write(s, boost::asio::buffer(bytes));
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
 }
+
+}  // namespace radar::test
+
+namespace radar::test {
+
+// A TCP relay in front of a server that misbehaves once: on its first connection it flips
+// one bit of the downstream bytes at `flip_at` and/or cuts the connection after `cut_after`
+// bytes (0 = never); later connections are relayed faithfully.
+class FaultyProxy {
+ public:
+  FaultyProxy(unsigned short upstream_port, std::uint64_t flip_at, std::uint64_t cut_after)
+      : upstream_(upstream_port), flip_at_(flip_at), cut_after_(cut_after),
+        acceptor_(io_, {boost::asio::ip::make_address("127.0.0.1"), 0}), thread_([this] { serve(); }) {}
+  ~FaultyProxy() {
+    stopping_ = true;
+    // shutdown() wakes a thread blocked in accept() or read_some(); close() alone may not.
+    ::shutdown(acceptor_.native_handle(), SHUT_RDWR);
+    boost::system::error_code ec;
+    if (down_) down_->shutdown(boost::asio::socket_base::shutdown_both, ec);
+    if (up_) up_->shutdown(boost::asio::socket_base::shutdown_both, ec);
+    thread_.join();
+  }
+  unsigned short port() const { return acceptor_.local_endpoint().port(); }
+  int connections() const { return connections_; }
+
+ private:
+  void serve() {
+    using boost::asio::ip::tcp;
+    for (bool first = true; !stopping_; first = false) {
+      boost::system::error_code ec;
+      auto down = std::make_shared<tcp::socket>(io_);
+      acceptor_.accept(*down, ec);
+      if (ec) return;
+      auto up = std::make_shared<tcp::socket>(io_);
+      up->connect({boost::asio::ip::make_address("127.0.0.1"), upstream_}, ec);
+      if (ec) return;
+      down_ = down;
+      up_ = up;
+      ++connections_;
+      // Upstream -> downstream on this thread; downstream -> upstream (control frames) on another.
+      std::thread back([down, up] {
+        std::array<char, 4096> buf;
+        boost::system::error_code e;
+        for (;;) {
+          const std::size_t n = down->read_some(boost::asio::buffer(buf), e);
+          if (e || !boost::asio::write(*up, boost::asio::buffer(buf.data(), n), e) || e) return;
+        }
+      });
+      std::array<char, 65536> buf;
+      std::uint64_t relayed = 0;
+      for (;;) {
+        std::size_t n = up->read_some(boost::asio::buffer(buf), ec);
+        if (ec) break;
+        if (first && flip_at_ && relayed <= flip_at_ && flip_at_ < relayed + n) buf[flip_at_ - relayed] ^= 0x10;
+        if (first && cut_after_ && relayed + n >= cut_after_) n = cut_after_ - relayed;
+        boost::asio::write(*down, boost::asio::buffer(buf.data(), n), ec);
+        relayed += n;
+        if (ec || (first && cut_after_ && relayed >= cut_after_)) break;
+      }
+      down->shutdown(boost::asio::socket_base::shutdown_both, ec);
+      up->shutdown(boost::asio::socket_base::shutdown_both, ec);
+      back.join();
+    }
+  }
+  unsigned short upstream_;
+  std::uint64_t flip_at_, cut_after_;
+  boost::asio::io_context io_;
+  boost::asio::ip::tcp::acceptor acceptor_;
+  std::shared_ptr<boost::asio::ip::tcp::socket> down_, up_;
+  std::atomic<bool> stopping_{false};
+  std::atomic<int> connections_{0};
+  std::thread thread_;
+};
 
 }  // namespace radar::test

@@ -85,13 +85,7 @@ cp "$tmp/int16.json" "$tmp/no_nidaqmx.json"
 PYTHONPATH= expect_error no_nidaqmx 1 "cannot import nidaqmx"
 
 # ---- radar serve --network / radar record: the toolkit reads the same stream -------------
-# Runs once `radar serve --network` exists (the lead's daq/ work); until then it is skipped
-# with a note. One second recorded through serve must hold the stand-in's samples.
-if ! "$radar" serve --help 2>&1 | grep -q -- "--network"; then
-  echo "note: radar serve --network not built yet: the serve/record check is skipped"
-  echo "ok"
-  exit 0
-fi
+# One second recorded through serve must hold the stand-in's samples.
 config serve 200000 2000 int16
 start serve
 sport=$("$py" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')

@@ -1,0 +1,148 @@
+#include <catch2/catch.hpp>
+
+#include <thread>
+
+#include "daq/recorder.h"
+#include "daq/sources.h"
+#include "tests/daq/daq_support.h"
+
+using namespace radar;
+using namespace radar::daq;
+
+namespace {
+
+SimSourceOptions unpaced(double drop_period_s = 0) {
+  SimSourceOptions o;
+  o.paced = false;
+  o.drop_period_s = drop_period_s;
+  o.first_drop_s = 0.5;
+  return o;
+}
+
+RecorderOptions record_to(const std::string& path, unsigned short port, double seconds) {
+  RecorderOptions o;
+  o.port = port;
+  o.output = path;
+  o.seconds = seconds;
+  o.reconnect_s = 5;
+  o.command_line = "test";
+  return o;
+}
+
+// The first `samples` of the file equal what an identical source produces, in chunks.
+void check_equals_source(const std::string& path, const SimOptions& scene, const SimSourceOptions& so,
+                         std::uint64_t first_index = 0) {
+  RecordingReader file(path);
+  SimSource src(scene, so, "again");
+  const std::size_t R = file.info().num_receivers(), N = file.info().num_samples;
+  std::vector<double> from_file, from_source;
+  Block b;
+  std::uint64_t done = 0;
+  while (done < N && src.next(b)) {
+    const std::uint64_t end = b.first_index + b.num_samples;
+    if (end <= first_index) continue;
+    from_source.resize(b.num_samples * R * 2);
+    to_volts(src.info(), b, from_source.data());
+    const std::uint64_t skip = first_index > b.first_index ? first_index - b.first_index : 0;
+    const std::size_t n = std::min<std::uint64_t>(b.num_samples - skip, N - done);
+    from_file.resize(n * R * 2);
+    file.read(done, n, from_file.data());
+    REQUIRE(std::equal(from_file.begin(), from_file.end(), from_source.begin() + skip * R * 2));
+    done += n;
+  }
+  CHECK(done == N);
+}
+
+}  // namespace
+
+TEST_CASE("Recorder: 30 s streamed at once to a recorder and a slow client; the recording is complete") {
+  test::TempDir tmp;
+  const SimOptions scene = test::sample_scene(0.1, 11);
+  const SimSourceOptions so = unpaced(5.0);
+  ServerOptions sopt;
+  sopt.wait_for_clients = 2;
+  sopt.client_queue_blocks = 64;
+  const std::uint64_t blocks = 3000;  // 30 s of 10 ms blocks, produced as fast as the synthesis goes
+  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), blocks), sopt);
+  Recorder rec(record_to(tmp.file("run.h5"), srv.port(), 30));
+  RecorderSummary sum;
+  std::thread recording([&] { sum = rec.run([](const std::string&) {}); });
+  StreamClient slow("127.0.0.1", srv.port());
+  const test::Received r = test::receive_all(slow, 0.002);  // 2 ms a block: far slower than the source
+  recording.join();
+  CHECK(r.dropped_reported > 0);
+  CHECK(sum.gaps == 0);
+  CHECK(sum.files.size() == 1);
+  CHECK(srv.server().status().overload_blocks == 0);
+  RecordingReader file(tmp.file("run.h5"));
+  CHECK(file.info().num_samples == 30 * 200000);
+  CHECK(file.info().complete);
+  CHECK(file.info().gaps.empty());
+  check_equals_source(tmp.file("run.h5"), scene, so);  // bit for bit: raw samples stored as sent
+}
+
+TEST_CASE("Recorder: a corrupted frame is rejected, counted and written as a gap") {
+  test::TempDir tmp;
+  const SimOptions scene = test::sample_scene(0.1, 12);
+  ServerOptions sopt;
+  sopt.wait_for_clients = 1;
+  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, unpaced(), "sim"), 100), sopt);
+  test::FaultyProxy proxy(srv.port(), 200000, 0);  // one bit flipped about 8 blocks in
+  Recorder rec(record_to(tmp.file("run.h5"), proxy.port(), 0));
+  const RecorderSummary sum = rec.run([](const std::string&) {});
+  CHECK(sum.malformed_frames == 1);
+  CHECK(sum.gaps == 1);
+  CHECK(sum.missing_samples == 2000);
+  RecordingReader file(tmp.file("run.h5"));
+  REQUIRE(file.info().gaps.size() == 1);
+  CHECK(file.info().gaps[0].missing == 2000);
+  CHECK(file.info().num_samples == 100 * 2000);  // the gap keeps its place, as zeros
+}
+
+TEST_CASE("Recorder: a lost connection is reconnected and the samples missed are a gap in the file") {
+  test::TempDir tmp;
+  const SimOptions scene = test::sample_scene(0.1, 13);
+  SimSourceOptions so;  // paced: the stream goes on while the recorder reconnects
+  so.block_samples = 2000;
+  ServerOptions sopt;
+  sopt.wait_for_clients = 1;
+  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), 150), sopt);
+  test::FaultyProxy proxy(srv.port(), 0, 1'000'000);  // the link dies after ~40 blocks
+  Recorder rec(record_to(tmp.file("run.h5"), proxy.port(), 0));
+  std::vector<std::string> lines;
+  const RecorderSummary sum = rec.run([&](const std::string& l) { lines.push_back(l); });
+  CHECK(proxy.connections() == 2);
+  CHECK(sum.reconnections == 1);
+  CHECK(sum.gaps == 1);
+  CHECK(sum.missing_samples > 0);
+  RecordingReader file(tmp.file("run.h5"));
+  CHECK(file.info().gaps.size() == 1);
+  CHECK(file.info().num_samples + file.info().stream_first_index == 150 * 2000);
+}
+
+TEST_CASE("Recorder: with the trigger, one file per drop, each holding its drop") {
+  test::TempDir tmp;
+  const SimOptions scene = test::sample_scene(0.1, 14);
+  const SimSourceOptions so = unpaced(1.0);  // drops at 0.5, 1.5, 2.5 s
+  ServerOptions sopt;
+  sopt.wait_for_clients = 1;
+  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), 320), sopt);
+  RecorderOptions ro = record_to(tmp.file("drop.h5"), srv.port(), 0);
+  ro.trigger = true;
+  Recorder rec(ro);
+  const RecorderSummary sum = rec.run([](const std::string&) {});
+  REQUIRE(sum.files.size() == 3);
+  const double fs = scene.sample_rate_hz;
+  for (std::size_t k = 0; k < 3; ++k) {
+    CHECK(sum.files[k] == numbered_output(tmp.file("drop.h5"), k + 1));
+    RecordingReader f(sum.files[k]);
+    const double start = f.info().stream_first_index / fs, end = start + f.info().duration_s();
+    const double release = 0.5 + k * 1.0;
+    // From pre_trigger (0.2 s) before the detected start (a few ms after the release) to
+    // rest_s (0.2 s) after the last motion (the stop, 0.3 s after the release at this height).
+    CHECK(start < release);
+    CHECK(start > release - 0.25);
+    CHECK(end > release + (MotionModel(scene).stop_time_s() - scene.release_time_s) + 0.15);
+    CHECK(f.info().complete);
+  }
+}
