@@ -91,7 +91,7 @@ start serve
 sport=$("$py" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 "$radar" serve --network "127.0.0.1:$port" --port "$sport" > "$tmp/serve.out" 2> "$tmp/serve.err" &
 serve_pid=$!
-trap '[[ -n $fe_pid ]] && kill $fe_pid 2>/dev/null; kill $serve_pid 2>/dev/null; rm -rf "$tmp"' EXIT
+trap 'kill $fe_pid $serve_pid 2>/dev/null || true; rm -rf "$tmp"' EXIT
 for _ in $(seq 100); do
   "$py" -c "import socket; socket.create_connection(('127.0.0.1', $sport), timeout=1)" 2>/dev/null && break
   kill -0 $serve_pid 2>/dev/null || fail "radar serve exited: $(cat "$tmp/serve.err")"
