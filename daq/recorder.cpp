@@ -75,6 +75,8 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
   const std::uint64_t ring_samples = pre + static_cast<std::uint64_t>((opt_.motion.min_motion_s + 2 * opt_.motion.window_s) * fs);
   const Clock::time_point started = Clock::now();
   auto trig = std::make_unique<MotionTrigger>(opt_.motion, R, fs);
+  std::uint64_t trig_origin = 0;  // stream index of the trigger's first sample
+  bool trig_started = false;
   std::deque<Block> ring;  // trigger: the blocks before the event (pre-trigger)
   std::uint64_t ring_total = 0;
   std::vector<double> volts;
@@ -158,6 +160,7 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
       } else if (opt_.trigger) {
         finish();  // an event cut by a gap ends there; the trigger learns the rest anew
         trig = std::make_unique<MotionTrigger>(opt_.motion, R, fs);
+        trig_started = false;
         ring.clear();
         ring_total = 0;
       }
@@ -178,6 +181,7 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
     volts.resize(std::size_t(b.num_samples) * R * 2);
     to_volts(info, b, volts.data());
     events.clear();
+    if (!trig_started) trig_origin = b.first_index, trig_started = true;
     trig->process(volts.data(), b.num_samples, events);
     ring.push_back(b);
     ring_total += b.num_samples;
@@ -185,14 +189,15 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
       ring_total -= ring.front().num_samples;
       ring.pop_front();
     }
-    for (const TriggerEvent& ev : events) {
-      if (ev.kind == TriggerEvent::Kind::Start && !out.writer) {
-        const std::uint64_t from = std::max(ring.front().first_index, ev.index > pre ? ev.index - pre : 0);
+    for (const TriggerEvent& e : events) {
+      const std::uint64_t at = trig_origin + e.index;
+      if (e.kind == TriggerEvent::Kind::Start && !out.writer) {
+        const std::uint64_t from = std::max(ring.front().first_index, at > pre ? at - pre : 0);
         open(numbered_output(opt_.output, sum.files.size() + 1), from, ring.front().timestamp_ns +
              std::int64_t((from - ring.front().first_index) * 1e9 / fs));
         for (const Block& r : ring) write(r, std::max(from, r.first_index), r.first_index + r.num_samples);
-        log(fmt::format("motion at stream index {}: recording {}", ev.index, out.path));
-      } else if (ev.kind == TriggerEvent::Kind::Stop) {
+        log(fmt::format("motion at stream index {}: recording {}", at, out.path));
+      } else if (e.kind == TriggerEvent::Kind::Stop) {
         finish();
       }
     }

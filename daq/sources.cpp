@@ -65,6 +65,7 @@ void SimSourceOptions::validate() const {
   require(block_samples >= 1 && block_samples <= 1000000, "sim_source.block_samples", double(block_samples), "in [1, 1e6]");
   require(drop_period_s >= 0 && drop_period_s <= 3600, "sim_source.drop_period_s", drop_period_s, "in [0, 3600] s");
   require(first_drop_s >= 0 && first_drop_s <= 3600, "sim_source.first_drop_s", first_drop_s, "in [0, 3600] s");
+  require(rest_after_s >= 0 && rest_after_s <= 60, "sim_source.rest_after_s", rest_after_s, "in [0, 60] s");
 }
 
 SimSource::SimSource(const SimOptions& scene, const SimSourceOptions& opt, const std::string& name)
@@ -76,8 +77,8 @@ SimSource::SimSource(const SimOptions& scene, const SimSourceOptions& opt, const
   info_.source = name;
   info_.block_samples = opt_.block_samples;
   release_offset_ = static_cast<std::uint64_t>(std::ceil(scene_.release_time_s * fs));
-  // A drop plays the scene's recording from the release to its end (duration_s).
-  const auto end = static_cast<std::uint64_t>(std::llround(scene_.duration_s * fs));
+  // A drop plays the scene's recording from the release to its end (duration_s), then rests.
+  const auto end = static_cast<std::uint64_t>(std::llround((scene_.duration_s + opt_.rest_after_s) * fs));
   drop_samples_ = end - std::min(release_offset_, end);
   const double drop_s = drop_samples_ / fs;
   if (opt_.drop_period_s > 0 && opt_.drop_period_s < drop_s)

@@ -35,12 +35,15 @@ struct SimSourceOptions {
   // Drops: on trigger() always; on a timer when drop_period_s > 0 (the first after first_drop_s).
   double drop_period_s = 0.0;        // [0, 3600] s; 0 = on trigger only; >= the scene's drop
   double first_drop_s = 1.0;         // [0, 3600] s after the start, when drop_period_s > 0
+  // Rest in the bed after the scene's recording ends, before the sphere is put back: longer
+  // than a recorder's rest_s, so that a triggered recording ends before the step. [0, 60] s.
+  double rest_after_s = 1.0;
   void validate() const;             // ConfigError naming the bad field
 };
 
 // The simulator as a device: the sphere rests at its release point until a drop is asked,
-// falls into the bed exactly as `radar sim` simulates it (until the scene's duration_s), and
-// is put back at once, as by a magnet: a step in the signal, shorter than any motion a
+// falls into the bed exactly as `radar sim` simulates it (until the scene's duration_s), rests
+// there rest_after_s, and is put back at once, as by a magnet: a step in the signal, shorter than any motion a
 // trigger takes for a drop. The first drop of a source whose timer fires at release_time_s
 // reproduces `radar sim`'s file sample for sample.
 class SimSource : public Source {

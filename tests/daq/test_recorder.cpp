@@ -123,10 +123,10 @@ TEST_CASE("Recorder: a lost connection is reconnected and the samples missed are
 TEST_CASE("Recorder: with the trigger, one file per drop, each holding its drop") {
   test::TempDir tmp;
   const SimOptions scene = test::sample_scene(0.1, 14);
-  const SimSourceOptions so = unpaced(1.0);  // drops at 0.5, 1.5, 2.5 s
+  const SimSourceOptions so = unpaced(2.0);  // drops at 0.5, 2.5, 4.5 s
   ServerOptions sopt;
   sopt.wait_for_clients = 1;
-  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), 320), sopt);
+  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), 520), sopt);
   RecorderOptions ro = record_to(tmp.file("drop.h5"), srv.port(), 0);
   ro.trigger = true;
   Recorder rec(ro);
@@ -137,7 +137,7 @@ TEST_CASE("Recorder: with the trigger, one file per drop, each holding its drop"
     CHECK(sum.files[k] == numbered_output(tmp.file("drop.h5"), k + 1));
     RecordingReader f(sum.files[k]);
     const double start = f.info().stream_first_index / fs, end = start + f.info().duration_s();
-    const double release = 0.5 + k * 1.0;
+    const double release = 0.5 + k * 2.0;
     // From pre_trigger (0.2 s) before the detected start (a few ms after the release) to
     // rest_s (0.2 s) after the last motion (the stop, 0.3 s after the release at this height).
     CHECK(start < release);

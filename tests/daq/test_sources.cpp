@@ -81,7 +81,7 @@ TEST_CASE("SimSource: a trigger starts a drop, refused while one is under way") 
   REQUIRE(src.next(b));
   CHECK_FALSE(src.trigger());
   CHECK(src.status().find("dropping, 1 drops") == 0);
-  for (int i = 0; i < 40; ++i) REQUIRE(src.next(b));  // 0.4 s: past the drop (0.35 s)
+  for (int i = 0; i < 140; ++i) REQUIRE(src.next(b));  // 1.4 s: past the drop (0.35 s) and its rest (1 s)
   CHECK(src.status().find("at rest, 1 drops") == 0);
   CHECK(src.trigger());
 }
