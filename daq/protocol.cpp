@@ -133,12 +133,8 @@ StreamInfo parse_hello(const std::string& json_text, const std::string& peer) {
   try {
     const SimOptions setup = parse_sim_scene(need("setup").dump(), peer + ": hello setup");
     RecordingInfo& r = info.recording;
-    r.sample_rate_hz = setup.sample_rate_hz;
-    r.carrier_frequency_hz = setup.carrier_frequency_hz;
-    r.sample_type = setup.sample_type;
-    r.description = setup.description;
-    r.geometry = setup.geometry;
-    r.scene = setup.scene;
+    r = sim_recording_info(setup);
+    r.num_samples = 0;
     info.source = need("source").get<std::string>();
     info.block_samples = need("block_samples").get<std::size_t>();
     r.start_time = need("start_time").get<std::string>();

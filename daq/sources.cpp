@@ -61,6 +61,20 @@ void from_volts(const StreamInfo& info, const double* volts, std::size_t count, 
   }
 }
 
+namespace {
+// The next block of a source from its volts; advances the source's counters.
+template <typename Index>
+void fill_block(const StreamInfo& info, const Pacer& pacer, const double* volts, std::size_t count,
+                std::uint64_t& sequence, Index& next_index, Block& out) {
+  out.sequence = sequence++;
+  out.first_index = next_index;
+  out.timestamp_ns = pacer.unix_ns(next_index);
+  out.num_samples = static_cast<std::uint32_t>(count);
+  from_volts(info, volts, count, out.samples);
+  next_index += count;
+}
+}  // namespace
+
 void SimSourceOptions::validate() const {
   require(block_samples >= 1 && block_samples <= 1000000, "sim_source.block_samples", double(block_samples), "in [1, 1e6]");
   require(drop_period_s >= 0 && drop_period_s <= 3600, "sim_source.drop_period_s", drop_period_s, "in [0, 3600] s");
@@ -110,12 +124,7 @@ bool SimSource::next(Block& out) {
   }
   for (std::size_t j = 0; j < count; ++j) positions_[j] = position(next_index_ + j);
   synth_.generate(positions_.data(), count, volts_.data());
-  out.sequence = sequence_++;
-  out.first_index = next_index_;
-  out.timestamp_ns = pacer_.unix_ns(next_index_);
-  out.num_samples = static_cast<std::uint32_t>(count);
-  from_volts(info_, volts_.data(), count, out.samples);
-  next_index_ += count;
+  fill_block(info_, pacer_, volts_.data(), count, sequence_, next_index_, out);
   return true;
 }
 
@@ -147,14 +156,9 @@ bool ReplaySource::next(Block& out) {
   const std::size_t count = std::min<std::uint64_t>(info_.block_samples, total - next_index_);
   if (!pacer_.wait_for_sample(next_index_ + count, paced_)) return false;
   reader_->read(next_index_, count, volts_.data());
-  out.sequence = sequence_++;
-  out.first_index = next_index_;
-  out.timestamp_ns = pacer_.unix_ns(next_index_);
-  out.num_samples = static_cast<std::uint32_t>(count);
   // count * scale read back to counts is exact (|error| << scale / 2): the stream carries
   // the file's own numbers.
-  from_volts(info_, volts_.data(), count, out.samples);
-  next_index_ += count;
+  fill_block(info_, pacer_, volts_.data(), count, sequence_, next_index_, out);
   return true;
 }
 
