@@ -1,9 +1,10 @@
 # Acquisition: sources, the stream protocol, server and clients (Boost.Asio, threads).
 # libradar never includes daq.
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # the frames' CRC-32
 file(GLOB RADAR_DAQ_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(radar_daq STATIC ${RADAR_DAQ_SOURCES})
-target_link_libraries(radar_daq PUBLIC radar_core Boost::headers Threads::Threads fmt::fmt)
+target_link_libraries(radar_daq PUBLIC radar_core Boost::headers Threads::Threads fmt::fmt PRIVATE ZLIB::ZLIB)
 
 # Comedi cards (comedi_device.cpp) when comedilib is installed (Debian: libcomedi-dev);
 # without it open_comedi() reports "built without Comedi". PUBLIC: the tests know which.

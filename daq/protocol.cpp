@@ -1,8 +1,8 @@
 #include "daq/protocol.h"
 
-#include <boost/crc.hpp>
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <zlib.h>
 
 #include <cstring>
 
@@ -32,10 +32,10 @@ T get(const std::uint8_t* at) {
   return v;
 }
 
-std::uint32_t crc32(const std::uint8_t* data, std::size_t bytes) {
-  boost::crc_32_type crc;
-  crc.process_bytes(data, bytes);
-  return crc.checksum();
+// zlib's (Debian's libhdf5-dev pulls zlib1g-dev in): 3-4 GB/s here, where Boost.CRC's
+// byte table does 230 MB/s, which capped the server at ~25 x real time.
+std::uint32_t frame_crc(const std::uint8_t* data, std::size_t bytes) {
+  return static_cast<std::uint32_t>(::crc32_z(0L, data, bytes));
 }
 
 void write_header(std::uint8_t* at, FrameType type, std::uint64_t sequence, std::size_t payload_bytes) {
@@ -48,7 +48,7 @@ void write_header(std::uint8_t* at, FrameType type, std::uint64_t sequence, std:
 
 void seal(std::vector<std::uint8_t>& frame) {
   const std::size_t body = frame.size() - kTrailerBytes;
-  put<std::uint32_t>(frame.data() + body, crc32(frame.data(), body));
+  put<std::uint32_t>(frame.data() + body, frame_crc(frame.data(), body));
 }
 
 }  // namespace
@@ -210,7 +210,7 @@ bool FrameDecoder::next(Frame& out) {
     }
     const std::size_t total = kHeaderBytes + bytes + kTrailerBytes;
     if (buffered_bytes() < total) return false;
-    if (get<std::uint32_t>(h + kHeaderBytes + bytes) != crc32(h, kHeaderBytes + bytes)) {
+    if (get<std::uint32_t>(h + kHeaderBytes + bytes) != frame_crc(h, kHeaderBytes + bytes)) {
       reject(fmt::format("checksum mismatch in a {} frame", name(static_cast<FrameType>(type))));
       continue;
     }

@@ -1,6 +1,7 @@
 #include "daq/stream_bench.h"
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <filesystem>
@@ -14,19 +15,19 @@
 namespace radar::daq {
 namespace {
 
-// One second of the simulator's blocks, generated once and streamed round and round with
+// Two seconds of the simulator's blocks (a drop and its rest), generated once and streamed round and round with
 // increasing indices: the bench measures the server and the recorder, not the synthesis.
 class MemorySource : public Source {
  public:
   MemorySource(const SimOptions& scene, std::uint64_t total_blocks) : left_(total_blocks) {
     SimSourceOptions o;
     o.paced = false;
-    o.drop_period_s = 1;
+    o.drop_period_s = 2;
     o.first_drop_s = 0.1;
     SimSource sim(scene, o, "bench");
     info_ = sim.info();
     info_.source = "memory";
-    blocks_.resize(std::size_t(scene.sample_rate_hz / o.block_samples));
+    blocks_.resize(std::size_t(o.drop_period_s * scene.sample_rate_hz / o.block_samples));
     for (Block& b : blocks_) sim.next(b);
   }
   const StreamInfo& info() const override { return info_; }
@@ -70,6 +71,7 @@ Run run(const SimOptions& scene, double seconds, const std::string& file, bool w
   ro.command_line = "radar bench";
   Recorder recorder(ro);
   Run r;
+  std::atomic<std::uint64_t> slow_dropped{0};
   const auto t0 = std::chrono::steady_clock::now();
   std::thread slow;
   if (with_slow_client)
@@ -78,8 +80,13 @@ Run run(const SimOptions& scene, double seconds, const std::string& file, bool w
       Block b;
       std::string text;
       for (auto ev = c.next(b, text, 10); ev == StreamClient::Event::Data || ev == StreamClient::Event::Notice;
-           ev = c.next(b, text, 10))
+           ev = c.next(b, text, 10)) {
+        if (ev == StreamClient::Event::Notice) {
+          const auto j = nlohmann::json::parse(text, nullptr, false);
+          if (j.is_object() && j.value("event", "") == "dropped") slow_dropped += j.value("blocks", 0ull);
+        }
         std::this_thread::sleep_for(std::chrono::milliseconds(5));  // 5 ms a block: ~2 x real time
+      }
     });
   r.recorder = recorder.run([](const std::string&) {});
   r.realtime = seconds / std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -88,7 +95,7 @@ Run run(const SimOptions& scene, double seconds, const std::string& file, bool w
     slow.join();
   }
   serving.join();
-  for (const ClientStats& c : server.status().clients) r.slow_dropped += c.dropped_blocks;
+  r.slow_dropped = slow_dropped;
   std::filesystem::remove(file);
   return r;
 }
