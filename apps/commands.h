@@ -19,5 +19,6 @@ Command add_import(CLI::App& root, const std::string& command_line);
 Command add_bench(CLI::App& root, const std::string& command_line);
 Command add_serve(CLI::App& root, const std::string& command_line);
 Command add_record(CLI::App& root, const std::string& command_line);
+Command add_control(CLI::App& root, const std::string& command_line);
 
 }  // namespace radar::app

@@ -15,7 +15,7 @@ serve_pid=
 trap '[[ -n $serve_pid ]] && kill $serve_pid 2>/dev/null; rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-"$radar" serve --simulate --port 0 >"$tmp/serve.out" 2>"$tmp/serve.err" &
+"$radar" serve --simulate --port 0 --drop-every 0 >"$tmp/serve.out" 2>"$tmp/serve.err" &
 serve_pid=$!
 for _ in $(seq 50); do grep -q " on 127.0.0.1:" "$tmp/serve.out" && break; sleep 0.1; done
 port=$(sed -n 's/.* on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$tmp/serve.out")
@@ -54,6 +54,13 @@ before=$(md5sum <"$tmp/five.h5")
 grep -q "five.h5" "$tmp/err" || fail "the refusal does not name the file: $(cat "$tmp/err")"
 [[ $(md5sum <"$tmp/five.h5") == "$before" ]] || fail "an existing recording was changed"
 "$radar" record --port "$port" --seconds 0.1 -o "$tmp/five.h5" --force >/dev/null 2>&1 || fail "--force"
+
+# Control: status answers without a token on loopback; trigger starts a drop at once.
+"$radar" control status --port "$port" >"$tmp/status" || fail "control status"
+grep -q '"streaming": true' "$tmp/status" || fail "status: $(cat "$tmp/status")"
+"$radar" control trigger --port "$port" >/dev/null || fail "control trigger"
+"$radar" control trigger --port "$port" >/dev/null 2>"$tmp/err"
+[[ $? == 1 ]] && grep -q "dropping" "$tmp/err" || fail "a second trigger during the drop: $(cat "$tmp/err")"
 
 kill -TERM $serve_pid
 wait $serve_pid || fail "serve did not exit 0 on SIGTERM"
