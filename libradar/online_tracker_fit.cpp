@@ -1,0 +1,115 @@
+// OnlineTracker (online_tracker.h): the IQ fit of a drop's held samples, by pass 1's own
+// fit_receivers, tried until the arcs are long enough; the rest's noise and stillness.
+#include <fmt/format.h>
+
+#include <cassert>
+#include <cmath>
+
+#include "libradar/errors.h"
+#include "libradar/online_tracker.h"
+
+namespace radar {
+
+void OnlineTracker::try_fit(bool last, OnlineOutput& out) {
+  const bool final_attempt = last || n_ >= start_ + std::uint64_t(std::llround(opt_.max_fit_wait_s * fs_));
+  std::string why;
+  Fit f = fit(false, final_attempt, why);  // the ideal fallback (accepting short arcs) comes last
+  if (f == Fit::Wait && final_attempt && po_.ideal_fallback) {
+    f = fit(true, true, why);
+    if (f == Fit::Ok) drop_.message = "arcs too short: an ideal receiver (gain 1, skew 0) assumed";
+  }
+  if (f == Fit::Ok) return start_tracking(out);
+  if (f == Fit::Wait && !final_attempt) {
+    next_fit_ = n_ + std::uint64_t(std::llround(opt_.fit_retry_s * fs_));
+    message_ = "moving, waiting for arc: " + why;
+    return;
+  }
+  untracked(why);
+}
+
+OnlineTracker::RestNoise OnlineTracker::rest_noise(std::size_t k) {
+  // The spread of the held rest, and the noise from the differences of consecutive samples
+  // (var(x[n] - x[n-1]) = 2 sigma^2), which a slow motion leaves alone: the phasor moves by
+  // ~1e-3 rad per sample at 0.5 m/s where the noise is ~1e-2 rad at 33 dB.
+  const std::size_t nr = std::size_t(ref_end_ - b0_);
+  double var = 0, noise = 0;
+  for (int c = 0; c < 2; ++c) {
+    double s = 0, s2 = 0, d2 = 0, prev = ring_at(b0_)[2 * k + c];
+    for (std::size_t j = 0; j < nr; ++j) {
+      const double x = ring_at(b0_ + j)[2 * k + c];
+      s += x, s2 += x * x, d2 += (x - prev) * (x - prev), prev = x;
+    }
+    var += (s2 - s * s / double(nr)) / double(nr - 1) / 2;
+    noise += d2 / (2 * double(nr - 1)) / 2;
+  }
+  return {var, std::max(noise, 1e-300)};
+}
+
+BlockMeans OnlineTracker::held_means(MotionDetection& det) {
+  assert(n_ - b0_ <= ring_len_);
+  BlockMeans bm;
+  bm.block = fine_, bm.first = std::size_t(b0_);
+  const std::size_t nb = std::size_t(n_ - b0_) / fine_;
+  bm.means.assign(nb * C_, 0.0);
+  for (std::size_t b = 0; b < nb; ++b) {
+    for (std::size_t j = 0; j < fine_; ++j) {
+      const double* s = ring_at(b0_ + b * fine_ + j);
+      for (std::size_t c = 0; c < C_; ++c) bm.means[b * C_ + c] += s[c];
+    }
+    for (std::size_t c = 0; c < C_; ++c) bm.means[b * C_ + c] /= double(fine_);
+  }
+  det.found = true;
+  det.start_block = std::size_t(start_ - b0_) / fine_;
+  det.stop_block = nb;
+  det.reference_blocks = std::size_t(ref_end_ - b0_) / fine_;
+  return bm;
+}
+
+std::string OnlineTracker::short_arc(const std::vector<ReceiverCorrection>& iq) const {
+  for (std::size_t k = 0; k < R_; ++k)
+    if (!(po_.receiver_constants.size() && po_.receiver_constants[k]) && iq[k].arc_turns < opt_.min_fit_turns)
+      return fmt::format("receiver {}: {:.2f} of {:.2f} turns", k, iq[k].arc_turns, opt_.min_fit_turns);
+  return "";
+}
+
+OnlineTracker::Fit OnlineTracker::fit(bool fallback, bool accept_short, std::string& why) {
+  MotionDetection det;  // pass 1 on the held samples: their block means, the start, the rest reference
+  const BlockMeans bm = held_means(det);
+  ProcessOptions po = po_;
+  po.ideal_fallback = fallback;
+  std::vector<std::string> notes;
+  auto fits = [&](const ProcessOptions& o, std::vector<ReceiverCorrection>& iq) {
+    try {
+      iq = fit_receivers(bm, R_, det, double(fine_) / fs_, o, "stream", notes);
+    } catch (const ProcessingError& e) {
+      why = e.what();
+      return false;
+    }
+    if (!accept_short) why = short_arc(iq);
+    return why.empty();
+  };
+  // The arcs first by the algebraic fit alone (a tenth of the geometric fit's time): most
+  // attempts find them short.
+  ProcessOptions algebraic = po;
+  algebraic.iq.geometric = false;
+  std::vector<ReceiverCorrection> first;
+  if (!accept_short && !fits(algebraic, first)) return Fit::Wait;
+  notes.clear();
+  if (!fits(po, iq_)) return Fit::Wait;
+  for (std::size_t k = 0; k < R_; ++k) {
+    OnlineReceiver& r = snap_[k];
+    r.fitted = true;
+    r.fit_residual = iq_[k].amplitude_v > 0 ? iq_[k].residual_rms_v / iq_[k].amplitude_v : 0.0;
+    r.arc_turns = iq_[k].arc_turns;
+    r.snr_db = 10 * std::log10(iq_[k].amplitude_v * iq_[k].amplitude_v / (2 * noise_var_[k]));
+    if (r.snr_db < opt_.min_snr_db) {
+      why = fmt::format("receiver {}: SNR {:.1f} dB at rest, below min_snr_db {:g} dB: cycle slips would corrupt the path",
+                        k, r.snr_db, opt_.min_snr_db);
+      return Fit::Fail;
+    }
+  }
+  for (auto& n : notes) drop_.message += (drop_.message.empty() ? "" : "; ") + n;
+  return Fit::Ok;
+}
+
+}  // namespace radar

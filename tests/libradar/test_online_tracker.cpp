@@ -1,0 +1,256 @@
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "libradar/online_recording.h"
+#include "libradar/online_tracker.h"
+#include "libradar/optics.h"
+#include "tests/support.h"
+
+using namespace radar;
+
+namespace {
+
+// The bundled drop released later than the file's 40 ms: the trigger learns the noise for
+// 50 ms and the tracker holds 200 ms of rest before the start; 0.15 s more of rest at the
+// end (the drop ends after 50 ms of it).
+SimOptions online_scene(double height_m, std::uint64_t seed) {
+  SimOptions o = test::sample_scene(height_m, seed);
+  o.release_time_s = 0.3;
+  o.duration_s += 0.41;
+  return o;
+}
+
+struct Stream {
+  RecordingInfo info;
+  std::vector<double> volts;
+  std::size_t samples() const { return volts.size() / (2 * info.num_receivers()); }
+};
+
+struct Run {
+  std::vector<OnlinePosition> positions;
+  std::vector<OnlineDrop> drops;
+  OnlineOutput last;
+  std::vector<OnlineState> states;  // after each call
+};
+
+Run run(const Stream& s, std::size_t block, const OnlineTrackerOptions& opt = {}) {
+  OnlineTracker tracker(opt, s.info);
+  Run r;
+  const std::size_t N = s.samples(), C = 2 * s.info.num_receivers();
+  for (std::size_t first = 0; first < N; first += block) {
+    tracker.process(&s.volts[first * C], std::min(block, N - first), r.last);
+    r.positions.insert(r.positions.end(), r.last.positions.begin(), r.last.positions.end());
+    for (auto& d : r.last.finished) r.drops.push_back(std::move(d));
+    r.states.push_back(r.last.state);
+  }
+  return r;
+}
+
+// The recording's samples with the sphere at position(n).
+template <typename F>
+Stream synthesise(const SimOptions& o, std::size_t N, F position) {
+  SignalSynth synth(o);
+  Stream s{sim_recording_info(o), std::vector<double>(N * o.geometry.rx.size() * 2)};
+  std::vector<Vec3> p(N);
+  for (std::size_t n = 0; n < N; ++n) p[n] = position(n);
+  synth.generate(p.data(), N, s.volts.data());
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("OnlineTracker: any split into blocks gives bit-identical output") {
+  const SimOptions o = online_scene(0.2, 301);
+  const Stream s = synthesise(o, std::size_t(o.duration_s * o.sample_rate_hz), [&, m = MotionModel(o)](std::size_t n) {
+    return m.at(n / o.sample_rate_hz).position_m;
+  });
+  const Run whole = run(s, s.samples());
+  REQUIRE(whole.drops.size() == 1);
+  REQUIRE(whole.drops[0].tracked);
+  REQUIRE(whole.positions.size() > 1000);
+  for (std::size_t block : {1ul, 333ul, 4096ul}) {
+    INFO("block " << block);
+    const Run r = run(s, block);
+    REQUIRE(r.positions.size() == whole.positions.size());
+    bool same = true;
+    for (std::size_t i = 0; i < r.positions.size(); ++i)
+      same = same && r.positions[i].index == whole.positions[i].index &&
+             r.positions[i].position_m == whole.positions[i].position_m;
+    CHECK(same);
+    REQUIRE(r.drops.size() == 1);
+    CHECK(r.drops[0].impact.speed_mps == whole.drops[0].impact.speed_mps);
+    CHECK(r.drops[0].stop_index == whole.drops[0].stop_index);
+  }
+}
+
+// First-order bound on the height difference between two IQ corrections of the same samples
+// (a, b): per receiver the phase error of a misfit is at most |dg|/(2g) (gain), |dpsi| (skew)
+// and (|dI0| + |dQ0|/g)/(A cos psi) (offsets); the path difference at most twice that (the
+// rest reference carries one error, the moving sample another) times lambda / (2 pi), plus
+// the two rest means' own noise (3 sigma each); the z-only solve's dz = h.dd / h.h, with
+// h_k = dd_k/dz at the release point, is at most sum |h_k| max|dd| / h.h.
+double height_difference_bound(const RecordingInfo& info, const std::vector<ReceiverCorrection>& a,
+                               const std::vector<ReceiverCorrection>& b, double rest_noise_rad) {
+  const std::size_t R = info.num_receivers();
+  const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
+  const BedModel bed = BedModel::from_scene(info.scene);
+  std::vector<double> up(R), down(R);
+  const Vec3 p = info.scene.initial_position_m, dz(0, 0, 1e-4);
+  model_paths(info.geometry, bed, p + dz, up.data());
+  model_paths(info.geometry, bed, p - dz, down.data());
+  double worst = 0, habs = 0, h2 = 0;
+  for (std::size_t k = 0; k < R; ++k) {
+    const double h = (up[k] - down[k]) / 2e-4;
+    habs += std::abs(h), h2 += h * h;
+    const double phase = std::abs(a[k].gain - b[k].gain) / (2 * b[k].gain) + std::abs(a[k].skew_rad - b[k].skew_rad) +
+                         (std::abs(a[k].dc_i_v - b[k].dc_i_v) + std::abs(a[k].dc_q_v - b[k].dc_q_v) / b[k].gain) /
+                             (b[k].amplitude_v * std::cos(b[k].skew_rad));
+    worst = std::max(worst, lambda / (2 * M_PI) * (2 * phase + rest_noise_rad));
+  }
+  return worst * habs / h2;
+}
+
+TEST_CASE("OnlineTracker: a simulated drop follows the truth and radar process --mode fast") {
+  const SimOptions o = online_scene(0.2, 302);
+  test::TempDir tmp("radar-test-online");
+  const std::string rec = tmp.file("drop.h5");
+  simulate_to_file(o, rec, Provenance::current("test"), false);
+  const OnlineRun online = track_recording_online(rec, OnlineTrackerOptions{});
+  const ProcessResult fast = process_recording(rec, ProcessOptions::preset(ProcessOptions::Mode::Fast));
+  RecordingReader rd(rec);
+  const Truth truth = rd.read_truth();
+  REQUIRE(online.drops.size() == 1);
+  const OnlineDrop& d = online.drops[0];
+  REQUIRE(d.tracked);
+  // The same output grid (samples 0, D, 2D, ...) and the same samples, noise included: the
+  // online position against the offline one at the same sample differs by the IQ fits only.
+  const std::size_t D = std::size_t(std::llround(fast.trajectory.time_s[1] * o.sample_rate_hz));
+  double max_dz = 0;
+  std::size_t n = 0;
+  for (const OnlinePosition& p : online.positions) {
+    if (p.time_s < truth.release_time_s || p.time_s > truth.stop_time_s) continue;
+    REQUIRE(p.index % D == 0);
+    max_dz = std::max(max_dz, std::abs(p.position_m.z() - fast.trajectory.position_m[p.index / D].z()));
+    ++n;
+  }
+  REQUIRE(n > 1000);  // the whole motion
+  // The rest means: the online one over reference_s, the offline one over 80 % of the rest
+  // before the detected start; per-sample phase noise 1 / sqrt(2 SNR).
+  const double sigma_phi = 1 / std::sqrt(2 * std::pow(10, o.snr_db / 10)), fs = o.sample_rate_hz;
+  const double rest_noise = 3 * sigma_phi * (1 / std::sqrt(OnlineTrackerOptions{}.reference_s * fs) +
+                                             1 / std::sqrt(0.8 * o.release_time_s * fs));
+  const double bound = height_difference_bound(rd.info(), d.iq, fast.iq, rest_noise);
+  const double online_rmse = height_rmse_m(online.result.trajectory, truth), fast_rmse = height_rmse_m(fast.trajectory, truth);
+  INFO("height RMSE online " << online_rmse << " m, fast " << fast_rmse << " m; max |online - fast| " << max_dz
+       << " m, bound " << bound << " m; the online fit on " << d.iq[0].arc_turns << " turns");
+  CHECK(max_dz < bound);
+  CHECK(bound < 1e-4);  // not vacuous: the online constants within a few 1e-3 of the whole drop's (42 um measured)
+  // Against the truth: the fast mode's error plus at most the difference between the two.
+  CHECK(online_rmse < fast_rmse + bound);
+  // The impact from the free fall's parabola: the fast mode's sigma is ~5e-6 m/s; the online
+  // fit's periodic phase error, mostly averaged out over the fall's ~12 turns, adds its own
+  // (2e-5 m/s measured): 2e-4 is ten times that.
+  REQUIRE(d.impact.found);
+  CHECK(d.impact.speed_mps == Approx(truth.impact_speed_mps).margin(2e-4));
+  CHECK(d.impact.speed_mps == Approx(fast.impact.speed_mps).margin(2e-4));
+}
+
+TEST_CASE("OnlineTracker: two drops in one stream are both tracked") {
+  const SimOptions o = online_scene(0.15, 303);
+  const MotionModel motion(o);
+  const double fs = o.sample_rate_hz;
+  // As the simulated device: each drop plays the scene from its release, then the sphere is
+  // put back at once (a step the trigger ignores); the second drop 0.3 s after the lift.
+  const auto play = std::size_t((o.duration_s - o.release_time_s) * fs);
+  const std::size_t first = std::size_t(o.release_time_s * fs), second = first + play + std::size_t(0.3 * fs);
+  const Stream s = synthesise(o, second + play, [&](std::size_t n) {
+    for (std::size_t at : {first, second})
+      if (n >= at && n < at + play) return motion.at(o.release_time_s + double(n - at) / fs).position_m;
+    return o.scene.initial_position_m;
+  });
+  const Run r = run(s, 2000);
+  REQUIRE(r.drops.size() == 2);
+  for (const OnlineDrop& d : r.drops) {
+    INFO("drop " << d.number << ": " << d.message);
+    CHECK(d.tracked);
+    REQUIRE(d.impact.found);
+    // The fast mode's impact speed error on this scene is ~1e-3 m/s (docs/benchmarks.md);
+    // the online IQ fit on the fall's first ~0.5 turns adds its own (test above): 1 cm/s holds both.
+    CHECK(d.impact.speed_mps == Approx(motion.impact_speed_mps()).margin(0.01));
+  }
+  CHECK(r.drops[1].start_index > r.drops[0].stop_index);
+  CHECK(r.last.drops == 2);
+  CHECK(r.last.state == OnlineState::Ended);
+}
+
+TEST_CASE("OnlineTracker: at rest and at low SNR it gives no positions and says why") {
+  SimOptions o = online_scene(0.2, 304);
+  const double fs = o.sample_rate_hz;
+  SECTION("at rest") {
+    const Stream s = synthesise(o, std::size_t(0.5 * fs), [&](std::size_t) { return o.scene.initial_position_m; });
+    const Run r = run(s, 2000);
+    CHECK(r.positions.empty());
+    CHECK(r.drops.empty());
+    CHECK(r.states.front() == OnlineState::Learning);
+    CHECK(r.last.state == OnlineState::AtRest);
+    CHECK_THAT(r.last.message, Catch::Contains("at rest"));
+    CHECK(r.last.receivers[0].level_v > 0);
+    Stream bad = s;
+    bad.volts[(1234 * 3 + 2) * 2 + 1] = NAN;
+    CHECK_THROWS_WITH(run(bad, 2000), Catch::Contains("sample 1234 receiver 2") && Catch::Contains("not a finite number"));
+  }
+  SECTION("too low an SNR for the trigger") {
+    o.snr_db = 3;  // the I/Q means of 1 ms windows move by less than 8 sigma even at the impact
+    const MotionModel motion(o);
+    const Stream s = synthesise(o, std::size_t(o.duration_s * fs), [&](std::size_t n) { return motion.at(n / fs).position_m; });
+    const Run r = run(s, 2000);
+    CHECK(r.positions.empty());
+    CHECK(r.drops.empty());
+    CHECK_THAT(r.last.message, Catch::Contains("nothing moves beyond the noise"));
+  }
+  SECTION("low SNR") {
+    // The trigger sees the fall ~130 ms late; the rest before it holds still, its SNR too low.
+    o.snr_db = 8;
+    const MotionModel motion(o);
+    const Stream s = synthesise(o, std::size_t(o.duration_s * fs), [&](std::size_t n) { return motion.at(n / fs).position_m; });
+    const Run r = run(s, 2000);
+    CHECK(r.positions.empty());
+    REQUIRE(r.drops.size() == 1);
+    CHECK_FALSE(r.drops[0].tracked);
+    CHECK_THAT(r.drops[0].message, Catch::Contains("SNR"));
+    CHECK_THAT(r.last.message, Catch::Contains("not tracked"));
+  }
+}
+
+TEST_CASE("OnlineTracker: bad options and streams name the field") {
+  auto message = [](auto change) {
+    OnlineTrackerOptions o;
+    change(o);
+    return test::thrown_message<ConfigError>([&] { o.validate(); });
+  };
+  using O = OnlineTrackerOptions;
+  CHECK_THAT(message([](O& o) { o.lead_s = 0; }), Catch::Contains("lead_s"));
+  CHECK_THAT(message([](O& o) { o.reference_s = o.lead_s; }), Catch::Contains("reference_s"));
+  CHECK_THAT(message([](O& o) { o.fit_after_s = -1; }), Catch::Contains("fit_after_s"));
+  CHECK_THAT(message([](O& o) { o.fit_retry_s = 0; }), Catch::Contains("fit_retry_s"));
+  CHECK_THAT(message([](O& o) { o.max_fit_wait_s = o.fit_after_s / 2; }), Catch::Contains("max_fit_wait_s"));
+  CHECK_THAT(message([](O& o) { o.min_fit_turns = 0.1; }), Catch::Contains("min_fit_turns"));
+  CHECK_THAT(message([](O& o) { o.min_snr_db = 100; }), Catch::Contains("min_snr_db"));
+  CHECK_THAT(message([](O& o) { o.speed_window_s = 0; }), Catch::Contains("speed_window_s"));
+  CHECK_THAT(message([](O& o) { o.max_drop_s = 0; }), Catch::Contains("max_drop_s"));
+  CHECK_THAT(message([](O& o) { o.trigger.window_s = 0; }), Catch::Contains("trigger.window_s"));
+  CHECK_THAT(message([](O& o) { o.process.batch = true; }), Catch::Contains("process.batch"));
+  CHECK_THAT(message([](O& o) { o.process.rts = true; }), Catch::Contains("process.rts"));
+  CHECK_THAT(message([](O& o) { o.process.doppler = true; }), Catch::Contains("process.doppler"));
+  CHECK_THAT(message([](O& o) { o.process.iq_decimation = 4; }), Catch::Contains("process.iq_decimation"));
+  CHECK_THAT(message([](O& o) { o.process.block_s = 1; }), Catch::Contains("block_s"));
+  const SimOptions scene = online_scene(0.1, 305);
+  RecordingInfo two = sim_recording_info(scene);
+  two.geometry.rx.resize(2);
+  CHECK_THAT(test::thrown_message<ConfigError>([&] { OnlineTracker t({}, two); }), Catch::Contains("2 receiver"));
+  OnlineTrackerOptions constants;
+  constants.process.receiver_constants.resize(2);
+  CHECK_THAT(test::thrown_message<ConfigError>([&] { OnlineTracker t(constants, sim_recording_info(scene)); }),
+             Catch::Contains("receiver_constants"));
+}
