@@ -6,6 +6,7 @@
 
 #include "apps/commands.h"
 #include "libradar/errors.h"
+#include "libradar/online_recording.h"
 #include "libradar/pipeline.h"
 #include "libradar/result_file.h"
 #include "libradar/scene_json.h"
@@ -16,7 +17,7 @@ namespace {
 struct ProcessArgs {
   std::string input, output, csv, mode = "fast", motion = "scene", joint = "auto", phase, algebraic = "hyper", constants, locate;
   std::string bed_index = "scene", drift = "scene";
-  bool force = false, quiet = false, timings = false;
+  bool force = false, quiet = false, timings = false, online = false;
   ProcessOptions opt;
 };
 
@@ -89,6 +90,9 @@ Command add_process(CLI::App& root, const std::string& command_line) {
   app->add_flag("--no-ideal-fallback", [args](int) { args->opt.ideal_fallback = false; },
                 "fail when an arc is too short to fit, instead of assuming an ideal receiver");
   app->add_option("--threads", args->opt.num_threads, "threads, 0 = all cores (the results do not depend on it)");
+  app->add_flag("--online", args->online,
+                "the online tracker (radar watch's) over the recording block by block: every drop, the result a "
+                "stream of it gives (docs/daq.md)");
   app->add_flag("-f,--force", args->force, "overwrite an existing output");
   app->add_flag("-q,--quiet", args->quiet, "print nothing on success");
   app->add_flag("--timings", args->timings, "print the wall time of each stage");
@@ -126,7 +130,9 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             a.opt.lateral_drift = a.drift == "off" ? Declared::No : a.drift == "on" ? Declared::Yes : Declared::Scene;
             if (!a.constants.empty()) a.opt.receiver_constants = load_receiver_constants(a.constants);
             a.opt.validate();
-            ProcessResult r = process_recording(a.input, a.opt);
+            OnlineTrackerOptions online;
+            online.process = a.opt;
+            ProcessResult r = a.online ? track_recording_online(a.input, online).result : process_recording(a.input, a.opt);
             const Provenance prov = Provenance::current(command_line, a.opt.to_json());
             const auto write_start = std::chrono::steady_clock::now();
             write_result(a.output, r, prov, a.input, a.force);
