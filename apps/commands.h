@@ -13,6 +13,7 @@ struct Command {
 };
 
 Command add_sim(CLI::App& root, const std::string& command_line);
+Command add_watch(CLI::App& root, const std::string& command_line);
 Command add_process(CLI::App& root, const std::string& command_line);
 Command add_info(CLI::App& root, const std::string& command_line);
 Command add_import(CLI::App& root, const std::string& command_line);
