@@ -46,10 +46,11 @@ int main(int argc, char** argv) {
   root.set_version_flag("--version", std::string(radar::kToolkitVersion));
   root.require_subcommand(1);
   std::vector<radar::app::Command> commands = {
-      radar::app::add_sim(root, command_line), radar::app::add_process(root, command_line), radar::app::add_watch(root, command_line),
+      radar::app::add_sim(root, command_line), radar::app::add_process(root, command_line),
       radar::app::add_info(root, command_line), radar::app::add_import(root, command_line),
       radar::app::add_bench(root, command_line), radar::app::add_serve(root, command_line),
-      radar::app::add_record(root, command_line), radar::app::add_control(root, command_line)};
+      radar::app::add_record(root, command_line), radar::app::add_watch(root, command_line),
+      radar::app::add_control(root, command_line)};
   try {
     root.parse(argc, argv);
   } catch (const CLI::Success& e) {

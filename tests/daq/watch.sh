@@ -10,7 +10,7 @@ serve_pid=
 trap '[[ -n $serve_pid ]] && kill $serve_pid 2>/dev/null; rm -rf "$tmp"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
 
-"$radar" serve --simulate --port 0 --drop-every 1 --first-drop 0.3 > "$tmp/serve.log" 2>&1 &
+"$radar" serve --simulate --port 0 --drop-every 2 --first-drop 0.3 > "$tmp/serve.log" 2>&1 &
 serve_pid=$!
 port=
 for _ in $(seq 100); do
