@@ -75,7 +75,10 @@ Command add_serve(CLI::App& root, const std::string&) {
   sim->excludes(replay)->excludes(comedi)->excludes(network);
   replay->excludes(comedi)->excludes(network);
   comedi->excludes(network);
-  app->add_option("--comedi-config", a->comedi_config, "the card's channels and ranges (JSON, docs/daq.md)");
+  auto* comedi_config = app->add_option("--comedi-config", a->comedi_config,
+                                        "the card's channels, ranges and geometry (JSON, docs/daq.md)");
+  comedi->needs(comedi_config);
+  comedi_config->needs(comedi);
   app->add_option("--port", a->server.port, "TCP port to listen on (0 = any free port, printed)")->capture_default_str();
   app->add_option("--bind", a->server.bind_address, "address to listen on; beyond loopback needs --token")->capture_default_str();
   app->add_option("--token", a->server.token, "token for start/stop/trigger (default: $RADAR_TOKEN)");
