@@ -15,6 +15,7 @@ std::string describe(const OnlineDrop& d, double fs) {
   s += fmt::format("{} positions", d.trajectory.size());
   if (d.impact.found) s += fmt::format(", impact {:.5f} m/s at {:.5f} s", d.impact.speed_mps, d.impact.time_s);
   else s += ", no impact";
+  s += ", IQ fit: " + d.iq_fit;
   return d.message.empty() ? s : s + " (" + d.message + ")";
 }
 

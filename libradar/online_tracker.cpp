@@ -28,6 +28,7 @@ void OnlineTrackerOptions::validate() const {
   require(max_fit_wait_s >= fit_after_s && max_fit_wait_s <= 2, "max_fit_wait_s", max_fit_wait_s, "in [fit_after_s, 2] s");
   require(min_fit_turns >= process.iq.min_arc_turns && min_fit_turns <= 5, "min_fit_turns", min_fit_turns,
           "in [process.iq.min_arc_turns, 5] turns");
+  require(reuse_fit_sigmas >= 1 && reuse_fit_sigmas <= 100, "reuse_fit_sigmas", reuse_fit_sigmas, "in [1, 100] sigma");
   require(min_snr_db >= -20 && min_snr_db <= 60, "min_snr_db", min_snr_db, "in [-20, 60] dB");
   require(speed_window_s >= 1e-4 && speed_window_s <= 0.1, "speed_window_s", speed_window_s, "in [1e-4, 0.1] s");
   require(max_drop_s >= 0.1 && max_drop_s <= 3600, "max_drop_s", max_drop_s, "in [0.1, 3600] s");
@@ -105,6 +106,7 @@ void OnlineTracker::reset(std::uint64_t first_index) {  // a drop in progress is
   trigger_.emplace(opt_.trigger, R_, fs_);
   first_index_ = first_index;
   n_ = prev_end_ = 0;
+  prev_iq_.clear();  // the stream is forgotten, and with it the previous drop's fit
   state_ = OnlineState::Learning;
   message_ = "learning the noise at rest";
   have_p_ = false;
@@ -190,14 +192,14 @@ void OnlineTracker::step(const double* v, std::size_t m, OnlineOutput& out) {
   }
   for (const TriggerEvent& e : events_) {
     if (e.kind == TriggerEvent::Kind::Start)
-      on_start(e.index);
+      on_start(e.index, out);
     else if (state_ != OnlineState::AtRest && state_ != OnlineState::Ended && state_ != OnlineState::Learning)
       end_drop(e.index, "", out);
   }
   if (state_ == OnlineState::Buffering && n_ % window_ == 0 && n_ >= next_fit_) try_fit(false, out);
 }
 
-void OnlineTracker::on_start(std::uint64_t start) {
+void OnlineTracker::on_start(std::uint64_t start, OnlineOutput& out) {
   ++drops_;
   drop_ = OnlineDrop{};
   drop_.trajectory.time_s.reserve(std::size_t(std::min(opt_.max_drop_s, 1.0) * fs_ / double(D_)));
@@ -229,6 +231,15 @@ void OnlineTracker::on_start(std::uint64_t start) {
           "before the trigger saw it (low SNR?), there is no rest to anchor the path on",
           k, rn.spread_var / rn.noise_var));
   }
+  if (!opt_.reuse_fit || prev_iq_.empty()) return;
+  std::string why;
+  if (!reuse_previous_fit(why)) {
+    drop_.message = "previous drop's IQ fit not reused: " + why;
+    return;
+  }
+  iq_ = prev_iq_;
+  drop_.iq_fit = "previous drop's";
+  start_tracking(out);  // the held samples now, in the call that saw the start
 }
 
 void OnlineTracker::untracked(const std::string& why) {
@@ -239,7 +250,7 @@ void OnlineTracker::untracked(const std::string& why) {
 
 void OnlineTracker::start_tracking(OnlineOutput& out) {
   state_ = OnlineState::Tracking;
-  message_ = fmt::format("tracking drop {}", drops_);
+  message_ = fmt::format("tracking drop {} ({} IQ fit)", drops_, drop_.iq_fit);
   drop_.iq = iq_;
   warm_ = info_.scene.initial_position_m;
   emitted_ = 0;
@@ -332,6 +343,7 @@ void OnlineTracker::end_drop(std::uint64_t stop, const std::string& why, OnlineO
     drop_.impact = fit_impact(tr, double(drop_.start_index) / fs_, info_.scene,
                               std::max<std::size_t>(1, (2 * half_ + 1) / D_), po_.impact);
     drop_.tracked = true;
+    if (drop_.iq_fit == "own") prev_iq_ = drop_.iq;  // reused ones stay; ideal receivers are no fit
     message_ = drop_.impact.found ? fmt::format("drop {} ended: impact {:.3f} m/s", drops_, drop_.impact.speed_mps)
                                   : fmt::format("drop {} ended: no impact", drops_);
   } else {

@@ -61,6 +61,16 @@ struct OnlineTrackerOptions {
   // fit ~70 ms into the fall) leave 12 um RMS of height error, 1 turn (~100 ms) 6 um; the
   // offline fit over the whole drop 4 um. [process.iq.min_arc_turns, 5] turns.
   double min_fit_turns = 1.0;
+  // Reuse the previous drop's IQ corrections (gain, skew, offsets: the receivers' hardware,
+  // unchanged over a session) from the trigger's start, instead of waiting for the new drop's
+  // own fit: positions from the call that sees the start. Only if every receiver's rest point
+  // (the mean of the rest reference) lies on the previous corrected circle: | |z_rest| - A | <=
+  // reuse_fit_sigmas * sigma, A the previous radius, sigma^2 = the rest mean's noise (noise
+  // variance / samples, the Q component's scaled by 1 / (g cos psi)) + the previous fit's
+  // offset variances; else (the offsets drifted) the drop waits for its own fit, as without.
+  // A drift along the circle at the rest point is not seen there (it moves |z| by dc^2 / 2A).
+  bool reuse_fit = true;
+  double reuse_fit_sigmas = 5.0;    // the tolerance above, [1, 100] sigma
   double min_snr_db = 10.0;         // per-sample SNR at rest below which a drop is not tracked (cycle slips), [-20, 60] dB
   double speed_window_s = 2e-3;     // the live speed: the position's change over this span, [1e-4, 0.1] s
   double max_drop_s = 10.0;         // positions kept per drop for its impact fit (the tracking goes on), [0.1, 3600] s
@@ -100,6 +110,7 @@ struct OnlineDrop {             // a drop that ended
   std::string message;          // why not tracked, or notes
   std::uint64_t start_index = 0, stop_index = 0;  // the trigger's
   std::vector<ReceiverCorrection> iq;
+  std::string iq_fit;           // the IQ corrections used: "own" (fitted on this drop), "previous drop's" (reused), "ideal" (fallback); "" untracked
   Trajectory trajectory;        // its positions (at most max_drop_s), velocities and absolute paths
   ImpactResult impact;
   LocateSummary locate;
@@ -149,7 +160,8 @@ class OnlineTracker {
   enum class Fit { Ok, Wait, Fail };  // Wait: an arc too short or a fit that failed (more motion may help)
   void step(const double* v, std::size_t m, OnlineOutput& out);
   void report(std::size_t count, OnlineOutput& out);
-  void on_start(std::uint64_t start);  // the trigger's start: the drop's held samples, its rest
+  void on_start(std::uint64_t start, OnlineOutput& out);  // the trigger's start: the drop's held samples, its rest
+  bool reuse_previous_fit(std::string& why);  // prev_iq_ fits this drop's rest point (reuse_fit)
   void try_fit(bool last, OnlineOutput& out);
   Fit fit(bool fallback, bool accept_short, std::string& why);
   BlockMeans held_means(MotionDetection& det);  // pass 1's block means of the held samples
@@ -188,6 +200,7 @@ class OnlineTracker {
   std::vector<Vec3> located_, recent_;
   std::vector<TriggerEvent> events_;
   std::vector<ReceiverCorrection> iq_;
+  std::vector<ReceiverCorrection> prev_iq_;  // the last own fit of a tracked drop (reuse_fit), empty if none
   std::uint64_t first_index_ = 0, n_ = 0;  // n_: samples since construction or reset (local index)
   OnlineState state_ = OnlineState::Learning;
   std::string message_;

@@ -5,6 +5,7 @@
 #include <cassert>
 #include <cmath>
 
+#include "libradar/ellipse_fit.h"
 #include "libradar/errors.h"
 #include "libradar/online_tracker.h"
 
@@ -16,15 +17,53 @@ void OnlineTracker::try_fit(bool last, OnlineOutput& out) {
   Fit f = fit(false, final_attempt, why);  // the ideal fallback (accepting short arcs) comes last
   if (f == Fit::Wait && final_attempt && po_.ideal_fallback) {
     f = fit(true, true, why);
-    if (f == Fit::Ok) drop_.message = "arcs too short: an ideal receiver (gain 1, skew 0) assumed";
+    if (f == Fit::Ok) {
+      drop_.message += std::string(drop_.message.empty() ? "" : "; ") + "arcs too short: an ideal receiver (gain 1, skew 0) assumed";
+      drop_.iq_fit = "ideal";
+    }
   }
-  if (f == Fit::Ok) return start_tracking(out);
+  if (f == Fit::Ok) {
+    if (drop_.iq_fit.empty()) drop_.iq_fit = "own";
+    return start_tracking(out);
+  }
   if (f == Fit::Wait && !final_attempt) {
     next_fit_ = n_ + std::uint64_t(std::llround(opt_.fit_retry_s * fs_));
     message_ = "moving, waiting for arc: " + why;
     return;
   }
   untracked(why);
+}
+
+bool OnlineTracker::reuse_previous_fit(std::string& why) {
+  if (prev_iq_.size() != R_) return false;
+  const std::size_t nr = std::size_t(ref_end_ - b0_);
+  std::vector<OnlineReceiver> snap(snap_);
+  for (std::size_t k = 0; k < R_; ++k) {
+    const ReceiverCorrection& c = prev_iq_[k];
+    double mi = 0, mq = 0;
+    for (std::size_t j = 0; j < nr; ++j) mi += ring_at(b0_ + j)[2 * k], mq += ring_at(b0_ + j)[2 * k + 1];
+    const double r = std::abs(IqCorrector(c)(mi / double(nr), mq / double(nr)));
+    const double q_scale = 1 / (c.gain * std::cos(c.skew_rad));  // the corrected Q's noise per raw Q's
+    const double sigma = std::sqrt(noise_var_[k] / double(nr) * std::max(1.0, q_scale * q_scale) +
+                                   c.dc_i_sigma_v * c.dc_i_sigma_v + c.dc_q_sigma_v * c.dc_q_sigma_v);
+    if (!(std::abs(r - c.amplitude_v) <= opt_.reuse_fit_sigmas * sigma)) {
+      why = fmt::format("receiver {}: the rest point is {:.3g} V off the previous corrected circle (radius {:.4g} V), "
+                        "beyond {:g} sigma = {:.3g} V: the offsets drifted; waiting for this drop's own fit",
+                        k, r - c.amplitude_v, c.amplitude_v, opt_.reuse_fit_sigmas, opt_.reuse_fit_sigmas * sigma);
+      return false;
+    }
+    OnlineReceiver& s = snap[k];
+    s.fitted = true;
+    s.fit_residual = c.amplitude_v > 0 ? c.residual_rms_v / c.amplitude_v : 0.0;
+    s.arc_turns = c.arc_turns;
+    s.snr_db = 10 * std::log10(c.amplitude_v * c.amplitude_v / (2 * noise_var_[k]));
+    if (s.snr_db < opt_.min_snr_db) {
+      why = fmt::format("receiver {}: SNR {:.1f} dB at rest, below min_snr_db {:g} dB", k, s.snr_db, opt_.min_snr_db);
+      return false;
+    }
+  }
+  snap_ = snap;
+  return true;
 }
 
 OnlineTracker::RestNoise OnlineTracker::rest_noise(std::size_t k) {
