@@ -47,6 +47,14 @@ Run run(const Stream& s, std::size_t block, const OnlineTrackerOptions& opt = {}
   return r;
 }
 
+// The same positions at the same indices, bit for bit (runs of as many positions).
+bool same_positions(const Run& a, const Run& b) {
+  bool same = true;
+  for (std::size_t i = 0; i < a.positions.size(); ++i)
+    same = same && a.positions[i].index == b.positions[i].index && a.positions[i].position_m == b.positions[i].position_m;
+  return same;
+}
+
 // The recording's samples with the sphere at position(n).
 template <typename F>
 Stream synthesise(const SimOptions& o, std::size_t N, F position) {
@@ -73,11 +81,7 @@ TEST_CASE("OnlineTracker: any split into blocks gives bit-identical output") {
     INFO("block " << block);
     const Run r = run(s, block);
     REQUIRE(r.positions.size() == whole.positions.size());
-    bool same = true;
-    for (std::size_t i = 0; i < r.positions.size(); ++i)
-      same = same && r.positions[i].index == whole.positions[i].index &&
-             r.positions[i].position_m == whole.positions[i].position_m;
-    CHECK(same);
+    CHECK(same_positions(r, whole));
     REQUIRE(r.drops.size() == 1);
     CHECK(r.drops[0].impact.speed_mps == whole.drops[0].impact.speed_mps);
     CHECK(r.drops[0].stop_index == whole.drops[0].stop_index);
@@ -156,19 +160,66 @@ TEST_CASE("OnlineTracker: a simulated drop follows the truth and radar process -
   CHECK(d.impact.speed_mps == Approx(fast.impact.speed_mps).margin(2e-4));
 }
 
+// Two drops as the simulated device plays them: each drop plays the scene from its release,
+// then the sphere is put back at once (a step the trigger ignores); the second drop 0.3 s
+// after the lift. dc_jump [R][2] V, when given, is added to every sample from the lift on
+// (the receivers' offsets drift between the drops).
+struct TwoDrops {
+  SimOptions o = online_scene(0.15, 303);
+  MotionModel motion{o};
+  double fs = o.sample_rate_hz;
+  std::size_t play = std::size_t((o.duration_s - o.release_time_s) * fs);
+  std::size_t first = std::size_t(o.release_time_s * fs), second = first + play + std::size_t(0.3 * fs);
+  Stream stream(const std::vector<double>& dc_jump = {}) const {
+    Stream s = synthesise(o, second + play, [&](std::size_t n) {
+      for (std::size_t at : {first, second})
+        if (n >= at && n < at + play) return motion.at(o.release_time_s + double(n - at) / fs).position_m;
+      return o.scene.initial_position_m;
+    });
+    const std::size_t C = 2 * s.info.num_receivers();
+    if (!dc_jump.empty())
+      for (std::size_t n = first + play; n < s.samples(); ++n)
+        for (std::size_t c = 0; c < C; ++c) s.volts[n * C + c] += dc_jump[c];
+    return s;
+  }
+  // The positions of drop 2 in the fall and the penetration (index in [second, second + play)):
+  // the RMS of their height against the truth.
+  double second_height_rmse(const Run& r) const {
+    double e2 = 0;
+    std::size_t n = 0;
+    for (const OnlinePosition& p : r.positions)
+      if (p.index >= second && p.index < second + play) {
+        const double z = motion.at(o.release_time_s + double(p.index - second) / fs).position_m.z();
+        e2 += (p.position_m.z() - z) * (p.position_m.z() - z), ++n;
+      }
+    REQUIRE(n > 1000);
+    return std::sqrt(e2 / double(n));
+  }
+};
+
+// From the tracker's output, run with blocks of `block`: `seen`, the samples from `at` until
+// the end of the call that first reports drop `drop` started (the trigger's delay, to a
+// block); `latency`, until the end of the call that gives the first position at or after `at`.
+struct Latency {
+  std::size_t seen = 0, latency = 0;
+};
+Latency latency_at(const Stream& s, std::size_t block, std::size_t at, std::uint64_t drop, const OnlineTrackerOptions& opt = {}) {
+  OnlineTracker tracker(opt, s.info);
+  OnlineOutput out;
+  Latency l{s.samples(), s.samples()};
+  const std::size_t N = s.samples(), C = 2 * s.info.num_receivers();
+  for (std::size_t first = 0; first < N; first += block) {
+    tracker.process(&s.volts[first * C], std::min(block, N - first), out);
+    if (out.drops >= drop && l.seen == N) l.seen = std::size_t(out.samples - at);
+    for (const OnlinePosition& p : out.positions)
+      if (p.index >= at) return l.latency = std::size_t(out.samples - at), l;
+  }
+  return l;
+}
+
 TEST_CASE("OnlineTracker: two drops in one stream are both tracked") {
-  const SimOptions o = online_scene(0.15, 303);
-  const MotionModel motion(o);
-  const double fs = o.sample_rate_hz;
-  // As the simulated device: each drop plays the scene from its release, then the sphere is
-  // put back at once (a step the trigger ignores); the second drop 0.3 s after the lift.
-  const auto play = std::size_t((o.duration_s - o.release_time_s) * fs);
-  const std::size_t first = std::size_t(o.release_time_s * fs), second = first + play + std::size_t(0.3 * fs);
-  const Stream s = synthesise(o, second + play, [&](std::size_t n) {
-    for (std::size_t at : {first, second})
-      if (n >= at && n < at + play) return motion.at(o.release_time_s + double(n - at) / fs).position_m;
-    return o.scene.initial_position_m;
-  });
+  const TwoDrops t;
+  const Stream s = t.stream();
   const Run r = run(s, 2000);
   REQUIRE(r.drops.size() == 2);
   for (const OnlineDrop& d : r.drops) {
@@ -177,11 +228,90 @@ TEST_CASE("OnlineTracker: two drops in one stream are both tracked") {
     REQUIRE(d.impact.found);
     // The fast mode's impact speed error on this scene is ~1e-3 m/s (docs/benchmarks.md);
     // the online IQ fit on the fall's first ~0.5 turns adds its own (test above): 1 cm/s holds both.
-    CHECK(d.impact.speed_mps == Approx(motion.impact_speed_mps()).margin(0.01));
+    CHECK(d.impact.speed_mps == Approx(t.motion.impact_speed_mps()).margin(0.01));
   }
+  CHECK(r.drops[0].iq_fit == "own");
+  CHECK(r.drops[1].iq_fit == "previous drop's");
   CHECK(r.drops[1].start_index > r.drops[0].stop_index);
   CHECK(r.last.drops == 2);
   CHECK(r.last.state == OnlineState::Ended);
+}
+
+TEST_CASE("OnlineTracker: a second drop reuses the first drop's IQ fit and is located at once") {
+  const TwoDrops t;
+  const Stream s = t.stream();
+  OnlineTrackerOptions own;
+  own.reuse_fit = false;
+  const Run reused = run(s, 2000), waited = run(s, 2000, own);
+  REQUIRE(reused.drops.size() == 2);
+  REQUIRE(waited.drops.size() == 2);
+  CHECK(reused.drops[1].iq_fit == "previous drop's");
+  CHECK(waited.drops[1].iq_fit == "own");
+  // The same first drop either way; the second corrected by the first's constants.
+  CHECK(reused.drops[0].impact.speed_mps == waited.drops[0].impact.speed_mps);
+  CHECK(reused.drops[1].iq[0].dc_i_v == reused.drops[0].iq[0].dc_i_v);
+  // Latency of the release's position: the trigger's delay (its min_motion_s, 20 ms, after
+  // ~8 ms to see the fall at 33 dB) and the block, as the call that sees the start gives the
+  // positions; with its own fit, the ~0.1 s of fall the arc's turn needs on top.
+  const std::size_t ms = std::size_t(t.fs / 1000);
+  for (std::size_t block : {200ul, 2000ul}) {
+    const Latency l = latency_at(s, block, t.second, 2), own_l = latency_at(s, block, t.second, 2, own);
+    INFO("block " << block << ": the start seen " << double(l.seen) / ms << " ms after the release, its position "
+                  << double(l.latency) / ms << " ms after it, " << double(own_l.latency) / ms << " ms with its own fit");
+    CHECK(l.latency == l.seen);             // in the call that sees the start: trigger delay + block
+    CHECK(l.seen <= block + 30 * ms + ms);  // min_motion_s + ~8 ms + a window
+    CHECK(own_l.latency > l.latency + 50 * ms);
+  }
+  // A shorter min_motion_s (a knock still lasts less) brings it under the issue's 20 ms.
+  OnlineTrackerOptions quick;
+  quick.trigger.min_motion_s = 0.005;
+  const Latency q = latency_at(s, 200, t.second, 2, quick);
+  INFO("min_motion_s 5 ms, 1 ms blocks: the release's position " << double(q.latency) / ms << " ms after it");
+  CHECK(q.latency == q.seen);
+  CHECK(q.latency <= 20 * ms);
+  // Heights: the first drop's constants on the second fall as good as its own fit (the same
+  // hardware; both fitted on ~1 turn), within the impact's existing 1 cm/s.
+  const double rmse = t.second_height_rmse(reused), rmse_own = t.second_height_rmse(waited);
+  INFO("drop 2 height RMSE: reused " << rmse << " m, own " << rmse_own << " m");
+  CHECK(rmse < 1e-4);
+  CHECK(rmse < 2 * rmse_own + 1e-5);
+  CHECK(reused.drops[1].impact.speed_mps == Approx(t.motion.impact_speed_mps()).margin(0.01));
+  // Any split still gives the same output, bit for bit.
+  for (std::size_t block : {1ul, 333ul, 4096ul}) {
+    INFO("block " << block);
+    const Run r = run(s, block);
+    REQUIRE(r.positions.size() == reused.positions.size());
+    CHECK(same_positions(r, reused));
+  }
+}
+
+TEST_CASE("OnlineTracker: offsets that jump between drops refit the second drop and say so") {
+  const TwoDrops t;
+  const Run base = run(t.stream(), 2000);
+  REQUIRE(base.drops.size() == 2);
+  const Stream s0 = t.stream();
+  const std::size_t R = s0.info.num_receivers(), C = 2 * R;
+  // Each receiver's offsets move by 2 % of its radius along the rest point's direction (off
+  // the circle: a move along it is not seen at the rest point).
+  std::vector<double> jump(C);
+  for (std::size_t k = 0; k < R; ++k) {
+    double mi = 0, mq = 0;
+    for (std::size_t n = 0; n < t.first; ++n) mi += s0.volts[n * C + 2 * k], mq += s0.volts[n * C + 2 * k + 1];
+    const ReceiverCorrection& c = base.drops[0].iq[k];
+    const double di = mi / double(t.first) - c.dc_i_v, dq = mq / double(t.first) - c.dc_q_v, norm = std::hypot(di, dq);
+    jump[2 * k] = 0.02 * c.amplitude_v * di / norm, jump[2 * k + 1] = 0.02 * c.amplitude_v * dq / norm;
+  }
+  const Run r = run(t.stream(jump), 2000);
+  REQUIRE(r.drops.size() == 2);
+  CHECK(r.drops[0].iq_fit == "own");
+  CHECK(r.drops[1].iq_fit == "own");
+  CHECK(r.drops[1].tracked);
+  CHECK_THAT(r.drops[1].message, Catch::Contains("previous drop's IQ fit not reused") &&
+                                     Catch::Contains("off the previous corrected circle"));
+  CHECK(r.drops[1].iq[0].dc_i_v != r.drops[0].iq[0].dc_i_v);
+  CHECK(r.drops[1].impact.speed_mps == Approx(t.motion.impact_speed_mps()).margin(0.01));
+  INFO("drop 2 height RMSE with its own fit " << t.second_height_rmse(r) << " m");
+  CHECK(t.second_height_rmse(r) < 1e-4);
 }
 
 TEST_CASE("OnlineTracker: at rest and at low SNR it gives no positions and says why") {
@@ -237,6 +367,7 @@ TEST_CASE("OnlineTracker: bad options and streams name the field") {
   CHECK_THAT(message([](O& o) { o.max_fit_wait_s = o.fit_after_s / 2; }), Catch::Contains("max_fit_wait_s"));
   CHECK_THAT(message([](O& o) { o.min_fit_turns = 0.1; }), Catch::Contains("min_fit_turns"));
   CHECK_THAT(message([](O& o) { o.min_snr_db = 100; }), Catch::Contains("min_snr_db"));
+  CHECK_THAT(message([](O& o) { o.reuse_fit_sigmas = 0.5; }), Catch::Contains("reuse_fit_sigmas"));
   CHECK_THAT(message([](O& o) { o.speed_window_s = 0; }), Catch::Contains("speed_window_s"));
   CHECK_THAT(message([](O& o) { o.max_drop_s = 0; }), Catch::Contains("max_drop_s"));
   CHECK_THAT(message([](O& o) { o.trigger.window_s = 0; }), Catch::Contains("trigger.window_s"));
