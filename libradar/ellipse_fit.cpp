@@ -342,7 +342,8 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
     if (opt.constants) problem.SetManifold(shape.data(), new ceres::SubsetManifold(4, {2, 3}));
     fit::bound_gain_skew(problem, shape.data(), 2, 3);
     fit::fix_unused_coeffs(problem, amp.data(), nb);
-    const ceres::Solver::Options so = fit::solver_options(ceres::DENSE_QR, opt.max_iterations);
+    ceres::Solver::Options so = fit::solver_options(ceres::DENSE_QR, opt.max_iterations);
+    fit::order_as_added(problem, so);
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
     if (!summary.IsSolutionUsable()) {

@@ -34,6 +34,17 @@ inline void fix_unused_coeffs(ceres::Problem& p, double* amp, int used) {
   p.SetManifold(amp, new ceres::SubsetManifold(kMaxAmplitudeCoeffs, fixed));
 }
 
+// Ceres orders the parameter blocks of one ordering group by address, so the Jacobian's
+// column order, and with it the last bits of a QR, would follow the heap layout (which a
+// second thread's allocations change): one group per block, in the order they were added.
+inline void order_as_added(ceres::Problem& p, ceres::Solver::Options& so) {
+  std::vector<double*> blocks;
+  p.GetParameterBlocks(&blocks);
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (std::size_t i = 0; i < blocks.size(); ++i) ordering->AddElementToGroup(blocks[i], int(i));
+  so.linear_solver_ordering = ordering;
+}
+
 inline ceres::Solver::Options solver_options(ceres::LinearSolverType type, int max_iterations) {
   ceres::Solver::Options so;
   so.linear_solver_type = type;
