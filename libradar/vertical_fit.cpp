@@ -183,9 +183,11 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
     ceres::Solver::Options so = fit::solver_options(ceres::DENSE_SCHUR, opt.max_iterations);
     auto* ordering = new ceres::ParameterBlockOrdering;
     for (auto& zj : J.z) ordering->AddElementToGroup(&zj, 0);
+    // The heights are eliminated (group 0, one array: their order is fixed); the receivers'
+    // blocks each in a group of its own, because Ceres orders a group's blocks by address.
     for (std::size_t k = 0; k < R; ++k) {
-      ordering->AddElementToGroup(J.c[k].data(), 1);
-      ordering->AddElementToGroup(J.amp[k].data(), 1);
+      ordering->AddElementToGroup(J.c[k].data(), int(1 + 2 * k));
+      ordering->AddElementToGroup(J.amp[k].data(), int(2 + 2 * k));
     }
     so.linear_solver_ordering.reset(ordering);
     ceres::Solver::Summary summary;
