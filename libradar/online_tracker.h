@@ -38,11 +38,15 @@ struct OnlineTrackerOptions {
   // estimate_bed_index Yes. motion_model Auto is vertical online (the offline adequacy test
   // needs the whole drop): declare free in the scene or the options for 3-D motion.
   ProcessOptions process = ProcessOptions::preset(ProcessOptions::Mode::Fast);
-  // The trigger; rest_s shorter than the trigger's own default, so that a drop ends before
-  // the sphere is lifted back (the simulated device lifts it 0.36 s after the release).
+  // The trigger; rest_s shorter than the trigger's own default, so that a drop ends soon
+  // after the stop (and well before the simulated device puts the sphere back).
   MotionTriggerOptions trigger = [] {
     MotionTriggerOptions t;
     t.rest_s = 0.05;
+    // 5 ms of motion start a drop (the recorder waits 20 ms): a drop whose IQ fit is reused
+    // is then located 15 ms after its release; a step (one or two moving 1 ms windows) still
+    // starts nothing.
+    t.min_motion_s = 0.005;
     return t;
   }();
   double lead_s = 0.2;  // rest held before the trigger's start: the rest reference and the smoother's start, [0.002, 1] s
