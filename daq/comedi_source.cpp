@@ -3,12 +3,10 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include <cstring>
-#include <fstream>
 #include <set>
-#include <sstream>
 
 #include "libradar/errors.h"
+#include "libradar/scene_json.h"
 #include "libradar/simulator.h"
 
 namespace radar::daq {
@@ -98,11 +96,7 @@ ComediOptions parse_comedi_options(const std::string& json_text, const std::stri
 }
 
 ComediOptions load_comedi_options(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw DataError(path, fmt::format("cannot open: {}", std::strerror(errno)));
-  std::ostringstream text;
-  text << in.rdbuf();
-  return parse_comedi_options(text.str(), path);
+  return parse_comedi_options(read_text_file(path), path);
 }
 
 CountConversion count_conversion(std::uint32_t maxdata, double min_v, double max_v) {

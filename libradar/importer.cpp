@@ -18,6 +18,7 @@
 #include "libradar/atomic_file.h"
 #include "libradar/errors.h"
 #include "libradar/importer_text.h"
+#include "libradar/scene_json.h"
 #include "libradar/simulator.h"
 
 namespace radar {
@@ -239,12 +240,7 @@ ImportSetup parse_import_setup(const std::string& json_text, const std::string& 
 }
 
 ImportSetup load_import_setup(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw DataError(path, fmt::format("cannot open: {}", std::strerror(errno)));
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw DataError(path, "read failed");
-  return parse_import_setup(text.str(), path);
+  return parse_import_setup(read_text_file(path), path);
 }
 
 ImportFormat format_from_extension(const std::string& path) {

@@ -126,15 +126,6 @@ json parse_document(const Walker& w, const std::string& text) {
   }
 }
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw DataError(path, fmt::format("cannot open: {}", std::strerror(errno)));
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw DataError(path, "read failed");
-  return text.str();
-}
-
 void parse_scene(const Walker& w, const json& j, Scene& sc) {
   w.only_keys(j, "scene",
               {"initial_position_m", "bed_surface_z_m", "projectile_radius_m", "projectile_mass_kg", "gravity_mps2",
@@ -230,11 +221,20 @@ SimOptions parse_sim_scene(const std::string& json_text, const std::string& sour
   return opt;
 }
 
-SimOptions load_sim_scene(const std::string& path) { return parse_sim_scene(read_text(path), path); }
+std::string read_text_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw DataError(path, fmt::format("cannot open: {}", std::strerror(errno)));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw DataError(path, "read failed");
+  return text.str();
+}
+
+SimOptions load_sim_scene(const std::string& path) { return parse_sim_scene(read_text_file(path), path); }
 
 std::vector<std::optional<ReceiverConstants>> load_receiver_constants(const std::string& path) {
   const Walker w(path);
-  return parse_constants(w, parse_document(w, read_text(path)), "receiver_constants");
+  return parse_constants(w, parse_document(w, read_text_file(path)), "receiver_constants");
 }
 
 std::string to_scene_json(const SimOptions& opt) {

@@ -11,6 +11,9 @@ namespace radar {
 
 std::string to_scene_json(const SimOptions& opt);
 
+// The whole of a small text file (a scene, a set-up, a config); DataError naming the file.
+std::string read_text_file(const std::string& path);
+
 // A calibration file for `radar process --receiver-constants`: the JSON array of the scene's
 // receiver_constants key (docs/scene.md). DataError naming the file and the entry.
 std::vector<std::optional<ReceiverConstants>> load_receiver_constants(const std::string& path);
