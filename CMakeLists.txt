@@ -33,6 +33,7 @@ add_compile_options(-Wall -Wextra)
 
 add_subdirectory(libradar)
 add_subdirectory(daq)
+add_subdirectory(calibration)
 add_subdirectory(apps)
 
 include(CTest)

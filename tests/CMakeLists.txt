@@ -40,3 +40,11 @@ foreach(script ${RADAR_DAQ_SCRIPTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME "daq: ${name}" COMMAND bash ${script} $<TARGET_FILE:radar> ${PROJECT_SOURCE_DIR})
 endforeach()
+
+# Calibration (tests/calibration): simulated rigs with known truth.
+file(GLOB RADAR_CALIBRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/calibration/*.cpp)
+add_executable(test_calibration ${RADAR_CALIBRATION_TESTS})
+target_link_libraries(test_calibration PRIVATE radar_calibration Catch2::Catch2WithMain)
+target_include_directories(test_calibration PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(test_calibration PRIVATE RADAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+catch_discover_tests(test_calibration WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})

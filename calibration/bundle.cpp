@@ -1,0 +1,394 @@
+// The bundle adjustment of calibrate.h: stage 1 on unwrapped paths, stage 2 on the raw I/Q.
+#include "libradar/fit_common.h"
+#include <Eigen/Dense>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "calibration/calibrate.h"
+#include "calibration/observability.h"
+#include "libradar/ellipse_fit.h"
+#include "libradar/errors.h"
+
+namespace radar::calib {
+namespace {
+
+constexpr int kAmp = fit::kMaxAmplitudeCoeffs;
+
+struct RunConst {
+  Vec3 p0;
+  double half_g, k, ts, te;  // k = 2 pi / lambda; [ts, te]: the amplitude polynomial's span
+};
+
+template <typename T>
+T distance(const T* a, const T* b) {
+  using std::sqrt;
+  return sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+}
+
+// The bistatic path's change since the release, and the amplitude's spreading relative to it.
+template <typename T>
+void path_change(const RunConst& rc, double t, const T& t0, const T* tx, const T* rx, T& change, T& spread) {
+  const T dt = T(t) - t0;
+  const T drop = dt > T(0.0) ? T(rc.half_g) * dt * dt : T(0.0);
+  const T p[3] = {T(rc.p0.x()), T(rc.p0.y()), T(rc.p0.z()) - drop};
+  const T q[3] = {T(rc.p0.x()), T(rc.p0.y()), T(rc.p0.z())};
+  const T lt = distance(p, tx), lr = distance(p, rx), lt0 = distance(q, tx), lr0 = distance(q, rx);
+  change = (lt - lt0) + (lr - lr0);
+  spread = (lt0 * lr0) / (lt * lr);
+}
+
+struct PathResidual {
+  const RunConst* rc;
+  double t, path_m, weight;
+  template <typename T>
+  bool operator()(const T* tx, const T* rx, const T* t0, T* r) const {
+    T change, spread;
+    path_change(*rc, t, t0[0], tx, rx, change, spread);
+    r[0] = (T(path_m) - change) * T(weight);
+    return true;
+  }
+};
+
+struct IqResidual {
+  const RunConst* rc;
+  double t, i, q, weight;
+  std::array<double, kAmp> basis;
+  // hw = (gain, skew), c = (I0, Q0, phi0) of this run and receiver.
+  template <typename T>
+  bool operator()(const T* tx, const T* rx, const T* hw, const T* t0, const T* c, const T* amp, T* r) const {
+    using std::cos;
+    using std::sin;
+    T change, spread;
+    path_change(*rc, t, t0[0], tx, rx, change, spread);
+    const T phi = T(rc->k) * change + c[2];
+    T a = amp[0];
+    for (int j = 1; j < kAmp; ++j) a += amp[j] * basis[j];
+    a *= spread;
+    r[0] = (T(i) - (a * cos(phi) + c[0])) * T(weight);
+    r[1] = (T(q) - (hw[0] * a * sin(phi + hw[1]) + c[1])) * T(weight);
+    return true;
+  }
+};
+
+struct PriorResidual {
+  Vec3 nominal;
+  double weight;
+  template <typename T>
+  bool operator()(const T* x, T* r) const {
+    for (int j = 0; j < 3; ++j) r[j] = (x[j] - T(nominal[j])) * T(weight);
+    return true;
+  }
+};
+
+// Every unknown, allocated once: Ceres keeps pointers into these arrays.
+struct Unknowns {
+  Unknowns(std::size_t runs, std::size_t R)
+      : rx(R), hw(R), t0(runs), c(runs, std::vector<std::array<double, 3>>(R)),
+        amp(runs, std::vector<std::array<double, kAmp>>(R)) {
+    for (auto& v : amp)
+      for (auto& a : v) a.fill(0.0);
+  }
+  std::array<double, 3> tx{};
+  std::vector<std::array<double, 3>> rx;
+  std::vector<std::array<double, 2>> hw;  // gain, skew
+  std::vector<double> t0;
+  std::vector<std::vector<std::array<double, 3>>> c;  // I0, Q0, phi0
+  std::vector<std::vector<std::array<double, kAmp>>> amp;
+};
+
+// The nominal geometry (the tape measure's) as a prior on every antenna coordinate.
+void add_prior(ceres::Problem& problem, Unknowns& u, const Geometry& nominal, double sigma_m) {
+  if (sigma_m <= 0) return;
+  auto prior = [&](std::array<double, 3>& x, const Vec3& n) {
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorResidual, 3, 3>(new PriorResidual{n, 1.0 / sigma_m}),
+                             nullptr, x.data());
+  };
+  prior(u.tx, nominal.tx);
+  for (std::size_t k = 0; k < u.rx.size(); ++k) prior(u.rx[k], nominal.rx[k]);
+}
+
+std::vector<std::size_t> fit_points(const CalibrationRun& run, std::size_t max_points) {
+  const std::size_t n = run.time_s.size(), step = std::max<std::size_t>(1, (n + max_points - 1) / max_points);
+  std::vector<std::size_t> idx;
+  for (std::size_t b = 0; b < n; b += step) idx.push_back(b);
+  return idx;
+}
+
+ceres::LossFunction* robust(double huber) { return huber > 0 ? new ceres::HuberLoss(huber) : nullptr; }
+
+// Stage 1: the paths each receiver's own IQ fit unwraps give the antennas and the release
+// times without the I/Q model's cycle ambiguity.
+void solve_paths(const std::vector<CalibrationRun>& runs, const std::vector<RunConst>& rc, Unknowns& u,
+                 const CalibrationOptions& opt, std::vector<std::string>& diag) {
+  const std::size_t R = u.rx.size();
+  ceres::Problem problem;
+  for (std::size_t r = 0; r < runs.size(); ++r) {
+    const CalibrationRun& run = runs[r];
+    for (std::size_t k = 0; k < R; ++k) {
+      const IqCorrector corr(run.iq_start[k]);
+      const std::size_t n = run.time_s.size();
+      std::vector<double> path(n);
+      double prev = 0, off = 0, rest = 0;
+      std::size_t nrest = 0;
+      for (std::size_t b = 0; b < n; ++b) {
+        const double w = std::arg(corr(run.iq[(b * R + k) * 2], run.iq[(b * R + k) * 2 + 1]));
+        if (b) off += std::round((prev - w) / (2 * M_PI)) * 2 * M_PI;
+        prev = w;
+        path[b] = (w + off) / rc[r].k;
+        if (run.time_s[b] < run.release_time_s - 0.001) rest += path[b], ++nrest;
+      }
+      rest = nrest ? rest / double(nrest) : path[0];
+      const double amp = std::max(run.iq_start[k].amplitude_v, 1e-12);
+      const double weight = rc[r].k * amp / run.noise_sigma_v[k];  // 1 / sigma of the path
+      for (std::size_t b : fit_points(run, opt.max_points_per_run))
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PathResidual, 1, 3, 3, 1>(
+                                     new PathResidual{&rc[r], run.time_s[b], path[b] - rest, weight}),
+                                 robust(opt.huber_sigma), u.tx.data(), u.rx[k].data(), &u.t0[r]);
+    }
+  }
+  add_prior(problem, u, runs[0].nominal, opt.prior_sigma_m);
+  ceres::Solver::Options so = fit::solver_options(ceres::DENSE_QR, opt.max_iterations);
+  fit::order_as_added(problem, so);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  if (!summary.IsSolutionUsable()) throw ProcessingError("calibration, stage 1 (paths): " + summary.message);
+  diag.push_back(fmt::format("stage 1 (unwrapped paths): {} iterations, RMS {:.3g} path sigmas",
+                             summary.iterations.size(),
+                             std::sqrt(2 * summary.final_cost / std::max(1, summary.num_residuals))));
+}
+
+// Each run and receiver's offsets, phase and amplitude, linear once the geometry and the
+// release time are given (I = s (a cos u + b sin u) + I0, u the phase of the path change).
+void linear_start(const CalibrationRun& run, const RunConst& rc, std::size_t k, Unknowns& u, std::size_t r) {
+  const std::size_t R = u.rx.size(), n = run.time_s.size();
+  Eigen::MatrixXd A(n, 3);
+  Eigen::MatrixXd y(n, 2);
+  for (std::size_t b = 0; b < n; ++b) {
+    double change, spread;
+    path_change(rc, run.time_s[b], u.t0[r], u.tx.data(), u.rx[k].data(), change, spread);
+    A.row(Eigen::Index(b)) << spread * std::cos(rc.k * change), spread * std::sin(rc.k * change), 1.0;
+    y.row(Eigen::Index(b)) << run.iq[(b * R + k) * 2], run.iq[(b * R + k) * 2 + 1];
+  }
+  const Eigen::MatrixXd x = A.colPivHouseholderQr().solve(y);
+  u.c[r][k] = {x(2, 0), x(2, 1), std::atan2(-x(1, 0), x(0, 0))};
+  u.amp[r][k][0] = std::hypot(x(0, 0), x(1, 0));
+}
+
+std::string coord(const std::string& name, int j) { return name + "." + "xyz"[j]; }
+
+// solve = false: the plan, the Jacobian at the start (which is the truth) and the noise given.
+CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const CalibrationOptions& opt, bool solve) {
+  opt.validate();
+  const auto start = std::chrono::steady_clock::now();
+  if (runs.empty()) throw ConfigError("calibrate: no runs given");
+  const std::size_t R = runs[0].num_receivers(), nr = runs.size();
+  for (const auto& run : runs) {
+    if (run.num_receivers() != R)
+      throw ProcessingError(fmt::format("{}: {} receivers, {} has {}: one rig, one receiver count", run.name,
+                                        run.num_receivers(), runs[0].name, R));
+    if (run.iq_start.size() != R || run.noise_sigma_v.size() != R || run.iq.size() != run.time_s.size() * R * 2)
+      throw ConfigError(run.name + ": inconsistent run (receiver fits, noise or samples of the wrong size)");
+  }
+  CalibrationResult res;
+  res.nominal = runs[0].nominal;
+  Unknowns u(nr, R);
+  std::vector<RunConst> rc(nr);
+  for (int j = 0; j < 3; ++j) u.tx[std::size_t(j)] = res.nominal.tx[j];
+  for (std::size_t k = 0; k < R; ++k)
+    for (int j = 0; j < 3; ++j) u.rx[k][std::size_t(j)] = res.nominal.rx[k][j];
+  for (std::size_t r = 0; r < nr; ++r) {
+    const CalibrationRun& run = runs[r];
+    rc[r] = {run.scene.initial_position_m, 0.5 * run.scene.gravity_mps2, 2 * M_PI / run.wavelength_m,
+             run.release_time_s, run.contact_time_s};
+    u.t0[r] = run.release_time_s;
+  }
+  // The receivers' constants: the runs' own fits agree on them (one hardware), so their mean
+  // starts the joint fit; declared ones are held when they are not estimated.
+  for (std::size_t k = 0; k < R; ++k) {
+    double g = 0, s = 0;
+    for (const auto& run : runs) g += run.iq_start[k].gain / double(nr), s += run.iq_start[k].skew_rad / double(nr);
+    const auto& declared = runs[0].scene.receiver_constants;
+    if (!opt.estimate_receivers && declared.size() == R && declared[k]) g = declared[k]->gain, s = declared[k]->skew_rad;
+    u.hw[k] = {g, s};
+  }
+  if (solve) solve_paths(runs, rc, u, opt, res.diagnostics);
+  for (std::size_t r = 0; r < nr; ++r)
+    for (std::size_t k = 0; k < R; ++k) linear_start(runs[r], rc[r], k, u, r);
+
+  // Stage 2: the raw I/Q of every run and receiver at once.
+  ceres::Problem problem;
+  const int nbasis = opt.amplitude_degree + 1;
+  std::vector<ceres::ResidualBlockId> data_blocks;
+  std::vector<std::vector<std::vector<ceres::ResidualBlockId>>> by_run(nr, std::vector<std::vector<ceres::ResidualBlockId>>(R));
+  std::vector<std::vector<double>> point_time(nr);
+  for (std::size_t r = 0; r < nr; ++r) {
+    const CalibrationRun& run = runs[r];
+    for (std::size_t b : fit_points(run, opt.max_points_per_run)) {
+      const double t = run.time_s[b];
+      point_time[r].push_back(t);
+      std::array<double, kAmp> basis{};
+      fit::chebyshev(std::clamp(2 * (t - rc[r].ts) / (rc[r].te - rc[r].ts) - 1, -1.0, 1.0), nbasis, basis.data());
+      for (std::size_t k = 0; k < R; ++k) {
+        auto* f = new ceres::AutoDiffCostFunction<IqResidual, 2, 3, 3, 2, 1, 3, kAmp>(new IqResidual{
+            &rc[r], t, run.iq[(b * R + k) * 2], run.iq[(b * R + k) * 2 + 1], 1.0 / run.noise_sigma_v[k], basis});
+        const auto id = problem.AddResidualBlock(f, robust(opt.huber_sigma), u.tx.data(), u.rx[k].data(),
+                                                 u.hw[k].data(), &u.t0[r], u.c[r][k].data(), u.amp[r][k].data());
+        data_blocks.push_back(id);
+        by_run[r][k].push_back(id);
+      }
+    }
+  }
+  for (std::size_t k = 0; k < R; ++k) {
+    fit::bound_gain_skew(problem, u.hw[k].data(), 0, 1);
+    if (!opt.estimate_receivers) problem.SetParameterBlockConstant(u.hw[k].data());
+  }
+  for (auto& v : u.amp)
+    for (auto& a : v) fit::fix_unused_coeffs(problem, a.data(), nbasis);
+  add_prior(problem, u, res.nominal, opt.prior_sigma_m);
+  if (solve) {
+    ceres::Solver::Options so = fit::solver_options(ceres::DENSE_QR, opt.max_iterations);
+    fit::order_as_added(problem, so);
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    res.iterations = int(summary.iterations.size());
+    if (!summary.IsSolutionUsable()) throw ProcessingError("calibration, stage 2 (raw I/Q): " + summary.message);
+    res.diagnostics.push_back(fmt::format("stage 2 (raw I/Q): {} iterations, {}", res.iterations,
+                                          summary.termination_type == ceres::CONVERGENCE ? "converged" : summary.message));
+  }
+
+  // The unknowns in column order, with their names.
+  std::vector<double*> blocks;
+  std::vector<std::string> names;
+  auto add_block = [&](double* p, std::vector<std::string> n) {
+    blocks.push_back(p);
+    names.insert(names.end(), n.begin(), n.end());
+  };
+  add_block(u.tx.data(), {coord("tx", 0), coord("tx", 1), coord("tx", 2)});
+  for (std::size_t k = 0; k < R; ++k) {
+    const std::string a = fmt::format("rx[{}]", k);
+    add_block(u.rx[k].data(), {coord(a, 0), coord(a, 1), coord(a, 2)});
+  }
+  if (opt.estimate_receivers)
+    for (std::size_t k = 0; k < R; ++k) add_block(u.hw[k].data(), {fmt::format("gain[{}]", k), fmt::format("skew[{}]", k)});
+  for (std::size_t r = 0; r < nr; ++r) {
+    add_block(&u.t0[r], {fmt::format("run {} release time", r + 1)});
+    for (std::size_t k = 0; k < R; ++k) {
+      add_block(u.c[r][k].data(), {fmt::format("run {} rx[{}] I0", r + 1, k), fmt::format("run {} rx[{}] Q0", r + 1, k),
+                                   fmt::format("run {} rx[{}] phase", r + 1, k)});
+      std::vector<std::string> an;
+      for (int j = 0; j < nbasis; ++j) an.push_back(fmt::format("run {} rx[{}] amplitude {}", r + 1, k, j));
+      add_block(u.amp[r][k].data(), an);
+    }
+  }
+  auto jacobian = [&](const std::vector<ceres::ResidualBlockId>& rows, std::vector<double>* resid) {
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks = blocks;
+    eo.residual_blocks = rows;
+    ceres::CRSMatrix crs;
+    problem.Evaluate(eo, nullptr, resid, nullptr, &crs);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+    for (int i = 0; i < crs.num_rows; ++i)
+      for (int p = crs.rows[std::size_t(i)]; p < crs.rows[std::size_t(i) + 1]; ++p)
+        J(i, crs.cols[std::size_t(p)]) = crs.values[std::size_t(p)];
+    return J;
+  };
+  std::vector<double> resid;
+  const Eigen::MatrixXd J = jacobian(data_blocks, &resid);
+  const Observability data = assess(J, opt.rank_tolerance);
+  res.parameters = data.parameters;
+  res.rank = data.rank;
+  for (const auto& d : data.null_directions) res.undetermined.push_back(describe_null(d, names));
+  Observability with_prior = data;
+  if (opt.prior_sigma_m > 0) {
+    std::vector<ceres::ResidualBlockId> all;
+    problem.GetResidualBlocks(&all);
+    with_prior = assess(jacobian(all, nullptr), opt.rank_tolerance);
+  }
+  double chi2 = 0;
+  for (double x : resid) chi2 += x * x;
+  const double dof = std::max(1.0, double(resid.size()) - double(data.rank));
+  res.reduced_chi2 = solve ? chi2 / dof : 1.0;
+  // The noise estimate is the detector's; the residuals' own scale is the honest one.
+  const double s2 = solve ? std::max(res.reduced_chi2, 1e-12) : 1.0;
+  const Eigen::MatrixXd cov = with_prior.covariance * s2;
+
+  CalibratedGeometry& out = res.geometry;
+  const std::size_t ng = 3 + 3 * R;
+  out.geometry.tx = Vec3(u.tx[0], u.tx[1], u.tx[2]);
+  for (std::size_t k = 0; k < R; ++k) out.geometry.rx.emplace_back(u.rx[k][0], u.rx[k][1], u.rx[k][2]);
+  out.covariance_m2 = cov.topLeftCorner(Eigen::Index(ng), Eigen::Index(ng));
+  auto sigma = [&](std::size_t i) { return std::sqrt(cov(Eigen::Index(i), Eigen::Index(i))); };
+  out.tx_sigma_m = Vec3(sigma(0), sigma(1), sigma(2));
+  for (std::size_t k = 0; k < R; ++k) out.rx_sigma_m.emplace_back(sigma(3 + 3 * k), sigma(4 + 3 * k), sigma(5 + 3 * k));
+  if (opt.estimate_receivers)
+    for (std::size_t k = 0; k < R; ++k)
+      out.receivers.push_back({u.hw[k][0], sigma(ng + 2 * k), u.hw[k][1], sigma(ng + 2 * k + 1)});
+  Vec3 field = Vec3::Zero();
+  for (const auto& run : runs) field += run.scene.initial_position_m / double(nr);
+  for (std::size_t a = 0; a <= R; ++a) {
+    const std::string name = a == 0 ? "tx" : fmt::format("rx[{}]", a - 1);
+    const Vec3 pos = a == 0 ? out.geometry.tx : out.geometry.rx[a - 1];
+    const Eigen::Matrix3d c = cov.block<3, 3>(Eigen::Index(3 * a), Eigen::Index(3 * a));
+    const AntennaWords w = describe_antenna(name, c, pos, field);
+    const Eigen::Matrix3d cd = data.covariance.block<3, 3>(Eigen::Index(3 * a), Eigen::Index(3 * a)) * s2;
+    res.precision.push_back({name, w.along_m, w.across_min_m, w.across_max_m, w.worst, w.text,
+                             describe_antenna(name, cd, pos, field).text});
+  }
+
+  // Residuals per run and receiver, unweighted by the loss, for the statistics and plots.
+  std::vector<double> plain;
+  {
+    ceres::Problem::EvaluateOptions eo;
+    eo.residual_blocks = data_blocks;
+    eo.apply_loss_function = false;
+    problem.Evaluate(eo, nullptr, &plain, nullptr, nullptr);
+  }
+  res.receiver_rms_sigma.assign(R, 0.0);
+  res.residuals.assign(nr, std::vector<std::vector<std::array<double, 3>>>(R));
+  std::size_t row = 0, total = 0;
+  for (std::size_t r = 0; r < nr; ++r) {
+    RunStats st;
+    st.name = runs[r].name;
+    st.release_time_s = u.t0[r];
+    const std::size_t t0col = 3 + 3 * R + (opt.estimate_receivers ? 2 * R : 0) + r * (1 + R * (3 + nbasis));
+    st.release_time_sigma_s = sigma(t0col);
+    st.points = point_time[r].size();
+    st.residual_rms_sigma.assign(R, 0.0);
+    for (std::size_t j = 0; j < point_time[r].size(); ++j)
+      for (std::size_t k = 0; k < R; ++k, row += 2) {
+        const double ri = plain[row], rq = plain[row + 1], e2 = ri * ri + rq * rq;
+        st.residual_rms_sigma[k] += e2;
+        res.receiver_rms_sigma[k] += e2;
+        if (opt.huber_sigma > 0 && e2 > opt.huber_sigma * opt.huber_sigma) ++st.outliers;
+        res.residuals[r][k].push_back({point_time[r][j], ri, rq});
+      }
+    for (double& v : st.residual_rms_sigma) v = std::sqrt(v / (2.0 * double(st.points)));
+    total += st.points;
+    res.runs.push_back(std::move(st));
+  }
+  for (double& v : res.receiver_rms_sigma) v = std::sqrt(v / (2.0 * double(total)));
+  if (res.rank < res.parameters)
+    res.diagnostics.push_back(fmt::format("these runs do not determine {} direction(s) of the {} unknowns",
+                                          res.parameters - res.rank, res.parameters));
+  res.ok = true;
+  res.message = solve ? fmt::format("calibrated from {} run(s): reduced chi-square {:.3g}", nr, res.reduced_chi2)
+                      : fmt::format("predicted for {} release point(s)", nr);
+  res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return res;
+}
+
+}  // namespace
+
+CalibrationResult calibrate(const std::vector<CalibrationRun>& runs, const CalibrationOptions& opt) {
+  return run_calibration(runs, opt, true);
+}
+
+CalibrationResult predict(const std::vector<CalibrationRun>& runs, const CalibrationOptions& opt) {
+  return run_calibration(runs, opt, false);
+}
+
+}  // namespace radar::calib

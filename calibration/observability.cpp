@@ -1,0 +1,98 @@
+#include "calibration/observability.h"
+
+#include <fmt/format.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace radar::calib {
+
+Observability assess(const Eigen::MatrixXd& J, double tolerance) {
+  Observability o;
+  const Eigen::Index n = J.cols();
+  o.parameters = std::size_t(n);
+  Eigen::VectorXd scale(n);
+  for (Eigen::Index j = 0; j < n; ++j) scale(j) = J.col(j).norm();
+  Eigen::MatrixXd Js = J;
+  for (Eigen::Index j = 0; j < n; ++j)
+    if (scale(j) > 0) Js.col(j) /= scale(j);
+  // QR first: the SVD then works on an n x n triangle, not on tens of thousands of rows.
+  Eigen::MatrixXd Rm;
+  if (Js.rows() > n) {
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(Js);
+    Rm = qr.matrixQR().topRows(n).triangularView<Eigen::Upper>();
+  } else {
+    Rm = Js;
+  }
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(Rm, Eigen::ComputeFullV);
+  o.singular_values = svd.singularValues();
+  const Eigen::MatrixXd& V = svd.matrixV();
+  const double smax = o.singular_values.size() ? o.singular_values(0) : 0.0;
+  Eigen::MatrixXd cov_s = Eigen::MatrixXd::Zero(n, n);
+  std::vector<bool> touched(std::size_t(n), false);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double s = i < o.singular_values.size() ? o.singular_values(i) : 0.0;
+    if (s > tolerance * smax && s > 0) {
+      ++o.rank;
+      cov_s += V.col(i) * V.col(i).transpose() / (s * s);
+    } else {
+      o.null_directions.push_back(V.col(i));
+      for (Eigen::Index j = 0; j < n; ++j)
+        if (std::abs(V(j, i)) > 1e-3) touched[std::size_t(j)] = true;
+    }
+  }
+  for (Eigen::Index j = 0; j < n; ++j)
+    if (!(scale(j) > 0)) touched[std::size_t(j)] = true;
+  o.covariance.resize(n, n);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (Eigen::Index a = 0; a < n; ++a)
+    for (Eigen::Index b = 0; b < n; ++b)
+      o.covariance(a, b) = touched[std::size_t(a)] || touched[std::size_t(b)] ? nan : cov_s(a, b) / (scale(a) * scale(b));
+  return o;
+}
+
+namespace {
+std::string mm(double m) { return std::isfinite(m) ? fmt::format("{:.2g} mm", 1e3 * m) : "undetermined"; }
+}  // namespace
+
+AntennaWords describe_antenna(const std::string& name, const Eigen::Matrix3d& cov, const Vec3& antenna,
+                              const Vec3& field) {
+  AntennaWords w;
+  if (!cov.allFinite()) {
+    w.along_m = w.across_min_m = w.across_max_m = std::numeric_limits<double>::quiet_NaN();
+    w.text = name + ": not determined by these runs";
+    return w;
+  }
+  const Vec3 los = (antenna - field).normalized();
+  w.along_m = std::sqrt(std::max(0.0, los.dot(cov * los)));
+  // Across: the covariance projected on the plane normal to the line of sight.
+  const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - los * los.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(P * cov * P);
+  // Eigenvalues ascending: [0] is the line of sight itself (projected out).
+  w.across_min_m = std::sqrt(std::max(0.0, es.eigenvalues()(1)));
+  w.across_max_m = std::sqrt(std::max(0.0, es.eigenvalues()(2)));
+  w.worst = es.eigenvectors().col(2);
+  Eigen::Index imax;
+  w.worst.cwiseAbs().maxCoeff(&imax);
+  if (w.worst(imax) < 0) w.worst = -w.worst;  // an axis has no sign: show its largest component positive
+  w.text = fmt::format("{}: along the line of sight known to {}, across it to {} and {} (the worst along ({:.2f}, {:.2f}, {:.2f}))",
+                       name, mm(w.along_m), mm(w.across_min_m), mm(w.across_max_m), w.worst.x(), w.worst.y(),
+                       w.worst.z());
+  return w;
+}
+
+std::string describe_null(const Eigen::VectorXd& d, const std::vector<std::string>& names) {
+  std::vector<std::pair<double, std::size_t>> parts;
+  for (Eigen::Index j = 0; j < d.size(); ++j)
+    if (std::abs(d(j)) > 0.1) parts.emplace_back(-std::abs(d(j)), std::size_t(j));
+  std::sort(parts.begin(), parts.end());
+  std::string s;
+  for (std::size_t i = 0; i < parts.size() && i < 6; ++i)
+    s += fmt::format("{}{} {:+.2f}", i ? ", " : "", names[parts[i].second], d(Eigen::Index(parts[i].second)));
+  if (parts.size() > 6) s += fmt::format(", and {} more", parts.size() - 6);
+  return s.empty() ? "(spread over many parameters)" : s;
+}
+
+}  // namespace radar::calib

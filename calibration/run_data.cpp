@@ -1,0 +1,214 @@
+// A calibration run from a recording (load_run) or from a rig's scene (plan_runs).
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "calibration/calibrate.h"
+#include "libradar/errors.h"
+#include "libradar/pass1.h"
+#include "libradar/recording.h"
+#include "libradar/simulator.h"
+
+namespace radar::calib {
+
+void CalibrationOptions::validate() const {
+  require(block_s >= 5e-6 && block_s <= 1e-3, "calibrate.block_s", block_s, "in [5e-6, 1e-3] s");
+  require(max_points_per_run >= 100 && max_points_per_run <= 1000000, "calibrate.max_points_per_run",
+          double(max_points_per_run), "in [100, 1e6]");
+  require(rest_s >= 1e-3 && rest_s <= 1, "calibrate.rest_s", rest_s, "in [0.001, 1] s");
+  require(contact_margin_s >= 0 && contact_margin_s <= 0.1, "calibrate.contact_margin_s", contact_margin_s,
+          "in [0, 0.1] s");
+  require(amplitude_degree >= 0 && amplitude_degree <= 4, "calibrate.amplitude_degree", amplitude_degree, "in [0, 4]");
+  require(huber_sigma >= 0 && huber_sigma <= 100, "calibrate.huber_sigma", huber_sigma, "in [0, 100] (0 = none)");
+  require(prior_sigma_m >= 0 && prior_sigma_m <= 1, "calibrate.prior_sigma_m", prior_sigma_m, "in [0, 1] m (0 = none)");
+  require(rank_tolerance > 0 && rank_tolerance <= 0.01, "calibrate.rank_tolerance", rank_tolerance, "in (0, 0.01]");
+  require(poorly_determined_m > 0 && poorly_determined_m <= 1, "calibrate.poorly_determined_m", poorly_determined_m,
+          "in (0, 1] m");
+  require(max_iterations >= 1 && max_iterations <= 1000, "calibrate.max_iterations", max_iterations, "in [1, 1000]");
+  motion.validate();
+}
+
+std::string CalibrationOptions::to_json() const {
+  return fmt::format(
+      "{{\"block_s\": {}, \"max_points_per_run\": {}, \"rest_s\": {}, \"contact_margin_s\": {}, \"amplitude_degree\": {}, "
+      "\"huber_sigma\": {}, \"estimate_receivers\": {}, \"prior_sigma_m\": {}, \"rank_tolerance\": {}, "
+      "\"poorly_determined_m\": {}, \"max_iterations\": {}}}",
+      block_s, max_points_per_run, rest_s, contact_margin_s, amplitude_degree, huber_sigma, estimate_receivers,
+      prior_sigma_m, rank_tolerance, poorly_determined_m, max_iterations);
+}
+
+namespace {
+
+// The antennas must see the fall from above the bed: legs through the bed are not modelled here.
+void check_rig(const std::string& name, const Geometry& g, const Scene& s) {
+  g.validate();
+  if (g.rx.size() < 2)
+    throw ProcessingError(fmt::format("{}: {} receiver(s): calibration needs at least 2", name, g.rx.size()));
+  auto below = [&](const Vec3& a) { return a.z() <= s.bed_surface_z_m; };
+  if (below(g.tx) || std::any_of(g.rx.begin(), g.rx.end(), below))
+    throw ProcessingError(name + ": an antenna at or below the bed surface: its legs would cross the bed, which "
+                                 "calibration does not model");
+}
+
+double fall_time_s(const std::string& name, const Scene& s, double margin_s) {
+  const double h = s.initial_position_m.z() - s.contact_z_m();
+  const double t = h > 0 ? std::sqrt(2 * h / s.gravity_mps2) : 0.0;
+  if (t <= margin_s + 0.02)
+    throw ProcessingError(fmt::format("{}: the release point is {:.1f} mm above contact: too little free fall to "
+                                      "calibrate with (at least 20 ms needed)", name, 1e3 * h));
+  return t;
+}
+
+// Release time from the unwrapped paths of the receivers' own fits with the nominal geometry:
+// the detector fires a few milliseconds late; the free fall's onset pins the start better.
+double refine_release(const CalibrationRun& run, double t_detect, double fall_s) {
+  const std::size_t R = run.num_receivers(), n = run.time_s.size();
+  const Vec3& p0 = run.scene.initial_position_m;
+  std::vector<double> meas(n * R);
+  std::vector<double> rest(R, 0.0);
+  std::size_t nrest = 0;
+  for (std::size_t k = 0; k < R; ++k) {
+    const IqCorrector c(run.iq_start[k]);
+    double prev = 0, off = 0;
+    for (std::size_t b = 0; b < n; ++b) {
+      const double w = std::arg(c(run.iq[(b * R + k) * 2], run.iq[(b * R + k) * 2 + 1]));
+      if (b) off += std::round((prev - w) / (2 * M_PI)) * 2 * M_PI;
+      prev = w;
+      meas[b * R + k] = (w + off) * run.wavelength_m / (2 * M_PI);
+    }
+  }
+  for (std::size_t b = 0; b < n && run.time_s[b] < t_detect - 0.002; ++b, ++nrest)
+    for (std::size_t k = 0; k < R; ++k) rest[k] += meas[b * R + k];
+  if (nrest == 0) return t_detect;
+  for (double& r : rest) r /= double(nrest);
+  const double g = run.scene.gravity_mps2;
+  auto cost = [&](double t0) {
+    double s = 0;
+    for (std::size_t b = 0; b < n; ++b) {
+      const double dt = std::max(0.0, run.time_s[b] - t0);
+      if (run.time_s[b] > t0 + 0.6 * fall_s) break;  // the early fall: nominal-geometry errors stay small
+      const Vec3 p = p0 - Vec3(0, 0, 0.5 * g * dt * dt);
+      for (std::size_t k = 0; k < R; ++k) {
+        const double model = (p - run.nominal.tx).norm() + (p - run.nominal.rx[k]).norm() -
+                             (p0 - run.nominal.tx).norm() - (p0 - run.nominal.rx[k]).norm();
+        s += std::pow(meas[b * R + k] - rest[k] - model, 2);
+      }
+    }
+    return s;
+  };
+  // Golden-section search over the 20 ms before the detection.
+  double a = t_detect - 0.02, b = t_detect + 0.002;
+  const double r = (std::sqrt(5.0) - 1) / 2;
+  double c = b - r * (b - a), d = a + r * (b - a), fc = cost(c), fd = cost(d);
+  while (b - a > 1e-6) {
+    if (fc < fd) b = d, d = c, fd = fc, c = b - r * (b - a), fc = cost(c);
+    else a = c, c = d, fc = fd, d = a + r * (b - a), fd = cost(d);
+  }
+  return 0.5 * (a + b);
+}
+
+}  // namespace
+
+CalibrationRun load_run(const std::string& path, const CalibrationOptions& opt) {
+  opt.validate();
+  RecordingReader rd(path);
+  const RecordingInfo& info = rd.info();
+  CalibrationRun run;
+  run.name = path;
+  run.nominal = info.geometry;
+  run.scene = info.scene;
+  check_rig(path, run.nominal, run.scene);
+  run.wavelength_m = wavelength_m(info.carrier_frequency_hz, info.scene);
+  const std::size_t R = info.num_receivers();
+  const double fs = info.sample_rate_hz;
+  ProcessOptions po;
+  po.block_s = opt.block_s;
+  po.motion = opt.motion;
+  po.scene_receiver_constants = false;
+  const BlockMeans bm = pass1_means(rd, po);
+  const double block_s = bm.block / fs;
+  const MotionDetection det = detect_motion(bm.means, R, block_s, po.motion);
+  if (bm.means.empty() || !det.found) throw ProcessingError(path + ": no drop found");
+  const double t_detect = bm.t0(fs) + det.start_block * block_s;
+  if (t_detect - bm.t0(fs) < opt.rest_s)
+    throw ProcessingError(fmt::format("{}: only {:.1f} ms of rest before the drop; calibration needs {:.1f} ms", path,
+                                      1e3 * (t_detect - bm.t0(fs)), 1e3 * opt.rest_s));
+  std::vector<std::string> short_arcs;
+  run.iq_start = fit_receivers(bm, R, det, block_s, po, path, short_arcs);
+  run.noise_sigma_v = det.noise_sigma_v;
+  const double fall_s = fall_time_s(path, run.scene, opt.contact_margin_s);
+  // Keep the blocks from well before the detection to the predicted contact; trimmed below.
+  const std::size_t nb = bm.means.size() / (2 * R);
+  for (std::size_t b = 0; b < nb; ++b) {
+    const double t = (double(bm.first + b * bm.block) + 0.5 * double(bm.block - 1)) / fs;
+    if (t < t_detect - opt.rest_s - 0.02 || t > t_detect + fall_s) continue;
+    run.time_s.push_back(t);
+    run.iq.insert(run.iq.end(), bm.means.begin() + long(b * R * 2), bm.means.begin() + long((b + 1) * R * 2));
+  }
+  run.release_time_s = refine_release(run, t_detect, fall_s);
+  run.contact_time_s = run.release_time_s + fall_s;
+  // The fit's window: rest_s of rest, then the fall until contact_margin_s before contact.
+  std::size_t keep = 0;
+  for (std::size_t b = 0; b < run.time_s.size(); ++b) {
+    const double t = run.time_s[b];
+    if (t < run.release_time_s - opt.rest_s || t > run.contact_time_s - opt.contact_margin_s) continue;
+    run.time_s[keep] = t;
+    std::copy_n(run.iq.begin() + long(b * R * 2), R * 2, run.iq.begin() + long(keep * R * 2));
+    ++keep;
+  }
+  run.time_s.resize(keep);
+  run.iq.resize(keep * R * 2);
+  if (run.contact_time_s > info.duration_s())
+    throw ProcessingError(fmt::format("{}: the recording ends {:.1f} ms before the predicted contact: the free fall "
+                                      "must be recorded whole",
+                                      path, 1e3 * (run.contact_time_s - info.duration_s())));
+  return run;
+}
+
+std::vector<CalibrationRun> plan_runs(const SimOptions& rig, const std::vector<Vec3>& points,
+                                      const CalibrationOptions& opt) {
+  opt.validate();
+  std::vector<CalibrationRun> runs;
+  const std::size_t R = rig.geometry.rx.size();
+  const double block_n = std::max(1.0, std::round(opt.block_s * rig.sample_rate_hz));
+  const double sigma = rig.amplitude_v / std::sqrt(2 * std::pow(10.0, rig.snr_db / 10)) / std::sqrt(block_n);
+  for (std::size_t j = 0; j < points.size(); ++j) {
+    SimOptions o = rig;
+    o.scene.initial_position_m = points[j];
+    o.snr_db = 400;  // noise-free: the plan needs the model, not a draw of the noise
+    CalibrationRun run;
+    run.name = fmt::format("point {} ({:.3f}, {:.3f}, {:.3f})", j + 1, points[j].x(), points[j].y(), points[j].z());
+    run.nominal = o.geometry;
+    run.scene = o.scene;
+    check_rig(run.name, run.nominal, run.scene);
+    run.wavelength_m = wavelength_m(o.carrier_frequency_hz, o.scene);
+    const double fall_s = fall_time_s(run.name, o.scene, opt.contact_margin_s);
+    run.release_time_s = opt.rest_s;
+    run.contact_time_s = run.release_time_s + fall_s;
+    o.release_time_s = run.release_time_s;
+    o.duration_s = run.contact_time_s + 0.01;
+    const MotionModel motion(o);
+    SignalSynth synth(o);
+    const double step = block_n / o.sample_rate_hz;
+    std::vector<Vec3> pos;
+    for (double t = 0.5 * step; t <= run.contact_time_s - opt.contact_margin_s; t += step) {
+      run.time_s.push_back(t);
+      pos.push_back(motion.at(t).position_m);
+    }
+    run.iq.resize(pos.size() * R * 2);
+    synth.generate(pos.data(), pos.size(), run.iq.data());
+    run.noise_sigma_v.assign(R, sigma);
+    for (std::size_t k = 0; k < R; ++k) {
+      const SimReceiver& s = synth.receiver(k);
+      ReceiverCorrection c;
+      c.gain = s.gain, c.skew_rad = s.skew_deg * M_PI / 180;
+      c.dc_i_v = s.dc_i * o.amplitude_v, c.dc_q_v = s.dc_q * o.amplitude_v, c.amplitude_v = o.amplitude_v;
+      run.iq_start.push_back(c);
+    }
+    runs.push_back(std::move(run));
+  }
+  return runs;
+}
+
+}  // namespace radar::calib
