@@ -12,6 +12,7 @@
 #include "calibration/observability.h"
 #include "libradar/ellipse_fit.h"
 #include "libradar/errors.h"
+#include "libradar/optics.h"
 
 namespace radar::calib {
 namespace {
@@ -19,8 +20,9 @@ namespace {
 constexpr int kAmp = fit::kMaxAmplitudeCoeffs;
 
 struct RunConst {
-  Vec3 p0;
+  Vec3 p0;                   // where the path change is counted from: the release point, the stage's first row
   double half_g, k, ts, te;  // k = 2 pi / lambda; [ts, te]: the amplitude polynomial's span
+  const StagePath* stage;    // null: a drop
 };
 
 template <typename T>
@@ -30,11 +32,31 @@ T distance(const T* a, const T* b) {
 }
 
 // The bistatic path's change since the release, and the amplitude's spreading relative to it.
+// A drop: free fall from p0 released at t0. A stage run: the path at t - t0 (t0 the clock
+// offset), linear between rows, so that the offset's derivative is the stage's velocity.
+template <typename T>
+void position(const RunConst& rc, double t, const T& t0, T* p) {
+  const T tau = T(t) - t0;
+  if (!rc.stage) {
+    const T drop = tau > T(0.0) ? T(rc.half_g) * tau * tau : T(0.0);
+    p[0] = T(rc.p0.x()), p[1] = T(rc.p0.y()), p[2] = T(rc.p0.z()) - drop;
+    return;
+  }
+  const auto& ts = rc.stage->time_s;
+  const auto& ps = rc.stage->position_m;
+  const double tv = detail::to_double(tau);
+  const std::size_t i = std::size_t(std::clamp<std::ptrdiff_t>(
+      std::upper_bound(ts.begin(), ts.end(), tv) - ts.begin() - 1, 0, std::ptrdiff_t(ts.size()) - 2));
+  T f = (tau - T(ts[i])) / T(ts[i + 1] - ts[i]);
+  if (tv < ts.front()) f = T(0.0);
+  if (tv > ts.back()) f = T(1.0);
+  for (int j = 0; j < 3; ++j) p[j] = T(ps[i][j]) + f * T(ps[i + 1][j] - ps[i][j]);
+}
+
 template <typename T>
 void path_change(const RunConst& rc, double t, const T& t0, const T* tx, const T* rx, T& change, T& spread) {
-  const T dt = T(t) - t0;
-  const T drop = dt > T(0.0) ? T(rc.half_g) * dt * dt : T(0.0);
-  const T p[3] = {T(rc.p0.x()), T(rc.p0.y()), T(rc.p0.z()) - drop};
+  T p[3];
+  position(rc, t, t0, p);
   const T q[3] = {T(rc.p0.x()), T(rc.p0.y()), T(rc.p0.z())};
   const T lt = distance(p, tx), lr = distance(p, rx), lt0 = distance(q, tx), lr0 = distance(q, rx);
   change = (lt - lt0) + (lr - lr0);
@@ -139,7 +161,7 @@ void solve_paths(const std::vector<CalibrationRun>& runs, const std::vector<RunC
         if (b) off += std::round((prev - w) / (2 * M_PI)) * 2 * M_PI;
         prev = w;
         path[b] = (w + off) / rc[r].k;
-        if (run.time_s[b] < run.release_time_s - 0.001) rest += path[b], ++nrest;
+        if (run.time_s[b] < run.motion_start_s() - 0.001) rest += path[b], ++nrest;
       }
       rest = nrest ? rest / double(nrest) : path[0];
       const double amp = std::max(run.iq_start[k].amplitude_v, 1e-12);
@@ -202,8 +224,9 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
     for (int j = 0; j < 3; ++j) u.rx[k][std::size_t(j)] = res.nominal.rx[k][j];
   for (std::size_t r = 0; r < nr; ++r) {
     const CalibrationRun& run = runs[r];
-    rc[r] = {run.scene.initial_position_m, 0.5 * run.scene.gravity_mps2, 2 * M_PI / run.wavelength_m,
-             run.release_time_s, run.contact_time_s};
+    const StagePath* stage = run.stage ? &*run.stage : nullptr;
+    rc[r] = {stage ? stage->position_m.front() : run.scene.initial_position_m, 0.5 * run.scene.gravity_mps2,
+             2 * M_PI / run.wavelength_m, run.motion_start_s(), run.contact_time_s, stage};
     u.t0[r] = run.release_time_s;
   }
   // The receivers' constants: the runs' own fits agree on them (one hardware), so their mean
@@ -275,7 +298,7 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
   if (opt.estimate_receivers)
     for (std::size_t k = 0; k < R; ++k) add_block(u.hw[k].data(), {fmt::format("gain[{}]", k), fmt::format("skew[{}]", k)});
   for (std::size_t r = 0; r < nr; ++r) {
-    add_block(&u.t0[r], {fmt::format("run {} release time", r + 1)});
+    add_block(&u.t0[r], {fmt::format(runs[r].stage ? "run {} clock offset" : "run {} release time", r + 1)});
     for (std::size_t k = 0; k < R; ++k) {
       add_block(u.c[r][k].data(), {fmt::format("run {} rx[{}] I0", r + 1, k), fmt::format("run {} rx[{}] Q0", r + 1, k),
                                    fmt::format("run {} rx[{}] phase", r + 1, k)});

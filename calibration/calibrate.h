@@ -11,6 +11,8 @@
 // define the lab frame. What the data cannot determine is found from the SVD of the scaled
 // Jacobian and reported, never solved to a confident number.
 #include <Eigen/Core>
+#include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -47,7 +49,20 @@ struct CalibrationOptions {
   std::string to_json() const;         // the effective options, for provenance
 };
 
-// One drop of a calibration set, reduced to what the fit uses.
+// A target moved through known positions (a linear or rotary stage): its positions with times
+// on the recording's clock, up to a constant offset that the fit estimates. Between rows the
+// position is interpolated linearly (log the stage densely: 1 ms rows leave 0.2 um of chord
+// error on a 5 cm circle at 0.3 m/s); before the first row and after the last it rests there.
+struct StagePath {
+  std::vector<double> time_s;     // [m], strictly increasing
+  std::vector<Vec3> position_m;   // [m], the target's centre in the lab frame
+  Vec3 at(double t) const;
+};
+
+// CSV with a header line and columns t_s, x_m, y_m, z_m; DataError naming the file and line.
+StagePath read_stage_file(const std::string& path);
+
+// One drop (or stage run) of a calibration set, reduced to what the fit uses.
 struct CalibrationRun {
   std::string name;                   // the file it came from (or "plan point k")
   double wavelength_m = 0.03;
@@ -59,12 +74,18 @@ struct CalibrationRun {
   double release_time_s = 0;          // start value
   double contact_time_s = 0;          // first contact predicted from the release point and g
   std::vector<ReceiverCorrection> iq_start;  // each receiver's own fit on this run
+  // A stage run: the target follows this path (release_time_s is then the clock offset's start
+  // value, contact_time_s the path's end), instead of falling from scene.initial_position_m.
+  std::optional<StagePath> stage;
   std::size_t num_receivers() const { return nominal.rx.size(); }
+  double motion_start_s() const { return stage ? stage->time_s.front() + release_time_s : release_time_s; }
 };
 
 // Reads a recording's block means around its drop; DataError naming the file, ProcessingError
 // when no drop is found or it has no free fall before contact.
 CalibrationRun load_run(const std::string& path, const CalibrationOptions& opt);
+// A stage run: the recording and its stage path (its scene's initial_position_m is ignored).
+CalibrationRun load_stage_run(const std::string& path, const StagePath& stage, const CalibrationOptions& opt);
 
 struct RunStats {
   std::string name;

@@ -84,7 +84,7 @@ std::string CalibrationResult::report() const {
     }
   }
   if (!runs.empty() && !runs[0].residual_rms_sigma.empty()) {
-    s += "\nrun                                      release [s]         residual RMS per receiver [noise sigmas]   outliers\n";
+    s += "\nrun                                      release (stage: clock offset) [s]         residual RMS per receiver [noise sigmas]   outliers\n";
     for (const RunStats& r : runs) {
       std::string rms;
       for (double v : r.residual_rms_sigma) rms += fmt::format(" {:.3f}", v);

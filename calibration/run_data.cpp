@@ -3,11 +3,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <sstream>
 
 #include "calibration/calibrate.h"
 #include "libradar/errors.h"
 #include "libradar/pass1.h"
 #include "libradar/recording.h"
+#include "libradar/scene_json.h"
 #include "libradar/simulator.h"
 
 namespace radar::calib {
@@ -110,60 +112,119 @@ double refine_release(const CalibrationRun& run, double t_detect, double fall_s)
 
 }  // namespace
 
-CalibrationRun load_run(const std::string& path, const CalibrationOptions& opt) {
+namespace {
+
+// A recording's block means, its noise and each receiver's own IQ fit.
+struct Reduced {
+  CalibrationRun run;
+  BlockMeans bm;
+  double fs = 0, duration_s = 0, t_detect = 0;
+};
+
+Reduced reduce(const std::string& path, const CalibrationOptions& opt) {
   opt.validate();
   RecordingReader rd(path);
   const RecordingInfo& info = rd.info();
-  CalibrationRun run;
+  Reduced d;
+  CalibrationRun& run = d.run;
   run.name = path;
   run.nominal = info.geometry;
   run.scene = info.scene;
   check_rig(path, run.nominal, run.scene);
   run.wavelength_m = wavelength_m(info.carrier_frequency_hz, info.scene);
   const std::size_t R = info.num_receivers();
-  const double fs = info.sample_rate_hz;
+  d.fs = info.sample_rate_hz;
+  d.duration_s = info.duration_s();
   ProcessOptions po;
   po.block_s = opt.block_s;
   po.motion = opt.motion;
   po.scene_receiver_constants = false;
-  const BlockMeans bm = pass1_means(rd, po);
-  const double block_s = bm.block / fs;
-  const MotionDetection det = detect_motion(bm.means, R, block_s, po.motion);
-  if (bm.means.empty() || !det.found) throw ProcessingError(path + ": no drop found");
-  const double t_detect = bm.t0(fs) + det.start_block * block_s;
-  if (t_detect - bm.t0(fs) < opt.rest_s)
-    throw ProcessingError(fmt::format("{}: only {:.1f} ms of rest before the drop; calibration needs {:.1f} ms", path,
-                                      1e3 * (t_detect - bm.t0(fs)), 1e3 * opt.rest_s));
+  d.bm = pass1_means(rd, po);
+  const double block_s = d.bm.block / d.fs;
+  const MotionDetection det = detect_motion(d.bm.means, R, block_s, po.motion);
+  if (d.bm.means.empty() || !det.found) throw ProcessingError(path + ": no motion found");
+  d.t_detect = d.bm.t0(d.fs) + det.start_block * block_s;
+  if (d.t_detect - d.bm.t0(d.fs) < opt.rest_s)
+    throw ProcessingError(fmt::format("{}: only {:.1f} ms of rest before the motion; calibration needs {:.1f} ms", path,
+                                      1e3 * (d.t_detect - d.bm.t0(d.fs)), 1e3 * opt.rest_s));
   std::vector<std::string> short_arcs;
-  run.iq_start = fit_receivers(bm, R, det, block_s, po, path, short_arcs);
+  run.iq_start = fit_receivers(d.bm, R, det, block_s, po, path, short_arcs);
   run.noise_sigma_v = det.noise_sigma_v;
-  const double fall_s = fall_time_s(path, run.scene, opt.contact_margin_s);
-  // Keep the blocks from well before the detection to the predicted contact; trimmed below.
-  const std::size_t nb = bm.means.size() / (2 * R);
+  return d;
+}
+
+// The block means whose centres lie in [t_from, t_to].
+void keep_window(Reduced& d, double t_from, double t_to) {
+  CalibrationRun& run = d.run;
+  const std::size_t R = run.num_receivers(), nb = d.bm.means.size() / (2 * R);
+  run.time_s.clear();
+  run.iq.clear();
   for (std::size_t b = 0; b < nb; ++b) {
-    const double t = (double(bm.first + b * bm.block) + 0.5 * double(bm.block - 1)) / fs;
-    if (t < t_detect - opt.rest_s - 0.02 || t > t_detect + fall_s) continue;
+    const double t = (double(d.bm.first + b * d.bm.block) + 0.5 * double(d.bm.block - 1)) / d.fs;
+    if (t < t_from || t > t_to) continue;
     run.time_s.push_back(t);
-    run.iq.insert(run.iq.end(), bm.means.begin() + long(b * R * 2), bm.means.begin() + long((b + 1) * R * 2));
+    run.iq.insert(run.iq.end(), d.bm.means.begin() + long(b * R * 2), d.bm.means.begin() + long((b + 1) * R * 2));
   }
-  run.release_time_s = refine_release(run, t_detect, fall_s);
+}
+
+}  // namespace
+
+CalibrationRun load_run(const std::string& path, const CalibrationOptions& opt) {
+  Reduced d = reduce(path, opt);
+  CalibrationRun& run = d.run;
+  const double fall_s = fall_time_s(path, run.scene, opt.contact_margin_s);
+  keep_window(d, d.t_detect - opt.rest_s - 0.02, d.t_detect + fall_s);
+  run.release_time_s = refine_release(run, d.t_detect, fall_s);
   run.contact_time_s = run.release_time_s + fall_s;
-  // The fit's window: rest_s of rest, then the fall until contact_margin_s before contact.
-  std::size_t keep = 0;
-  for (std::size_t b = 0; b < run.time_s.size(); ++b) {
-    const double t = run.time_s[b];
-    if (t < run.release_time_s - opt.rest_s || t > run.contact_time_s - opt.contact_margin_s) continue;
-    run.time_s[keep] = t;
-    std::copy_n(run.iq.begin() + long(b * R * 2), R * 2, run.iq.begin() + long(keep * R * 2));
-    ++keep;
-  }
-  run.time_s.resize(keep);
-  run.iq.resize(keep * R * 2);
-  if (run.contact_time_s > info.duration_s())
+  if (run.contact_time_s > d.duration_s)
     throw ProcessingError(fmt::format("{}: the recording ends {:.1f} ms before the predicted contact: the free fall "
                                       "must be recorded whole",
-                                      path, 1e3 * (run.contact_time_s - info.duration_s())));
-  return run;
+                                      path, 1e3 * (run.contact_time_s - d.duration_s)));
+  keep_window(d, run.release_time_s - opt.rest_s, run.contact_time_s - opt.contact_margin_s);
+  return std::move(d.run);
+}
+
+CalibrationRun load_stage_run(const std::string& path, const StagePath& stage, const CalibrationOptions& opt) {
+  Reduced d = reduce(path, opt);
+  CalibrationRun& run = d.run;
+  if (stage.time_s.front() - opt.rest_s < 0 || stage.time_s.back() > d.duration_s)
+    throw ProcessingError(fmt::format("{}: the stage path ({:.3f} to {:.3f} s) and {:.0f} ms of rest before it must lie "
+                                      "within the recording (0 to {:.3f} s)",
+                                      path, stage.time_s.front(), stage.time_s.back(), 1e3 * opt.rest_s, d.duration_s));
+  run.stage = stage;
+  run.release_time_s = 0;  // the clock offset's start
+  run.contact_time_s = stage.time_s.back();
+  keep_window(d, stage.time_s.front() - opt.rest_s, stage.time_s.back());
+  return std::move(d.run);
+}
+
+Vec3 StagePath::at(double t) const {
+  if (t <= time_s.front()) return position_m.front();
+  if (t >= time_s.back()) return position_m.back();
+  const std::size_t i = std::size_t(std::upper_bound(time_s.begin(), time_s.end(), t) - time_s.begin()) - 1;
+  const double f = (t - time_s[i]) / (time_s[i + 1] - time_s[i]);
+  return position_m[i] + f * (position_m[i + 1] - position_m[i]);
+}
+
+StagePath read_stage_file(const std::string& path) {
+  std::istringstream in(read_text_file(path));
+  StagePath s;
+  std::string line;
+  std::getline(in, line);  // the header
+  for (std::size_t n = 2; std::getline(in, line); ++n) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    double t, x, y, z;
+    char c1 = 0, c2 = 0, c3 = 0, extra = 0;
+    if (std::sscanf(line.c_str(), "%lf %c %lf %c %lf %c %lf %c", &t, &c1, &x, &c2, &y, &c3, &z, &extra) != 7 ||
+        c1 != ',' || c2 != ',' || c3 != ',' || !std::isfinite(t) || !Vec3(x, y, z).allFinite())
+      throw DataError(path, fmt::format("line {}: expected t_s,x_m,y_m,z_m (four finite numbers)", n));
+    if (!s.time_s.empty() && !(t > s.time_s.back()))
+      throw DataError(path, fmt::format("line {}: t_s = {} does not increase", n, t));
+    s.time_s.push_back(t);
+    s.position_m.emplace_back(x, y, z);
+  }
+  if (s.time_s.size() < 2) throw DataError(path, "a stage path needs at least two rows");
+  return s;
 }
 
 std::vector<CalibrationRun> plan_runs(const SimOptions& rig, const std::vector<Vec3>& points,

@@ -39,6 +39,37 @@ inline Geometry rig_nominal(const Geometry& truth) {
 
 namespace radar::test {
 
+// A stage run of the rig: rest at the path's start, then a helix through the field (1.5 turns
+// of 5 cm radius rising from 5 to 20 cm in 1 s), logged every millisecond. The target follows
+// the log `offset_s` late (the stage's clock runs ahead of the recording's).
+inline calib::StagePath rig_stage_path() {
+  calib::StagePath s;
+  for (double t = 0.05; t <= 1.05 + 1e-9; t += 1e-3) {
+    const double u = t - 0.05, a = 1.5 * 2 * M_PI * u;
+    s.time_s.push_back(t);
+    s.position_m.emplace_back(0.05 * std::cos(a), 0.05 * std::sin(a), 0.05 + 0.15 * u);
+  }
+  return s;
+}
+
+inline void write_stage_recording(const std::string& path, const calib::StagePath& stage, double offset_s, std::uint64_t seed) {
+  SimOptions o = rig_scene(stage.position_m.front(), seed);
+  o.sample_type = SampleType::Float32;
+  o.duration_s = stage.time_s.back() + 0.05;
+  RecordingWriter w(path, sim_recording_info(o), Provenance::current("test: stage run"));
+  SignalSynth synth(o);
+  const std::size_t N = std::size_t(std::llround(o.duration_s * o.sample_rate_hz)), R = o.geometry.rx.size();
+  std::vector<Vec3> pos(4096);
+  std::vector<double> iq(pos.size() * R * 2);
+  for (std::size_t first = 0; first < N; first += pos.size()) {
+    const std::size_t count = std::min(pos.size(), N - first);
+    for (std::size_t j = 0; j < count; ++j) pos[j] = stage.at((first + j) / o.sample_rate_hz - offset_s);
+    synth.generate(pos.data(), count, iq.data());
+    w.append(iq.data(), count);
+  }
+  w.commit();
+}
+
 // What processing needs of a geometry: each receiver's path change along a vertical drop from
 // its own release point. The worst error of `g` against `truth` over drops across the field
 // (+-5 cm, from 0.205 m down to the bed).

@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <fstream>
 
 #include "calibration/calibrate.h"
 #include "libradar/errors.h"
@@ -133,6 +134,37 @@ TEST_CASE("Calibrate: the plan predicts the precision the calibration reports") 
   const auto spread = calib::predict(calib::plan_runs(rig, test::rig_points(), data_only), data_only);
   const auto tight = calib::predict(calib::plan_runs(rig, clustered, data_only), data_only);
   CHECK(tight.precision[0].across_max_m > 2 * spread.precision[0].across_max_m);
+}
+
+TEST_CASE("Calibrate: a target moved through known stage positions recovers the geometry and the clock offset") {
+  test::TempDir tmp("radar-test-calibrate-stage");
+  const calib::StagePath stage = test::rig_stage_path();
+  test::write_stage_recording(tmp.file("stage.h5"), stage, 0.002, 700);
+  calib::CalibrationRun run = calib::load_stage_run(tmp.file("stage.h5"), stage, calib::CalibrationOptions{});
+  const Geometry truth = test::rig_scene(Vec3(0, 0, 0.2), 1).geometry;
+  run.nominal = test::rig_nominal(truth);
+  const calib::CalibrationResult r = calib::calibrate({run}, calib::CalibrationOptions{});
+  INFO(r.report());
+  REQUIRE(r.rank == r.parameters);
+  CHECK(geometry_chi2(r.geometry, truth) < 32.9);  // chi-square(12), 0.1 %
+  CHECK(std::abs(r.runs[0].release_time_s - 0.002) < 5 * r.runs[0].release_time_sigma_s);
+  CHECK(test::worst_drop_path_error_m(r.geometry.geometry, truth) < 20e-6);
+}
+
+TEST_CASE("Calibrate: stage files are read, and bad ones refused naming the line") {
+  test::TempDir tmp("radar-test-stage-file");
+  auto write = [&](const std::string& text) {
+    std::ofstream(tmp.file("s.csv")) << text;
+    return tmp.file("s.csv");
+  };
+  const calib::StagePath s = calib::read_stage_file(write("t_s,x_m,y_m,z_m\n0.1,0,0,0.2\n0.2,0.01,0,0.2\n"));
+  REQUIRE(s.time_s.size() == 2);
+  CHECK(s.at(0.15).x() == Approx(0.005));
+  CHECK(s.at(0.0) == s.position_m.front());
+  CHECK_THROWS_WITH(calib::read_stage_file(write("t_s,x_m,y_m,z_m\n0.1,0,0,0.2\n0.1,0,0,0.3\n")),
+                    Catch::Contains("line 3") && Catch::Contains("does not increase"));
+  CHECK_THROWS_WITH(calib::read_stage_file(write("t_s,x_m,y_m,z_m\n0.1,0,zero,0.2\n")), Catch::Contains("line 2"));
+  CHECK_THROWS_WITH(calib::read_stage_file(write("t_s,x_m,y_m,z_m\n0.1,0,0,0.2\n")), Catch::Contains("two rows"));
 }
 
 TEST_CASE("Calibrate: bad sets are refused with the run named") {
