@@ -1,7 +1,7 @@
 #pragma once
-// The calibrated geometry file (docs/calibration.md): what `radar calibrate` writes and
-// `radar process --geometry` reads. JSON: antenna phase centres with their 1-sigma and full
-// covariance, each receiver's IQ constants with their sigma, and the fit's statistics.
+// The calibrated geometry file (docs/format.md, "Geometry file"): what `radar calibrate`
+// writes and `radar process --geometry` reads. JSON: antenna phase centres with their 1-sigma
+// and full covariance, each receiver's IQ constants with their sigma, and the fit's statistics.
 #include <Eigen/Core>
 #include <optional>
 #include <string>
@@ -32,10 +32,23 @@ struct CalibratedGeometry {
   std::string fit_json;
   std::string provenance_json;          // toolkit version, command line, options; may be empty
 
-  // The receiver constants processing should use: [R], nullopt for undetermined ones.
+  // The receiver constants processing should use: [R], nullopt for undetermined ones; empty
+  // when the file calibrates no receiver.
   std::vector<std::optional<ReceiverConstants>> receiver_constants() const;
-  void validate() const;  // ConfigError naming the first bad field
+  // What the calibration left undetermined (sigma NaN), in the file's names: "tx.z",
+  // "rx[1].x", ... and "receivers[2]" (its gain or skew); empty = everything determined.
+  std::vector<std::string> undetermined() const;
+  void validate() const;  // ConfigError naming the first bad field by its key in the file
 };
+
+// Warnings for processing with g, read from `source`: the positions it left undetermined (used
+// as they are), and, when its receiver constants are used, the receivers it left undetermined
+// (estimated per run instead). Empty when everything is determined.
+std::vector<std::string> undetermined_warnings(const CalibratedGeometry& g, const std::string& source,
+                                               bool uses_receivers);
+
+// The covariance's parameter order: "tx.x", "tx.y", "tx.z", "rx[0].x", ..., "rx[R-1].z".
+std::vector<std::string> geometry_parameter_names(std::size_t num_receivers);
 
 // DataError naming the file and the key (missing, wrong type, wrong length, out of range).
 CalibratedGeometry read_geometry_file(const std::string& path);

@@ -6,85 +6,17 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
-#include <initializer_list>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "libradar/errors.h"
+#include "libradar/json_walker.h"
 
 namespace radar {
 namespace {
 
 using nlohmann::json;
-
-// Walks the document with the key path of every value, so that each error names the key.
-class Walker {
- public:
-  explicit Walker(const std::string& source) : source_(source) {}
-
-  [[noreturn]] void fail(const std::string& message) const { throw DataError(source_, message); }
-
-  static std::string join(const std::string& prefix, const std::string& key) {
-    return prefix.empty() ? key : prefix + "." + key;
-  }
-
-  // A misspelt key would otherwise be silently ignored and its default used.
-  void only_keys(const json& obj, const std::string& prefix, std::initializer_list<const char*> allowed) const {
-    if (!obj.is_object()) fail(fmt::format("key '{}' must be an object, got {}", prefix, obj.type_name()));
-    for (const auto& item : obj.items()) {
-      bool known = false;
-      for (const char* a : allowed) known = known || item.key() == a;
-      if (!known) fail(fmt::format("unknown key '{}'", join(prefix, item.key())));
-    }
-  }
-
-  double number(const json& v, const std::string& path) const {
-    if (!v.is_number()) fail(fmt::format("key '{}' must be a number, got {}", path, v.type_name()));
-    return v.get<double>();
-  }
-
-  void get(const json& obj, const std::string& prefix, const char* key, double& out) const {
-    if (obj.contains(key)) out = number(obj[key], join(prefix, key));
-  }
-
-  void get(const json& obj, const std::string& prefix, const char* key, std::uint64_t& out) const {
-    if (!obj.contains(key)) return;
-    const json& v = obj[key];
-    if (!v.is_number_unsigned())
-      fail(fmt::format("key '{}' must be a non-negative integer, got {}", join(prefix, key), v.dump()));
-    out = v.get<std::uint64_t>();
-  }
-
-  void get(const json& obj, const std::string& prefix, const char* key, std::string& out) const {
-    if (!obj.contains(key)) return;
-    if (!obj[key].is_string())
-      fail(fmt::format("key '{}' must be a string, got {}", join(prefix, key), obj[key].type_name()));
-    out = obj[key].get<std::string>();
-  }
-
-  void get(const json& obj, const std::string& prefix, const char* key, bool& out) const {
-    if (!obj.contains(key)) return;
-    if (!obj[key].is_boolean())
-      fail(fmt::format("key '{}' must be true or false, got {}", join(prefix, key), obj[key].dump()));
-    out = obj[key].get<bool>();
-  }
-
-  const json& array(const json& v, const std::string& path, std::size_t size = 0) const {
-    if (!v.is_array()) fail(fmt::format("key '{}' must be an array, got {}", path, v.type_name()));
-    if (size && v.size() != size) fail(fmt::format("key '{}' must have {} elements, got {}", path, size, v.size()));
-    return v;
-  }
-
-  Vec3 vec3(const json& v, const std::string& path) const {
-    array(v, path, 3);
-    Vec3 out;
-    for (int i = 0; i < 3; ++i) out[i] = number(v[i], fmt::format("{}[{}]", path, i));
-    return out;
-  }
-
- private:
-  std::string source_;
-};
+using Walker = JsonWalker;
 
 // [{"gain": 1.1, "skew_deg": 4.0}, null, ...]: one entry per receiver, null = estimate it.
 std::vector<std::optional<ReceiverConstants>> parse_constants(const Walker& w, const json& j, const std::string& path) {
@@ -113,17 +45,6 @@ json constants_json(const std::vector<std::optional<ReceiverConstants>>& constan
   for (const auto& c : constants)
     out.push_back(c ? json{{"gain", c->gain}, {"skew_deg", c->skew_rad * 180 / M_PI}} : json());
   return out;
-}
-
-json parse_document(const Walker& w, const std::string& text) {
-  try {
-    return json::parse(text);
-  } catch (const json::parse_error& e) {
-    const std::string what = e.what();  // "[json.exception.parse_error.101] parse error at ..."
-    const std::size_t tag_end = what.find("] ");
-    w.fail(fmt::format("JSON syntax error at byte {}: {}", e.byte,
-                       tag_end == std::string::npos ? what : what.substr(tag_end + 2)));
-  }
 }
 
 void parse_scene(const Walker& w, const json& j, Scene& sc) {
@@ -182,7 +103,7 @@ void parse_receivers(const Walker& w, const json& j, std::vector<SimReceiver>& o
 
 SimOptions parse_sim_scene(const std::string& json_text, const std::string& source_name) {
   const Walker w(source_name);
-  const json j = parse_document(w, json_text);
+  const json j = w.parse(json_text);
   w.only_keys(j, "",
               {"sample_rate_hz", "carrier_frequency_hz", "duration_s", "release_time_s", "amplitude_v", "snr_db",
                "seed", "sample_type", "int16_scale_v", "truth_decimation", "description", "geometry", "scene",
@@ -234,7 +155,7 @@ SimOptions load_sim_scene(const std::string& path) { return parse_sim_scene(read
 
 std::vector<std::optional<ReceiverConstants>> load_receiver_constants(const std::string& path) {
   const Walker w(path);
-  return parse_constants(w, parse_document(w, read_text_file(path)), "receiver_constants");
+  return parse_constants(w, w.parse(read_text_file(path)), "receiver_constants");
 }
 
 std::string to_scene_json(const SimOptions& opt) {
