@@ -220,6 +220,7 @@ std::string describe_result(const std::string& path) {
   line(s, "format", "radar-result v1, toolkit {}", h5::read_string_attr_or(f, "toolkit_version", "?"));
   line(s, "command", "{}", h5::read_string_attr_or(f, "command_line", ""));
   line(s, "input", "{}", h5::read_string_attr_or(f, "input_file", ""));
+  line(s, "geometry", "{}", r.geometry_source == "recording" ? "the recording's" : "from " + r.geometry_source);
   line(s, "options", "{}", h5::read_string_attr_or(f, "options", ""));
   line(s, "receivers", "{} at {:.6g} Hz", r.num_receivers, r.sample_rate_hz);
   const Trajectory& t = r.trajectory;

@@ -22,7 +22,7 @@ std::string describe(const OnlineDrop& d, double fs) {
 OnlineRun track_recording_online(const std::string& path, const OnlineTrackerOptions& opt, std::size_t block_samples) {
   require(block_samples >= 1 && block_samples <= 10000000, "block_samples", double(block_samples), "in [1, 1e7]");
   RecordingReader rd(path);
-  const RecordingInfo& info = rd.info();
+  const RecordingInfo info = effective_info(rd.info(), opt.process, path);  // a mismatch named with the file
   OnlineTracker tracker(opt, info);
   const std::size_t R = info.num_receivers(), N = info.num_samples;
   std::vector<double> volts(block_samples * R * 2);
@@ -42,6 +42,7 @@ OnlineRun track_recording_online(const std::string& path, const OnlineTrackerOpt
   take();
   ProcessResult& r = run.result;
   r.num_receivers = R, r.sample_rate_hz = info.sample_rate_hz;
+  r.geometry_source = opt.process.geometry_origin();
   r.motion_model = tracker.motion_model();
   const OnlineDrop* first = nullptr;
   for (const OnlineDrop& d : run.drops) {

@@ -47,30 +47,31 @@ const char* to_string(OnlineState s) {
 }
 
 OnlineTracker::OnlineTracker(const OnlineTrackerOptions& opt, const RecordingInfo& info, std::uint64_t first_index)
-    : opt_(opt), po_(opt.process), info_(info), R_(info.num_receivers()), C_(2 * R_), fs_(info.sample_rate_hz) {
+    : opt_(opt), po_(opt.process), info_(effective_info(info, opt.process, "stream")), R_(info.num_receivers()),
+      C_(2 * R_), fs_(info.sample_rate_hz) {
   opt_.validate();
   if (R_ < 3) throw ConfigError(fmt::format("stream: {} receiver(s): locating in 3-D needs at least 3", R_));
   po_.num_threads = 1;  // pure: the receivers' fits one after another
-  if (po_.receiver_constants.empty() && po_.scene_receiver_constants) po_.receiver_constants = info.scene.receiver_constants;
+  if (po_.receiver_constants.empty() && po_.scene_receiver_constants) po_.receiver_constants = info_.scene.receiver_constants;
   if (!po_.receiver_constants.empty() && po_.receiver_constants.size() != R_)
     throw ConfigError(fmt::format("receiver_constants: {} given for {} receivers", po_.receiver_constants.size(), R_));
   using Motion = ProcessOptions::Motion;
   Motion m = po_.motion_model;
   if (m == Motion::Scene)
-    m = info.scene.motion_model == "planar" ? Motion::Planar : info.scene.motion_model == "free" ? Motion::Free : Motion::Vertical;
+    m = info_.scene.motion_model == "planar" ? Motion::Planar : info_.scene.motion_model == "free" ? Motion::Free : Motion::Vertical;
   locate_opt_ = po_.locate;
   vertical_ = m == Motion::Vertical || m == Motion::Auto;
   locate_opt_.vertical = vertical_;
   if (m == Motion::Planar) {
     if (locate_opt_.mode != LocateOptions::Mode::Fast)
       throw ConfigError("motion_model planar: solved per sample by Gauss-Newton only (locate.mode fast)");
-    const double deg = std::isfinite(po_.plane_azimuth_deg) ? po_.plane_azimuth_deg : info.scene.plane_azimuth_deg;
+    const double deg = std::isfinite(po_.plane_azimuth_deg) ? po_.plane_azimuth_deg : info_.scene.plane_azimuth_deg;
     locate_opt_.plane_azimuth_rad = deg * M_PI / 180;
   }
   model_ = vertical_ ? "vertical" : m == Motion::Planar ? "planar" : "free";
-  lambda_ = wavelength_m(info.carrier_frequency_hz, info.scene);
-  bed_ = BedModel::from_scene(info.scene);
-  locator_.emplace(info.geometry, bed_, locate_opt_);
+  lambda_ = wavelength_m(info_.carrier_frequency_hz, info_.scene);
+  bed_ = BedModel::from_scene(info_.scene);
+  locator_.emplace(info_.geometry, bed_, locate_opt_);
   // The trigger's own window and learning span (motion_trigger.cpp): events come at window ends.
   window_ = std::max<std::size_t>(2, std::llround(opt_.trigger.window_s * fs_));
   learn_ = std::max<std::size_t>(2, std::llround(opt_.trigger.learn_s / (window_ / fs_))) * window_;
@@ -94,7 +95,7 @@ OnlineTracker::OnlineTracker(const OnlineTrackerOptions& opt, const RecordingInf
   recent_.assign(speed_lag_ + 1, Vec3::Zero());
   for (std::size_t k = 0; k < R_; ++k)
     rx_.push_back({IqCorrector{}, PhaseTracker(po_.phase), DecimatingSmoother(half_, po_.smoothing.degree, D_, chunk_),
-                   bistatic_path(info.scene.initial_position_m, info.geometry.tx, info.geometry.rx[k], bed_), 0.0});
+                   bistatic_path(info_.scene.initial_position_m, info_.geometry.tx, info_.geometry.rx[k], bed_), 0.0});
   snap_.assign(R_, OnlineReceiver{});
   level_sum_.assign(R_, 0.0);
   amp_sum_.assign(R_, 0.0);

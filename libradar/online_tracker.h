@@ -139,9 +139,10 @@ struct OnlineOutput {
 
 class OnlineTracker {
  public:
-  // info: rates, geometry and scene of the stream (num_samples unused); first_index: the
-  // stream index of the first sample to come. ConfigError for bad options or a stream that
-  // cannot be located (fewer than 3 receivers, receiver_constants of the wrong length).
+  // info: rates, geometry and scene of the stream (num_samples unused; opt.process.geometry,
+  // if given, replaces its geometry); first_index: the stream index of the first sample to
+  // come. ConfigError for bad options or a stream that cannot be located (fewer than 3
+  // receivers, receiver_constants or geometry of another receiver count).
   OnlineTracker(const OnlineTrackerOptions& opt, const RecordingInfo& info, std::uint64_t first_index = 0);
   const OnlineTrackerOptions& options() const { return opt_; }
   // Forgets the stream (after a gap): learning again from `first_index`.

@@ -18,10 +18,9 @@
 
 namespace radar {
 
-Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bool vertical, const MotionSummary& motion,
-              const ProcessOptions& opt, Laps& lap) {
+Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<ReceiverCorrection>& iq, bool vertical,
+              const MotionSummary& motion, const ProcessOptions& opt, Laps& lap) {
   const std::size_t rest_samples = motion.rest_samples;
-  const RecordingInfo& info = rd.info();
   const std::size_t R = info.num_receivers(), N = info.num_samples, B = opt.read_samples;
   const double fs = info.sample_rate_hz;
   const BedModel bed = BedModel::from_scene(info.scene);

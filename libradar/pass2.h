@@ -33,8 +33,9 @@ struct Tracked {
 // Corrected phases at full rate, smoothed and evaluated at the output samples; then absolute
 // paths (the rest phase belongs to the known initial position) and a position per output
 // sample. Memory: the read block plus the output (batch and Doppler: plus the motion's
-// segment). Laps "pass 2 read", "phase and smoothing" and "locate".
-Tracked track(RecordingReader& rd, const std::vector<ReceiverCorrection>& iq, bool vertical, const MotionSummary& motion,
-              const ProcessOptions& opt, Laps& lap);
+// segment). Laps "pass 2 read", "phase and smoothing" and "locate". info: rd's, with the
+// geometry processing uses (effective_info).
+Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<ReceiverCorrection>& iq, bool vertical,
+              const MotionSummary& motion, const ProcessOptions& opt, Laps& lap);
 
 }  // namespace radar

@@ -241,7 +241,7 @@ bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double mo
 ProcessResult process_recording(const std::string& path, const ProcessOptions& options) {
   options.validate();
   RecordingReader rd(path);
-  const RecordingInfo& info = rd.info();
+  const RecordingInfo info = effective_info(rd.info(), options, path);  // every stage locates with its geometry
   const std::size_t R = info.num_receivers(), N = info.num_samples;
   const double fs = info.sample_rate_hz;
   ProcessOptions opt = options;  // what the scene declares, unless told otherwise
@@ -272,6 +272,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   Laps lap(res.stage_seconds);
   res.num_receivers = R;
   res.sample_rate_hz = fs;
+  res.geometry_source = opt.geometry_origin();
   if (!info.complete)
     res.diagnostics.push_back(fmt::format("the recording is incomplete (interrupted, or still being written): "
                                           "processed its {} samples up to the last flush", N));
@@ -322,7 +323,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   const std::vector<double> snr = per_sample_snr(res.iq, det, bm.block);
   ProcessOptions topt = opt;  // the RTS smoother takes every sample, unsmoothed
   if (opt.rts) topt.smoothing.window_s = 0, topt.output_decimation = 1;
-  Tracked tr = track(rd, res.iq, vertical, res.motion, topt, lap);
+  Tracked tr = track(rd, info, res.iq, vertical, res.motion, topt, lap);
   if (vertical && !joint && opt.motion_model == Motion::Auto) {
     const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 1);
     res.vertical_reduced_chi2 = a.reduced_chi2;
@@ -333,7 +334,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
           "(reduced chi-square {:.1f}); solved in 3-D",
           1e6 * a.misfit_m, a.reduced_chi2));
       vertical = false;
-      tr = track(rd, res.iq, vertical, res.motion, topt, lap);
+      tr = track(rd, info, res.iq, vertical, res.motion, topt, lap);
     }
   }
   if (planar) {  // the richer model's own adequacy: what the plane leaves beyond the noise
@@ -351,7 +352,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.diagnostics.push_back("free 3-D model: " + why + "; solved for z alone instead");
     vertical = true;
     res.iq = *vertical_iq;
-    tr = track(rd, res.iq, vertical, res.motion, topt, lap);
+    tr = track(rd, info, res.iq, vertical, res.motion, topt, lap);
     why = implausible(tr, info.scene);
   }
   res.motion_model = vertical ? "vertical" : planar ? "planar" : "free";

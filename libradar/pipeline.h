@@ -15,6 +15,7 @@
 #include "libradar/motion_detect.h"
 #include "libradar/phase_tracker.h"
 #include "libradar/process_result.h"
+#include "libradar/recording.h"
 #include "libradar/smoothing.h"
 #include "libradar/vertical_fit.h"
 
@@ -72,6 +73,12 @@ struct ProcessOptions {
   // the file one block ahead, and the receivers' IQ fits run side by side.
   unsigned num_threads = 0;
   unsigned threads() const;  // num_threads, resolved
+  // Replaces the recording's geometry, e.g. a calibration's (geometry_file.h), in every stage;
+  // validated against the recording's receiver count. geometry_source names where it came
+  // from (its file) in errors and in the result; empty = "options".
+  std::optional<Geometry> geometry;
+  std::string geometry_source;
+  std::string geometry_origin() const;  // "recording" without a geometry, else geometry_source or "options"
   MotionDetectOptions motion;
   EllipseFitOptions iq;
   SmoothingOptions smoothing;
@@ -94,6 +101,10 @@ struct ProcessOptions {
   std::size_t decimation(double sample_rate_hz) const;  // output_decimation, resolved
   std::string to_json() const;        // the effective options, for provenance
 };
+
+// The recording's info with opt.geometry in place of its own, if given. ConfigError naming both
+// receiver counts when they differ (`recording` names the recording).
+RecordingInfo effective_info(const RecordingInfo& info, const ProcessOptions& opt, const std::string& recording);
 
 // Throws DataError for bad input, ProcessingError when the data cannot be processed.
 ProcessResult process_recording(const std::string& path, const ProcessOptions& opt);

@@ -1,4 +1,6 @@
 // ProcessOptions (pipeline.h): validation, the mode presets, provenance.
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -29,6 +31,21 @@ void ProcessOptions::validate() const {
   impact.validate();
   vertical.validate();
   drift.validate();
+  if (geometry) geometry->validate();
+}
+
+std::string ProcessOptions::geometry_origin() const {
+  return !geometry ? "recording" : geometry_source.empty() ? "options" : geometry_source;
+}
+
+RecordingInfo effective_info(const RecordingInfo& info, const ProcessOptions& opt, const std::string& recording) {
+  RecordingInfo out = info;
+  if (!opt.geometry) return out;
+  if (opt.geometry->num_receivers() != info.num_receivers())
+    throw ConfigError(fmt::format("geometry ({}): {} receivers, but the recording {} has {}", opt.geometry_origin(),
+                                  opt.geometry->num_receivers(), recording, info.num_receivers()));
+  out.geometry = *opt.geometry;
+  return out;
 }
 
 ProcessOptions ProcessOptions::preset(Mode mode) {
@@ -87,6 +104,14 @@ std::string ProcessOptions::to_json() const {
   for (const auto& c : receiver_constants)
     rc.push_back(c ? nlohmann::json{{"gain", c->gain}, {"skew_rad", c->skew_rad}} : nlohmann::json());
   j["receiver_constants"] = rc;
+  nlohmann::json geom;  // null: the recording's
+  if (geometry) {
+    nlohmann::json rx = nlohmann::json::array();
+    for (const Vec3& r : geometry->rx) rx.push_back({r.x(), r.y(), r.z()});
+    geom = {{"tx", {geometry->tx.x(), geometry->tx.y(), geometry->tx.z()}}, {"rx", rx}};
+  }
+  j["geometry"] = geom;
+  j["geometry_source"] = geometry_origin();
   return j.dump();
 }
 

@@ -71,6 +71,7 @@ struct ProcessResult {
   bool lateral_drift = false;          // a lateral drift was modelled (the scene's lateral_drift)
   Eigen::Vector2d lateral_drift_mps = Eigen::Vector2d::Zero();        // its velocity (vx, vy) while moving
   Eigen::Vector2d lateral_drift_sigma_mps = Eigen::Vector2d::Zero();  // 1-sigma
+  std::string geometry_source = "recording";  // the geometry used: "recording", or where it came from (a file)
   std::vector<std::string> diagnostics;  // warnings, in order
   std::vector<std::pair<std::string, double>> stage_seconds;  // wall time of each stage, in order
 };

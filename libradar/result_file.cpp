@@ -83,6 +83,7 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
     h5::write_double_attr(f, "locate_residual_rms_m", r.locate_residual_rms_m);
     h5::write_double_attr(f, "gdop_at_rest", r.gdop_at_rest);
     h5::write_string_attr(f, "motion_model", r.motion_model);
+    h5::write_string_attr(f, "geometry_source", r.geometry_source);
     h5::write_double_attr(f, "vertical_reduced_chi2", r.vertical_reduced_chi2);
     h5::write_double_attr(f, "vertical_misfit_m", r.vertical_misfit_m);
     h5::write_double_attr(f, "crb_z_sigma_m", r.crb_z_sigma_m);
@@ -164,6 +165,7 @@ ProcessResult read_result(const std::string& path) {
   r.locate_residual_rms_m = h5::read_double_attr(f, "locate_residual_rms_m");
   r.gdop_at_rest = h5::read_double_attr(f, "gdop_at_rest");
   r.motion_model = h5::read_string_attr_or(f, "motion_model", "");
+  r.geometry_source = h5::read_string_attr_or(f, "geometry_source", "recording");  // older results used the recording's
   r.vertical_reduced_chi2 = h5::read_double_attr_or(f, "vertical_reduced_chi2", 0.0);
   r.vertical_misfit_m = h5::read_double_attr_or(f, "vertical_misfit_m", 0.0);
   r.crb_z_sigma_m = h5::read_double_attr_or(f, "crb_z_sigma_m", 0.0);

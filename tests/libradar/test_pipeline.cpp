@@ -2,9 +2,13 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "libradar/errors.h"
+#include "libradar/online_recording.h"
 #include "libradar/pipeline.h"
+#include "libradar/result_file.h"
 #include "libradar/recording.h"
 #include "libradar/simulator.h"
 #include "tests/support.h"
@@ -171,4 +175,77 @@ TEST_CASE("Pipeline: a scene's receiver constants give the circle fit by default
   // the circle fit with the calibrated constants to micrometres.
   CHECK(declared.z_rmse_m < 5e-5);
   CHECK(declared.z_rmse_m < 0.5 * estimated.z_rmse_m);
+}
+
+TEST_CASE("Pipeline: geometry override") {
+  // The recording's stored geometry is ~2 cm off (a tape measure's error); the true one is
+  // given as the options' geometry (what `radar process --geometry` does with a calibration).
+  test::TempDir tmp("radar-test-pipeline");
+  const SimOptions o = scene(0.2, 131);
+  const std::string good = tmp.file("good.h5"), bad = tmp.file("bad.h5");
+  simulate_to_file(o, good, Provenance::current("test"), false);
+  std::filesystem::copy_file(good, bad);
+  Geometry wrong = o.geometry;
+  wrong.tx += Vec3(0.015, 0.0, -0.01);
+  wrong.rx[0] += Vec3(0.0, 0.01, 0.02);
+  wrong.rx[2] += Vec3(-0.02, 0.0, 0.0);
+  test::mutate(bad, [&](h5::Node& f) {
+    const h5::Node g = h5::open_group(f, "geometry");
+    H5Ldelete(g.id(), "tx", H5P_DEFAULT);
+    H5Ldelete(g.id(), "rx", H5P_DEFAULT);
+    h5::write_doubles(g, "tx", wrong.tx.data(), {3});
+    std::vector<double> rx;
+    for (const Vec3& r : wrong.rx) rx.insert(rx.end(), {r.x(), r.y(), r.z()});
+    h5::write_doubles(g, "rx", rx.data(), {3, 3});
+  });
+  REQUIRE(RecordingReader(bad).info().geometry.rx[2] == wrong.rx[2]);
+  const Truth truth = RecordingReader(good).read_truth();
+  ProcessOptions given;
+  given.geometry = o.geometry;
+  given.geometry_source = "calib.json";
+  const ProcessResult reference = process_recording(good, ProcessOptions{});
+  const ProcessResult fixed = process_recording(bad, given);
+  const ProcessResult off = process_recording(bad, ProcessOptions{});
+  // Every stage used the given geometry: the result is the unedited recording's, bit for bit.
+  CHECK(fixed.trajectory.position_m == reference.trajectory.position_m);
+  CHECK(fixed.impact.speed_mps == reference.impact.speed_mps);
+  CHECK(fixed.geometry_source == "calib.json");
+  CHECK(off.geometry_source == "recording");
+  const double vt = truth.impact_speed_mps;
+  const double z_fixed = test::z_rmse_m(fixed.trajectory, truth), z_off = test::z_rmse_m(off.trajectory, truth);
+  INFO("speed error: given " << fixed.impact.speed_mps - vt << " m/s (sigma " << fixed.impact.speed_sigma_mps
+       << "), stored " << off.impact.speed_mps - vt << " m/s; z RMSE given " << z_fixed << " m, stored " << z_off
+       << " m (" << off.motion_model << " model)");
+  // The impact fit's own sigma, with room for the smoothing's few um/s of systematic error
+  // (README: fast mode 1e-5 m/s against a sigma of 5e-6).
+  CHECK(std::abs(fixed.impact.speed_mps - vt) < 4 * fixed.impact.speed_sigma_mps);
+  // One sample's Cramer-Rao bound through the smoothing's noise gain (0.075, docs/processing.md),
+  // plus the few um its kinks at release and contact leave.
+  CHECK(z_fixed < 0.075 * fixed.crb_z_sigma_m + 5e-6);
+  // Measured: 2 cm off leaves 0.37 mm of height error (86x) and 3.7e-4 m/s of speed (50x).
+  CHECK(z_off > 20 * z_fixed);
+  CHECK(std::abs(off.impact.speed_mps - vt) > 10 * std::abs(fixed.impact.speed_mps - vt));
+
+  // The online tracker too: the same drop, the same positions.
+  OnlineTrackerOptions online;
+  online.process.geometry = o.geometry;
+  const OnlineRun a = track_recording_online(good, OnlineTrackerOptions{});
+  const OnlineRun b = track_recording_online(bad, online);
+  CHECK(b.result.trajectory.position_m == a.result.trajectory.position_m);
+  CHECK(b.result.geometry_source == "options");
+
+  // The result file says which geometry was used, and the options hold it.
+  const std::string res = tmp.file("result.h5");
+  write_result(res, fixed, Provenance::current("test", given.to_json()), bad, false);
+  CHECK(read_result(res).geometry_source == "calib.json");
+  CHECK(nlohmann::json::parse(given.to_json())["geometry"]["rx"][2][0] == o.geometry.rx[2].x());
+
+  // Another receiver count is refused, naming both counts.
+  ProcessOptions four = given;
+  four.geometry->rx.push_back(Vec3(1.5, 0.0, 1.0));
+  CHECK_THAT(test::thrown_message<ConfigError>([&] { process_recording(bad, four); }),
+             Catch::Contains("calib.json") && Catch::Contains("4 receivers") && Catch::Contains("bad.h5 has 3"));
+  online.process = four;
+  CHECK_THAT(test::thrown_message<ConfigError>([&] { track_recording_online(bad, online); }),
+             Catch::Contains("4 receivers") && Catch::Contains("has 3"));
 }
