@@ -6,6 +6,7 @@
 
 #include "apps/commands.h"
 #include "libradar/errors.h"
+#include "libradar/geometry_file.h"
 #include "libradar/online_recording.h"
 #include "libradar/pipeline.h"
 #include "libradar/result_file.h"
@@ -16,7 +17,7 @@ namespace {
 
 struct ProcessArgs {
   std::string input, output, csv, mode = "fast", motion = "scene", joint = "auto", phase, algebraic = "hyper", constants, locate;
-  std::string bed_index = "scene", drift = "scene";
+  std::string bed_index = "scene", drift = "scene", geometry;
   bool force = false, quiet = false, timings = false, online = false;
   ProcessOptions opt;
 };
@@ -63,6 +64,9 @@ Command add_process(CLI::App& root, const std::string& command_line) {
   CLI::Option* constants =
       app->add_option("--receiver-constants", args->constants,
                       "JSON: per-receiver gain and skew_deg (calibration); overrides the scene's receiver_constants");
+  app->add_option("--geometry", args->geometry,
+                  "JSON (radar-geometry v1, as radar calibrate writes): antenna positions replacing the recording's, "
+                  "and its calibrated receiver constants unless --receiver-constants or --estimate-iq");
   app->add_flag("--estimate-iq", [args](int) { args->opt.scene_receiver_constants = false; },
                 "ignore the scene's receiver_constants: estimate every receiver's gain and skew")
       ->excludes(constants);
@@ -129,10 +133,19 @@ Command add_process(CLI::App& root, const std::string& command_line) {
                                                                    : Declared::Scene;
             a.opt.lateral_drift = a.drift == "off" ? Declared::No : a.drift == "on" ? Declared::Yes : Declared::Scene;
             if (!a.constants.empty()) a.opt.receiver_constants = load_receiver_constants(a.constants);
+            std::vector<std::string> notes;
+            if (!a.geometry.empty()) {
+              const CalibratedGeometry cal = read_geometry_file(a.geometry);
+              a.opt.geometry = cal.geometry, a.opt.geometry_source = a.geometry;
+              const bool use_receivers = a.constants.empty() && a.opt.scene_receiver_constants && !cal.receivers.empty();
+              if (use_receivers) a.opt.receiver_constants = cal.receiver_constants();
+              notes = undetermined_warnings(cal, a.geometry, use_receivers);
+            }
             a.opt.validate();
             OnlineTrackerOptions online;
             online.process = a.opt;
             ProcessResult r = a.online ? track_recording_online(a.input, online).result : process_recording(a.input, a.opt);
+            r.diagnostics.insert(r.diagnostics.begin(), notes.begin(), notes.end());  // in the result's too
             const Provenance prov = Provenance::current(command_line, a.opt.to_json());
             const auto write_start = std::chrono::steady_clock::now();
             write_result(a.output, r, prov, a.input, a.force);
