@@ -50,7 +50,8 @@ constexpr TruthField kTruthScalars[] = {
 struct TruthArray { const char* name; std::vector<double> Truth::*member; };
 constexpr TruthArray kTruthPerReceiver[] = {
     {"gain", &Truth::gain},       {"skew_rad", &Truth::skew_rad},       {"dc_i_v", &Truth::dc_i_v},
-    {"dc_q_v", &Truth::dc_q_v},   {"amplitude_v", &Truth::amplitude_v}, {"snr_db", &Truth::snr_db}};
+    {"dc_q_v", &Truth::dc_q_v},   {"amplitude_v", &Truth::amplitude_v}, {"snr_db", &Truth::snr_db},
+    {"phase0_rad", &Truth::phase0_rad}};
 
 }  // namespace
 
@@ -258,6 +259,14 @@ Truth RecordingReader::read_truth() {
   for (const auto& f : kTruthScalars) t.*f.member = h5::read_double_attr_or(g, f.name, t.*f.member);
   for (const auto& f : kTruthPerReceiver)
     if (h5::exists(g, f.name)) t.*f.member = h5::read_doubles(g, f.name, {receivers});
+  const bool tx = h5::exists(g, "tx_m"), rx = h5::exists(g, "rx_m");
+  if (tx != rx) h5::fail(m.path, g.child(tx ? "rx_m" : "tx_m"), fmt::format("missing (needed with {})", tx ? "tx_m" : "rx_m"));
+  if (tx) {
+    Geometry geom;
+    geom.tx = to_vec3(h5::read_doubles(g, "tx_m", {3}))[0];
+    geom.rx = to_vec3(h5::read_doubles(g, "rx_m", {receivers, 3}));
+    t.geometry = geom;
+  }
   return t;
 }
 
@@ -304,6 +313,8 @@ void RecordingWriter::write_truth(const Truth& t) {
   for (const auto& f : kTruthPerReceiver)
     require((t.*f.member).empty() || (t.*f.member).size() == receivers, std::string("truth.") + f.name + " size",
             static_cast<double>((t.*f.member).size()), "0 or R");
+  if (t.geometry)
+    require(t.geometry->rx.size() == receivers, "truth.geometry.rx count", static_cast<double>(t.geometry->rx.size()), "R");
 
   const h5::Node g = h5::create_group(m.file, "truth");
   h5::write_doubles(g, "time_s", t.time_s.data(), {rows});
@@ -313,6 +324,10 @@ void RecordingWriter::write_truth(const Truth& t) {
   for (const auto& f : kTruthScalars) h5::write_double_attr(g, f.name, t.*f.member);
   for (const auto& f : kTruthPerReceiver)
     if (!(t.*f.member).empty()) h5::write_doubles(g, f.name, (t.*f.member).data(), {receivers});
+  if (t.geometry) {
+    h5::write_doubles(g, "tx_m", t.geometry->tx.data(), {3});
+    h5::write_doubles(g, "rx_m", flatten(t.geometry->rx).data(), {receivers, 3});
+  }
 }
 
 void RecordingWriter::commit() {

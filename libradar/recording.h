@@ -3,6 +3,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -60,7 +61,10 @@ struct Truth {
   double release_time_s = 0, contact_time_s = -1, stop_time_s = -1;
   double impact_speed_mps = 0, z_max_m = 0;
   double gamma_kg_per_m = 0, kappa_n_per_m = 0;
-  std::vector<double> gain, skew_rad, dc_i_v, dc_q_v, amplitude_v, snr_db;  // [R]
+  std::vector<double> gain, skew_rad, dc_i_v, dc_q_v, amplitude_v, snr_db, phase0_rad;  // [R]; may be empty
+  // The antennas the signal followed, which a calibration set's /geometry (nominal) is not;
+  // nullopt in files written before it was stored.
+  std::optional<Geometry> geometry;
 };
 
 class RecordingReader {

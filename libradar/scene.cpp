@@ -12,10 +12,10 @@ void require_finite(const Vec3& v, const std::string& field) {
 }
 }  // namespace
 
-void Geometry::validate() const {
-  require_finite(tx, "geometry.tx");
+void Geometry::validate(const std::string& prefix) const {
+  require_finite(tx, prefix + ".tx");
   for (std::size_t k = 0; k < rx.size(); ++k) {
-    const std::string name = "geometry.rx[" + std::to_string(k) + "]";
+    const std::string name = prefix + ".rx[" + std::to_string(k) + "]";
     require_finite(rx[k], name);
     // Two antennas closer than 1 mm are one antenna written twice: the receiver adds nothing.
     require((rx[k] - tx).norm() > 1e-3, name + " distance to tx", (rx[k] - tx).norm(), "> 0.001 m (coincident antennas)");

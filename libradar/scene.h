@@ -17,8 +17,9 @@ struct Geometry {
   Vec3 tx = Vec3::Zero();  // transmitter phase centre [m]
   std::vector<Vec3> rx;    // receiver phase centres [m], R >= 1 to read, >= 3 to locate
   std::size_t num_receivers() const { return rx.size(); }
-  // Throws ConfigError naming the first bad field (non-finite, coincident antennas).
-  void validate() const;
+  // Throws ConfigError naming the first bad field (non-finite, coincident antennas), under
+  // `name` (a scene's nominal_geometry is validated as such).
+  void validate(const std::string& name = "geometry") const;
 };
 
 // A receiver's IQ hardware constants (DESIGN.md §3): calibrate once, reuse.

@@ -153,13 +153,22 @@ void parse_scene(const Walker& w, const json& j, Scene& sc) {
   w.get(j, "scene", "lateral_drift", sc.lateral_drift);
 }
 
-void parse_geometry(const Walker& w, const json& j, Geometry& g) {
-  w.only_keys(j, "geometry", {"tx", "rx"});
-  if (!j.contains("tx") || !j.contains("rx")) w.fail("key 'geometry' must contain 'tx' and 'rx'");
-  g.tx = w.vec3(j["tx"], "geometry.tx");
-  const json& rx = w.array(j["rx"], "geometry.rx");
-  g.rx.clear();
-  for (std::size_t k = 0; k < rx.size(); ++k) g.rx.push_back(w.vec3(rx[k], fmt::format("geometry.rx[{}]", k)));
+// `key`: "geometry" or "nominal_geometry", the same shape.
+Geometry parse_geometry(const Walker& w, const json& j, const std::string& key) {
+  w.only_keys(j, key, {"tx", "rx"});
+  if (!j.contains("tx") || !j.contains("rx")) w.fail(fmt::format("key '{}' must contain 'tx' and 'rx'", key));
+  Geometry g;
+  g.tx = w.vec3(j["tx"], key + ".tx");
+  const json& rx = w.array(j["rx"], key + ".rx");
+  for (std::size_t k = 0; k < rx.size(); ++k) g.rx.push_back(w.vec3(rx[k], fmt::format("{}.rx[{}]", key, k)));
+  return g;
+}
+
+json geometry_json(const Geometry& g) {
+  auto arr = [](const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
+  json rx = json::array();
+  for (const Vec3& r : g.rx) rx.push_back(arr(r));
+  return {{"tx", arr(g.tx)}, {"rx", rx}};
 }
 
 void parse_receivers(const Walker& w, const json& j, std::vector<SimReceiver>& out) {
@@ -186,7 +195,7 @@ SimOptions parse_sim_scene(const std::string& json_text, const std::string& sour
   w.only_keys(j, "",
               {"sample_rate_hz", "carrier_frequency_hz", "duration_s", "release_time_s", "amplitude_v", "snr_db",
                "seed", "sample_type", "int16_scale_v", "truth_decimation", "description", "geometry", "scene",
-               "drag", "lateral_velocity_mps", "receivers"});
+               "drag", "lateral_velocity_mps", "receivers", "nominal_geometry"});
   SimOptions opt;
   w.get(j, "", "sample_rate_hz", opt.sample_rate_hz);
   w.get(j, "", "carrier_frequency_hz", opt.carrier_frequency_hz);
@@ -206,7 +215,8 @@ SimOptions parse_sim_scene(const std::string& json_text, const std::string& sour
     w.fail(fmt::format("key 'sample_type' must be \"float32\" or \"int16\", got \"{}\"", type));
   opt.sample_type = type == "int16" ? SampleType::Int16 : SampleType::Float32;
   if (!j.contains("geometry")) w.fail("missing key 'geometry'");
-  parse_geometry(w, j["geometry"], opt.geometry);
+  opt.geometry = parse_geometry(w, j["geometry"], "geometry");
+  if (j.contains("nominal_geometry")) opt.nominal_geometry = parse_geometry(w, j["nominal_geometry"], "nominal_geometry");
   if (j.contains("scene")) parse_scene(w, j["scene"], opt.scene);
   if (j.contains("drag")) {
     w.only_keys(j["drag"], "drag", {"gamma_kg_per_m", "kappa_n_per_m"});
@@ -240,13 +250,11 @@ std::vector<std::optional<ReceiverConstants>> load_receiver_constants(const std:
 std::string to_scene_json(const SimOptions& opt) {
   auto arr = [](const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
   const Scene& sc = opt.scene;
-  json rx = json::array();
-  for (const Vec3& r : opt.geometry.rx) rx.push_back(arr(r));
   json receivers = json::array();
   for (const SimReceiver& r : opt.receivers)
     receivers.push_back({{"gain", r.gain}, {"skew_deg", r.skew_deg}, {"dc_i", r.dc_i}, {"dc_q", r.dc_q},
                          {"phase0_rad", r.phase0_rad}});
-  const json j = {
+  json j = {
       {"sample_rate_hz", opt.sample_rate_hz},
       {"carrier_frequency_hz", opt.carrier_frequency_hz},
       {"duration_s", opt.duration_s},
@@ -258,7 +266,7 @@ std::string to_scene_json(const SimOptions& opt) {
       {"int16_scale_v", opt.int16_scale_v},
       {"truth_decimation", static_cast<std::uint64_t>(opt.truth_decimation)},
       {"description", opt.description},
-      {"geometry", {{"tx", arr(opt.geometry.tx)}, {"rx", rx}}},
+      {"geometry", geometry_json(opt.geometry)},
       {"scene",
        {{"initial_position_m", arr(sc.initial_position_m)},
         {"bed_surface_z_m", sc.bed_surface_z_m},
@@ -278,6 +286,8 @@ std::string to_scene_json(const SimOptions& opt) {
       {"drag", {{"gamma_kg_per_m", opt.gamma_kg_per_m}, {"kappa_n_per_m", opt.kappa_n_per_m}}},
       {"lateral_velocity_mps", json::array({opt.lateral_velocity_mps.x(), opt.lateral_velocity_mps.y()})},
       {"receivers", receivers}};
+  // Only when set: the options of a scene without one stay as they were.
+  if (opt.nominal_geometry) j["nominal_geometry"] = geometry_json(*opt.nominal_geometry);
   return j.dump();  // compact: it is stored as a one-line provenance attribute
 }
 

@@ -96,6 +96,12 @@ void SimOptions::validate() const {
     require(finite(r.phase0_rad), name + "phase0_rad", r.phase0_rad, "finite");
   }
   geometry.validate();
+  if (nominal_geometry) {
+    require(nominal_geometry->rx.size() == geometry.rx.size(), "nominal_geometry.rx count",
+            static_cast<double>(nominal_geometry->rx.size()),
+            "the number of geometry.rx (" + std::to_string(geometry.rx.size()) + ")");
+    nominal_geometry->validate("nominal_geometry");
+  }
   scene.validate(geometry.rx.size());
 }
 
@@ -257,7 +263,7 @@ RecordingInfo sim_recording_info(const SimOptions& opt) {
   info.num_samples = static_cast<std::size_t>(std::llround(opt.duration_s * opt.sample_rate_hz));
   info.sample_type = opt.sample_type;
   info.chunk_samples = 4096;
-  info.geometry = opt.geometry;
+  info.geometry = opt.nominal_geometry.value_or(opt.geometry);  // what the lab believes
   info.scene = opt.scene;
   return info;
 }
@@ -309,10 +315,12 @@ void simulate_to_file(const SimOptions& opt, const std::string& path, const Prov
   truth.z_max_m = motion.z_max_m();
   truth.gamma_kg_per_m = opt.gamma_kg_per_m;
   truth.kappa_n_per_m = opt.kappa_n_per_m;
+  truth.geometry = opt.geometry;
   for (std::size_t k = 0; k < R; ++k) {
     const SimReceiver& r = synth.receiver(k);
     truth.gain.push_back(r.gain);
     truth.skew_rad.push_back(r.skew_deg * M_PI / 180);
+    truth.phase0_rad.push_back(r.phase0_rad);
     truth.dc_i_v.push_back(r.dc_i * opt.amplitude_v);
     truth.dc_q_v.push_back(r.dc_q * opt.amplitude_v);
     truth.amplitude_v.push_back(opt.amplitude_v);

@@ -2,6 +2,7 @@
 // The physically faithful simulator of DESIGN.md §3 (docs/scene.md): rest, release, free
 // fall, penetration under the seed's drag law until the sphere stops, rest.
 #include <cstdint>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -32,7 +33,10 @@ struct SimOptions {
   double int16_scale_v = 0.0;          // volts per count; 0 = chosen from the signal range
   std::uint64_t seed = 1;
   std::size_t truth_decimation = 10;   // /truth keeps every k-th sample, >= 1
-  Geometry geometry;
+  Geometry geometry;                   // the true antennas: they drive the synthesis
+  // The geometry the recording carries (a lab's tape-measured one, for calibration sets);
+  // nullopt = the true one. Same receiver count as geometry.
+  std::optional<Geometry> nominal_geometry;
   Scene scene;
   std::vector<SimReceiver> receivers;  // [R]; empty = ideal receivers
   std::string description;

@@ -102,6 +102,39 @@ TEST_CASE("Recording: float32 round trip keeps samples, metadata and truth") {
   CHECK(t.contact_time_s == 0.2);
   CHECK(t.gain == truth.gain);
   CHECK(t.snr_db.empty());  // not written, so absent
+  CHECK_FALSE(t.geometry);   // as in files written before the truth kept its geometry
+}
+
+TEST_CASE("Recording: the truth's geometry round-trips, and half of it is a DataError") {
+  TempDir tmp;
+  const std::string path = tmp / "truth.h5";
+  const RecordingInfo info = make_info(SampleType::Float32);
+  Truth truth;
+  truth.time_s = {0.0};
+  truth.position_m = {Vec3(0, 0, 0.4)};
+  truth.velocity_mps = {Vec3::Zero()};
+  truth.path_m = {1, 2, 3};
+  truth.phase0_rad = {0.3, 1.2, -2.0};
+  Geometry g = info.geometry;
+  g.rx[1].y() += 0.013;  // not the file's /geometry: what a calibration set's truth holds
+  truth.geometry = g;
+  write_recording(path, info, make_samples(10, 3), &truth);
+  {
+    RecordingReader rd(path);
+    const Truth t = rd.read_truth();
+    REQUIRE(t.geometry);
+    CHECK(t.geometry->tx == g.tx);
+    CHECK(t.geometry->rx == g.rx);
+    CHECK(rd.info().geometry.rx[1] == info.geometry.rx[1]);
+    CHECK(t.phase0_rad == truth.phase0_rad);
+  }
+  mutate(path, [](h5::Node& f) { H5Ldelete(f.id(), "truth/rx_m", H5P_DEFAULT); });
+  CHECK_THAT(data_error([&] { RecordingReader(path).read_truth(); }),
+             Contains(path) && Contains("/truth/rx_m: missing (needed with tx_m)"));
+
+  truth.geometry->rx.pop_back();
+  CHECK_THAT(test::thrown_message<ConfigError>([&] { write_recording(tmp / "short.h5", info, make_samples(10, 3), &truth); }),
+             Contains("truth.geometry.rx count"));
 }
 
 TEST_CASE("Recording: int16 round trip is within half a count, saturating out of range") {
