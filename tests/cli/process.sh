@@ -5,23 +5,7 @@
 # Usage: process.sh RADAR_BINARY SOURCE_DIR
 set -uo pipefail
 
-radar=${1:?usage: process.sh RADAR_BINARY SOURCE_DIR}
-src=${2:?usage: process.sh RADAR_BINARY SOURCE_DIR}
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-
-# expect CODE FILE-THAT-MUST-NOT-EXIST NEEDLE -- command...
-expect() {
-  local code=$1 absent=$2 needle=$3
-  shift 4
-  "$@" >"$tmp/out" 2>"$tmp/err"
-  local rc=$?
-  [[ $rc == "$code" ]] || fail "'$*' exited $rc, expected $code: $(cat "$tmp/err")"
-  [[ -z "$absent" || ! -e "$absent" ]] || fail "'$*' left $absent behind"
-  [[ $(wc -l <"$tmp/err") -le 3 ]] || fail "'$*' printed more than a few lines on stderr"
-  grep -q -- "$needle" "$tmp/err" || fail "'$*': stderr does not name '$needle': $(cat "$tmp/err")"
-}
+source "$(dirname "$0")/common.bash"
 
 sample="$src/data-samples/drop_h20cm.h5"
 "$radar" process "$sample" -o "$tmp/r.h5" --csv "$tmp/r.csv" >"$tmp/out" 2>"$tmp/err" || fail "sample: $(cat "$tmp/err")"
