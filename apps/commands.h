@@ -21,5 +21,6 @@ Command add_bench(CLI::App& root, const std::string& command_line);
 Command add_serve(CLI::App& root, const std::string& command_line);
 Command add_record(CLI::App& root, const std::string& command_line);
 Command add_control(CLI::App& root, const std::string& command_line);
+Command add_calibrate(CLI::App& root, const std::string& command_line);
 
 }  // namespace radar::app

@@ -210,8 +210,12 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
   const std::size_t R = runs[0].num_receivers(), nr = runs.size();
   for (const auto& run : runs) {
     if (run.num_receivers() != R)
-      throw ProcessingError(fmt::format("{}: {} receivers, {} has {}: one rig, one receiver count", run.name,
-                                        run.num_receivers(), runs[0].name, R));
+      throw DataError(run.name, fmt::format("{} receivers, {} has {}: one rig, one receiver count",
+                                            run.num_receivers(), runs[0].name, R));
+    bool same = (run.nominal.tx - runs[0].nominal.tx).norm() < 1e-6;
+    for (std::size_t k = 0; same && k < R; ++k) same = (run.nominal.rx[k] - runs[0].nominal.rx[k]).norm() < 1e-6;
+    if (!same)
+      throw DataError(run.name, "its nominal geometry differs from " + runs[0].name + "'s: one rig, one nominal geometry");
     if (run.iq_start.size() != R || run.noise_sigma_v.size() != R || run.iq.size() != run.time_s.size() * R * 2)
       throw ConfigError(run.name + ": inconsistent run (receiver fits, noise or samples of the wrong size)");
   }
