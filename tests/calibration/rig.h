@@ -1,6 +1,6 @@
 #pragma once
-// A calibration rig for the tests: the bundled drop's antennas as the truth, drops from five
-// release points spread over +-5 cm, and a nominal geometry off by up to 2 cm.
+// A calibration rig for the tests: the rig scene's antennas as the truth, drops from five
+// release points spread over +-5 cm, from files whose nominal geometry is off by up to 2 cm.
 #include <string>
 #include <vector>
 
@@ -10,13 +10,12 @@
 
 namespace radar::test {
 
+// data-samples/rig.json (its files carry the nominal geometry, the signal follows the true
+// one) released from `release`.
 inline SimOptions rig_scene(const Vec3& release, std::uint64_t seed) {
-  SimOptions o = load_sim_scene(std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.json");
+  SimOptions o = load_sim_scene(std::string(RADAR_SOURCE_DIR) + "/data-samples/rig.json");
   o.scene.initial_position_m = release;
   o.seed = seed;
-  o.sample_type = SampleType::Int16;
-  o.release_time_s = 0.03;
-  o.duration_s = o.release_time_s + std::sqrt(2 * (release.z() - o.scene.contact_z_m()) / o.scene.gravity_mps2) + 0.02;
   return o;
 }
 
@@ -25,19 +24,8 @@ inline std::vector<Vec3> rig_points() {
           Vec3(0.01, -0.05, 0.21)};
 }
 
-// Nominal = truth + these offsets [m]: tape-measure errors of a few mm to 2 cm.
-inline Geometry rig_nominal(const Geometry& truth) {
-  Geometry g = truth;
-  g.tx += Vec3(0.012, -0.008, 0.015);
-  g.rx[0] += Vec3(-0.02, 0.006, -0.004);
-  g.rx[1] += Vec3(0.009, 0.018, -0.012);
-  g.rx[2] += Vec3(-0.005, -0.015, 0.02);
-  return g;
-}
-
-}  // namespace radar::test
-
-namespace radar::test {
+inline Geometry rig_truth() { return rig_scene(Vec3(0, 0, 0.2), 1).geometry; }
+inline Geometry rig_nominal() { return *rig_scene(Vec3(0, 0, 0.2), 1).nominal_geometry; }
 
 // A stage run of the rig: rest at the path's start, then a helix through the field (1.5 turns
 // of 5 cm radius rising from 5 to 20 cm in 1 s), logged every millisecond. The target follows

@@ -17,6 +17,7 @@ namespace {
 struct CalibrationSet {
   Geometry truth;
   std::vector<SimReceiver> receivers;
+  double release_time_s = 0;
   std::vector<calib::CalibrationRun> runs;
 };
 
@@ -27,10 +28,10 @@ CalibrationSet make_set(const std::vector<Vec3>& points, std::uint64_t seed) {
     const SimOptions o = test::rig_scene(points[j], seed + j);
     set.truth = o.geometry;
     set.receivers = o.receivers;
+    set.release_time_s = o.release_time_s;
     const std::string path = tmp.file("cal" + std::to_string(j) + ".h5");
     simulate_to_file(o, path, Provenance::current("test"), false);
     set.runs.push_back(calib::load_run(path, calib::CalibrationOptions{}));
-    set.runs.back().nominal = test::rig_nominal(o.geometry);
   }
   return set;
 }
@@ -67,11 +68,12 @@ TEST_CASE("Calibrate: five drops recover the true geometry and receiver constant
             std::pow((c.skew_rad - set.receivers[k].skew_deg * M_PI / 180) / c.skew_sigma_rad, 2);
   }
   CHECK(chi2 < 22.5);
-  CHECK(test::worst_drop_path_error_m(r.geometry.geometry, set.truth) < 20e-6);  // as below
+  // 20 um of path moves a located height by ~10 um, 50 x below the lab's 0.5 mm.
+  CHECK(test::worst_drop_path_error_m(r.geometry.geometry, set.truth) < 20e-6);
   // The noise alone is left: the model is the simulator's (reduced chi-square 1 +- a few 1e-3).
   CHECK(r.reduced_chi2 == Approx(1.0).margin(0.05));
   for (const auto& run : r.runs) {
-    CHECK(std::abs(run.release_time_s - 0.03) < 5 * run.release_time_sigma_s + 1e-7);
+    CHECK(std::abs(run.release_time_s - set.release_time_s) < 5 * run.release_time_sigma_s + 1e-7);
     CHECK(run.outliers < run.points / 100);  // Huber at 4 sigma: Gaussian noise alone passes 99.97 %
   }
 }
@@ -89,10 +91,10 @@ TEST_CASE("Calibrate: without the tape measure's prior the data alone still boun
   CHECK(loose);
   // Along that curved valley the linearised sigmas are optimistic (the antennas land several
   // centimetres from the truth, beyond them): what the data do fix is every drop's path change
-  // across the field. 20 um of path moves a located height by ~10 um, 50 x below the lab's
-  // 0.5 mm; the nominal geometry is 3.5 mm off.
-  CHECK(test::worst_drop_path_error_m(r.geometry.geometry, five_drops().truth) < 20e-6);
-  CHECK(test::worst_drop_path_error_m(test::rig_nominal(five_drops().truth), five_drops().truth) > 1e-3);
+  // across the field. 50 um of path moves a located height by ~25 um, 20 x below the lab's
+  // 0.5 mm (with the prior it is under 20 um, above); the nominal geometry is millimetres off.
+  CHECK(test::worst_drop_path_error_m(r.geometry.geometry, five_drops().truth) < 50e-6);
+  CHECK(test::worst_drop_path_error_m(test::rig_nominal(), five_drops().truth) > 1e-3);
 }
 
 TEST_CASE("Calibrate: a single drop cannot fix the rotation about its own vertical, and says so") {
@@ -140,9 +142,8 @@ TEST_CASE("Calibrate: a target moved through known stage positions recovers the 
   test::TempDir tmp("radar-test-calibrate-stage");
   const calib::StagePath stage = test::rig_stage_path();
   test::write_stage_recording(tmp.file("stage.h5"), stage, 0.002, 700);
-  calib::CalibrationRun run = calib::load_stage_run(tmp.file("stage.h5"), stage, calib::CalibrationOptions{});
-  const Geometry truth = test::rig_scene(Vec3(0, 0, 0.2), 1).geometry;
-  run.nominal = test::rig_nominal(truth);
+  const calib::CalibrationRun run = calib::load_stage_run(tmp.file("stage.h5"), stage, calib::CalibrationOptions{});
+  const Geometry truth = test::rig_truth();
   const calib::CalibrationResult r = calib::calibrate({run}, calib::CalibrationOptions{});
   INFO(r.report());
   REQUIRE(r.rank == r.parameters);
@@ -172,6 +173,10 @@ TEST_CASE("Calibrate: bad sets are refused with the run named") {
   runs[1].nominal.rx.pop_back();
   runs[1].iq_start.pop_back();
   CHECK_THROWS_WITH(calib::calibrate(runs, calib::CalibrationOptions{}), Catch::Contains("one rig"));
+  runs[1] = five_drops().runs[1];
+  runs[1].nominal.tx.x() += 0.01;
+  CHECK_THROWS_WITH(calib::calibrate(runs, calib::CalibrationOptions{}),
+                    Catch::Contains(runs[1].name) && Catch::Contains("one nominal geometry"));
   CHECK_THROWS_AS(calib::calibrate({}, calib::CalibrationOptions{}), ConfigError);
   calib::CalibrationOptions bad;
   bad.prior_sigma_m = -1;

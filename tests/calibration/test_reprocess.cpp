@@ -39,16 +39,14 @@ TEST_CASE("Calibrate: a sixth drop reprocessed with the calibration meets the la
     const std::string path = tmp.file("cal" + std::to_string(j) + ".h5");
     simulate_to_file(o, path, Provenance::current("test"), false);
     runs.push_back(calib::load_run(path, calib::CalibrationOptions{}));
-    runs.back().nominal = test::rig_nominal(truth);
   }
   const calib::CalibrationResult cal = calib::calibrate(runs, calib::CalibrationOptions{});
   REQUIRE(cal.ok);
 
   SimOptions six = test::rig_scene(Vec3(0.03, -0.025, 0.2), 999);  // not one of the calibration points
-  six.duration_s += 0.1;  // into the bed: the impact is found at contact
   simulate_to_file(six, tmp.file("six.h5"), Provenance::current("test"), false);
   const Truth t = RecordingReader(tmp.file("six.h5")).read_truth();
-  const Outcome nominal = process_with(tmp.file("six.h5"), test::rig_nominal(truth), {}, t);
+  const Outcome nominal = process_with(tmp.file("six.h5"), test::rig_nominal(), {}, t);
   const Outcome calibrated = process_with(tmp.file("six.h5"), cal.geometry.geometry, cal.geometry.receivers, t);
   INFO("nominal: " << nominal.speed_error_mps << " m/s, " << nominal.height_rmse_m << " m; calibrated: "
                    << calibrated.speed_error_mps << " m/s, " << calibrated.height_rmse_m << " m");
