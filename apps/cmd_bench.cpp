@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "apps/commands.h"
+#include "calibration/calibrate.h"
 #include "daq/stream_bench.h"
 #include "libradar/bench.h"
 #include "libradar/errors.h"
@@ -169,7 +170,8 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
                   long_recording(scenes[0], streaming, a.quick ? 2.5 : 10.0, work) + "\n" +
                   against_numpy(work, a.reference) + "\n" +
                   daq::stream_bench_markdown(std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.json",
-                                             a.quick ? 10.0 : 60.0, work);
+                                             a.quick ? 10.0 : 60.0, work) +
+                  "\n" + calib::bench_markdown(std::string(RADAR_SOURCE_DIR) + "/data-samples/rig.json", a.quick, work);
             std::filesystem::remove_all(work);
             const std::string csv = (std::filesystem::path(a.dir) / "bench.csv").string();
             std::ofstream(std::filesystem::path(a.dir) / "bench.md") << md;

@@ -18,6 +18,7 @@ namespace radar::calib {
 namespace {
 
 constexpr int kAmp = fit::kMaxAmplitudeCoeffs;
+constexpr int kLocal = 3 + kAmp;  // one run and receiver's own unknowns: I0, Q0, phi0, then the amplitude's coefficients
 
 struct RunConst {
   Vec3 p0;                   // where the path change is counted from: the release point, the stage's first row
@@ -79,11 +80,12 @@ struct IqResidual {
   const RunConst* rc;
   double t, i, q, weight;
   std::array<double, kAmp> basis;
-  // hw = (gain, skew), c = (I0, Q0, phi0) of this run and receiver.
+  // hw = (gain, skew); c = (I0, Q0, phi0, amplitude coefficients) of this run and receiver.
   template <typename T>
-  bool operator()(const T* tx, const T* rx, const T* hw, const T* t0, const T* c, const T* amp, T* r) const {
+  bool operator()(const T* tx, const T* rx, const T* hw, const T* t0, const T* c, T* r) const {
     using std::cos;
     using std::sin;
+    const T* amp = c + 3;
     T change, spread;
     path_change(*rc, t, t0[0], tx, rx, change, spread);
     const T phi = T(rc->k) * change + c[2];
@@ -108,18 +110,18 @@ struct PriorResidual {
 
 // Every unknown, allocated once: Ceres keeps pointers into these arrays.
 struct Unknowns {
-  Unknowns(std::size_t runs, std::size_t R)
-      : rx(R), hw(R), t0(runs), c(runs, std::vector<std::array<double, 3>>(R)),
-        amp(runs, std::vector<std::array<double, kAmp>>(R)) {
-    for (auto& v : amp)
-      for (auto& a : v) a.fill(0.0);
+  Unknowns(std::size_t runs, std::size_t R) : rx(R), hw(R), t0(runs), local(runs * R), R(R) {
+    for (auto& a : local) a.fill(0.0);
   }
   std::array<double, 3> tx{};
   std::vector<std::array<double, 3>> rx;
   std::vector<std::array<double, 2>> hw;  // gain, skew
   std::vector<double> t0;
-  std::vector<std::vector<std::array<double, 3>>> c;  // I0, Q0, phi0
-  std::vector<std::vector<std::array<double, kAmp>>> amp;
+  // [run * R + k], one array: the Schur elimination visits them in address order, which is
+  // then their index order whatever the heap does.
+  std::vector<std::array<double, kLocal>> local;
+  std::size_t R;
+  double* of(std::size_t r, std::size_t k) { return local[r * R + k].data(); }
 };
 
 // The nominal geometry (the tape measure's) as a prior on every antenna coordinate.
@@ -196,8 +198,9 @@ void linear_start(const CalibrationRun& run, const RunConst& rc, std::size_t k, 
     y.row(Eigen::Index(b)) << run.iq[(b * R + k) * 2], run.iq[(b * R + k) * 2 + 1];
   }
   const Eigen::MatrixXd x = A.colPivHouseholderQr().solve(y);
-  u.c[r][k] = {x(2, 0), x(2, 1), std::atan2(-x(1, 0), x(0, 0))};
-  u.amp[r][k][0] = std::hypot(x(0, 0), x(1, 0));
+  double* c = u.of(r, k);
+  c[0] = x(2, 0), c[1] = x(2, 1), c[2] = std::atan2(-x(1, 0), x(0, 0));
+  c[3] = std::hypot(x(0, 0), x(1, 0));
 }
 
 std::string coord(const std::string& name, int j) { return name + "." + "xyz"[j]; }
@@ -250,7 +253,6 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
   ceres::Problem problem;
   const int nbasis = opt.amplitude_degree + 1;
   std::vector<ceres::ResidualBlockId> data_blocks;
-  std::vector<std::vector<std::vector<ceres::ResidualBlockId>>> by_run(nr, std::vector<std::vector<ceres::ResidualBlockId>>(R));
   std::vector<std::vector<double>> point_time(nr);
   for (std::size_t r = 0; r < nr; ++r) {
     const CalibrationRun& run = runs[r];
@@ -260,12 +262,11 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
       std::array<double, kAmp> basis{};
       fit::chebyshev(std::clamp(2 * (t - rc[r].ts) / (rc[r].te - rc[r].ts) - 1, -1.0, 1.0), nbasis, basis.data());
       for (std::size_t k = 0; k < R; ++k) {
-        auto* f = new ceres::AutoDiffCostFunction<IqResidual, 2, 3, 3, 2, 1, 3, kAmp>(new IqResidual{
+        auto* f = new ceres::AutoDiffCostFunction<IqResidual, 2, 3, 3, 2, 1, kLocal>(new IqResidual{
             &rc[r], t, run.iq[(b * R + k) * 2], run.iq[(b * R + k) * 2 + 1], 1.0 / run.noise_sigma_v[k], basis});
         const auto id = problem.AddResidualBlock(f, robust(opt.huber_sigma), u.tx.data(), u.rx[k].data(),
-                                                 u.hw[k].data(), &u.t0[r], u.c[r][k].data(), u.amp[r][k].data());
+                                                 u.hw[k].data(), &u.t0[r], u.of(r, k));
         data_blocks.push_back(id);
-        by_run[r][k].push_back(id);
       }
     }
   }
@@ -273,12 +274,23 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
     fit::bound_gain_skew(problem, u.hw[k].data(), 0, 1);
     if (!opt.estimate_receivers) problem.SetParameterBlockConstant(u.hw[k].data());
   }
-  for (auto& v : u.amp)
-    for (auto& a : v) fit::fix_unused_coeffs(problem, a.data(), nbasis);
+  std::vector<int> unused;
+  for (int j = 3 + nbasis; j < kLocal; ++j) unused.push_back(j);
+  if (!unused.empty())
+    for (auto& a : u.local) problem.SetManifold(a.data(), new ceres::SubsetManifold(kLocal, unused));
   add_prior(problem, u, res.nominal, opt.prior_sigma_m);
   if (solve) {
-    ceres::Solver::Options so = fit::solver_options(ceres::DENSE_QR, opt.max_iterations);
-    fit::order_as_added(problem, so);
+    // Each run and receiver's own unknowns are eliminated block by block (Schur): the reduced
+    // system is the shared unknowns' alone, 3 + 5R + runs, whatever the number of samples.
+    ceres::Solver::Options so = fit::solver_options(ceres::DENSE_SCHUR, opt.max_iterations);
+    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+    for (auto& a : u.local) ordering->AddElementToGroup(a.data(), 0);
+    std::vector<double*> shared = {u.tx.data()};
+    for (std::size_t k = 0; k < R; ++k) shared.push_back(u.rx[k].data());
+    for (std::size_t k = 0; k < R; ++k) shared.push_back(u.hw[k].data());
+    for (double& t : u.t0) shared.push_back(&t);
+    for (std::size_t i = 0; i < shared.size(); ++i) ordering->AddElementToGroup(shared[i], int(1 + i));
+    so.linear_solver_ordering = ordering;
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
     res.iterations = int(summary.iterations.size());
@@ -304,11 +316,10 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
   for (std::size_t r = 0; r < nr; ++r) {
     add_block(&u.t0[r], {fmt::format(runs[r].stage ? "run {} clock offset" : "run {} release time", r + 1)});
     for (std::size_t k = 0; k < R; ++k) {
-      add_block(u.c[r][k].data(), {fmt::format("run {} rx[{}] I0", r + 1, k), fmt::format("run {} rx[{}] Q0", r + 1, k),
-                                   fmt::format("run {} rx[{}] phase", r + 1, k)});
-      std::vector<std::string> an;
-      for (int j = 0; j < nbasis; ++j) an.push_back(fmt::format("run {} rx[{}] amplitude {}", r + 1, k, j));
-      add_block(u.amp[r][k].data(), an);
+      std::vector<std::string> n = {fmt::format("run {} rx[{}] I0", r + 1, k), fmt::format("run {} rx[{}] Q0", r + 1, k),
+                                    fmt::format("run {} rx[{}] phase", r + 1, k)};
+      for (int j = 0; j < nbasis; ++j) n.push_back(fmt::format("run {} rx[{}] amplitude {}", r + 1, k, j));
+      add_block(u.of(r, k), n);
     }
   }
   auto jacobian = [&](const std::vector<ceres::ResidualBlockId>& rows, std::vector<double>* resid) {

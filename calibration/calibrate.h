@@ -140,4 +140,13 @@ std::vector<CalibrationRun> plan_runs(const SimOptions& rig, const std::vector<V
 // Jacobian at the nominal geometry with the scene's noise (no data): `runs` come from plan_runs.
 CalibrationResult predict(const std::vector<CalibrationRun>& runs, const CalibrationOptions& opt);
 
+// What processing needs of a geometry: each receiver's path change along a vertical drop from
+// its own release point. The worst error of `g` against `truth` over drops across the field
+// (+-5 cm around the z axis, from 0.205 m down to z = 0) [m].
+double worst_drop_path_error_m(const Geometry& g, const Geometry& truth);
+
+// `radar bench`'s calibration section (Markdown): a set of the rig simulated into `dir` (and
+// removed), calibrated at several fit sizes, with and without the prior, timed, and judged.
+std::string bench_markdown(const std::string& rig_scene, bool quick, const std::string& dir);
+
 }  // namespace radar::calib

@@ -69,7 +69,7 @@ TEST_CASE("Calibrate: five drops recover the true geometry and receiver constant
   }
   CHECK(chi2 < 22.5);
   // 20 um of path moves a located height by ~10 um, 50 x below the lab's 0.5 mm.
-  CHECK(test::worst_drop_path_error_m(r.geometry.geometry, set.truth) < 20e-6);
+  CHECK(calib::worst_drop_path_error_m(r.geometry.geometry, set.truth) < 20e-6);
   // The noise alone is left: the model is the simulator's (reduced chi-square 1 +- a few 1e-3).
   CHECK(r.reduced_chi2 == Approx(1.0).margin(0.05));
   for (const auto& run : r.runs) {
@@ -93,8 +93,8 @@ TEST_CASE("Calibrate: without the tape measure's prior the data alone still boun
   // centimetres from the truth, beyond them): what the data do fix is every drop's path change
   // across the field. 50 um of path moves a located height by ~25 um, 20 x below the lab's
   // 0.5 mm (with the prior it is under 20 um, above); the nominal geometry is millimetres off.
-  CHECK(test::worst_drop_path_error_m(r.geometry.geometry, five_drops().truth) < 50e-6);
-  CHECK(test::worst_drop_path_error_m(test::rig_nominal(), five_drops().truth) > 1e-3);
+  CHECK(calib::worst_drop_path_error_m(r.geometry.geometry, five_drops().truth) < 50e-6);
+  CHECK(calib::worst_drop_path_error_m(test::rig_nominal(), five_drops().truth) > 1e-3);
 }
 
 TEST_CASE("Calibrate: a single drop cannot fix the rotation about its own vertical, and says so") {
@@ -149,7 +149,7 @@ TEST_CASE("Calibrate: a target moved through known stage positions recovers the 
   REQUIRE(r.rank == r.parameters);
   CHECK(geometry_chi2(r.geometry, truth) < 32.9);  // chi-square(12), 0.1 %
   CHECK(std::abs(r.runs[0].release_time_s - 0.002) < 5 * r.runs[0].release_time_sigma_s);
-  CHECK(test::worst_drop_path_error_m(r.geometry.geometry, truth) < 20e-6);
+  CHECK(calib::worst_drop_path_error_m(r.geometry.geometry, truth) < 20e-6);
 }
 
 TEST_CASE("Calibrate: stage files are read, and bad ones refused naming the line") {
