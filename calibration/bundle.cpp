@@ -125,14 +125,17 @@ struct Unknowns {
 };
 
 // The nominal geometry (the tape measure's) as a prior on every antenna coordinate.
-void add_prior(ceres::Problem& problem, Unknowns& u, const Geometry& nominal, double sigma_m) {
-  if (sigma_m <= 0) return;
+std::vector<ceres::ResidualBlockId> add_prior(ceres::Problem& problem, Unknowns& u, const Geometry& nominal,
+                                              double sigma_m) {
+  std::vector<ceres::ResidualBlockId> ids;
+  if (sigma_m <= 0) return ids;
   auto prior = [&](std::array<double, 3>& x, const Vec3& n) {
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorResidual, 3, 3>(new PriorResidual{n, 1.0 / sigma_m}),
-                             nullptr, x.data());
+    ids.push_back(problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<PriorResidual, 3, 3>(new PriorResidual{n, 1.0 / sigma_m}), nullptr, x.data()));
   };
   prior(u.tx, nominal.tx);
   for (std::size_t k = 0; k < u.rx.size(); ++k) prior(u.rx[k], nominal.rx[k]);
+  return ids;
 }
 
 std::vector<std::size_t> fit_points(const CalibrationRun& run, std::size_t max_points) {
@@ -278,7 +281,7 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
   for (int j = 3 + nbasis; j < kLocal; ++j) unused.push_back(j);
   if (!unused.empty())
     for (auto& a : u.local) problem.SetManifold(a.data(), new ceres::SubsetManifold(kLocal, unused));
-  add_prior(problem, u, res.nominal, opt.prior_sigma_m);
+  const std::vector<ceres::ResidualBlockId> prior_blocks = add_prior(problem, u, res.nominal, opt.prior_sigma_m);
   if (solve) {
     // Each run and receiver's own unknowns are eliminated block by block (Schur): the reduced
     // system is the shared unknowns' alone, 3 + 5R + runs, whatever the number of samples.
@@ -328,23 +331,20 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
     eo.residual_blocks = rows;
     ceres::CRSMatrix crs;
     problem.Evaluate(eo, nullptr, resid, nullptr, &crs);
-    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
-    for (int i = 0; i < crs.num_rows; ++i)
-      for (int p = crs.rows[std::size_t(i)]; p < crs.rows[std::size_t(i) + 1]; ++p)
-        J(i, crs.cols[std::size_t(p)]) = crs.values[std::size_t(p)];
-    return J;
+    return SparseRows{crs.num_rows, crs.num_cols, std::move(crs.rows), std::move(crs.cols), std::move(crs.values)};
   };
   std::vector<double> resid;
-  const Eigen::MatrixXd J = jacobian(data_blocks, &resid);
-  const Observability data = assess(J, opt.rank_tolerance);
+  const SparseRows J = jacobian(data_blocks, &resid);
+  const Eigen::VectorXd scale = column_norms(J);
+  const Observability data = assess(scaled_triangle(J, scale, {}), scale, opt.rank_tolerance);
   res.parameters = data.parameters;
   res.rank = data.rank;
   for (const auto& d : data.null_directions) res.undetermined.push_back(describe_null(d, names));
   Observability with_prior = data;
-  if (opt.prior_sigma_m > 0) {
-    std::vector<ceres::ResidualBlockId> all;
-    problem.GetResidualBlocks(&all);
-    with_prior = assess(jacobian(all, nullptr), opt.rank_tolerance);
+  if (!prior_blocks.empty()) {
+    const SparseRows P = jacobian(prior_blocks, nullptr);
+    const Eigen::VectorXd both = (scale.cwiseAbs2() + column_norms(P).cwiseAbs2()).cwiseSqrt();
+    with_prior = assess(scaled_triangle(P, both, scaled_triangle(J, both, {})), both, opt.rank_tolerance);
   }
   double chi2 = 0;
   for (double x : resid) chi2 += x * x;

@@ -9,23 +9,36 @@
 
 namespace radar::calib {
 
-Observability assess(const Eigen::MatrixXd& J, double tolerance) {
-  Observability o;
-  const Eigen::Index n = J.cols();
-  o.parameters = std::size_t(n);
-  Eigen::VectorXd scale(n);
-  for (Eigen::Index j = 0; j < n; ++j) scale(j) = J.col(j).norm();
-  Eigen::MatrixXd Js = J;
-  for (Eigen::Index j = 0; j < n; ++j)
-    if (scale(j) > 0) Js.col(j) /= scale(j);
-  // QR first: the SVD then works on an n x n triangle, not on tens of thousands of rows.
-  Eigen::MatrixXd Rm;
-  if (Js.rows() > n) {
-    Eigen::HouseholderQR<Eigen::MatrixXd> qr(Js);
-    Rm = qr.matrixQR().topRows(n).triangularView<Eigen::Upper>();
-  } else {
-    Rm = Js;
+Eigen::VectorXd column_norms(const SparseRows& J) {
+  Eigen::VectorXd n = Eigen::VectorXd::Zero(J.num_cols);
+  for (std::size_t p = 0; p < J.values.size(); ++p) n(J.cols[p]) += J.values[p] * J.values[p];
+  return n.cwiseSqrt();
+}
+
+Eigen::MatrixXd scaled_triangle(const SparseRows& J, const Eigen::VectorXd& scale, const Eigen::MatrixXd& above) {
+  constexpr int kChunk = 4096;
+  const Eigen::Index n = J.num_cols;
+  Eigen::MatrixXd R = above;
+  for (int first = 0; first < J.num_rows; first += kChunk) {
+    const int count = std::min(kChunk, J.num_rows - first);
+    Eigen::MatrixXd M = Eigen::MatrixXd::Zero(R.rows() + count, n);
+    M.topRows(R.rows()) = R;
+    for (int i = 0; i < count; ++i)
+      for (int p = J.rows[std::size_t(first + i)]; p < J.rows[std::size_t(first + i) + 1]; ++p) {
+        const int c = J.cols[std::size_t(p)];
+        M(R.rows() + i, c) = J.values[std::size_t(p)] / (scale(c) > 0 ? scale(c) : 1.0);
+      }
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(M);
+    const Eigen::Index k = std::min(M.rows(), n);
+    R = qr.matrixQR().topRows(k).triangularView<Eigen::Upper>();
   }
+  return R;
+}
+
+Observability assess(const Eigen::MatrixXd& Rm, const Eigen::VectorXd& scale, double tolerance) {
+  Observability o;
+  const Eigen::Index n = scale.size();
+  o.parameters = std::size_t(n);
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(Rm, Eigen::ComputeFullV);
   o.singular_values = svd.singularValues();
   const Eigen::MatrixXd& V = svd.matrixV();
@@ -46,10 +59,12 @@ Observability assess(const Eigen::MatrixXd& J, double tolerance) {
   for (Eigen::Index j = 0; j < n; ++j)
     if (!(scale(j) > 0)) touched[std::size_t(j)] = true;
   o.covariance.resize(n, n);
+  // Back to the parameters' units; an unscaled (zero) column is already marked undetermined.
+  const Eigen::VectorXd unit = scale.unaryExpr([](double v) { return v > 0 ? v : 1.0; });
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (Eigen::Index a = 0; a < n; ++a)
     for (Eigen::Index b = 0; b < n; ++b)
-      o.covariance(a, b) = touched[std::size_t(a)] || touched[std::size_t(b)] ? nan : cov_s(a, b) / (scale(a) * scale(b));
+      o.covariance(a, b) = touched[std::size_t(a)] || touched[std::size_t(b)] ? nan : cov_s(a, b) / (unit(a) * unit(b));
   return o;
 }
 

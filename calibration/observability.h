@@ -19,9 +19,25 @@ struct Observability {
   std::vector<Eigen::VectorXd> null_directions;  // unit vectors in the scaled parameters
 };
 
-// J: residuals x parameters (already divided by the noise sigma). A column of zeros, or a
-// singular value below tolerance * the largest, is an undetermined direction.
-Observability assess(const Eigen::MatrixXd& jacobian, double tolerance);
+// A Jacobian in compressed rows (Ceres' CRSMatrix layout), residuals x parameters, already
+// divided by the noise sigma.
+struct SparseRows {
+  int num_rows = 0, num_cols = 0;
+  std::vector<int> rows, cols;
+  std::vector<double> values;
+};
+
+// The Jacobian's column norms: the scale that makes metres, radians and volts compare.
+Eigen::VectorXd column_norms(const SparseRows& J);
+
+// The R factor of J with its columns divided by `scale` (a zero scale counts as 1), stacked
+// under `above` (an earlier R, or empty), accumulated a chunk of rows at a time: the dense
+// Jacobian of 10^5 residuals would take hundreds of megabytes, R takes n^2.
+Eigen::MatrixXd scaled_triangle(const SparseRows& J, const Eigen::VectorXd& scale, const Eigen::MatrixXd& above);
+
+// From that R: a singular value below tolerance * the largest (or a column of zeros, scale 0)
+// is an undetermined direction.
+Observability assess(const Eigen::MatrixXd& R, const Eigen::VectorXd& scale, double tolerance);
 
 // One antenna's covariance in words: its sigma along the line of sight from `field` and the
 // two principal sigmas across it, and the direction of the worst.
