@@ -413,6 +413,7 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
     res.diagnostics.push_back(fmt::format("these runs do not determine {} direction(s) of the {} unknowns",
                                           res.parameters - res.rank, res.parameters));
   res.ok = true;
+  res.predicted = !solve;
   res.message = solve ? fmt::format("calibrated from {} run(s): reduced chi-square {:.3g}", nr, res.reduced_chi2)
                       : fmt::format("predicted for {} release point(s)", nr);
   res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -107,6 +107,7 @@ struct AntennaPrecision {
 
 struct CalibrationResult {
   bool ok = false;
+  bool predicted = false;           // a plan (predict): the Jacobian at the nominal geometry, no data
   std::string message;
   CalibratedGeometry geometry;      // the estimate (undetermined quantities keep the nominal value, sigma NaN)
   Geometry nominal;

@@ -58,14 +58,14 @@ std::string CalibrationResult::fit_json() const {
 std::string CalibrationResult::report() const {
   std::string s = message + "\n\n";
   const Geometry& g = geometry.geometry;
-  s += "antenna   calibrated position [m]            moved from nominal [mm]     1-sigma [mm]\n";
+  s += predicted ? "antenna   position [m]                             1-sigma [mm]\n"
+                 : "antenna   calibrated position [m]            moved from nominal [mm]     1-sigma [mm]\n";
   for (std::size_t a = 0; a <= g.rx.size(); ++a) {
     const Vec3 p = a == 0 ? g.tx : g.rx[a - 1];
-    const Vec3 n = a == 0 ? nominal.tx : nominal.rx[a - 1];
+    const Vec3 d = 1e3 * (p - (a == 0 ? nominal.tx : nominal.rx[a - 1]));
     const Vec3 sg = a == 0 ? geometry.tx_sigma_m : geometry.rx_sigma_m[a - 1];
-    const Vec3 d = 1e3 * (p - n);
-    s += fmt::format("{:<8}  ({:9.5f}, {:9.5f}, {:9.5f})  ({:+7.2f}, {:+7.2f}, {:+7.2f})  ({}, {}, {})\n",
-                     a == 0 ? "tx" : fmt::format("rx[{}]", a - 1), p.x(), p.y(), p.z(), d.x(), d.y(), d.z(),
+    s += fmt::format("{:<8}  ({:9.5f}, {:9.5f}, {:9.5f})  {}({}, {}, {})\n", a == 0 ? "tx" : fmt::format("rx[{}]", a - 1),
+                     p.x(), p.y(), p.z(), predicted ? "" : fmt::format("({:+7.2f}, {:+7.2f}, {:+7.2f})  ", d.x(), d.y(), d.z()),
                      mm(sg.x()), mm(sg.y()), mm(sg.z()));
   }
   s += "\nwhat the data determine:\n";
@@ -83,7 +83,7 @@ std::string CalibrationResult::report() const {
                        r.skew_rad * 180 / M_PI, r.skew_sigma_rad * 180 / M_PI);
     }
   }
-  if (!runs.empty() && !runs[0].residual_rms_sigma.empty()) {
+  if (!predicted && !runs.empty()) {
     s += "\nrun                                      release (stage: clock offset) [s]         residual RMS per receiver [noise sigmas]   outliers\n";
     for (const RunStats& r : runs) {
       std::string rms;

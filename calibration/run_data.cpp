@@ -238,6 +238,8 @@ std::vector<CalibrationRun> plan_runs(const SimOptions& rig, const std::vector<V
     SimOptions o = rig;
     o.scene.initial_position_m = points[j];
     o.snr_db = 400;  // noise-free: the plan needs the model, not a draw of the noise
+    if (o.nominal_geometry) o.geometry = *o.nominal_geometry;  // the plan's truth is what the lab believes
+    o.nominal_geometry.reset();
     CalibrationRun run;
     run.name = fmt::format("point {} ({:.3f}, {:.3f}, {:.3f})", j + 1, points[j].x(), points[j].y(), points[j].z());
     run.nominal = o.geometry;
