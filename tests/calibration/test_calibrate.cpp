@@ -97,6 +97,21 @@ TEST_CASE("Calibrate: without the tape measure's prior the data alone still boun
   CHECK(calib::worst_drop_path_error_m(test::rig_nominal(), five_drops().truth) > 1e-3);
 }
 
+TEST_CASE("Calibrate: a burst of interference in one run is down-weighted by the robust loss, not followed") {
+  std::vector<calib::CalibrationRun> runs = five_drops().runs;
+  calib::CalibrationRun& hit = runs[2];
+  const std::size_t R = hit.num_receivers(), n = hit.time_s.size();
+  // 2 % of the run's blocks, receiver 1's I, pushed by 30 noise sigmas: a spike train.
+  std::size_t spiked = 0;
+  for (std::size_t b = n / 3; b < n; b += 50, ++spiked) hit.iq[(b * R + 1) * 2] += 30 * hit.noise_sigma_v[1];
+  const calib::CalibrationResult r = calib::calibrate(runs, calib::CalibrationOptions{});
+  INFO(r.report());
+  // The fit sees every third spike (1500 of the run's blocks are fitted, one in ~3).
+  CHECK(r.runs[2].outliers >= spiked / 4);
+  CHECK(geometry_chi2(r.geometry, five_drops().truth) < 32.9);  // chi-square(12), 0.1 %
+  CHECK(calib::worst_drop_path_error_m(r.geometry.geometry, five_drops().truth) < 20e-6);
+}
+
 TEST_CASE("Calibrate: a single drop cannot fix the rotation about its own vertical, and says so") {
   std::vector<calib::CalibrationRun> one{five_drops().runs[0]};
   calib::CalibrationOptions opt;
