@@ -43,7 +43,9 @@ void from_release_height(const Trajectory& tr, std::size_t ic, double motion_sta
   for (std::size_t i = 0; i < n; ++i) m += tr.velocity_mps[i].z() / n;
   for (std::size_t i = 0; i < n; ++i) s2 += std::pow(tr.velocity_mps[i].z() - m, 2) / (n - 1);
   r.speed_sigma_mps = std::sqrt(s2);
-  r.time_s = h > 0 ? tr.time_s[ic] : std::min(tr.time_s[ic], motion_start_s);
+  // Released at the surface, the centre sits at contact height from the start and noise takes
+  // it below at once: the contact is the release, when the motion starts.
+  r.time_s = h > 0 ? tr.time_s[ic] : motion_start_s;
   r.method = "from rest at the release height (fall too short to fit)";
 }
 
