@@ -22,5 +22,6 @@ Command add_serve(CLI::App& root, const std::string& command_line);
 Command add_record(CLI::App& root, const std::string& command_line);
 Command add_control(CLI::App& root, const std::string& command_line);
 Command add_calibrate(CLI::App& root, const std::string& command_line);
+Command add_analyze(CLI::App& root, const std::string& command_line);
 
 }  // namespace radar::app

@@ -59,7 +59,7 @@ struct Law {
             z = zn, v = vn, now = now + hs;
           }
         }
-        if (!stopped) now = T(t[i]);
+        if (!stopped && n > 0) now = T(t[i]);  // n = 0: at the contact itself, whose time stays a parameter
       }
       z_out[i] = z;
       v_out[i] = v;
@@ -71,11 +71,9 @@ struct DragCost {
   const Law* law;
   const std::vector<double>* t;
   const std::vector<double>* depth;
-  double v0, tc;   // held when not refined
-  bool refine;
   template <typename T>
   bool operator()(T const* const* params, T* r) const {
-    const T p[4] = {params[0][0], params[0][1], refine ? params[0][2] : T(v0), refine ? params[0][3] : T(tc)};
+    const T* p = params[0];
     std::vector<T> z(t->size()), v(t->size());
     T stop;
     law->run(p, *t, z.data(), v.data(), &stop);
@@ -102,6 +100,8 @@ void DragFitOptions::validate() const {
   require(min_depth_m > 0 && min_depth_m <= 1, "drag.min_depth_m", min_depth_m, "in (0, 1] m");
   require(min_points >= 5 && min_points <= 1000000, "drag.min_points", double(min_points), "in [5, 1e6]");
   require(max_iterations >= 1 && max_iterations <= 1000, "drag.max_iterations", max_iterations, "in [1, 1000]");
+  require(max_residual_rms_m > 0 && max_residual_rms_m <= 0.1, "drag.max_residual_rms_m", max_residual_rms_m,
+          "in (0, 0.1] m");
 }
 
 DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
@@ -130,23 +130,36 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
                                       d.source, in_bed, opt.min_points));
   const Law law{d.mass_kg, d.gravity_mps2, d.drag_length_m, opt.max_step_s};
 
-  // Start: the best of a coarse grid in (log gamma, log kappa), the impact as given.
-  double p[4] = {0.0, 0.0, d.impact_speed_mps, d.impact_time_s};
+  // Start: the best of a coarse grid in (log gamma, log kappa), the impact as given. A release
+  // at the surface has no free fall to time its contact: the motion's detection is a few
+  // milliseconds late, so the contact time is searched too.
+  const bool at_surface = d.impact_speed_mps < 0.01;
+  double p[4] = {0.0, 0.0, at_surface ? 0.0 : d.impact_speed_mps, d.impact_time_s};
   double best = std::numeric_limits<double>::infinity();
-  for (double lg = -4; lg <= 0.01; lg += 0.5)
-    for (double lk = -2; lk <= 2.01; lk += 0.5) {
-      double q[4] = {std::pow(10.0, lg), std::pow(10.0, lk), p[2], p[3]};
-      const double c = cost_at(law, q, res.time_s, res.depth_m);
-      if (c < best) best = c, p[0] = q[0], p[1] = q[1];
-    }
+  for (double dt = at_surface ? -0.01 : 0.0; dt <= (at_surface ? 0.002 : 0.0) + 1e-9; dt += 0.001)
+    for (double lg = -4; lg <= 0.01; lg += 0.5)
+      for (double lk = -2; lk <= 2.01; lk += 0.5) {
+        double q[4] = {std::pow(10.0, lg), std::pow(10.0, lk), p[2], d.impact_time_s + dt};
+        const double c = cost_at(law, q, res.time_s, res.depth_m);
+        if (c < best) best = c, p[0] = q[0], p[1] = q[1], p[3] = q[3];
+      }
 
   ceres::Problem problem;
   auto* cost = new ceres::DynamicAutoDiffCostFunction<DragCost, 4>(
-      new DragCost{&law, &res.time_s, &res.depth_m, d.impact_speed_mps, d.impact_time_s, opt.refine_impact});
-  const int np = opt.refine_impact ? 4 : 2;
-  cost->AddParameterBlock(np);
+      new DragCost{&law, &res.time_s, &res.depth_m});
+  cost->AddParameterBlock(4);
   cost->SetNumResiduals(int(res.time_s.size()));
   problem.AddResidualBlock(cost, nullptr, p);
+  // Held: the impact when not refined; the speed of a release at the surface (0: its sign
+  // and the contact time would trade places).
+  std::vector<int> held;
+  if (!opt.refine_impact || at_surface) held.push_back(2);
+  if (!opt.refine_impact) held.push_back(3);
+  if (!held.empty()) problem.SetManifold(p, new ceres::SubsetManifold(4, held));
+  std::vector<int> column(4, -1);  // each parameter's column in the Jacobian, -1 held
+  for (int k = 0, c = 0; k < 4; ++k)
+    if (std::find(held.begin(), held.end(), k) == held.end()) column[std::size_t(k)] = c++;
+  const int np = 4 - int(held.size());
   problem.SetParameterLowerBound(p, 0, 0.0);
   problem.SetParameterLowerBound(p, 1, 0.0);
   ceres::Solver::Options so;
@@ -174,6 +187,13 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
   const Eigen::MatrixXd Rt = qr.matrixQR().topRows(np).triangularView<Eigen::Upper>();
   const Eigen::MatrixXd Rinv = Rt.inverse();
   const Eigen::MatrixXd cov = s2 * Rinv * Rinv.transpose();
+  const double rms = std::sqrt(e.squaredNorm() / double(n));
+  if (!(rms <= opt.max_residual_rms_m))
+    throw ProcessingError(fmt::format("{}: the drag law does not fit this run: {:.3g} mm RMS left (at most {:.3g} mm "
+                                      "expected); is the impact time right?",
+                                      d.source, 1e3 * rms, 1e3 * opt.max_residual_rms_m));
+  if (!cov.allFinite())
+    throw ProcessingError(d.source + ": the penetration does not determine gamma and kappa (a rank-deficient fit)");
 
   // z_max and the stop time, and their sigmas by the delta method through the integration.
   using Jet = ceres::Jet<double, 4>;
@@ -186,28 +206,34 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
   law.run(pj, t_ext, zj.data(), vj.data(), &stop);
   const Jet zmax = zj.back();
   auto sigma_of = [&](const Jet& x) {
-    const Eigen::VectorXd g = x.v.head(np);
+    Eigen::VectorXd g(np);
+    for (int k = 0; k < 4; ++k)
+      if (column[std::size_t(k)] >= 0) g(column[std::size_t(k)]) = x.v(k);
     return std::sqrt(std::max(0.0, g.dot(cov * g)));
   };
   res.gamma_kg_per_m = p[0], res.gamma_sigma = std::sqrt(cov(0, 0));
   res.kappa_n_per_m = p[1], res.kappa_sigma = std::sqrt(cov(1, 1));
   res.impact_speed_mps = p[2], res.impact_time_s = p[3];
-  if (opt.refine_impact) res.impact_speed_sigma_mps = std::sqrt(cov(2, 2)), res.impact_time_sigma_s = std::sqrt(cov(3, 3));
+  if (column[2] >= 0) res.impact_speed_sigma_mps = std::sqrt(cov(column[2], column[2]));
+  if (column[3] >= 0) res.impact_time_sigma_s = std::sqrt(cov(column[3], column[3]));
   res.z_max_m = zmax.a, res.z_max_sigma_m = sigma_of(zmax);
   res.stop_time_s = stop.a;
   if (stop.a >= 0) res.stop_time_sigma_s = sigma_of(stop);
-  res.residual_rms_m = std::sqrt(e.squaredNorm() / double(n));
+  res.residual_rms_m = rms;
   res.accelerating_phase = d.mass_kg * d.gravity_mps2 > p[0] * p[2] * p[2];
   res.points = std::size_t(n);
   res.model_depth_m.assign(res.time_s.size(), 0.0);
   res.model_speed_mps.assign(res.time_s.size(), 0.0);
   double st;
   law.run(p, res.time_s, res.model_depth_m.data(), res.model_speed_mps.data(), &st);
+  const bool moving = stop.a < 0 || stop.a > res.time_s.back();
+  if (moving) res.stop_time_s = -1, res.stop_time_sigma_s = 0;
   res.ok = true;
   res.message = fmt::format("drag law: gamma {:.4g} +- {:.2g} kg/m, kappa {:.4g} +- {:.2g} N/m, z_max {:.2f} +- {:.2g} mm, "
                             "residual RMS {:.3g} um",
                             res.gamma_kg_per_m, res.gamma_sigma, res.kappa_n_per_m, res.kappa_sigma, 1e3 * res.z_max_m,
                             1e3 * res.z_max_sigma_m, 1e6 * res.residual_rms_m);
+  if (moving) res.message += "; still moving at the end of the data: z_max is the law's extrapolation";
   return res;
 }
 

@@ -19,6 +19,9 @@ struct DragFitOptions {
   double min_depth_m = 2e-3;     // a run that goes no deeper has no penetration to fit, (0, 1] m
   std::size_t min_points = 20;   // fewer points in the penetration: too short to fit, [5, 10^6]
   int max_iterations = 200;      // LM iterations, [1, 1000]
+  // A fit leaving more than this RMS is no fit of this run (a wrong impact time, a run that is
+  // not a penetration under this law): refused, (0, 0.1] m.
+  double max_residual_rms_m = 0.5e-3;
   void validate() const;         // ConfigError naming the field
 };
 
