@@ -7,28 +7,12 @@
 #include <vector>
 
 #include "libradar/importer.h"
+#include "libradar/text_lines.h"
 
 namespace radar {
 
 // "I0" -> (0, 0), "q12" -> (12, 1); false for anything else.
 bool parse_channel_name(std::string_view name, int& receiver, int& component);
-
-// Lines of a text file read through a fixed buffer: memory does not grow with the file.
-class LineReader {
- public:
-  explicit LineReader(const std::string& path);
-  // The next line without its terminator ("\n" or "\r\n"), valid until the next call.
-  bool next(std::string_view& line);
-  std::size_t line_number() const { return line_; }  // 1-based, of the line last returned
-
- private:
-  void refill();
-  std::string path_;
-  std::ifstream in_;
-  std::vector<char> buf_;
-  std::size_t begin_ = 0, end_ = 0, line_ = 0;
-  bool eof_ = false;
-};
 
 class TextSource {
  public:
