@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# apps/analysis_plots.py on a small synthetic campaign (issue 6): the plots are written (when
+# matplotlib is installed), measured and simulated runs both drawn; bad input exits 2 with one
+# line on stderr naming the file, the line and the column.
+# Usage: analysis_plots.sh RADAR_BINARY SOURCE_DIR (the binary is unused: the script is Python)
+set -uo pipefail
+
+source "$(dirname "$0")/common.bash"
+
+py=/usr/bin/python3  # Debian's, with numpy and matplotlib (DESIGN.md §4)
+plots="$src/apps/analysis_plots.py"
+$py -c "import numpy" 2>/dev/null || { echo "analysis_plots.sh: skipped (no numpy for $py)"; exit 0; }
+
+# Eight runs, z_max = 0.05 h^(1/3) with 5 % noise (fixed seed), alternately measured and
+# simulated; three with a model file; one failed run with its results left empty.
+$py - "$tmp" <<'PY' || fail "generating the campaign"
+import math, random, sys
+random.seed(6)
+d = sys.argv[1]
+head = ("run,source,h_m,impact_speed_mps,impact_speed_sigma_mps,z_max_m,z_max_sigma_m,H_m,"
+        "gamma_kg_per_m,gamma_sigma,kappa_n_per_m,kappa_sigma,status,trajectory_csv")
+rows = [head]
+for i in range(8):
+    h = 0.02 * 50 ** (i / 7)
+    v = math.sqrt(2 * 9.81 * h)
+    z = 0.05 * h ** (1 / 3) * (1 + random.gauss(0, 0.05))
+    g = 0.008 + 0.022 * math.exp(-v)
+    traj = f"run{i}.csv" if i < 3 else ""
+    rows.append(f"r{i},{'radar' if i % 2 == 0 else 'csv'},{h:.5f},{v:.4f},0.01,{z:.6f},{0.05 * z:.6f},{h + z:.6f},"
+                f"{g:.6f},{0.02 * g:.7f},{0.4 + 0.02 * v:.4f},0.01,ok,{traj}")
+    if traj:
+        with open(f"{d}/{traj}", "w") as f:
+            f.write("t_s,z_m,v_mps,z_model_m,v_model_mps\n")
+            for n in range(40):
+                t = n * 1e-3
+                zm, vm = z * (1 - math.exp(-t / 0.008)), z / 0.008 * math.exp(-t / 0.008)
+                f.write(f"{t},{zm + random.gauss(0, 1e-4)},{vm + random.gauss(0, 0.01)},{zm},{vm}\n")
+rows.append("r8,radar,0.5,,,,,,,,,,no impact found,")
+open(f"{d}/campaign.csv", "w").write("\n".join(rows) + "\n")
+PY
+
+if $py -c "import matplotlib" 2>/dev/null; then
+  $py "$plots" "$tmp/campaign.csv" "$tmp/plots" >"$tmp/stdout" 2>"$tmp/err" || fail "plots: $(cat "$tmp/err")"
+  grep -q "^8 runs plotted" "$tmp/stdout" || fail "the failed run is plotted, or runs are missing: $(cat "$tmp/stdout")"
+  for png in trajectories drag_speed zmax_speed zmax_power; do
+    [[ -s "$tmp/plots/$png.png" ]] || fail "$png.png not written"
+    [[ $(head -c 4 "$tmp/plots/$png.png" | od -An -c | tr -d ' ') == '211PNG' ]] || fail "$png.png is not a PNG"
+  done
+  $py "$plots" "$tmp/campaign.csv" "$tmp/per-run" --per-run >/dev/null 2>"$tmp/err" || fail "--per-run: $(cat "$tmp/err")"
+  [[ -s "$tmp/per-run/trajectories.png" ]] || fail "--per-run: no trajectories.png"
+else
+  echo "analysis_plots.sh: matplotlib missing for $py: PNG checks skipped"
+fi
+
+# Bad input, each checked before any plot: exit 2, one line naming what is wrong.
+c="$tmp/campaign.csv"
+expect_one_line 2 "usage" -- $py "$plots" "$c"
+expect_one_line 2 "missing.csv: cannot open" -- $py "$plots" "$tmp/missing.csv" "$tmp/x"
+cut -d, -f1-12,14 "$c" >"$tmp/nostatus.csv"
+expect_one_line 2 "line 1: missing column status" -- $py "$plots" "$tmp/nostatus.csv" "$tmp/x"
+sed '3s/^r1,csv,[^,]*,/r1,csv,tall,/' "$c" >"$tmp/text.csv"
+expect_one_line 2 "line 3, column h_m: 'tall' is not a number" -- $py "$plots" "$tmp/text.csv" "$tmp/x"
+sed '2s/^r0,radar,/r0,lidar,/' "$c" >"$tmp/source.csv"
+expect_one_line 2 "line 2, column source: 'lidar'" -- $py "$plots" "$tmp/source.csv" "$tmp/x"
+sed '2s/,ok,run0.csv/,ok,gone.csv/' "$c" >"$tmp/gonec.csv"
+expect_one_line 2 "gone.csv: cannot open" -- $py "$plots" "$tmp/gonec.csv" "$tmp/x"
+sed '4s/^0.002,/0.0005,/' "$tmp/run1.csv" >"$tmp/back.csv" && sed '3s/run1.csv/back.csv/' "$c" >"$tmp/backc.csv"
+expect_one_line 2 "back.csv: line 4, column t_s: time does not increase" -- $py "$plots" "$tmp/backc.csv" "$tmp/x"
+sed 's/,ok,/,failed,/' "$c" >"$tmp/none.csv"
+expect_one_line 2 "no run with status ok" -- $py "$plots" "$tmp/none.csv" "$tmp/x"
+head -1 "$c" >"$tmp/short.csv" && echo "r0,radar,0.1" >>"$tmp/short.csv"
+expect_one_line 2 "line 2: 3 fields, expected 14" -- $py "$plots" "$tmp/short.csv" "$tmp/x"
+[[ ! -e "$tmp/x" ]] || fail "an output directory was made for bad input"
+echo "analysis_plots.sh: all checks passed"
