@@ -80,8 +80,9 @@ def read_campaign(path):
         run = {"line": line, "run": r["run"], "source": r["source"], "ok": ok, "trajectory": r.get("trajectory_csv", "")}
         for c in NUMBERS:  # a failed run may leave its results empty
             run[c] = number(r[c], f"{path}: line {line}, column {c}", allow_empty=c in SIGMAS or not ok)
-        if ok and not (run["h_m"] > 0 and run["z_max_m"] > 0 and run["H_m"] > 0):
-            raise BadInput(f"{path}: line {line}: h_m, z_max_m and H_m must be > 0 (log-log axes)")
+        # h = 0 is a release at the surface: kept, but off the log-log axis of h.
+        if ok and not (run["h_m"] >= 0 and run["z_max_m"] > 0 and run["H_m"] > 0):
+            raise BadInput(f"{path}: line {line}: z_max_m and H_m must be > 0 and h_m >= 0 (log-log axes)")
         runs.append(run)
     if not any(r["ok"] for r in runs):
         raise BadInput(f"{path}: no run with status ok")
@@ -190,8 +191,10 @@ def plot_zmax_speed(plt, runs, png):
 
 def plot_power(plt, runs, png):
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
-    z, sz = col(runs, "z_max_m"), np.nan_to_num(col(runs, "z_max_sigma_m"))
+    everything = runs
     for ax, key, label in ((axes[0], "h_m", "fall height h [m]"), (axes[1], "H_m", "total drop H = h + z_max [m]")):
+        runs = [r for r in everything if r[key] > 0]
+        z, sz = col(runs, "z_max_m"), np.nan_to_num(col(runs, "z_max_sigma_m"))
         x = col(runs, key)
         points_by_source(ax, runs, key, "z_max_m", None, "z_max_sigma_m")
         grid = np.geomspace(x.min(), x.max(), 50)

@@ -1,13 +1,80 @@
-// radar analyze drag RESULT.h5   (docs/analysis.md): the seed study's drag law for one run.
+// radar analyze drag RESULT.h5          the seed study's drag law for one run
+// radar analyze campaign RUNS... -o DIR  many runs side by side, their table, laws and figures
+// (docs/analysis.md)
 #include <fmt/format.h>
 
+#include <fstream>
 #include <memory>
+#include <optional>
 
+#include <filesystem>
+
+#include "apps/campaign_runner.h"
 #include "apps/commands.h"
+#include "libradar/campaign.h"
+#include "libradar/errors.h"
+#include "libradar/simulator.h"
+#include "libradar/trajectory_csv.h"
 #include "libradar/drag_fit.h"
 #include "libradar/drag_io.h"
 
 namespace radar::app {
+namespace {
+
+struct CampaignArgs {
+  std::vector<std::string> runs, merge;
+  std::string dir, mode = "accurate", csv_scene, script = std::string(RADAR_SOURCE_DIR) + "/apps/analysis_plots.py";
+  int jobs = 0;
+  bool redo = false, quiet = false, plots = true;
+};
+
+int run_campaign(const CampaignArgs& a) {
+  namespace fs = std::filesystem;
+  if (a.dir.empty()) throw ConfigError("analyze campaign: -o DIR is required");
+  if (a.runs.empty() && a.merge.empty()) throw ConfigError("analyze campaign: give the runs (or --merge TABLE.csv ...)");
+  fs::create_directories(a.dir);
+  std::vector<CampaignRow> rows;
+  for (const std::string& t : a.merge)  // per-run tables of earlier jobs (a job array), merged
+    for (CampaignRow& r : read_campaign_table(t)) rows.push_back(std::move(r));
+  CampaignRunOptions opt;
+  opt.process = ProcessOptions::preset(a.mode == "fast" ? ProcessOptions::Mode::Fast
+                                       : a.mode == "batch" ? ProcessOptions::Mode::Batch
+                                                           : ProcessOptions::Mode::Accurate);
+  opt.process.num_threads = 1;  // the runs are the parallelism
+  opt.redo = a.redo;
+  std::optional<Scene> csv_scene;
+  if (!a.csv_scene.empty()) csv_scene = load_sim_scene(a.csv_scene).scene;
+  auto job = [&](std::size_t i) {
+    const std::string& in = a.runs[i];
+    if (fs::path(in).extension() != ".csv") return campaign_run(in, a.dir, opt);
+    CampaignRow row;
+    row.run = in, row.source = "csv";
+    try {
+      if (!csv_scene) throw ConfigError(in + ": a trajectory CSV needs --csv-scene SCENE.json (mass, g, lambda, contact)");
+      TrajectoryCsvOptions to;
+      to.contact_z_m = csv_scene->contact_z_m();
+      return campaign_row(penetration_from_csv(read_trajectory_csv(in, to), *csv_scene), "csv", a.dir, opt.drag);
+    } catch (const std::exception& e) {
+      row.status = std::string("failed: ") + e.what();
+      return row;
+    }
+  };
+  for (CampaignRow& r : run_parallel(a.runs.size(), a.jobs, job, !a.quiet)) rows.push_back(std::move(r));
+  const std::string table = (fs::path(a.dir) / "campaign.csv").string();
+  write_campaign_table(table, rows, true);
+  const std::string summary = campaign_summary(rows);
+  std::ofstream((fs::path(a.dir) / "campaign-laws.txt").string()) << summary;
+  if (a.plots) {
+    const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}' '{}' >/dev/null", a.script, table, a.dir);
+    if (std::system(cmd.c_str()) != 0) fmt::print(stderr, "radar: warning: the figures were not drawn ({} failed)\n", cmd);
+  }
+  if (!a.quiet) fmt::print("{}wrote {}\n", summary, table);
+  std::size_t failed = 0;
+  for (const auto& r : rows) failed += !r.ok();
+  return failed == rows.size() ? 1 : 0;  // some runs failing is the campaign's news, not its failure
+}
+
+}  // namespace
 
 Command add_analyze(CLI::App& root, const std::string& /*command_line*/) {
   struct Args {
@@ -25,7 +92,20 @@ Command add_analyze(CLI::App& root, const std::string& /*command_line*/) {
   drag->add_option("--step", args->opt.max_step_s, "RK4 step [s]");
   drag->add_flag("-f,--force", args->force, "replace an existing /drag");
   drag->add_flag("-q,--quiet", args->quiet, "print nothing on success");
-  return {app, [args]() {
+  auto c = std::make_shared<CampaignArgs>();
+  auto* camp = app->add_subcommand("campaign", "Process and fit many runs side by side; the table, the laws across runs, the figures");
+  camp->add_option("runs", c->runs, "recordings (radar-iq v1), or intruder trajectories (.csv, docs/analysis.md)");
+  camp->add_option("-o,--output-dir", c->dir, "where the results, campaign.csv, campaign-laws.txt and the PNGs go")->required();
+  camp->add_option("--jobs", c->jobs, "runs side by side, 0 = all cores");
+  camp->add_option("--mode", c->mode, "radar process mode for the recordings")->check(CLI::IsMember({"fast", "accurate", "batch"}));
+  camp->add_flag("--redo", c->redo, "redo runs whose result already holds /drag (default: read them back)");
+  camp->add_option("--merge", c->merge, "campaign.csv tables of earlier jobs to merge (a job array's), before the runs");
+  camp->add_option("--csv-scene", c->csv_scene, "scene JSON for the .csv runs: mass, g, lambda and the contact height");
+  camp->add_flag("!--no-plots", c->plots, "skip the figures");
+  camp->add_option("--plot-script", c->script, "the matplotlib script that draws the figures");
+  camp->add_flag("-q,--quiet", c->quiet, "no progress bar or summary");
+  return {app, [args, c, camp]() {
+            if (camp->parsed()) return run_campaign(*c);
             Args& a = *args;
             a.opt.refine_impact = !a.fixed_impact;
             a.opt.validate();

@@ -75,4 +75,34 @@ void write_drag_group(const std::string& result_path, const DragFitResult& fit, 
   out.commit();
 }
 
+bool has_drag_group(const std::string& result_path) {
+  const h5::Node f = h5::open_file(result_path);
+  return h5::exists(f, "drag");
+}
+
+DragFitResult read_drag_group(const std::string& result_path) {
+  const h5::Node f = h5::open_file(result_path);
+  const h5::Node g = h5::open_group(f, "drag");
+  DragFitResult r;
+  const std::pair<const char*, double*> values[] = {
+      {"gamma_kg_per_m", &r.gamma_kg_per_m},   {"gamma_sigma_kg_per_m", &r.gamma_sigma},
+      {"kappa_n_per_m", &r.kappa_n_per_m},     {"kappa_sigma_n_per_m", &r.kappa_sigma},
+      {"z_max_m", &r.z_max_m},                 {"z_max_sigma_m", &r.z_max_sigma_m},
+      {"stop_time_s", &r.stop_time_s},         {"stop_time_sigma_s", &r.stop_time_sigma_s},
+      {"impact_speed_mps", &r.impact_speed_mps}, {"impact_speed_sigma_mps", &r.impact_speed_sigma_mps},
+      {"impact_time_s", &r.impact_time_s},     {"impact_time_sigma_s", &r.impact_time_sigma_s},
+      {"residual_rms_m", &r.residual_rms_m}};
+  for (const auto& [name, v] : values) *v = h5::read_double_attr(g, name);
+  r.accelerating_phase = h5::read_int_attr(g, "accelerating_phase") != 0;
+  r.points = std::size_t(h5::read_int_attr(g, "points"));
+  r.message = h5::read_string_attr(g, "message");
+  std::vector<hsize_t> dims;
+  r.time_s = h5::read_doubles(g, "time_s", {h5::kAnyDim}, &dims);
+  r.depth_m = h5::read_doubles(g, "depth_m", {dims[0]});
+  r.model_depth_m = h5::read_doubles(g, "model_depth_m", {dims[0]});
+  r.model_speed_mps = h5::read_doubles(g, "model_speed_mps", {dims[0]});
+  r.ok = true;
+  return r;
+}
+
 }  // namespace radar

@@ -18,4 +18,8 @@ PenetrationData penetration_from_result(const std::string& result_path, const st
 void write_drag_group(const std::string& result_path, const DragFitResult& fit, const std::string& options_json,
                       bool overwrite);
 
+// Whether the result holds /drag, and the fit read back from it (DataError naming the file).
+bool has_drag_group(const std::string& result_path);
+DragFitResult read_drag_group(const std::string& result_path);
+
 }  // namespace radar

@@ -185,6 +185,11 @@ std::string shape_string(const std::vector<hsize_t>& dims) {
   return s + "]";
 }
 
+void open_library() {
+  H5open();
+  quiet();
+}
+
 Node open_file(const std::string& path) {
   quiet();
   std::error_code ec;

@@ -54,6 +54,10 @@ std::string shape_string(const std::vector<hsize_t>& dims);  // "[N, R, 2]"
 
 // Read-only; DataError if missing or not HDF5. A file a SWMR writer holds open (or held when
 // it was killed) is opened for SWMR reading: it holds what the writer last flushed.
+// HDF5 set up in the calling thread: call it from the main thread before worker threads use
+// HDF5 (a thread-safe library first opened in a worker cannot close itself at exit: "HDF5:
+// infinite loop closing library").
+void open_library();
 Node open_file(const std::string& path);
 // Creates (truncates) `path`; errors name `source` (the final path of an AtomicFile).
 // latest_format: HDF5 1.10's file format (libver bounds LATEST), which SWMR writing needs.

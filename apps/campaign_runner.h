@@ -1,0 +1,17 @@
+#pragma once
+// Runs a campaign's runs side by side (`radar analyze campaign`): a pool of threads over the
+// inputs, a progress line on stderr, every run's fault kept in its row. Orchestration only:
+// the work is libradar's (campaign.h).
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "libradar/campaign.h"
+
+namespace radar::app {
+
+// job(i) makes row i; jobs <= 0 = all cores. The rows come back in the inputs' order.
+std::vector<CampaignRow> run_parallel(std::size_t count, int jobs, const std::function<CampaignRow(std::size_t)>& job,
+                                      bool progress);
+
+}  // namespace radar::app

@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# radar analyze campaign: runs side by side, one failing without stopping the rest, resumed
+# without redoing, merged from two jobs (as a job array would), a trajectory CSV beside the
+# recordings; the table, the laws and the figures.
+# Usage: campaign.sh RADAR_BINARY SOURCE_DIR
+source "$(dirname "$0")/common.bash"
+
+scene="$src/data-samples/drop_h20cm.json"
+for h in 0.10 0.15 0.20; do
+  sed "s/\"initial_position_m\": \[0.0, 0.0, 0.205\]/\"initial_position_m\": [0.0, 0.0, $(awk "BEGIN { print $h + 0.005 }")]/" "$scene" >"$tmp/h$h.json"
+  "$radar" sim "$tmp/h$h.json" -o "$tmp/h$h.h5" >/dev/null || fail "sim $h"
+done
+echo "not a recording" >"$tmp/broken.h5"
+"$radar" analyze campaign "$tmp"/h0.{10,15,20}.h5 "$tmp/broken.h5" -o "$tmp/c" --jobs 2 >"$tmp/out" 2>"$tmp/err" ||
+  fail "campaign: $(cat "$tmp/err")"
+grep -q "4 run(s), 3 ok, 1 failed" "$tmp/out" || fail "summary: $(cat "$tmp/out")"
+grep -q "broken.h5: failed" "$tmp/err" || fail "the failing run is not reported: $(cat "$tmp/err")"
+grep -q "z_max against h: z_max = " "$tmp/out" || fail "no power law: $(cat "$tmp/out")"
+[[ $(grep -c ',"ok",' "$tmp/c/campaign.csv") == 3 ]] || fail "table: $(cat "$tmp/c/campaign.csv")"
+if /usr/bin/python3 -c "import matplotlib" 2>/dev/null; then
+  for png in trajectories drag_speed zmax_speed zmax_power; do [[ -s "$tmp/c/$png.png" ]] || fail "no $png.png"; done
+fi
+
+# Resumed: the three are read back, not redone (their results untouched).
+stamp=$(stat -c %Y.%N "$tmp/c/h0.10-result.h5")
+"$radar" analyze campaign "$tmp"/h0.{10,15,20}.h5 -o "$tmp/c" --no-plots 2>"$tmp/err" >/dev/null || fail "resume"
+grep -q "done before" "$tmp/err" || fail "resumed runs not said: $(cat "$tmp/err")"
+[[ $(stat -c %Y.%N "$tmp/c/h0.10-result.h5") == "$stamp" ]] || fail "a done run was redone"
+
+# Two jobs (a job array), then their tables merged; a DEM-like trajectory CSV in one of them.
+# The DEM run: the drag law integrated (gamma 0.008 kg/m, kappa 2 N/m, the scene's sphere and
+# lambda), 1.4 m/s at contact, sampled at 10 kHz in ms and mm.
+/usr/bin/python3 - >"$tmp/dem.csv" <<'PY' || fail "dem.csv"
+import math
+m, g, lam, gamma, kappa = 7800 * 4 / 3 * math.pi * 0.005 ** 3, 9.81, 0.15, 0.008, 2.0
+acc = lambda z, v: g - gamma / m * v * v - kappa / m * lam * (1 - math.exp(-z / lam))
+print("time [ms],depth [mm]")
+t, z, v, h = -0.01, -(1.4 * 0.01 - 0.5 * g * 0.01 ** 2), 1.4 - g * 0.01, 1e-5
+for i in range(20000):
+    if i % 10 == 0:
+        print(f"{1e3 * t:.3f},{1e3 * z:.6f}")
+    if t < 0:
+        z, v = z + v * h + 0.5 * g * h * h, v + g * h
+    elif v > 0:
+        k1 = (v, acc(z, v)); k2 = (v + h / 2 * k1[1], acc(z + h / 2 * k1[0], v + h / 2 * k1[1]))
+        k3 = (v + h / 2 * k2[1], acc(z + h / 2 * k2[0], v + h / 2 * k2[1])); k4 = (v + h * k3[1], acc(z + h * k3[0], v + h * k3[1]))
+        z, v = z + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]), max(0.0, v + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
+    t += h
+PY
+"$radar" analyze campaign "$tmp/h0.10.h5" -o "$tmp/job1" -q --no-plots || fail "job 1"
+"$radar" analyze campaign "$tmp/dem.csv" "$tmp/h0.20.h5" -o "$tmp/job2" -q --no-plots --csv-scene "$scene" || fail "job 2"
+"$radar" analyze campaign --merge "$tmp/job1/campaign.csv" "$tmp/job2/campaign.csv" -o "$tmp/merged" --no-plots >"$tmp/out" ||
+  fail "merge"
+grep -q "3 run(s)" "$tmp/out" || fail "merged summary: $(cat "$tmp/out")"
+grep -q 'dem.csv",csv,0.09' "$tmp/merged/campaign.csv" || fail "the csv run: $(cat "$tmp/merged/campaign.csv")"
+/usr/bin/python3 - "$tmp/merged/campaign.csv" <<'PY' || fail "the DEM run's drag law"
+import csv, sys
+row = next(r for r in csv.DictReader(open(sys.argv[1])) if r["run"].endswith("dem.csv"))
+assert row["status"] == "ok" and abs(float(row["gamma_kg_per_m"]) / 0.008 - 1) < 0.01, row
+assert abs(float(row["kappa_n_per_m"]) / 2 - 1) < 0.01, row
+PY
+# A trajectory CSV without the scene it needs: that run fails, named, the campaign goes on.
+"$radar" analyze campaign "$tmp/dem.csv" "$tmp/h0.10.h5" -o "$tmp/c2" --no-plots >/dev/null 2>"$tmp/err" || fail "no scene"
+grep -q "csv-scene" "$tmp/err" || fail "the missing --csv-scene is not named: $(cat "$tmp/err")"
+expect 1 "" "missing.h5" -- "$radar" analyze campaign "$tmp/missing.h5" -o "$tmp/c3" --no-plots -q
+expect 2 "" "not a campaign table" -- "$radar" analyze campaign --merge "$tmp/dem.csv" -o "$tmp/c4"
+echo "campaign: ok"
