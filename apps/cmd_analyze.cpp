@@ -35,7 +35,11 @@ int run_campaign(const CampaignArgs& a) {
   fs::create_directories(a.dir);
   std::vector<CampaignRow> rows;
   for (const std::string& t : a.merge)  // per-run tables of earlier jobs (a job array), merged
-    for (CampaignRow& r : read_campaign_table(t)) rows.push_back(std::move(r));
+    for (CampaignRow& r : read_campaign_table(t)) {
+      if (!r.trajectory_csv.empty())  // named relative to its table: now relative to the merged one
+        r.trajectory_csv = fs::relative(fs::absolute(fs::path(t).parent_path() / r.trajectory_csv), fs::absolute(a.dir)).string();
+      rows.push_back(std::move(r));
+    }
   CampaignRunOptions opt;
   opt.process = ProcessOptions::preset(a.mode == "fast" ? ProcessOptions::Mode::Fast
                                        : a.mode == "batch" ? ProcessOptions::Mode::Batch

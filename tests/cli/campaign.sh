@@ -52,6 +52,7 @@ PY
 "$radar" analyze campaign --merge "$tmp/job1/campaign.csv" "$tmp/job2/campaign.csv" -o "$tmp/merged" --no-plots >"$tmp/out" ||
   fail "merge"
 grep -q "3 run(s)" "$tmp/out" || fail "merged summary: $(cat "$tmp/out")"
+grep -q "../job2/dem-model.csv" "$tmp/merged/campaign.csv" || fail "the merged table does not find the model CSVs: $(cat "$tmp/merged/campaign.csv")"
 grep -q 'dem.csv",csv,0.09' "$tmp/merged/campaign.csv" || fail "the csv run: $(cat "$tmp/merged/campaign.csv")"
 /usr/bin/python3 - "$tmp/merged/campaign.csv" <<'PY' || fail "the DEM run's drag law"
 import csv, sys
