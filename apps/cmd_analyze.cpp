@@ -13,8 +13,7 @@
 #include "apps/commands.h"
 #include "libradar/campaign.h"
 #include "libradar/errors.h"
-#include "libradar/simulator.h"
-#include "libradar/trajectory_csv.h"
+#include "libradar/atomic_file.h"
 #include "libradar/drag_fit.h"
 #include "libradar/drag_io.h"
 
@@ -46,20 +45,14 @@ int run_campaign(const CampaignArgs& a) {
                                                            : ProcessOptions::Mode::Accurate);
   opt.process.num_threads = 1;  // the runs are the parallelism
   opt.redo = a.redo;
-  std::optional<Scene> csv_scene;
-  if (!a.csv_scene.empty()) csv_scene = load_sim_scene(a.csv_scene).scene;
   auto job = [&](std::size_t i) {
     const std::string& in = a.runs[i];
     if (fs::path(in).extension() != ".csv") return campaign_run(in, a.dir, opt);
-    CampaignRow row;
-    row.run = in, row.source = "csv";
     try {
-      if (!csv_scene) throw ConfigError(in + ": a trajectory CSV needs --csv-scene SCENE.json (mass, g, lambda, contact)");
-      TrajectoryCsvOptions to;
-      to.contact_z_m = csv_scene->contact_z_m();
-      return campaign_row(penetration_from_csv(read_trajectory_csv(in, to), *csv_scene), "csv", a.dir, opt.drag);
+      return campaign_row(penetration_from_csv(in, a.csv_scene), "csv", a.dir, opt.drag);
     } catch (const std::exception& e) {
-      row.status = std::string("failed: ") + e.what();
+      CampaignRow row;
+      row.run = in, row.source = "csv", row.status = std::string("failed: ") + e.what();
       return row;
     }
   };
@@ -82,7 +75,7 @@ int run_campaign(const CampaignArgs& a) {
 
 Command add_analyze(CLI::App& root, const std::string& /*command_line*/) {
   struct Args {
-    std::string result, recording;
+    std::string result, recording, csv_scene, model;
     bool force = false, quiet = false, fixed_impact = false;
     DragFitOptions opt;
   };
@@ -90,7 +83,11 @@ Command add_analyze(CLI::App& root, const std::string& /*command_line*/) {
   auto* app = root.add_subcommand("analyze", "Granular-impact analysis of processed runs");
   app->require_subcommand(1);
   auto* drag = app->add_subcommand("drag", "Fit the drag law (gamma, kappa) to one run's penetration; writes /drag into the result");
-  drag->add_option("result", args->result, "result of radar process (HDF5), updated in place (atomically)")->required();
+  drag->add_option("result", args->result,
+                   "result of radar process (HDF5), updated in place (atomically); or an intruder trajectory (.csv)")
+      ->required();
+  drag->add_option("--csv-scene", args->csv_scene, "for a .csv trajectory: scene JSON with mass, g, lambda, contact height");
+  drag->add_option("--model", args->model, "also write the data and the fitted law as CSV (for figures)");
   drag->add_option("--recording", args->recording, "the recording it came from (mass, g, lambda), if not where the result says");
   drag->add_flag("--fixed-impact", args->fixed_impact, "hold the impact speed and time at the free-fall fit's instead of refining them");
   drag->add_option("--step", args->opt.max_step_s, "RK4 step [s]");
@@ -113,11 +110,16 @@ Command add_analyze(CLI::App& root, const std::string& /*command_line*/) {
             Args& a = *args;
             a.opt.refine_impact = !a.fixed_impact;
             a.opt.validate();
-            const DragFitResult r = fit_drag(penetration_from_result(a.result, a.recording), a.opt);
-            write_drag_group(a.result, r,
-                             fmt::format("{{\"max_step_s\": {}, \"refine_impact\": {}}}", a.opt.max_step_s,
-                                         a.opt.refine_impact),
-                             a.force);
+            const bool csv = std::filesystem::path(a.result).extension() == ".csv";
+            if (!a.model.empty()) check_output_path(a.model, a.force);
+            const DragFitResult r = fit_drag(
+                csv ? penetration_from_csv(a.result, a.csv_scene) : penetration_from_result(a.result, a.recording), a.opt);
+            if (!csv)  // a CSV is someone else's file: the fit goes to stdout and --model only
+              write_drag_group(a.result, r,
+                               fmt::format("{{\"max_step_s\": {}, \"refine_impact\": {}}}", a.opt.max_step_s,
+                                           a.opt.refine_impact),
+                               a.force);
+            if (!a.model.empty()) write_drag_model_csv(a.model, r);
             if (!a.quiet)
               fmt::print("gamma {:.5g} +- {:.2g} kg/m, kappa {:.5g} +- {:.2g} N/m, z_max {:.3f} +- {:.2g} mm, stop {}, "
                          "impact {:.5f} +- {:.2g} m/s{}; residual RMS {:.3g} um over {} points\n",

@@ -15,6 +15,7 @@
 #include "libradar/recording.h"
 #include "libradar/result_file.h"
 #include "libradar/scene_json.h"
+#include "libradar/simulator.h"
 
 namespace radar {
 namespace {
@@ -27,7 +28,9 @@ std::string in_dir(const std::string& dir, const std::string& input, const std::
 
 std::string file_name(const std::string& path) { return fs::path(path).filename().string(); }
 
-void write_model_csv(const std::string& path, const DragFitResult& f) {
+}  // namespace
+
+void write_drag_model_csv(const std::string& path, const DragFitResult& f) {
   AtomicFile file(path, true);
   {
     std::ofstream out(file.temp_path());
@@ -43,6 +46,8 @@ void write_model_csv(const std::string& path, const DragFitResult& f) {
   }
   file.commit();
 }
+
+namespace {
 
 void fill(CampaignRow& row, const DragFitResult& f, double h_m) {
   row.h_m = h_m;
@@ -97,7 +102,7 @@ CampaignRow campaign_run(const std::string& recording, const std::string& out_di
       write_drag_group(result, fit, "{}", true);
     }
     fill(row, fit, std::max(0.0, scene.initial_position_m.z() - scene.contact_z_m()));
-    write_model_csv(model, fit);
+    write_drag_model_csv(model, fit);
     row.trajectory_csv = file_name(model);
   } catch (const std::exception& e) {
     row.status = std::string("failed: ") + e.what();
@@ -115,7 +120,7 @@ CampaignRow campaign_row(const PenetrationData& d, const std::string& source, co
     const DragFitResult fit = fit_drag(d, opt);
     // The height the impact speed implies: the trajectory need not hold the release.
     fill(row, fit, fit.impact_speed_mps * fit.impact_speed_mps / (2 * d.gravity_mps2));
-    write_model_csv(model, fit);
+    write_drag_model_csv(model, fit);
     row.trajectory_csv = file_name(model);
   } catch (const std::exception& e) {
     row.status = std::string("failed: ") + e.what();
@@ -144,6 +149,15 @@ PenetrationData penetration_from_csv(const IntruderTrajectory& t, const Scene& s
   d.gravity_mps2 = scene.gravity_mps2;
   d.drag_length_m = scene.drag_length_m;
   return d;
+}
+
+PenetrationData penetration_from_csv(const std::string& csv_path, const std::string& scene_json) {
+  if (scene_json.empty())
+    throw ConfigError(csv_path + ": a trajectory CSV needs --csv-scene SCENE.json (mass, g, lambda, contact height)");
+  const Scene scene = load_sim_scene(scene_json).scene;
+  TrajectoryCsvOptions to;
+  to.contact_z_m = scene.contact_z_m();
+  return penetration_from_csv(read_trajectory_csv(csv_path, to), scene);
 }
 
 std::string campaign_summary(const std::vector<CampaignRow>& rows) {

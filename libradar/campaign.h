@@ -45,6 +45,13 @@ CampaignRow campaign_row(const PenetrationData& d, const std::string& source, co
 // the depth's slope over the millisecond before.
 struct IntruderTrajectory;
 PenetrationData penetration_from_csv(const IntruderTrajectory& t, const Scene& scene);
+// The same from the files: the trajectory CSV and a scene JSON (docs/scene.md) for mass, g,
+// lambda and the contact height.
+PenetrationData penetration_from_csv(const std::string& csv_path, const std::string& scene_json);
+
+// The data and the fitted law, for the figures: t_s (after contact), z_m, v_mps, z_model_m,
+// v_model_mps; written atomically.
+void write_drag_model_csv(const std::string& path, const DragFitResult& fit);
 
 // The campaign's laws over its ok runs, in words: z_max against h and against H (power laws,
 // with the 1/3 and 1/2 exponents tested), gamma against the impact speed (saturating) and

@@ -35,4 +35,11 @@ sed 's/"duration_s": 0.4/"duration_s": 0.2/' "$src/data-samples/drop_h20cm.json"
   fail "short run"
 expect 1 "" "no impact" -- "$radar" analyze drag "$tmp/short-r.h5"
 expect 2 "" "missing.h5" -- "$radar" analyze drag "$tmp/missing.h5"
+# A trajectory from elsewhere (a DEM code's CSV), fitted by the same code.
+/usr/bin/python3 "$src/tests/cli/drag_law_csv.py" 0.01 4.0 1.8 >"$tmp/dem.csv" || fail "dem.csv"
+"$radar" analyze drag "$tmp/dem.csv" --csv-scene "$src/data-samples/drop_h20cm.json" --model "$tmp/dem-model.csv" \
+  >"$tmp/out" 2>"$tmp/err" || fail "drag on a CSV: $(cat "$tmp/err")"
+grep -Eq "^gamma 0.0(0999|100)" "$tmp/out" && grep -Eq "kappa (3.99|4.00)" "$tmp/out" || fail "the CSV's law: $(cat "$tmp/out")"
+[[ $(head -1 "$tmp/dem-model.csv") == "t_s,z_m,v_mps,z_model_m,v_model_mps" ]] || fail "--model"
+expect 2 "" "--csv-scene" -- "$radar" analyze drag "$tmp/dem.csv"
 echo "analyze: ok"

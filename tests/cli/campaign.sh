@@ -28,25 +28,7 @@ grep -q "done before" "$tmp/err" || fail "resumed runs not said: $(cat "$tmp/err
 [[ $(stat -c %Y.%N "$tmp/c/h0.10-result.h5") == "$stamp" ]] || fail "a done run was redone"
 
 # Two jobs (a job array), then their tables merged; a DEM-like trajectory CSV in one of them.
-# The DEM run: the drag law integrated (gamma 0.008 kg/m, kappa 2 N/m, the scene's sphere and
-# lambda), 1.4 m/s at contact, sampled at 10 kHz in ms and mm.
-/usr/bin/python3 - >"$tmp/dem.csv" <<'PY' || fail "dem.csv"
-import math
-m, g, lam, gamma, kappa = 7800 * 4 / 3 * math.pi * 0.005 ** 3, 9.81, 0.15, 0.008, 2.0
-acc = lambda z, v: g - gamma / m * v * v - kappa / m * lam * (1 - math.exp(-z / lam))
-print("time [ms],depth [mm]")
-t, z, v, h = -0.01, -(1.4 * 0.01 - 0.5 * g * 0.01 ** 2), 1.4 - g * 0.01, 1e-5
-for i in range(20000):
-    if i % 10 == 0:
-        print(f"{1e3 * t:.3f},{1e3 * z:.6f}")
-    if t < 0:
-        z, v = z + v * h + 0.5 * g * h * h, v + g * h
-    elif v > 0:
-        k1 = (v, acc(z, v)); k2 = (v + h / 2 * k1[1], acc(z + h / 2 * k1[0], v + h / 2 * k1[1]))
-        k3 = (v + h / 2 * k2[1], acc(z + h / 2 * k2[0], v + h / 2 * k2[1])); k4 = (v + h * k3[1], acc(z + h * k3[0], v + h * k3[1]))
-        z, v = z + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]), max(0.0, v + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
-    t += h
-PY
+/usr/bin/python3 "$src/tests/cli/drag_law_csv.py" 0.008 2.0 1.4 >"$tmp/dem.csv" || fail "dem.csv"
 "$radar" analyze campaign "$tmp/h0.10.h5" -o "$tmp/job1" -q --no-plots || fail "job 1"
 "$radar" analyze campaign "$tmp/dem.csv" "$tmp/h0.20.h5" -o "$tmp/job2" -q --no-plots --csv-scene "$scene" || fail "job 2"
 "$radar" analyze campaign --merge "$tmp/job1/campaign.csv" "$tmp/job2/campaign.csv" -o "$tmp/merged" --no-plots >"$tmp/out" ||
