@@ -129,6 +129,7 @@ Command add_analyze(CLI::App& root, const std::string& /*command_line*/) {
                          r.impact_speed_mps, r.impact_speed_sigma_mps,
                          r.accelerating_phase ? "; accelerating at first (gravity above drag at contact)" : "",
                          1e6 * r.residual_rms_m, r.points);
+            if (r.gamma_sigma > 0.3 * r.gamma_kg_per_m) fmt::print(stderr, "radar: warning: {}\n", r.message);
             return 0;
           }};
 }

@@ -186,7 +186,17 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
   Eigen::HouseholderQR<Eigen::MatrixXd> qr(J);
   const Eigen::MatrixXd Rt = qr.matrixQR().topRows(np).triangularView<Eigen::Upper>();
   const Eigen::MatrixXd Rinv = Rt.inverse();
-  const Eigen::MatrixXd cov = s2 * Rinv * Rinv.transpose();
+  Eigen::MatrixXd cov = s2 * Rinv * Rinv.transpose();
+  // A scale error common to all heights shifts the parameters by J^+ (drop x its sigma): a
+  // systematic part the residuals cannot show (they are as small with any scale).
+  if (d.depth_scale_sigma > 0) {
+    // Heights are scaled about the release point, h = v0^2 / 2g above the contact.
+    const double h = p[2] * p[2] / (2 * d.gravity_mps2);
+    const Eigen::VectorXd dz =
+        (Eigen::Map<const Eigen::VectorXd>(res.depth_m.data(), n).array() + h).matrix() * d.depth_scale_sigma;
+    const Eigen::VectorXd shift = qr.solve(dz);
+    cov += shift * shift.transpose();
+  }
   const double rms = std::sqrt(e.squaredNorm() / double(n));
   if (!(rms <= opt.max_residual_rms_m))
     throw ProcessingError(fmt::format("{}: the drag law does not fit this run: {:.3g} mm RMS left (at most {:.3g} mm "
@@ -234,6 +244,10 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
                             res.gamma_kg_per_m, res.gamma_sigma, res.kappa_n_per_m, res.kappa_sigma, 1e3 * res.z_max_m,
                             1e3 * res.z_max_sigma_m, 1e6 * res.residual_rms_m);
   if (moving) res.message += "; still moving at the end of the data: z_max is the law's extrapolation";
+  if (res.gamma_sigma > 0.3 * res.gamma_kg_per_m)
+    res.message += d.depth_scale_sigma > 0 ? "; gamma is poorly determined: the depth scale is uncertain (short I/Q arcs; "
+                                             "calibrated receiver constants would fix it)"
+                                           : "; gamma is poorly determined by this penetration (too slow for v^2 to tell)";
   return res;
 }
 

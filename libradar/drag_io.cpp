@@ -32,6 +32,7 @@ PenetrationData penetration_from_result(const std::string& result_path, const st
   for (const Vec3& p : r.trajectory.position_m) d.depth_m.push_back(contact_z - p.z());
   d.impact_time_s = r.impact.time_s;
   d.impact_speed_mps = r.impact.speed_mps;
+  d.depth_scale_sigma = r.depth_scale_sigma;
   d.mass_kg = scene.mass_kg();
   d.gravity_mps2 = scene.gravity_mps2;
   d.drag_length_m = scene.drag_length_m;

@@ -310,6 +310,10 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     res.vertical_misfit_m = vf.misfit_m;
     if (vf.ok) vertical_iq = vf.iq;
     if (vertical) res.iq = vf.iq;
+    if (vertical && !vf.z_m.empty()) {
+      const double drop = info.scene.initial_position_m.z() - *std::min_element(vf.z_m.begin(), vf.z_m.end());
+      if (drop > 0) res.depth_scale_sigma = vf.deepest_sigma_m / drop;
+    }
     if (vf.ok && vf.deepest_sigma_m > opt.vertical.warn_depth_sigma_m)
       res.diagnostics.push_back(fmt::format(
           "vertical model: the I/Q arcs are short, so the depth scale is poorly determined: the lowest point is "

@@ -63,6 +63,10 @@ struct ProcessResult {
   std::string motion_model;            // "vertical", "vertical+drift" or "free": what the locate solved for
   double vertical_reduced_chi2 = 0.0;  // of the joint vertical fit (0: not tried)
   double vertical_misfit_m = 0.0;      // its path misfit beyond the noise
+  // Relative 1-sigma of the trajectory's depth scale (the joint fit's at the lowest point over
+  // the depth there): short I/Q arcs leave gain and skew, and with them the scale, uncertain.
+  // 0 when not estimated.
+  double depth_scale_sigma = 0.0;
   double gdop_at_rest = 0.0;           // sqrt(trace((H^T H)^-1)) at the initial position
   double crb_z_sigma_m = 0.0;          // Cramer-Rao bound on one sample's height at rest, model used
   double crb_speed_sigma_mps = 0.0;    // bound on the impact speed over the fit window (0: no fit)

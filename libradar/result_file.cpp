@@ -86,6 +86,7 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
     h5::write_string_attr(f, "geometry_source", r.geometry_source);
     h5::write_double_attr(f, "vertical_reduced_chi2", r.vertical_reduced_chi2);
     h5::write_double_attr(f, "vertical_misfit_m", r.vertical_misfit_m);
+    h5::write_double_attr(f, "depth_scale_sigma", r.depth_scale_sigma);
     h5::write_double_attr(f, "crb_z_sigma_m", r.crb_z_sigma_m);
     h5::write_double_attr(f, "crb_speed_sigma_mps", r.crb_speed_sigma_mps);
     if (r.lateral_drift) {
@@ -168,6 +169,7 @@ ProcessResult read_result(const std::string& path) {
   r.geometry_source = h5::read_string_attr_or(f, "geometry_source", "recording");  // older results used the recording's
   r.vertical_reduced_chi2 = h5::read_double_attr_or(f, "vertical_reduced_chi2", 0.0);
   r.vertical_misfit_m = h5::read_double_attr_or(f, "vertical_misfit_m", 0.0);
+  r.depth_scale_sigma = h5::read_double_attr_or(f, "depth_scale_sigma", 0.0);
   r.crb_z_sigma_m = h5::read_double_attr_or(f, "crb_z_sigma_m", 0.0);
   r.crb_speed_sigma_mps = h5::read_double_attr_or(f, "crb_speed_sigma_mps", 0.0);
   r.bed_index = h5::read_double_attr_or(f, "bed_index", 0.0);

@@ -86,6 +86,22 @@ TEST_CASE("DragFit: simulated runs through radar process meet the lab's 5 %, 10 
   }
 }
 
+TEST_CASE("DragFit: a depth scale known to 2 % only widens the sigmas instead of biasing them") {
+  SimOptions o = test::sample_scene(0.1, 5);
+  PenetrationData d = law_run(o, 5e-6, 11);
+  const double h = o.scene.initial_position_m.z() - o.scene.contact_z_m();
+  for (double& z : d.depth_m) z = (z + h) * 1.02 - h;  // every height scaled about the release: 2 %
+  const DragFitResult blind = fit_drag(d, DragFitOptions{});
+  d.depth_scale_sigma = 0.02;
+  const DragFitResult told = fit_drag(d, DragFitOptions{});
+  INFO(blind.message << "\n" << told.message);
+  // Unaware, the scale error looks like physics, far outside the sigmas; told, within 2 of them.
+  CHECK(std::abs(blind.kappa_n_per_m - o.kappa_n_per_m) > 10 * blind.kappa_sigma);
+  CHECK(std::abs(told.kappa_n_per_m - o.kappa_n_per_m) < 2 * told.kappa_sigma);
+  CHECK(std::abs(told.gamma_kg_per_m - o.gamma_kg_per_m) < 2 * told.gamma_sigma);
+  CHECK(told.gamma_kg_per_m == Approx(blind.gamma_kg_per_m));  // the estimate is the same; its sigma is honest
+}
+
 TEST_CASE("DragFit: no penetration or too short a one is refused naming the source") {
   SimOptions o = test::sample_scene(0.2, 3);
   PenetrationData d = law_run(o, 5e-6, 9);
