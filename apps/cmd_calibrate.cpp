@@ -15,6 +15,7 @@
 #include "libradar/geometry_file.h"
 #include "libradar/recording.h"
 #include "libradar/scene_json.h"
+#include "libradar/sim_rig.h"
 #include "libradar/simulator.h"
 
 namespace radar::app {
@@ -29,14 +30,7 @@ struct Args {
 
 std::vector<Vec3> release_points(const std::vector<std::string>& texts) {
   std::vector<Vec3> out;
-  for (const std::string& t : texts) {
-    Vec3 p;
-    char c1 = 0, c2 = 0, extra = 0;
-    if (std::sscanf(t.c_str(), "%lf %c %lf %c %lf %c", &p.x(), &c1, &p.y(), &c2, &p.z(), &extra) != 5 || c1 != ',' ||
-        c2 != ',' || !p.allFinite())
-      throw ConfigError(fmt::format("--release-point '{}': must be X,Y,Z in metres", t));
-    out.push_back(p);
-  }
+  for (const std::string& t : texts) out.push_back(parse_point(t, "--release-point"));
   return out;
 }
 
