@@ -11,6 +11,19 @@
 #include "libradar/result_file.h"
 
 namespace radar {
+namespace {
+
+// The /drag attributes (docs/format.md) and where each lives: one table for writer and reader.
+const std::pair<const char*, double DragFitResult::*> kDragAttributes[] = {
+    {"gamma_kg_per_m", &DragFitResult::gamma_kg_per_m},     {"gamma_sigma_kg_per_m", &DragFitResult::gamma_sigma},
+    {"kappa_n_per_m", &DragFitResult::kappa_n_per_m},       {"kappa_sigma_n_per_m", &DragFitResult::kappa_sigma},
+    {"z_max_m", &DragFitResult::z_max_m},                   {"z_max_sigma_m", &DragFitResult::z_max_sigma_m},
+    {"stop_time_s", &DragFitResult::stop_time_s},           {"stop_time_sigma_s", &DragFitResult::stop_time_sigma_s},
+    {"impact_speed_mps", &DragFitResult::impact_speed_mps}, {"impact_speed_sigma_mps", &DragFitResult::impact_speed_sigma_mps},
+    {"impact_time_s", &DragFitResult::impact_time_s},       {"impact_time_sigma_s", &DragFitResult::impact_time_sigma_s},
+    {"residual_rms_m", &DragFitResult::residual_rms_m}};
+
+}  // namespace
 
 PenetrationData penetration_from_result(const std::string& result_path, const std::string& recording) {
   const ProcessResult r = read_result(result_path);
@@ -53,15 +66,7 @@ void write_drag_group(const std::string& result_path, const DragFitResult& fit, 
     if (h5::exists(f, "drag") && H5Ldelete(f.id(), "drag", H5P_DEFAULT) < 0)
       throw DataError(result_path, "/drag: cannot replace: " + h5::hdf5_error());
     const h5::Node g = h5::create_group(f, "drag");
-    const std::pair<const char*, double> values[] = {
-        {"gamma_kg_per_m", fit.gamma_kg_per_m},   {"gamma_sigma_kg_per_m", fit.gamma_sigma},
-        {"kappa_n_per_m", fit.kappa_n_per_m},     {"kappa_sigma_n_per_m", fit.kappa_sigma},
-        {"z_max_m", fit.z_max_m},                 {"z_max_sigma_m", fit.z_max_sigma_m},
-        {"stop_time_s", fit.stop_time_s},         {"stop_time_sigma_s", fit.stop_time_sigma_s},
-        {"impact_speed_mps", fit.impact_speed_mps}, {"impact_speed_sigma_mps", fit.impact_speed_sigma_mps},
-        {"impact_time_s", fit.impact_time_s},     {"impact_time_sigma_s", fit.impact_time_sigma_s},
-        {"residual_rms_m", fit.residual_rms_m}};
-    for (const auto& [name, v] : values) h5::write_double_attr(g, name, v);
+    for (const auto& [name, member] : kDragAttributes) h5::write_double_attr(g, name, fit.*member);
     h5::write_int_attr(g, "accelerating_phase", fit.accelerating_phase ? 1 : 0);
     h5::write_int_attr(g, "points", static_cast<long long>(fit.points));
     h5::write_string_attr(g, "message", fit.message);
@@ -85,15 +90,7 @@ DragFitResult read_drag_group(const std::string& result_path) {
   const h5::Node f = h5::open_file(result_path);
   const h5::Node g = h5::open_group(f, "drag");
   DragFitResult r;
-  const std::pair<const char*, double*> values[] = {
-      {"gamma_kg_per_m", &r.gamma_kg_per_m},   {"gamma_sigma_kg_per_m", &r.gamma_sigma},
-      {"kappa_n_per_m", &r.kappa_n_per_m},     {"kappa_sigma_n_per_m", &r.kappa_sigma},
-      {"z_max_m", &r.z_max_m},                 {"z_max_sigma_m", &r.z_max_sigma_m},
-      {"stop_time_s", &r.stop_time_s},         {"stop_time_sigma_s", &r.stop_time_sigma_s},
-      {"impact_speed_mps", &r.impact_speed_mps}, {"impact_speed_sigma_mps", &r.impact_speed_sigma_mps},
-      {"impact_time_s", &r.impact_time_s},     {"impact_time_sigma_s", &r.impact_time_sigma_s},
-      {"residual_rms_m", &r.residual_rms_m}};
-  for (const auto& [name, v] : values) *v = h5::read_double_attr(g, name);
+  for (const auto& [name, member] : kDragAttributes) r.*member = h5::read_double_attr(g, name);
   r.accelerating_phase = h5::read_int_attr(g, "accelerating_phase") != 0;
   r.points = std::size_t(h5::read_int_attr(g, "points"));
   r.message = h5::read_string_attr(g, "message");
