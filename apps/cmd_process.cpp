@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "apps/commands.h"
+#include "libradar/atomic_file.h"
 #include "libradar/errors.h"
 #include "libradar/geometry_file.h"
 #include "libradar/online_recording.h"
@@ -57,6 +58,9 @@ Command add_process(CLI::App& root, const std::string& command_line) {
                   "the ellipse, never its shape)");
   app->add_option("--smoothing-window", args->opt.smoothing.window_s, "path smoothing window [s], 0 = none");
   app->add_option("--output-decimation", args->opt.output_decimation, "keep every k-th trajectory sample");
+  app->add_option("--bridge-non-finite", args->opt.max_bridged_samples,
+                  "longest run of NaN/Inf samples bridged by interpolation (and reported) [samples]; 0 = refuse any")
+      ->capture_default_str();
   CLI::Option* fit_points = app->add_option("--iq-fit-points", args->opt.max_fit_points,
                                             "block means given to each receiver's IQ fit (default 500 fast, 20000 otherwise)");
   CLI::Option* joint_points = app->add_option("--joint-fit-points", args->opt.vertical.max_points,
@@ -142,6 +146,9 @@ Command add_process(CLI::App& root, const std::string& command_line) {
               notes = undetermined_warnings(cal, a.geometry, use_receivers);
             }
             a.opt.validate();
+            // Before the work, not after: a refused output must not cost a whole run.
+            check_output_path(a.output, a.force, a.input);
+            if (!a.csv.empty()) check_output_path(a.csv, a.force, a.input);
             OnlineTrackerOptions online;
             online.process = a.opt;
             ProcessResult r = a.online ? track_recording_online(a.input, online).result : process_recording(a.input, a.opt);

@@ -22,6 +22,7 @@ std::string describe(const OnlineDrop& d, double fs) {
 OnlineRun track_recording_online(const std::string& path, const OnlineTrackerOptions& opt, std::size_t block_samples) {
   require(block_samples >= 1 && block_samples <= 10000000, "block_samples", double(block_samples), "in [1, 1e7]");
   RecordingReader rd(path);
+  rd.bridge_non_finite_runs(opt.process.max_bridged_samples);  // as offline: the same samples in
   const RecordingInfo info = effective_info(rd.info(), opt.process, path);  // a mismatch named with the file
   OnlineTracker tracker(opt, info);
   const std::size_t R = info.num_receivers(), N = info.num_samples;
@@ -64,6 +65,7 @@ OnlineRun track_recording_online(const std::string& path, const OnlineTrackerOpt
   r.motion = {true, double(first->start_index) / info.sample_rate_hz, double(first->stop_index) / info.sample_rate_hz, 0};
   r.locate_residual_rms_m = first->locate.residual_rms_m;
   if (!r.impact.found) r.diagnostics.push_back("the projectile never reached the bed surface");
+  if (!rd.bridged().empty()) r.diagnostics.push_back(describe_bridged(rd.bridged(), info.sample_rate_hz));
   return run;
 }
 

@@ -23,6 +23,10 @@ BlockMeans read_block_means(RecordingReader& rd, std::size_t first, std::size_t 
   bm.block = block, bm.first = first;
   const std::size_t chunk = std::max(block, opt.read_samples / block * block);
   bm.means.reserve(count / block * C);
+  const RecordingInfo& info = rd.info();
+  const bool int16 = info.sample_type == SampleType::Int16;
+  const double rail_hi = 32767 * info.scale, rail_lo = -32768 * info.scale;  // exactly as read() converts
+  if (int16) bm.clipped.reserve(count / block * R);
   BlockReader blocks(rd, first, count / block * block, chunk, opt.threads() > 1);
   std::vector<double> sum(C);
   for (BlockReader::Block blk; (blk = blocks.next()).count;) {
@@ -38,6 +42,15 @@ BlockMeans read_block_means(RecordingReader& rd, std::size_t first, std::size_t 
               throw DataError(rd.path(), fmt::format("/iq sample {} receiver {}: not a finite number",
                                                      blk.first + b * block + j, c / 2));
         bm.means.push_back(sum[c] / double(block));
+      }
+      for (std::size_t k = 0; k < R && int16; ++k) {
+        bool at_rail = false;
+        for (std::size_t j = 0; j < block && !at_rail; ++j)
+          for (std::size_t c = 2 * k; c < 2 * k + 2; ++c) {
+            const double x = buf[(b * block + j) * C + c];
+            at_rail = at_rail || x >= rail_hi || x <= rail_lo;
+          }
+        bm.clipped.push_back(at_rail);
       }
     }
   }
@@ -59,7 +72,7 @@ BlockMeans pass1_means(RecordingReader& rd, const ProcessOptions& opt) {
   mo.noise_window_s = std::max(mo.noise_window_s, 0.02);  // enough coarse blocks to learn the noise from
   const double cb_s = double(coarse.block) / fs;
   const MotionDetection cd = detect_motion(coarse.means, R, cb_s, mo);
-  if (!cd.found) return BlockMeans{fine, 0, {}};  // nothing moves: the caller says so
+  if (!cd.found) return BlockMeans{fine, 0, {}, {}};  // nothing moves: the caller says so
   const double margin_s = std::max(kRestMargin_s, 0.1 * (cd.stop_block - cd.start_block) * cb_s);
   const std::size_t margin = std::size_t(margin_s * fs);
   const std::size_t s0 = (cd.start_block * coarse.block > margin ? cd.start_block * coarse.block - margin : 0) / fine * fine;
@@ -79,6 +92,7 @@ void fit_points(const BlockMeans& bm, std::size_t R, std::size_t k, const Motion
     if (b1 <= b0 || budget == 0) return;
     const std::size_t step = std::max<std::size_t>(1, (b1 - b0 + budget - 1) / budget);
     for (std::size_t b = b0; b < b1; b += step) {
+      if (bm.is_clipped(b, R, k)) continue;  // pulled inside the circle: would bias the fit
       t.push_back(clamp ? clamp_t : (b + 0.5) * block_s);
       i.push_back(bm.means[(b * R + k) * 2]);
       q.push_back(bm.means[(b * R + k) * 2 + 1]);

@@ -2,6 +2,7 @@
 // Pass 1 of the offline pipeline (pipeline.h): block means of the raw I/Q, for the motion
 // detection and the IQ fits, and each receiver's own IQ fit.
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,10 @@ struct BlockMeans {
   std::size_t block = 1;      // samples per block
   std::size_t first = 0;      // the recording's sample at the start of block 0
   std::vector<double> means;  // [nb * R * 2]
+  // Int16 recordings: 1 where block b of receiver k holds a sample at the ADC's rails
+  // (-32768 or 32767 counts in I or Q), [nb * R]; empty for float32, whose rails are unknown.
+  std::vector<std::uint8_t> clipped;
+  bool is_clipped(std::size_t b, std::size_t R, std::size_t k) const { return !clipped.empty() && clipped[b * R + k]; }
   double t0(double fs) const { return double(first) / fs; }
 };
 
@@ -26,7 +31,7 @@ struct BlockMeans {
 // No motion found: the means are empty.
 BlockMeans pass1_means(RecordingReader& rd, const ProcessOptions& opt);
 
-// Each receiver's own IQ fit, side by side on opt.threads(). A receiver whose arc is too short
+// Each receiver's own IQ fit, side by side on opt.threads(), on blocks without clipped samples. A receiver whose arc is too short
 // gets ideal constants (gain 1, skew 0) as a start, and a note in `short_arcs`; the joint fit
 // may determine it later. ProcessingError when a fit fails.
 std::vector<ReceiverCorrection> fit_receivers(const BlockMeans& bm, std::size_t R, const MotionDetection& det,

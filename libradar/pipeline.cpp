@@ -236,11 +236,33 @@ bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double mo
   return true;
 }
 
+// Clipped samples lie inside the circle (their phase is off by up to the clipped fraction of
+// the amplitude, in radians): a few are left out of the IQ fit and reported, many refuse the run.
+void check_clipping(const BlockMeans& bm, std::size_t R, const MotionDetection& det, const RecordingInfo& info,
+                    double max_fraction, const std::string& path, std::vector<std::string>& diagnostics) {
+  if (bm.clipped.empty()) return;
+  const std::size_t blocks = det.stop_block - det.start_block;
+  for (std::size_t k = 0; k < R; ++k) {
+    std::size_t n = 0;
+    for (std::size_t b = det.start_block; b < det.stop_block; ++b) n += bm.is_clipped(b, R, k);
+    if (n == 0) continue;
+    const double fraction = double(n) / double(std::max<std::size_t>(1, blocks));
+    const std::string what = fmt::format("receiver {}: {:.3g} % of the motion's blocks hold samples clipped at the "
+                                         "ADC's full scale (+-{:.4g} V)",
+                                         k, 100 * fraction, 32767 * info.scale);
+    if (fraction > max_fraction)
+      throw ProcessingError(fmt::format("{}: {}: more than {:.3g} %; lower the receiver's gain or widen the input range",
+                                        path, what, 100 * max_fraction));
+    diagnostics.push_back(what + ": left out of its IQ fit");
+  }
+}
+
 }  // namespace
 
 ProcessResult process_recording(const std::string& path, const ProcessOptions& options) {
   options.validate();
   RecordingReader rd(path);
+  rd.bridge_non_finite_runs(options.max_bridged_samples);
   const RecordingInfo info = effective_info(rd.info(), options, path);  // every stage locates with its geometry
   const std::size_t R = info.num_receivers(), N = info.num_samples;
   const double fs = info.sample_rate_hz;
@@ -290,6 +312,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
                 bm.first + det.reference_blocks * bm.block};
   if (det.reference_blocks == 0 && bm.first == 0)
     res.diagnostics.push_back("no rest before the motion: the first sample is taken as the release point");
+  check_clipping(bm, R, det, info, opt.max_clipped_fraction, path, res.diagnostics);
   std::vector<std::string> short_arcs;
   res.iq = fit_receivers(bm, R, det, block_s, opt, path, short_arcs);
   lap("IQ fit per receiver");
@@ -427,6 +450,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
                                                  im.fit_end_velocity_mps, im.speed_mps, info.scene.gravity_mps2);
 
   lap("impact and bounds");
+  if (!rd.bridged().empty()) res.diagnostics.push_back(describe_bridged(rd.bridged(), fs));
   res.trajectory = std::move(traj);
   return res;
 }

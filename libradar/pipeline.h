@@ -42,6 +42,14 @@ struct ProcessOptions {
   // impact speeds within 5e-6 m/s with 500 or 20000 on the nominal drop).
   static constexpr std::size_t kFastFitPoints = 500;
   std::size_t read_samples = 16384;   // samples per read, [256, 10^7]: bounds the reader's memory
+  // Runs of non-finite samples of at most this many samples are bridged by interpolation and
+  // reported (non_finite.h: 64 = 0.32 ms at 200 kHz keeps the phase error below 1e-3 rad);
+  // longer ones are a DataError. [0, 10^6]; 0 = refuse any non-finite sample.
+  std::size_t max_bridged_samples = 64;
+  // Int16 recordings: a receiver with more than this fraction of the motion's blocks holding
+  // samples at the ADC's rails is refused (ProcessingError); fewer are left out of its IQ fit
+  // and reported. [0, 1]
+  double max_clipped_fraction = 0.05;
   // Recordings longer than this find the motion from coarse block means first and keep the
   // fine ones around it only (pass 1's memory then follows the motion, not the recording),
   // [0, 2^40] samples; the default keeps at most ~40 MB of block means for 3 receivers.

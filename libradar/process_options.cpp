@@ -15,6 +15,8 @@ namespace radar {
 void ProcessOptions::validate() const {
   require(block_s >= 0 && block_s <= 0.01, "block_s", block_s, "in [0, 0.01] s");
   require(max_fit_points >= 100 && max_fit_points <= 10000000, "max_fit_points", double(max_fit_points), "in [100, 1e7]");
+  require(max_bridged_samples <= 1000000, "max_bridged_samples", double(max_bridged_samples), "in [0, 1e6]");
+  require(max_clipped_fraction >= 0 && max_clipped_fraction <= 1, "max_clipped_fraction", max_clipped_fraction, "in [0, 1]");
   require(read_samples >= 256 && read_samples <= 10000000, "read_samples", double(read_samples), "in [256, 1e7]");
   require(fine_means_max_samples <= (std::size_t(1) << 40), "fine_means_max_samples", double(fine_means_max_samples),
           "in [0, 2^40]");
@@ -85,6 +87,7 @@ std::string ProcessOptions::to_json() const {
                     {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},
                     {"warn_depth_sigma_m", vertical.warn_depth_sigma_m}}},
       {"block_s", block_s}, {"max_fit_points", max_fit_points}, {"read_samples", read_samples},
+      {"max_bridged_samples", max_bridged_samples}, {"max_clipped_fraction", max_clipped_fraction},
       {"fine_means_max_samples", fine_means_max_samples},
       {"output_decimation", output_decimation}, {"ideal_fallback", ideal_fallback},
       {"motion", {{"noise_window_s", motion.noise_window_s}, {"threshold_sigma", motion.threshold_sigma},

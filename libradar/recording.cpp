@@ -86,6 +86,9 @@ struct RecordingReader::Impl {
   h5::Handle file_space;
   std::vector<float> f32;  // scratch, sized to the largest request so far
   std::vector<std::int16_t> i16;
+  bool bridging = false;  // bridge_non_finite_runs() was called
+  std::size_t max_bridged = 0;
+  std::set<BridgedRun> bridged;
 };
 
 namespace {
@@ -220,6 +223,23 @@ const RecordingInfo& RecordingReader::info() const { return impl_->info; }
 const std::string& RecordingReader::path() const { return impl_->path; }
 
 void RecordingReader::read(std::size_t first, std::size_t count, double* out) {
+  Impl& m = *impl_;
+  read_stored(first, count, out);
+  if (!m.bridging || m.info.sample_type != SampleType::Float32) return;  // int16 is always finite
+  const std::size_t n = count * m.info.num_receivers() * 2;
+  if (std::all_of(out, out + n, [](double x) { return std::isfinite(x); })) return;
+  bridge_non_finite(out, first, count, m.info.num_receivers(), m.info.num_samples, m.max_bridged,
+                    [this](std::size_t f, std::size_t c, double* o) { read_stored(f, c, o); }, m.path, m.bridged);
+}
+
+void RecordingReader::bridge_non_finite_runs(std::size_t max_run) {
+  impl_->bridging = true;
+  impl_->max_bridged = max_run;
+}
+
+const std::set<BridgedRun>& RecordingReader::bridged() const { return impl_->bridged; }
+
+void RecordingReader::read_stored(std::size_t first, std::size_t count, double* out) {
   Impl& m = *impl_;
   const std::size_t n_total = m.info.num_samples, receivers = m.info.num_receivers();
   if (first > n_total || count > n_total - first)

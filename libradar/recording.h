@@ -4,9 +4,11 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
+#include "libradar/non_finite.h"
 #include "libradar/scene.h"
 
 namespace radar {
@@ -80,11 +82,16 @@ class RecordingReader {
   // Samples [first, first + count) in volts: out[(n * R + k) * 2 + c], c = 0 for I, 1 for Q.
   // Memory use is bounded by the buffers given: callers stream in blocks.
   void read(std::size_t first, std::size_t count, double* out);
+  // From now on read() bridges runs of at most max_run non-finite samples and refuses longer
+  // ones (non_finite.h); max_run = 0 refuses any. Without this call they are read as stored.
+  void bridge_non_finite_runs(std::size_t max_run);
+  const std::set<BridgedRun>& bridged() const;  // the runs bridged so far, each once
   Truth read_truth();  // DataError when the file has none
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  void read_stored(std::size_t first, std::size_t count, double* out);
 };
 
 class RecordingWriter {
