@@ -148,6 +148,7 @@ Reduced reduce(const std::string& path, const CalibrationOptions& opt) {
     throw ProcessingError(fmt::format("{}: only {:.1f} ms of rest before the motion; calibration needs {:.1f} ms", path,
                                       1e3 * (d.t_detect - d.bm.t0(d.fs)), 1e3 * opt.rest_s));
   std::vector<std::string> short_arcs;
+  check_clipping(d.bm, R, det, info, 0.0, path, short_arcs);  // the bundle fits every block mean: none may be clipped
   run.iq_start = fit_receivers(d.bm, R, det, block_s, po, path, short_arcs);
   run.noise_sigma_v = det.noise_sigma_v;
   return d;

@@ -38,4 +38,10 @@ std::vector<ReceiverCorrection> fit_receivers(const BlockMeans& bm, std::size_t 
                                               double block_s, const ProcessOptions& opt, const std::string& path,
                                               std::vector<std::string>& short_arcs);
 
+// Int16 recordings: notes each receiver whose motion (det's blocks) has blocks with clipped
+// samples in `diagnostics`; ProcessingError naming `path` when their fraction exceeds
+// max_fraction (0: any clipping is refused).
+void check_clipping(const BlockMeans& bm, std::size_t R, const MotionDetection& det, const RecordingInfo& info,
+                    double max_fraction, const std::string& path, std::vector<std::string>& diagnostics);
+
 }  // namespace radar

@@ -236,27 +236,6 @@ bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double mo
   return true;
 }
 
-// Clipped samples lie inside the circle (their phase is off by up to the clipped fraction of
-// the amplitude, in radians): a few are left out of the IQ fit and reported, many refuse the run.
-void check_clipping(const BlockMeans& bm, std::size_t R, const MotionDetection& det, const RecordingInfo& info,
-                    double max_fraction, const std::string& path, std::vector<std::string>& diagnostics) {
-  if (bm.clipped.empty()) return;
-  const std::size_t blocks = det.stop_block - det.start_block;
-  for (std::size_t k = 0; k < R; ++k) {
-    std::size_t n = 0;
-    for (std::size_t b = det.start_block; b < det.stop_block; ++b) n += bm.is_clipped(b, R, k);
-    if (n == 0) continue;
-    const double fraction = double(n) / double(std::max<std::size_t>(1, blocks));
-    const std::string what = fmt::format("receiver {}: {:.3g} % of the motion's blocks hold samples clipped at the "
-                                         "ADC's full scale (+-{:.4g} V)",
-                                         k, 100 * fraction, 32767 * info.scale);
-    if (fraction > max_fraction)
-      throw ProcessingError(fmt::format("{}: {}: more than {:.3g} %; lower the receiver's gain or widen the input range",
-                                        path, what, 100 * max_fraction));
-    diagnostics.push_back(what + ": left out of its IQ fit");
-  }
-}
-
 }  // namespace
 
 ProcessResult process_recording(const std::string& path, const ProcessOptions& options) {
