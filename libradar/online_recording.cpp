@@ -24,6 +24,8 @@ OnlineRun track_recording_online(const std::string& path, const OnlineTrackerOpt
   RecordingReader rd(path);
   rd.bridge_non_finite_runs(opt.process.max_bridged_samples);  // as offline: the same samples in
   const RecordingInfo info = effective_info(rd.info(), opt.process, path);  // a mismatch named with the file
+  if (info.num_receivers() < 3)  // as offline, naming the file (the tracker names its stream)
+    throw ProcessingError(fmt::format("{}: {} receiver(s): locating in 3-D needs at least 3", path, info.num_receivers()));
   OnlineTracker tracker(opt, info);
   const std::size_t R = info.num_receivers(), N = info.num_samples;
   std::vector<double> volts(block_samples * R * 2);

@@ -70,6 +70,8 @@ processed nan_samples_short "1 run of non-finite samples (10 samples.*at sample 
 processed inf_sample "1 run of non-finite samples (1 sample.*at sample 30000 of receiver 0) bridged"
 processed clipped_slightly "clipped at the ADC's full scale .*left out of its IQ fit"
 
+expect 1 "$out/r.h5" "one_receiver.h5: 1 receiver(s)" -- "$radar" process --online "$bad/one_receiver.h5" -o "$out/r.h5"
+
 # Calibration is stricter: its bundle fits every sample, none may be bridged or clipped.
 calibrate() { "$radar" calibrate "$bad/$1.h5" -o "$out/g.json" --release-point 0,0,0.205; }
 expect 2 "$out/g.json" "nan_samples_short.h5: /iq sample 35000 receiver 1: not a finite number" -- calibrate nan_samples_short
