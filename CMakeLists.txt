@@ -22,6 +22,10 @@ find_package(Ceres REQUIRED)
 # static archive halves `radar`'s start-up (20 -> 10 ms), a tenth of a fast run.
 set(HDF5_USE_STATIC_LIBRARIES ON)
 find_package(HDF5 REQUIRED COMPONENTS C)
+# Debian's archive is not position-independent: the Python module (a shared object) takes the
+# shared library instead (libradar/CMakeLists.txt, RADAR_SHARED_HDF5).
+get_filename_component(hdf5_dir ${HDF5_C_LIBRARY_hdf5} DIRECTORY)
+find_library(RADAR_HDF5_SHARED NAMES libhdf5.so PATHS ${hdf5_dir} NO_DEFAULT_PATH REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
@@ -35,6 +39,10 @@ add_subdirectory(libradar)
 add_subdirectory(daq)
 add_subdirectory(calibration)
 add_subdirectory(apps)
+# The Python module (python/), for Debian's interpreter, whichever python3 comes first on PATH.
+set(PYTHON_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "the Python the module is built for")
+find_package(pybind11 CONFIG REQUIRED)
+add_subdirectory(python)
 
 include(CTest)
 if(BUILD_TESTING)

@@ -10,6 +10,10 @@ target_include_directories(radar_core PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/..
   ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_include_directories(radar_core SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
-target_link_libraries(radar_core PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES} nlohmann_json::nlohmann_json fmt::fmt
+target_link_libraries(radar_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json fmt::fmt
                                  PRIVATE Ceres::ceres PkgConfig::FFTW3)
+# The static HDF5 for the executables (half the start-up of the shared one's), the shared one
+# for a consumer with the property RADAR_SHARED_HDF5 (the Python module).
+target_link_libraries(radar_core PUBLIC
+  "$<IF:$<BOOL:$<TARGET_PROPERTY:RADAR_SHARED_HDF5>>,${RADAR_HDF5_SHARED},${HDF5_C_LIBRARIES}>")
 target_compile_definitions(radar_core PUBLIC ${HDF5_C_DEFINITIONS})

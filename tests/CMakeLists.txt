@@ -33,3 +33,7 @@ radar_catch_tests(test_daq daq radar_daq)
 radar_script_tests(daq daq)
 # Calibration (tests/calibration): simulated rigs with known truth.
 radar_catch_tests(test_calibration calibration radar_calibration)
+# The Python module under Debian's interpreter (tests/python).
+add_test(NAME "python: bindings" COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_radar.py)
+set_tests_properties("python: bindings" PROPERTIES ENVIRONMENT
+  "PYTHONPATH=$<TARGET_FILE_DIR:radar_python>;RADAR_BINARY=$<TARGET_FILE:radar>;RADAR_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
