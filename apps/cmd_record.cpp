@@ -1,8 +1,11 @@
 // `radar record --port P --seconds S -o FILE`: what `radar serve` streams, into recordings
-// readable while they grow and after a crash (docs/daq.md).
+// readable while they grow and after a crash (docs/daq.md). Exit codes: 0 recorded, 1 gaps or
+// nothing recorded, 2 bad usage or unreachable server, 3 the file could not be written.
 #include <fmt/format.h>
 
 #include <atomic>
+#include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <memory>
 
@@ -41,8 +44,17 @@ Command add_record(CLI::App& root, const std::string& command_line) {
             daq::Recorder recorder(*opt);
             running = &recorder;
             if (signals.received()) recorder.stop();
-            const daq::RecorderSummary s =
-                recorder.run([](const std::string& line) { std::cerr << "radar record: " << line << "\n"; });
+            daq::RecorderSummary s;
+            try {
+              s = recorder.run([](const std::string& line) { std::cerr << "radar record: " << line << "\n"; });
+            } catch (const daq::RecordingWriteError& e) {
+              // Its own exit code: the lab's scripts must tell a full disk from lost samples.
+              std::cerr << "radar record: error: " << e.what() << "\n";
+              // Not exit(): HDF5's exit handler would try to close the abandoned file and
+              // crash (LiveRecordingWriter). Nothing else is left to flush.
+              std::fflush(stdout);
+              std::_Exit(3);
+            }
             running = nullptr;
             fmt::print("radar record: {} file{}, {} samples, {} gaps ({} samples missing), {} reconnections, "
                        "{} malformed frames; {}\n",

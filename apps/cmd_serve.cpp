@@ -84,6 +84,8 @@ Command add_serve(CLI::App& root, const std::string&) {
   app->add_option("--token", a->server.token, "token for start/stop/trigger (default: $RADAR_TOKEN)");
   app->add_option("--client-queue", a->server.client_queue_blocks, "blocks queued per client before it loses some")
       ->capture_default_str();
+  app->add_option("--max-clients", a->server.max_clients, "clients at once, [1, 1000]; more are refused with an end frame")
+      ->capture_default_str();
   app->add_option("--wait-clients", a->server.wait_for_clients, "start acquiring once this many clients are connected")
       ->capture_default_str();
   app->add_flag("--stopped", a->server.start_stopped, "begin with streaming stopped (`start` resumes)");

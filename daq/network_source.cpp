@@ -2,7 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <thread>
 
 #include "daq/protocol.h"
@@ -49,6 +51,7 @@ bool NetworkSource::next(Block& out) {
     switch (client_->next(out, text, kPoll_s)) {
       case StreamClient::Event::Data:
         ++blocks_;
+        renumber(out);
         return true;
       case StreamClient::Event::End: return false;  // the front end stopped on purpose
       case StreamClient::Event::Closed: client_.reset(); break;
@@ -61,8 +64,39 @@ bool NetworkSource::next(Block& out) {
   return false;
 }
 
+void NetworkSource::renumber(Block& b) {
+  const double fs = info_.recording.sample_rate_hz;
+  const auto max_gap = static_cast<std::uint64_t>(kMaxGap_s * fs);
+  b.restart_gap = 0;
+  if (!have_last_) {
+    out_seq_ = b.sequence;  // the stream starts where the front end's count stands
+    out_index_ = b.first_index;
+  } else if (b.sequence < in_seq_ || b.first_index < in_index_ || b.first_index - in_index_ > max_gap) {
+    // Its clock is the only witness of how long it was away; a clock that went back, or
+    // leapt, still leaves one missing sample so that the restart has a place in /gaps.
+    const double dt_s = double(b.timestamp_ns - last_end_ns_) * 1e-9;
+    const double gap = std::clamp(std::round(dt_s * fs), 1.0, double(max_gap));
+    b.restart_gap = static_cast<std::uint64_t>(gap);
+    out_seq_ += 1;  // a skipped sequence number: the sequence shows the break too
+    out_index_ += b.restart_gap;
+    ++restarts_;
+  } else {
+    out_seq_ += b.sequence - in_seq_;  // losses on the link keep their size
+    out_index_ += b.first_index - in_index_;
+  }
+  have_last_ = true;
+  in_seq_ = b.sequence + 1;
+  in_index_ = b.first_index + b.num_samples;
+  last_end_ns_ = b.timestamp_ns + static_cast<std::int64_t>(std::llround(b.num_samples / fs * 1e9));
+  b.sequence = out_seq_;
+  b.first_index = out_index_;
+  out_seq_ += 1;
+  out_index_ += b.num_samples;
+}
+
 std::string NetworkSource::status() const {
-  return fmt::format("{} blocks from {}:{}, {} reconnections", blocks_.load(), host_, port_, reconnects_.load());
+  return fmt::format("{} blocks from {}:{}, {} reconnections, {} restarts of its counting", blocks_.load(), host_, port_,
+                     reconnects_.load(), restarts_.load());
 }
 
 }  // namespace radar::daq

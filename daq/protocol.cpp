@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <zlib.h>
 
+#include <algorithm>
 #include <cstring>
 
 #include "libradar/errors.h"
@@ -100,6 +101,18 @@ std::vector<std::uint8_t> encode_data(const StreamInfo& info, const Block& block
   return frame;
 }
 
+json parse_json(const std::string& text) {
+  // The callback sees each value's depth as it is parsed: refusing there keeps a deep
+  // document from ever being built.
+  bool too_deep = false;
+  const json::parser_callback_t limit = [&too_deep](int depth, json::parse_event_t, json&) {
+    if (depth > kMaxJsonDepth) too_deep = true;
+    return !too_deep;
+  };
+  json j = json::parse(text, limit, false);
+  return too_deep ? json(json::value_t::discarded) : j;
+}
+
 std::string hello_json(const StreamInfo& info) {
   const RecordingInfo& r = info.recording;
   SimOptions setup;  // the scene-file form (docs/scene.md) carries rates, geometry and scene
@@ -120,8 +133,9 @@ std::string hello_json(const StreamInfo& info) {
 }
 
 StreamInfo parse_hello(const std::string& json_text, const std::string& peer) {
-  const json j = json::parse(json_text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) throw DataError(peer, "hello: not a JSON object");
+  const json j = parse_json(json_text);
+  if (j.is_discarded() || !j.is_object())
+    throw DataError(peer, fmt::format("hello: not a JSON object (or nested deeper than {})", kMaxJsonDepth));
   auto need = [&](const char* key) -> const json& {
     if (!j.contains(key)) throw DataError(peer, fmt::format("hello: missing key '{}'", key));
     return j[key];
@@ -144,7 +158,10 @@ StreamInfo parse_hello(const std::string& json_text, const std::string& peer) {
   } catch (const std::runtime_error& e) {  // the scene parser's ConfigError or DataError
     throw DataError(peer, fmt::format("hello: {}", e.what()));
   }
-  if (info.block_samples == 0 || info.block_samples * info.bytes_per_sample() + kDataMetaBytes > kMaxPayloadBytes)
+  // Divided, not multiplied: a block_samples near 2^64 would wrap the product below the limit.
+  if (info.num_receivers() > 0xffff)
+    throw DataError(peer, fmt::format("hello: {} receivers: a data frame counts at most 65535", info.num_receivers()));
+  if (info.block_samples == 0 || info.block_samples > (kMaxPayloadBytes - kDataMetaBytes) / info.bytes_per_sample())
     throw DataError(peer, fmt::format("hello: block_samples = {}: must be in [1, frame limit]", info.block_samples));
   if (info.recording.sample_type == SampleType::Int16 && !(info.recording.scale > 0))
     throw DataError(peer, fmt::format("hello: scale = {}: must be > 0 V per count for int16", info.recording.scale));
@@ -179,21 +196,27 @@ void FrameDecoder::feed(const void* data, std::size_t bytes) {
   buf_.insert(buf_.end(), b, b + bytes);
 }
 
-void FrameDecoder::reject(const std::string& why) {
-  ++malformed_;
+void FrameDecoder::reject(const std::string& why, bool garbage) {
+  // Bytes without a magic right after a rejection belong to the same bad stretch (the rest
+  // of a frame, or garbage split across reads): one count, however it was read.
+  if (!(garbage && resyncing_)) ++malformed_;
+  resyncing_ = true;
   last_error_ = why;
-  // Resynchronise: the next frame starts at the next magic after this one's.
+  // Resynchronise: the next frame starts at the next magic after this one's. Without one,
+  // the last 3 bytes are kept: they may be the start of a magic the next read completes.
   const auto from = buf_.begin() + pos_ + 1;
-  pos_ = std::search(from, buf_.end(), std::begin(kMagic), std::end(kMagic)) - buf_.begin();
+  const auto at = std::search(from, buf_.end(), std::begin(kMagic), std::end(kMagic));
+  pos_ = at != buf_.end() ? std::size_t(at - buf_.begin()) : std::max(pos_ + 1, buf_.size() - (sizeof kMagic - 1));
 }
 
 bool FrameDecoder::next(Frame& out) {
   while (buffered_bytes() >= kHeaderBytes) {
     const std::uint8_t* h = buf_.data() + pos_;
     if (std::memcmp(h, kMagic, 4) != 0) {
-      reject("bad magic");
+      reject("bad magic", true);
       continue;
     }
+    resyncing_ = false;
     const auto version = get<std::uint16_t>(h + 4), type = get<std::uint16_t>(h + 6);
     const auto bytes = get<std::uint32_t>(h + 8);
     if (version != kVersion) {
@@ -204,8 +227,9 @@ bool FrameDecoder::next(Frame& out) {
       reject(fmt::format("unknown frame type {}", type));
       continue;
     }
-    if (bytes > kMaxPayloadBytes) {
-      reject(fmt::format("payload of {} bytes exceeds {}", bytes, kMaxPayloadBytes));
+    if (bytes > max_payload_) {
+      ++oversized_;
+      reject(fmt::format("payload of {} bytes exceeds {}", bytes, max_payload_));
       continue;
     }
     const std::size_t total = kHeaderBytes + bytes + kTrailerBytes;

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json_fwd.hpp>
+
 #include "daq/stream.h"
 
 namespace radar::daq::protocol {
@@ -14,6 +16,13 @@ namespace radar::daq::protocol {
 inline constexpr std::uint16_t kVersion = 1;
 inline constexpr std::size_t kHeaderBytes = 20, kTrailerBytes = 4, kDataMetaBytes = 24;
 inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
+// What a client may send the server: control frames, whose JSON is under 200 bytes. The
+// server's decoder holds at most this much per client, and each CRC it checks costs at most
+// this much however the bytes are chosen (docs/protocol.md, limits).
+inline constexpr std::uint32_t kMaxControlPayloadBytes = 4096;
+// JSON from the wire is refused beyond this nesting depth: nlohmann's dump() recurses, and
+// a hello of a million '[' overflows the stack. The protocol's own JSON nests 4 deep.
+inline constexpr int kMaxJsonDepth = 32;
 
 enum class FrameType : std::uint16_t {
   Hello = 1,    // JSON: the stream description (server to client, front end to server)
@@ -35,6 +44,10 @@ std::vector<std::uint8_t> encode(FrameType type, std::uint64_t sequence, const v
 std::vector<std::uint8_t> encode_json(FrameType type, const std::string& json_text);
 std::vector<std::uint8_t> encode_data(const StreamInfo& info, const Block& block);
 
+// Parses JSON from the wire: a discarded value (is_discarded()) for a syntax error or more
+// than kMaxJsonDepth levels of nesting.
+nlohmann::json parse_json(const std::string& text);
+
 std::string hello_json(const StreamInfo& info);
 // DataError naming `peer` and the bad key.
 StreamInfo parse_hello(const std::string& json_text, const std::string& peer);
@@ -42,20 +55,27 @@ StreamInfo parse_hello(const std::string& json_text, const std::string& peer);
 void decode_data(const StreamInfo& info, const Frame& frame, Block& out, const std::string& peer);
 
 // Splits a byte stream into frames. A frame with a bad magic, version, type, length or
-// checksum is counted as malformed and skipped: decoding resumes at the next magic.
+// checksum is counted as malformed and skipped: decoding resumes at the next magic. A run
+// of bytes between frames that starts with no magic counts once, however it was read. A length
+// beyond max_payload is refused from the header alone, before any of its payload is awaited,
+// so the buffer never holds more than one frame of max_payload plus one read.
 class FrameDecoder {
  public:
+  explicit FrameDecoder(std::uint32_t max_payload = kMaxPayloadBytes) : max_payload_(max_payload) {}
   void feed(const void* data, std::size_t bytes);
   bool next(Frame& out);  // false: more bytes needed
   std::uint64_t malformed() const { return malformed_; }
+  std::uint64_t oversized() const { return oversized_; }  // of malformed(): length beyond max_payload
   const std::string& last_error() const { return last_error_; }
   std::size_t buffered_bytes() const { return buf_.size() - pos_; }
 
  private:
-  void reject(const std::string& why);
+  void reject(const std::string& why, bool garbage = false);
   std::vector<std::uint8_t> buf_;
   std::size_t pos_ = 0;
-  std::uint64_t malformed_ = 0;
+  std::uint32_t max_payload_;
+  std::uint64_t malformed_ = 0, oversized_ = 0;
+  bool resyncing_ = false;  // since the last rejection, no magic seen yet
   std::string last_error_;
 };
 

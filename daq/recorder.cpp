@@ -3,7 +3,10 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <ctime>
 #include <deque>
 #include <filesystem>
@@ -11,6 +14,7 @@
 #include <thread>
 
 #include "daq/client.h"
+#include "daq/protocol.h"
 #include "libradar/atomic_file.h"
 #include "libradar/errors.h"
 #include "libradar/recording_live.h"
@@ -37,9 +41,17 @@ double seconds_since(Clock::time_point t) { return std::chrono::duration<double>
 struct Output {
   std::unique_ptr<LiveRecordingWriter> writer;
   std::string path;
-  std::uint64_t first = 0, next = 0, gaps = 0;
+  std::uint64_t first = 0, next = 0, gaps = 0, flushed = 0;  // flushed: samples safe from a crash
   Clock::time_point last_flush;
 };
+
+// What a failed write looks like to the user; errno still holds the system's reason when
+// HDF5's sec2 driver reports its failed write() (it calls nothing that resets it).
+std::string write_failure(int err) {
+  if (err == ENOSPC || err == EDQUOT) return "the disk is full";
+  if (err == EFBIG) return "the file size limit is reached (ulimit -f)";
+  return err ? std::strerror(err) : "an I/O error";
+}
 
 }  // namespace
 
@@ -94,18 +106,40 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
     out.writer = std::make_unique<LiveRecordingWriter>(path, ri, Provenance::current(opt_.command_line, options_json), opt_.force);
     out.path = path;
     out.first = out.next = first;
-    out.gaps = 0;
+    out.gaps = out.flushed = 0;
+    out.last_flush = Clock::now();
+  };
+  // Every call that writes the file: a failure ends the recording with RecordingWriteError,
+  // and the file keeps what its last flush made safe.
+  auto guarded = [&](const auto& fn) {
+    errno = 0;
+    try {
+      fn();
+    } catch (const DataError& e) {
+      const int err = errno;
+      std::string cause = e.what();  // HDF5's: long, and with a newline from ctime()
+      std::replace(cause.begin(), cause.end(), '\n', ' ');
+      const bool known = err == ENOSPC || err == EDQUOT || err == EFBIG;
+      throw RecordingWriteError(fmt::format("{}: cannot write: {}; the file keeps the {} samples ({:.2f} s) flushed before, "
+                                            "recording_complete = 0{}",
+                                            out.path, write_failure(err), out.flushed, out.flushed / fs,
+                                            known ? "" : " (" + cause + ")"));
+    }
+  };
+  auto flush = [&] {
+    guarded([&] { out.writer->flush(); });
+    out.flushed = out.next - out.first;
     out.last_flush = Clock::now();
   };
   auto write = [&](const Block& b, std::uint64_t from, std::uint64_t to) {  // stream indices within b
     if (to <= from) return;
-    out.writer->append_raw(b.samples.data() + (from - b.first_index) * bps, to - from);
+    guarded([&] { out.writer->append_raw(b.samples.data() + (from - b.first_index) * bps, to - from); });
     out.next = to;
     sum.samples += to - from;
   };
   auto finish = [&] {
     if (!out.writer) return;
-    out.writer->finish();
+    guarded([&] { out.writer->finish(); });
     log(fmt::format("wrote {}: {} samples ({:.3f} s){}", out.path, out.next - out.first, (out.next - out.first) / fs,
                     out.gaps ? fmt::format(", {} gaps (see /gaps)", out.gaps) : ""));
     sum.files.push_back(out.path);
@@ -116,7 +150,7 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
     const Clock::time_point lost = Clock::now();
     log(fmt::format("connection to {}:{} lost; reconnecting for up to {:g} s", opt_.host, opt_.port, opt_.reconnect_s));
     while (!stop_ && seconds_since(lost) < opt_.reconnect_s) {
-      if (out.writer) out.writer->flush();
+      if (out.writer) flush();
       std::this_thread::sleep_for(std::chrono::milliseconds(250));
       try {
         auto c = std::make_unique<StreamClient>(opt_.host, opt_.port, 1.0);
@@ -152,8 +186,10 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
                       1e3 * missing / fs, expected_index, b.sequence, expected_seq - 1));
       if (out.writer && !opt_.trigger) {
         const std::uint64_t fill = target ? std::min(missing, out.first + target - out.next) : missing;
-        out.writer->add_gap(out.next - out.first, fill);
-        out.writer->append_zeros(fill);
+        guarded([&] {
+          out.writer->add_gap(out.next - out.first, fill);
+          out.writer->append_zeros(fill);
+        });
         out.next += fill;
         sum.samples += fill;
         ++out.gaps;
@@ -216,13 +252,18 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
     if (ev == StreamClient::Event::Data) {
       on_block(block);
     } else if (ev == StreamClient::Event::Notice) {
-      const auto j = nlohmann::json::parse(text, nullptr, false);
-      if (j.is_object() && j.value("event", "") == "dropped")
+      // Typed look-ups that cannot throw: a notice is advice, never a reason to stop recording.
+      const auto j = protocol::parse_json(text);
+      const auto field = [&j](const char* key) { return j.is_object() && j.contains(key) ? j[key] : nlohmann::json(); };
+      if (field("event") == "dropped")
         log(fmt::format("the server dropped {} blocks for this recorder: it read too slowly (disk or CPU)",
-                        j.value("blocks", 0)));
+                        field("blocks").dump()));
+      else if (field("event") == "source" && field("state") == "restarted")
+        log(fmt::format("the source restarted its counting before stream index {}: {} samples recorded as a gap "
+                        "(estimated from its clock)", field("first_index").dump(), field("missing_samples").dump()));
     } else if (ev == StreamClient::Event::End) {
-      const auto j = nlohmann::json::parse(text, nullptr, false);
-      sum.end_reason = j.is_object() ? j.value("reason", text) : text;
+      const auto j = protocol::parse_json(text);
+      sum.end_reason = j.is_object() && j.contains("reason") && j["reason"].is_string() ? j["reason"].get<std::string>() : text;
       break;
     } else if (ev == StreamClient::Event::Closed ||
                (ev == StreamClient::Event::Timeout && seconds_since(last_frame) > kStalled_s)) {
@@ -233,10 +274,7 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
       }
       last_frame = Clock::now();
     }
-    if (out.writer && seconds_since(out.last_flush) >= opt_.flush_interval_s) {
-      out.writer->flush();
-      out.last_flush = Clock::now();
-    }
+    if (out.writer && seconds_since(out.last_flush) >= opt_.flush_interval_s) flush();
   }
   if (client) sum.malformed_frames += client->malformed();
   sum.stopped = stop_;

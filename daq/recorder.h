@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "libradar/errors.h"
 #include "libradar/motion_trigger.h"
 
 namespace radar::daq {
@@ -24,6 +25,13 @@ struct RecorderOptions {
   MotionTriggerOptions motion;        // when a motion event starts and ends
   std::string command_line;           // provenance
   void validate() const;              // ConfigError naming the bad field
+};
+
+// The recording could not be written (disk full, quota, file size limit, I/O error): the
+// file keeps what was flushed before, with recording_complete = 0. `radar record` exits 3.
+class RecordingWriteError : public ProcessingError {
+ public:
+  using ProcessingError::ProcessingError;
 };
 
 struct RecorderSummary {

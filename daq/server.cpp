@@ -27,6 +27,17 @@ namespace proto = protocol;
 constexpr std::size_t kWriteBatch = 64;           // frames per gathered write
 constexpr std::size_t kOverloadFrames = 100000;   // posted to the network thread, not yet fanned out
 constexpr auto kEndGrace = std::chrono::seconds(2);
+// A client that sent this many malformed frames does not speak the protocol: it is closed,
+// which bounds the decoding work one connection can cause (each frame at most one CRC of
+// kMaxControlPayloadBytes).
+constexpr std::uint64_t kMaxMalformedPerClient = 64;
+// Replies not yet written to a client: beyond this its frames are no longer read (TCP then
+// holds the sender back), so a client that sends commands and never reads cannot make the
+// server queue replies without end.
+constexpr std::size_t kMaxPendingReplies = 16;
+// accept() failing for a lack of file descriptors (EMFILE, ENFILE) or memory: try again
+// after this, with the pending connections left in the listen backlog.
+constexpr auto kAcceptRetry = std::chrono::milliseconds(100);
 
 FramePtr json_frame(proto::FrameType type, const json& j) {
   return std::make_shared<const std::vector<std::uint8_t>>(proto::encode_json(type, j.dump()));
@@ -39,9 +50,12 @@ struct Client {
   std::vector<FramePtr> in_flight;
   std::uint64_t sent = 0, dropped = 0, unreported_blocks = 0, unreported_samples = 0;
   std::uint64_t unexpected = 0, counted_malformed = 0;
-  proto::FrameDecoder decoder;
+  proto::FrameDecoder decoder{proto::kMaxControlPayloadBytes};
   std::array<std::uint8_t, 4096> read_buffer{};
-  bool closing = false;  // an end frame is queued: close once it is written
+  std::size_t pending_replies = 0;
+  bool closing = false;      // an end frame is queued: close once it is written
+  bool read_paused = false;  // kMaxPendingReplies replies wait to be written
+  bool counted = false;      // one of the max_clients (not refused)
   std::uint64_t malformed() const { return unexpected + decoder.malformed(); }
   explicit Client(tcp::socket s) : socket(std::move(s)) {
     boost::system::error_code ec;
@@ -75,7 +89,9 @@ std::string ServerStatus::json() const {
                         {"state", source_state}, {"streaming", streaming},
                         {"blocks", blocks},       {"samples", samples},
                         {"discarded_blocks", discarded_blocks}, {"overload_blocks", overload_blocks},
-                        {"malformed_frames", malformed_frames}, {"clients", clients_json}}
+                        {"malformed_frames", malformed_frames}, {"closed_clients", closed_clients},
+                        {"refused_clients", refused_clients}, {"accept_errors", accept_errors},
+                        {"clients", clients_json}}
       .dump();
 }
 
@@ -84,11 +100,13 @@ struct Server::Impl {
   ServerOptions opt;
   asio::io_context io;
   tcp::acceptor acceptor{io};
-  asio::steady_timer end_timer{io};
+  asio::steady_timer end_timer{io}, accept_timer{io};
   FramePtr hello;
   std::list<ClientPtr> clients;
   std::atomic<bool> streaming{true}, ended{false}, running{false};
   std::atomic<std::uint64_t> blocks{0}, samples{0}, discarded{0}, overload{0}, posted{0}, malformed_total{0};
+  std::uint64_t closed_clients = 0, refused_clients = 0, accept_errors = 0;  // the network thread's
+  std::size_t accepted = 0;  // clients within max_clients, connected now
   std::thread acquisition;
   std::mutex start_mutex;
   std::condition_variable start_wake;
@@ -96,16 +114,27 @@ struct Server::Impl {
 
   void accept() {
     acceptor.async_accept([this](boost::system::error_code ec, tcp::socket socket) {
-      if (ec) return;  // the acceptor was closed
+      if (ec == asio::error::operation_aborted || !acceptor.is_open()) return;  // closed: the stream ended
+      if (ec) {  // EMFILE and the like: the server carries on with the clients it has
+        ++accept_errors;
+        accept_timer.expires_after(kAcceptRetry);
+        accept_timer.async_wait([this](boost::system::error_code e) {
+          if (!e) accept();
+        });
+        return;
+      }
       auto c = std::make_shared<Client>(std::move(socket));
       c->socket.set_option(tcp::no_delay(true), ec);
       clients.push_back(c);
-      if (clients.size() >= opt.wait_for_clients) {
+      const bool refused = !ended && accepted >= opt.max_clients;
+      if (!ended && !refused) c->counted = true, ++accepted;
+      if (accepted >= opt.wait_for_clients) {
         std::lock_guard<std::mutex> lock(start_mutex);
         start_allowed = true;
         start_wake.notify_all();
       }
-      if (ended || clients.size() > opt.max_clients) {
+      if (ended || refused) {
+        if (refused) ++refused_clients;
         end_client(c, ended ? "the stream has ended" : fmt::format("too many clients (at most {})", opt.max_clients));
       } else {
         c->queue.push_back(hello);
@@ -118,23 +147,35 @@ struct Server::Impl {
 
   void read(const ClientPtr& c) {
     c->socket.async_read_some(asio::buffer(c->read_buffer), [this, c](boost::system::error_code ec, std::size_t n) {
-      if (ec) return drop_client(c);
+      if (ec) return drop_client(c);  // EOF or RST, mid-frame or not: a partial frame is dropped with it
+      if (!c->socket.is_open()) return;
       c->decoder.feed(c->read_buffer.data(), n);
       proto::Frame f;
       while (c->decoder.next(f)) {
-        if (f.type == proto::FrameType::Control)
+        if (f.type == proto::FrameType::Control) {
+          ++c->pending_replies;
           enqueue(c, json_frame(proto::FrameType::Reply, control(std::string(f.payload.begin(), f.payload.end()))));
-        else
+        } else {
           ++c->unexpected;  // well-formed, but not a frame a client may send
+        }
       }
       malformed_total += c->malformed() - c->counted_malformed;
       c->counted_malformed = c->malformed();
+      if (c->decoder.oversized() > 0 || c->malformed() >= kMaxMalformedPerClient) {
+        // Not a client of this protocol: closed at once, without an end frame it may never read.
+        ++closed_clients;
+        return drop_client(c);
+      }
+      if (c->pending_replies >= kMaxPendingReplies) {
+        c->read_paused = true;  // write() resumes reading once the replies drain
+        return;
+      }
       read(c);
     });
   }
 
   json control(const std::string& text) {
-    const json j = json::parse(text, nullptr, false);
+    const json j = proto::parse_json(text);
     if (!j.is_object() || !j.contains("command") || !j["command"].is_string())
       return {{"ok", false}, {"error", "a control frame must be a JSON object with a string 'command'"}};
     const std::string cmd = j["command"];
@@ -157,9 +198,11 @@ struct Server::Impl {
     c->queue.push_back(std::move(frame));
     write(c);
   }
+  // A client whose queue is full (it does not read) misses the notice: any client could
+  // otherwise grow every other client's queue by sending commands.
   void broadcast(const FramePtr& frame) {
     for (const ClientPtr& c : clients)
-      if (!c->closing) enqueue(c, frame);
+      if (!c->closing && c->queue.size() < opt.client_queue_blocks) enqueue(c, frame);
   }
 
   void distribute(const FramePtr& frame, std::uint32_t num_samples) {
@@ -194,11 +237,18 @@ struct Server::Impl {
       buffers.push_back(asio::buffer(*c->in_flight.back()));
     }
     asio::async_write(c->socket, buffers, [this, c](boost::system::error_code ec, std::size_t) {
-      for (const FramePtr& f : c->in_flight)
-        if (f->size() > proto::kHeaderBytes && (*f)[6] == std::uint8_t(proto::FrameType::Data)) ++c->sent;
+      for (const FramePtr& f : c->in_flight) {
+        if (f->size() <= proto::kHeaderBytes) continue;
+        if ((*f)[6] == std::uint8_t(proto::FrameType::Data)) ++c->sent;
+        if ((*f)[6] == std::uint8_t(proto::FrameType::Reply) && c->pending_replies > 0) --c->pending_replies;
+      }
       c->in_flight.clear();
       if (ec) return drop_client(c);
       if (c->closing && c->queue.empty()) return drop_client(c);
+      if (c->read_paused && c->pending_replies < kMaxPendingReplies / 2) {
+        c->read_paused = false;
+        read(c);
+      }
       write(c);
     });
   }
@@ -211,6 +261,7 @@ struct Server::Impl {
   }
 
   void drop_client(const ClientPtr& c) {
+    if (c->counted) c->counted = false, --accepted;
     boost::system::error_code ec;
     c->socket.shutdown(tcp::socket::shutdown_both, ec);
     c->socket.close(ec);
@@ -221,6 +272,7 @@ struct Server::Impl {
   void end_stream(const std::string& reason) {
     ended = true;
     acceptor.close();
+    accept_timer.cancel();
     for (const ClientPtr& c : std::list<ClientPtr>(clients)) end_client(c, reason);
     end_timer.expires_after(kEndGrace);
     end_timer.async_wait([this](boost::system::error_code) {
@@ -239,6 +291,11 @@ struct Server::Impl {
       while (source->next(block)) {
         ++blocks;
         samples += block.num_samples;
+        if (block.restart_gap)  // posted before the block: clients hear of it before they see the gap
+          asio::post(io, [this, gap = block.restart_gap, at = block.first_index] {
+            broadcast(json_frame(proto::FrameType::Notice, {{"event", "source"}, {"state", "restarted"},
+                                                             {"first_index", at}, {"missing_samples", gap}}));
+          });
         if (!streaming) {
           ++discarded;
           continue;
@@ -267,6 +324,9 @@ struct Server::Impl {
     s.discarded_blocks = discarded;
     s.overload_blocks = overload;
     s.malformed_frames = malformed_total;
+    s.closed_clients = closed_clients;
+    s.refused_clients = refused_clients;
+    s.accept_errors = accept_errors;
     for (const ClientPtr& c : clients)
       s.clients.push_back({c->peer, c->sent, c->dropped, c->malformed(), c->queue.size()});
     return s;

@@ -16,7 +16,7 @@ struct ServerOptions {
   unsigned short port = 0;                 // [0, 65535]; 0 = any free port (see Server::port())
   std::string token;                       // required by start, stop and trigger when not empty
   std::size_t client_queue_blocks = 256;   // per client, [1, 100000] blocks (2.5 s of 10 ms blocks)
-  std::size_t max_clients = 32;            // [1, 1000]; more are told so and closed
+  std::size_t max_clients = 32;            // [1, 1000]; more are told so (an end frame) and closed
   bool start_stopped = false;              // begin with distribution stopped (`start` resumes)
   // Acquisition starts once this many clients are connected, [0, max_clients]: a replay as fast
   // as possible is over before anyone connects otherwise.
@@ -37,6 +37,9 @@ struct ServerStatus {
   std::uint64_t discarded_blocks = 0;        // produced while stopped
   std::uint64_t overload_blocks = 0;         // dropped before fan-out: the network thread lagged
   std::uint64_t malformed_frames = 0;        // from all clients, ever
+  std::uint64_t closed_clients = 0;          // closed for an oversized frame or too many malformed ones
+  std::uint64_t refused_clients = 0;         // beyond max_clients: told so and closed
+  std::uint64_t accept_errors = 0;           // accept() failed (e.g. no file descriptor left), retried
   std::vector<ClientStats> clients;
   std::string json() const;
 };

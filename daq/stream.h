@@ -26,6 +26,9 @@ struct Block {
   std::uint64_t first_index = 0;  // stream index of the first sample
   std::int64_t timestamp_ns = 0;  // UNIX time of the first sample [ns], the source's clock
   std::uint32_t num_samples = 0;
+  // > 0: the device restarted its own counting just before this block (docs/daq.md); the
+  // indices go on after a gap of this many samples, a guess from the device's clock.
+  std::uint64_t restart_gap = 0;
   // Little-endian samples [num_samples, R, 2] in the stream's type: int16 counts (volts =
   // count * scale) or float32 volts; exactly as the device or the file gave them.
   std::vector<std::uint8_t> samples;

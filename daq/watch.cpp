@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "daq/client.h"
+#include "daq/protocol.h"
 #include "libradar/errors.h"
 #include "libradar/online_recording.h"
 
@@ -159,11 +160,13 @@ WatchSummary watch(const WatchOptions& opt, std::ostream& os, const std::atomic<
       sum.drops = out.drops;
       sum.max_tracking_delay_ms = 1e3 * double(out.max_tracking_delay_samples) / fs;
     } else if (ev == StreamClient::Event::Notice) {
-      const auto j = nlohmann::json::parse(text, nullptr, false);
-      if (!j.is_discarded() && j.value("event", "") == "dropped") sum.server_dropped += j.value("blocks", std::uint64_t(0));
+      // Checked types: value() throws on a mismatch, and a notice is never worth stopping for.
+      const auto j = protocol::parse_json(text);
+      if (j.is_object() && j.contains("event") && j["event"] == "dropped" && j.contains("blocks") && j["blocks"].is_number_unsigned())
+        sum.server_dropped += j["blocks"].get<std::uint64_t>();
     } else if (ev == StreamClient::Event::End) {
-      const auto j = nlohmann::json::parse(text, nullptr, false);
-      sum.end = "end: " + (j.is_discarded() ? text : j.value("reason", std::string("?")));
+      const auto j = protocol::parse_json(text);
+      sum.end = "end: " + (j.is_object() && j.contains("reason") && j["reason"].is_string() ? j["reason"].get<std::string>() : text);
       break;
     } else if (ev == StreamClient::Event::Closed) {
       sum.end = "connection lost";

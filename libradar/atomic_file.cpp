@@ -36,6 +36,10 @@ void check_output_path(const std::string& path, bool overwrite, const std::strin
   const fs::path p(path);
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   if (!fs::is_directory(dir, ec)) throw DataError(path, "directory " + dir.string() + " does not exist");
+  // Asked before anything runs (a recorder would otherwise connect, wait for its first block
+  // and only then fail); access() answers for this process's user, root included.
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw DataError(path, "cannot write in directory " + dir.string() + ": " + std::strerror(errno));
 }
 
 void sync_to_disk(const std::string& path, const std::string& source) {

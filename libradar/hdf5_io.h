@@ -27,6 +27,9 @@ class Handle {
   hid_t id() const { return id_; }
   bool valid() const { return id_ >= 0; }
   herr_t close();  // the close status (< 0: HDF5 failed, e.g. could not flush); leaves it empty
+  // Forgets the id without closing it: for a file whose writes failed, which HDF5 must not
+  // be asked to flush again (see LiveRecordingWriter).
+  void release() { id_ = -1; }
 
  private:
   hid_t id_ = -1;

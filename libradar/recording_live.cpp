@@ -1,7 +1,12 @@
 #include "libradar/recording_live.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
+#include <filesystem>
+
+#include <unistd.h>
 #include <stdexcept>
 
 #include "libradar/atomic_file.h"
@@ -22,13 +27,23 @@ struct LiveRecordingWriter::Impl {
   SampleEncoder encoder;
   std::vector<std::uint8_t> zeros;  // one chunk of zero samples, for append_zeros
   bool finished = false;
+  bool failed = false;  // a write or flush failed (disk full): the file is left as last flushed
 
   void check_open(const char* what) const {
     if (finished) throw std::logic_error(std::string("LiveRecordingWriter::") + what + " after finish()");
   }
   void append(const void* buf, hid_t mem_type, std::size_t count) {
-    append_rows(iq, written, count, mem_type, buf);
+    guard([&] { append_rows(iq, written, count, mem_type, buf); });
     written += count;
+  }
+  template <typename F>
+  void guard(const F& fn) {
+    try {
+      fn();
+    } catch (...) {
+      failed = true;
+      throw;
+    }
   }
 };
 
@@ -40,21 +55,35 @@ LiveRecordingWriter::LiveRecordingWriter(const std::string& path, const Recordin
   Impl& m = *impl_;
   m.path = path;
   m.info = info;
-  m.file = h5::create_file(path, path, true);
+  // Made under a hidden name and renamed once SWMR writing has started: until then the file
+  // is an ordinary HDF5 file being written, which a kill leaves unreadable. From the rename
+  // on, the final name always holds a file that opens.
+  const std::filesystem::path final_path(path);
+  const std::string making =
+      (final_path.parent_path() / ("." + final_path.filename().string() + ".making-" + std::to_string(::getpid()))).string();
+  m.file = h5::create_file(making, path, true);
   try {
     // Every object and attribute exists before SWMR writing starts, which forbids adding any.
     m.iq = write_layout(m.file, info, prov, true);
     m.gaps = create_extendable(m.file, "gaps", H5T_STD_I64LE, {2}, 64);
     if (H5Fstart_swmr_write(m.file.id()) < 0) h5::fail(path, "", "cannot start SWMR writing: " + h5::hdf5_error());
+    if (std::rename(making.c_str(), path.c_str()) != 0) h5::fail(path, "", std::string("cannot create: ") + std::strerror(errno));
   } catch (...) {
     // Nothing recorded yet: a half-made file would only be in the way.
     m.gaps.handle.close(), m.iq.handle.close(), m.file.handle.close();
-    std::remove(path.c_str());
+    std::remove(making.c_str());
     throw;
   }
 }
 
-LiveRecordingWriter::~LiveRecordingWriter() = default;  // HDF5 closes the file cleanly, complete = 0
+LiveRecordingWriter::~LiveRecordingWriter() {
+  Impl& m = *impl_;
+  if (!m.failed) return;  // the handles close the file cleanly, recording_complete = 0
+  // After a failed write HDF5's close would write metadata that points at chunks it could
+  // not write, and in 1.10 a failed close crashes the library's exit handler: the file is
+  // left exactly as its last flush made it, as a crash would leave it.
+  m.gaps.handle.release(), m.iq.handle.release(), m.file.handle.release();
+}
 
 void LiveRecordingWriter::append_raw(const void* samples, std::size_t count) {
   Impl& m = *impl_;
@@ -87,7 +116,7 @@ void LiveRecordingWriter::add_gap(std::uint64_t file_index, std::uint64_t missin
   if (missing < 1 || file_index < m.gaps_end)
     throw std::invalid_argument("LiveRecordingWriter::add_gap: gaps in order, not overlapping, of >= 1 sample");
   const std::int64_t row[2] = {static_cast<std::int64_t>(file_index), static_cast<std::int64_t>(missing)};
-  append_rows(m.gaps, m.num_gaps, 1, H5T_NATIVE_INT64, row);
+  m.guard([&] { append_rows(m.gaps, m.num_gaps, 1, H5T_NATIVE_INT64, row); });
   ++m.num_gaps;
   m.gaps_end = file_index + missing;
 }
@@ -95,7 +124,10 @@ void LiveRecordingWriter::add_gap(std::uint64_t file_index, std::uint64_t missin
 void LiveRecordingWriter::flush() {
   Impl& m = *impl_;
   m.check_open("flush");
-  if (H5Fflush(m.file.id(), H5F_SCOPE_LOCAL) < 0) h5::fail(m.path, "", "cannot flush (disk full?): " + h5::hdf5_error());
+  if (H5Fflush(m.file.id(), H5F_SCOPE_LOCAL) < 0) {
+    m.failed = true;
+    h5::fail(m.path, "", "cannot flush (disk full?): " + h5::hdf5_error());
+  }
 }
 
 std::size_t LiveRecordingWriter::samples_written() const { return impl_->written; }

@@ -21,7 +21,10 @@ class LiveRecordingWriter {
   LiveRecordingWriter(const std::string& path, const RecordingInfo& info, const Provenance& prov,
                       bool overwrite = false);
   // Without finish(): closes the file as an interrupted recording (recording_complete = 0),
-  // which keeps everything appended. Never deletes it: recorded data is never lost.
+  // which keeps everything appended. Never deletes it: recorded data is never lost. After a
+  // failed append or flush (disk full) the file is not closed but abandoned as its last
+  // flush left it, and the HDF5 library must then not run its exit handler (std::_Exit):
+  // its attempt to close the file would crash.
   ~LiveRecordingWriter();
   LiveRecordingWriter(const LiveRecordingWriter&) = delete;
   LiveRecordingWriter& operator=(const LiveRecordingWriter&) = delete;

@@ -1,5 +1,7 @@
 #include <catch2/catch.hpp>
 
+#include <nlohmann/json.hpp>
+
 #include <cstring>
 #include <random>
 
@@ -132,4 +134,61 @@ TEST_CASE("Protocol: bad hellos and mismatched data frames name what is wrong") 
   REQUIRE(dec.next(f));
   Block b;
   CHECK_THROWS_WITH(proto::decode_data(info, f, b, "fe"), Catch::Contains("sample type 2"));
+}
+
+TEST_CASE("Protocol: a length beyond the decoder's limit is refused from the header, before any payload") {
+  const StreamInfo info = int16_stream();
+  const auto good = proto::encode_data(info, counting_block(info, 1, 10));
+  for (const std::uint32_t bytes : {0xffffffffu, proto::kMaxPayloadBytes + 1}) {
+    auto big = good;
+    std::memcpy(big.data() + 8, &bytes, 4);
+    proto::FrameDecoder dec;
+    dec.feed(big.data(), proto::kHeaderBytes);  // the header alone: no payload will ever come
+    proto::Frame f;
+    CHECK_FALSE(dec.next(f));
+    CHECK(dec.malformed() == 1);
+    CHECK(dec.oversized() == 1);
+    CHECK(dec.buffered_bytes() < proto::kHeaderBytes);  // nothing kept waiting for 4 GiB
+    dec.feed(good.data(), good.size());  // and the next frame decodes
+    REQUIRE(dec.next(f));
+    CHECK(f.sequence == 1);
+  }
+  // The server's decoder: a data frame is more than a client may send.
+  proto::FrameDecoder control_only(proto::kMaxControlPayloadBytes);
+  const auto large = proto::encode_data(info, counting_block(info, 2, 2000));
+  control_only.feed(large.data(), large.size());
+  proto::Frame f;
+  CHECK_FALSE(control_only.next(f));
+  CHECK(control_only.oversized() == 1);
+}
+
+TEST_CASE("Protocol: garbage, then a frame whose magic is split across reads, still decodes") {
+  const StreamInfo info = int16_stream();
+  const auto good = proto::encode_data(info, counting_block(info, 5, 10));
+  std::vector<std::uint8_t> wire(40, 'x');  // no magic in it
+  wire.insert(wire.end(), good.begin(), good.end());
+  for (std::size_t cut = 1; cut < wire.size(); ++cut) {
+    proto::FrameDecoder dec;
+    proto::Frame f;
+    dec.feed(wire.data(), cut);
+    bool got = dec.next(f);
+    dec.feed(wire.data() + cut, wire.size() - cut);
+    got = got || dec.next(f);
+    INFO("split at byte " << cut);
+    REQUIRE(got);
+    CHECK(f.sequence == 5);
+    CHECK(dec.malformed() >= 1);  // the garbage: once, or once per read
+  }
+}
+
+TEST_CASE("Protocol: a hello nested too deep, or with sizes that overflow, is refused without a crash") {
+  const StreamInfo info = int16_stream();
+  // A million '[': nlohmann's dump() recursion would overflow the stack.
+  const std::string deep = R"({"protocol_version": 1, "setup": )" + std::string(1000000, '[') + std::string(1000000, ']') + "}";
+  CHECK_THROWS_WITH(proto::parse_hello(deep, "fe"), Catch::Contains("nested deeper than"));
+  CHECK(proto::parse_json("[[1]]")[0][0] == 1);
+  std::string j = proto::hello_json(info);
+  // 2^62 samples of 12 bytes: the product wraps below the frame limit in 64 bits.
+  j.replace(j.find("\"block_samples\":100"), 19, "\"block_samples\":4611686018427387904");
+  CHECK_THROWS_WITH(proto::parse_hello(j, "fe"), Catch::Contains("block_samples = 4611686018427387904"));
 }
