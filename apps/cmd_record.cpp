@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <atomic>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -37,6 +38,9 @@ Command add_record(CLI::App& root, const std::string& command_line) {
 
   return {app, [opt, command_line] {
             opt->command_line = command_line;
+            // A file size limit (ulimit -f) then fails a write with EFBIG, reported like a
+            // full disk, instead of killing the recorder mid-flush.
+            std::signal(SIGXFSZ, SIG_IGN);
             std::atomic<daq::Recorder*> running{nullptr};
             StopOnSignals signals([&running] {
               if (daq::Recorder* r = running.load()) r->stop();

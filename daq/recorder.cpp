@@ -120,7 +120,7 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
       std::string cause = e.what();  // HDF5's: long, and with a newline from ctime()
       std::replace(cause.begin(), cause.end(), '\n', ' ');
       const bool known = err == ENOSPC || err == EDQUOT || err == EFBIG;
-      throw RecordingWriteError(fmt::format("{}: cannot write: {}; the file keeps the {} samples ({:.2f} s) flushed before, "
+      throw RecordingWriteError(fmt::format("{}: cannot write: {}; the file keeps at least the {} samples ({:.2f} s) flushed before, "
                                             "recording_complete = 0{}",
                                             out.path, write_failure(err), out.flushed, out.flushed / fs,
                                             known ? "" : " (" + cause + ")"));

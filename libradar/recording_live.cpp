@@ -6,6 +6,8 @@
 #include <cstring>
 #include <filesystem>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <stdexcept>
 
@@ -28,11 +30,37 @@ struct LiveRecordingWriter::Impl {
   std::vector<std::uint8_t> zeros;  // one chunk of zero samples, for append_zeros
   bool finished = false;
   bool failed = false;  // a write or flush failed (disk full): the file is left as last flushed
+  int fd = -1;          // the same file, for posix_fallocate (HDF5's own descriptor is its business)
+
+  // Space for what HDF5 may write before the next call is taken from the file system first:
+  // a full disk (or a file size limit) then fails here, before HDF5 has written half a flush
+  // (a superblock whose end-of-file lies past the data, which no reader can open). Each
+  // flush truncates the file back to HDF5's end of allocation, so this is asked every time.
+  void ensure_room(std::uint64_t bytes) {
+    haddr_t eoa = 0;
+    if (H5Fget_eoa(file.id(), &eoa) < 0) h5::fail(path, "", "cannot read the end of allocation: " + h5::hdf5_error());
+    const std::uint64_t chunk_bytes = std::uint64_t(info.chunk_samples) * info.num_receivers() * 2 * 4;
+    const auto want = static_cast<off_t>(eoa + bytes + 2 * chunk_bytes + kMetadataSlack);
+    struct stat st {};
+    if (::fstat(fd, &st) == 0 && st.st_size >= want) return;
+    int err = ::posix_fallocate(fd, 0, want + kAhead);
+    if (err) err = ::posix_fallocate(fd, 0, want);
+    if (err == EINVAL || err == EOPNOTSUPP) return;  // a file system without it: HDF5's write will tell
+    if (err) {
+      errno = err;  // for the caller's message (the recorder names ENOSPC, EDQUOT, EFBIG)
+      throw DataError(path, std::string("cannot write: ") + std::strerror(err));
+    }
+  }
+  // HDF5 allocates a chunk's space only when it leaves the chunk cache (1 MiB) or at a
+  // flush: the cache, the chunk index, object headers and /gaps, with room to spare.
+  static constexpr std::uint64_t kMetadataSlack = 4 << 20;
+  static constexpr off_t kAhead = 8 << 20;                  // fewer fallocate calls
 
   void check_open(const char* what) const {
     if (finished) throw std::logic_error(std::string("LiveRecordingWriter::") + what + " after finish()");
   }
   void append(const void* buf, hid_t mem_type, std::size_t count) {
+    ensure_room(std::uint64_t(count) * info.num_receivers() * 2 * 4);
     guard([&] { append_rows(iq, written, count, mem_type, buf); });
     written += count;
   }
@@ -67,9 +95,12 @@ LiveRecordingWriter::LiveRecordingWriter(const std::string& path, const Recordin
     m.iq = write_layout(m.file, info, prov, true);
     m.gaps = create_extendable(m.file, "gaps", H5T_STD_I64LE, {2}, 64);
     if (H5Fstart_swmr_write(m.file.id()) < 0) h5::fail(path, "", "cannot start SWMR writing: " + h5::hdf5_error());
+    m.fd = ::open(making.c_str(), O_RDWR | O_CLOEXEC);
+    if (m.fd < 0) h5::fail(path, "", std::string("cannot open: ") + std::strerror(errno));
     if (std::rename(making.c_str(), path.c_str()) != 0) h5::fail(path, "", std::string("cannot create: ") + std::strerror(errno));
   } catch (...) {
     // Nothing recorded yet: a half-made file would only be in the way.
+    if (m.fd >= 0) ::close(m.fd);
     m.gaps.handle.close(), m.iq.handle.close(), m.file.handle.close();
     std::remove(making.c_str());
     throw;
@@ -78,7 +109,18 @@ LiveRecordingWriter::LiveRecordingWriter(const std::string& path, const Recordin
 
 LiveRecordingWriter::~LiveRecordingWriter() {
   Impl& m = *impl_;
-  if (!m.failed) return;  // the handles close the file cleanly, recording_complete = 0
+  if (m.fd >= 0) ::close(m.fd);
+  if (!m.failed) {
+    // Closed cleanly, recording_complete = 0. A plain open and close trims what
+    // ensure_room allocated beyond HDF5's end (the SWMR close leaves it).
+    m.gaps.handle.close(), m.iq.handle.close(), m.file.handle.close();
+    if (!m.finished) {
+      const hid_t f = H5Fopen(m.path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+      if (f >= 0) H5Fclose(f);
+      H5Eclear2(H5E_DEFAULT);
+    }
+    return;
+  }
   // After a failed write HDF5's close would write metadata that points at chunks it could
   // not write, and in 1.10 a failed close crashes the library's exit handler: the file is
   // left exactly as its last flush made it, as a crash would leave it.
@@ -116,6 +158,7 @@ void LiveRecordingWriter::add_gap(std::uint64_t file_index, std::uint64_t missin
   if (missing < 1 || file_index < m.gaps_end)
     throw std::invalid_argument("LiveRecordingWriter::add_gap: gaps in order, not overlapping, of >= 1 sample");
   const std::int64_t row[2] = {static_cast<std::int64_t>(file_index), static_cast<std::int64_t>(missing)};
+  m.ensure_room(16);
   m.guard([&] { append_rows(m.gaps, m.num_gaps, 1, H5T_NATIVE_INT64, row); });
   ++m.num_gaps;
   m.gaps_end = file_index + missing;
@@ -124,6 +167,7 @@ void LiveRecordingWriter::add_gap(std::uint64_t file_index, std::uint64_t missin
 void LiveRecordingWriter::flush() {
   Impl& m = *impl_;
   m.check_open("flush");
+  m.ensure_room(0);
   if (H5Fflush(m.file.id(), H5F_SCOPE_LOCAL) < 0) {
     m.failed = true;
     h5::fail(m.path, "", "cannot flush (disk full?): " + h5::hdf5_error());

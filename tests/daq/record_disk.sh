@@ -2,8 +2,9 @@
 # `radar record` when the file cannot be written. A full disk is simulated without root by a
 # file size limit (ulimit -f, RLIMIT_FSIZE) with SIGXFSZ ignored, so that write() fails with
 # EFBIG as it fails with ENOSPC on a full disk: the recorder must stop with exit 3 and one
-# line naming the file, and leave a file that opens, says incomplete and holds what it had
-# flushed, bit for bit as a reference recorder got it. An output directory it may not write:
+# line naming the file, and leave a file that opens (plainly: it was closed cleanly), says
+# incomplete and holds at least what it had flushed, every sample bit for bit as a reference
+# recorder got it. An output directory it may not write:
 # exit 2, one line, before any data flows, nothing left.
 # Usage: record_disk.sh RADAR_BINARY SOURCE_DIR
 source "$(dirname "$0")/../cli/common.bash"
@@ -21,13 +22,14 @@ port=$(sed -n 's/.* on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$tmp/serve.out")
 ref_pid=$!
 for _ in $(seq 50); do [[ -e $tmp/ref.h5 ]] && break; sleep 0.1; done
 
-# 8 MiB: about 1.7 s of 3 receivers at 200 kHz in float32 (4.8 MB/s).
-( ulimit -f 8192; trap '' XFSZ; exec "$radar" record --port "$port" -o "$tmp/full.h5" ) >"$tmp/out" 2>"$tmp/err"
+# 12 MiB: about 2 s of 3 receivers at 200 kHz in float32 (4.8 MB/s), less the recorder's
+# reserve. No `trap '' XFSZ`: the recorder itself ignores SIGXFSZ.
+( ulimit -f 12288; exec "$radar" record --port "$port" -o "$tmp/full.h5" ) >"$tmp/out" 2>"$tmp/err"
 rc=$?
 [[ $rc == 3 ]] || fail "record at the file size limit exited $rc, expected 3: $(cat "$tmp/err")"
 [[ $(wc -l <"$tmp/err") == 1 ]] || fail "more than one line on stderr: $(cat "$tmp/err")"
 grep -q "full.h5: cannot write: the file size limit is reached" "$tmp/err" || fail "the message: $(cat "$tmp/err")"
-kept=$(sed -n 's/.*keeps the \([0-9]*\) samples.*/\1/p' "$tmp/err")
+kept=$(sed -n 's/.*keeps at least the \([0-9]*\) samples.*/\1/p' "$tmp/err")
 [[ -n $kept && $kept -gt 0 ]] || fail "the message does not say what the file keeps: $(cat "$tmp/err")"
 sleep 0.5  # the reference must hold everything the limited file does
 kill -INT $ref_pid
@@ -35,17 +37,17 @@ wait $ref_pid || fail "the reference recorder exited $?: $(cat "$tmp/ref.err")"
 ref_pid=
 
 "$py" - "$tmp" "$kept" <<'PY' || fail "the file left at the size limit"
-import sys, h5py
+import os, sys, h5py
 tmp, kept = sys.argv[1], int(sys.argv[2])
-with h5py.File(f"{tmp}/ref.h5", "r") as ref, h5py.File(f"{tmp}/full.h5", "r", swmr=True) as f:
+with h5py.File(f"{tmp}/ref.h5", "r") as ref, h5py.File(f"{tmp}/full.h5", "r") as f:
     assert int(f.attrs["recording_complete"]) == 0, "a recording cut by the size limit says complete"
     n = f["iq"].shape[0]
     assert n >= kept, f"{n} samples in the file, the message said {kept}"
-    assert n * 3 * 2 * 4 <= 8 << 20, f"{n} samples cannot fit in 8 MiB"
+    assert os.path.getsize(f"{tmp}/full.h5") <= 12 << 20, "the file outgrew the size limit"
     at = int(f.attrs["stream_first_index"]) - int(ref.attrs["stream_first_index"])
     assert at >= 0 and at + n <= ref["iq"].shape[0], "outside the reference"
     assert f["iq"][:n].tobytes() == ref["iq"][at:at + n].tobytes(), "samples differ from the reference"
-    print(f"size limit: {n} samples ({n / 200e3:.2f} s) kept, the message said {kept}")
+    print(f"size limit: the message said {kept} samples ({kept / 200e3:.2f} s) at least; the file has {n}")
 PY
 "$radar" info "$tmp/full.h5" >"$tmp/info" 2>&1 || fail "info on the cut file: $(cat "$tmp/info")"
 grep -q "INCOMPLETE" "$tmp/info" || fail "info does not say the cut file is incomplete: $(cat "$tmp/info")"
