@@ -32,7 +32,9 @@ for s in crowd:
     except OSError:
         pass
     s.close()
-assert 0 < served < 150, f"{served} of 150 got a hello: the limit did not bite or nothing was served"
+# Some get a hello only as the ones before them close (the backlog drains): how many is
+# timing; that the limit bit is what status's accept_errors shows below.
+assert served > 0, "none of 150 connections was served"
 print(f"{served} of 150 connections served under ulimit -n 40")
 PY
 kill -0 $serve_pid 2>/dev/null || fail "serve died: $(cat "$tmp/serve.err")"
