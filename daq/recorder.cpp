@@ -25,6 +25,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr double kPoll_s = 0.1;       // how often the loop looks at stop() and the flush timer
 constexpr double kStalled_s = 3.0;    // no frame for this long: the connection is treated as lost
+constexpr double kMaxSlow_s = 60.0;   // see max_gap
 
 std::string iso8601(std::int64_t unix_ns) {
   const std::time_t t = static_cast<std::time_t>(unix_ns / 1'000'000'000);
@@ -85,6 +86,8 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
   const std::uint64_t target = static_cast<std::uint64_t>(std::llround(opt_.seconds * fs));
   const std::uint64_t pre = static_cast<std::uint64_t>(std::llround(opt_.pre_trigger_s * fs));
   const std::uint64_t ring_samples = pre + static_cast<std::uint64_t>((opt_.motion.min_motion_s + 2 * opt_.motion.window_s) * fs);
+  // The largest gap believed: a reconnection's, plus a minute of a recorder too slow to read.
+  const auto max_gap = static_cast<std::uint64_t>((opt_.reconnect_s + kMaxSlow_s) * fs);
   const Clock::time_point started = Clock::now();
   auto trig = std::make_unique<MotionTrigger>(opt_.motion, R, fs);
   std::uint64_t trig_origin = 0;  // stream index of the trigger's first sample
@@ -177,6 +180,18 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
         return;
       }
       have_expected = false;  // a new stream: start over
+    }
+    if (have_expected && b.first_index - expected_index > max_gap && b.first_index > expected_index) {
+      // A leap no loss explains (a corrupt or foreign index): filled with zeros it would
+      // fill the disk, so the file ends here, as at a restart.
+      finish();
+      if (!opt_.trigger) {
+        sum.end_reason = fmt::format("the server's stream index leapt {} samples ahead (more than {:g} s): not filled with zeros",
+                                     b.first_index - expected_index, max_gap / fs);
+        done = true;
+        return;
+      }
+      have_expected = false;
     }
     if (have_expected && b.first_index > expected_index) {
       const std::uint64_t missing = b.first_index - expected_index;

@@ -37,11 +37,14 @@ StreamInfo front_end_stream() {
 
 float sample_value(int connection, std::size_t i) { return float(connection * 1'000'000 + int(i)) * 1e-6f; }
 
-// Two connections, each counting from sequence 0 and index 0: the second is the front end
-// after a restart, its clock 100 ms past the end of its last block before it.
+// By default two connections, each counting from sequence 0 and index 0: the second is the
+// front end after a restart, its clock 100 ms past the end of its last block before it.
+// `leap` is added to the index of the first connection's blocks from block 10 on.
 class RestartingFrontEnd {
  public:
-  RestartingFrontEnd() : acceptor_(io_, {asio::ip::make_address("127.0.0.1"), 0}), thread_([this] { serve(); }) {}
+  explicit RestartingFrontEnd(int connections = 2, std::uint64_t leap = 0)
+      : connections_(connections), leap_(leap), acceptor_(io_, {asio::ip::make_address("127.0.0.1"), 0}),
+        thread_([this] { serve(); }) {}
   ~RestartingFrontEnd() { thread_.join(); }
   unsigned short port() const { return acceptor_.local_endpoint().port(); }
 
@@ -49,29 +52,34 @@ class RestartingFrontEnd {
   void serve() {
     const StreamInfo info = front_end_stream();
     const std::size_t values = kBlock * info.num_receivers() * 2;
-    for (int connection = 0; connection < 2; ++connection) {
+    for (int connection = 0; connection < connections_; ++connection) {
       tcp::socket s(io_);
       acceptor_.accept(s);
       asio::write(s, asio::buffer(proto::encode_json(proto::FrameType::Hello, proto::hello_json(info))));
       for (int seq = 0; seq < kBlocks; ++seq) {
         Block b;
         b.sequence = seq;
-        b.first_index = std::uint64_t(seq) * kBlock;
+        b.first_index = std::uint64_t(seq) * kBlock + (seq >= 10 ? leap_ : 0);
         b.timestamp_ns = kT0 + (connection ? (kBlocks + 100) * 1'000'000ll : 0) + seq * 1'000'000ll;
         b.num_samples = kBlock;
         std::vector<float> v(values);
         for (std::size_t i = 0; i < values; ++i) v[i] = sample_value(connection, seq * values + i);
         b.samples.resize(values * 4);
         std::memcpy(b.samples.data(), v.data(), b.samples.size());
-        asio::write(s, asio::buffer(proto::encode_data(info, b)));
+        boost::system::error_code ec;  // a recorder that ended the file closes early
+        asio::write(s, asio::buffer(proto::encode_data(info, b)), ec);
+        if (ec) break;
       }
-      if (connection == 1) asio::write(s, asio::buffer(proto::encode_json(proto::FrameType::End, R"({"reason":"done"})")));
       boost::system::error_code ec;
+      if (connection == connections_ - 1)
+        asio::write(s, asio::buffer(proto::encode_json(proto::FrameType::End, R"({"reason":"done"})")), ec);
       s.shutdown(tcp::socket::shutdown_send, ec);
       std::array<char, 256> drain;  // wait for the server to close its end
       while (!ec) s.read_some(asio::buffer(drain), ec);
     }
   }
+  int connections_;
+  std::uint64_t leap_;
   asio::io_context io_;
   tcp::acceptor acceptor_;
   std::thread thread_;
@@ -113,4 +121,20 @@ TEST_CASE("Restart: a front end counting from 0 again is one gap in the server's
     file.read(connection ? kBlocks * kBlock + 20000 : 0, kBlocks * kBlock, v.data());
     for (std::size_t i = 0; i < v.size(); ++i) REQUIRE(v[i] == double(sample_value(connection, i)));
   }
+}
+
+TEST_CASE("Restart: an index that leaps beyond any loss ends the recording instead of filling the disk with zeros") {
+  test::TempDir tmp;
+  RestartingFrontEnd fake_server(1, 1ull << 50);  // a recorder reads anything speaking the protocol
+  RecorderOptions ro;
+  ro.port = fake_server.port();
+  ro.output = tmp.file("run.h5");
+  ro.reconnect_s = 5;
+  ro.command_line = "test";
+  const RecorderSummary sum = Recorder(ro).run([](const std::string&) {});
+  CHECK_THAT(sum.end_reason, Catch::Contains("leapt 1125899906842624 samples ahead"));
+  CHECK(sum.gaps == 0);
+  RecordingReader file(tmp.file("run.h5"));
+  CHECK(file.info().num_samples == 10 * kBlock);  // the blocks before the leap, and nothing else
+  CHECK(file.info().gaps.empty());
 }
