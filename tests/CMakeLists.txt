@@ -10,7 +10,9 @@ function(radar_catch_tests name folder library)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(${name} PRIVATE RADAR_SOURCE_DIR="${PROJECT_SOURCE_DIR}" RADAR_BINARY="$<TARGET_FILE:radar>")
   add_dependencies(${name} radar)
-  catch_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+  # A ';' in a test's name splits it into ctest entries that match no test, and Catch exits
+  # 0 when nothing ran: --warn NoTests makes that a failure instead of a silent pass.
+  catch_discover_tests(${name} WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR} EXTRA_ARGS --warn NoTests)
 endfunction()
 
 # The folder's *.sh, each a test "<prefix>: <name>" given the radar binary and the source tree.

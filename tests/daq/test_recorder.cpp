@@ -55,7 +55,7 @@ void check_equals_source(const std::string& path, const SimOptions& scene, const
 
 }  // namespace
 
-TEST_CASE("Recorder: 30 s streamed at once to a recorder and a slow client; the recording is complete") {
+TEST_CASE("Recorder: 30 s streamed at once to a recorder and a slow client, the recording is complete") {
   test::TempDir tmp;
   const SimOptions scene = test::sample_scene(0.1, 11);
   const SimSourceOptions so = unpaced(5.0);

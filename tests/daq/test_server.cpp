@@ -36,7 +36,7 @@ TEST_CASE("Server: every client gets the hello, then every block in order, then 
   CHECK(ra.checksum_of_tail(rb));
 }
 
-TEST_CASE("Server: a slow client is told what it missed; the others and the source never wait") {
+TEST_CASE("Server: a slow client is told what it missed, the others and the source never wait") {
   const SimOptions scene = test::sample_scene(0.05, 2);
   SimSourceOptions so;
   so.paced = false;

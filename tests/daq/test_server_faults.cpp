@@ -56,7 +56,7 @@ std::string header_with_length(std::uint32_t bytes) {
 
 }  // namespace
 
-TEST_CASE("Server faults: an oversized length field closes that client at once; the others and the source go on") {
+TEST_CASE("Server faults: an oversized length field closes that client at once, the others and the source go on") {
   ServerOptions opt;
   test::RunningServer srv(paced_source(31), opt);
   StreamClient good("127.0.0.1", srv.port());
@@ -76,7 +76,7 @@ TEST_CASE("Server faults: an oversized length field closes that client at once; 
   expect_continuous(good, 50);
 }
 
-TEST_CASE("Server faults: corrupt frames are skipped and counted, the connection survives; 64 of them close it") {
+TEST_CASE("Server faults: corrupt frames are skipped and counted, the connection survives, 64 of them close it") {
   ServerOptions opt;
   test::RunningServer srv(paced_source(32), opt);
   StreamClient good("127.0.0.1", srv.port());
@@ -179,7 +179,7 @@ TEST_CASE("Server faults: a client that sends commands and never reads cannot gr
   CHECK(srv.server().status().overload_blocks == 0);
 }
 
-TEST_CASE("Server faults: beyond loopback, start, stop and trigger need the token; status does not") {
+TEST_CASE("Server faults: beyond loopback, start, stop and trigger need the token, status does not") {
   ServerOptions opt;
   opt.bind_address = "0.0.0.0";
   opt.token = "lab-token";

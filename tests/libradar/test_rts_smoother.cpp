@@ -91,7 +91,7 @@ TEST_CASE("RTS: filtering in blocks equals one call") {
   }
 }
 
-TEST_CASE("RTS: on tracks drawn from its model the errors match the sigmas; on constant acceleration they stay below") {
+TEST_CASE("RTS: on tracks drawn from its model the errors match the sigmas, on constant acceleration they stay below") {
   const double fs = 200e3;
   const std::size_t N = 40000;
   Eigen::Matrix3d C;  // a one-sided geometry's shape: z sharp, x y poorer and correlated
