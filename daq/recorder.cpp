@@ -46,8 +46,8 @@ struct Output {
   Clock::time_point last_flush;
 };
 
-// What a failed write looks like to the user; errno still holds the system's reason when
-// HDF5's sec2 driver reports its failed write() (it calls nothing that resets it).
+// What a failed write looks like to the user: errno holds the system's reason, set by the
+// writer's own reservation of space (posix_fallocate) or left by HDF5's failed write().
 std::string write_failure(int err) {
   if (err == ENOSPC || err == EDQUOT) return "the disk is full";
   if (err == EFBIG) return "the file size limit is reached (ulimit -f)";
@@ -169,6 +169,13 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
     return false;
   };
 
+  // The trigger's indices assume a contiguous stream: after a break it starts over.
+  auto restart_trigger = [&] {
+    trig = std::make_unique<MotionTrigger>(opt_.motion, R, fs);
+    trig_started = false;
+    ring.clear();
+    ring_total = 0;
+  };
   auto on_block = [&](const Block& b) {
     const std::uint64_t end = b.first_index + b.num_samples;
     if (have_expected && b.first_index < expected_index) {
@@ -180,8 +187,9 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
         return;
       }
       have_expected = false;  // a new stream: start over
+      restart_trigger();
     }
-    if (have_expected && b.first_index - expected_index > max_gap && b.first_index > expected_index) {
+    if (have_expected && b.first_index > expected_index && b.first_index - expected_index > max_gap) {
       // A leap no loss explains (a corrupt or foreign index): filled with zeros it would
       // fill the disk, so the file ends here, as at a restart.
       finish();
@@ -192,6 +200,7 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
         return;
       }
       have_expected = false;
+      restart_trigger();
     }
     if (have_expected && b.first_index > expected_index) {
       const std::uint64_t missing = b.first_index - expected_index;
@@ -210,10 +219,7 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
         ++out.gaps;
       } else if (opt_.trigger) {
         finish();  // an event cut by a gap ends there; the trigger learns the rest anew
-        trig = std::make_unique<MotionTrigger>(opt_.motion, R, fs);
-        trig_started = false;
-        ring.clear();
-        ring_total = 0;
+        restart_trigger();
       }
     }
     have_expected = true;
