@@ -3,7 +3,10 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <ctime>
 #include <deque>
 #include <filesystem>
@@ -11,6 +14,7 @@
 #include <thread>
 
 #include "daq/client.h"
+#include "daq/protocol.h"
 #include "libradar/atomic_file.h"
 #include "libradar/errors.h"
 #include "libradar/recording_live.h"
@@ -21,6 +25,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 constexpr double kPoll_s = 0.1;       // how often the loop looks at stop() and the flush timer
 constexpr double kStalled_s = 3.0;    // no frame for this long: the connection is treated as lost
+constexpr double kMaxSlow_s = 60.0;   // see max_gap
 
 std::string iso8601(std::int64_t unix_ns) {
   const std::time_t t = static_cast<std::time_t>(unix_ns / 1'000'000'000);
@@ -37,9 +42,17 @@ double seconds_since(Clock::time_point t) { return std::chrono::duration<double>
 struct Output {
   std::unique_ptr<LiveRecordingWriter> writer;
   std::string path;
-  std::uint64_t first = 0, next = 0, gaps = 0;
+  std::uint64_t first = 0, next = 0, gaps = 0, flushed = 0;  // flushed: samples safe from a crash
   Clock::time_point last_flush;
 };
+
+// What a failed write looks like to the user: errno holds the system's reason, set by the
+// writer's own reservation of space (posix_fallocate) or left by HDF5's failed write().
+std::string write_failure(int err) {
+  if (err == ENOSPC || err == EDQUOT) return "the disk is full";
+  if (err == EFBIG) return "the file size limit is reached (ulimit -f)";
+  return err ? std::strerror(err) : "an I/O error";
+}
 
 }  // namespace
 
@@ -73,6 +86,8 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
   const std::uint64_t target = static_cast<std::uint64_t>(std::llround(opt_.seconds * fs));
   const std::uint64_t pre = static_cast<std::uint64_t>(std::llround(opt_.pre_trigger_s * fs));
   const std::uint64_t ring_samples = pre + static_cast<std::uint64_t>((opt_.motion.min_motion_s + 2 * opt_.motion.window_s) * fs);
+  // The largest gap believed: a reconnection's, plus a minute of a recorder too slow to read.
+  const auto max_gap = static_cast<std::uint64_t>((opt_.reconnect_s + kMaxSlow_s) * fs);
   const Clock::time_point started = Clock::now();
   auto trig = std::make_unique<MotionTrigger>(opt_.motion, R, fs);
   std::uint64_t trig_origin = 0;  // stream index of the trigger's first sample
@@ -94,18 +109,40 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
     out.writer = std::make_unique<LiveRecordingWriter>(path, ri, Provenance::current(opt_.command_line, options_json), opt_.force);
     out.path = path;
     out.first = out.next = first;
-    out.gaps = 0;
+    out.gaps = out.flushed = 0;
+    out.last_flush = Clock::now();
+  };
+  // Every call that writes the file: a failure ends the recording with RecordingWriteError,
+  // and the file keeps what its last flush made safe.
+  auto guarded = [&](const auto& fn) {
+    errno = 0;
+    try {
+      fn();
+    } catch (const DataError& e) {
+      const int err = errno;
+      std::string cause = e.what();  // HDF5's: long, and with a newline from ctime()
+      std::replace(cause.begin(), cause.end(), '\n', ' ');
+      const bool known = err == ENOSPC || err == EDQUOT || err == EFBIG;
+      throw RecordingWriteError(fmt::format("{}: cannot write: {}; the file keeps at least the {} samples ({:.2f} s) flushed before, "
+                                            "recording_complete = 0{}",
+                                            out.path, write_failure(err), out.flushed, out.flushed / fs,
+                                            known ? "" : " (" + cause + ")"));
+    }
+  };
+  auto flush = [&] {
+    guarded([&] { out.writer->flush(); });
+    out.flushed = out.next - out.first;
     out.last_flush = Clock::now();
   };
   auto write = [&](const Block& b, std::uint64_t from, std::uint64_t to) {  // stream indices within b
     if (to <= from) return;
-    out.writer->append_raw(b.samples.data() + (from - b.first_index) * bps, to - from);
+    guarded([&] { out.writer->append_raw(b.samples.data() + (from - b.first_index) * bps, to - from); });
     out.next = to;
     sum.samples += to - from;
   };
   auto finish = [&] {
     if (!out.writer) return;
-    out.writer->finish();
+    guarded([&] { out.writer->finish(); });
     log(fmt::format("wrote {}: {} samples ({:.3f} s){}", out.path, out.next - out.first, (out.next - out.first) / fs,
                     out.gaps ? fmt::format(", {} gaps (see /gaps)", out.gaps) : ""));
     sum.files.push_back(out.path);
@@ -116,7 +153,7 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
     const Clock::time_point lost = Clock::now();
     log(fmt::format("connection to {}:{} lost; reconnecting for up to {:g} s", opt_.host, opt_.port, opt_.reconnect_s));
     while (!stop_ && seconds_since(lost) < opt_.reconnect_s) {
-      if (out.writer) out.writer->flush();
+      if (out.writer) flush();
       std::this_thread::sleep_for(std::chrono::milliseconds(250));
       try {
         auto c = std::make_unique<StreamClient>(opt_.host, opt_.port, 1.0);
@@ -132,6 +169,13 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
     return false;
   };
 
+  // The trigger's indices assume a contiguous stream: after a break it starts over.
+  auto restart_trigger = [&] {
+    trig = std::make_unique<MotionTrigger>(opt_.motion, R, fs);
+    trig_started = false;
+    ring.clear();
+    ring_total = 0;
+  };
   auto on_block = [&](const Block& b) {
     const std::uint64_t end = b.first_index + b.num_samples;
     if (have_expected && b.first_index < expected_index) {
@@ -143,6 +187,20 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
         return;
       }
       have_expected = false;  // a new stream: start over
+      restart_trigger();
+    }
+    if (have_expected && b.first_index > expected_index && b.first_index - expected_index > max_gap) {
+      // A leap no loss explains (a corrupt or foreign index): filled with zeros it would
+      // fill the disk, so the file ends here, as at a restart.
+      finish();
+      if (!opt_.trigger) {
+        sum.end_reason = fmt::format("the server's stream index leapt {} samples ahead (more than {:g} s): not filled with zeros",
+                                     b.first_index - expected_index, max_gap / fs);
+        done = true;
+        return;
+      }
+      have_expected = false;
+      restart_trigger();
     }
     if (have_expected && b.first_index > expected_index) {
       const std::uint64_t missing = b.first_index - expected_index;
@@ -152,17 +210,16 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
                       1e3 * missing / fs, expected_index, b.sequence, expected_seq - 1));
       if (out.writer && !opt_.trigger) {
         const std::uint64_t fill = target ? std::min(missing, out.first + target - out.next) : missing;
-        out.writer->add_gap(out.next - out.first, fill);
-        out.writer->append_zeros(fill);
+        guarded([&] {
+          out.writer->add_gap(out.next - out.first, fill);
+          out.writer->append_zeros(fill);
+        });
         out.next += fill;
         sum.samples += fill;
         ++out.gaps;
       } else if (opt_.trigger) {
         finish();  // an event cut by a gap ends there; the trigger learns the rest anew
-        trig = std::make_unique<MotionTrigger>(opt_.motion, R, fs);
-        trig_started = false;
-        ring.clear();
-        ring_total = 0;
+        restart_trigger();
       }
     }
     have_expected = true;
@@ -216,13 +273,18 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
     if (ev == StreamClient::Event::Data) {
       on_block(block);
     } else if (ev == StreamClient::Event::Notice) {
-      const auto j = nlohmann::json::parse(text, nullptr, false);
-      if (j.is_object() && j.value("event", "") == "dropped")
+      // Typed look-ups that cannot throw: a notice is advice, never a reason to stop recording.
+      const auto j = protocol::parse_json(text);
+      const auto field = [&j](const char* key) { return j.is_object() && j.contains(key) ? j[key] : nlohmann::json(); };
+      if (field("event") == "dropped")
         log(fmt::format("the server dropped {} blocks for this recorder: it read too slowly (disk or CPU)",
-                        j.value("blocks", 0)));
+                        field("blocks").dump()));
+      else if (field("event") == "source" && field("state") == "restarted")
+        log(fmt::format("the source restarted its counting before stream index {}: {} samples recorded as a gap "
+                        "(estimated from its clock)", field("first_index").dump(), field("missing_samples").dump()));
     } else if (ev == StreamClient::Event::End) {
-      const auto j = nlohmann::json::parse(text, nullptr, false);
-      sum.end_reason = j.is_object() ? j.value("reason", text) : text;
+      const auto j = protocol::parse_json(text);
+      sum.end_reason = j.is_object() && j.contains("reason") && j["reason"].is_string() ? j["reason"].get<std::string>() : text;
       break;
     } else if (ev == StreamClient::Event::Closed ||
                (ev == StreamClient::Event::Timeout && seconds_since(last_frame) > kStalled_s)) {
@@ -233,10 +295,7 @@ RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log
       }
       last_frame = Clock::now();
     }
-    if (out.writer && seconds_since(out.last_flush) >= opt_.flush_interval_s) {
-      out.writer->flush();
-      out.last_flush = Clock::now();
-    }
+    if (out.writer && seconds_since(out.last_flush) >= opt_.flush_interval_s) flush();
   }
   if (client) sum.malformed_frames += client->malformed();
   sum.stopped = stop_;
