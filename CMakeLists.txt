@@ -31,13 +31,39 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_compile_options(-Wall -Wextra)
 
+# docs/fuzzing.md. RADAR_SANITIZE: the whole build and test suite under AddressSanitizer and
+# UndefinedBehaviorSanitizer; a UB finding aborts (no recover) so that the test fails.
+option(RADAR_SANITIZE "Build everything with -fsanitize=address,undefined" OFF)
+# RADAR_FUZZ: only the libraries the libFuzzer targets need (tests/fuzz), instrumented for
+# coverage; calibration, apps and the Catch tests are left out to keep that build small.
+option(RADAR_FUZZ "Build the libFuzzer targets of tests/fuzz (clang++ only)" OFF)
+if(RADAR_SANITIZE AND RADAR_FUZZ)
+  message(FATAL_ERROR "RADAR_SANITIZE and RADAR_FUZZ are separate builds: choose one")
+endif()
+if(RADAR_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(RADAR_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "RADAR_FUZZ needs clang++ (libFuzzer): -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_subdirectory(libradar)
 add_subdirectory(daq)
-add_subdirectory(calibration)
-add_subdirectory(apps)
+if(RADAR_FUZZ)
+  add_subdirectory(tests/fuzz)
+else()
+  add_subdirectory(calibration)
+  add_subdirectory(apps)
+endif()
 
 include(CTest)
-if(BUILD_TESTING)
+if(BUILD_TESTING AND NOT RADAR_FUZZ)
   find_package(Catch2 2 REQUIRED)
   add_subdirectory(tests)
 endif()

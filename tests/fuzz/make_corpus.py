@@ -1,0 +1,116 @@
+#!/usr/bin/env python3
+"""Writes the seed corpora of tests/fuzz/corpus/ (docs/fuzzing.md): a few valid and a few bad
+inputs per target. Run from anywhere; the committed files are its output (plus the regression
+inputs the fuzzers found, named regress-*, which this script leaves alone)."""
+import json
+import os
+import struct
+import zlib
+
+here = os.path.dirname(os.path.abspath(__file__))
+root = os.path.dirname(os.path.dirname(here))
+
+
+def put(target, name, data):
+    d = os.path.join(here, "corpus", target)
+    os.makedirs(d, exist_ok=True)
+    with open(os.path.join(d, name), "wb") as f:
+        f.write(data if isinstance(data, bytes) else data.encode())
+
+
+# --- protocol: the first byte chooses the piece size the stream is fed in (docs/protocol.md)
+def frame(ftype, payload, seq=0, version=1, crc_ok=True, length=None):
+    head = b"RDRS" + struct.pack("<HHIQ", version, ftype, len(payload) if length is None else length, seq)
+    crc = zlib.crc32(head + payload)
+    return head + payload + struct.pack("<I", crc if crc_ok else crc ^ 1)
+
+
+def data_frame(seq, n, receivers=3, int16=True):
+    meta = struct.pack("<QqIHBB", seq * n, 1_700_000_000_000_000_000 + seq, n, receivers, 1 if int16 else 2, 0)
+    samples = bytes((i * 7 + seq) & 0xFF for i in range(n * receivers * 2 * (2 if int16 else 4)))
+    return frame(2, meta + samples, seq)
+
+
+scene = json.load(open(os.path.join(root, "data-samples", "drop_h20cm.json")))
+hello = {"protocol_version": 1, "toolkit_version": "0.1.0", "source": "simulate:drop_h20cm.json",
+         "block_samples": 64, "start_time": "2026-01-01T00:00:00Z", "scale": 3e-5, "setup": scene}
+hello_int16 = dict(hello, setup=dict(scene, sample_type="int16"))
+end = frame(6, b'{"reason": "end of replay"}')
+put("protocol", "stream-int16", b"\x00" + frame(1, json.dumps(hello_int16).encode()) +
+    data_frame(0, 4) + data_frame(1, 4) + end)
+put("protocol", "stream-float32-bytewise", b"\x00" + frame(1, json.dumps(hello).encode()) +
+    data_frame(7, 2, int16=False) + end)
+put("protocol", "control-reply", b"\x07" + frame(4, b'{"command": "status", "token": "x"}') +
+    frame(5, b'{"ok": true, "status": "idle"}') + frame(3, b'{"notice": "drop"}'))
+put("protocol", "garbage-then-frame", b"\x03" + b"RDR\x00RDRSxx" + b"\xff" * 17 + data_frame(3, 1))
+put("protocol", "bad-crc-then-good", b"\x3f" + frame(3, b"{}", crc_ok=False) + frame(3, b"{}"))
+put("protocol", "bad-version-type-length", b"\x01" + frame(3, b"{}", version=2) + frame(9, b"{}") +
+    frame(3, b"{}", length=0xFFFFFFFF) + frame(6, b"{}"))
+put("protocol", "data-short-meta", b"\x00" + frame(2, b"\x01\x02\x03"))
+put("protocol", "hello-not-object", b"\x00" + frame(1, b"[1, 2]") + frame(1, b'{"protocol_version": 1}'))
+
+# --- scene_json
+put("scene_json", "drop_h20cm.json", open(os.path.join(root, "data-samples", "drop_h20cm.json")).read())
+put("scene_json", "rig.json", open(os.path.join(root, "data-samples", "rig.json")).read())
+put("scene_json", "minimal.json", '{"geometry": {"tx": [0, 0, 1], "rx": [[1, 0, 1]]}}')
+put("scene_json", "constants.json", json.dumps(dict(scene, scene=dict(
+    scene["scene"], receiver_constants=[{"gain": 1.1, "skew_deg": 5}, None, {"gain": 1.2, "skew_deg": 10}],
+    motion_model="vertical", lateral_drift=True))))
+put("scene_json", "bad-syntax.json", '{"geometry": {"tx": [0, 0, 1], "rx": [[1, 0, 1]]')
+put("scene_json", "bad-overflow.json", '{"sample_rate_hz": 1e999, "geometry": {"tx": [0, 0, 1], "rx": [[1, 0, 1]]}}')
+put("scene_json", "bad-types.json", '{"seed": -1, "sample_type": "int8", "geometry": {"tx": [0, 0], "rx": {}}}')
+
+# --- geometry_json
+rx = [[1.35, 0.25, 1.05], [1.45, -0.25, 0.95], [1.40, 0.05, 0.65]]
+geo = {"format": "radar-geometry", "version": 1, "tx_m": [1.4, 0.0, 0.9], "rx_m": rx,
+       "tx_sigma_m": [1e-4, 1e-4, 1e-4], "rx_sigma_m": [[1e-4, 1e-4, 1e-4], [1e-4, None, 1e-4], [1e-4, 1e-4, 1e-4]],
+       "receivers": [{"gain": 1.1, "gain_sigma": 1e-3, "skew_deg": 5.0, "skew_sigma_deg": 0.05},
+                     {"gain": 0.85, "gain_sigma": None, "skew_deg": -8.0, "skew_sigma_deg": None},
+                     {"gain": 1.2, "gain_sigma": 1e-3, "skew_deg": 10.0, "skew_sigma_deg": 0.05}],
+       "fit": {"cost": 1.0}, "provenance": {"command_line": "radar calibrate ..."}}
+put("geometry_json", "calib.json", json.dumps(geo, indent=1))
+names = ["tx.x", "tx.y", "tx.z", "rx[0].x", "rx[0].y", "rx[0].z"]
+put("geometry_json", "covariance.json", json.dumps({
+    "format": "radar-geometry", "version": 1, "tx_m": [0, 0, 1], "rx_m": [[1, 0, 1]],
+    "covariance_m2": {"parameters": names, "matrix": [[1e-8 if i == j else (None if 5 in (i, j) else 0)
+                                                       for j in range(6)] for i in range(6)]}}))
+put("geometry_json", "bad-asymmetric.json", json.dumps({
+    "tx_m": [0, 0, 1], "rx_m": [[1, 0, 1]],
+    "covariance_m2": {"parameters": names, "matrix": [[1 if j == 0 and i == 1 else 0 for j in range(6)] for i in range(6)]}}))
+put("geometry_json", "bad-version.json", '{"format": "radar-geometry", "version": 2, "tx_m": [0, 0, 1], "rx_m": []}')
+
+# --- import_setup
+setup = {"geometry": {"tx": [1.4, 0.0, 0.9], "rx": rx},
+         "scene": {"initial_position_m": [0.0, 0.0, 0.205], "bed_surface_z_m": 0.0, "projectile_radius_m": 0.005},
+         "sample_rate_hz": 200000, "carrier_frequency_hz": 1e10, "start_time": "2023-11-02T14:05:00Z",
+         "description": "run 17, h = 20 cm"}
+put("import_setup", "lab.json", json.dumps(setup, indent=1))
+put("import_setup", "bad-key.json", '{"geometry": {"tx": [0, 0, 1], "rx": [[1, 0, 1]]}, "samplerate": 5e4}')
+put("import_setup", "bad-rate.json", '{"geometry": {"tx": [0, 0, 1], "rx": [[1, 0, 1]]}, "sample_rate_hz": -1}')
+put("import_setup", "no-rx.json", '{"geometry": {"tx": [0, 0, 1], "rx": []}}')
+
+
+# --- import_csv: 7 option bytes (header, delimiter, time column, rate, receivers - 1, column
+# map, block size - 1; see fuzz_import_csv.cpp), then the file.
+def opts(header=0, delim=0, time=0, rate=0, receivers=1, columns=0, block=3):
+    return bytes([header, delim, time, rate, receivers - 1, columns, block])
+
+
+put("import_csv", "header-time", opts(time=2) + b"t,I0,Q0\n0,0.1,0.2\n0.001,0.15,0.25\n0.002,0.2,0.1\n0.003,0.0,0.0\n")
+put("import_csv", "noheader-3rx", opts(rate=1, receivers=3) + b"# comment\n1,2,3,4,5,6\n\n1.5,2,3,4,5,6e-3\n+1,-2,3,4,5,6\n")
+put("import_csv", "semicolon-names", opts(delim=2, columns=2, receivers=2, rate=2) +
+    b"\xef\xbb\xbfi0;Q0;I1;q1\r\n1;2;3;4\r\n5;6;7;8\r\n")
+put("import_csv", "tab-index-columns", opts(delim=3, columns=1, rate=1, header=2) + b"9\t1\t2\n9\t3\t4\n")
+put("import_csv", "whitespace-from-1", opts(delim=4, rate=1, receivers=2) + b"I1  Q1 I2\tQ2\n 1 2  3 4\n")
+put("import_csv", "bad-decimal-comma", opts(delim=2, rate=1) + b"I0;Q0\n0,1;0,2\n")
+put("import_csv", "bad-fields", opts(rate=1) + b"I0,Q0\n1,2\n1,2,3\n")
+put("import_csv", "bad-time-step", opts(time=1) + b"0,1,2\n1,1,2\n3,1,2\n")
+
+# --- recording: a description, not a file (fuzz_recording.cpp); zeros describe a valid
+# recording with no samples, the others choose sizes, types and awkward values.
+put("recording", "nominal-empty", b"")
+put("recording", "nominal-zeros", bytes(64))
+put("recording", "five-samples", bytes(20) + bytes([5, 2, 0]) + bytes(40) + bytes(range(0, 250, 3)))
+put("recording", "awkward-values", bytes([0, 0, 0, 170, 0, 200, 0, 0, 1, 1, 1, 0, 1, 250, 1, 1, 1, 3, 5, 1]) +
+    bytes(range(150, 256)) * 2)
+put("recording", "truth-and-gaps", bytes([0] * 30 + [1, 0, 0, 1, 1, 1] + [255] * 4 + [1] * 40))

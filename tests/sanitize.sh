@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# The whole test suite under AddressSanitizer + UndefinedBehaviorSanitizer (docs/fuzzing.md).
+#   tests/sanitize.sh [BUILD_DIR]      (default build-asan beside the sources)
+# g++ with RADAR_SANITIZE=ON; a UB finding aborts the test, a leak in project code fails it.
+set -euo pipefail
+src=$(cd "$(dirname "$0")/.." && pwd)
+build=${1:-$src/build-asan}
+# Two tests are left to the normal build: under ASan they would take ~3 and ~2 minutes of the
+# CI's budget, and they run code the rest of the suite runs too (the 10^8-sample recording is
+# the pipeline over a long file; the bench is every rung, each already tested on short runs).
+exclude='^(Stability: a 10\^8-sample recording|cli: bench$)'
+
+cmake -S "$src" -B "$build" -DRADAR_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+cmake --build "$build" -j2
+# detect_leaks: on by default on x86-64 Linux, said here so that nobody wonders.
+# Suppressions: third-party leaks only (each explained in the file).
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1"
+export LSAN_OPTIONS="suppressions=$src/tests/lsan.supp:print_suppressions=0"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+ctest --test-dir "$build" --output-on-failure -j2 -E "$exclude"
