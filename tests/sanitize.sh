@@ -10,7 +10,11 @@ build=${1:-$src/build-asan}
 # the pipeline over a long file; the bench is every rung, each already tested on short runs).
 exclude='^(Stability: a 10\^8-sample recording|cli: bench$)'
 
-cmake -S "$src" -B "$build" -DRADAR_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+# -O1 -g1: what ASan is meant for (readable stacks with lines), and the heavy Ceres/Eigen
+# translation units compile much faster than at -O2 -g. Asserts stay on (no NDEBUG): the
+# programmer-error checks are part of what this build is for.
+cmake -S "$src" -B "$build" -DRADAR_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O1 -g1" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O1 -g1" >/dev/null
 cmake --build "$build" -j2
 # detect_leaks: on by default on x86-64 Linux, said here so that nobody wonders.
 # Suppressions: third-party leaks only (each explained in the file).

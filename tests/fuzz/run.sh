@@ -11,7 +11,7 @@ seconds=${2:?usage: run.sh BUILD_DIR SECONDS [TARGET...]}
 shift 2
 targets=("$@")
 [[ ${#targets[@]} -gt 0 ]] || targets=(protocol scene_json geometry_json import_setup import_csv recording)
-# -timeout: no single input may take a second (the slowest, an HDF5 round trip, takes ~1 ms);
+# -timeout: no input may take 10 s (the slowest, an HDF5 write and read back, take ~1 ms);
 # -rss_limit_mb: an allocation driven by a length field in the input is a finding, not a hang.
 limits=(-timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 -max_len=8192)
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:allocator_may_return_null=0"
