@@ -1,16 +1,27 @@
-# libFuzzer targets (docs/fuzzing.md), built only with -DRADAR_FUZZ=ON and clang++. The
-# libraries are compiled with -fsanitize=fuzzer-no-link (the top level) for coverage; each
-# target adds libFuzzer's main.
-function(radar_fuzz_target name library)
-  add_executable(fuzz_${name} fuzz_${name}.cpp)
-  target_link_libraries(fuzz_${name} PRIVATE ${library})
-  target_include_directories(fuzz_${name} PRIVATE ${PROJECT_SOURCE_DIR})
-  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
-endfunction()
+# libFuzzer targets (docs/fuzzing.md), built only with -DRADAR_FUZZ=ON and clang++.
+#
+# The parsers under test and every source their symbols reach, compiled here with the fuzz
+# flags of the top level (-fsanitize=fuzzer-no-link,...: coverage for the fuzzer) into one
+# library. Not the whole of radar_core: its Ceres stages, which none of these reach, would
+# treble the build. A parser that comes to call another stage fails to link here, naming the
+# symbol: add that stage's source to the list.
+set(RADAR_FUZZ_SOURCES
+    libradar/atomic_file.cpp libradar/errors.cpp libradar/geometry_file.cpp libradar/hdf5_io.cpp
+    libradar/importer.cpp libradar/importer_text.cpp libradar/recording.cpp libradar/recording_layout.cpp
+    libradar/scene.cpp libradar/scene_json.cpp libradar/simulator.cpp libradar/text_lines.cpp
+    daq/protocol.cpp daq/stream.cpp)
+list(TRANSFORM RADAR_FUZZ_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/)
+configure_file(${PROJECT_SOURCE_DIR}/libradar/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/radar/version.h @ONLY)
+add_library(radar_fuzz_parsers STATIC ${RADAR_FUZZ_SOURCES})
+target_include_directories(radar_fuzz_parsers PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_include_directories(radar_fuzz_parsers SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(radar_fuzz_parsers PUBLIC ${HDF5_C_DEFINITIONS})
+target_link_libraries(radar_fuzz_parsers PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES} nlohmann_json::nlohmann_json
+                                                fmt::fmt Boost::headers Threads::Threads ZLIB::ZLIB)
 
-radar_fuzz_target(protocol radar_daq)
-radar_fuzz_target(scene_json radar_core)
-radar_fuzz_target(geometry_json radar_core)
-radar_fuzz_target(import_setup radar_core)
-radar_fuzz_target(import_csv radar_core)
-radar_fuzz_target(recording radar_core)
+# Each target adds libFuzzer's main.
+foreach(name protocol scene_json geometry_json import_setup import_csv recording)
+  add_executable(fuzz_${name} fuzz_${name}.cpp)
+  target_link_libraries(fuzz_${name} PRIVATE radar_fuzz_parsers)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+endforeach()

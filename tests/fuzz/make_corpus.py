@@ -114,3 +114,6 @@ put("recording", "five-samples", bytes(20) + bytes([5, 2, 0]) + bytes(40) + byte
 put("recording", "awkward-values", bytes([0, 0, 0, 170, 0, 200, 0, 0, 1, 1, 1, 0, 1, 250, 1, 1, 1, 3, 5, 1]) +
     bytes(range(150, 256)) * 2)
 put("recording", "truth-and-gaps", bytes([0] * 30 + [1, 0, 0, 1, 1, 1] + [255] * 4 + [1] * 40))
+
+# The target also parses the whole input (after the first byte) as a hello: a raw one.
+put("protocol", "raw-hello-json", b"\x00" + json.dumps(hello_int16).encode())
