@@ -139,12 +139,17 @@ StreamInfo parse_hello(const std::string& json_text, const std::string& peer) {
     info.block_samples = need("block_samples").get<std::size_t>();
     r.start_time = need("start_time").get<std::string>();
     r.scale = need("scale").get<double>();
+    // A peer's stream must be one the recorder could write: rates, geometry and scene as a
+    // file's (a hello with sample_rate_hz -5 was accepted; found by fuzz_protocol).
+    r.validate();
   } catch (const json::exception& e) {
     throw DataError(peer, fmt::format("hello: {}", e.what()));
   } catch (const std::runtime_error& e) {  // the scene parser's ConfigError or DataError
     throw DataError(peer, fmt::format("hello: {}", e.what()));
   }
-  if (info.block_samples == 0 || info.block_samples * info.bytes_per_sample() + kDataMetaBytes > kMaxPayloadBytes)
+  // Divided, not multiplied: block_samples = 2^62 wrapped the product to 0 and was accepted
+  // (fuzz_protocol), and a client then sized its buffers by it.
+  if (info.block_samples == 0 || info.block_samples > (kMaxPayloadBytes - kDataMetaBytes) / info.bytes_per_sample())
     throw DataError(peer, fmt::format("hello: block_samples = {}: must be in [1, frame limit]", info.block_samples));
   if (info.recording.sample_type == SampleType::Int16 && !(info.recording.scale > 0))
     throw DataError(peer, fmt::format("hello: scale = {}: must be > 0 V per count for int16", info.recording.scale));

@@ -44,10 +44,21 @@ struct Value {
   bool is_attr;
   std::string source, label;
   Handle type() const { return Handle(is_attr ? H5Aget_type(id) : H5Dget_type(id), H5Tclose); }
+  // The number of values, which the caller allocates for: DataError when a dataset declares
+  // more than its file can hold. A few bytes of file declare 2^40 rows in chunks never
+  // written (HDF5 reads them as fill values), and a bad_alloc followed (found by
+  // fuzz_recording); gzip chunks inflate at most ~1030-fold. Attributes are stored whole.
   std::size_t count() const {
     Handle s(is_attr ? H5Aget_space(id) : H5Dget_space(id), H5Sclose);
     const hssize_t n = s.valid() ? H5Sget_simple_extent_npoints(s.id()) : -1;
     if (n < 0) fail(source, label, with_cause("cannot read its dataspace"));
+    constexpr double kAnyBytes = 1 << 20, kMaxRatio = 1100;  // read whatever its storage
+    const double bytes = 8.0 * static_cast<double>(n);         // as float64 (or char*) values
+    if (!is_attr && bytes > kAnyBytes) {
+      const double stored = static_cast<double>(H5Dget_storage_size(id));
+      if (bytes > kMaxRatio * stored)
+        fail(source, label, fmt::format("declares {} values but stores {} bytes (a corrupt file?)", n, stored));
+    }
     return static_cast<std::size_t>(n);
   }
   void read(hid_t mem_type, void* buf) const {
@@ -303,7 +314,12 @@ std::string read_string_attr(const Node& obj, const std::string& name) {
 long long read_int_attr(const Node& obj, const std::string& name) {
   const Handle a = required_attr(obj, name);
   // Integers up to 2^53 survive the trip through double, far beyond any count stored here.
-  return static_cast<long long>(one(numbers(Value{a.id(), true, obj.source, attr_label(obj, name)}, true), obj, name));
+  const double v = one(numbers(Value{a.id(), true, obj.source, attr_label(obj, name)}, true), obj, name);
+  // A uint64 of 2^64 - 1 reads as 1.8e19, which no long long holds: casting it was undefined
+  // behaviour (found by fuzz_recording).
+  if (!(v >= -9223372036854775808.0 && v < 9223372036854775808.0))
+    fail(obj.source, attr_label(obj, name), fmt::format("{} is beyond the range of a 64-bit integer", v));
+  return static_cast<long long>(v);
 }
 
 double read_double_attr(const Node& obj, const std::string& name) {

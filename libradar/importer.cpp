@@ -18,6 +18,7 @@
 #include "libradar/atomic_file.h"
 #include "libradar/errors.h"
 #include "libradar/importer_text.h"
+#include "libradar/json_walker.h"
 #include "libradar/scene_json.h"
 #include "libradar/simulator.h"
 
@@ -197,12 +198,9 @@ std::string ImportOptions::to_json() const {
 
 ImportSetup parse_import_setup(const std::string& json_text, const std::string& source_name) {
   auto fail = [&](const std::string& m) -> void { throw DataError(source_name, m); };
-  json j;
-  try {
-    j = json::parse(json_text);
-  } catch (const json::parse_error& e) {
-    fail(fmt::format("JSON syntax error at byte {}", e.byte));
-  }
+  // The walker's parse: a number beyond a double's range (1e999) is json::out_of_range, not
+  // a parse_error, and escaped as such (found by fuzz_import_setup).
+  const json j = JsonWalker(source_name).parse(json_text);
   if (!j.is_object()) fail("expected a JSON object with \"geometry\" and \"scene\"");
   for (const auto& item : j.items())
     if (item.key() != "geometry" && item.key() != "scene" && item.key() != "sample_rate_hz" &&

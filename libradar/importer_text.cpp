@@ -7,6 +7,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <map>
 
 #include "libradar/errors.h"
@@ -169,7 +170,14 @@ std::size_t TextSource::read(double* iq, std::size_t max) {
     if (fields_.size() != num_fields_)
       throw DataError(path_, fmt::format("line {}: {} fields, expected {} as on line {} ({} delimited)", no,
                                          fields_.size(), num_fields_, first_line_, delimiter_name(delim_)));
-    for (std::size_t j = 0; j < width; ++j) iq[n * width + j] = number(fields_[cols_[j]], no, cols_[j], roles_[j]);
+    for (std::size_t j = 0; j < width; ++j) {
+      const double v = number(fields_[cols_[j]], no, cols_[j], roles_[j]);
+      // The recording stores float32: 1e300 was written as inf (found by fuzz_import_csv).
+      if (std::abs(v) > std::numeric_limits<float>::max())
+        throw DataError(path_, fmt::format("line {}, column {} ({}): {} V is beyond float32's range, which the recording "
+                                           "stores", no, cols_[j], roles_[j], shown(fields_[cols_[j]])));
+      iq[n * width + j] = v;
+    }
     if (time_col_ >= 0) {
       times_[n] = number(fields_[time_col_], no, time_col_, "time");
       line_of_[n] = no;

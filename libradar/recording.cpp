@@ -142,8 +142,11 @@ void read_stream_state(const h5::Node& file, RecordingInfo& info) {
   double end = 0;  // of the previous gap
   for (std::size_t i = 0; i < g.size(); i += 2) {
     const double first = g[i], missing = g[i + 1];
-    if (!(first >= end && missing >= 1 && std::floor(first) == first && std::floor(missing) == missing))
-      h5::fail(file.source, "/gaps", fmt::format("row {} ({}, {}): gaps are whole numbers, in order, not "
+    // Below 2^53 (exact in a double): an interrupted file's gaps are not bounded by /iq, and
+    // casting 1e30 or inf to uint64 below was undefined behaviour (found by fuzz_recording).
+    if (!(first >= end && missing >= 1 && std::floor(first) == first && std::floor(missing) == missing &&
+          first + missing <= 9007199254740992.0))
+      h5::fail(file.source, "/gaps", fmt::format("row {} ({}, {}): gaps are whole numbers below 2^53, in order, not "
                                                  "overlapping, each of >= 1 sample", i / 2, first, missing));
     // An interrupted writer may have recorded a gap before flushing the zeros that fill it.
     if (info.complete && first + missing > info.num_samples)

@@ -133,3 +133,20 @@ TEST_CASE("Protocol: bad hellos and mismatched data frames name what is wrong") 
   Block b;
   CHECK_THROWS_WITH(proto::decode_data(info, f, b, "fe"), Catch::Contains("sample type 2"));
 }
+
+// Found by fuzz_protocol (tests/fuzz/corpus/protocol/regress-hello-*).
+TEST_CASE("Protocol: a hello's block_samples that would wrap the frame size, or an invalid stream, is a DataError") {
+  const StreamInfo info = int16_stream();
+  const std::string j = proto::hello_json(info);
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string out = j;
+    REQUIRE(out.find(from) != std::string::npos);
+    return out.replace(out.find(from), from.size(), to);
+  };
+  // 2^62 samples of 12 bytes: the product is 0 modulo 2^64.
+  CHECK_THROWS_WITH(proto::parse_hello(with("\"block_samples\":100", "\"block_samples\":4611686018427387904"), "fe"),
+                    Catch::Contains("fe") && Catch::Contains("block_samples = 4611686018427387904"));
+  CHECK_THROWS_AS(proto::parse_hello(with("\"sample_rate_hz\":200000.0", "\"sample_rate_hz\":-5.0"), "fe"), DataError);
+  CHECK_THROWS_WITH(proto::parse_hello(with("\"sample_rate_hz\":200000.0", "\"sample_rate_hz\":-5.0"), "fe"),
+                    Catch::Contains("hello: sample_rate_hz = -5"));
+}

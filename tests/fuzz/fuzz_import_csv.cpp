@@ -46,10 +46,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   ImportSummary sum;
   try {
     sum = import_recording(input, setup, opt, output, "fuzz", true);
-  } catch (const DataError&) {
-    return 0;
-  } catch (const ConfigError&) {
-    return 0;
+  } catch (const DataError& e) {
+    return fuzz::note(e), 0;
+  } catch (const ConfigError& e) {
+    return fuzz::note(e), 0;
   }
   RecordingReader r(output);
   FUZZ_CHECK(r.info().num_samples == sum.num_samples && sum.num_samples >= 1, "sample count");

@@ -312,7 +312,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       const Truth t = r.read_truth();
       FUZZ_CHECK(t.position_m.size() == t.time_s.size() && t.path_m.size() == t.time_s.size() * R, "truth lengths");
     }
-  } catch (const DataError&) {
+  } catch (const DataError& e) {
+    fuzz::note(e);
   }
   return 0;
 }

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <string>
 #include <unistd.h>
 
@@ -46,6 +47,13 @@ class Bytes {
   const std::uint8_t* p_;
   std::size_t n_;
 };
+
+// FUZZ_VERBOSE=1: the error the project raised for a replayed input, on stderr (a finding's
+// neighbours are easier to read with it).
+inline void note(const std::exception& e) {
+  static const bool verbose = std::getenv("FUZZ_VERBOSE") != nullptr;
+  if (verbose) std::fprintf(stderr, "rejected: %s\n", e.what());
+}
 
 // A scratch file per process (libFuzzer -fork/-jobs run several): the readers under test
 // take paths. /dev/shm when present, so that no disk is written per input.

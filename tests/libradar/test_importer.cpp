@@ -335,6 +335,14 @@ TEST_CASE("Importer: setup JSON errors name the file and the key") {
   CHECK_THAT(err("{" + geometry), Contains("JSON syntax error at byte"));
 }
 
+// Found by fuzz_import_setup (tests/fuzz/corpus/import_setup/regress-number-overflow): the
+// overflow was nlohmann's out_of_range, not a parse_error, and escaped uncaught.
+TEST_CASE("Importer: a setup number beyond a double's range is a DataError naming the file") {
+  const std::string text = R"({"geometry": {"tx": [0, 0, -1e999], "rx": [[1, 0, 1]]}})";
+  CHECK_THAT(error_of<DataError>([&] { parse_import_setup(text, "lab.json"); }),
+             StartsWith("lab.json: ") && Contains("number overflow parsing '-1e999'"));
+}
+
 TEST_CASE("Importer: options name the bad field") {
   using Set = std::function<void(ImportOptions&)>;
   const Set int16 = [](ImportOptions& o) { o = binary_options(BinarySample::Int16, 0, 1); };
