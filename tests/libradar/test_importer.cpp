@@ -335,6 +335,16 @@ TEST_CASE("Importer: setup JSON errors name the file and the key") {
   CHECK_THAT(err("{" + geometry), Contains("JSON syntax error at byte"));
 }
 
+// Found by fuzz_import_csv (tests/fuzz/corpus/import_csv/regress-beyond-float32): 1e300 is
+// a finite number, and was stored in the float32 recording as inf.
+TEST_CASE("Importer: a text value beyond float32's range names the line, and leaves no output") {
+  TempDir tmp;
+  write_file(tmp / "big.csv", "I0,Q0,I1,Q1,I2,Q2\n1,2,3,4,5,6\n1,2,3,-1e300,5,6\n");
+  CHECK_THAT(error_of<DataError>([&] { run(tmp / "big.csv", tmp / "out.h5", text_options()); }),
+             Contains(tmp / "big.csv") && Contains("line 3, column 3 (Q1): -1e300 V is beyond float32's range"));
+  CHECK_FALSE(fs::exists(tmp / "out.h5"));
+}
+
 // Found by fuzz_import_setup (tests/fuzz/corpus/import_setup/regress-number-overflow): the
 // overflow was nlohmann's out_of_range, not a parse_error, and escaped uncaught.
 TEST_CASE("Importer: a setup number beyond a double's range is a DataError naming the file") {

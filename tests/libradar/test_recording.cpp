@@ -300,6 +300,46 @@ TEST_CASE("Recording: bad layouts are DataErrors naming the file and the object"
   }
 }
 
+// Found by fuzz_recording (tests/fuzz/corpus/recording/regress-*): values and sizes that no
+// writer of ours produces, but a file can hold.
+TEST_CASE("Recording: out-of-range integers, gaps and declared sizes are DataErrors, not undefined behaviour") {
+  TempDir tmp;
+  const std::string path = tmp / "hostile.h5";
+  write_recording(path, make_info(SampleType::Float32), make_samples(100, 3));
+  const auto message = [&] { return data_error([&] { RecordingReader rd(path); }); };
+
+  SECTION("a uint64 format_version of 2^64 - 1 (no long long holds it)") {
+    mutate(path, [](h5::Node& f) {
+      H5Adelete(f.id(), "format_version");
+      const h5::Handle s(H5Screate(H5S_SCALAR), H5Sclose);
+      const h5::Handle a(H5Acreate2(f.id(), "format_version", H5T_STD_U64LE, s.id(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose);
+      const unsigned long long v = ~0ull;
+      H5Awrite(a.id(), H5T_NATIVE_ULLONG, &v);
+    });
+    CHECK_THAT(message(), Contains(path) && Contains("root attribute format_version") && Contains("64-bit integer"));
+  }
+  SECTION("an interrupted file's gap at sample 1e30 (no uint64 holds it)") {
+    mutate(path, [](h5::Node& f) {
+      h5::write_int_attr(f, "recording_complete", 0);
+      const double gap[2] = {1e30, 1};
+      h5::write_doubles(f, "gaps", gap, {1, 2});
+    });
+    CHECK_THAT(message(), Contains(path) && Contains("/gaps: row 0") && Contains("below 2^53"));
+  }
+  SECTION("/geometry/rx declaring 2^40 rows in chunks never written") {
+    mutate(path, [](h5::Node& f) {
+      H5Ldelete(f.id(), "geometry/rx", H5P_DEFAULT);
+      const hsize_t dims[2] = {hsize_t(1) << 40, 3}, maxdims[2] = {H5S_UNLIMITED, 3}, chunk[2] = {64, 3};
+      const h5::Handle s(H5Screate_simple(2, dims, maxdims), H5Sclose);
+      const h5::Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose);
+      H5Pset_chunk(dcpl.id(), 2, chunk);
+      const h5::Node g = h5::open_group(f, "geometry");
+      h5::Handle(H5Dcreate2(g.id(), "rx", H5T_IEEE_F64LE, s.id(), H5P_DEFAULT, dcpl.id(), H5P_DEFAULT), H5Dclose);
+    });
+    CHECK_THAT(message(), Contains(path) && Contains("/geometry/rx: declares 3298534883328 values but stores 0 bytes"));
+  }
+}
+
 TEST_CASE("Recording: files that are not HDF5, empty or truncated are DataErrors") {
   TempDir tmp;
   const std::string good = tmp / "good.h5";
