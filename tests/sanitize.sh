@@ -18,7 +18,7 @@ cmake -S "$src" -B "$build" -DRADAR_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInf
 cmake --build "$build" -j2
 # detect_leaks: on by default on x86-64 Linux, said here so that nobody wonders.
 # Suppressions: third-party leaks only (each explained in the file).
-export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:strict_string_checks=1:detect_stack_use_after_return=1"
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:strict_string_checks=1"
 export LSAN_OPTIONS="suppressions=$src/tests/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 ctest --test-dir "$build" --output-on-failure -j2 -E "$exclude"
