@@ -241,6 +241,7 @@ bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double mo
 ProcessResult process_recording(const std::string& path, const ProcessOptions& options) {
   options.validate();
   RecordingReader rd(path);
+  rd.bridge_non_finite_runs(options.max_bridged_samples);
   const RecordingInfo info = effective_info(rd.info(), options, path);  // every stage locates with its geometry
   const std::size_t R = info.num_receivers(), N = info.num_samples;
   const double fs = info.sample_rate_hz;
@@ -290,6 +291,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
                 bm.first + det.reference_blocks * bm.block};
   if (det.reference_blocks == 0 && bm.first == 0)
     res.diagnostics.push_back("no rest before the motion: the first sample is taken as the release point");
+  check_clipping(bm, R, det, info, opt.max_clipped_fraction, path, res.diagnostics);
   std::vector<std::string> short_arcs;
   res.iq = fit_receivers(bm, R, det, block_s, opt, path, short_arcs);
   lap("IQ fit per receiver");
@@ -427,6 +429,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
                                                  im.fit_end_velocity_mps, im.speed_mps, info.scene.gravity_mps2);
 
   lap("impact and bounds");
+  if (!rd.bridged().empty()) res.diagnostics.push_back(describe_bridged(rd.bridged(), fs));
   res.trajectory = std::move(traj);
   return res;
 }
