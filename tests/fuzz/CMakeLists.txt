@@ -7,7 +7,8 @@
 # symbol: add that stage's source to the list.
 set(RADAR_FUZZ_SOURCES
     libradar/atomic_file.cpp libradar/errors.cpp libradar/geometry_file.cpp libradar/hdf5_io.cpp
-    libradar/importer.cpp libradar/importer_text.cpp libradar/recording.cpp libradar/recording_layout.cpp
+    libradar/importer.cpp libradar/importer_text.cpp libradar/non_finite.cpp libradar/recording.cpp
+    libradar/recording_layout.cpp
     libradar/scene.cpp libradar/scene_json.cpp libradar/simulator.cpp libradar/text_lines.cpp
     daq/protocol.cpp daq/stream.cpp)
 list(TRANSFORM RADAR_FUZZ_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/)

@@ -10,7 +10,8 @@
 // of what HDF5 hands us. Not covered: corrupt HDF5 structures (docs/fuzzing.md).
 //
 // Properties: the reader either throws DataError or returns info that validates, whose sample
-// count and receivers match the file, whose samples can be read at both ends, and read_truth()
+// count and receivers match the file, whose samples can be read at both ends (finite when
+// int16 or with non-finite runs bridged), and read_truth()
 // either throws DataError or returns arrays of consistent lengths.
 #include <hdf5.h>
 
@@ -298,11 +299,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     const std::size_t R = info.num_receivers(), N = info.num_samples, k = std::min<std::size_t>(N, 16);
     FUZZ_CHECK(R >= 1, "no receivers");
+    // Half the inputs read with runs of non-finite samples bridged (as processing does): then
+    // every sample read is finite, or the read threw DataError.
+    const bool bridged = size % 2;
+    if (bridged) r.bridge_non_finite_runs(size % 7);
     std::vector<double> buf(k * R * 2);
-    r.read(0, k, buf.data());
-    r.read(N - k, k, buf.data());
-    if (info.sample_type == SampleType::Int16)
-      for (double v : buf) FUZZ_CHECK(std::isfinite(v), "an int16 sample read as a non-finite volt value");
+    for (std::size_t first : {std::size_t(0), N - k}) {
+      r.read(first, k, buf.data());
+      if (bridged || info.sample_type == SampleType::Int16)
+        for (double v : buf) FUZZ_CHECK(std::isfinite(v), "a non-finite sample read (int16, or bridged)");
+    }
     std::uint64_t end = 0;
     for (const RecordingGap& g : info.gaps) {
       FUZZ_CHECK(g.missing >= 1 && g.file_index >= end, "gaps out of order");
