@@ -8,7 +8,7 @@ build=${1:-$src/build-asan}
 # Two tests are left to the normal build: under ASan they would take ~3 and ~2 minutes of the
 # CI's budget, and they run code the rest of the suite runs too (the 10^8-sample recording is
 # the pipeline over a long file; the bench is every rung, each already tested on short runs).
-exclude='^(Stability: a 10\^8-sample recording|cli: bench$)'
+exclude='^(Stability: a 10.8-sample recording|cli: bench$)'
 
 # -O1 -g1: what ASan is meant for (readable stacks with lines), and the heavy Ceres/Eigen
 # translation units compile much faster than at -O2 -g. Asserts stay on (no NDEBUG): the
