@@ -153,12 +153,16 @@ StreamInfo parse_hello(const std::string& json_text, const std::string& peer) {
     info.block_samples = need("block_samples").get<std::size_t>();
     r.start_time = need("start_time").get<std::string>();
     r.scale = need("scale").get<double>();
+    // A peer's stream must be one the recorder could write: rates, geometry and scene as a
+    // file's (a hello with sample_rate_hz -5 was accepted; found by fuzz_protocol).
+    r.validate();
   } catch (const json::exception& e) {
     throw DataError(peer, fmt::format("hello: {}", e.what()));
   } catch (const std::runtime_error& e) {  // the scene parser's ConfigError or DataError
     throw DataError(peer, fmt::format("hello: {}", e.what()));
   }
-  // Divided, not multiplied: a block_samples near 2^64 would wrap the product below the limit.
+  // Divided, not multiplied: block_samples = 2^62 wrapped the product to 0 and was accepted
+  // (fuzz_protocol), and a client then sized its buffers by it.
   if (info.num_receivers() > 0xffff)
     throw DataError(peer, fmt::format("hello: {} receivers: a data frame counts at most 65535", info.num_receivers()));
   if (info.block_samples == 0 || info.block_samples > (kMaxPayloadBytes - kDataMetaBytes) / info.bytes_per_sample())
