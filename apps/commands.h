@@ -23,5 +23,7 @@ Command add_record(CLI::App& root, const std::string& command_line);
 Command add_control(CLI::App& root, const std::string& command_line);
 Command add_calibrate(CLI::App& root, const std::string& command_line);
 Command add_analyze(CLI::App& root, const std::string& command_line);
+Command add_plot(CLI::App& root, const std::string& command_line);
+Command add_report(CLI::App& root, const std::string& command_line);
 
 }  // namespace radar::app

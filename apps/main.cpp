@@ -51,7 +51,8 @@ int main(int argc, char** argv) {
       radar::app::add_bench(root, command_line), radar::app::add_serve(root, command_line),
       radar::app::add_record(root, command_line), radar::app::add_watch(root, command_line),
       radar::app::add_control(root, command_line), radar::app::add_calibrate(root, command_line),
-      radar::app::add_analyze(root, command_line)};
+      radar::app::add_analyze(root, command_line), radar::app::add_plot(root, command_line),
+      radar::app::add_report(root, command_line)};
   try {
     root.parse(argc, argv);
   } catch (const CLI::Success& e) {

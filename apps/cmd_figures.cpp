@@ -1,0 +1,83 @@
+// radar plot RESULT.h5 [-o DIR]        a result's figures as PNG (docs/figures.md)
+// radar report RESULT.h5 [-o PAGE.html] one self-contained HTML page: figures, numbers, provenance
+// The result is read here first, so that a bad file is named as everywhere (exit 2); the
+// drawing is matplotlib's, in apps/result_figures.py.
+#include <fmt/format.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <filesystem>
+#include <memory>
+
+#include "apps/commands.h"
+#include "libradar/atomic_file.h"
+#include "libradar/errors.h"
+#include "libradar/result_file.h"
+
+extern char** environ;
+
+namespace radar::app {
+namespace {
+namespace fs = std::filesystem;
+
+const char* const kFigures[] = {"iq.png", "paths.png", "motion.png", "residuals.png"};
+
+struct Args {
+  std::string result, output, recording, script = std::string(RADAR_SOURCE_DIR) + "/apps/result_figures.py";
+  bool force = false;
+};
+
+// /usr/bin/python3 SCRIPT WHAT RESULT OUT [--recording REC], without a shell (no quoting).
+void draw(const Args& a, const char* what, const std::string& out) {
+  std::vector<std::string> args = {"/usr/bin/python3", a.script, what, a.result, out};
+  if (!a.recording.empty()) args.insert(args.end(), {"--recording", a.recording});
+  std::vector<char*> argv;
+  for (auto& s : args) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  int status = 0;
+  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0 || waitpid(pid, &status, 0) != pid ||
+      !WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw ProcessingError(fmt::format("{}: the figures could not be drawn ({} {} failed)", a.result, args[0], args[1]));
+}
+
+void add_common(CLI::App* app, Args& a, const char* output_help) {
+  app->add_option("result", a.result, "radar-result v1 file (radar process)")->required();
+  app->add_option("-o,--output", a.output, output_help);
+  app->add_option("--recording", a.recording, "the recording, when the result's input_file is not where it was");
+  app->add_flag("-f,--force", a.force, "overwrite existing figures or page");
+  app->add_option("--script", a.script, "the matplotlib script that draws them");
+}
+
+}  // namespace
+
+Command add_plot(CLI::App& root, const std::string& /*command_line*/) {
+  auto a = std::make_shared<Args>();
+  CLI::App* app = root.add_subcommand("plot", "a result's figures as PNG: I/Q, paths, z(t) and v(t), residuals");
+  add_common(app, *a, "folder of the figures (default: RESULT's name without .h5, beside it)");
+  return {app, [a]() {
+            read_result(a->result);  // a bad file: DataError naming it, before anything is drawn
+            const std::string dir = a->output.empty() ? fs::path(a->result).replace_extension("").string() : a->output;
+            fs::create_directories(dir);
+            for (const char* f : kFigures) check_output_path((fs::path(dir) / f).string(), a->force, a->result);
+            draw(*a, "plot", dir);
+            return 0;
+          }};
+}
+
+Command add_report(CLI::App& root, const std::string& /*command_line*/) {
+  auto a = std::make_shared<Args>();
+  CLI::App* app = root.add_subcommand("report", "one self-contained HTML page of a result: figures, numbers, provenance");
+  add_common(app, *a, "the page (default: RESULT's name with .html)");
+  return {app, [a]() {
+            read_result(a->result);
+            const std::string page = a->output.empty() ? fs::path(a->result).replace_extension(".html").string() : a->output;
+            AtomicFile out(page, a->force, a->result);  // a page appears complete or not at all
+            draw(*a, "report", out.temp_path());
+            out.commit();
+            fmt::print("{}\n", page);
+            return 0;
+          }};
+}
+
+}  // namespace radar::app
