@@ -6,6 +6,7 @@
 #include <mutex>
 #include <thread>
 
+#include "apps/progress.h"
 #include "libradar/hdf5_io.h"
 
 namespace radar::app {
@@ -18,20 +19,17 @@ std::vector<CampaignRow> run_parallel(std::size_t count, int jobs, const std::fu
       unsigned(std::max<std::size_t>(1, std::min<std::size_t>(count, jobs > 0 ? unsigned(jobs) : std::thread::hardware_concurrency())));
   std::atomic<std::size_t> next{0}, done{0};
   std::mutex print;
+  Progress bar("radar analyze campaign", progress);
   auto work = [&] {
     for (std::size_t i; (i = next++) < count;) {
       rows[i] = job(i);
       const std::size_t d = ++done;
       const std::lock_guard<std::mutex> lock(print);
-      if (!progress) {  // quiet: the failures alone, one line each
-        if (!rows[i].ok()) fmt::print(stderr, "radar: {}: {}\n", rows[i].run, rows[i].status);
-        continue;
+      if (!rows[i].ok()) {  // a failure is a line of its own, in a terminal or not
+        bar.done();
+        fmt::print(stderr, "radar: {}: {}\n", rows[i].run, rows[i].status);
       }
-      const int width = 30, filled = int(width * d / count);
-      fmt::print(stderr, "\r[{}{}] {}/{} {}: {}\x1b[K", std::string(std::size_t(filled), '#'),
-                 std::string(std::size_t(width - filled), '.'), d, count, rows[i].run,
-                 rows[i].ok() ? (rows[i].reused ? "done before" : "ok") : rows[i].status);
-      if (!rows[i].ok() || d == count) fmt::print(stderr, "\n");
+      bar.update(double(d) / double(count), fmt::format("{}/{} {}", d, count, rows[i].run));
     }
   };
   std::vector<std::thread> pool;

@@ -66,8 +66,10 @@ int run_campaign(const CampaignArgs& a) {
     if (std::system(cmd.c_str()) != 0) fmt::print(stderr, "radar: warning: the figures were not drawn ({} failed)\n", cmd);
   }
   if (!a.quiet) fmt::print("{}wrote {}\n", summary, table);
-  std::size_t failed = 0;
-  for (const auto& r : rows) failed += !r.ok();
+  std::size_t failed = 0, reused = 0;
+  for (const auto& r : rows) failed += !r.ok(), reused += r.reused;
+  if (reused && !a.quiet)
+    fmt::print(stderr, "radar: {} of the runs done before: their results kept (--redo redoes them)\n", reused);
   return failed == rows.size() ? 1 : 0;  // some runs failing is the campaign's news, not its failure
 }
 

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "apps/commands.h"
+#include "apps/progress.h"
 #include "calibration/calibrate.h"
 #include "daq/stream_bench.h"
 #include "libradar/bench.h"
@@ -154,11 +155,15 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
             const auto rungs = bench_rungs();
             std::vector<BenchRow> rows;
             bench_run(scenes[0], rungs[0], {seeds[0]}, work);  // warm-up: the first run pays the process's first touches
+            Progress bar("radar bench");  // in a terminal; the rows' lines are for logs
             for (const auto& s : scenes)
               for (const auto& r : rungs) {
                 rows.push_back(bench_run(s, r, seeds, work));
-                fmt::print(stderr, "bench: {:>10} {:>15}: {:.1f} x real time\n", s.name, r.name, rows.back().realtime);
+                if (!::isatty(2))
+                  fmt::print(stderr, "bench: {:>10} {:>15}: {:.1f} x real time\n", s.name, r.name, rows.back().realtime);
+                bar.update(double(rows.size()) / double(scenes.size() * rungs.size()), s.name + " " + r.name);
               }
+            bar.done();
             std::string md = "# Estimator ladder\n\n";
             for (const auto& r : rungs) md += fmt::format("- `{}`: {}\n", r.name, r.when);
             md += "\n";

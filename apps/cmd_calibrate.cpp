@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/progress.h"
 #include "calibration/calibrate.h"
 #include "libradar/atomic_file.h"
 #include "libradar/errors.h"
@@ -87,14 +88,20 @@ Command add_calibrate(CLI::App& root, const std::string& command_line) {
             if (a.output.empty()) throw ConfigError("calibrate: -o GEOMETRY.json is required");
             check_output_path(a.output, a.force);
             std::vector<calib::CalibrationRun> runs;
-            for (const std::string& in : a.inputs) runs.push_back(calib::load_run(in, a.opt));
+            Progress bar("radar calibrate", !a.quiet);  // the runs' reduction is the long part; the solve follows
+            for (const std::string& in : a.inputs) {
+              bar.update(0.9 * double(runs.size()) / double(a.inputs.size() + a.stages.size()), in);
+              runs.push_back(calib::load_run(in, a.opt));
+            }
             for (const std::string& st : a.stages) {
               const auto comma = st.rfind(',');
               if (comma == std::string::npos) throw ConfigError(fmt::format("--stage '{}': must be REC.h5,STAGE.csv", st));
               runs.push_back(
                   calib::load_stage_run(st.substr(0, comma), calib::read_stage_file(st.substr(comma + 1)), a.opt));
             }
+            bar.update(0.9, "bundle adjustment");
             calib::CalibrationResult r = calib::calibrate(runs, a.opt);
+            bar.done();
             r.geometry.fit_json = r.fit_json();
             const Provenance prov = Provenance::current(command_line, a.opt.to_json());
             r.geometry.provenance_json = nlohmann::json{{"toolkit_version", prov.toolkit_version},

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "apps/commands.h"
+#include "apps/progress.h"
 #include "libradar/atomic_file.h"
 #include "libradar/errors.h"
 #include "libradar/geometry_file.h"
@@ -149,9 +150,12 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             // Before the work, not after: a refused output must not cost a whole run.
             check_output_path(a.output, a.force, a.input);
             if (!a.csv.empty()) check_output_path(a.csv, a.force, a.input);
+            Progress bar("radar process", !a.quiet);
+            a.opt.progress = [&bar](double f) { bar.update(f); };
             OnlineTrackerOptions online;
             online.process = a.opt;
             ProcessResult r = a.online ? track_recording_online(a.input, online).result : process_recording(a.input, a.opt);
+            bar.done();
             r.diagnostics.insert(r.diagnostics.begin(), notes.begin(), notes.end());  // in the result's too
             const Provenance prov = Provenance::current(command_line, a.opt.to_json());
             const auto write_start = std::chrono::steady_clock::now();

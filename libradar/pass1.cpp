@@ -31,6 +31,7 @@ BlockMeans read_block_means(RecordingReader& rd, std::size_t first, std::size_t 
   std::vector<double> sum(C);
   for (BlockReader::Block blk; (blk = blocks.next()).count;) {
     const double* buf = blk.data;
+    if (opt.progress) opt.progress(0.4 * double(blk.first + blk.count - first) / double(count));
     for (std::size_t b = 0; b < blk.count / block; ++b) {
       std::fill(sum.begin(), sum.end(), 0.0);
       for (std::size_t j = 0; j < block; ++j)  // in memory order; a non-finite sample makes its sum one

@@ -128,6 +128,7 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
   for (BlockReader::Block blk; (blk = next()).count;) {
     const double* buf = blk.data;
     const std::size_t count = blk.count;
+    if (opt.progress) opt.progress(0.4 + 0.6 * double(blk.first + count) / double(N));
     for (std::size_t k = 0; k < R; ++k) {
       for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
       if (Q == 1) unwrap(k, z.data(), count);

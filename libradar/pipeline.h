@@ -3,6 +3,7 @@
 //   pass 1: block means -> motion detection -> IQ fit per receiver
 //   pass 2: full rate: IQ correction -> phase tracking -> absolute paths
 //   then:   path smoothing -> locate per sample -> velocity -> impact fit.
+#include <functional>
 #include <limits>
 #include <optional>
 #include <string>
@@ -87,6 +88,10 @@ struct ProcessOptions {
   std::optional<Geometry> geometry;
   std::string geometry_source;
   std::string geometry_origin() const;  // "recording" without a geometry, else geometry_source or "options"
+  // Called now and then with the fraction of the recording's reading done, [0, 1] (the first
+  // pass's reading counts for 0.4, the second's for the rest); for a progress display, no
+  // effect on the result. Empty = not called.
+  std::function<void(double)> progress;
   MotionDetectOptions motion;
   EllipseFitOptions iq;
   SmoothingOptions smoothing;

@@ -181,16 +181,12 @@ TEST_CASE("Protocol: garbage, then a frame whose magic is split across reads, st
   }
 }
 
-TEST_CASE("Protocol: a hello nested too deep, or with sizes that overflow, is refused without a crash") {
-  const StreamInfo info = int16_stream();
+TEST_CASE("Protocol: a hello nested too deep is refused without a crash") {
   // A million '[': nlohmann's dump() recursion would overflow the stack.
   const std::string deep = R"({"protocol_version": 1, "setup": )" + std::string(1000000, '[') + std::string(1000000, ']') + "}";
   CHECK_THROWS_WITH(proto::parse_hello(deep, "fe"), Catch::Contains("nested deeper than"));
   CHECK(proto::parse_json("[[1]]")[0][0] == 1);
-  std::string j = proto::hello_json(info);
-  // 2^62 samples of 12 bytes: the product wraps below the frame limit in 64 bits.
-  j.replace(j.find("\"block_samples\":100"), 19, "\"block_samples\":4611686018427387904");
-  CHECK_THROWS_WITH(proto::parse_hello(j, "fe"), Catch::Contains("block_samples = 4611686018427387904"));
+}
 
 // Found by fuzz_protocol (tests/fuzz/corpus/protocol/regress-hello-*).
 TEST_CASE("Protocol: a hello's block_samples that would wrap the frame size, or an invalid stream, is a DataError") {
