@@ -172,5 +172,4 @@ void check_clipping(const BlockMeans& bm, std::size_t R, const MotionDetection& 
   }
 }
 
-
 }  // namespace radar
