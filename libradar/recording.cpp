@@ -230,7 +230,8 @@ void RecordingReader::read(std::size_t first, std::size_t count, double* out) {
   read_stored(first, count, out);
   if (!m.bridging || m.info.sample_type != SampleType::Float32) return;  // int16 is always finite
   const std::size_t n = count * m.info.num_receivers() * 2;
-  if (std::all_of(out, out + n, [](double x) { return std::isfinite(x); })) return;
+  // The float32 scratch still holds this read: half the bytes of `out` to scan.
+  if (std::all_of(m.f32.begin(), m.f32.begin() + long(n), [](float x) { return std::isfinite(x); })) return;
   bridge_non_finite(out, first, count, m.info.num_receivers(), m.info.num_samples, m.max_bridged,
                     [this](std::size_t f, std::size_t c, double* o) { read_stored(f, c, o); }, m.path, m.bridged);
 }
