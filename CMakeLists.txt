@@ -45,7 +45,12 @@ if(RADAR_SANITIZE AND RADAR_FUZZ)
   message(FATAL_ERROR "RADAR_SANITIZE and RADAR_FUZZ are separate builds: choose one")
 endif()
 if(RADAR_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  # EIGEN_MALLOC_ALREADY_ALIGNED: under ASan Eigen stops trusting malloc's 16-byte alignment
+  # and offsets its blocks, while Debian's Ceres (not instrumented) frees them as plain malloc
+  # blocks: a bad-free whenever one side allocates and the other frees. ASan's malloc is
+  # 16-byte aligned on x86-64, as glibc's is, so both sides may take malloc as it is.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
+                      -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(RADAR_FUZZ)

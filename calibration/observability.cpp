@@ -18,7 +18,9 @@ Eigen::VectorXd column_norms(const SparseRows& J) {
 Eigen::MatrixXd scaled_triangle(const SparseRows& J, const Eigen::VectorXd& scale, const Eigen::MatrixXd& above) {
   constexpr int kChunk = 4096;
   const Eigen::Index n = J.num_cols;
-  Eigen::MatrixXd R = above;
+  // 0 x n when there is nothing above: an empty `above` is 0 x 0, whose assignment to M's top
+  // rows Eigen's size assertion refuses (seen in the sanitizer build, which keeps asserts).
+  Eigen::MatrixXd R = above.size() ? above : Eigen::MatrixXd(0, n);
   for (int first = 0; first < J.num_rows; first += kChunk) {
     const int count = std::min(kChunk, J.num_rows - first);
     Eigen::MatrixXd M = Eigen::MatrixXd::Zero(R.rows() + count, n);
