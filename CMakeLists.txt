@@ -49,8 +49,10 @@ if(RADAR_SANITIZE)
   # and offsets its blocks, while Debian's Ceres (not instrumented) frees them as plain malloc
   # blocks: a bad-free whenever one side allocates and the other frees. ASan's malloc is
   # 16-byte aligned on x86-64, as glibc's is, so both sides may take malloc as it is.
-  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer
-                      -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
+  # -fno-sanitize=vptr: Boost.System's error categories, header-only statics compared across
+  # libraries, fail UBSan's vptr check without any undefined behaviour (a known false positive).
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize=vptr -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer -DEIGEN_MALLOC_ALREADY_ALIGNED=1)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(RADAR_FUZZ)

@@ -5,10 +5,14 @@
 set -euo pipefail
 src=$(cd "$(dirname "$0")/.." && pwd)
 build=${1:-$src/build-asan}
-# Two tests are left to the normal build: under ASan they would take ~3 and ~2 minutes of the
-# CI's budget, and they run code the rest of the suite runs too (the 10^8-sample recording is
-# the pipeline over a long file; the bench is every rung, each already tested on short runs).
-exclude='^(Stability: a 10.8-sample recording|cli: bench$)'
+# Left to the normal build: the two slowest tests, which under ASan would take ~3 and ~2
+# minutes of the CI's budget and run code the rest of the suite runs too (the 10^8-sample
+# recording is the pipeline over a long file; the bench is every rung, each tested on short
+# runs); and the three scripts that judge real-time behaviour (a recorder keeping up with a
+# paced server, kills at given moments, a live view drawing while a drop is tracked), whose
+# timings ASan's 2-3x slow-down breaks; their code runs under ASan in the Catch tests of
+# tests/daq (server, recorder, online tracker).
+exclude='^(Stability: a 10.8-sample recording|cli: bench$|daq: (record_kill|serve_record|watch)$)'
 
 # -O1 -g1: what ASan is meant for (readable stacks with lines), and the heavy Ceres/Eigen
 # translation units compile much faster than at -O2 -g. Asserts stay on (no NDEBUG): the
