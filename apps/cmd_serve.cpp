@@ -9,6 +9,7 @@
 #include "apps/commands.h"
 #include "apps/signals.h"
 #include "daq/comedi_source.h"
+#include "daq/dashboard.h"
 #include "daq/network_source.h"
 #include "daq/server.h"
 #include "daq/sources.h"
@@ -25,6 +26,7 @@ struct ServeArgs {
     o.drop_period_s = 5;  // something to watch and record without asking
     return o;
   }();
+  daq::DashboardOptions dashboard;
   double block_ms = 10;
   bool fast = false;
   std::uint64_t seed = 0;
@@ -61,6 +63,13 @@ std::unique_ptr<daq::Source> open_source(const ServeArgs& a, const CLI::Option* 
   return std::make_unique<daq::SimSource>(opt, so, "simulate:" + scene);
 }
 
+// Where the dashboard, in this process, reaches the stream server.
+std::string loopback_for(const std::string& bind) {
+  if (bind == "0.0.0.0") return "127.0.0.1";
+  if (bind == "::") return "::1";
+  return bind;
+}
+
 }  // namespace
 
 Command add_serve(CLI::App& root, const std::string&) {
@@ -95,8 +104,15 @@ Command add_serve(CLI::App& root, const std::string&) {
       ->capture_default_str();
   app->add_option("--first-drop", a->sim.first_drop_s, "simulator: the first timed drop after S seconds")->capture_default_str();
   auto* seed = app->add_option("--seed", a->seed, "simulator: noise seed, overrides the scene's");
+  auto* dashboard = app->add_option("--dashboard", a->dashboard.port,
+                                    "serve the browser dashboard on this port (docs/dashboard.md; 0 = any free port)")
+                        ->expected(0, 1)
+                        ->default_str(std::to_string(a->dashboard.port));
+  app->add_option("--record-dir", a->dashboard.record_dir, "dashboard: where its Record button writes")
+      ->capture_default_str()
+      ->needs(dashboard);
 
-  return {app, [a, seed] {
+  return {app, [a, seed, dashboard] {
             require(a->block_ms > 0 && a->block_ms <= 1000, "--block-ms", a->block_ms, "in (0, 1000] ms");
             if (a->server.token.empty())
               if (const char* t = std::getenv("RADAR_TOKEN")) a->server.token = t;
@@ -106,15 +122,29 @@ Command add_serve(CLI::App& root, const std::string&) {
               if (daq::Server* s = running.load()) s->stop();
             });
             daq::Server server(open_source(*a, seed), a->server);
+            std::unique_ptr<daq::Dashboard> dash;
+            if (dashboard->count()) {
+              daq::DashboardOptions& d = a->dashboard;
+              d.bind_address = a->server.bind_address, d.token = a->server.token;
+              d.stream_host = loopback_for(a->server.bind_address), d.stream_port = server.port();
+              dash = std::make_unique<daq::Dashboard>(d, [&server] { return server.status().json(); });
+            }
             running = &server;
             if (signals.received()) server.stop();
             const daq::StreamInfo& info = server.info();
             fmt::print("radar serve: {} ({} receivers, {:g} Hz, {}) on {}:{}\n", info.source, info.num_receivers(),
                        info.recording.sample_rate_hz, info.recording.sample_type == SampleType::Int16 ? "int16" : "float32",
                        a->server.bind_address, server.port());
+            if (dash) {
+              const bool v6 = a->server.bind_address.find(':') != std::string::npos;
+              fmt::print("radar serve: dashboard on http://{}:{}/\n",
+                         v6 ? "[" + a->server.bind_address + "]" : a->server.bind_address, dash->port());
+              dash->start();
+            }
             std::fflush(stdout);
             server.run();
             running = nullptr;
+            if (dash) dash->stop();
             const daq::ServerStatus s = server.status();
             fmt::print("radar serve: stopped after {} blocks ({} samples){}\n", s.blocks, s.samples,
                        signals.received() ? " on a signal" : "");

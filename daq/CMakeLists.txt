@@ -26,3 +26,9 @@ if(COMEDI_FOUND)
 else()
   message(STATUS "Comedi: not found (libcomedi-dev), --comedi reports \"built without Comedi\"")
 endif()
+
+# The dashboard's page, compiled in (one file: no web build step).
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/index.html)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/index.html RADAR_DASHBOARD_PAGE)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/dashboard_page.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cpp @ONLY)
+target_sources(radar_daq PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cpp)
