@@ -24,13 +24,19 @@ namespace {
 
 std::size_t stride(double fs, double rate_hz) { return std::max<std::size_t>(1, std::size_t(std::llround(fs / rate_hz))); }
 
+// Rounded for the wire: JSON prints the shortest decimal that reads back the same double, so
+// 0.29247 takes 7 characters where the float 0.29247 widened to double takes 19. 10 uV is a
+// thousandth of the noise of a typical receiver; 0.1 um a hundredth of the position's.
+double volts_q(double v) { return std::round(v * 1e5) / 1e5; }
+double mm_q(double v) { return std::round(v * 1e4) / 1e4; }
+
 // The fitted ellipse in raw volts (DESIGN.md §3): I = I0 + A cos phi, Q = Q0 + g A sin(phi + psi).
 json ellipse(const ReceiverCorrection& c, std::size_t n) {
   json pts = json::array();
   for (std::size_t j = 0; j <= n; ++j) {
     const double phi = 2 * M_PI * double(j) / double(n);
-    pts.push_back(float(c.dc_i_v + c.amplitude_v * std::cos(phi)));
-    pts.push_back(float(c.dc_q_v + c.gain * c.amplitude_v * std::sin(phi + c.skew_rad)));
+    pts.push_back(volts_q(c.dc_i_v + c.amplitude_v * std::cos(phi)));
+    pts.push_back(volts_q(c.dc_q_v + c.gain * c.amplitude_v * std::sin(phi + c.skew_rad)));
   }
   return pts;
 }
@@ -68,7 +74,7 @@ void DashboardModel::on_block(const Block& b) {
   to_volts(info_, b, volts_.data());
   for (std::size_t n = 0; n < b.num_samples; ++n, ++trail_phase_) {
     if (trail_phase_ % trail_stride_) continue;
-    for (std::size_t c = 0; c < 2 * R_; ++c) trail_[trail_next_ * 2 * R_ + c] = float(volts_[n * 2 * R_ + c]);
+    for (std::size_t c = 0; c < 2 * R_; ++c) trail_[trail_next_ * 2 * R_ + c] = volts_[n * 2 * R_ + c];
     trail_next_ = (trail_next_ + 1) % opt_.trail_points;
     trail_count_ = std::min(trail_count_ + 1, opt_.trail_points);
   }
@@ -118,8 +124,8 @@ json DashboardModel::history(std::size_t from) const {
   for (std::size_t k = 0; k < R_; ++k) paths.push_back(json::array());
   for (std::uint64_t i = std::max<std::uint64_t>(from, first); i < history_total_; ++i) {
     const double* row = &history_[(i % history_len_) * history_cols_];
-    t.push_back(row[0]), x.push_back(float(row[1])), y.push_back(float(row[2])), z.push_back(float(row[3]));
-    for (std::size_t k = 0; k < R_; ++k) paths[k].push_back(float(row[4 + k]));
+    t.push_back(std::round(row[0] * 1e6) / 1e6), x.push_back(mm_q(row[1])), y.push_back(mm_q(row[2])), z.push_back(mm_q(row[3]));
+    for (std::size_t k = 0; k < R_; ++k) paths[k].push_back(mm_q(row[4 + k]));
   }
   return {{"t_s", t}, {"x_mm", x}, {"y_mm", y}, {"z_mm", z}, {"path_mm", paths}};
 }
@@ -134,7 +140,7 @@ json DashboardModel::state(std::int64_t now_ns) const {
     json trail = json::array();
     for (std::size_t j = 0; j < trail_count_; ++j) {
       const std::size_t slot = (trail_next_ + opt_.trail_points - trail_count_ + j) % opt_.trail_points;
-      trail.push_back(trail_[(slot * R_ + k) * 2]), trail.push_back(trail_[(slot * R_ + k) * 2 + 1]);
+      trail.push_back(volts_q(trail_[(slot * R_ + k) * 2])), trail.push_back(volts_q(trail_[(slot * R_ + k) * 2 + 1]));
     }
     receivers.push_back({{"level_v", x.level_v},
                          {"level_db", finite_or_null(x.level_v > 0 ? 20 * std::log10(x.level_v / full_scale) : NAN)},

@@ -54,7 +54,7 @@ class DashboardModel {
   // The raw I/Q trail: a ring of trail_points, one point every trail_stride_ samples.
   std::size_t trail_stride_, trail_next_ = 0, trail_count_ = 0;
   std::uint64_t trail_phase_ = 0;
-  std::vector<float> trail_;  // [trail_points][R][2]
+  std::vector<double> trail_;  // [trail_points][R][2] [V]
   // The history: a ring of history_len_ rows (t, x, y, z, R paths), one every history_stride_ samples.
   std::size_t history_stride_, history_len_, history_cols_;
   std::vector<double> history_;

@@ -1,0 +1,55 @@
+// Drives the dashboard in Debian's headless chromium, as a person at the bench would: waits
+// for the live view, triggers a drop, reads its impact speed, records and stops. Writes
+// screenshots (the page, each receiver's I/Q canvas) to OUT and prints what it saw as JSON.
+// usage: node dashboard.js URL OUT NODE_MODULES_DIR
+"use strict";
+const fs = require("fs");
+const path = require("path");
+const [url, out, modules] = process.argv.slice(2);
+const { chromium } = require(path.join(modules, "playwright-core"));
+
+const text = (page, id) => page.textContent("#" + id);
+const waitText = (page, id, re, timeout) =>
+  page.waitForFunction(([i, s]) => new RegExp(s).test(document.getElementById(i).textContent), [id, re.source], { timeout });
+
+(async () => {
+  const context = await chromium.launchPersistentContext(fs.mkdtempSync(path.join(out, "profile-")), {
+    executablePath: "/usr/bin/chromium",
+    headless: true,
+    viewport: { width: 1300, height: 1000 },
+    args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync"],
+  });
+  const errors = [];
+  try {
+    const page = context.pages()[0] || (await context.newPage());
+    page.on("pageerror", (e) => errors.push(e.message));
+    page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+    await page.goto(url);
+    await page.waitForFunction(() => Number(document.body.dataset.ticks || 0) > 5, null, { timeout: 15000 });
+    await waitText(page, "state", /at rest/, 15000);  // the trigger has learned the noise: armed
+    await page.click("#trigger");
+    await waitText(page, "impact", /m\/s/, 15000);
+    const seen = { impact: await text(page, "impact"), last_drop: await text(page, "last-drop"),
+                   drops: await text(page, "drops"), latency: await text(page, "latency"), counters: await text(page, "counters") };
+    for (let k = 0; ; ++k) {
+      const canvas = page.locator(`#iq-${k}`);
+      if ((await canvas.count()) === 0) break;
+      await canvas.screenshot({ path: path.join(out, `iq-${k}.png`) });
+    }
+    await page.screenshot({ path: path.join(out, "dashboard.png"), fullPage: true });
+    await page.click("#record");
+    await waitText(page, "rec-status", /^recording /, 10000);
+    await page.waitForTimeout(1500);
+    await page.click("#stop-record");
+    await waitText(page, "rec-status", /^recorded /, 10000);
+    seen.recording = await text(page, "rec-status");
+    seen.errors = errors;
+    console.log(JSON.stringify(seen));
+  } finally {
+    await context.close();
+  }
+})().catch((e) => {
+  console.error("dashboard.js: " + e.message.split("\n")[0] + (errors.length ? " (page errors: " + errors.join("; ") + ")" : ""));
+  process.exit(1);
+});
