@@ -61,11 +61,11 @@ struct Dashboard::Impl {
 
   DashboardOptions opt;
   std::function<std::string()> server_status;
+  std::size_t connections = 0;  // the network thread's: HTTP sessions and viewers (before io: they outlive it)
   asio::io_context io;
   tcp::acceptor acceptor{io};
   asio::steady_timer tick_timer{io};
   std::list<std::shared_ptr<Viewer>> viewers;  // the network thread's
-  std::size_t connections = 0;                 // the network thread's: HTTP sessions and viewers
   std::thread net, stream;
   std::atomic<bool> stopping{false};
   json server_json;                            // the network thread's, refreshed every kServerStatusPeriod
@@ -87,6 +87,7 @@ struct Dashboard::Impl {
 
   void run_stream();
   void tick();
+  std::string refuse(const http::request<http::string_body>& req) const;
   json command(const std::string& text);
   json start_recording();
   json recording_json();
@@ -165,35 +166,32 @@ class Dashboard::Impl::HttpSession : public std::enable_shared_from_this<HttpSes
 
  private:
   void on_request(http::request<http::string_body> req) {
+    if (const std::string why = d_.refuse(req); !why.empty()) return respond(req, http::status::forbidden, "text/plain", why + "\n");
     if (websocket::is_upgrade(req) && req.target() == "/ws") {
       stream_.expires_never();
       return std::make_shared<Viewer>(d_, stream_.release_socket())->accept(std::move(req));
     }
-    auto res = std::make_shared<http::response<http::string_body>>(http::status::ok, req.version());
-    res->set(http::field::server, "radar serve");
-    res->set(http::field::cache_control, "no-store");
-    res->keep_alive(req.keep_alive());
     const auto target = req.target();
-    if (req.method() != http::verb::get && req.method() != http::verb::head) {
-      res->result(http::status::method_not_allowed);
-      res->set(http::field::content_type, "text/plain");
-      res->body() = "only GET\n";
-    } else if (target == "/" || target.starts_with("/?") || target == "/index.html") {
-      res->set(http::field::content_type, "text/html; charset=utf-8");
-      res->body() = kDashboardPage;
-    } else if (target == "/api/state") {
-      res->set(http::field::content_type, "application/json");
-      std::lock_guard<std::mutex> lock(d_.m);
-      json j = d_.model ? d_.model->full(unix_now_ns()) : json{{"type", "history"}, {"stream", nullptr}};
-      j["recording"] = d_.recording_json();
-      j["stream_error"] = d_.stream_error;
-      res->body() = j.dump();
-    } else {
-      res->result(http::status::not_found);
-      res->set(http::field::content_type, "text/plain");
-      res->body() = "not found: / (the page), /api/state (JSON), /ws (WebSocket)\n";
-    }
-    if (req.method() == http::verb::head) res->body().clear();
+    if (req.method() != http::verb::get && req.method() != http::verb::head)
+      return respond(req, http::status::method_not_allowed, "text/plain", "only GET\n");
+    if (target == "/" || target.starts_with("/?") || target == "/index.html")
+      return respond(req, http::status::ok, "text/html; charset=utf-8", kDashboardPage);
+    if (target != "/api/state")
+      return respond(req, http::status::not_found, "text/plain", "not found: / (the page), /api/state (JSON), /ws (WebSocket)\n");
+    std::unique_lock<std::mutex> lock(d_.m);
+    json j = d_.model ? d_.model->full(unix_now_ns()) : json{{"type", "history"}, {"stream", nullptr}};
+    j["recording"] = d_.recording_json();
+    j["stream_error"] = d_.stream_error;
+    lock.unlock();
+    respond(req, http::status::ok, "application/json", j.dump());
+  }
+  void respond(const http::request<http::string_body>& req, http::status status, const char* type, std::string body) {
+    auto res = std::make_shared<http::response<http::string_body>>(status, req.version());
+    res->set(http::field::server, "radar serve");
+    res->set(http::field::content_type, type);
+    res->set(http::field::cache_control, "no-store");
+    res->keep_alive(req.keep_alive() && status == http::status::ok);
+    if (req.method() != http::verb::head) res->body() = std::move(body);
     res->prepare_payload();
     http::async_write(stream_, *res, [self = shared_from_this(), res](beast::error_code ec, std::size_t) {
       if (ec || res->need_eof()) return self->shutdown();
@@ -209,6 +207,26 @@ class Dashboard::Impl::HttpSession : public std::enable_shared_from_this<HttpSes
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
 };
+
+// Another site's page in the lab's browser can reach a loopback server too. Bound to
+// loopback, the Host must name loopback (a DNS name rebound to 127.0.0.1 does not), and a
+// browser's WebSocket must come from this page (its Origin), or its commands would be
+// another site's.
+std::string Dashboard::Impl::refuse(const http::request<http::string_body>& req) const {
+  const std::string host(req[http::field::host]);
+  boost::system::error_code ec;
+  if (asio::ip::make_address(opt.bind_address, ec).is_loopback()) {
+    std::string name = host.substr(0, host.rfind(':') == std::string::npos || host.back() == ']' ? host.size() : host.rfind(':'));
+    if (name.size() > 1 && name.front() == '[') name = name.substr(1, name.size() - 2);
+    const auto address = asio::ip::make_address(name, ec);
+    if (name != "localhost" && (ec || !address.is_loopback()))
+      return fmt::format("Host '{}': this dashboard answers to loopback addresses only", host);
+  }
+  const auto origin = req.find(http::field::origin);
+  if (websocket::is_upgrade(req) && origin != req.end() && std::string(origin->value()) != "http://" + host)
+    return fmt::format("Origin '{}': the WebSocket is for this dashboard's own page (http://{})", std::string(origin->value()), host);
+  return {};
+}
 
 void Dashboard::Impl::accept() {
   acceptor.async_accept([this](beast::error_code ec, tcp::socket socket) {

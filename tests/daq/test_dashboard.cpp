@@ -47,12 +47,12 @@ json model_after_drop(std::size_t block, double height_m) {
 }
 
 std::string http_get(unsigned short port, const std::string& target, http::verb verb = http::verb::get,
-                     unsigned* status = nullptr) {
+                     unsigned* status = nullptr, const std::string& host = "127.0.0.1") {
   boost::asio::io_context io;
   beast::tcp_stream s(io);
   s.connect(tcp::endpoint(boost::asio::ip::make_address("127.0.0.1"), port));
   http::request<http::string_body> req{verb, target, 11};
-  req.set(http::field::host, "127.0.0.1");
+  req.set(http::field::host, host);
   req.prepare_payload();
   http::write(s, req);
   beast::flat_buffer buf;
@@ -65,9 +65,11 @@ std::string http_get(unsigned short port, const std::string& target, http::verb 
 struct Viewer {
   boost::asio::io_context io;
   websocket::stream<tcp::socket> ws{io};
-  explicit Viewer(unsigned short port) {
+  explicit Viewer(unsigned short port, const std::string& origin = "") {
     ws.next_layer().connect(tcp::endpoint(boost::asio::ip::make_address("127.0.0.1"), port));
-    ws.handshake("127.0.0.1", "/ws");
+    if (!origin.empty())
+      ws.set_option(websocket::stream_base::decorator([origin](websocket::request_type& r) { r.set(http::field::origin, origin); }));
+    ws.handshake("127.0.0.1:" + std::to_string(port), "/ws");
   }
   json next() {
     beast::flat_buffer buf;
@@ -188,6 +190,17 @@ TEST_CASE("Dashboard: the page, the state and nothing else over HTTP") {
   CHECK(status == 404);
   http_get(live.dash.port(), "/", http::verb::post, &status);
   CHECK(status == 405);
+  // Another site cannot reach it through the lab's browser: not by a DNS name rebound to
+  // loopback, not by a WebSocket from its own page.
+  CHECK(http_get(live.dash.port(), "/api/state", http::verb::get, &status, "evil.example:80").find("loopback") != std::string::npos);
+  CHECK(status == 403);
+  http_get(live.dash.port(), "/", http::verb::get, &status, "localhost:" + std::to_string(live.dash.port()));
+  CHECK(status == 200);
+  http_get(live.dash.port(), "/", http::verb::get, &status, "[::1]:" + std::to_string(live.dash.port()));
+  CHECK(status == 200);
+  CHECK_THROWS(Viewer(live.dash.port(), "http://evil.example"));
+  Viewer own(live.dash.port(), "http://127.0.0.1:" + std::to_string(live.dash.port()));
+  CHECK(own.next()["type"] == "history");
 }
 
 TEST_CASE("Dashboard: a viewer gets the whole state, then ticks, and sees a drop's impact") {
