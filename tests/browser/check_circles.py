@@ -1,6 +1,7 @@
-"""Checks screenshots of the dashboard's I/Q canvases: each shows the fitted ellipse as a
-closed ring (the fit colour all around a centre, none inside it) and the live samples (the
-trail colour). usage: check_circles.py IQ.png... ; exit 1 naming the file otherwise."""
+"""Checks screenshots of the dashboard's I/Q canvases. By default each shows the fitted
+ellipse as a closed ring (the fit colour all around a centre, none inside it) and the live
+samples (the trail colour); with --live (taken mid-fall), the live samples themselves form
+the ring. usage: check_circles.py [--live] IQ.png... ; exit 1 naming the file otherwise."""
 import sys
 
 import matplotlib.image
@@ -14,12 +15,13 @@ def mask(rgb, colour, tol=40):
     return np.all(np.abs(rgb - np.array(colour)) <= tol, axis=2)
 
 
-def check(path):
+def check(path, live):
     rgb = matplotlib.image.imread(path)[:, :, :3] * 255.0
     h, w = rgb.shape[:2]
-    ys, xs = np.nonzero(mask(rgb, FIT))
+    ring, other = (TRAIL, FIT) if live else (FIT, TRAIL)
+    ys, xs = np.nonzero(mask(rgb, ring))
     if len(xs) < 200:
-        return f"{len(xs)} pixels of the fit colour: no ellipse drawn"
+        return f"{len(xs)} pixels of the {'trail' if live else 'fit'} colour: no ring drawn"
     cx, cy = xs.mean(), ys.mean()
     r = np.hypot(xs - cx, ys - cy)
     med = np.median(r)
@@ -28,18 +30,20 @@ def check(path):
     # A ring: its pixels near one radius (an ellipse of axis ratio up to 2 stays within 40 %),
     # none in the middle, and all around the centre (every 10 degrees).
     if np.mean(np.abs(r / med - 1) < 0.4) < 0.95 or np.any(r < 0.4 * med):
-        return "the fit colour is not a ring around its centre"
+        return "the colour is not a ring around its centre"
     bins = np.unique((np.degrees(np.arctan2(ys - cy, xs - cx)) // 10).astype(int))
     if len(bins) < 36:
         return f"the ring covers {len(bins)} of 36 10-degree sectors: not closed"
-    if mask(rgb, TRAIL).sum() < 4:
+    if not live and mask(rgb, other).sum() < 4:
         return "no live I/Q samples drawn"
     return None
 
 
+live = "--live" in sys.argv[1:]
+files = [a for a in sys.argv[1:] if a != "--live"]
 failures = 0
-for p in sys.argv[1:]:
-    why = check(p)
-    print(f"{p}: {why or 'a closed ring and live samples'}")
+for p in files:
+    why = check(p, live)
+    print(f"{p}: {why or ('the live samples run round a closed ring' if live else 'a closed fitted ring and live samples')}")
     failures += why is not None
-sys.exit(1 if failures or not sys.argv[1:] else 0)
+sys.exit(1 if failures or not files else 0)

@@ -6,7 +6,8 @@
 const fs = require("fs");
 const path = require("path");
 const [url, out, modules] = process.argv.slice(2);
-const { chromium } = require(path.join(modules, "playwright-core"));
+const { chromium } = require(path.resolve(modules, "playwright-core"));
+const errors = [];  // what the page logged as errors
 
 const text = (page, id) => page.textContent("#" + id);
 const waitText = (page, id, re, timeout) =>
@@ -20,7 +21,6 @@ const waitText = (page, id, re, timeout) =>
     args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
            "--disable-background-networking", "--disable-component-update", "--disable-sync"],
   });
-  const errors = [];
   try {
     const page = context.pages()[0] || (await context.newPage());
     page.on("pageerror", (e) => errors.push(e.message));
@@ -28,7 +28,24 @@ const waitText = (page, id, re, timeout) =>
     await page.goto(url);
     await page.waitForFunction(() => Number(document.body.dataset.ticks || 0) > 5, null, { timeout: 15000 });
     await waitText(page, "state", /at rest/, 15000);  // the trigger has learned the noise: armed
+    // The live circles mid-fall: the canvases as drawn from the first snapshot that shows
+    // the sphere tracked at more than 1 m/s (its I/Q points then run round several turns
+    // in the trail's 0.1 s: the path grows at ~2 m/s, 60 wavelengths a second), taken in the
+    // page as it draws them (a screenshot round trip could miss the 0.1 s of fast fall).
+    const midFall = page.evaluate(() => new Promise((resolve) => {
+      const draw = window.show;
+      window.show = (s) => {
+        draw(s);
+        const t = s.tracker;
+        if (t.state === "tracking" && t.have_position && t.speed_mps > 1) {
+          window.show = draw;
+          resolve(Array.from(document.querySelectorAll("canvas.iq"), (c) => c.toDataURL("image/png")));
+        }
+      };
+    }));
     await page.click("#trigger");
+    const live = await midFall;
+    live.forEach((url, k) => fs.writeFileSync(path.join(out, `live-${k}.png`), Buffer.from(url.split(",")[1], "base64")));
     await waitText(page, "impact", /m\/s/, 15000);
     const seen = { impact: await text(page, "impact"), last_drop: await text(page, "last-drop"),
                    drops: await text(page, "drops"), latency: await text(page, "latency"), counters: await text(page, "counters") };

@@ -32,7 +32,8 @@ assert re.match(r"1 drops, 1 tracked", s["drops"]), s["drops"]
 assert s["recording"].startswith("recorded "), s["recording"]
 print("impact", m.group(0), "| recording:", s["recording"])
 PY
-/usr/bin/python3 "$src/tests/browser/check_circles.py" "$work"/shots/iq-*.png || fail "the I/Q circles"
+/usr/bin/python3 "$src/tests/browser/check_circles.py" "$work"/shots/iq-*.png || fail "the fitted I/Q circles"
+/usr/bin/python3 "$src/tests/browser/check_circles.py" --live "$work"/shots/live-*.png || fail "the live I/Q circles mid-fall"
 
 files=("$work"/rec/*.h5)
 [ ${#files[@]} -eq 1 ] && [ -f "${files[0]}" ] || fail "expected one recording in the record directory, found: ${files[*]}"
