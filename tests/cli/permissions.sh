@@ -14,8 +14,9 @@ if [[ $(id -u) == 0 ]]; then
   chmod 755 "$tmp"
 fi
 cp "$src/data-samples/drop_h20cm.h5" "$tmp/in.h5"
+cp "$src/data-samples/drop_h20cm.json" "$tmp/scene.json"  # the checkout may be closed to nobody
 cp "$src/data-samples/drop_h20cm.h5" "$tmp/locked.h5"
-chmod 644 "$tmp/in.h5"
+chmod 644 "$tmp/in.h5" "$tmp/scene.json"
 chmod 000 "$tmp/locked.h5"
 mkdir "$tmp/ro" "$tmp/rw"
 chmod 555 "$tmp/ro"
@@ -26,6 +27,6 @@ expect_one_line 2 "locked.h5: cannot open: Permission denied" -- "${as_user[@]}"
 expect_one_line 2 "locked.h5: cannot open: Permission denied" -- "${as_user[@]}" "$radar" info "$tmp/locked.h5"
 expect_one_line 2 "ro/x.h5: cannot write in directory" -- "${as_user[@]}" "$radar" process "$tmp/in.h5" -o "$tmp/ro/x.h5"
 expect_one_line 2 "ro/x.csv: cannot write in directory" -- "${as_user[@]}" "$radar" process "$tmp/in.h5" -o "$tmp/rw/x.h5" --csv "$tmp/ro/x.csv"
-expect_one_line 2 "ro/x.h5: cannot write in directory" -- "${as_user[@]}" "$radar" sim "$src/data-samples/drop_h20cm.json" -o "$tmp/ro/x.h5"
+expect_one_line 2 "ro/x.h5: cannot write in directory" -- "${as_user[@]}" "$radar" sim "$tmp/scene.json" -o "$tmp/ro/x.h5"
 [[ -z $(ls -A "$tmp/ro") && -z $(ls -A "$tmp/rw") ]] || fail "files left behind: $(ls -A "$tmp/ro" "$tmp/rw")"
 echo "permissions.sh: all checks passed"
