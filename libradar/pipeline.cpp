@@ -52,6 +52,7 @@ std::vector<double> per_sample_snr(const std::vector<ReceiverCorrection>& iq, co
 // lambda / (2 pi sqrt(2 SNR)) times the smoothing's noise gain).
 struct Adequacy {
   double reduced_chi2 = 0, misfit_m = 0;
+  bool fits(const VerticalFitOptions& o) const { return misfit_m <= o.max_misfit_m || reduced_chi2 <= o.max_reduced_chi2; }
 };
 Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambda, int degree, int unknowns) {
   const double gain = SavitzkyGolay(t.half, degree).noise_gain();
@@ -334,7 +335,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
     const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 1);
     res.vertical_reduced_chi2 = a.reduced_chi2;
     res.vertical_misfit_m = a.misfit_m;
-    if (a.misfit_m > opt.vertical.max_misfit_m) {
+    if (!a.fits(opt.vertical)) {
       res.diagnostics.push_back(fmt::format(
           "the motion is not vertical: solving for z alone leaves {:.1f} um of path misfit beyond the noise "
           "(reduced chi-square {:.1f}); solved in 3-D",
@@ -345,7 +346,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   }
   if (planar) {  // the richer model's own adequacy: what the plane leaves beyond the noise
     const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 2);
-    if (a.misfit_m > opt.vertical.max_misfit_m)
+    if (!a.fits(opt.vertical))
       res.diagnostics.push_back(fmt::format(
           "the motion leaves the plane: solving in it leaves {:.1f} um of path misfit beyond the noise (reduced "
           "chi-square {:.1f}); --motion-model free models it",

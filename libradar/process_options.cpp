@@ -85,6 +85,7 @@ std::string ProcessOptions::to_json() const {
       {"joint_fit", std::array<const char*, 3>{"auto", "always", "never"}[int(joint_fit)]},
       {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
                     {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},
+                    {"max_reduced_chi2", vertical.max_reduced_chi2},
                     {"warn_depth_sigma_m", vertical.warn_depth_sigma_m}}},
       {"block_s", block_s}, {"max_fit_points", max_fit_points}, {"read_samples", read_samples},
       {"max_bridged_samples", max_bridged_samples}, {"max_clipped_fraction", max_clipped_fraction},

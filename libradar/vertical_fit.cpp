@@ -120,6 +120,7 @@ void VerticalFitOptions::validate() const {
   require(max_iterations >= 1 && max_iterations <= 1000, "vertical.max_iterations", max_iterations, "in [1, 1000]");
   require(amplitude_degree >= 0 && amplitude_degree < kMaxCoeffs, "vertical.amplitude_degree", amplitude_degree, "in [0, 8]");
   require(max_misfit_m > 0 && max_misfit_m <= 0.01, "vertical.max_misfit_m", max_misfit_m, "in (0, 0.01] m");
+  require(max_reduced_chi2 >= 1 && max_reduced_chi2 <= 1e6, "vertical.max_reduced_chi2", max_reduced_chi2, "in [1, 1e6]");
   require(warn_depth_sigma_m > 0 && warn_depth_sigma_m <= 1, "vertical.warn_depth_sigma_m", warn_depth_sigma_m,
           "in (0, 1] m");
 }

@@ -20,6 +20,13 @@ struct VerticalFitOptions {
   int max_iterations = 100;        // LM iterations, [1, 1000]
   int amplitude_degree = 2;        // Chebyshev degree of the amplitude beyond 1/(r_tx r_rx), [0, 8]
   double max_misfit_m = 20e-6;     // path misfit beyond the noise that still counts as vertical, (0, 0.01] m
+  // Without the joint fit (the fast path's z-only solve), a reduced chi-square that counts
+  // as vertical whatever the misfit, [1, 1e6]. Its noise model (the smoothed paths' white
+  // noise) under-predicts what vertical drops leave by a factor 1.4-2.2 at every SNR from 12
+  // to 40 dB (docs/processing.md), so at low SNR, where that noise is tens of um, a misfit
+  // below 3 x the expected variance is what the model misses, not lateral motion. (The joint
+  // fit's own chi-square is 0.96-1.0 on the same drops: its misfit alone decides.)
+  double max_reduced_chi2 = 3.0;
   double warn_depth_sigma_m = 1e-4;  // warn when the lowest point is known worse than this, (0, 1] m
   void validate() const;
 };

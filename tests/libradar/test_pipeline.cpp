@@ -92,6 +92,24 @@ TEST_CASE("Pipeline: lateral drift is detected and the free 3-D model used") {
   CHECK(out.z_rmse_m < 3e-4);
 }
 
+TEST_CASE("Pipeline: a vertical drop at 12 dB stays vertical on the fast path, lateral drift is still detected") {
+  // The z-only solve's noise model under-predicts by up to 2.2x (vertical.max_reduced_chi2):
+  // at 12 dB that once read as 46 um of misfit and solved the drop in 3-D, its impact sigma 8x.
+  SimOptions o = scene(0.2, 5);
+  o.snr_db = 12;
+  ProcessOptions fast = ProcessOptions::preset(ProcessOptions::Mode::Fast);
+  fast.motion_model = ProcessOptions::Motion::Auto;
+  const Outcome v = run(o, fast);
+  CHECK(v.result.motion_model == "vertical");
+  CHECK(v.result.vertical_reduced_chi2 > 1.2);  // what the rule is for: beyond 1, within 3
+  CHECK(v.result.vertical_reduced_chi2 < 3);
+  REQUIRE(v.result.impact.found);
+  // 3 sigma of the vertical solve's impact fit (5.6e-5 m/s at 12 dB).
+  CHECK(std::abs(v.result.impact.speed_mps - v.truth.impact_speed_mps) < 3 * v.result.impact.speed_sigma_mps);
+  o.lateral_velocity_mps = Vec3(0.01, 0, 0);  // 1 cm/s: reduced chi-square ~33 at 12 dB
+  CHECK(run(o, fast).result.motion_model == "free");
+}
+
 TEST_CASE("Pipeline: a declared bed index is applied inside the bed") {
   SimOptions o = scene(0.2, 107);
   o.scene.bed_refractive_index = 1.03;
