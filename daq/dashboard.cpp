@@ -17,6 +17,7 @@
 #include "daq/client.h"
 #include "daq/protocol.h"
 #include "daq/recorder.h"
+#include "daq/server.h"
 #include "libradar/errors.h"
 
 namespace radar::daq {
@@ -42,12 +43,7 @@ std::int64_t unix_now_ns() {
 }  // namespace
 
 void DashboardOptions::validate() const {
-  boost::system::error_code ec;
-  const auto address = asio::ip::make_address(bind_address, ec);
-  if (ec) throw ConfigError(fmt::format("dashboard.bind_address = '{}': must be an IPv4 or IPv6 address", bind_address));
-  if (!address.is_loopback() && token.empty())
-    throw ConfigError(fmt::format("dashboard.token: required when binding beyond loopback ({}); give --token or RADAR_TOKEN",
-                                  bind_address));
+  validate_bind("dashboard", bind_address, token);
   require(stream_port >= 1, "dashboard.stream_port", stream_port, "in [1, 65535]");
   require(refresh_s >= 0.01 && refresh_s <= 10, "dashboard.refresh_s", refresh_s, "in [0.01, 10] s");
   require(max_viewers >= 1 && max_viewers <= 256, "dashboard.max_viewers", double(max_viewers), "in [1, 256]");

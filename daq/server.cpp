@@ -67,13 +67,17 @@ using ClientPtr = std::shared_ptr<Client>;
 
 }  // namespace
 
-void ServerOptions::validate() const {
+void validate_bind(const std::string& prefix, const std::string& bind_address, const std::string& token) {
   boost::system::error_code ec;
   const auto address = asio::ip::make_address(bind_address, ec);
-  if (ec) throw ConfigError(fmt::format("serve.bind_address = '{}': must be an IPv4 or IPv6 address", bind_address));
+  if (ec) throw ConfigError(fmt::format("{}.bind_address = '{}': must be an IPv4 or IPv6 address", prefix, bind_address));
   if (!address.is_loopback() && token.empty())
-    throw ConfigError(fmt::format("serve.token: required when binding beyond loopback ({}); give --token or RADAR_TOKEN",
-                                  bind_address));
+    throw ConfigError(fmt::format("{}.token: required when binding beyond loopback ({}); give --token or RADAR_TOKEN",
+                                  prefix, bind_address));
+}
+
+void ServerOptions::validate() const {
+  validate_bind("serve", bind_address, token);
   require(client_queue_blocks >= 1 && client_queue_blocks <= 100000, "serve.client_queue_blocks",
           double(client_queue_blocks), "in [1, 100000]");
   require(max_clients >= 1 && max_clients <= 1000, "serve.max_clients", double(max_clients), "in [1, 1000]");

@@ -11,6 +11,10 @@
 
 namespace radar::daq {
 
+// ConfigError naming `<prefix>.bind_address` if it is no IPv4 or IPv6 literal, or
+// `<prefix>.token` if it is empty while the address is beyond loopback.
+void validate_bind(const std::string& prefix, const std::string& bind_address, const std::string& token);
+
 struct ServerOptions {
   std::string bind_address = "127.0.0.1";  // IPv4 or IPv6 literal; beyond loopback needs a token
   unsigned short port = 0;                 // [0, 65535]; 0 = any free port (see Server::port())
