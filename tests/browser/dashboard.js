@@ -28,32 +28,40 @@ const waitText = (page, id, re, timeout) =>
     await page.goto(url);
     await page.waitForFunction(() => Number(document.body.dataset.ticks || 0) > 5, null, { timeout: 15000 });
     await waitText(page, "state", /at rest/, 15000);  // the trigger has learned the noise: armed
-    // The live circles mid-fall: the canvases as drawn from the first snapshot that shows
-    // the sphere tracked at more than 1 m/s (its I/Q points then run round several turns
-    // in the trail's 0.1 s: the path grows at ~2 m/s, 60 wavelengths a second), taken in the
-    // page as it draws them (a screenshot round trip could miss the 0.1 s of fast fall).
-    const midFall = page.evaluate(() => new Promise((resolve) => {
-      const draw = window.show;
-      window.show = (s) => {
-        draw(s);
-        const t = s.tracker;
-        if (t.state === "tracking" && t.have_position && t.speed_mps > 1) {
+    // In the page: the canvases as drawn from the first snapshot that meets a condition (a
+    // screenshot round trip could miss the 0.1 s of fast fall).
+    await page.evaluate(() => {
+      window.canvasesWhen = (met) => new Promise((resolve) => {
+        const draw = window.show;
+        window.show = (s) => {
+          draw(s);
+          if (!met(s)) return;
           window.show = draw;
           resolve(Array.from(document.querySelectorAll("canvas.iq"), (c) => c.toDataURL("image/png")));
-        }
-      };
-    }));
+        };
+      });
+    });
+    const save = (name, urls) => urls.forEach((u, k) =>
+      fs.writeFileSync(path.join(out, `${name}-${k}.png`), Buffer.from(u.split(",")[1], "base64")));
+    // Mid-fall, tracked at more than 1 m/s, the I/Q points run round several turns in the
+    // trail's 0.1 s (the path grows at ~2 m/s, 60 wavelengths a second).
+    const midFall = page.evaluate(() => canvasesWhen((s) => s.tracker.state === "tracking" && s.tracker.have_position && s.tracker.speed_mps > 1));
     await page.click("#trigger");
-    const live = await midFall;
-    live.forEach((url, k) => fs.writeFileSync(path.join(out, `live-${k}.png`), Buffer.from(url.split(",")[1], "base64")));
+    save("live", await midFall);
+    // The fitted ellipse once the trail's 0.1 s holds only the sphere at rest: 0.15 s of
+    // samples after the first snapshot that shows the impact. Earlier, the fall's last turns
+    // are still in the trail, drawn over the ellipse, and hide parts of it.
+    save("iq", await page.evaluate(() => {
+      let from = null;
+      return canvasesWhen((s) => {
+        if (!s.last_drop?.impact_found) return false;
+        from = from ?? s.stream.samples;
+        return s.stream.samples - from >= 0.15 * s.stream.sample_rate_hz;
+      });
+    }));
     await waitText(page, "impact", /m\/s/, 15000);
     const seen = { impact: await text(page, "impact"), last_drop: await text(page, "last-drop"),
                    drops: await text(page, "drops"), latency: await text(page, "latency"), counters: await text(page, "counters") };
-    for (let k = 0; ; ++k) {
-      const canvas = page.locator(`#iq-${k}`);
-      if ((await canvas.count()) === 0) break;
-      await canvas.screenshot({ path: path.join(out, `iq-${k}.png`) });
-    }
     await page.screenshot({ path: path.join(out, "dashboard.png"), fullPage: true });
     await page.click("#record");
     await waitText(page, "rec-status", /^recording /, 10000);
