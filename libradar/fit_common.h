@@ -52,6 +52,12 @@ inline ceres::Solver::Options solver_options(ceres::LinearSolverType type, int m
   so.function_tolerance = 1e-12;
   so.parameter_tolerance = 1e-12;
   so.num_threads = 1;
+  // With bounds (bound_gain_skew) Ceres follows every trust-region step with a projected line
+  // search that evaluates the Jacobian once more: the fits' cost doubled for bounds that
+  // guard against a wild start and are inactive at the solution. Without it the step is
+  // still projected onto the box (ParameterBlock::Plus), and a poor one is rejected and the
+  // region shrunk.
+  so.max_num_line_search_step_size_iterations = 0;
   return so;
 }
 

@@ -15,15 +15,20 @@ using Res = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxRx, 1>;
 
 // One Gauss-Newton step by Householder QR, fixed-size for the usual 3 and 4 receivers (the
 // dynamic-size factorisation costs several times more on so small a matrix); false when R is
-// near singular (its diagonal's ratio below 1e-12).
+// near singular (its diagonal's ratio below 1e-12). pinv_norm: ||R^-1||_F, a bound on
+// ||H^+||_2, the most a path change can move the solution.
 template <int Rows>
-bool householder_step(const Jac& H, const Res& r, Vec3& step) {
+bool householder_step(const Jac& H, const Res& r, Vec3& step, double& pinv_norm) {
   using M = Eigen::Matrix<double, Rows, 3, 0, Rows == Eigen::Dynamic ? kMaxRx : Rows, 3>;
   using V = Eigen::Matrix<double, Rows, 1, 0, Rows == Eigen::Dynamic ? kMaxRx : Rows, 1>;
   const Eigen::HouseholderQR<M> qr{M(H)};
   const Vec3 d = qr.matrixQR().diagonal().cwiseAbs();
   if (!(d.minCoeff() > 1e-12 * d.maxCoeff())) return false;
   step = qr.solve(V(r));
+  const auto& U = qr.matrixQR();  // R's inverse, written out (a triangular solve costs ten times more)
+  const double a = U(0, 0), b = U(0, 1), c = U(0, 2), e = U(1, 1), f = U(1, 2), g = U(2, 2);
+  pinv_norm = std::sqrt(1 / (a * a) + 1 / (e * e) + 1 / (g * g) + std::pow(b / (a * e), 2) + std::pow(f / (e * g), 2) +
+                        std::pow((b * f - c * e) / (a * e * g), 2));
   return true;
 }
 
@@ -144,20 +149,23 @@ bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations)
     const Vec3 dt = p - geom_.tx;
     const double lt = dt.norm();
     const Vec3 ut = dt / lt;
+    double curvature2 = 0;  // sum over receivers of (1 / lt + 1 / lr)^2: the paths' Hessians' norms
     for (Eigen::Index k = 0; k < R; ++k) {
       const Vec3 dr = p - geom_.rx[std::size_t(k)];
       const double lr = dr.norm();
       const double model = bed ? bistatic_path(p, geom_.tx, geom_.rx[std::size_t(k)], bed_) : lt + lr;
       r[k] = paths[k] - model;
       H.row(k) = (ut + dr / lr).transpose();
+      curvature2 += std::pow(1 / lt + 1 / lr, 2);
     }
     res2 = r.squaredNorm();
     // Householder QR: the columns are sums of unit vectors, alike in scale, so pivoting buys
     // nothing but its cost; a near-singular one goes to the pivoted QR, which finds the rank
     // and a basic solution.
     Vec3 step;
-    if (R == 3 ? householder_step<3>(H, r, step) : R == 4 ? householder_step<4>(H, r, step)
-                                                       : householder_step<Eigen::Dynamic>(H, r, step)) {
+    double pinv_norm = std::numeric_limits<double>::infinity();
+    if (R == 3 ? householder_step<3>(H, r, step, pinv_norm) : R == 4 ? householder_step<4>(H, r, step, pinv_norm)
+                                                                  : householder_step<Eigen::Dynamic>(H, r, step, pinv_norm)) {
       full_rank = true;
     } else {
       const Eigen::ColPivHouseholderQR<Jac> piv(H);
@@ -166,9 +174,18 @@ bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations)
     }
     p += step;
     iterations = it + 1;
-    // Converged: the residual before this last step differs from the one after it by
-    // |H step| < 2 tolerance, far below any path noise, so it is not evaluated again.
-    if (step.norm() < opt_.tolerance_m) return full_rank;
+    // Converged when the next step would be below the tolerance. Without the bed the Jacobian
+    // is exact and the convergence quadratic: the paths' curvature leaves at most
+    // |step|^2 sqrt(curvature2) / 2 of residual that the linear step missed, which moves the
+    // solution by at most ||H^+|| times that. Warm-started from the previous sample that is
+    // two steps, where a test on the step itself takes three. The residual then loses the
+    // part the step explained, |H step|^2 (r - H step is orthogonal to H step). With the bed
+    // the Jacobian omits its term and the convergence is linear: the step itself must be small.
+    const double h = step.norm(), next = 0.5 * h * h * std::sqrt(curvature2) * pinv_norm;
+    if (h < opt_.tolerance_m || (!bed && next < opt_.tolerance_m)) {
+      if (full_rank) res2 = std::max(0.0, res2 - (H * step).squaredNorm());
+      return full_rank;
+    }
   }
   double model[kMaxRx];
   model_paths(geom_, bed_, p, model);

@@ -83,6 +83,7 @@ SlipDetector::SlipDetector(const Geometry& g, const BedModel& bed, const SlipDet
   pos_.assign(cap_, Vec3::Zero());
   offset_.assign(r_, 0.0);
   scratch_.assign(r_ * r_ + r_, 0.0);
+  projector_cache_.assign(r_ * r_, 0.0);
   threshold_ = upper_quantile(opt.false_alarm_per_sample / (2.0 * double(r_)));
   sigma_delta_ = opt.noise_sigma_m * std::sqrt(2.0 / double(w_));
   reset(Vec3::Zero());
@@ -95,6 +96,7 @@ void SlipDetector::reset(const Vec3& start) {
   res2_sum_ = 0;
   std::fill(offset_.begin(), offset_.end(), 0.0);
   sum_ = SlipSummary{};
+  have_projector_ = false;
   sum_.threshold_sigma = threshold_;
   projector(start, scratch_.data());
   for (std::size_t k = 0; k < r_; ++k)
@@ -114,6 +116,20 @@ void SlipDetector::projector(const Vec3& p, double* out) const {
   P = SqMat::Identity(R, R) - Q.leftCols(rank) * Q.leftCols(rank).transpose();
 }
 
+// P changes with the position by |dp| / (the legs' length, >= 0.5 m): within
+// kProjectorReuse_m of where it was last computed it is right to 1 %, which moves z by 1 % of
+// itself (the threshold is 6 sigma and more). The per-sample positions scatter by millimetres
+// across the line of sight (the GDOP), so a tighter radius would recompute it every sample.
+void SlipDetector::near_projector(const Vec3& p, double* out) const {
+  constexpr double kProjectorReuse_m = 5e-3;  // 1 % of 0.5 m
+  const std::size_t RR = r_ * r_;
+  if (!have_projector_ || (p - projector_at_).norm() > kProjectorReuse_m) {
+    projector(p, projector_cache_.data());
+    projector_at_ = p, have_projector_ = true;
+  }
+  std::copy_n(projector_cache_.data(), RR, out);
+}
+
 void SlipDetector::locate(std::size_t j, Vec3& p) {
   const std::size_t s = slot(j);
   double res2;
@@ -128,13 +144,13 @@ void SlipDetector::locate(std::size_t j, Vec3& p) {
 double SlipDetector::statistic(std::size_t c, double* delta, double* P) const {
   const std::size_t R = r_;
   std::fill(delta, delta + R, 0.0);
-  for (std::size_t j = c - w_; j < c + w_; ++j) {
+  for (std::size_t j = c - w_, s = slot(j); j < c + w_; ++j, s = s + 1 == cap_ ? 0 : s + 1) {  // no modulo per row
     const double sign = j < c ? -1.0 : 1.0;
-    const double* r = &res_[slot(j) * R];
+    const double* r = &res_[s * R];
     for (std::size_t k = 0; k < R; ++k) delta[k] += sign * r[k];
   }
   for (std::size_t k = 0; k < R; ++k) delta[k] /= double(w_);
-  projector(pos_[slot(c - 1)], P);
+  near_projector(pos_[slot(c - 1)], P);
   double zmax = 0;
   for (std::size_t k = 0; k < R; ++k) {
     const double pkk = P[k * R + k];

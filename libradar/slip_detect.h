@@ -93,6 +93,7 @@ class SlipDetector {
   void locate(std::size_t j, Vec3& p);            // position and residual of sample j from the guess p
   double statistic(std::size_t c, double* delta, double* P) const;  // max_k |z_k(c)|; Delta and P out
   void projector(const Vec3& p, double* P) const;  // P = I - H H^+ at p, [R * R]
+  void near_projector(const Vec3& p, double* P) const;  // P from the last one computed near p
   void finalise(std::size_t c);                   // decides on a slip at candidate c
   // The best two hypotheses (receiver k, sign s) for a step at c, windows of m samples:
   // distances of the step left [sigma of the m-sample difference].
@@ -111,6 +112,9 @@ class SlipDetector {
   std::vector<Vec3> pos_;
   std::vector<double> offset_;  // per receiver: the correction added to every new sample
   mutable std::vector<double> scratch_; // [R * R + R]
+  mutable std::vector<double> projector_cache_;  // [R * R], computed at projector_at_
+  mutable Vec3 projector_at_ = Vec3::Zero();
+  mutable bool have_projector_ = false;
   std::size_t next_ = 0;        // samples received
   std::size_t emitted_ = 0;     // samples written
   std::size_t last_slip_ = 0;   // candidates up to here are not compared with (NMS)
