@@ -57,6 +57,12 @@ struct Joint {
   std::vector<std::array<double, fit::kMaxAmplitudeCoeffs>> amp;  // per receiver: amplitude coefficients
   double z_rest;                             // the release height, held constant
   ceres::Problem problem;
+  struct Term {
+    const ceres::CostFunction* cost;  // owned by the problem
+    double* z;                        // &z_rest (held constant) or an element of z
+    std::size_t k;                    // the receiver
+  };
+  std::vector<Term> terms;            // in the order added: instant by instant, R each
   std::size_t nres = 0;
   bool usable = false;
   double cost = 0;
@@ -111,6 +117,65 @@ std::pair<std::array<double, 5>, double> linear_start(const std::vector<double>&
   if (!(amp > 0) || !(gamp > 0) || std::abs(psi) > 1.2)
     return {{fallback.dc_i_v, fallback.dc_q_v, fallback.gain, fallback.skew_rad, 0.0}, fallback.amplitude_v};
   return {{x(2, 0), x(2, 1), gamp / amp, psi, phi0}, amp};
+}
+
+// The covariance (J^T J)^-1 of the receivers' constants and the variance of one height, by a
+// QR that follows the Jacobian's structure: a height enters only its instant's 2R rows, so one
+// Householder reflection per instant eliminates it and leaves 2R - 1 rows in the constants
+// alone, whose dense QR (column-pivoted, for the rank) gives their covariance. The height's
+// own row after its reflection, beta dz + w dc = noise, then gives var z = (1 + w C w^T) /
+// beta^2. Ceres' sparse QR of the whole Jacobian gives the same at several times the cost.
+// false when the constants are rank deficient.
+struct JointCovariance {
+  std::vector<Eigen::Matrix<double, 5, 5>> c;  // per receiver: I0, Q0, g, psi, phi0
+  double z_var = 0;                            // of the height asked for
+};
+
+bool joint_covariance(const Joint& J, std::size_t R, int nbasis, const double* height, JointCovariance& out) {
+  const Eigen::Index per = 5 + nbasis, F = Eigen::Index(R) * per, rows_per = Eigen::Index(2 * R);
+  const std::size_t instants = J.terms.size() / R;
+  Eigen::MatrixXd reduced(Eigen::Index(instants) * rows_per, F), A(rows_per, 1 + F);
+  Eigen::VectorXd essential(rows_per - 1), work(F);
+  Eigen::RowVectorXd w;  // the height's row after its reflection, and its beta
+  double w_beta = 0;
+  Eigen::Index rows = 0;
+  for (std::size_t i = 0; i < instants; ++i) {
+    A.setZero();
+    for (std::size_t k = 0; k < R; ++k) {
+      const Joint::Term& t = J.terms[i * R + k];
+      double r[2], jz[2], jc[10], ja[2 * kMaxCoeffs];
+      const double* params[3] = {t.z, J.c[k].data(), J.amp[k].data()};
+      double* jac[3] = {jz, jc, ja};
+      if (!t.cost->Evaluate(params, r, jac)) return false;
+      for (Eigen::Index row = 0; row < 2; ++row) {
+        const Eigen::Index a = Eigen::Index(2 * k) + row, col = 1 + Eigen::Index(k) * per;
+        A(a, 0) = jz[row];
+        for (Eigen::Index j = 0; j < 5; ++j) A(a, col + j) = jc[row * 5 + j];
+        for (Eigen::Index j = 0; j < nbasis; ++j) A(a, col + 5 + j) = ja[row * kMaxCoeffs + j];
+      }
+    }
+    const double* z = J.terms[i * R].z;
+    if (z == &J.z_rest) {  // held constant (the gauge): no column to eliminate
+      reduced.middleRows(rows, rows_per) = A.rightCols(F);
+      rows += rows_per;
+      continue;
+    }
+    double tau, beta;
+    A.col(0).makeHouseholder(essential, tau, beta);
+    A.rightCols(F).applyHouseholderOnTheLeft(essential, tau, work.data());
+    if (z == height) w = A.row(0).tail(F), w_beta = beta;
+    reduced.middleRows(rows, rows_per - 1) = A.bottomRightCorner(rows_per - 1, F);
+    rows += rows_per - 1;
+  }
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(reduced.topRows(rows));
+  if (qr.rank() < F) return false;
+  const Eigen::MatrixXd Rinv =
+      qr.matrixR().topLeftCorner(F, F).triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(F, F));
+  const Eigen::MatrixXd cov = qr.colsPermutation() * (Rinv * Rinv.transpose()) * qr.colsPermutation().transpose();
+  out.c.resize(R);
+  for (std::size_t k = 0; k < R; ++k) out.c[k] = cov.block<5, 5>(Eigen::Index(k) * per, Eigen::Index(k) * per);
+  out.z_var = w.size() ? (1 + w * cov * w.transpose()) / (w_beta * w_beta) : 0.0;
+  return true;
 }
 
 }  // namespace
@@ -169,10 +234,12 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
       const double t = std::clamp((b + 0.5) * block_s, ts, te);
       std::array<double, kMaxCoeffs> basis{};
       chebyshev(2 * (t - ts) / (te - ts) - 1, nbasis, basis.data());
-      for (std::size_t k = 0; k < R; ++k)
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<JointResidual, 2, 1, 5, kMaxCoeffs>(new JointResidual{
-                                     &rcv[k], blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1], basis}),
-                                 nullptr, zp, J.c[k].data(), J.amp[k].data());
+      for (std::size_t k = 0; k < R; ++k) {
+        auto* cost = new ceres::AutoDiffCostFunction<JointResidual, 2, 1, 5, kMaxCoeffs>(
+            new JointResidual{&rcv[k], blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1], basis});
+        problem.AddResidualBlock(cost, nullptr, zp, J.c[k].data(), J.amp[k].data());
+        J.terms.push_back({cost, zp, k});
+      }
     };
     for (std::size_t b = 0; b < nref; b += rstep, ++J.nres) add(b, &J.z_rest);
     for (std::size_t j = 0; j < used.size(); ++j, ++J.nres) add(used[j], &J.z[j]);
@@ -279,28 +346,20 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
     q.residual_rms_v = std::sqrt(rss[k] / (2.0 * nres));
     q.method = "vertical joint";
   }
-  ceres::Covariance::Options co;
-  co.algorithm_type = ceres::SPARSE_QR;
-  ceres::Covariance cov(co);
-  std::vector<std::pair<const double*, const double*>> cblocks;
-  for (std::size_t k = 0; k < R; ++k) cblocks.emplace_back(c[k].data(), c[k].data());
   const std::size_t deep = std::size_t(std::min_element(z.begin(), z.end()) - z.begin());
-  cblocks.emplace_back(&z[deep], &z[deep]);
-  if (cov.Compute(cblocks, &problem)) {
-    double vz;
-    cov.GetCovarianceBlock(&z[deep], &z[deep], &vz);
+  JointCovariance cov;
+  if (joint_covariance(*best, R, nbasis, &z[deep], cov)) {
     double s2 = 0;  // pooled residual variance: the heights draw on every receiver
     for (std::size_t k = 0; k < R; ++k) s2 += rss[k] / (2.0 * nres * R);
-    res.deepest_sigma_m = std::sqrt(std::max(0.0, vz * s2));
+    res.deepest_sigma_m = std::sqrt(std::max(0.0, cov.z_var * s2));
     for (std::size_t k = 0; k < R; ++k) {
-      double m[25];
-      cov.GetCovarianceBlock(c[k].data(), c[k].data(), m);
+      const Eigen::Matrix<double, 5, 5>& m = cov.c[k];
       const double s2 = rss[k] / (2.0 * nres);  // residual variance of this receiver
       auto& q = res.iq[k];
-      q.dc_i_sigma_v = std::sqrt(std::max(0.0, m[0] * s2));
-      q.dc_q_sigma_v = std::sqrt(std::max(0.0, m[6] * s2));
-      q.gain_sigma = std::sqrt(std::max(0.0, m[12] * s2));
-      q.skew_sigma_rad = std::sqrt(std::max(0.0, m[18] * s2));
+      q.dc_i_sigma_v = std::sqrt(std::max(0.0, m(0, 0) * s2));
+      q.dc_q_sigma_v = std::sqrt(std::max(0.0, m(1, 1) * s2));
+      q.gain_sigma = std::sqrt(std::max(0.0, m(2, 2) * s2));
+      q.skew_sigma_rad = std::sqrt(std::max(0.0, m(3, 3) * s2));
     }
   }
   const double dof = std::max(1.0, 2.0 * nres * R - double(used.size()) - R * (5.0 + nbasis));
