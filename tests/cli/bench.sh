@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # radar bench --quick: runs, writes the Markdown and CSV tables with every rung of the ladder
 # for every scene (error, efficiency, throughput), the Pareto PNG, and the side-by-side
-# timing against the numpy reference.
+# timing against the numpy reference, the batch rung's cost against the recording's length.
 # Usage: bench.sh RADAR_BINARY SOURCE_DIR
 set -uo pipefail
 
@@ -20,5 +20,7 @@ rows=$(tail -n +2 "$tmp/b/bench.csv" | wc -l)
 # every row that worked has a throughput; the nominal scene's rungs all work
 awk -F, 'NR > 1 && $1 == "nominal" && ($4 != 0 || $17 <= 0) { bad = 1 } END { exit bad }' "$tmp/b/bench.csv" ||
   fail "a rung failed or has no throughput on the nominal scene: $(grep nominal "$tmp/b/bench.csv")"
+grep -A6 "against the recording's length" "$tmp/b/bench.md" | grep -q '^| 4rx | 4 | [0-9.]* | [0-9.]* | [0-9-]* | [0-9-]* |$' ||
+  fail "no batch cost per drop and rate for 4 receivers: $(grep -A6 "recording's length" "$tmp/b/bench.md")"
 grep -q "faster\*\*" "$tmp/b/bench.md" || fail "no side-by-side timing against numpy: $(tail -2 "$tmp/b/bench.md")"
 exit 0
