@@ -309,6 +309,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
         fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
     vertical = vf.ok && (vf.vertical || opt.motion_model == Motion::Vertical);
     if (!vf.ok || !vf.vertical) res.diagnostics.push_back(vf.message);
+    if (vf.ok && !vf.converged) res.diagnostics.push_back(vf.convergence);
     res.vertical_reduced_chi2 = vf.reduced_chi2;
     res.vertical_misfit_m = vf.misfit_m;
     if (vf.ok) vertical_iq = vf.iq;

@@ -65,7 +65,9 @@ struct Joint {
   std::vector<Term> terms;            // in the order added: instant by instant, R each
   std::size_t nres = 0;
   bool usable = false;
+  bool converged = false;
   double cost = 0;
+  double last_cost_change = 0;  // of the last iteration: still falling when not converged
   std::string why;
 };
 
@@ -261,6 +263,8 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
     ceres::Solver::Summary summary;
     ceres::Solve(so, &problem, &summary);
     J.usable = summary.IsSolutionUsable();
+    J.converged = summary.termination_type == ceres::CONVERGENCE;
+    if (!summary.iterations.empty()) J.last_cost_change = summary.iterations.back().cost_change;
     J.cost = J.usable ? summary.final_cost : std::numeric_limits<double>::infinity();
     J.why = summary.message;
   };
@@ -372,6 +376,13 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
   res.vertical = res.misfit_m <= opt.max_misfit_m;
   res.message = fmt::format("vertical model: reduced chi-square {:.3g}, path misfit {:.3g} um: {}", res.reduced_chi2,
                             1e6 * res.misfit_m, res.vertical ? "adequate" : "the motion is not vertical");
+  res.converged = best->converged;
+  if (!res.converged)  // the chi-square's fall per iteration: 2 cost change / the receivers' mean noise variance
+    res.convergence = fmt::format(
+        "vertical model: the joint fit stopped at vertical.max_iterations = {} before converging, its chi-square still "
+        "falling by {:.2g} per iteration (a long, flat valley, as short arcs make: the constants and heights are "
+        "less certain than their sigmas say)",
+        opt.max_iterations, 2 * best->last_cost_change * double(R * nres) / std::max(noise2, 1e-300));
   return res;
 }
 

@@ -41,6 +41,8 @@ struct VerticalFitResult {
   double deepest_sigma_m = 0.0;    // 1-sigma of the fitted height at the lowest point: short
                                    // arcs leave the trajectory's scale poorly determined
   std::vector<double> time_s, z_m; // the fitted heights
+  bool converged = false;          // Ceres' convergence test met within max_iterations
+  std::string convergence;         // why not, for a warning; empty when converged
 };
 
 // blocks: block means [nb * R * 2] (RecordingReader layout), noise per receiver from

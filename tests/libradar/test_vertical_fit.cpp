@@ -46,3 +46,26 @@ TEST_CASE("Vertical fit: the IQ constants' sigmas match their scatter over seeds
   CHECK(mean > 0.4);
   CHECK(mean < 2.0);
 }
+
+TEST_CASE("Vertical fit: a fit stopped by its iteration limit says so, a converged one does not") {
+  // Released at the surface into a stiff bed the arcs are short (0.1-0.3 turns, the bench's
+  // short-arc scene) and the joint fit crawls
+  // along the valley of circles that fit an arc: 5 iterations cannot converge; the nominal
+  // drop's several turns converge in a handful.
+  test::TempDir tmp("radar-test-vertical-fit");
+  auto warnings = [&](double height_m, int max_iterations) {
+    SimOptions o = test::sample_scene(height_m, 7);
+    o.kappa_n_per_m = 20;
+    o.truth_decimation = 100;
+    const std::string rec = tmp.file("run.h5");
+    simulate_to_file(o, rec, Provenance::current("test"), true);
+    ProcessOptions po = ProcessOptions::preset(ProcessOptions::Mode::Accurate);
+    po.vertical.max_iterations = max_iterations;
+    int n = 0;
+    for (const std::string& d : process_recording(rec, po).diagnostics)
+      n += d.find("stopped at vertical.max_iterations = " + std::to_string(max_iterations)) != std::string::npos;
+    return n;
+  };
+  CHECK(warnings(0.0, 5) == 1);
+  CHECK(warnings(0.2, 100) == 0);
+}
