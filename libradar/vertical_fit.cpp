@@ -60,9 +60,8 @@ struct Joint {
   struct Term {
     const ceres::CostFunction* cost;  // owned by the problem
     double* z;                        // &z_rest (held constant) or an element of z
-    std::size_t k;                    // the receiver
   };
-  std::vector<Term> terms;            // in the order added: instant by instant, R each
+  std::vector<Term> terms;            // in the order added: instant by instant, receivers 0 to R - 1
   std::size_t nres = 0;
   bool usable = false;
   bool converged = false;
@@ -240,7 +239,7 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
         auto* cost = new ceres::AutoDiffCostFunction<JointResidual, 2, 1, 5, kMaxCoeffs>(
             new JointResidual{&rcv[k], blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1], basis});
         problem.AddResidualBlock(cost, nullptr, zp, J.c[k].data(), J.amp[k].data());
-        J.terms.push_back({cost, zp, k});
+        J.terms.push_back({cost, zp});
       }
     };
     for (std::size_t b = 0; b < nref; b += rstep, ++J.nres) add(b, &J.z_rest);
