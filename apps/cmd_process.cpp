@@ -21,6 +21,7 @@ struct ProcessArgs {
   std::string input, output, csv, mode = "fast", motion = "scene", joint = "auto", phase, algebraic = "hyper", constants, locate;
   std::string bed_index = "scene", drift = "scene", geometry;
   bool force = false, quiet = false, timings = false, online = false;
+  std::string iq_from;  // --online: the tracker's initial IQ corrections
   ProcessOptions opt;
 };
 
@@ -102,6 +103,8 @@ Command add_process(CLI::App& root, const std::string& command_line) {
   app->add_flag("--online", args->online,
                 "the online tracker (radar watch's) over the recording block by block: every drop, the result a "
                 "stream of it gives (docs/daq.md)");
+  app->add_option("--iq-from", args->iq_from, "--online: a result of this setup whose IQ corrections the first drop reuses")
+      ->needs("--online");
   app->add_flag("-f,--force", args->force, "overwrite an existing output");
   app->add_flag("-q,--quiet", args->quiet, "print nothing on success");
   app->add_flag("--timings", args->timings, "print the wall time of each stage");
@@ -154,6 +157,7 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             a.opt.progress = [&bar](double f) { bar.update(f); };
             OnlineTrackerOptions online;
             online.process = a.opt;
+            if (!a.iq_from.empty()) online.initial_iq = read_iq_corrections(a.iq_from);
             ProcessResult r = a.online ? track_recording_online(a.input, online).result : process_recording(a.input, a.opt);
             bar.done();
             r.diagnostics.insert(r.diagnostics.begin(), notes.begin(), notes.end());  // in the result's too

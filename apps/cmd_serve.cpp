@@ -14,12 +14,13 @@
 #include "daq/server.h"
 #include "daq/sources.h"
 #include "libradar/errors.h"
+#include "libradar/result_file.h"
 
 namespace radar::app {
 namespace {
 
 struct ServeArgs {
-  std::string simulate, replay, comedi, comedi_config, network;
+  std::string simulate, replay, comedi, comedi_config, network, iq_from;
   daq::ServerOptions server;
   daq::SimSourceOptions sim = [] {
     daq::SimSourceOptions o;
@@ -111,9 +112,12 @@ Command add_serve(CLI::App& root, const std::string&) {
   app->add_option("--record-dir", a->dashboard.record_dir, "dashboard: where its Record button writes")
       ->capture_default_str()
       ->needs(dashboard);
+  app->add_option("--iq-from", a->iq_from, "dashboard: a result of this setup whose IQ corrections its first drop reuses")
+      ->needs(dashboard);
 
   return {app, [a, seed, dashboard] {
             require(a->block_ms > 0 && a->block_ms <= 1000, "--block-ms", a->block_ms, "in (0, 1000] ms");
+            if (!a->iq_from.empty()) a->dashboard.model.tracker.initial_iq = read_iq_corrections(a->iq_from);
             if (a->server.token.empty())
               if (const char* t = std::getenv("RADAR_TOKEN")) a->server.token = t;
             // Signals are blocked before any thread exists (the source's, the server's).

@@ -8,6 +8,7 @@
 #include "apps/commands.h"
 #include "apps/signals.h"
 #include "daq/watch.h"
+#include "libradar/result_file.h"
 
 namespace radar::app {
 
@@ -20,7 +21,12 @@ Command add_watch(CLI::App& root, const std::string&) {
       ->capture_default_str();
   app->add_option("--refresh", opt->refresh_s, "redraw every S seconds")->capture_default_str();
   app->add_flag("--plain", opt->plain, "one status line per refresh instead of the live view (logs, tests)");
-  return {app, [opt] {
+  auto iq_from = std::make_shared<std::string>();
+  app->add_option("--iq-from", *iq_from,
+                  "a result (radar process) of this setup whose IQ corrections the first drop reuses, if its rest point "
+                  "is on their circle: located at once instead of after ~0.1 s of its own fit");
+  return {app, [opt, iq_from] {
+            if (!iq_from->empty()) opt->tracker.initial_iq = read_iq_corrections(*iq_from);
             opt->validate();
             std::atomic<bool> stop{false};
             StopOnSignals signals([&stop] { stop = true; });  // before the client's socket exists

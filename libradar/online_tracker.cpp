@@ -55,6 +55,8 @@ OnlineTracker::OnlineTracker(const OnlineTrackerOptions& opt, const RecordingInf
   if (po_.receiver_constants.empty() && po_.scene_receiver_constants) po_.receiver_constants = info_.scene.receiver_constants;
   if (!po_.receiver_constants.empty() && po_.receiver_constants.size() != R_)
     throw ConfigError(fmt::format("receiver_constants: {} given for {} receivers", po_.receiver_constants.size(), R_));
+  if (!opt_.initial_iq.empty() && opt_.initial_iq.size() != R_)
+    throw ConfigError(fmt::format("initial_iq: IQ corrections of {} receivers for a stream of {}", opt_.initial_iq.size(), R_));
   using Motion = ProcessOptions::Motion;
   Motion m = po_.motion_model;
   if (m == Motion::Scene)
@@ -107,7 +109,7 @@ void OnlineTracker::reset(std::uint64_t first_index) {  // a drop in progress is
   trigger_.emplace(opt_.trigger, R_, fs_);
   first_index_ = first_index;
   n_ = prev_end_ = 0;
-  prev_iq_.clear();  // the stream is forgotten, and with it the previous drop's fit
+  prev_iq_ = opt_.initial_iq, prev_own_ = false;  // the stream is forgotten, and with it the previous drop's fit
   state_ = OnlineState::Learning;
   message_ = "learning the noise at rest";
   have_p_ = false;
@@ -235,11 +237,11 @@ void OnlineTracker::on_start(std::uint64_t start, OnlineOutput& out) {
   if (!opt_.reuse_fit || prev_iq_.empty()) return;
   std::string why;
   if (!reuse_previous_fit(why)) {
-    drop_.message = "previous drop's IQ fit not reused: " + why;
+    drop_.message = std::string(prev_own_ ? "previous drop's IQ fit" : "the given IQ corrections") + " not reused: " + why;
     return;
   }
   iq_ = prev_iq_;
-  drop_.iq_fit = "previous drop's";
+  drop_.iq_fit = prev_own_ ? "previous drop's" : "given";
   start_tracking(out);  // the held samples now, in the call that saw the start
 }
 
@@ -344,7 +346,7 @@ void OnlineTracker::end_drop(std::uint64_t stop, const std::string& why, OnlineO
     drop_.impact = fit_impact(tr, double(drop_.start_index) / fs_, info_.scene,
                               std::max<std::size_t>(1, (2 * half_ + 1) / D_), po_.impact);
     drop_.tracked = true;
-    if (drop_.iq_fit == "own") prev_iq_ = drop_.iq;  // reused ones stay; ideal receivers are no fit
+    if (drop_.iq_fit == "own") prev_iq_ = drop_.iq, prev_own_ = true;  // reused ones stay; ideal receivers are no fit
     message_ = drop_.impact.found ? fmt::format("drop {} ended: impact {:.3f} m/s", drops_, drop_.impact.speed_mps)
                                   : fmt::format("drop {} ended: no impact", drops_);
   } else {

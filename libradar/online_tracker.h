@@ -75,6 +75,10 @@ struct OnlineTrackerOptions {
   // A drift along the circle at the rest point is not seen there (it moves |z| by dc^2 / 2A).
   bool reuse_fit = true;
   double reuse_fit_sigmas = 5.0;    // the tolerance above, [1, 100] sigma
+  // IQ corrections reused as the previous drop's from the first drop on (an earlier run's
+  // result: `--iq-from`), held to the same test, so a first drop need not wait ~0.1 s for
+  // its own fit either. One per receiver, or empty (the first drop fits its own).
+  std::vector<ReceiverCorrection> initial_iq;
   double min_snr_db = 10.0;         // per-sample SNR at rest below which a drop is not tracked (cycle slips), [-20, 60] dB
   double speed_window_s = 2e-3;     // the live speed: the position's change over this span, [1e-4, 0.1] s
   double max_drop_s = 10.0;         // positions kept per drop for its impact fit (the tracking goes on), [0.1, 3600] s
@@ -114,7 +118,7 @@ struct OnlineDrop {             // a drop that ended
   std::string message;          // why not tracked, or notes
   std::uint64_t start_index = 0, stop_index = 0;  // the trigger's
   std::vector<ReceiverCorrection> iq;
-  std::string iq_fit;           // the IQ corrections used: "own" (fitted on this drop), "previous drop's" (reused), "ideal" (fallback); "" untracked
+  std::string iq_fit;           // the IQ corrections used: "own" (fitted on this drop), "previous drop's" (reused), "given" (initial_iq), "ideal" (fallback); "" untracked
   Trajectory trajectory;        // its positions (at most max_drop_s), velocities and absolute paths
   ImpactResult impact;
   LocateSummary locate;
@@ -205,7 +209,8 @@ class OnlineTracker {
   std::vector<Vec3> located_, recent_;
   std::vector<TriggerEvent> events_;
   std::vector<ReceiverCorrection> iq_;
-  std::vector<ReceiverCorrection> prev_iq_;  // the last own fit of a tracked drop (reuse_fit), empty if none
+  std::vector<ReceiverCorrection> prev_iq_;  // the last own fit of a tracked drop (reuse_fit), else initial_iq
+  bool prev_own_ = false;                     // prev_iq_ is a drop's own fit, not initial_iq
   std::uint64_t first_index_ = 0, n_ = 0;  // n_: samples since construction or reset (local index)
   OnlineState state_ = OnlineState::Learning;
   std::string message_;

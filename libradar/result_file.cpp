@@ -262,4 +262,10 @@ void write_trajectory_csv(const std::string& path, const ProcessResult& r, const
   out.commit();
 }
 
+std::vector<ReceiverCorrection> read_iq_corrections(const std::string& path) {
+  ProcessResult r = read_result(path);
+  if (r.iq.empty()) throw DataError(path, "/iq_correction: no IQ corrections in this result");
+  return std::move(r.iq);
+}
+
 }  // namespace radar

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # radar process --online: the online tracker over a recording (docs/daq.md) writes a result
 # with every drop and prints the impact; options the online tracker cannot run are bad usage
-# naming the field; a recording where nothing moves gives no drop (exit 1).
+# naming the field; --iq-from reuses an earlier result's IQ corrections from the first drop;
+# a recording where nothing moves gives no drop (exit 1).
 # Usage: process_online.sh RADAR_BINARY SOURCE_DIR
 set -uo pipefail
 
@@ -19,6 +20,18 @@ sed -e 's/"release_time_s": 0.04/"release_time_s": 0.3/' -e 's/"duration_s": 0.4
 grep -q "impact speed 1.98" "$tmp/out" || fail "--online: no impact speed: $(cat "$tmp/out")"
 grep -q "drop 1: .* positions, impact 1.98" "$tmp/err" || fail "--online: no drop line: $(cat "$tmp/err")"
 "$radar" info "$tmp/r.h5" >/dev/null || fail "info cannot read the online result"
+
+# --iq-from: an earlier result's IQ corrections, the first drop's from its start ("given");
+# a file that is no result is bad input naming it (exit 2).
+"$radar" process "$tmp/late.h5" -o "$tmp/offline.h5" -q || fail "offline process"
+"$radar" process --online "$tmp/late.h5" -o "$tmp/g.h5" --iq-from "$tmp/offline.h5" >"$tmp/out" 2>"$tmp/err" ||
+  fail "--iq-from: $(cat "$tmp/err")"
+grep -q "drop 1: .* impact 1.98.*IQ fit: given" "$tmp/err" || fail "--iq-from: the drop did not reuse them: $(cat "$tmp/err")"
+"$radar" process --online "$tmp/late.h5" -o "$tmp/g2.h5" --iq-from "$tmp/late.h5" >"$tmp/out" 2>"$tmp/err"
+rc=$?
+[[ $rc == 2 ]] || fail "--iq-from a recording exited $rc, expected 2"
+grep -q "late.h5: .*radar-result" "$tmp/err" || fail "--iq-from a recording: $(cat "$tmp/err")"
+[[ ! -e $tmp/g2.h5 ]] || fail "--iq-from a recording left its output"
 
 "$radar" process --online "$tmp/late.h5" -o "$tmp/b.h5" --mode batch >"$tmp/out" 2>"$tmp/err"
 rc=$?

@@ -182,6 +182,22 @@ struct TwoDrops {
         for (std::size_t c = 0; c < C; ++c) s.volts[n * C + c] += dc_jump[c];
     return s;
   }
+  // Per receiver, I and Q offsets that move its rest point by `fraction` of the radius of the
+  // circle `iq`, along the rest point's direction (off the circle: a move along it is not
+  // seen at the rest point).
+  std::vector<double> off_circle(const std::vector<ReceiverCorrection>& iq, double fraction) const {
+    const Stream s0 = stream();
+    const std::size_t R = s0.info.num_receivers(), C = 2 * R;
+    std::vector<double> d(C);
+    for (std::size_t k = 0; k < R; ++k) {
+      double mi = 0, mq = 0;
+      for (std::size_t n = 0; n < first; ++n) mi += s0.volts[n * C + 2 * k], mq += s0.volts[n * C + 2 * k + 1];
+      const double di = mi / double(first) - iq[k].dc_i_v, dq = mq / double(first) - iq[k].dc_q_v;
+      const double norm = std::hypot(di, dq);
+      d[2 * k] = fraction * iq[k].amplitude_v * di / norm, d[2 * k + 1] = fraction * iq[k].amplitude_v * dq / norm;
+    }
+    return d;
+  }
   // The positions of drop 2 in the fall and the penetration (index in [second, second + play)):
   // the RMS of their height against the truth.
   double second_height_rmse(const Run& r) const {
@@ -289,19 +305,7 @@ TEST_CASE("OnlineTracker: offsets that jump between drops refit the second drop 
   const TwoDrops t;
   const Run base = run(t.stream(), 2000);
   REQUIRE(base.drops.size() == 2);
-  const Stream s0 = t.stream();
-  const std::size_t R = s0.info.num_receivers(), C = 2 * R;
-  // Each receiver's offsets move by 2 % of its radius along the rest point's direction (off
-  // the circle: a move along it is not seen at the rest point).
-  std::vector<double> jump(C);
-  for (std::size_t k = 0; k < R; ++k) {
-    double mi = 0, mq = 0;
-    for (std::size_t n = 0; n < t.first; ++n) mi += s0.volts[n * C + 2 * k], mq += s0.volts[n * C + 2 * k + 1];
-    const ReceiverCorrection& c = base.drops[0].iq[k];
-    const double di = mi / double(t.first) - c.dc_i_v, dq = mq / double(t.first) - c.dc_q_v, norm = std::hypot(di, dq);
-    jump[2 * k] = 0.02 * c.amplitude_v * di / norm, jump[2 * k + 1] = 0.02 * c.amplitude_v * dq / norm;
-  }
-  const Run r = run(t.stream(jump), 2000);
+  const Run r = run(t.stream(t.off_circle(base.drops[0].iq, 0.02)), 2000);
   REQUIRE(r.drops.size() == 2);
   CHECK(r.drops[0].iq_fit == "own");
   CHECK(r.drops[1].iq_fit == "own");
@@ -312,6 +316,45 @@ TEST_CASE("OnlineTracker: offsets that jump between drops refit the second drop 
   CHECK(r.drops[1].impact.speed_mps == Approx(t.motion.impact_speed_mps()).margin(0.01));
   INFO("drop 2 height RMSE with its own fit " << t.second_height_rmse(r) << " m");
   CHECK(t.second_height_rmse(r) < 1e-4);
+}
+
+TEST_CASE("OnlineTracker: IQ corrections given from an earlier run locate the first drop at once") {
+  const TwoDrops t;
+  const Stream s = t.stream();
+  const Run earlier = run(s, 2000);  // its first drop's own fit: the same hardware's constants
+  REQUIRE(earlier.drops.size() == 2);
+  OnlineTrackerOptions given;
+  given.initial_iq = earlier.drops[0].iq;
+  const Run r = run(s, 2000, given);
+  REQUIRE(r.drops.size() == 2);
+  CHECK(r.drops[0].iq_fit == "given");
+  CHECK(r.drops[1].iq_fit == "given");  // a reused set stays what it was
+  CHECK(r.drops[0].impact.speed_mps == Approx(t.motion.impact_speed_mps()).margin(0.01));
+  // The first drop's release located in the call that sees the start, as a second drop's
+  // (test above): under 20 ms with 1 ms blocks and min_motion_s 5 ms, ~0.1 s more without.
+  const std::size_t ms = std::size_t(t.fs / 1000);
+  given.trigger.min_motion_s = 0.005;
+  OnlineTrackerOptions own = given;
+  own.initial_iq.clear();
+  const Latency l = latency_at(s, 200, t.first, 1, given), own_l = latency_at(s, 200, t.first, 1, own);
+  INFO("the first release's position " << double(l.latency) / ms << " ms after it, " << double(own_l.latency) / ms
+                                       << " ms with its own fit");
+  CHECK(l.latency <= 20 * ms);
+  CHECK(own_l.latency > l.latency + 50 * ms);
+  // Offsets that moved since (2 % of the radius off the given circle): the drop fits its own.
+  OnlineTrackerOptions moved;
+  moved.initial_iq = earlier.drops[0].iq;
+  const std::vector<double> shift = t.off_circle(moved.initial_iq, 0.02);
+  for (std::size_t k = 0; k < moved.initial_iq.size(); ++k)
+    moved.initial_iq[k].dc_i_v -= shift[2 * k], moved.initial_iq[k].dc_q_v -= shift[2 * k + 1];
+  const Run m = run(s, 2000, moved);
+  REQUIRE(m.drops.size() == 2);
+  CHECK(m.drops[0].iq_fit == "own");
+  CHECK_THAT(m.drops[0].message, Catch::Contains("the given IQ corrections not reused"));
+  CHECK(m.drops[1].iq_fit == "previous drop's");
+  // One set per receiver, or none.
+  given.initial_iq.pop_back();
+  CHECK_THROWS_WITH(OnlineTracker(given, s.info), Catch::Contains("initial_iq"));
 }
 
 TEST_CASE("OnlineTracker: at rest and at low SNR it gives no positions and says why") {
