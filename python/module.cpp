@@ -92,14 +92,17 @@ void write_recording(const std::string& path, const Array& iq, double sample_rat
 
 py::dict process(const std::string& path, const py::object& output, const py::object& csv, bool force, py::kwargs kw) {
   bool online = false;
+  const py::object iq_from = pop(kw, "iq_from");
   const ProcessOptions opt = process_options(kw, online);
   no_more_kwargs(kw, "process");
+  if (!iq_from.is_none() && !online) throw ConfigError("iq_from: for the online tracker's first drop; needs online=True");
   ProcessResult r;
   {
     py::gil_scoped_release unlocked;
     if (!output.is_none()) check_output_path(output.cast<std::string>(), force, path);
     OnlineTrackerOptions o;
     o.process = opt;
+    if (!iq_from.is_none()) o.initial_iq = read_iq_corrections(iq_from.cast<std::string>());
     r = online ? track_recording_online(path, o).result : process_recording(path, opt);
   }
   if (!output.is_none()) write_result(output.cast<std::string>(), r, python_provenance("process", opt.to_json()), path, force);
@@ -186,6 +189,7 @@ Options (keywords; defaults as the command line's):
   bridge_non_finite  longest run of NaN/Inf samples bridged [samples]; 0 = refuse any
   threads         0 = all cores (the result does not depend on it)
   online          bool: the online tracker over the recording (radar process --online)
+  iq_from         online: a result file whose IQ corrections the first drop reuses (--iq-from)
 Raises DataError (bad file), ConfigError (bad option), ProcessingError (cannot be processed).)");
   m.def("simulate", &simulate, py::arg("scene"), py::arg("path"), py::arg("force") = false,
         R"(Simulates a recording as `radar sim`: scene is a scene JSON file's path or the same as a dict (docs/scene.md).)");

@@ -54,6 +54,14 @@ class Bindings(unittest.TestCase):
         # 0.1 % of the truth: the accuracy bound for nominal scenes.
         self.assertAlmostEqual(py["impact"]["speed_mps"], truth["impact_speed_mps"], delta=1e-3 * truth["impact_speed_mps"])
 
+    def test_online_with_an_earlier_results_iq_corrections(self):
+        out = self.path("earlier.h5")
+        radar.process(self.recording, output=out)
+        r = radar.process(self.recording, online=True, iq_from=out)
+        self.assertTrue(any("IQ fit: given" in d for d in r["diagnostics"]), r["diagnostics"])
+        with self.assertRaisesRegex(radar.ConfigError, "iq_from: .*online=True"):
+            radar.process(self.recording, iq_from=out)
+
     def test_bad_files_raise_with_the_command_lines_message(self):
         bad = self.path("text.h5")
         with open(bad, "w") as f:
