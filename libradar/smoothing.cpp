@@ -230,9 +230,7 @@ double DecimatingSmoother::dot(const std::vector<double>& w, std::size_t first) 
 std::size_t DecimatingSmoother::process(const double* in, std::size_t count, std::size_t is, double* out) {
   if (count > max_block_) throw ConfigError("smoothing block of " + std::to_string(count) + " samples: above max_block");
   const std::size_t h = sg_.half_, len = 2 * h + 1;
-  const std::size_t had = buf_.size();
-  buf_.resize(had + count);
-  for (std::size_t n = 0; n < count; ++n) buf_[had + n] = in[n * is];
+  for (std::size_t n = 0; n < count; ++n) buf_.push_back(in[n * is]);  // reserved: no reallocation, no zero fill
   const std::size_t total = base_ + buf_.size();
   if (p1_) add_moments(total);
   std::size_t m = 0;
