@@ -96,13 +96,14 @@ py::dict process(const std::string& path, const py::object& output, const py::ob
   const ProcessOptions opt = process_options(kw, online);
   no_more_kwargs(kw, "process");
   if (!iq_from.is_none() && !online) throw ConfigError("iq_from: for the online tracker's first drop; needs online=True");
+  const std::string iq_path = iq_from.is_none() ? "" : iq_from.cast<std::string>();  // with the GIL held
   ProcessResult r;
   {
     py::gil_scoped_release unlocked;
     if (!output.is_none()) check_output_path(output.cast<std::string>(), force, path);
     OnlineTrackerOptions o;
     o.process = opt;
-    if (!iq_from.is_none()) o.initial_iq = read_iq_corrections(iq_from.cast<std::string>());
+    if (!iq_path.empty()) o.initial_iq = read_iq_corrections(iq_path);
     r = online ? track_recording_online(path, o).result : process_recording(path, opt);
   }
   if (!output.is_none()) write_result(output.cast<std::string>(), r, python_provenance("process", opt.to_json()), path, force);
