@@ -2,8 +2,6 @@
 // (docs/benchmarks.md): a Markdown and a CSV table, and the Pareto front as a PNG.
 #include <fmt/format.h>
 
-#include <Eigen/Dense>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
@@ -111,46 +109,6 @@ std::string long_recording(const BenchScene& scene, const std::vector<BenchRung>
   return md;
 }
 
-// The batch rung's wall time against the recording's length, one drop in each, best of three
-// on one thread: wall = per drop + T / rate, fitted over the lengths. The per-drop part (the
-// IQ and joint fits, the slip check with 4 or more receivers, the trajectory solve) is what a
-// motion-triggered recorder's short files pay; the rate is what rest and longer files cost.
-std::string batch_by_length(const std::vector<BenchScene>& scenes, const BenchRung& batch,
-                            const std::vector<double>& lengths_s, const std::string& dir) {
-  std::string md = fmt::format("The `{}` rung against the recording's length (one drop each, one thread, best of three; "
-                               "per drop and rate fitted as wall = per drop + length / rate):\n\n| scene | receivers |",
-                               batch.name);
-  for (double T : lengths_s) md += fmt::format(" {:g} s: × real time |", T);
-  md += " per drop [ms] | rate [× real time] |\n|---|---|";
-  for (std::size_t i = 0; i < lengths_s.size() + 2; ++i) md += "---|";
-  md += "\n";
-  ProcessOptions opt = batch.opt;
-  opt.num_threads = 1;
-  const std::string file = (std::filesystem::path(dir) / "by-length.h5").string();
-  for (const auto& scene : scenes) {
-    md += fmt::format("| {} | {} |", scene.name, scene.sim.geometry.rx.size());
-    Eigen::MatrixXd A(lengths_s.size(), 2);
-    Eigen::VectorXd wall(lengths_s.size());
-    for (std::size_t i = 0; i < lengths_s.size(); ++i) {
-      SimOptions sim = scene.sim;
-      sim.duration_s = lengths_s[i];
-      simulate_to_file(sim, file, Provenance::current("radar bench"), true);
-      double best = 1e300;
-      for (int run = 0; run < 3; ++run) {
-        const auto t0 = std::chrono::steady_clock::now();
-        process_recording(file, opt);
-        best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-      }
-      A.row(Eigen::Index(i)) << 1.0, lengths_s[i];
-      wall[Eigen::Index(i)] = best;
-      md += fmt::format(" {:.1f} |", lengths_s[i] / best);
-    }
-    const Eigen::Vector2d fit = A.colPivHouseholderQr().solve(wall);
-    md += fmt::format(" {:.0f} | {:.0f} |\n", 1e3 * fit[0], 1 / fit[1]);
-  }
-  return md;
-}
-
 // Whole-process wall time of `radar process --mode fast` and of the numpy/scipy reference
 // (tests/reference/numpy_pipeline.py) on one 2.5 s recording, side by side, best of three.
 std::string against_numpy(const std::string& dir, const std::string& script) {
@@ -224,7 +182,7 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
               if (r.name == "fast" || (r.name == "batch" && !a.quick)) streaming.push_back(r);
             md += "\n" + bench_markdown(rows, machine()) + "\n" + all_cores(scenes[0], rungs[0], work) + "\n" +
                   long_recording(scenes[0], streaming, a.quick ? 2.5 : 10.0, work) + "\n" +
-                  batch_by_length({scenes[0], named(scenes, "4rx")}, named(rungs, "batch"),
+                  batch_by_length_markdown({scenes[0], named(scenes, "4rx")}, named(rungs, "batch"),
                                   a.quick ? std::vector<double>{0.5, 2.5} : std::vector<double>{0.5, 2.5, 10.0}, work) +
                   "\n" +
                   against_numpy(work, a.reference) + "\n" +

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Dense>
+
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -280,6 +282,46 @@ std::string bench_csv(const std::vector<BenchRow>& rows) {
                      r.z_efficiency(), r.path_rmse_m, r.path_bound_m, r.path_efficiency(), r.realtime, r.peak_mb,
                      r.stream_realtime);
   return c.str();
+}
+
+// The batch rung's wall time against the recording's length, one drop in each, best of three
+// on one thread: wall = per drop + T / rate, fitted over the lengths. The per-drop part (the
+// IQ and joint fits, the slip check with 4 or more receivers, the trajectory solve) is what a
+// motion-triggered recorder's short files pay; the rate is what rest and longer files cost.
+std::string batch_by_length_markdown(const std::vector<BenchScene>& scenes, const BenchRung& batch,
+                                     const std::vector<double>& lengths_s, const std::string& dir) {
+  std::string md = fmt::format("The `{}` rung against the recording's length (one drop each, one thread, best of three; "
+                               "per drop and rate fitted as wall = per drop + length / rate):\n\n| scene | receivers |",
+                               batch.name);
+  for (double T : lengths_s) md += fmt::format(" {:g} s: × real time |", T);
+  md += " per drop [ms] | rate [× real time] |\n|---|---|";
+  for (std::size_t i = 0; i < lengths_s.size() + 2; ++i) md += "---|";
+  md += "\n";
+  ProcessOptions opt = batch.opt;
+  opt.num_threads = 1;
+  const std::string file = (std::filesystem::path(dir) / "by-length.h5").string();
+  for (const auto& scene : scenes) {
+    md += fmt::format("| {} | {} |", scene.name, scene.sim.geometry.rx.size());
+    Eigen::MatrixXd A(lengths_s.size(), 2);
+    Eigen::VectorXd wall(lengths_s.size());
+    for (std::size_t i = 0; i < lengths_s.size(); ++i) {
+      SimOptions sim = scene.sim;
+      sim.duration_s = lengths_s[i];
+      simulate_to_file(sim, file, Provenance::current("radar bench"), true);
+      double best = 1e300;
+      for (int run = 0; run < 3; ++run) {
+        const auto t0 = std::chrono::steady_clock::now();
+        process_recording(file, opt);
+        best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      }
+      A.row(Eigen::Index(i)) << 1.0, lengths_s[i];
+      wall[Eigen::Index(i)] = best;
+      md += fmt::format(" {:.1f} |", lengths_s[i] / best);
+    }
+    const Eigen::Vector2d fit = A.colPivHouseholderQr().solve(wall);
+    md += fmt::format(" {:.0f} | {:.0f} |\n", 1e3 * fit[0], 1 / fit[1]);
+  }
+  return md;
 }
 
 }  // namespace radar

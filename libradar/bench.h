@@ -67,6 +67,11 @@ void reset_peak_memory();
 double peak_memory_mb();
 
 std::string bench_markdown(const std::vector<BenchRow>& rows, const std::string& machine);
+// The rung's wall time on each scene against the recording's length (one drop each, one
+// thread, best of three; recordings simulated into `dir`), as a Markdown table with the cost
+// per drop and the rate fitted as wall = per drop + length / rate.
+std::string batch_by_length_markdown(const std::vector<BenchScene>& scenes, const BenchRung& rung,
+                                     const std::vector<double>& lengths_s, const std::string& dir);
 std::string bench_csv(const std::vector<BenchRow>& rows);
 
 }  // namespace radar
