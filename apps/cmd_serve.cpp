@@ -152,7 +152,9 @@ Command add_serve(CLI::App& root, const std::string&) {
             const daq::ServerStatus s = server.status();
             fmt::print("radar serve: stopped after {} blocks ({} samples){}\n", s.blocks, s.samples,
                        signals.received() ? " on a signal" : "");
-            return 0;
+            if (s.source_error.empty()) return 0;
+            fmt::print(stderr, "radar: error: the source failed: {}\n", s.source_error);
+            return 1;
           }};
 }
 

@@ -95,7 +95,7 @@ std::string ServerStatus::json() const {
                         {"discarded_blocks", discarded_blocks}, {"overload_blocks", overload_blocks},
                         {"malformed_frames", malformed_frames}, {"closed_clients", closed_clients},
                         {"refused_clients", refused_clients}, {"accept_errors", accept_errors},
-                        {"clients", clients_json}}
+                        {"source_error", source_error}, {"clients", clients_json}}
       .dump();
 }
 
@@ -110,6 +110,7 @@ struct Server::Impl {
   std::atomic<bool> streaming{true}, ended{false}, running{false};
   std::atomic<std::uint64_t> blocks{0}, samples{0}, discarded{0}, overload{0}, posted{0}, malformed_total{0};
   std::uint64_t closed_clients = 0, refused_clients = 0, accept_errors = 0;  // the network thread's
+  std::string source_error;                                                  // the network thread's
   std::size_t accepted = 0;  // clients within max_clients, connected now
   std::thread acquisition;
   std::mutex start_mutex;
@@ -289,7 +290,7 @@ struct Server::Impl {
       std::unique_lock<std::mutex> lock(start_mutex);
       start_wake.wait(lock, [this] { return start_allowed || stop_requested; });
     }
-    std::string reason = "the source ended: " + source->status();
+    std::string reason = "the source ended: " + source->status(), error;
     try {
       Block block;
       while (source->next(block)) {
@@ -313,9 +314,13 @@ struct Server::Impl {
         asio::post(io, [this, frame, n = block.num_samples] { distribute(frame, n); });
       }
     } catch (const std::exception& e) {
-      reason = fmt::format("source failed: {}", e.what());
+      error = e.what();
+      reason = "source failed: " + error;
     }
-    asio::post(io, [this, reason] { end_stream(reason); });
+    asio::post(io, [this, reason, error] {
+      source_error = error;
+      end_stream(reason);
+    });
   }
 
   ServerStatus status_now() const {
@@ -331,6 +336,7 @@ struct Server::Impl {
     s.closed_clients = closed_clients;
     s.refused_clients = refused_clients;
     s.accept_errors = accept_errors;
+    s.source_error = source_error;
     for (const ClientPtr& c : clients)
       s.clients.push_back({c->peer, c->sent, c->dropped, c->malformed(), c->queue.size()});
     return s;

@@ -44,6 +44,7 @@ struct ServerStatus {
   std::uint64_t closed_clients = 0;          // closed for an oversized frame or too many malformed ones
   std::uint64_t refused_clients = 0;         // beyond max_clients: told so and closed
   std::uint64_t accept_errors = 0;           // accept() failed (e.g. no file descriptor left), retried
+  std::string source_error;                  // why the source failed; empty while it runs, ends or is stopped
   std::vector<ClientStats> clients;
   std::string json() const;
 };

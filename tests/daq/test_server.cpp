@@ -36,6 +36,36 @@ TEST_CASE("Server: every client gets the hello, then every block in order, then 
   CHECK(ra.checksum_of_tail(rb));
 }
 
+namespace {
+// A card that overruns after `blocks` blocks, as the Comedi source reports it.
+class FailingSource : public test::LimitedSource {
+ public:
+  using LimitedSource::LimitedSource;
+  bool next(Block& out) override {
+    if (!LimitedSource::next(out)) throw DataError("/dev/comedi0", "buffer overrun: samples were lost");
+    return true;
+  }
+};
+}  // namespace
+
+TEST_CASE("Server: a source that fails ends every stream with its error, which the status keeps") {
+  SimSourceOptions so;
+  so.paced = false;
+  ServerOptions opt;
+  opt.wait_for_clients = 1;
+  test::RunningServer srv(std::make_unique<FailingSource>(std::make_unique<SimSource>(test::sample_scene(0.05, 2), so, "sim"), 20), opt);
+  StreamClient c("127.0.0.1", srv.port());
+  Block b;
+  std::string text;
+  std::uint64_t blocks = 0;
+  StreamClient::Event ev;
+  while ((ev = c.next(b, text, 10)) == StreamClient::Event::Data || ev == StreamClient::Event::Notice) blocks += ev == StreamClient::Event::Data;
+  REQUIRE(ev == StreamClient::Event::End);
+  CHECK(blocks == 20);  // every block before the failure
+  CHECK(json::parse(text)["reason"] == "source failed: /dev/comedi0: buffer overrun: samples were lost");
+  CHECK(srv.server().status().source_error == "/dev/comedi0: buffer overrun: samples were lost");
+}
+
 TEST_CASE("Server: a slow client is told what it missed, the others and the source never wait") {
   const SimOptions scene = test::sample_scene(0.05, 2);
   SimSourceOptions so;
