@@ -14,6 +14,7 @@ namespace {
 constexpr std::size_t kMaxRx = 16;
 using Jac = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxRx, 3>;
 using SqMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxRx, kMaxRx>;
+using Pinv = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxRx>;
 
 // c with Q(c) = 0.5 erfc(c / sqrt 2) = q, by bisection (Q is monotone; 60 halvings of [0, 40]).
 double upper_quantile(double q) {
@@ -83,7 +84,9 @@ SlipDetector::SlipDetector(const Geometry& g, const BedModel& bed, const SlipDet
   pos_.assign(cap_, Vec3::Zero());
   offset_.assign(r_, 0.0);
   scratch_.assign(r_ * r_ + r_, 0.0);
-  projector_cache_.assign(r_ * r_, 0.0);
+  sums_.assign(cap_ * r_, 0.0);
+  lin_P_.assign(r_ * r_, 0.0);
+  lin_pinv_.assign(3 * r_, 0.0);
   threshold_ = upper_quantile(opt.false_alarm_per_sample / (2.0 * double(r_)));
   sigma_delta_ = opt.noise_sigma_m * std::sqrt(2.0 / double(w_));
   reset(Vec3::Zero());
@@ -96,15 +99,24 @@ void SlipDetector::reset(const Vec3& start) {
   res2_sum_ = 0;
   std::fill(offset_.begin(), offset_.end(), 0.0);
   sum_ = SlipSummary{};
-  have_projector_ = false;
+  have_lin_ = false;
+  std::fill_n(sums_.begin(), r_, 0.0);  // the sum before sample 0
   sum_.threshold_sigma = threshold_;
-  projector(start, scratch_.data());
+  linearise(start);
   for (std::size_t k = 0; k < r_; ++k)
-    if (scratch_[k * r_ + k] < opt_.min_redundancy) sum_.undetectable_receivers.push_back(int(k));
+    if (lin_P_[k * r_ + k] < opt_.min_redundancy) sum_.undetectable_receivers.push_back(int(k));
   sum_.message = sum_.brief();
 }
 
-void SlipDetector::projector(const Vec3& p, double* out) const {
+// P changes with the position by |dp| / (the legs' length, >= 0.5 m): within
+// kLinearisationReuse_m of where it was last computed it is right to 1 %, which moves z by 1 %
+// of itself (the threshold is 6 sigma and more). The per-sample positions scatter by
+// millimetres across the line of sight (the GDOP), so a tighter radius would recompute it
+// every sample.
+constexpr double kLinearisationReuse_m = 5e-3;  // 1 % of 0.5 m
+
+void SlipDetector::linearise(const Vec3& p) const {
+  if (have_lin_ && (p - lin_at_).norm() <= kLinearisationReuse_m) return;
   const std::size_t R = r_;
   Jac H(R, 3);
   const Vec3 ut = (p - geom_.tx).normalized();
@@ -112,45 +124,63 @@ void SlipDetector::projector(const Vec3& p, double* out) const {
   const Eigen::ColPivHouseholderQR<Jac> qr(H);
   SqMat Q = qr.householderQ();
   const Eigen::Index rank = qr.rank();
-  Eigen::Map<SqMat> P(out, R, R);
-  P = SqMat::Identity(R, R) - Q.leftCols(rank) * Q.leftCols(rank).transpose();
+  Eigen::Map<SqMat>(lin_P_.data(), R, R) = SqMat::Identity(R, R) - Q.leftCols(rank) * Q.leftCols(rank).transpose();
+  lin_full_rank_ = rank == 3;
+  if (lin_full_rank_) Eigen::Map<Pinv>(lin_pinv_.data(), 3, R) = qr.solve(SqMat::Identity(R, R));
+  lin_at_ = p, have_lin_ = true;
 }
 
-// P changes with the position by |dp| / (the legs' length, >= 0.5 m): within
-// kProjectorReuse_m of where it was last computed it is right to 1 %, which moves z by 1 % of
-// itself (the threshold is 6 sigma and more). The per-sample positions scatter by millimetres
-// across the line of sight (the GDOP), so a tighter radius would recompute it every sample.
-void SlipDetector::near_projector(const Vec3& p, double* out) const {
-  constexpr double kProjectorReuse_m = 5e-3;  // 1 % of 0.5 m
-  const std::size_t RR = r_ * r_;
-  if (!have_projector_ || (p - projector_at_).norm() > kProjectorReuse_m) {
-    projector(p, projector_cache_.data());
-    projector_at_ = p, have_projector_ = true;
+// Error of the chord step, with kappa = 1/r_tx + 1/r_rx the legs' curvature, G = H^+ and
+// rho <= 5 mm the distance to the linearisation: the step leaves the position off the
+// least-squares one by |G| rho kappa |dp|, and P removes that to first order, leaving
+// |P r - r*| <= (rho kappa)^2 |G| |dp|. For 1.4 m legs and a 1 mm step that is 0.1 um; for
+// 0.45 m legs at most 5 um, a fifth of the statistic's sigma at 100 um of path noise.
+bool SlipDetector::chord_step(const double* d, Vec3& p, double* r) const {
+  constexpr double kMaxStep_m = 5e-3;  // beyond: a slip or a new start, solved in full
+  if (bed_.excess_index != 0.0) return false;  // the projector's H is the Jacobian in air only
+  linearise(p);
+  if (!lin_full_rank_) return false;
+  const std::size_t R = r_;
+  double model[kMaxRx], e[kMaxRx];
+  model_paths(geom_, bed_, p, model);
+  for (std::size_t k = 0; k < R; ++k) e[k] = d[k] - model[k];
+  const Vec3 dp = Eigen::Map<const Pinv>(lin_pinv_.data(), 3, R) * Eigen::Map<const Eigen::VectorXd>(e, Eigen::Index(R));
+  if (!(dp.norm() <= kMaxStep_m)) return false;
+  p += dp;
+  model_paths(geom_, bed_, p, model);
+  for (std::size_t k = 0; k < R; ++k) e[k] = d[k] - model[k];
+  for (std::size_t k = 0; k < R; ++k) {
+    double pe = 0;
+    for (std::size_t l = 0; l < R; ++l) pe += lin_P_[k * R + l] * e[l];
+    r[k] = pe;
   }
-  std::copy_n(projector_cache_.data(), RR, out);
+  return true;
 }
 
 void SlipDetector::locate(std::size_t j, Vec3& p) {
-  const std::size_t s = slot(j);
-  double res2;
-  int iterations;
-  locator_.solve(&path_[s * r_], p, res2, iterations);
-  double model[kMaxRx];
-  model_paths(geom_, bed_, p, model);
-  for (std::size_t k = 0; k < r_; ++k) res_[s * r_ + k] = path_[s * r_ + k] - model[k];
+  const std::size_t s = slot(j), R = r_;
+  const double* d = &path_[s * R];
+  double* r = &res_[s * R];
+  if (!chord_step(d, p, r)) {
+    double res2, model[kMaxRx];
+    int iterations;
+    locator_.solve(d, p, res2, iterations);
+    model_paths(geom_, bed_, p, model);
+    for (std::size_t k = 0; k < R; ++k) r[k] = d[k] - model[k];
+  }
   pos_[s] = p;
+  const double* before = &sums_[s * R];
+  double* after = &sums_[slot(j + 1) * R];
+  for (std::size_t k = 0; k < R; ++k) after[k] = before[k] + r[k];
 }
 
 double SlipDetector::statistic(std::size_t c, double* delta, double* P) const {
   const std::size_t R = r_;
-  std::fill(delta, delta + R, 0.0);
-  for (std::size_t j = c - w_, s = slot(j); j < c + w_; ++j, s = s + 1 == cap_ ? 0 : s + 1) {  // no modulo per row
-    const double sign = j < c ? -1.0 : 1.0;
-    const double* r = &res_[s * R];
-    for (std::size_t k = 0; k < R; ++k) delta[k] += sign * r[k];
-  }
+  const double *before = &sums_[slot(c - w_) * R], *mid = &sums_[slot(c) * R], *after = &sums_[slot(c + w_) * R];
+  for (std::size_t k = 0; k < R; ++k) delta[k] = (after[k] - mid[k]) - (mid[k] - before[k]);
   for (std::size_t k = 0; k < R; ++k) delta[k] /= double(w_);
-  near_projector(pos_[slot(c - 1)], P);
+  linearise(pos_[slot(c - 1)]);
+  std::copy_n(lin_P_.data(), R * R, P);
   double zmax = 0;
   for (std::size_t k = 0; k < R; ++k) {
     const double pkk = P[k * R + k];

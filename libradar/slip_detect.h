@@ -6,6 +6,12 @@
 // sample c on) is a step s lambda P e_k in r: its size lambda sqrt(P_kk) tells whether the
 // receiver's path is redundant enough to see it, its direction which receiver slipped.
 //
+// Each sample is located by one Gauss-Newton step from the previous sample's position with
+// the pseudo-inverse of a linearisation computed within 5 mm (the chord method), and its
+// residual projected by that linearisation's P: the converged residual to (rho kappa)^2 |G|
+// |dp| (slip_detect.cpp). A longer step (the start, a slip) and a refractive bed (P's
+// Jacobian is the one in air) take the full locate. Window sums come from running sums.
+//
 // Detection: for each candidate sample c, Delta(c) = mean(r[c, c+W)) - mean(r[c-W, c)) and
 //   z_k(c) = (P Delta)_k / (sqrt(P_kk) sigma sqrt(2/W))   ~ N(0, 1) per receiver without a slip;
 // a slip is declared at c when max_k |z_k(c)| exceeds the threshold and is the largest
@@ -91,9 +97,11 @@ class SlipDetector {
  private:
   std::size_t slot(std::size_t j) const { return j % cap_; }
   void locate(std::size_t j, Vec3& p);            // position and residual of sample j from the guess p
+  // One Gauss-Newton step from p with H^+ of a linearisation within 5 mm, the residual r
+  // projected by its P; false where that is not accurate enough (a long step, the bed).
+  bool chord_step(const double* d, Vec3& p, double* r) const;
   double statistic(std::size_t c, double* delta, double* P) const;  // max_k |z_k(c)|; Delta and P out
-  void projector(const Vec3& p, double* P) const;  // P = I - H H^+ at p, [R * R]
-  void near_projector(const Vec3& p, double* P) const;  // P from the last one computed near p
+  void linearise(const Vec3& p) const;            // P = I - H H^+ and H^+ at p, unless one is within 5 mm
   void finalise(std::size_t c);                   // decides on a slip at candidate c
   // The best two hypotheses (receiver k, sign s) for a step at c, windows of m samples:
   // distances of the step left [sigma of the m-sample difference].
@@ -112,9 +120,10 @@ class SlipDetector {
   std::vector<Vec3> pos_;
   std::vector<double> offset_;  // per receiver: the correction added to every new sample
   mutable std::vector<double> scratch_; // [R * R + R]
-  mutable std::vector<double> projector_cache_;  // [R * R], computed at projector_at_
-  mutable Vec3 projector_at_ = Vec3::Zero();
-  mutable bool have_projector_ = false;
+  std::vector<double> sums_;    // ring: per receiver, the residuals' sum over the samples before
+  mutable std::vector<double> lin_P_, lin_pinv_;  // [R * R], [3 * R] (column-major), computed at lin_at_
+  mutable Vec3 lin_at_ = Vec3::Zero();
+  mutable bool have_lin_ = false, lin_full_rank_ = false;
   std::size_t next_ = 0;        // samples received
   std::size_t emitted_ = 0;     // samples written
   std::size_t last_slip_ = 0;   // candidates up to here are not compared with (NMS)

@@ -34,13 +34,13 @@ Vec3 trajectory(std::size_t n, double fs) {
 }
 
 // Noisy paths [n * R] of the trajectory.
-std::vector<double> paths(const Geometry& g, std::size_t n, double fs, std::uint64_t seed) {
+std::vector<double> paths(const Geometry& g, std::size_t n, double fs, std::uint64_t seed, const BedModel& bed = {}) {
   const std::size_t R = g.rx.size();
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> noise(0, kSigma);
   std::vector<double> d(n * R);
   for (std::size_t i = 0; i < n; ++i) {
-    model_paths(g, BedModel{}, trajectory(i, fs), &d[i * R]);
+    model_paths(g, bed, trajectory(i, fs), &d[i * R]);
     for (std::size_t k = 0; k < R; ++k) d[i * R + k] += noise(rng);
   }
   return d;
@@ -68,13 +68,21 @@ TEST_CASE("SlipDetect: injected slips are found, attributed and corrected") {
   const Geometry g = asymmetric();
   const double fs = 200e3;
   const std::size_t n = 40000;
-  const std::vector<double> clean = paths(g, n, fs, 5);
+  // In air every sample is one chord step; in a bed (its top above the sphere, the legs
+  // crossing 0.1-0.15 m of beads of index 1.1) every sample is a full locate.
+  BedModel bed;
+  SECTION("in air") {}
+  SECTION("in a refractive bed") {
+    bed.surface_z_m = 0.2;
+    bed.excess_index = 0.1;
+  }
+  const std::vector<double> clean = paths(g, n, fs, 5, bed);
   std::vector<double> d = clean;
   // Both signs, every receiver, two slips 10 samples apart (inside one window).
   const std::vector<Slip> slips = {{3000, 0, +1}, {9000, 2, -1}, {9010, 1, +1}, {17000, 3, -1},
                                    {25000, 0, -1}, {31000, 1, -1}, {36000, 2, +1}};
   inject(d, 4, slips);
-  const SlipSummary s = correct_slips(g, BedModel{}, trajectory(0, fs), d.data(), n, options());
+  const SlipSummary s = correct_slips(g, bed, trajectory(0, fs), d.data(), n, options());
   INFO(s.message);
   CHECK(s.ok);
   CHECK(s.samples == n);
@@ -95,6 +103,28 @@ TEST_CASE("SlipDetect: injected slips are found, attributed and corrected") {
   // direction: sigma sqrt((R - 3) / R) = 5e-5 m, within 5 % (40000 samples: 0.4 % scatter,
   // plus the linearisation).
   CHECK(s.residual_rms_m == Approx(kSigma * std::sqrt(1.0 / 4)).epsilon(0.05));
+}
+
+TEST_CASE("SlipDetect: the one-step residuals are the converged locate's") {
+  const Geometry g = asymmetric();
+  const double fs = 200e3;
+  const std::size_t n = 20000, R = 4;
+  std::vector<double> d = paths(g, n, fs, 17);
+  double exact2 = 0;
+  Locator loc(g, BedModel{}, LocateOptions{});
+  Vec3 p = trajectory(0, fs);
+  for (std::size_t i = 0; i < n; ++i) {
+    double res2, model[R];
+    int iterations;
+    loc.solve(&d[i * R], p, res2, iterations);
+    model_paths(g, BedModel{}, p, model);
+    for (std::size_t k = 0; k < R; ++k) exact2 += (d[i * R + k] - model[k]) * (d[i * R + k] - model[k]);
+  }
+  const SlipSummary s = correct_slips(g, BedModel{}, trajectory(0, fs), d.data(), n, options());
+  // slip_detect.cpp bounds each sample's |P r - r*| by (rho kappa)^2 |G| |dp|: with legs of
+  // 0.45 m (kappa 4.4 / m), rho <= 5 mm, |G| ~ 10 and steps of ~1 mm, at most 5 um; the RMS
+  // differs by at most the RMS of the differences (triangle inequality).
+  CHECK(s.residual_rms_m == Approx(std::sqrt(exact2 / double(n * R))).margin(5e-6));
 }
 
 TEST_CASE("SlipDetect: blocks equal the batch") {
