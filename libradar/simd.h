@@ -61,22 +61,37 @@ template <class V> RADAR_LANES V load(const double* p) {
 template <class V> RADAR_LANES void store(double* p, V v) { std::memcpy(p, &v, sizeof v); }
 template <class V> constexpr std::size_t lanes() { return sizeof(V) / sizeof(double); }
 
-// sum_i a[i] b[i], i < n, as four partial sums (index mod 4) combined (s0 + s1) + (s2 + s3),
-// then the last n mod 4 terms in order: the same arithmetic with V2 or V4 lanes.
-template <class V> RADAR_LANES double dot(const double* a, const double* b, std::size_t n) {
+// out[j] = sum_i a[j * lda + i] b[i], i < n, j < P, in one pass over b: each as four partial
+// sums (index mod 4) combined (s0 + s1) + (s2 + s3), then the last n mod 4 terms in order; the
+// same arithmetic with V2 or V4 lanes, and for every P.
+template <class V, std::size_t P>
+RADAR_LANES void dots(const double* a, std::size_t lda, const double* b, std::size_t n, double* out) {
   std::size_t i = 0;
-  double s[4];
+  double s[P][4];
   if constexpr (lanes<V>() == 4) {
-    V4 acc{};
-    for (; i + 4 <= n; i += 4) acc += load<V4>(a + i) * load<V4>(b + i);
-    store(s, acc);
+    V4 acc[P] = {};
+    for (; i + 4 <= n; i += 4) {
+      const V4 x = load<V4>(b + i);
+      for (std::size_t j = 0; j < P; ++j) acc[j] += load<V4>(a + j * lda + i) * x;
+    }
+    for (std::size_t j = 0; j < P; ++j) store(s[j], acc[j]);
   } else {
-    V2 lo{}, hi{};
-    for (; i + 4 <= n; i += 4) lo += load<V2>(a + i) * load<V2>(b + i), hi += load<V2>(a + i + 2) * load<V2>(b + i + 2);
-    store(s, lo), store(s + 2, hi);
+    V2 lo[P] = {}, hi[P] = {};
+    for (; i + 4 <= n; i += 4) {
+      const V2 x0 = load<V2>(b + i), x1 = load<V2>(b + i + 2);
+      for (std::size_t j = 0; j < P; ++j) lo[j] += load<V2>(a + j * lda + i) * x0, hi[j] += load<V2>(a + j * lda + i + 2) * x1;
+    }
+    for (std::size_t j = 0; j < P; ++j) store(s[j], lo[j]), store(s[j] + 2, hi[j]);
   }
-  double r = (s[0] + s[1]) + (s[2] + s[3]);
-  for (; i < n; ++i) r += a[i] * b[i];
+  for (std::size_t j = 0; j < P; ++j) {
+    double r = (s[j][0] + s[j][1]) + (s[j][2] + s[j][3]);
+    for (std::size_t k = i; k < n; ++k) r += a[j * lda + k] * b[k];
+    out[j] = r;
+  }
+}
+template <class V> RADAR_LANES double dot(const double* a, const double* b, std::size_t n) {
+  double r;
+  dots<V, 1>(a, 0, b, n, &r);
   return r;
 }
 

@@ -4,6 +4,7 @@
 #include <fftw3.h>
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <complex>
 #include <mutex>
@@ -17,6 +18,9 @@ namespace {
 // Up to this window the centred part is summed directly: cheaper than planning and running
 // the FFTs (the velocity's 21-output window; the paths' 401-sample one goes by FFT).
 constexpr std::size_t kDirectMaxLen = 64;
+// Block moments per sample at most (the filter's degree + 1): the moments kernel is
+// compiled for each count up to it.
+constexpr std::size_t kMaxMoments = 7;
 }  // namespace
 
 void SmoothingOptions::validate() const {
@@ -144,11 +148,15 @@ void SavitzkyGolay::centre_fft(const double* in, std::size_t count, std::size_t 
 }
 
 DecimatingSmoother::DecimatingSmoother(std::size_t half, int degree, std::size_t decimation, std::size_t max_block)
-    : sg_(half, degree), dec_(decimation), max_block_(max_block) {
+    : DecimatingSmoother(SavitzkyGolay(half, degree), decimation, max_block) {}
+
+DecimatingSmoother::DecimatingSmoother(const SavitzkyGolay& sg, std::size_t decimation, std::size_t max_block)
+    : sg_(sg), dec_(decimation), max_block_(max_block) {
   if (decimation < 1) throw ConfigError("smoothing decimation = 0: must be >= 1");
-  const std::size_t len = 2 * half + 1, D = decimation, p1 = std::size_t(degree) + 1;
+  assert(sg.deriv_ == 0);  // the end's mirrored fits would need the derivative's sign flip
+  const std::size_t len = 2 * sg.half_ + 1, D = decimation, p1 = std::size_t(sg.degree_) + 1;
   buf_.reserve(len + max_block);
-  if (D < 2 * p1 || len < D) return;  // the moments would cost more than they save
+  if (D < 2 * p1 || len < D || p1 > kMaxMoments) return;  // the moments would cost more than they save
   Eigen::MatrixXd P(D, p1);
   for (std::size_t u = 0; u < D; ++u)
     for (std::size_t i = 0; i < p1; ++i) P(Eigen::Index(u), Eigen::Index(i)) = std::pow(double(u) / double(D), double(i));
@@ -168,7 +176,7 @@ DecimatingSmoother::DecimatingSmoother(std::size_t half, int degree, std::size_t
     beta_.clear();
     return;
   }
-  p1_ = p1, blocks_ = blocks, shift_ = half % D;
+  p1_ = p1, blocks_ = blocks, shift_ = sg.half_ % D;
   powers_.assign(P.data(), P.data() + P.size());  // column-major: each power contiguous
   moments_.reserve((len + max_block) / D * p1 + p1);
   reset();
@@ -183,20 +191,35 @@ void DecimatingSmoother::reset() {
 
 namespace {
 // The blocks' moments and the windows' sums with SIMD lanes (simd.h): the same results with
-// AVX2 or without, bit for bit.
-template <class V>
+// AVX2 or without, bit for bit. The moments of a block in one pass over its samples, for a
+// moment count P fixed at compile time.
+template <class V, std::size_t P = 1>
 RADAR_LANES void moments_lanes(const double* x, std::size_t blocks, std::size_t D, std::size_t p1,
                                const double* powers, double* out) {
-  for (std::size_t b = 0; b < blocks; ++b, x += D)
-    for (std::size_t i = 0; i < p1; ++i) *out++ = simd::dot<V>(powers + i * D, x, D);
+  if constexpr (P < kMaxMoments)
+    if (p1 != P) return moments_lanes<V, P + 1>(x, blocks, D, p1, powers, out);
+  for (std::size_t b = 0; b < blocks; ++b) simd::dots<V, P>(powers, D, x + b * D, D, out + b * P);
 }
 RADAR_AVX2 void moments_avx2(const double* x, std::size_t blocks, std::size_t D, std::size_t p1, const double* powers,
                              double* out) {
   moments_lanes<simd::V4>(x, blocks, D, p1, powers, out);
 }
-RADAR_AVX2 double dot_avx2(const double* a, const double* b, std::size_t n) { return simd::dot<simd::V4>(a, b, n); }
-double lanes_dot(const double* a, const double* b, std::size_t n) {
-  return simd::has_avx2() ? dot_avx2(a, b, n) : simd::dot<simd::V2>(a, b, n);
+// Outputs one block apart, so each window's moments start p1 further on and its last,
+// partial block's samples D further (weights `tail`, n_tail of them).
+template <class V>
+RADAR_LANES void window_sums(const double* beta, const double* moments, std::size_t n_beta, std::size_t p1,
+                             const double* tail, std::size_t n_tail, const double* x, std::size_t D, std::size_t count,
+                             double* out) {
+  for (std::size_t o = 0; o < count; ++o, moments += p1, x += D) {
+    double y = simd::dot<V>(beta, moments, n_beta);
+    for (std::size_t t = 0; t < n_tail; ++t) y += tail[t] * x[t];
+    out[o] = y;
+  }
+}
+RADAR_AVX2 void window_sums_avx2(const double* beta, const double* moments, std::size_t n_beta, std::size_t p1,
+                                 const double* tail, std::size_t n_tail, const double* x, std::size_t D,
+                                 std::size_t count, double* out) {
+  window_sums<simd::V4>(beta, moments, n_beta, p1, tail, n_tail, x, D, count, out);
 }
 }  // namespace
 
@@ -213,13 +236,20 @@ void DecimatingSmoother::add_moments(std::size_t total) {
   mnext_ = end;
 }
 
-double DecimatingSmoother::centred(std::size_t n) const {
-  const std::size_t h = sg_.half_, first = n - h;
-  if (!p1_) return dot(sg_.centre_, first);
-  const std::size_t k0 = (first + shift_) / dec_, whole = blocks_ * dec_, len = 2 * h + 1;
-  double y = lanes_dot(beta_.data(), &moments_[(k0 - mbase_) * p1_], blocks_ * p1_);
-  for (std::size_t t = whole; t < len; ++t) y += sg_.centre_[t] * buf_[first + t - base_];
-  return y;
+std::size_t DecimatingSmoother::centred(std::size_t total, double* out) {
+  const std::size_t h = sg_.half_, len = 2 * h + 1;
+  const std::size_t count = next_ + h < total ? (total - h - next_ + dec_ - 1) / dec_ : 0;
+  if (!p1_) {
+    for (std::size_t o = 0; o < count; ++o) out[o] = dot(sg_.centre_, next_ + o * dec_ - h);
+  } else if (count) {
+    const std::size_t first = next_ - h, k0 = (first + shift_) / dec_, whole = blocks_ * dec_;
+    const double* m = &moments_[(k0 - mbase_) * p1_];
+    const double* x = &buf_[first + whole - base_];
+    (simd::has_avx2() ? window_sums_avx2 : window_sums<simd::V2>)(beta_.data(), m, blocks_ * p1_, p1_,
+                                                                   &sg_.centre_[whole], len - whole, x, dec_, count, out);
+  }
+  next_ += count * dec_;
+  return count;
 }
 
 double DecimatingSmoother::dot(const std::vector<double>& w, std::size_t first) const {
@@ -230,13 +260,16 @@ double DecimatingSmoother::dot(const std::vector<double>& w, std::size_t first) 
 std::size_t DecimatingSmoother::process(const double* in, std::size_t count, std::size_t is, double* out) {
   if (count > max_block_) throw ConfigError("smoothing block of " + std::to_string(count) + " samples: above max_block");
   const std::size_t h = sg_.half_, len = 2 * h + 1;
-  for (std::size_t n = 0; n < count; ++n) buf_.push_back(in[n * is]);  // reserved: no reallocation, no zero fill
+  // Reserved: no reallocation, no zero fill.
+  if (is == 1) buf_.insert(buf_.end(), in, in + count);
+  else
+    for (std::size_t n = 0; n < count; ++n) buf_.push_back(in[n * is]);
   const std::size_t total = base_ + buf_.size();
   if (p1_) add_moments(total);
   std::size_t m = 0;
   if (total < len) return 0;  // the start's off-centre fits need a whole window
   for (; next_ < h; next_ += dec_) out[m++] = dot(sg_.edge_[next_], 0);
-  for (; next_ + h < total; next_ += dec_) out[m++] = centred(next_);
+  m += centred(total, out + m);
   // Keep what later outputs need: the last window (the next centred output and the end's fits lie in it).
   const std::size_t keep_from = total - len;
   if (keep_from > base_) {

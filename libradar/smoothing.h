@@ -47,6 +47,8 @@ class DecimatingSmoother {
  public:
   // max_block: the largest block process() is given (the buffer is sized once).
   DecimatingSmoother(std::size_t half, int degree, std::size_t decimation, std::size_t max_block);
+  // The same with the filter's weights given (one filter's weights serve every receiver's stream).
+  DecimatingSmoother(const SavitzkyGolay& sg, std::size_t decimation, std::size_t max_block);
   void reset();
   std::size_t decimation() const { return dec_; }
   // Takes in[n * is], n < count (count <= max_block); writes the outputs now complete to
@@ -68,7 +70,7 @@ class DecimatingSmoother {
   std::vector<double> moments_;                  // of blocks [mbase_, mnext_), p1 each
   std::size_t mbase_ = 0, mnext_ = 0;
   double dot(const std::vector<double>& w, std::size_t first) const;
-  double centred(std::size_t n) const;  // the output at centred sample n
+  std::size_t centred(std::size_t total, double* out);  // the centred outputs complete among `total` samples
   void add_moments(std::size_t total);
 };
 

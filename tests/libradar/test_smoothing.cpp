@@ -51,8 +51,9 @@ TEST_CASE("Smoothing: the decimating stream equals the batch filter at every D-t
     int degree;
   };
   // (200, 2): the pipeline's; (37, 4) with D = 12: blocks offset from the stream's start;
-  // (10, 2): a window the batch filter sums directly instead of by FFT.
-  for (const Filter f : {Filter{200, 2}, Filter{37, 4}, Filter{10, 2}}) {
+  // (10, 2): a window the batch filter sums directly instead of by FFT; (60, 6): the highest
+  // degree, the most moments per block.
+  for (const Filter f : {Filter{200, 2}, Filter{37, 4}, Filter{10, 2}, Filter{60, 6}}) {
     for (std::size_t n : {5ul, 40ul, 401ul, 402ul, 5003ul}) {
       std::vector<double> y(n), batch(n);
       for (std::size_t i = 0; i < n; ++i) y[i] = 100.0 + 1e-3 * i - 2e-7 * double(i) * i + noise(rng);
