@@ -41,14 +41,19 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
   std::deque<PhaseTracker> trackers;  // deques: the stages own buffers and FFTW plans, built in place
   std::deque<DecimatingSmoother> smoothers;
   std::deque<IqDecimator> lowpass;
+  const SavitzkyGolay sg(t.half / Q, opt.smoothing.degree);  // its weights cost a hundred thousand samples' smoothing
   for (std::size_t k = 0; k < R; ++k) {
     correctors.emplace_back(iq[k]);
     trackers.emplace_back(opt.phase);
-    smoothers.emplace_back(t.half / Q, opt.smoothing.degree, Dq, B);
+    smoothers.emplace_back(sg, Dq, B);
     if (Q > 1) lowpass.emplace_back(qo);
   }
-  std::vector<double> ref(R, 0.0), phase(B), dec(B / Dq + 2);
-  std::vector<std::complex<double>> z(B), zq(Q > 1 ? std::max(lowpass[0].max_output(B), lowpass[0].max_flush()) : 0);
+  // Corrected I/Q: split into real and imaginary arrays, the phase tracker's own layout, on
+  // the direct path; interleaved for the low-pass and the Doppler rung.
+  const bool split = Q == 1 && !opt.doppler;
+  std::vector<double> ref(R, 0.0), phase(B), dec(B / Dq + 2), re(split ? B : 0), im(split ? B : 0);
+  std::vector<std::complex<double>> z(split ? 0 : B);
+  std::vector<std::complex<double>> zq(Q > 1 ? std::max(lowpass[0].max_output(B), lowpass[0].max_flush()) : 0);
   std::vector<std::size_t> filled(R, 0), seen(R, 0);
   std::vector<double>& paths = t.traj.path_m;
   paths.resize(M * R);
@@ -130,6 +135,15 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
     const std::size_t count = blk.count;
     if (opt.progress) opt.progress(0.4 + 0.6 * double(blk.first + count) / double(N));
     for (std::size_t k = 0; k < R; ++k) {
+      if (split) {
+        for (std::size_t n = 0; n < count; ++n) {
+          const std::complex<double> c = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
+          re[n] = c.real(), im[n] = c.imag();
+        }
+        trackers[k].process(re.data(), im.data(), count, phase.data());
+        feed(k, phase.data(), count);
+        continue;
+      }
       for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
       if (Q == 1) unwrap(k, z.data(), count);
       else unwrap(k, zq.data(), lowpass[k].process(z.data(), count, zq.data()));

@@ -75,43 +75,56 @@ RADAR_LANES void atan2_lanes(const double* y, const double* x, std::size_t count
   for (; n < count; ++n) out[n] = atan2_kernel(y[n], x[n]);
 }
 
-// inc[i] = increment of (re, im)[i] -> [i + 1], i < count. With `exact`, the increments
-// outside the small-angle range are computed in the same pass by the polynomial atan2 (what
-// PhaseTracker::wrapped gives them, lane for lane), and their number from index `from` on is
-// returned; without, they are left marked (kExactMark). Rare, so tested per vector.
+// inc[i] = increment of (re, im)[i] -> [i + 1], i < count, those outside the small-angle
+// range marked (kExactMark); returns how many are marked. They are counted in the lanes, not
+// tested per vector: in a clean trace they are rare, and resolve_lanes runs only if any are.
 template <class V>
-RADAR_LANES std::size_t increment_lanes(const double* re, const double* im, std::size_t count, double* inc, bool exact,
-                                        std::size_t from) {
+RADAR_LANES std::size_t increment_lanes(const double* re, const double* im, std::size_t count, double* inc) {
   constexpr std::size_t L = lanes<V>();
+  using M = typename MaskOf<V>::type;
   std::size_t i = 0, marked = 0;
+  M marks{};  // minus the marks per lane (a true comparison is -1)
   for (; i + L <= count; i += L) {
-    const V re1 = load<V>(re + i + 1), im1 = load<V>(im + i + 1), re0 = load<V>(re + i), im0 = load<V>(im + i);
-    V q = increment_kernel(re1, im1, re0, im0);
-    if (exact) {
-      const auto m = q == splat<V>(kExactMark);
-      bool any = false;
-      for (std::size_t j = 0; j < L; ++j) any |= m[j] != 0, marked += m[j] != 0 && i + j >= from;
-      if (any) q = sel(m, atan2_kernel(im1 * re0 - re1 * im0, re1 * re0 + im1 * im0), q);
-    }
+    const V q = increment_kernel(load<V>(re + i + 1), load<V>(im + i + 1), load<V>(re + i), load<V>(im + i));
+    marks += q == splat<V>(kExactMark);
     store(inc + i, q);
   }
+  for (std::size_t j = 0; j < L; ++j) marked -= std::size_t(marks[j]);
   for (; i < count; ++i) {
-    double q = increment_kernel(re[i + 1], im[i + 1], re[i], im[i]);
-    if (exact && q == kExactMark) {
-      q = atan2_kernel(im[i + 1] * re[i] - re[i + 1] * im[i], re[i + 1] * re[i] + im[i + 1] * im[i]);
-      marked += i >= from;
-    }
-    inc[i] = q;
+    inc[i] = increment_kernel(re[i + 1], im[i + 1], re[i], im[i]);
+    marked += inc[i] == kExactMark;
   }
   return marked;
+}
+
+// The marked increments of increment_lanes computed by the polynomial atan2 (what
+// PhaseTracker::wrapped gives them, lane for lane), tested per vector.
+template <class V>
+RADAR_LANES void resolve_lanes(const double* re, const double* im, std::size_t count, double* inc) {
+  constexpr std::size_t L = lanes<V>();
+  std::size_t i = 0;
+  for (; i + L <= count; i += L) {
+    const V q = load<V>(inc + i);
+    const auto m = q == splat<V>(kExactMark);
+    bool any = false;
+    for (std::size_t j = 0; j < L; ++j) any |= m[j] != 0;
+    if (!any) continue;
+    const V re1 = load<V>(re + i + 1), im1 = load<V>(im + i + 1), re0 = load<V>(re + i), im0 = load<V>(im + i);
+    store(inc + i, sel(m, atan2_kernel(im1 * re0 - re1 * im0, re1 * re0 + im1 * im0), q));
+  }
+  for (; i < count; ++i)
+    if (inc[i] == kExactMark)
+      inc[i] = atan2_kernel(im[i + 1] * re[i] - re[i + 1] * im[i], re[i + 1] * re[i] + im[i + 1] * im[i]);
 }
 
 RADAR_AVX2 void atan2_avx2(const double* y, const double* x, std::size_t count, double* out) {
   atan2_lanes<V4>(y, x, count, out);
 }
-RADAR_AVX2 std::size_t increments_avx2(const double* re, const double* im, std::size_t count, double* inc, bool exact,
-                                       std::size_t from) {
-  return increment_lanes<V4>(re, im, count, inc, exact, from);
+RADAR_AVX2 std::size_t increments_avx2(const double* re, const double* im, std::size_t count, double* inc) {
+  return increment_lanes<V4>(re, im, count, inc);
+}
+RADAR_AVX2 void resolve_avx2(const double* re, const double* im, std::size_t count, double* inc) {
+  resolve_lanes<V4>(re, im, count, inc);
 }
 }  // namespace
 
@@ -135,9 +148,10 @@ void PhaseOptions::validate() const {
 
 PhaseTracker::PhaseTracker(const PhaseOptions& opt) : opt_(opt) {
   opt_.validate();
-  re_.assign(opt_.block_samples + 1, 0.0);
-  im_.assign(opt_.block_samples + 1, 0.0);
-  scratch_.assign(opt_.block_samples + 1, 0.0);
+  re_.assign(opt_.block_samples, 0.0);
+  im_.assign(opt_.block_samples, 0.0);
+  scratch_.assign(opt_.block_samples, 0.0);
+  strided_.assign(opt_.block_samples, 0.0);
 }
 
 void PhaseTracker::reset() {
@@ -156,24 +170,37 @@ double PhaseTracker::wrapped(double y, double x) const {
 
 void PhaseTracker::process(const std::complex<double>* z, std::size_t count, std::size_t stride, double* out,
                            std::size_t out_stride) {
+  double *re = re_.data(), *im = im_.data();
   for (std::size_t first = 0; first < count; first += opt_.block_samples) {
     const std::size_t c = std::min(opt_.block_samples, count - first);
-    if (opt_.method == PhaseOptions::Method::Atan2)
-      block_atan2(z + first * stride, c, stride, out + first * out_stride, out_stride);
-    else
-      block_increments(z + first * stride, c, stride, out + first * out_stride, out_stride);
-    total_ += c;
+    for (std::size_t n = 0; n < c; ++n) re[n] = z[(first + n) * stride].real(), im[n] = z[(first + n) * stride].imag();
+    if (out_stride == 1) {
+      block(re, im, c, out + first);
+    } else {
+      block(re, im, c, strided_.data());
+      for (std::size_t n = 0; n < c; ++n) out[(first + n) * out_stride] = strided_[n];
+    }
   }
 }
 
-void PhaseTracker::block_atan2(const std::complex<double>* z, std::size_t count, std::size_t stride, double* out,
-                               std::size_t out_stride) {
+void PhaseTracker::process(const double* re, const double* im, std::size_t count, double* out) {
+  for (std::size_t first = 0; first < count; first += opt_.block_samples)
+    block(re + first, im + first, std::min(opt_.block_samples, count - first), out + first);
+}
+
+void PhaseTracker::block(const double* re, const double* im, std::size_t count, double* out) {
+  if (opt_.method == PhaseOptions::Method::Atan2)
+    block_atan2(re, im, count, out);
+  else
+    block_increments(re, im, count, out);
+  total_ += count;
+}
+
+void PhaseTracker::block_atan2(const double* re, const double* im, std::size_t count, double* out) {
   double* w = scratch_.data();
   if (opt_.arctan == PhaseOptions::Arctan::Std) {
-    for (std::size_t n = 0; n < count; ++n) w[n] = std::atan2(z[n * stride].imag(), z[n * stride].real());
+    for (std::size_t n = 0; n < count; ++n) w[n] = std::atan2(im[n], re[n]);
   } else {
-    double *re = re_.data(), *im = im_.data();
-    for (std::size_t n = 0; n < count; ++n) re[n] = z[n * stride].real(), im[n] = z[n * stride].imag();
     fast_atan2_block(im, re, count, w);  // the vectorised pass
   }
   std::size_t n = 0;
@@ -189,73 +216,87 @@ void PhaseTracker::block_atan2(const std::complex<double>* z, std::size_t count,
     const double d = w[n] - prev;
     k += std::int64_t(d < -M_PI) - std::int64_t(d > M_PI);
     prev = w[n];
-    out[n * out_stride] = kTwoPi * double(k) + w[n];
+    out[n] = kTwoPi * double(k) + w[n];
   }
   cycles_ = k;
   prev_ = prev;
 }
 
 // Increments: inc[n] = arg(z[n] conj(z[n-1])). The vectorised pass computes the small-angle
-// rational approximation where |tan(inc)| <= kIncrementMaxTan and marks the rest; the scalar
-// pass computes the marked ones exactly, sums, and at every anchor (global index a multiple of
-// anchor_interval) replaces the running offset by the wrapped phase, moving the 2 pi k it was
-// away from it into the integer counter. So the result equals the Atan2 rung's to within
+// rational approximation where |tan(inc)| <= kIncrementMaxTan and marks the rest, which are
+// then computed exactly; the scalar pass sums, and at every anchor (global index a multiple
+// of anchor_interval) replaces the running offset by the wrapped phase, moving the 2 pi k it
+// was away from it into the integer counter. So the result equals the Atan2 rung's to within
 // anchor_interval * kIncrementMaxError (same cycle decisions: both take the step in (-pi, pi]).
-void PhaseTracker::block_increments(const std::complex<double>* z, std::size_t count, std::size_t stride,
-                                    double* out, std::size_t out_stride) {
+void PhaseTracker::block_increments(const double* re, const double* im, std::size_t count, double* out) {
   if (count == 0) return;
-  double *re = re_.data(), *im = im_.data(), *inc = scratch_.data();
-  re[0] = prev_z_.real(), im[0] = prev_z_.imag();
-  for (std::size_t n = 0; n < count; ++n) re[n + 1] = z[n * stride].real(), im[n + 1] = z[n * stride].imag();
-  std::size_t n = started_ ? 0 : 1;  // the very first sample has no increment: an anchor (total_ == 0)
-  const bool poly = opt_.arctan == PhaseOptions::Arctan::Polynomial;  // then the vectorised pass resolves them
-  exact_increments_ += has_avx2() ? increments_avx2(re, im, count, inc, poly, n)
-                                  : increment_lanes<V2>(re, im, count, inc, poly, n);
-  if (!started_) {
+  double* inc = scratch_.data();
+  const bool poly = opt_.arctan == PhaseOptions::Arctan::Polynomial;
+  auto exact = [&](double re1, double im1, double re0, double im0) {  // the lanes' arithmetic, for one
+    const double b = im1 * re0 - re1 * im0, a = re1 * re0 + im1 * im0;
+    return poly ? atan2_kernel(b, a) : std::atan2(b, a);
+  };
+  std::size_t n = 0;
+  if (!started_) {  // the very first sample has no increment: an anchor (total_ == 0)
     started_ = true;
-    prev_ = wrapped(im[1], re[1]);
+    prev_ = wrapped(im[0], re[0]);
     out[0] = prev_;
+    n = 1;
+  } else {
+    const double pr = prev_z_.real(), pi = prev_z_.imag();
+    inc[0] = increment_kernel(re[0], im[0], pr, pi);
+    if (inc[0] == kExactMark) inc[0] = exact(re[0], im[0], pr, pi), ++exact_increments_;
   }
-  for (std::size_t i = n; !poly && i < count; ++i)  // std::atan2 for the marked ones, before the sums
-    if (inc[i] == kExactMark) {
-      const double a = re[i + 1] * re[i] + im[i + 1] * im[i];
-      const double b = im[i + 1] * re[i] - re[i + 1] * im[i];
-      inc[i] = wrapped(b, a);
-      ++exact_increments_;
-    }
+  // inc[i], 1 <= i < count: the vectorised pass, then the marked ones.
+  const std::size_t marked =
+      has_avx2() ? increments_avx2(re, im, count - 1, inc + 1) : increment_lanes<V2>(re, im, count - 1, inc + 1);
+  exact_increments_ += marked;
+  if (marked && poly) {
+    if (has_avx2())
+      resolve_avx2(re, im, count - 1, inc + 1);
+    else
+      resolve_lanes<V2>(re, im, count - 1, inc + 1);
+  } else if (marked) {
+    for (std::size_t i = 1; i < count; ++i)
+      if (inc[i] == kExactMark) inc[i] = exact(re[i], im[i], re[i - 1], im[i - 1]);
+  }
   // The offset is summed in groups of G samples aligned to the global index: within a group
   // the partial sum L runs from zero, and the group's base O takes one addition per group.
   // The groups' chains are independent, so the processor overlaps them (a plain running sum
   // waits one addition latency per sample). Aligned to the global index, the arithmetic does
-  // not depend on the blocks; anchors must then fall on group starts.
+  // not depend on the blocks; anchors must then fall on group starts (G divides M).
   const std::uint64_t M = opt_.anchor_interval, G = M % kGroup == 0 ? kGroup : 1;
-  std::uint64_t rM = (total_ + n) % M, rG = (total_ + n) % G;  // the global index modulo M and G
+  std::uint64_t r = (total_ + n) % M;  // the global index modulo M; r & (G - 1): its place in the group
   double O = prev_, L = group_sum_;
   std::int64_t k = cycles_;
   double base = kTwoPi * double(k);
+  auto sum = [&](std::size_t i) {
+    L += inc[i];
+    out[i] = base + (O + L);
+  };
   while (n < count) {
-    if (rG == 0) O += L, L = 0;
-    if (rM == 0) {  // o += d, then snapped to the wrapped phase; the count takes the difference
-      const double w = wrapped(im[n + 1], re[n + 1]);
+    if ((r & (G - 1)) == 0) O += L, L = 0;
+    if (r == 0) {  // o += d, then snapped to the wrapped phase; the count takes the difference
+      const double w = wrapped(im[n], re[n]);
       k += std::llround((O + inc[n] - w) / kTwoPi);
       base = kTwoPi * double(k);
       O = w;
-      out[n * out_stride] = base + O;
-      ++n, rM = 1 % M, rG = 1 % G;
+      out[n] = base + O;
+      ++n, r = 1 % M;
       continue;
     }
-    const std::size_t len = std::min<std::size_t>(count - n, std::size_t(G - rG));  // to the group's end
-    for (const std::size_t end = n + len; n < end; ++n) {
-      L += inc[n];
-      out[n * out_stride] = base + (O + L);
-    }
-    rG = rG + len == G ? 0 : rG + len;
-    rM = rM + len == M ? 0 : rM + len;  // a group never passes an anchor: they fall on group starts
+    const std::size_t len = std::min<std::size_t>(count - n, std::size_t(G - (r & (G - 1))));  // to the group's end
+    if (len == kGroup)  // the common case, unrolled
+      for (std::size_t j = 0; j < kGroup; ++j) sum(n + j);
+    else
+      for (std::size_t j = 0; j < len; ++j) sum(n + j);
+    n += len, r += len;  // a group never passes an anchor: they fall on group starts
+    if (r == M) r = 0;
   }
   cycles_ = k;
   prev_ = O;
   group_sum_ = L;
-  prev_z_ = {re[count], im[count]};
+  prev_z_ = {re[count - 1], im[count - 1]};
 }
 
 }  // namespace radar

@@ -72,6 +72,9 @@ class PhaseTracker {
   // one after another give exactly what one call on the whole sequence gives.
   void process(const std::complex<double>* z, std::size_t count, std::size_t stride, double* out,
                std::size_t out_stride);
+  // The same with the real and imaginary parts in arrays of their own (the vectorised
+  // passes' layout, so they take them without a copy), into out[n].
+  void process(const double* re, const double* im, std::size_t count, double* out);
   std::int64_t cycles() const { return cycles_; }
   std::uint64_t samples() const { return total_; }  // samples processed since reset
   // Increments only: increments outside the small-angle range computed exactly (diagnostic:
@@ -87,12 +90,12 @@ class PhaseTracker {
   std::complex<double> prev_z_{1.0, 0.0};  // Increments: previous sample
   std::uint64_t total_ = 0;
   std::uint64_t exact_increments_ = 0;
-  std::vector<double> re_, im_, scratch_;  // block_samples + 1 each
+  std::vector<double> re_, im_, scratch_;  // block_samples each
+  std::vector<double> strided_;  // block_samples: the output before it goes to a strided destination
   double wrapped(double y, double x) const;
-  void block_atan2(const std::complex<double>* z, std::size_t count, std::size_t stride, double* out,
-                   std::size_t out_stride);
-  void block_increments(const std::complex<double>* z, std::size_t count, std::size_t stride, double* out,
-                        std::size_t out_stride);
+  void block(const double* re, const double* im, std::size_t count, double* out);  // contiguous out
+  void block_atan2(const double* re, const double* im, std::size_t count, double* out);
+  void block_increments(const double* re, const double* im, std::size_t count, double* out);
 };
 
 }  // namespace radar

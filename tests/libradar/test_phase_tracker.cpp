@@ -140,6 +140,31 @@ TEST_CASE("PhaseTracker: fast rungs give the same result in blocks as in one cal
   }
 }
 
+TEST_CASE("PhaseTracker: split real and imaginary arrays, and a strided output, give what the complex samples give") {
+  const std::size_t n = 20000;
+  const auto z = noisy_trace(n, 4, 0.4);  // SNR 5 dB: the exact increments in most vectors
+  std::vector<double> re(n), im(n);
+  for (std::size_t i = 0; i < n; ++i) re[i] = z[i].real(), im[i] = z[i].imag();
+  for (auto m : {PhaseOptions::Method::Atan2, PhaseOptions::Method::Increments})
+    for (auto a : {PhaseOptions::Arctan::Std, PhaseOptions::Arctan::Polynomial}) {
+      PhaseOptions o = fast_options(m, 1000);
+      o.arctan = a, o.block_samples = 100;
+      PhaseTracker c(o), s(o), t(o);
+      std::vector<double> complex(n), split(n), strided(2 * n);
+      c.process(z.data(), n, 1, complex.data(), 1);
+      for (std::size_t first = 0; first < n; first += 777) {
+        const std::size_t count = std::min<std::size_t>(777, n - first);
+        s.process(&re[first], &im[first], count, &split[first]);
+        t.process(&z[first], count, 1, &strided[2 * first], 2);
+      }
+      CHECK(split == complex);  // the same arithmetic per sample: bit-identical
+      CHECK(s.exact_increments() == c.exact_increments());
+      bool same = true;
+      for (std::size_t i = 0; i < n; ++i) same &= strided[2 * i] == complex[i];
+      CHECK(same);
+    }
+}
+
 TEST_CASE("PhaseTracker: fast rungs agree with std::atan2 on a noisy trace") {
   const std::size_t n = 200000;
   for (double sigma : {0.05, 0.7}) {  // 23 dB and 0 dB per sample
