@@ -41,7 +41,8 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
   std::deque<PhaseTracker> trackers;  // deques: the stages own buffers and FFTW plans, built in place
   std::deque<DecimatingSmoother> smoothers;
   std::deque<IqDecimator> lowpass;
-  const SavitzkyGolay sg(t.half / Q, opt.smoothing.degree);  // its weights cost a hundred thousand samples' smoothing
+  // One filter for every receiver: its weights cost as much as smoothing a second of one receiver.
+  const SavitzkyGolay sg(t.half / Q, opt.smoothing.degree);
   for (std::size_t k = 0; k < R; ++k) {
     correctors.emplace_back(iq[k]);
     trackers.emplace_back(opt.phase);
@@ -51,7 +52,7 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
   // Corrected I/Q: split into real and imaginary arrays, the phase tracker's own layout, on
   // the direct path; interleaved for the low-pass and the Doppler rung.
   const bool split = Q == 1 && !opt.doppler;
-  std::vector<double> ref(R, 0.0), phase(B), dec(B / Dq + 2), re(split ? B : 0), im(split ? B : 0);
+  std::vector<double> ref(R, 0.0), dec(B / Dq + 2), re(split ? B : 0), im(split ? B : 0);
   std::vector<std::complex<double>> z(split ? 0 : B);
   std::vector<std::complex<double>> zq(Q > 1 ? std::max(lowpass[0].max_output(B), lowpass[0].max_flush()) : 0);
   std::vector<std::size_t> filled(R, 0), seen(R, 0);
@@ -66,15 +67,20 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
     t.raw_first = seg0, raw_end = seg1;
     t.raw.resize((raw_end - std::min(raw_end, t.raw_first)) * R), t.raw_rate_hz = fq;
   }
-  auto feed = [&](std::size_t k, const double* ph, std::size_t count) {  // phases in stream order
+  auto take = [&](std::size_t k, const double* ph, std::size_t count) {  // what the phases serve besides the smoothing
     for (std::size_t n = seen[k]; n < std::min(seen[k] + count, nref); ++n) ref[k] += ph[n - seen[k]];
     if (opt.batch)
       for (std::size_t n = std::max(seen[k], t.raw_first); n < std::min(seen[k] + count, raw_end); ++n)
         t.raw[(n - t.raw_first) * R + k] = ph[n - seen[k]];
     seen[k] += count;
-    const std::size_t m = smoothers[k].process(ph, count, 1, dec.data());
+  };
+  auto smoothed = [&](std::size_t k, std::size_t m) {  // dec[j], j < m: receiver k's next smoothed phases
     for (std::size_t j = 0; j < m; ++j) paths[(filled[k] + j) * R + k] = dec[j];
     filled[k] += m;
+  };
+  auto feed = [&](std::size_t k, const double* ph, std::size_t count) {
+    take(k, ph, count);
+    smoothed(k, smoothers[k].process(ph, count, 1, dec.data()));
   };
   // Doppler: the run unwrapped in pieces, so that memory stays bounded: the segment whole, the
   // rests on either side in pieces of kDopplerPiece. Each piece continues the phase where the
@@ -111,8 +117,10 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
   };
   auto unwrap = [&](std::size_t k, const std::complex<double>* zk, std::size_t count) {
     if (!opt.doppler) {
-      trackers[k].process(zk, count, 1, phase.data(), 1);
-      return feed(k, phase.data(), count);
+      double* ph = smoothers[k].input(count);  // the phases go straight into the smoother's buffer
+      trackers[k].process(zk, count, 1, ph, 1);
+      take(k, ph, count);
+      return smoothed(k, smoothers[k].commit(count, dec.data()));
     }
     for (std::size_t i = 0; i < count;) {
       const std::size_t n = given[k] + i, end = std::min(count, i + (piece_end(n) - n));
@@ -140,8 +148,10 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
           const std::complex<double> c = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
           re[n] = c.real(), im[n] = c.imag();
         }
-        trackers[k].process(re.data(), im.data(), count, phase.data());
-        feed(k, phase.data(), count);
+        double* ph = smoothers[k].input(count);
+        trackers[k].process(re.data(), im.data(), count, ph);
+        take(k, ph, count);
+        smoothed(k, smoothers[k].commit(count, dec.data()));
         continue;
       }
       for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
@@ -152,9 +162,7 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
   for (std::size_t k = 0; k < R; ++k) {
     if (Q > 1) unwrap(k, zq.data(), lowpass[k].flush(zq.data()));
     if (opt.doppler && !piece[k].empty()) doppler_piece(k);  // a piece up to the end
-    const std::size_t m = smoothers[k].finish(dec.data());
-    for (std::size_t j = 0; j < m; ++j) paths[(filled[k] + j) * R + k] = dec[j];
-    filled[k] += m;
+    smoothed(k, smoothers[k].finish(dec.data()));
     assert(filled[k] == M);
     const double d0 = bistatic_path(info.scene.initial_position_m, info.geometry.tx, info.geometry.rx[k], bed);
     const double rk = ref[k] / double(nref);

@@ -155,7 +155,7 @@ DecimatingSmoother::DecimatingSmoother(const SavitzkyGolay& sg, std::size_t deci
   if (decimation < 1) throw ConfigError("smoothing decimation = 0: must be >= 1");
   assert(sg.deriv_ == 0);  // the end's mirrored fits would need the derivative's sign flip
   const std::size_t len = 2 * sg.half_ + 1, D = decimation, p1 = std::size_t(sg.degree_) + 1;
-  buf_.reserve(len + max_block);
+  buf_.assign(len + max_block, 0.0);
   if (D < 2 * p1 || len < D || p1 > kMaxMoments) return;  // the moments would cost more than they save
   Eigen::MatrixXd P(D, p1);
   for (std::size_t u = 0; u < D; ++u)
@@ -183,8 +183,7 @@ DecimatingSmoother::DecimatingSmoother(const SavitzkyGolay& sg, std::size_t deci
 }
 
 void DecimatingSmoother::reset() {
-  buf_.clear();
-  base_ = next_ = 0;
+  held_ = base_ = next_ = 0;
   moments_.clear();
   mbase_ = mnext_ = shift_ > 0;  // block 0 would start before the stream
 }
@@ -258,13 +257,21 @@ double DecimatingSmoother::dot(const std::vector<double>& w, std::size_t first) 
 }
 
 std::size_t DecimatingSmoother::process(const double* in, std::size_t count, std::size_t is, double* out) {
+  double* x = input(count);
+  for (std::size_t n = 0; n < count; ++n) x[n] = in[n * is];
+  return commit(count, out);
+}
+
+double* DecimatingSmoother::input(std::size_t count) {
   if (count > max_block_) throw ConfigError("smoothing block of " + std::to_string(count) + " samples: above max_block");
+  return buf_.data() + held_;
+}
+
+std::size_t DecimatingSmoother::commit(std::size_t count, double* out) {
   const std::size_t h = sg_.half_, len = 2 * h + 1;
-  // Reserved: no reallocation, no zero fill.
-  if (is == 1) buf_.insert(buf_.end(), in, in + count);
-  else
-    for (std::size_t n = 0; n < count; ++n) buf_.push_back(in[n * is]);
-  const std::size_t total = base_ + buf_.size();
+  held_ += count;
+  assert(held_ <= buf_.size());  // count <= max_block, and at most a window is held between blocks
+  const std::size_t total = base_ + held_;
   if (p1_) add_moments(total);
   std::size_t m = 0;
   if (total < len) return 0;  // the start's off-centre fits need a whole window
@@ -273,8 +280,9 @@ std::size_t DecimatingSmoother::process(const double* in, std::size_t count, std
   // Keep what later outputs need: the last window (the next centred output and the end's fits lie in it).
   const std::size_t keep_from = total - len;
   if (keep_from > base_) {
-    buf_.erase(buf_.begin(), buf_.begin() + std::ptrdiff_t(keep_from - base_));
-    base_ = keep_from;
+    const std::size_t drop = keep_from - base_;
+    std::copy(buf_.begin() + std::ptrdiff_t(drop), buf_.begin() + std::ptrdiff_t(held_), buf_.begin());
+    held_ -= drop, base_ = keep_from;
   }
   const std::size_t first_needed = (keep_from + shift_ + dec_ - 1) / dec_;  // first block starting in the buffer
   if (p1_ && first_needed > mbase_) {
@@ -286,7 +294,7 @@ std::size_t DecimatingSmoother::process(const double* in, std::size_t count, std
 }
 
 std::size_t DecimatingSmoother::finish(double* out) {
-  const std::size_t h = sg_.half_, len = 2 * h + 1, total = base_ + buf_.size();
+  const std::size_t h = sg_.half_, len = 2 * h + 1, total = base_ + held_;
   std::size_t m = 0;
   if (total == 0) return 0;
   if (total < len) {  // the whole stream is shorter than one window: one fit over all of it

@@ -54,14 +54,18 @@ class DecimatingSmoother {
   // Takes in[n * is], n < count (count <= max_block); writes the outputs now complete to
   // out and returns how many.
   std::size_t process(const double* in, std::size_t count, std::size_t is, double* out);
+  // The same without the copy in: the caller writes the block's `count` samples (count <=
+  // max_block) at input(count), then commit(count, out) does what process() does.
+  double* input(std::size_t count);
+  std::size_t commit(std::size_t count, double* out);
   // After the last block: writes the remaining outputs (at most half / D + 2) and returns how many.
   std::size_t finish(double* out);
 
  private:
   SavitzkyGolay sg_;
   std::size_t dec_, max_block_;
-  std::vector<double> buf_;  // samples [base_, base_ + buf_.size()) of the stream
-  std::size_t base_ = 0, next_ = 0;  // index of buf_[0]; next output sample
+  std::vector<double> buf_;  // a window + max_block; samples [base_, base_ + held_) of the stream
+  std::size_t held_ = 0, base_ = 0, next_ = 0;  // samples held; index of buf_[0]; next output sample
   // Block moments (empty when D is too small for them to pay): block k holds the samples
   // [k D - shift_, (k + 1) D - shift_), so that a centred window starts at a block's start.
   std::size_t p1_ = 0, blocks_ = 0, shift_ = 0;  // moments per block; whole blocks per window

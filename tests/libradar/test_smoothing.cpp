@@ -75,6 +75,18 @@ TEST_CASE("Smoothing: the decimating stream equals the batch filter at every D-t
           // rounding, ~1e-16 of the 100-unit offset times the weights' absolute sum (~2),
           // amplified by the moments' basis conditioning (< 1e3 for degree 4).
           CHECK(worst < 1e-11);
+          // Written in place (input, commit) and sharing the filter's weights: the same outputs, bit for bit.
+          radar::DecimatingSmoother zc(SavitzkyGolay(f.half, f.degree), dec, block);
+          std::vector<double> again(out.size());
+          std::size_t m2 = 0;
+          for (std::size_t i = 0; i < n; i += block) {
+            const std::size_t count = std::min(block, n - i);
+            std::copy(&y[i], &y[i] + count, zc.input(count));
+            m2 += zc.commit(count, &again[m2]);
+          }
+          m2 += zc.finish(&again[m2]);
+          CHECK(m2 == m);
+          CHECK(again == out);
         }
       }
     }
