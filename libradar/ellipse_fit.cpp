@@ -11,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "libradar/errors.h"
+#include "libradar/simd.h"
 
 namespace radar {
 namespace {
@@ -87,6 +88,42 @@ void EllipseFitOptions::validate() const {
 IqCorrector::IqCorrector(const ReceiverCorrection& c)
     : i0_(c.dc_i_v), q0_(c.dc_q_v), inv_g_(1.0 / c.gain), sin_psi_(std::sin(c.skew_rad)),
       inv_cos_psi_(1.0 / std::cos(c.skew_rad)) {}
+
+namespace {
+// The samples come interleaved and strided (all receivers of a sample side by side): each
+// lane's I and Q are loaded alone, the arithmetic is done L at a time.
+template <class V>
+RADAR_LANES std::size_t correct_lanes(const double* c, const double* iq, std::size_t stride, std::size_t count,
+                                      double* re, double* im) {
+  using namespace simd;
+  constexpr std::size_t L = lanes<V>();
+  const V i0 = splat<V>(c[0]), q0 = splat<V>(c[1]), inv_g = splat<V>(c[2]), sin_psi = splat<V>(c[3]),
+          inv_cos_psi = splat<V>(c[4]);
+  std::size_t n = 0;
+  for (; n + L <= count; n += L, iq += L * stride) {
+    V i, q;
+    for (std::size_t j = 0; j < L; ++j) i[j] = iq[j * stride], q[j] = iq[j * stride + 1];
+    const V ic = i - i0;
+    store(re + n, ic);
+    store(im + n, ((q - q0) * inv_g - ic * sin_psi) * inv_cos_psi);
+  }
+  return n;
+}
+RADAR_AVX2 std::size_t correct_avx2(const double* c, const double* iq, std::size_t stride, std::size_t count,
+                                    double* re, double* im) {
+  return correct_lanes<simd::V4>(c, iq, stride, count, re, im);
+}
+}  // namespace
+
+void IqCorrector::apply(const double* iq, std::size_t stride, std::size_t count, double* re, double* im) const {
+  const double c[] = {i0_, q0_, inv_g_, sin_psi_, inv_cos_psi_};
+  std::size_t n = simd::has_avx2() ? correct_avx2(c, iq, stride, count, re, im)
+                                   : correct_lanes<simd::V2>(c, iq, stride, count, re, im);
+  for (; n < count; ++n) {
+    const std::complex<double> z = (*this)(iq[n * stride], iq[n * stride + 1]);
+    re[n] = z.real(), im[n] = z.imag();
+  }
+}
 
 namespace {
 

@@ -51,6 +51,9 @@ class IqCorrector {
     const double ic = i - i0_;
     return {ic, ((q - q0_) * inv_g_ - ic * sin_psi_) * inv_cos_psi_};
   }
+  // re[n] + j im[n] = (*this)(iq[n * stride], iq[n * stride + 1]), n < count: the same
+  // arithmetic, bit for bit, in SIMD lanes (simd.h), into the phase tracker's split layout.
+  void apply(const double* iq, std::size_t stride, std::size_t count, double* re, double* im) const;
 
  private:
   double i0_ = 0, q0_ = 0, inv_g_ = 1, sin_psi_ = 0, inv_cos_psi_ = 1;

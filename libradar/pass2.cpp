@@ -144,10 +144,7 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
     if (opt.progress) opt.progress(0.4 + 0.6 * double(blk.first + count) / double(N));
     for (std::size_t k = 0; k < R; ++k) {
       if (split) {
-        for (std::size_t n = 0; n < count; ++n) {
-          const std::complex<double> c = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
-          re[n] = c.real(), im[n] = c.imag();
-        }
+        correctors[k].apply(buf + 2 * k, 2 * R, count, re.data(), im.data());
         double* ph = smoothers[k].input(count);
         trackers[k].process(re.data(), im.data(), count, ph);
         take(k, ph, count);

@@ -257,3 +257,23 @@ TEST_CASE("EllipseFit: the ladder against the noise floor on quarter, half and f
   // One full turn without drift: every rung at the floor (within 2 %).
   for (double x : {f0d.direct, f0d.taubin, f0d.hyper, f0d.geometric}) CHECK(x < 1.02 * f0d.floor);
 }
+
+TEST_CASE("EllipseFit: the correction of a strided block equals the correction of each sample") {
+  radar::ReceiverCorrection c;
+  c.dc_i_v = 0.2, c.dc_q_v = -0.1, c.gain = 1.1, c.skew_rad = 0.09;
+  const radar::IqCorrector corr(c);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> volts(0.0, 0.4);
+  // 3 receivers interleaved (stride 6), 103 samples: whole vectors and a remainder.
+  const std::size_t n = 103, stride = 6;
+  std::vector<double> iq(n * stride);
+  for (double& v : iq) v = volts(rng);
+  std::vector<double> re(n), im(n);
+  corr.apply(iq.data() + 2, stride, n, re.data(), im.data());
+  bool same = true;
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::complex<double> z = corr(iq[k * stride + 2], iq[k * stride + 3]);
+    same &= re[k] == z.real() && im[k] == z.imag();
+  }
+  CHECK(same);  // the same arithmetic per sample: bit-identical
+}
