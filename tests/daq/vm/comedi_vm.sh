@@ -8,6 +8,8 @@
 # config errors a card gives (a rate it cannot run, a channel or a range it lacks) are
 # checked to name the field, and SIGTERM to stop the server with exit 0.
 #
+# Not one of ctest's tests (tests/daq/*.sh are; this is in vm/): it needs what the README's
+# set-up does not install, and `.ci/run` runs it as a step of its own.
 # Needs qemu-system-x86_64 and network access to Debian's archive (apt-get download of the
 # kernel and busybox-static, cached in WORK_DIR). No root, no KVM: qemu emulates.
 # Usage: comedi_vm.sh RADAR_BINARY [WORK_DIR]
