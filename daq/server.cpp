@@ -391,12 +391,16 @@ void Server::stop() {
 ServerStatus Server::status() const {
   Impl& m = *impl_;
   if (!m.running) return m.status_now();
-  std::promise<ServerStatus> promise;
-  auto result = promise.get_future();
-  asio::post(m.io, [&m, &promise] { promise.set_value(m.status_now()); });
-  if (result.wait_for(std::chrono::seconds(2)) != std::future_status::ready)
-    throw ProcessingError("server status: the network thread did not answer within 2 s");
-  return result.get();
+  auto promise = std::make_shared<std::promise<ServerStatus>>();
+  auto result = promise->get_future();
+  asio::post(m.io, [&m, promise] { promise->set_value(m.status_now()); });
+  // The network thread may have just ended (running turns false after it has): its status
+  // is then the last one, read here.
+  for (int waited_ms = 0; waited_ms < 2000; waited_ms += 10) {
+    if (result.wait_for(std::chrono::milliseconds(10)) == std::future_status::ready) return result.get();
+    if (!m.running) return m.status_now();
+  }
+  throw ProcessingError("server status: the network thread did not answer within 2 s");
 }
 
 }  // namespace radar::daq
