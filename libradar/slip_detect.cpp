@@ -134,7 +134,7 @@ void SlipDetector::linearise(const Vec3& p) const {
 // rho <= 5 mm the distance to the linearisation: the step leaves the position off the
 // least-squares one by |G| rho kappa |dp|, and P removes that to first order, leaving
 // |P r - r*| <= (rho kappa)^2 |G| |dp|. For 1.4 m legs and a 1 mm step that is 0.1 um; for
-// 0.45 m legs at most 5 um, a fifth of the statistic's sigma at 100 um of path noise.
+// 0.45 m legs at most 5 um, a seventh of the statistic's sigma (35 um at 100 um of noise, W = 16).
 bool SlipDetector::chord_step(const double* d, Vec3& p, double* r) const {
   constexpr double kMaxStep_m = 5e-3;  // beyond: a slip or a new start, solved in full
   if (bed_.excess_index != 0.0) return false;  // the projector's H is the Jacobian in air only
