@@ -12,6 +12,9 @@ const errors = [];  // what the page logged as errors
 const text = (page, id) => page.textContent("#" + id);
 const waitText = (page, id, re, timeout) =>
   page.waitForFunction(([i, s]) => new RegExp(s).test(document.getElementById(i).textContent), [id, re.source], { timeout });
+// A step that has not happened in `ms` fails naming itself, rather than at the script's timeout.
+const within = (what, ms, promise) => Promise.race([promise, new Promise((_, reject) =>
+  setTimeout(() => reject(new Error(`${what}: not within ${ms / 1000} s`)), ms).unref())]);
 
 (async () => {
   const context = await chromium.launchPersistentContext(fs.mkdtempSync(path.join(out, "profile-")), {
@@ -47,18 +50,18 @@ const waitText = (page, id, re, timeout) =>
     // trail's 0.1 s (the path grows at ~2 m/s, 60 wavelengths a second).
     const midFall = page.evaluate(() => canvasesWhen((s) => s.tracker.state === "tracking" && s.tracker.have_position && s.tracker.speed_mps > 1));
     await page.click("#trigger");
-    save("live", await midFall);
+    save("live", await within("a snapshot mid-fall, tracked above 1 m/s", 20000, midFall));
     // The fitted ellipse once the trail's 0.1 s holds only the sphere at rest: 0.15 s of
     // samples after the first snapshot that shows the impact. Earlier, the fall's last turns
     // are still in the trail, drawn over the ellipse, and hide parts of it.
-    save("iq", await page.evaluate(() => {
+    save("iq", await within("a snapshot 0.15 s after the impact", 20000, page.evaluate(() => {
       let from = null;
       return canvasesWhen((s) => {
         if (!s.last_drop?.impact_found) return false;
         from = from ?? s.stream.samples;
         return s.stream.samples - from >= 0.15 * s.stream.sample_rate_hz;
       });
-    }));
+    })));
     await waitText(page, "impact", /m\/s/, 15000);
     const seen = { impact: await text(page, "impact"), last_drop: await text(page, "last-drop"),
                    drops: await text(page, "drops"), latency: await text(page, "latency"), counters: await text(page, "counters") };

@@ -12,8 +12,16 @@ trap cleanup EXIT
 fail() { echo "FAIL: $*" >&2; [ -f "$work/serve.log" ] && sed 's/^/  serve: /' "$work/serve.log" >&2; exit 1; }
 
 mkdir "$work/rec" "$work/shots"
+# The bundled scene dropped from 0.8 m, not 0.2 m: its fall tracked above 1 m/s lasts 0.3 s, not
+# 0.1 s, so a page that is behind (its ticks then dropped) still sees a snapshot mid-fall.
+/usr/bin/python3 - "$src/data-samples/drop_h20cm.json" "$work/drop_h80cm.json" <<'PY'
+import json, sys
+scene = json.load(open(sys.argv[1]))
+scene["scene"]["initial_position_m"][2] += 0.6
+json.dump(scene, open(sys.argv[2], "w"))
+PY
 # Drops on the page's trigger only: the one the test asks for.
-"$radar" serve --simulate --port 0 --dashboard 0 --record-dir "$work/rec" --drop-every 0 >"$work/serve.log" 2>&1 &
+"$radar" serve --simulate "$work/drop_h80cm.json" --port 0 --dashboard 0 --record-dir "$work/rec" --drop-every 0 >"$work/serve.log" 2>&1 &
 serve_pid=$!
 for _ in $(seq 100); do grep -q "dashboard on" "$work/serve.log" && break; sleep 0.1; done
 url=$(grep -o 'http://127.0.0.1:[0-9]*/' "$work/serve.log") || fail "no dashboard address printed"
@@ -26,8 +34,8 @@ s = json.loads(sys.argv[1])
 assert not s["errors"], f"page errors: {s['errors']}"
 m = re.match(r"([0-9.]+) ± ([0-9.]+) m/s", s["impact"])
 assert m, f"impact shown as {s['impact']!r}"
-# The bundled scene falls 0.2 m: sqrt(2 g h) = 1.9809 m/s; the fast online path is within 1e-4.
-assert abs(float(m.group(1)) - 1.9809) < 1e-3, s["impact"]
+# The scene falls 0.8 m: sqrt(2 g h) = 3.9618 m/s; the fast online path is within 1e-4.
+assert abs(float(m.group(1)) - 3.9618) < 1e-3, s["impact"]
 assert re.match(r"1 drops, 1 tracked", s["drops"]), s["drops"]
 assert s["recording"].startswith("recorded "), s["recording"]
 print("impact", m.group(0), "| recording:", s["recording"])
