@@ -6,6 +6,7 @@
 #include <sys/socket.h>
 #include <nlohmann/json.hpp>
 
+#include <chrono>
 #include <map>
 #include <memory>
 #include <thread>
@@ -29,6 +30,24 @@ class LimitedSource : public daq::Source {
  private:
   std::unique_ptr<daq::Source> inner_;
   std::uint64_t left_;
+};
+
+// At most `blocks` blocks, one per `period`: a rate a reader keeps up with on any machine
+// (under ASan, beside other tests), where an unpaced source would outrun it.
+class PacedSource : public LimitedSource {
+ public:
+  PacedSource(std::unique_ptr<daq::Source> inner, std::uint64_t blocks, std::chrono::microseconds period)
+      : LimitedSource(std::move(inner), blocks), period_(period) {}
+  bool next(daq::Block& out) override {
+    if (!started_) next_ = std::chrono::steady_clock::now(), started_ = true;
+    std::this_thread::sleep_until(next_ += period_);
+    return LimitedSource::next(out);
+  }
+
+ private:
+  std::chrono::microseconds period_;
+  std::chrono::steady_clock::time_point next_;
+  bool started_ = false;
 };
 
 class RunningServer {

@@ -61,14 +61,18 @@ TEST_CASE("Recorder: 30 s streamed at once to a recorder and a slow client, the 
   const SimSourceOptions so = unpaced(5.0);
   ServerOptions sopt;
   sopt.wait_for_clients = 2;
-  sopt.client_queue_blocks = 64;
-  const std::uint64_t blocks = 3000;  // 30 s of 10 ms blocks, produced as fast as the synthesis goes
-  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), blocks), sopt);
+  // The recorder's slack: 0.4 s at the source's pace (4 s of samples). The slow client, a third
+  // of that pace, overflows it in 0.6 s and drains it in 1.2 s, within the server's 2 s of grace.
+  sopt.client_queue_blocks = 400;
+  const std::uint64_t blocks = 3000;  // 30 s of 10 ms blocks in 3 s: 10x real time
+  test::RunningServer srv(std::make_unique<test::PacedSource>(std::make_unique<SimSource>(scene, so, "sim"), blocks,
+                                                              std::chrono::microseconds(1000)),
+                          sopt);
   Recorder rec(record_to(tmp.file("run.h5"), srv.port(), 30));
   RecorderSummary sum;
   std::thread recording([&] { sum = rec.run([](const std::string&) {}); });
   StreamClient slow("127.0.0.1", srv.port());
-  const test::Received r = test::receive_all(slow, 0.002);  // 2 ms a block: far slower than the source
+  const test::Received r = test::receive_all(slow, 0.003);  // 3 ms a block
   recording.join();
   CHECK(r.dropped_reported > 0);
   CHECK(sum.gaps == 0);

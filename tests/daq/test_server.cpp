@@ -66,26 +66,6 @@ TEST_CASE("Server: a source that fails ends every stream with its error, which t
   CHECK(srv.server().status().source_error == "/dev/comedi0: buffer overrun: samples were lost");
 }
 
-namespace {
-// One block per `period`: a rate the fast reader keeps up with on any machine (under ASan,
-// beside other tests), four times what the slow one takes.
-class PacedSource : public test::LimitedSource {
- public:
-  PacedSource(std::unique_ptr<Source> inner, std::uint64_t blocks, std::chrono::microseconds period)
-      : LimitedSource(std::move(inner), blocks), period_(period) {}
-  bool next(Block& out) override {
-    if (!started_) next_ = std::chrono::steady_clock::now(), started_ = true;
-    std::this_thread::sleep_until(next_ += period_);
-    return LimitedSource::next(out);
-  }
-
- private:
-  std::chrono::microseconds period_;
-  std::chrono::steady_clock::time_point next_;
-  bool started_ = false;
-};
-}  // namespace
-
 TEST_CASE("Server: a slow client is told what it missed, the others and the source never wait") {
   const SimOptions scene = test::sample_scene(0.05, 2);
   SimSourceOptions so;
@@ -96,7 +76,7 @@ TEST_CASE("Server: a slow client is told what it missed, the others and the sour
   opt.client_queue_blocks = 128;
   opt.wait_for_clients = 2;
   const std::uint64_t total = 1000;  // 10 s of samples in 2 s: 5x real time
-  test::RunningServer srv(std::make_unique<PacedSource>(std::make_unique<SimSource>(scene, so, "sim"), total,
+  test::RunningServer srv(std::make_unique<test::PacedSource>(std::make_unique<SimSource>(scene, so, "sim"), total,
                                                         std::chrono::microseconds(2000)),
                           opt);
   StreamClient fast("127.0.0.1", srv.port()), slow("127.0.0.1", srv.port());
