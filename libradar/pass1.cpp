@@ -14,6 +14,30 @@
 namespace radar {
 namespace {
 
+// Sums of `block` samples of C channels, each channel's in sample order (as the online
+// tracker's). With C known at compile time the sums stay in registers instead of going
+// through memory at every sample: the 2-5 receivers a rig has.
+template <std::size_t C>
+void channel_sums_fixed(const double* in, std::size_t block, double* sum) {
+  double s[C] = {};
+  for (std::size_t j = 0; j < block; ++j)
+    for (std::size_t c = 0; c < C; ++c) s[c] += in[j * C + c];
+  std::copy(s, s + C, sum);
+}
+
+void channel_sums(const double* in, std::size_t block, std::size_t C, double* sum) {
+  switch (C) {
+    case 4: return channel_sums_fixed<4>(in, block, sum);
+    case 6: return channel_sums_fixed<6>(in, block, sum);
+    case 8: return channel_sums_fixed<8>(in, block, sum);
+    case 10: return channel_sums_fixed<10>(in, block, sum);
+    default:
+      std::fill(sum, sum + C, 0.0);
+      for (std::size_t j = 0; j < block; ++j)
+        for (std::size_t c = 0; c < C; ++c) sum[c] += in[j * C + c];
+  }
+}
+
 // Means of consecutive blocks over samples [first, first + count); refuses non-finite
 // samples, naming the offset.
 BlockMeans read_block_means(RecordingReader& rd, std::size_t first, std::size_t count, std::size_t block,
@@ -33,9 +57,7 @@ BlockMeans read_block_means(RecordingReader& rd, std::size_t first, std::size_t 
     const double* buf = blk.data;
     if (opt.progress) opt.progress(0.4 * double(blk.first + blk.count - first) / double(count));
     for (std::size_t b = 0; b < blk.count / block; ++b) {
-      std::fill(sum.begin(), sum.end(), 0.0);
-      for (std::size_t j = 0; j < block; ++j)  // in memory order; a non-finite sample makes its sum one
-        for (std::size_t c = 0; c < C; ++c) sum[c] += buf[(b * block + j) * C + c];
+      channel_sums(buf + b * block * C, block, C, sum.data());  // a non-finite sample makes its sum one
       for (std::size_t c = 0; c < C; ++c) {
         if (!std::isfinite(sum[c]))
           for (std::size_t j = 0; j < block; ++j)

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <stdexcept>
 
 #include "libradar/atomic_file.h"
@@ -225,13 +226,27 @@ RecordingReader::~RecordingReader() = default;
 const RecordingInfo& RecordingReader::info() const { return impl_->info; }
 const std::string& RecordingReader::path() const { return impl_->path; }
 
+namespace {
+// A float is not finite when its exponent bits are all set. Without an early exit the loop
+// vectorises: 8 times fewer instructions than std::all_of over std::isfinite.
+bool all_finite(const float* x, std::size_t n) {
+  std::uint32_t bad = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t bits;
+    std::memcpy(&bits, &x[i], sizeof bits);
+    bad |= std::uint32_t((bits & 0x7f800000u) == 0x7f800000u);
+  }
+  return !bad;
+}
+}  // namespace
+
 void RecordingReader::read(std::size_t first, std::size_t count, double* out) {
   Impl& m = *impl_;
   read_stored(first, count, out);
   if (!m.bridging || m.info.sample_type != SampleType::Float32) return;  // int16 is always finite
   const std::size_t n = count * m.info.num_receivers() * 2;
   // The float32 scratch still holds this read: half the bytes of `out` to scan.
-  if (std::all_of(m.f32.begin(), m.f32.begin() + long(n), [](float x) { return std::isfinite(x); })) return;
+  if (all_finite(m.f32.data(), n)) return;
   bridge_non_finite(out, first, count, m.info.num_receivers(), m.info.num_samples, m.max_bridged,
                     [this](std::size_t f, std::size_t c, double* o) { read_stored(f, c, o); }, m.path, m.bridged);
 }
