@@ -82,6 +82,13 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
     take(k, ph, count);
     smoothed(k, smoothers[k].process(ph, count, 1, dec.data()));
   };
+  // The tracker writes its phases straight into the smoother's buffer: no phase array, no copy.
+  auto track_in_place = [&](std::size_t k, std::size_t count, auto&& track_into) {
+    double* ph = smoothers[k].input(count);
+    track_into(ph);
+    take(k, ph, count);
+    smoothed(k, smoothers[k].commit(count, dec.data()));
+  };
   // Doppler: the run unwrapped in pieces, so that memory stays bounded: the segment whole, the
   // rests on either side in pieces of kDopplerPiece. Each piece continues the phase where the
   // last ended: the pieces meet in rest, where the nearest 2 pi k between the means of
@@ -117,10 +124,7 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
   };
   auto unwrap = [&](std::size_t k, const std::complex<double>* zk, std::size_t count) {
     if (!opt.doppler) {
-      double* ph = smoothers[k].input(count);  // the phases go straight into the smoother's buffer
-      trackers[k].process(zk, count, 1, ph, 1);
-      take(k, ph, count);
-      return smoothed(k, smoothers[k].commit(count, dec.data()));
+      return track_in_place(k, count, [&](double* ph) { trackers[k].process(zk, count, 1, ph, 1); });
     }
     for (std::size_t i = 0; i < count;) {
       const std::size_t n = given[k] + i, end = std::min(count, i + (piece_end(n) - n));
@@ -145,10 +149,7 @@ Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<
     for (std::size_t k = 0; k < R; ++k) {
       if (split) {
         correctors[k].apply(buf + 2 * k, 2 * R, count, re.data(), im.data());
-        double* ph = smoothers[k].input(count);
-        trackers[k].process(re.data(), im.data(), count, ph);
-        take(k, ph, count);
-        smoothed(k, smoothers[k].commit(count, dec.data()));
+        track_in_place(k, count, [&](double* ph) { trackers[k].process(re.data(), im.data(), count, ph); });
         continue;
       }
       for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
