@@ -102,7 +102,7 @@ def read_model(path):
 
 def fit_power(x, y, sy):
     """y = A x^b by weighted least squares in log space (sigma ln y = sy / y); the covariance
-    scaled by the reduced chi-square when above 1 (as libradar/power_law does)."""
+    scaled by the reduced chi-square when above 1 (as libradar/fit/power_law does)."""
     u, w = np.log(x), (y / sy if np.all(sy > 0) else np.ones_like(y))
     a = np.column_stack([np.ones_like(u), u]) * w[:, None]
     p, *_ = np.linalg.lstsq(a, np.log(y) * w, rcond=None)

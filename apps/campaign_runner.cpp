@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "apps/progress.h"
-#include "libradar/hdf5_io.h"
+#include "libradar/recording/hdf5_io.h"
 
 namespace radar::app {
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "libradar/campaign.h"
+#include "libradar/process/campaign.h"
 
 namespace radar::app {
 

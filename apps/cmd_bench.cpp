@@ -13,10 +13,10 @@
 #include "apps/progress.h"
 #include "calibration/calibrate.h"
 #include "daq/stream_bench.h"
-#include "libradar/bench.h"
-#include "libradar/errors.h"
-#include "libradar/pipeline.h"
-#include "libradar/recording.h"
+#include "libradar/bench/bench.h"
+#include "libradar/base/errors.h"
+#include "libradar/process/pipeline.h"
+#include "libradar/recording/recording.h"
 
 namespace radar::app {
 namespace {

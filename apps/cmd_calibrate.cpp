@@ -11,13 +11,13 @@
 #include "apps/commands.h"
 #include "apps/progress.h"
 #include "calibration/calibrate.h"
-#include "libradar/atomic_file.h"
-#include "libradar/errors.h"
-#include "libradar/geometry_file.h"
-#include "libradar/recording.h"
-#include "libradar/scene_json.h"
-#include "libradar/sim_rig.h"
-#include "libradar/simulator.h"
+#include "libradar/base/atomic_file.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/geometry_file.h"
+#include "libradar/recording/recording.h"
+#include "libradar/files/scene_json.h"
+#include "libradar/sim/sim_rig.h"
+#include "libradar/sim/simulator.h"
 
 namespace radar::app {
 namespace {

@@ -10,9 +10,9 @@
 #include <memory>
 
 #include "apps/commands.h"
-#include "libradar/atomic_file.h"
-#include "libradar/errors.h"
-#include "libradar/result_file.h"
+#include "libradar/base/atomic_file.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/result_file.h"
 
 extern char** environ;
 

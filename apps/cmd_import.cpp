@@ -4,8 +4,8 @@
 #include <memory>
 
 #include "apps/commands.h"
-#include "libradar/errors.h"
-#include "libradar/importer.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/importer.h"
 
 namespace radar::app {
 namespace {

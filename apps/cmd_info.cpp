@@ -3,7 +3,7 @@
 #include <memory>
 
 #include "apps/commands.h"
-#include "libradar/inspect.h"
+#include "libradar/files/inspect.h"
 
 namespace radar::app {
 

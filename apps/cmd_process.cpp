@@ -6,13 +6,13 @@
 
 #include "apps/commands.h"
 #include "apps/progress.h"
-#include "libradar/atomic_file.h"
-#include "libradar/errors.h"
-#include "libradar/geometry_file.h"
-#include "libradar/online_recording.h"
-#include "libradar/pipeline.h"
-#include "libradar/result_file.h"
-#include "libradar/scene_json.h"
+#include "libradar/base/atomic_file.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/geometry_file.h"
+#include "libradar/process/online_recording.h"
+#include "libradar/process/pipeline.h"
+#include "libradar/files/result_file.h"
+#include "libradar/files/scene_json.h"
 
 namespace radar::app {
 namespace {

@@ -13,8 +13,8 @@
 #include "daq/network_source.h"
 #include "daq/server.h"
 #include "daq/sources.h"
-#include "libradar/errors.h"
-#include "libradar/result_file.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/result_file.h"
 
 namespace radar::app {
 namespace {

@@ -6,9 +6,9 @@
 #include <memory>
 
 #include "apps/commands.h"
-#include "libradar/scene_json.h"
-#include "libradar/sim_rig.h"
-#include "libradar/simulator.h"
+#include "libradar/files/scene_json.h"
+#include "libradar/sim/sim_rig.h"
+#include "libradar/sim/simulator.h"
 
 namespace radar::app {
 

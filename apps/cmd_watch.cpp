@@ -8,7 +8,7 @@
 #include "apps/commands.h"
 #include "apps/signals.h"
 #include "daq/watch.h"
-#include "libradar/result_file.h"
+#include "libradar/files/result_file.h"
 
 namespace radar::app {
 

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "apps/commands.h"
-#include "libradar/errors.h"
+#include "libradar/base/errors.h"
 #include "radar/version.h"
 
 namespace {

@@ -7,9 +7,9 @@
 #include <filesystem>
 
 #include "calibration/calibrate.h"
-#include "libradar/bench.h"
-#include "libradar/pipeline.h"
-#include "libradar/simulator.h"
+#include "libradar/bench/bench.h"
+#include "libradar/process/pipeline.h"
+#include "libradar/sim/simulator.h"
 
 namespace radar::calib {
 namespace {

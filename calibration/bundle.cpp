@@ -1,5 +1,5 @@
 // The bundle adjustment of calibrate.h: stage 1 on unwrapped paths, stage 2 on the raw I/Q.
-#include "libradar/fit_common.h"
+#include "libradar/iq/fit_common.h"
 #include <Eigen/Dense>
 #include <fmt/format.h>
 
@@ -10,9 +10,9 @@
 
 #include "calibration/calibrate.h"
 #include "calibration/observability.h"
-#include "libradar/ellipse_fit.h"
-#include "libradar/errors.h"
-#include "libradar/optics.h"
+#include "libradar/iq/ellipse_fit.h"
+#include "libradar/base/errors.h"
+#include "libradar/base/optics.h"
 
 namespace radar::calib {
 namespace {

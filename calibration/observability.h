@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "libradar/scene.h"
+#include "libradar/base/scene.h"
 
 namespace radar::calib {
 

@@ -7,8 +7,8 @@
 #include <fstream>
 
 #include "calibration/calibrate.h"
-#include "libradar/atomic_file.h"
-#include "libradar/errors.h"
+#include "libradar/base/atomic_file.h"
+#include "libradar/base/errors.h"
 
 namespace radar::calib {
 namespace {

@@ -6,11 +6,11 @@
 #include <sstream>
 
 #include "calibration/calibrate.h"
-#include "libradar/errors.h"
-#include "libradar/pass1.h"
-#include "libradar/recording.h"
-#include "libradar/scene_json.h"
-#include "libradar/simulator.h"
+#include "libradar/base/errors.h"
+#include "libradar/process/block_means.h"
+#include "libradar/recording/recording.h"
+#include "libradar/files/scene_json.h"
+#include "libradar/sim/simulator.h"
 
 namespace radar::calib {
 
@@ -139,7 +139,7 @@ Reduced reduce(const std::string& path, const CalibrationOptions& opt) {
   po.block_s = opt.block_s;
   po.motion = opt.motion;
   po.scene_receiver_constants = false;
-  d.bm = pass1_means(rd, po);
+  d.bm = read_block_means(rd, po);
   const double block_s = d.bm.block / d.fs;
   const MotionDetection det = detect_motion(d.bm.means, R, block_s, po.motion);
   if (d.bm.means.empty() || !det.found) throw ProcessingError(path + ": no motion found");

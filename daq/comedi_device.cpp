@@ -14,7 +14,7 @@
 #include <ctime>
 
 #include "daq/comedi_source.h"
-#include "libradar/errors.h"
+#include "libradar/base/errors.h"
 
 namespace radar::daq {
 namespace {

@@ -5,9 +5,9 @@
 
 #include <set>
 
-#include "libradar/errors.h"
-#include "libradar/scene_json.h"
-#include "libradar/simulator.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/scene_json.h"
+#include "libradar/sim/simulator.h"
 
 namespace radar::daq {
 

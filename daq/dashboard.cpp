@@ -18,7 +18,7 @@
 #include "daq/protocol.h"
 #include "daq/recorder.h"
 #include "daq/server.h"
-#include "libradar/errors.h"
+#include "libradar/base/errors.h"
 
 namespace radar::daq {
 namespace {

@@ -4,8 +4,8 @@
 
 #include <cmath>
 
-#include "libradar/errors.h"
-#include "libradar/online_recording.h"
+#include "libradar/base/errors.h"
+#include "libradar/process/online_recording.h"
 
 namespace radar::daq {
 

@@ -1,6 +1,6 @@
 #pragma once
 // What the browser dashboard (dashboard.h) shows, computed from the stream: the online tracker
-// (libradar/online_tracker.h) fed block by block as `radar watch` does, plus per receiver the
+// (libradar/process/online_tracker.h) fed block by block as `radar watch` does, plus per receiver the
 // latest raw I/Q points (the live circle), the ellipse of the last IQ fit, and a history of
 // positions and paths for the plots. Snapshots are JSON (docs/dashboard.md). Not thread-safe:
 // the dashboard serialises the calls.
@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "daq/stream.h"
-#include "libradar/online_tracker.h"
+#include "libradar/process/online_tracker.h"
 
 namespace radar::daq {
 

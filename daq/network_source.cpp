@@ -8,7 +8,7 @@
 #include <thread>
 
 #include "daq/protocol.h"
-#include "libradar/errors.h"
+#include "libradar/base/errors.h"
 
 namespace radar::daq {
 namespace {

@@ -7,8 +7,8 @@
 #include <algorithm>
 #include <cstring>
 
-#include "libradar/errors.h"
-#include "libradar/scene_json.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/scene_json.h"
 #include "radar/version.h"
 
 // Frames are little-endian on the wire and copied with memcpy: a big-endian host would need

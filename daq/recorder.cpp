@@ -15,9 +15,9 @@
 
 #include "daq/client.h"
 #include "daq/protocol.h"
-#include "libradar/atomic_file.h"
-#include "libradar/errors.h"
-#include "libradar/recording_live.h"
+#include "libradar/base/atomic_file.h"
+#include "libradar/base/errors.h"
+#include "libradar/recording/recording_live.h"
 
 namespace radar::daq {
 namespace {

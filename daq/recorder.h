@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "libradar/errors.h"
-#include "libradar/motion_trigger.h"
+#include "libradar/base/errors.h"
+#include "libradar/iq/motion_trigger.h"
 
 namespace radar::daq {
 

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "libradar/errors.h"
+#include "libradar/base/errors.h"
 
 namespace radar::daq {
 

@@ -6,7 +6,7 @@
 #include <mutex>
 
 #include "daq/stream.h"
-#include "libradar/simulator.h"
+#include "libradar/sim/simulator.h"
 
 namespace radar::daq {
 

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "libradar/recording.h"
+#include "libradar/recording/recording.h"
 
 namespace radar::daq {
 

@@ -8,8 +8,8 @@
 
 #include "daq/client.h"
 #include "daq/protocol.h"
-#include "libradar/errors.h"
-#include "libradar/online_recording.h"
+#include "libradar/base/errors.h"
+#include "libradar/process/online_recording.h"
 
 namespace radar::daq {
 

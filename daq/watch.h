@@ -7,7 +7,7 @@
 #include <ostream>
 #include <string>
 
-#include "libradar/online_tracker.h"
+#include "libradar/process/online_tracker.h"
 
 namespace radar::daq {
 

@@ -1,10 +1,10 @@
-configure_file(version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/radar/version.h @ONLY)
+configure_file(base/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/radar/version.h @ONLY)
 
 # Each stage is one header + one source. Sources that include ceres/ceres.h are kept few
 # (the IQ, joint-vertical and batch fits, locate_ceres.cpp, the saturating campaign law in
 # power_law_ceres.cpp; fit_common.h and batch_track_model.h are included by those alone)
 # because its headers dominate build time.
-file(GLOB RADAR_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+file(GLOB RADAR_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/*.cpp)
 add_library(radar_core STATIC ${RADAR_CORE_SOURCES})
 target_include_directories(radar_core PUBLIC
   ${CMAKE_CURRENT_SOURCE_DIR}/..

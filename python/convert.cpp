@@ -4,8 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "libradar/errors.h"
-#include "libradar/scene_json.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/scene_json.h"
 
 namespace radar::python {
 namespace {

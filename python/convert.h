@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "libradar/process_result.h"
-#include "libradar/scene.h"
+#include "libradar/base/process_result.h"
+#include "libradar/base/scene.h"
 
 namespace radar::python {
 namespace py = pybind11;

@@ -4,14 +4,14 @@
 // messages the command line prints.
 #include <fmt/format.h>
 
-#include "libradar/atomic_file.h"
-#include "libradar/errors.h"
-#include "libradar/online_recording.h"
-#include "libradar/pipeline.h"
-#include "libradar/recording.h"
-#include "libradar/result_file.h"
-#include "libradar/scene_json.h"
-#include "libradar/simulator.h"
+#include "libradar/base/atomic_file.h"
+#include "libradar/base/errors.h"
+#include "libradar/process/online_recording.h"
+#include "libradar/process/pipeline.h"
+#include "libradar/recording/recording.h"
+#include "libradar/files/result_file.h"
+#include "libradar/files/scene_json.h"
+#include "libradar/sim/simulator.h"
 #include "python/convert.h"
 #include "radar/version.h"
 

@@ -3,9 +3,9 @@
 
 #include <initializer_list>
 
-#include "libradar/errors.h"
-#include "libradar/geometry_file.h"
-#include "libradar/pipeline.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/geometry_file.h"
+#include "libradar/process/pipeline.h"
 #include "python/convert.h"
 
 namespace radar::python {

@@ -4,14 +4,14 @@
 
 #include <complex>
 
-#include "libradar/drag_fit.h"
-#include "libradar/drag_io.h"
-#include "libradar/ellipse_fit.h"
-#include "libradar/errors.h"
-#include "libradar/impact_fit.h"
-#include "libradar/locate.h"
-#include "libradar/optics.h"
-#include "libradar/phase_tracker.h"
+#include "libradar/fit/drag_fit.h"
+#include "libradar/files/drag_io.h"
+#include "libradar/iq/ellipse_fit.h"
+#include "libradar/base/errors.h"
+#include "libradar/fit/impact_fit.h"
+#include "libradar/locate/locate.h"
+#include "libradar/base/optics.h"
+#include "libradar/phase/phase_tracker.h"
 #include "python/convert.h"
 
 namespace radar::python {

@@ -4,7 +4,7 @@ include(Catch)
 
 # One Catch executable of the folder's *.cpp, linked against `library`.
 function(radar_catch_tests name folder library)
-  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
+  file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
   add_executable(${name} ${sources})
   target_link_libraries(${name} PRIVATE ${library} Catch2::Catch2WithMain)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR})
@@ -25,6 +25,12 @@ function(radar_script_tests prefix folder)
 endfunction()
 
 radar_catch_tests(test_libradar libradar radar_core)
+# Outputs bit-identical to tests/regression/digests.json (tests/regression/README.md).
+add_executable(regression_outputs regression/outputs.cpp)
+target_link_libraries(regression_outputs PRIVATE radar_core)
+add_test(NAME "regression: outputs bit-identical" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regression/regression.sh
+         $<TARGET_FILE:radar> ${PROJECT_SOURCE_DIR} $<TARGET_FILE:regression_outputs>)
+set_tests_properties("regression: outputs bit-identical" PROPERTIES SKIP_RETURN_CODE 77)
 # The command line end to end: exit codes, error lines, files left behind.
 radar_script_tests(cli cli)
 # Stability at the extremes (tests/stability).

@@ -8,11 +8,11 @@
 #include <stdexcept>
 #include <string>
 
-#include "libradar/bench.h"
-#include "libradar/errors.h"
-#include "libradar/hdf5_io.h"
-#include "libradar/recording.h"
-#include "libradar/simulator.h"
+#include "libradar/bench/bench.h"
+#include "libradar/base/errors.h"
+#include "libradar/recording/hdf5_io.h"
+#include "libradar/recording/recording.h"
+#include "libradar/sim/simulator.h"
 
 namespace radar::test {
 

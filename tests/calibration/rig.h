@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "calibration/calibrate.h"
-#include "libradar/simulator.h"
+#include "libradar/sim/simulator.h"
 #include "tests/support.h"
 
 namespace radar::test {

@@ -7,7 +7,7 @@
 #include <fstream>
 
 #include "calibration/calibrate.h"
-#include "libradar/errors.h"
+#include "libradar/base/errors.h"
 #include "tests/calibration/rig.h"
 
 using namespace radar;

@@ -5,7 +5,7 @@
 #include <cmath>
 
 #include "calibration/calibrate.h"
-#include "libradar/pipeline.h"
+#include "libradar/process/pipeline.h"
 #include "tests/calibration/rig.h"
 
 using namespace radar;

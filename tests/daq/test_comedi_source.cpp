@@ -4,7 +4,7 @@
 #include <functional>
 
 #include "daq/comedi_source.h"
-#include "libradar/errors.h"
+#include "libradar/base/errors.h"
 #include "tests/support.h"
 
 using namespace radar;

@@ -11,7 +11,7 @@
 #include "daq/dashboard.h"
 #include "daq/dashboard_model.h"
 #include "daq/sources.h"
-#include "libradar/recording.h"
+#include "libradar/recording/recording.h"
 #include "tests/daq/daq_support.h"
 
 using namespace radar;

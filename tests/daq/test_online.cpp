@@ -3,7 +3,7 @@
 #include "daq/client.h"
 #include "daq/server.h"
 #include "daq/sources.h"
-#include "libradar/online_recording.h"
+#include "libradar/process/online_recording.h"
 #include "tests/daq/daq_support.h"
 
 using namespace radar;

@@ -6,7 +6,7 @@
 #include <random>
 
 #include "daq/protocol.h"
-#include "libradar/errors.h"
+#include "libradar/base/errors.h"
 #include "tests/support.h"
 
 using namespace radar;

@@ -1,8 +1,8 @@
 // The calibrated geometry file (docs/format.md, "Geometry file") read by `radar process
 // --geometry`. The parser throws DataError naming the key, or returns a geometry that
 // validates and writes back (to_geometry_json) into a file that parses to the same geometry.
-#include "libradar/errors.h"
-#include "libradar/geometry_file.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/geometry_file.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace radar;

@@ -5,9 +5,9 @@
 #include <fstream>
 #include <vector>
 
-#include "libradar/errors.h"
-#include "libradar/importer.h"
-#include "libradar/recording.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/importer.h"
+#include "libradar/recording/recording.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace radar;

@@ -1,7 +1,7 @@
 // The set-up JSON of `radar import` (docs/import.md): DataError naming the file and the key,
 // or a set-up whose geometry and scene validate.
-#include "libradar/errors.h"
-#include "libradar/importer.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/importer.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace radar;

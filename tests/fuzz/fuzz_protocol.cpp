@@ -7,8 +7,8 @@
 #include <cstring>
 
 #include "daq/protocol.h"
-#include "libradar/errors.h"
-#include "libradar/simulator.h"
+#include "libradar/base/errors.h"
+#include "libradar/sim/simulator.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace radar;

@@ -1,4 +1,4 @@
-// The radar-iq v1 reader (libradar/recording.h), structure-aware.
+// The radar-iq v1 reader (libradar/recording/recording.h), structure-aware.
 //
 // Why not raw bytes: a mutated HDF5 file mostly exercises libhdf5's own parser, and Debian's
 // 1.10.8 has known crashes on malformed files that are not this project's to fix. Instead the
@@ -21,8 +21,8 @@
 #include <limits>
 #include <vector>
 
-#include "libradar/errors.h"
-#include "libradar/recording.h"
+#include "libradar/base/errors.h"
+#include "libradar/recording/recording.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace radar;

@@ -2,9 +2,9 @@
 // import set-up. The parser either throws DataError naming the key or returns options that
 // either validate or throw ConfigError; what it returns is written back by to_scene_json and
 // must parse again to the same options (the provenance attribute reproduces the run).
-#include "libradar/errors.h"
-#include "libradar/scene_json.h"
-#include "libradar/simulator.h"
+#include "libradar/base/errors.h"
+#include "libradar/files/scene_json.h"
+#include "libradar/sim/simulator.h"
 #include "tests/fuzz/fuzz_support.h"
 
 using namespace radar;

@@ -8,15 +8,15 @@
 #include <limits>
 #include <random>
 
-#include "libradar/cramer_rao.h"
-#include "libradar/errors.h"
-#include "libradar/locate.h"
-#include "libradar/locate_closed_form.h"
-#include "libradar/phase_tracker.h"
-#include "libradar/pipeline.h"
-#include "libradar/recording.h"
-#include "libradar/rts_smoother.h"
-#include "libradar/simulator.h"
+#include "libradar/locate/cramer_rao.h"
+#include "libradar/base/errors.h"
+#include "libradar/locate/locate.h"
+#include "libradar/locate/locate_closed_form.h"
+#include "libradar/phase/phase_tracker.h"
+#include "libradar/process/pipeline.h"
+#include "libradar/recording/recording.h"
+#include "libradar/locate/rts_smoother.h"
+#include "libradar/sim/simulator.h"
 #include "tests/support.h"
 
 using namespace radar;

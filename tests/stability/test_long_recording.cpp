@@ -9,10 +9,10 @@
 #include <string>
 #include <vector>
 
-#include "libradar/phase_tracker.h"
-#include "libradar/pipeline.h"
-#include "libradar/recording.h"
-#include "libradar/smoothing.h"
+#include "libradar/phase/phase_tracker.h"
+#include "libradar/process/pipeline.h"
+#include "libradar/recording/recording.h"
+#include "libradar/phase/smoothing.h"
 #include "tests/support.h"
 
 using namespace radar;

@@ -1,0 +1,83 @@
+#pragma once
+// What `radar process` produces (docs/format.md, "result"): the trajectory, the impact and
+// the per-receiver IQ correction, with diagnostics.
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "libradar/base/scene.h"
+
+namespace radar {
+
+struct ReceiverCorrection {
+  double gain = 1.0;          // Q/I amplitude ratio g
+  double skew_rad = 0.0;      // phase imbalance psi
+  double dc_i_v = 0.0, dc_q_v = 0.0;  // offsets I0, Q0 [V]
+  double amplitude_v = 0.0;   // I amplitude at rest [V]
+  double residual_rms_v = 0.0;  // RMS orthogonal distance of the samples to the fitted model [V]
+  double arc_turns = 0.0;     // turns the I/Q trace covered (1 = a full circle)
+  double gain_sigma = 0, skew_sigma_rad = 0, dc_i_sigma_v = 0, dc_q_sigma_v = 0;  // 1-sigma
+  std::string method;         // "geometric", "algebraic", "constants"
+};
+
+struct ImpactResult {
+  bool found = false;            // false: no contact with the bed in the recording
+  double speed_mps = 0.0;        // downward speed at first contact
+  double speed_sigma_mps = 0.0;  // 1-sigma
+  double time_s = 0.0;           // time of first contact
+  Vec3 position_m = Vec3::Zero();
+  double fit_start_s = 0.0, fit_end_s = 0.0;  // free-fall window used
+  std::size_t fit_samples = 0;
+  double fit_residual_rms_m = 0.0;
+  double fit_end_velocity_mps = 0.0;  // fitted vertical velocity at fit_end_s (up positive)
+  std::string method;            // "free-fall fit (g known)", "at rest", ...
+  // Added last, so that aggregate initialisers of the fields above still compile.
+  double fit_end_velocity_sigma_mps = 0.0;  // 1-sigma of fit_end_velocity_mps (12 or 192 sigma^2/(N T^2), DESIGN.md §3)
+  double fitted_gravity_mps2 = 0.0;         // g from the fit with g free (0: g known, not fitted)
+  double fitted_gravity_sigma_mps2 = 0.0;   // its 1-sigma
+};
+
+struct MotionSummary {
+  bool found = false;
+  double start_time_s = 0.0;     // first sample judged moving
+  double stop_time_s = 0.0;      // last sample judged moving
+  std::size_t rest_samples = 0;  // samples before the motion used as the reference
+};
+
+struct Trajectory {
+  std::vector<double> time_s;        // [M]
+  std::vector<Vec3> position_m;      // [M]
+  std::vector<Vec3> velocity_mps;    // [M]
+  std::vector<double> path_m;        // [M * R] absolute optical bistatic paths, row-major
+  std::size_t size() const { return time_s.size(); }
+};
+
+struct ProcessResult {
+  std::size_t num_receivers = 0;
+  double sample_rate_hz = 0.0;
+  Trajectory trajectory;
+  std::vector<ReceiverCorrection> iq;
+  ImpactResult impact;
+  MotionSummary motion;
+  double locate_residual_rms_m = 0.0;  // RMS path residual of the position solutions
+  std::string motion_model;            // "vertical", "vertical+drift" or "free": what the locate solved for
+  double vertical_reduced_chi2 = 0.0;  // of the joint vertical fit (0: not tried)
+  double vertical_misfit_m = 0.0;      // its path misfit beyond the noise
+  // Relative 1-sigma of the trajectory's depth scale (the joint fit's at the lowest point over
+  // the depth there): short I/Q arcs leave gain and skew, and with them the scale, uncertain.
+  // 0 when not estimated.
+  double depth_scale_sigma = 0.0;
+  double gdop_at_rest = 0.0;           // sqrt(trace((H^T H)^-1)) at the initial position
+  double crb_z_sigma_m = 0.0;          // Cramer-Rao bound on one sample's height at rest, model used
+  double crb_speed_sigma_mps = 0.0;    // bound on the impact speed over the fit window (0: no fit)
+  double bed_index = 0.0;              // estimated n_bed / n_air (--estimate-bed-index; 0: not estimated)
+  double bed_index_sigma = 0.0;        // its 1-sigma
+  bool lateral_drift = false;          // a lateral drift was modelled (the scene's lateral_drift)
+  Eigen::Vector2d lateral_drift_mps = Eigen::Vector2d::Zero();        // its velocity (vx, vy) while moving
+  Eigen::Vector2d lateral_drift_sigma_mps = Eigen::Vector2d::Zero();  // 1-sigma
+  std::string geometry_source = "recording";  // the geometry used: "recording", or where it came from (a file)
+  std::vector<std::string> diagnostics;  // warnings, in order
+  std::vector<std::pair<std::string, double>> stage_seconds;  // wall time of each stage, in order
+};
+
+}  // namespace radar

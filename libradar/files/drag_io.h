@@ -1,0 +1,25 @@
+#pragma once
+// `radar analyze drag`'s files: one run's penetration from a `radar process` result (its
+// scene from the recording the result names), and the fit written back as its /drag group
+// (docs/format.md).
+#include <string>
+
+#include "libradar/fit/drag_fit.h"
+
+namespace radar {
+
+// The result's trajectory as depth below its impact position, the impact as start values, and
+// mass, g and lambda from the recording's scene: `recording` if given, else the result's
+// input_file. DataError naming the file; ProcessingError when the result found no impact.
+PenetrationData penetration_from_result(const std::string& result_path, const std::string& recording = "");
+
+// Adds (or with overwrite replaces) /drag in the result, atomically: a copy is edited and
+// renamed over it, so a crash leaves the old file whole. DataError if /drag exists and !overwrite.
+void write_drag_group(const std::string& result_path, const DragFitResult& fit, const std::string& options_json,
+                      bool overwrite);
+
+// Whether the result holds /drag, and the fit read back from it (DataError naming the file).
+bool has_drag_group(const std::string& result_path);
+DragFitResult read_drag_group(const std::string& result_path);
+
+}  // namespace radar

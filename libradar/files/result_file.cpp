@@ -1,0 +1,271 @@
+#include "libradar/files/result_file.h"
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <iterator>
+#include <sstream>
+
+#include "libradar/base/atomic_file.h"
+#include "libradar/base/errors.h"
+#include "libradar/recording/hdf5_io.h"
+
+namespace radar {
+namespace {
+
+constexpr const char* kFormat = "radar-result";
+constexpr long long kFormatVersion = 1;
+
+// /iq_correction datasets and where each lives in ReceiverCorrection.
+struct CorrectionField { const char* name; double ReceiverCorrection::*member; };
+constexpr CorrectionField kCorrection[] = {
+    {"gain", &ReceiverCorrection::gain},
+    {"skew_rad", &ReceiverCorrection::skew_rad},
+    {"dc_i_v", &ReceiverCorrection::dc_i_v},
+    {"dc_q_v", &ReceiverCorrection::dc_q_v},
+    {"amplitude_v", &ReceiverCorrection::amplitude_v},
+    {"residual_rms_v", &ReceiverCorrection::residual_rms_v},
+    {"arc_turns", &ReceiverCorrection::arc_turns},
+    {"gain_sigma", &ReceiverCorrection::gain_sigma},
+    {"skew_sigma_rad", &ReceiverCorrection::skew_sigma_rad},
+    {"dc_i_sigma_v", &ReceiverCorrection::dc_i_sigma_v},
+    {"dc_q_sigma_v", &ReceiverCorrection::dc_q_sigma_v}};
+
+std::vector<double> flatten(const std::vector<Vec3>& v) {
+  std::vector<double> out;
+  out.reserve(3 * v.size());
+  for (const auto& p : v) out.insert(out.end(), {p.x(), p.y(), p.z()});
+  return out;
+}
+
+std::vector<Vec3> to_vec3(const std::vector<double>& v) {
+  std::vector<Vec3> out(v.size() / 3);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = Vec3(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+  return out;
+}
+
+void check_sizes(const ProcessResult& r) {
+  const std::size_t m = r.trajectory.size(), k = r.num_receivers;
+  require(r.trajectory.position_m.size() == m, "trajectory.position_m size",
+          static_cast<double>(r.trajectory.position_m.size()), "trajectory.time_s.size()");
+  require(r.trajectory.velocity_mps.size() == m, "trajectory.velocity_mps size",
+          static_cast<double>(r.trajectory.velocity_mps.size()), "trajectory.time_s.size()");
+  require(r.trajectory.path_m.size() == m * k, "trajectory.path_m size",
+          static_cast<double>(r.trajectory.path_m.size()), "trajectory.time_s.size() * num_receivers");
+  require(r.iq.empty() || r.iq.size() == k, "iq size", static_cast<double>(r.iq.size()), "0 or num_receivers");
+}
+
+std::size_t read_count(const h5::Node& obj, const std::string& name) {
+  const long long v = h5::read_int_attr(obj, name);
+  if (v < 0) h5::fail(obj.source, h5::attr_label(obj, name), fmt::format("{}, must be >= 0", v));
+  return static_cast<std::size_t>(v);
+}
+
+}  // namespace
+
+void write_result(const std::string& path, const ProcessResult& r, const Provenance& prov,
+                  const std::string& input_path, bool overwrite) {
+  check_sizes(r);
+  AtomicFile out(path, overwrite, input_path);
+  {
+    h5::Node f = h5::create_file(out.temp_path(), path);
+    const std::size_t m = r.trajectory.size(), k = r.num_receivers;
+    h5::write_string_attr(f, "format", kFormat);
+    h5::write_int_attr(f, "format_version", kFormatVersion);
+    h5::write_string_attr(f, "toolkit_version", prov.toolkit_version);
+    h5::write_string_attr(f, "command_line", prov.command_line);
+    h5::write_string_attr(f, "options", prov.options_json.empty() ? "{}" : prov.options_json);
+    h5::write_string_attr(f, "input_file", input_path);
+    h5::write_int_attr(f, "num_receivers", static_cast<long long>(k));
+    h5::write_double_attr(f, "sample_rate_hz", r.sample_rate_hz);
+    h5::write_double_attr(f, "locate_residual_rms_m", r.locate_residual_rms_m);
+    h5::write_double_attr(f, "gdop_at_rest", r.gdop_at_rest);
+    h5::write_string_attr(f, "motion_model", r.motion_model);
+    h5::write_string_attr(f, "geometry_source", r.geometry_source);
+    h5::write_double_attr(f, "vertical_reduced_chi2", r.vertical_reduced_chi2);
+    h5::write_double_attr(f, "vertical_misfit_m", r.vertical_misfit_m);
+    h5::write_double_attr(f, "depth_scale_sigma", r.depth_scale_sigma);
+    h5::write_double_attr(f, "crb_z_sigma_m", r.crb_z_sigma_m);
+    h5::write_double_attr(f, "crb_speed_sigma_mps", r.crb_speed_sigma_mps);
+    if (r.lateral_drift) {
+      h5::write_doubles_attr(f, "lateral_drift_mps", r.lateral_drift_mps.data(), 2);
+      h5::write_doubles_attr(f, "lateral_drift_sigma_mps", r.lateral_drift_sigma_mps.data(), 2);
+    }
+    if (r.bed_index > 0) {
+      h5::write_double_attr(f, "bed_index", r.bed_index);
+      h5::write_double_attr(f, "bed_index_sigma", r.bed_index_sigma);
+    }
+    std::string diag;
+    for (std::size_t i = 0; i < r.diagnostics.size(); ++i) diag += (i ? "\n" : "") + r.diagnostics[i];
+    h5::write_string_attr(f, "diagnostics", diag);
+
+    {
+      const h5::Node t = h5::create_group(f, "trajectory");
+      h5::write_doubles(t, "time_s", r.trajectory.time_s.data(), {m});
+      h5::write_doubles(t, "position_m", flatten(r.trajectory.position_m).data(), {m, 3});
+      h5::write_doubles(t, "velocity_mps", flatten(r.trajectory.velocity_mps).data(), {m, 3});
+      h5::write_doubles(t, "path_m", r.trajectory.path_m.data(), {m, k});
+    }
+    {
+      const ImpactResult& im = r.impact;
+      const h5::Node g = h5::create_group(f, "impact");
+      h5::write_int_attr(g, "found", im.found ? 1 : 0);
+      h5::write_double_attr(g, "speed_mps", im.speed_mps);
+      h5::write_double_attr(g, "speed_sigma_mps", im.speed_sigma_mps);
+      h5::write_double_attr(g, "time_s", im.time_s);
+      h5::write_doubles_attr(g, "position_m", im.position_m.data(), 3);
+      h5::write_double_attr(g, "fit_start_s", im.fit_start_s);
+      h5::write_double_attr(g, "fit_end_s", im.fit_end_s);
+      h5::write_int_attr(g, "fit_samples", static_cast<long long>(im.fit_samples));
+      h5::write_double_attr(g, "fit_residual_rms_m", im.fit_residual_rms_m);
+      h5::write_double_attr(g, "fit_end_velocity_mps", im.fit_end_velocity_mps);
+      h5::write_double_attr(g, "fit_end_velocity_sigma_mps", im.fit_end_velocity_sigma_mps);
+      h5::write_double_attr(g, "fitted_gravity_mps2", im.fitted_gravity_mps2);
+      h5::write_double_attr(g, "fitted_gravity_sigma_mps2", im.fitted_gravity_sigma_mps2);
+      h5::write_string_attr(g, "method", im.method);
+    }
+    if (!r.iq.empty()) {
+      const h5::Node g = h5::create_group(f, "iq_correction");
+      std::vector<double> column(k);
+      for (const auto& c : kCorrection) {
+        for (std::size_t i = 0; i < k; ++i) column[i] = r.iq[i].*c.member;
+        h5::write_doubles(g, c.name, column.data(), {k});
+      }
+      std::vector<std::string> methods;
+      for (const auto& c : r.iq) methods.push_back(c.method);
+      h5::write_strings(g, "method", methods);
+    }
+    {
+      const h5::Node g = h5::create_group(f, "motion");
+      h5::write_int_attr(g, "found", r.motion.found ? 1 : 0);
+      h5::write_double_attr(g, "start_time_s", r.motion.start_time_s);
+      h5::write_double_attr(g, "stop_time_s", r.motion.stop_time_s);
+      h5::write_int_attr(g, "rest_samples", static_cast<long long>(r.motion.rest_samples));
+    }
+    h5::close_file(f);
+  }
+  out.commit();
+}
+
+ProcessResult read_result(const std::string& path) {
+  const h5::Node f = h5::open_file(path);
+  const std::string format = h5::read_string_attr(f, "format");
+  if (format != kFormat)
+    h5::fail(path, h5::attr_label(f, "format"), fmt::format("\"{}\", expected \"{}\"", format, kFormat));
+  const long long version = h5::read_int_attr(f, "format_version");
+  if (version != kFormatVersion)
+    h5::fail(path, h5::attr_label(f, "format_version"),
+             fmt::format("unsupported format_version {} (this reader knows {})", version, kFormatVersion));
+
+  ProcessResult r;
+  r.num_receivers = read_count(f, "num_receivers");
+  const hsize_t k = r.num_receivers;
+  r.sample_rate_hz = h5::read_double_attr(f, "sample_rate_hz");
+  r.locate_residual_rms_m = h5::read_double_attr(f, "locate_residual_rms_m");
+  r.gdop_at_rest = h5::read_double_attr(f, "gdop_at_rest");
+  r.motion_model = h5::read_string_attr_or(f, "motion_model", "");
+  r.geometry_source = h5::read_string_attr_or(f, "geometry_source", "recording");  // older results used the recording's
+  r.vertical_reduced_chi2 = h5::read_double_attr_or(f, "vertical_reduced_chi2", 0.0);
+  r.vertical_misfit_m = h5::read_double_attr_or(f, "vertical_misfit_m", 0.0);
+  r.depth_scale_sigma = h5::read_double_attr_or(f, "depth_scale_sigma", 0.0);
+  r.crb_z_sigma_m = h5::read_double_attr_or(f, "crb_z_sigma_m", 0.0);
+  r.crb_speed_sigma_mps = h5::read_double_attr_or(f, "crb_speed_sigma_mps", 0.0);
+  r.bed_index = h5::read_double_attr_or(f, "bed_index", 0.0);
+  r.bed_index_sigma = h5::read_double_attr_or(f, "bed_index_sigma", 0.0);
+  r.lateral_drift = h5::has_attr(f, "lateral_drift_mps");
+  if (r.lateral_drift) {
+    const auto v = h5::read_doubles_attr(f, "lateral_drift_mps", 2);
+    const auto sd = h5::read_doubles_attr(f, "lateral_drift_sigma_mps", 2);
+    r.lateral_drift_mps = Eigen::Vector2d(v[0], v[1]), r.lateral_drift_sigma_mps = Eigen::Vector2d(sd[0], sd[1]);
+  }
+  std::istringstream diag(h5::read_string_attr(f, "diagnostics"));
+  for (std::string line; std::getline(diag, line);) r.diagnostics.push_back(line);
+
+  const h5::Node t = h5::open_group(f, "trajectory");
+  std::vector<hsize_t> dims;
+  r.trajectory.time_s = h5::read_doubles(t, "time_s", {h5::kAnyDim}, &dims);
+  const hsize_t m = dims[0];
+  r.trajectory.position_m = to_vec3(h5::read_doubles(t, "position_m", {m, 3}));
+  r.trajectory.velocity_mps = to_vec3(h5::read_doubles(t, "velocity_mps", {m, 3}));
+  r.trajectory.path_m = h5::read_doubles(t, "path_m", {m, k});
+
+  const h5::Node g = h5::open_group(f, "impact");
+  ImpactResult& im = r.impact;
+  im.found = h5::read_int_attr(g, "found") != 0;
+  im.speed_mps = h5::read_double_attr(g, "speed_mps");
+  im.speed_sigma_mps = h5::read_double_attr(g, "speed_sigma_mps");
+  im.time_s = h5::read_double_attr(g, "time_s");
+  const auto p = h5::read_doubles_attr(g, "position_m", 3);
+  im.position_m = Vec3(p[0], p[1], p[2]);
+  im.fit_start_s = h5::read_double_attr(g, "fit_start_s");
+  im.fit_end_s = h5::read_double_attr(g, "fit_end_s");
+  im.fit_samples = read_count(g, "fit_samples");
+  im.fit_residual_rms_m = h5::read_double_attr(g, "fit_residual_rms_m");
+  im.fit_end_velocity_mps = h5::read_double_attr_or(g, "fit_end_velocity_mps", 0.0);
+  im.fit_end_velocity_sigma_mps = h5::read_double_attr_or(g, "fit_end_velocity_sigma_mps", 0.0);
+  im.fitted_gravity_mps2 = h5::read_double_attr_or(g, "fitted_gravity_mps2", 0.0);
+  im.fitted_gravity_sigma_mps2 = h5::read_double_attr_or(g, "fitted_gravity_sigma_mps2", 0.0);
+  im.method = h5::read_string_attr(g, "method");
+
+  if (h5::exists(f, "iq_correction")) {
+    const h5::Node c = h5::open_group(f, "iq_correction");
+    r.iq.resize(k);
+    for (const auto& field : kCorrection) {
+      const auto column = h5::read_doubles(c, field.name, {k});
+      for (std::size_t i = 0; i < k; ++i) r.iq[i].*field.member = column[i];
+    }
+    const auto methods = h5::read_strings(c, "method", k);
+    for (std::size_t i = 0; i < k; ++i) r.iq[i].method = methods[i];
+  }
+
+  const h5::Node mo = h5::open_group(f, "motion");
+  r.motion.found = h5::read_int_attr(mo, "found") != 0;
+  r.motion.start_time_s = h5::read_double_attr(mo, "start_time_s");
+  r.motion.stop_time_s = h5::read_double_attr(mo, "stop_time_s");
+  r.motion.rest_samples = read_count(mo, "rest_samples");
+  return r;
+}
+
+void write_trajectory_csv(const std::string& path, const ProcessResult& r, const std::string& input_path,
+                          bool overwrite) {
+  check_sizes(r);
+  AtomicFile out(path, overwrite, input_path);
+  std::FILE* fp = std::fopen(out.temp_path().c_str(), "w");
+  if (!fp) throw DataError(path, std::string("cannot create ") + out.temp_path() + ": " + std::strerror(errno));
+  const std::size_t k = r.num_receivers;
+  fmt::memory_buffer buf;
+  fmt::format_to(std::back_inserter(buf), "time_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps");
+  for (std::size_t i = 0; i < k; ++i) fmt::format_to(std::back_inserter(buf), ",path{}_m", i);
+  buf.push_back('\n');
+  bool ok = true;
+  const auto& tr = r.trajectory;
+  for (std::size_t n = 0; n < tr.size() && ok; ++n) {
+    // Time to 12 digits: an hour at 200 kHz still resolves single samples (5 us in 3600 s);
+    // 9 digits keep lengths to a nanometre per metre, below any radar's resolution.
+    const Vec3& p = tr.position_m[n];
+    const Vec3& v = tr.velocity_mps[n];
+    fmt::format_to(std::back_inserter(buf), "{:.12g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}", tr.time_s[n],
+                   p.x(), p.y(), p.z(), v.x(), v.y(), v.z());
+    for (std::size_t i = 0; i < k; ++i) fmt::format_to(std::back_inserter(buf), ",{:.9g}", tr.path_m[n * k + i]);
+    buf.push_back('\n');
+    if (buf.size() > (1u << 16)) {  // bounded buffer: trajectories may have millions of rows
+      ok = std::fwrite(buf.data(), 1, buf.size(), fp) == buf.size();
+      buf.clear();
+    }
+  }
+  ok = ok && std::fwrite(buf.data(), 1, buf.size(), fp) == buf.size();
+  const int saved = errno;
+  ok = (std::fclose(fp) == 0) && ok;
+  if (!ok) throw DataError(path, std::string("cannot write (disk full?): ") + std::strerror(saved));
+  out.commit();
+}
+
+std::vector<ReceiverCorrection> read_iq_corrections(const std::string& path) {
+  ProcessResult r = read_result(path);
+  if (r.iq.empty()) throw DataError(path, "/iq_correction: no IQ corrections in this result");
+  return std::move(r.iq);
+}
+
+}  // namespace radar

@@ -1,0 +1,215 @@
+#include "libradar/files/scene_json.h"
+
+#include <fmt/format.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "libradar/base/errors.h"
+#include "libradar/base/json_walker.h"
+
+namespace radar {
+namespace {
+
+using nlohmann::json;
+using Walker = JsonWalker;
+
+// [{"gain": 1.1, "skew_deg": 4.0}, null, ...]: one entry per receiver, null = estimate it.
+std::vector<std::optional<ReceiverConstants>> parse_constants(const Walker& w, const json& j, const std::string& path) {
+  const json& arr = w.array(j, path);
+  std::vector<std::optional<ReceiverConstants>> out;
+  for (std::size_t k = 0; k < arr.size(); ++k) {
+    const std::string p = fmt::format("{}[{}]", path, k);
+    if (arr[k].is_null()) {
+      out.emplace_back();
+      continue;
+    }
+    w.only_keys(arr[k], p, {"gain", "skew_deg"});
+    // A skew left out would silently be 0: a calibration names both constants.
+    if (!arr[k].contains("gain") || !arr[k].contains("skew_deg"))
+      w.fail(fmt::format("key '{}' must contain 'gain' and 'skew_deg' (or be null: estimate that receiver)", p));
+    ReceiverConstants c;
+    c.gain = w.number(arr[k]["gain"], p + ".gain");
+    c.skew_rad = w.number(arr[k]["skew_deg"], p + ".skew_deg") * M_PI / 180;
+    out.push_back(c);
+  }
+  return out;
+}
+
+json constants_json(const std::vector<std::optional<ReceiverConstants>>& constants) {
+  json out = json::array();
+  for (const auto& c : constants)
+    out.push_back(c ? json{{"gain", c->gain}, {"skew_deg", c->skew_rad * 180 / M_PI}} : json());
+  return out;
+}
+
+void parse_scene(const Walker& w, const json& j, Scene& sc) {
+  w.only_keys(j, "scene",
+              {"initial_position_m", "bed_surface_z_m", "projectile_radius_m", "projectile_mass_kg", "gravity_mps2",
+               "drag_length_m", "refractive_index", "bed_radius_m", "bed_depth_m", "bed_refractive_index",
+               "motion_model", "plane_azimuth_deg", "receiver_constants", "bed_index_model", "lateral_drift"});
+  if (j.contains("initial_position_m")) sc.initial_position_m = w.vec3(j["initial_position_m"], "scene.initial_position_m");
+  w.get(j, "scene", "bed_surface_z_m", sc.bed_surface_z_m);
+  w.get(j, "scene", "projectile_radius_m", sc.projectile_radius_m);
+  w.get(j, "scene", "projectile_mass_kg", sc.projectile_mass_kg);
+  w.get(j, "scene", "gravity_mps2", sc.gravity_mps2);
+  w.get(j, "scene", "drag_length_m", sc.drag_length_m);
+  w.get(j, "scene", "refractive_index", sc.refractive_index);
+  w.get(j, "scene", "bed_radius_m", sc.bed_radius_m);
+  w.get(j, "scene", "bed_depth_m", sc.bed_depth_m);
+  w.get(j, "scene", "bed_refractive_index", sc.bed_refractive_index);
+  if (j.contains("motion_model")) {
+    if (!j["motion_model"].is_string())
+      w.fail("key 'scene.motion_model' must be a string: auto, vertical, planar or free");
+    sc.motion_model = j["motion_model"].get<std::string>();
+  }
+  w.get(j, "scene", "plane_azimuth_deg", sc.plane_azimuth_deg);
+  if (j.contains("receiver_constants"))
+    sc.receiver_constants = parse_constants(w, j["receiver_constants"], "scene.receiver_constants");
+  w.get(j, "scene", "bed_index_model", sc.bed_index_model);
+  w.get(j, "scene", "lateral_drift", sc.lateral_drift);
+}
+
+// `key`: "geometry" or "nominal_geometry", the same shape.
+Geometry parse_geometry(const Walker& w, const json& j, const std::string& key) {
+  w.only_keys(j, key, {"tx", "rx"});
+  if (!j.contains("tx") || !j.contains("rx")) w.fail(fmt::format("key '{}' must contain 'tx' and 'rx'", key));
+  Geometry g;
+  g.tx = w.vec3(j["tx"], key + ".tx");
+  const json& rx = w.array(j["rx"], key + ".rx");
+  for (std::size_t k = 0; k < rx.size(); ++k) g.rx.push_back(w.vec3(rx[k], fmt::format("{}.rx[{}]", key, k)));
+  return g;
+}
+
+json geometry_json(const Geometry& g) {
+  auto arr = [](const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
+  json rx = json::array();
+  for (const Vec3& r : g.rx) rx.push_back(arr(r));
+  return {{"tx", arr(g.tx)}, {"rx", rx}};
+}
+
+void parse_receivers(const Walker& w, const json& j, std::vector<SimReceiver>& out) {
+  const json& arr = w.array(j, "receivers");
+  out.clear();
+  for (std::size_t k = 0; k < arr.size(); ++k) {
+    const std::string p = fmt::format("receivers[{}]", k);
+    w.only_keys(arr[k], p, {"gain", "skew_deg", "dc_i", "dc_q", "phase0_rad"});
+    SimReceiver r;
+    w.get(arr[k], p, "gain", r.gain);
+    w.get(arr[k], p, "skew_deg", r.skew_deg);
+    w.get(arr[k], p, "dc_i", r.dc_i);
+    w.get(arr[k], p, "dc_q", r.dc_q);
+    w.get(arr[k], p, "phase0_rad", r.phase0_rad);
+    out.push_back(r);
+  }
+}
+
+}  // namespace
+
+SimOptions parse_sim_scene(const std::string& json_text, const std::string& source_name) {
+  const Walker w(source_name);
+  const json j = w.parse(json_text);
+  w.only_keys(j, "",
+              {"sample_rate_hz", "carrier_frequency_hz", "duration_s", "release_time_s", "amplitude_v", "snr_db",
+               "seed", "sample_type", "int16_scale_v", "truth_decimation", "description", "geometry", "scene",
+               "drag", "lateral_velocity_mps", "receivers", "nominal_geometry"});
+  SimOptions opt;
+  w.get(j, "", "sample_rate_hz", opt.sample_rate_hz);
+  w.get(j, "", "carrier_frequency_hz", opt.carrier_frequency_hz);
+  w.get(j, "", "duration_s", opt.duration_s);
+  w.get(j, "", "release_time_s", opt.release_time_s);
+  w.get(j, "", "amplitude_v", opt.amplitude_v);
+  w.get(j, "", "snr_db", opt.snr_db);
+  w.get(j, "", "seed", opt.seed);
+  w.get(j, "", "int16_scale_v", opt.int16_scale_v);
+  std::uint64_t decimation = opt.truth_decimation;
+  w.get(j, "", "truth_decimation", decimation);
+  opt.truth_decimation = static_cast<std::size_t>(decimation);
+  w.get(j, "", "description", opt.description);
+  std::string type = "float32";
+  w.get(j, "", "sample_type", type);
+  if (type != "float32" && type != "int16")
+    w.fail(fmt::format("key 'sample_type' must be \"float32\" or \"int16\", got \"{}\"", type));
+  opt.sample_type = type == "int16" ? SampleType::Int16 : SampleType::Float32;
+  if (!j.contains("geometry")) w.fail("missing key 'geometry'");
+  opt.geometry = parse_geometry(w, j["geometry"], "geometry");
+  if (j.contains("nominal_geometry")) opt.nominal_geometry = parse_geometry(w, j["nominal_geometry"], "nominal_geometry");
+  if (j.contains("scene")) parse_scene(w, j["scene"], opt.scene);
+  if (j.contains("drag")) {
+    w.only_keys(j["drag"], "drag", {"gamma_kg_per_m", "kappa_n_per_m"});
+    w.get(j["drag"], "drag", "gamma_kg_per_m", opt.gamma_kg_per_m);
+    w.get(j["drag"], "drag", "kappa_n_per_m", opt.kappa_n_per_m);
+  }
+  if (j.contains("lateral_velocity_mps")) {
+    const json& lv = w.array(j["lateral_velocity_mps"], "lateral_velocity_mps", 2);
+    for (int i = 0; i < 2; ++i) opt.lateral_velocity_mps[i] = w.number(lv[i], fmt::format("lateral_velocity_mps[{}]", i));
+  }
+  if (j.contains("receivers")) parse_receivers(w, j["receivers"], opt.receivers);
+  return opt;
+}
+
+std::string read_text_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw DataError(path, fmt::format("cannot open: {}", std::strerror(errno)));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw DataError(path, "read failed");
+  return text.str();
+}
+
+SimOptions load_sim_scene(const std::string& path) { return parse_sim_scene(read_text_file(path), path); }
+
+std::vector<std::optional<ReceiverConstants>> load_receiver_constants(const std::string& path) {
+  const Walker w(path);
+  return parse_constants(w, w.parse(read_text_file(path)), "receiver_constants");
+}
+
+std::string to_scene_json(const SimOptions& opt) {
+  auto arr = [](const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
+  const Scene& sc = opt.scene;
+  json receivers = json::array();
+  for (const SimReceiver& r : opt.receivers)
+    receivers.push_back({{"gain", r.gain}, {"skew_deg", r.skew_deg}, {"dc_i", r.dc_i}, {"dc_q", r.dc_q},
+                         {"phase0_rad", r.phase0_rad}});
+  json j = {
+      {"sample_rate_hz", opt.sample_rate_hz},
+      {"carrier_frequency_hz", opt.carrier_frequency_hz},
+      {"duration_s", opt.duration_s},
+      {"release_time_s", opt.release_time_s},
+      {"amplitude_v", opt.amplitude_v},
+      {"snr_db", opt.snr_db},
+      {"seed", opt.seed},
+      {"sample_type", opt.sample_type == SampleType::Int16 ? "int16" : "float32"},
+      {"int16_scale_v", opt.int16_scale_v},
+      {"truth_decimation", static_cast<std::uint64_t>(opt.truth_decimation)},
+      {"description", opt.description},
+      {"geometry", geometry_json(opt.geometry)},
+      {"scene",
+       {{"initial_position_m", arr(sc.initial_position_m)},
+        {"bed_surface_z_m", sc.bed_surface_z_m},
+        {"projectile_radius_m", sc.projectile_radius_m},
+        {"projectile_mass_kg", sc.projectile_mass_kg},
+        {"gravity_mps2", sc.gravity_mps2},
+        {"drag_length_m", sc.drag_length_m},
+        {"refractive_index", sc.refractive_index},
+        {"bed_radius_m", sc.bed_radius_m},
+        {"bed_depth_m", sc.bed_depth_m},
+        {"bed_refractive_index", sc.bed_refractive_index},
+        {"motion_model", sc.motion_model},
+        {"plane_azimuth_deg", sc.plane_azimuth_deg},
+        {"receiver_constants", constants_json(sc.receiver_constants)},
+        {"bed_index_model", sc.bed_index_model},
+        {"lateral_drift", sc.lateral_drift}}},
+      {"drag", {{"gamma_kg_per_m", opt.gamma_kg_per_m}, {"kappa_n_per_m", opt.kappa_n_per_m}}},
+      {"lateral_velocity_mps", json::array({opt.lateral_velocity_mps.x(), opt.lateral_velocity_mps.y()})},
+      {"receivers", receivers}};
+  // Only when set: the options of a scene without one stay as they were.
+  if (opt.nominal_geometry) j["nominal_geometry"] = geometry_json(*opt.nominal_geometry);
+  return j.dump();  // compact: it is stored as a one-line provenance attribute
+}
+
+}  // namespace radar

@@ -1,0 +1,254 @@
+#include "libradar/fit/drag_fit.h"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "libradar/base/errors.h"
+#include "libradar/fit/impact_fit.h"
+#include "libradar/base/optics.h"
+
+namespace radar {
+namespace {
+
+// The law along sorted times: depth and speed at each, and when the sphere stopped. p =
+// (gamma, kappa, v0, tc). Before contact, free fall from rest at the release; the stop where v crosses zero within a
+// step, located linearly in the step (its error is h^2-small at 50 us steps).
+struct Law {
+  double m, g, lam, h_max;
+  template <typename T>
+  T accel(const T* p, const T& z, const T& v) const {
+    using std::exp;
+    return T(g) - p[0] / T(m) * v * v - p[1] / T(m) * T(lam) * (T(1.0) - exp(-z / T(lam)));
+  }
+  template <typename T>
+  void run(const T* p, const std::vector<double>& t, T* z_out, T* v_out, T* t_stop) const {
+    T z(0.0), v = p[2], now = p[3];
+    bool stopped = false;
+    *t_stop = T(-1.0);
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      T dt_c = T(t[i]) - p[3];
+      if (dt_c < T(0.0)) {  // still falling freely, or at rest before the release (v0 / g before contact)
+        if (dt_c < -p[2] / T(g)) dt_c = -p[2] / T(g);
+        z_out[i] = p[2] * dt_c + T(0.5 * g) * dt_c * dt_c;
+        v_out[i] = p[2] + T(g) * dt_c;
+        continue;
+      }
+      if (!stopped) {
+        const double span = t[i] - detail::to_double(now);
+        const int n = span > 0 ? std::max(1, int(std::ceil(span / h_max))) : 0;
+        const T hs = (T(t[i]) - now) / T(double(n));
+        for (int s = 0; s < n && !stopped; ++s) {
+          const T k1v = accel(p, z, v), k1z = v;
+          const T k2v = accel(p, z + T(0.5) * hs * k1z, v + T(0.5) * hs * k1v), k2z = v + T(0.5) * hs * k1v;
+          const T k3v = accel(p, z + T(0.5) * hs * k2z, v + T(0.5) * hs * k2v), k3z = v + T(0.5) * hs * k2v;
+          const T k4v = accel(p, z + hs * k3z, v + hs * k3v), k4z = v + hs * k3v;
+          const T zn = z + hs / T(6.0) * (k1z + T(2.0) * k2z + T(2.0) * k3z + k4z);
+          const T vn = v + hs / T(6.0) * (k1v + T(2.0) * k2v + T(2.0) * k3v + k4v);
+          if (vn <= T(0.0)) {  // stops within the step (v > 0 before it: v = 0 with a push down moves on)
+            const T f = v > T(0.0) ? v / (v - vn) : T(0.0);
+            z = z + f * (zn - z);
+            *t_stop = now + f * hs;
+            v = T(0.0);
+            stopped = true;
+          } else {
+            z = zn, v = vn, now = now + hs;
+          }
+        }
+        if (!stopped && n > 0) now = T(t[i]);  // n = 0: at the contact itself, whose time stays a parameter
+      }
+      z_out[i] = z;
+      v_out[i] = v;
+    }
+  }
+};
+
+struct DragCost {
+  const Law* law;
+  const std::vector<double>* t;
+  const std::vector<double>* depth;
+  template <typename T>
+  bool operator()(T const* const* params, T* r) const {
+    const T* p = params[0];
+    std::vector<T> z(t->size()), v(t->size());
+    T stop;
+    law->run(p, *t, z.data(), v.data(), &stop);
+    for (std::size_t i = 0; i < t->size(); ++i) r[i] = z[i] - T((*depth)[i]);
+    return true;
+  }
+};
+
+double cost_at(const Law& law, const double* p, const std::vector<double>& t, const std::vector<double>& d) {
+  std::vector<double> z(t.size()), v(t.size());
+  double stop;
+  law.run(p, t, z.data(), v.data(), &stop);
+  double s = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) s += (z[i] - d[i]) * (z[i] - d[i]);
+  return s;
+}
+
+}  // namespace
+
+void DragFitOptions::validate() const {
+  require(max_step_s >= 1e-6 && max_step_s <= 1e-3, "drag.max_step_s", max_step_s, "in [1e-6, 1e-3] s");
+  require(pre_contact_s >= 0 && pre_contact_s <= 0.1, "drag.pre_contact_s", pre_contact_s, "in [0, 0.1] s");
+  require(post_stop_s >= 0 && post_stop_s <= 1, "drag.post_stop_s", post_stop_s, "in [0, 1] s");
+  require(min_depth_m > 0 && min_depth_m <= 1, "drag.min_depth_m", min_depth_m, "in (0, 1] m");
+  require(min_points >= 5 && min_points <= 1000000, "drag.min_points", double(min_points), "in [5, 1e6]");
+  require(max_iterations >= 1 && max_iterations <= 1000, "drag.max_iterations", max_iterations, "in [1, 1000]");
+  require(max_residual_rms_m > 0 && max_residual_rms_m <= 0.1, "drag.max_residual_rms_m", max_residual_rms_m,
+          "in (0, 0.1] m");
+}
+
+DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
+  opt.validate();
+  if (d.time_s.size() != d.depth_m.size() || d.time_s.empty())
+    throw ProcessingError(d.source + ": no trajectory to fit the drag law to");
+  if (!(d.mass_kg > 0) || !(d.drag_length_m > 0) || !(d.gravity_mps2 > 0))
+    throw ConfigError(fmt::format("{}: mass {} kg, drag length {} m, g {} m/s^2: must be > 0", d.source, d.mass_kg,
+                                  d.drag_length_m, d.gravity_mps2));
+  // The window: some free fall before contact, the penetration, a little of the rest after.
+  const auto deepest = std::max_element(d.depth_m.begin(), d.depth_m.end()) - d.depth_m.begin();
+  if (d.depth_m[std::size_t(deepest)] < opt.min_depth_m)
+    throw ProcessingError(fmt::format("{}: no penetration: the deepest point is {:.2f} mm below first contact", d.source,
+                                      1e3 * d.depth_m[std::size_t(deepest)]));
+  const double t_from = d.impact_time_s - opt.pre_contact_s, t_to = d.time_s[std::size_t(deepest)] + opt.post_stop_s;
+  DragFitResult res;
+  std::size_t in_bed = 0;
+  for (std::size_t i = 0; i < d.time_s.size(); ++i)
+    if (d.time_s[i] >= t_from && d.time_s[i] <= t_to) {
+      res.time_s.push_back(d.time_s[i]);
+      res.depth_m.push_back(d.depth_m[i]);
+      in_bed += d.time_s[i] >= d.impact_time_s;
+    }
+  if (in_bed < opt.min_points)
+    throw ProcessingError(fmt::format("{}: too short: {} trajectory points in the penetration, at least {} needed",
+                                      d.source, in_bed, opt.min_points));
+  const Law law{d.mass_kg, d.gravity_mps2, d.drag_length_m, opt.max_step_s};
+
+  // Start: the best of a coarse grid in (log gamma, log kappa), the impact as given. A release
+  // at the surface has no free fall to time its contact: the motion's detection is a few
+  // milliseconds late, so the contact time is searched too.
+  const bool at_surface = d.impact_speed_mps < 0.01;
+  double p[4] = {0.0, 0.0, at_surface ? 0.0 : d.impact_speed_mps, d.impact_time_s};
+  double best = std::numeric_limits<double>::infinity();
+  for (double dt = at_surface ? -0.01 : 0.0; dt <= (at_surface ? 0.002 : 0.0) + 1e-9; dt += 0.001)
+    for (double lg = -4; lg <= 0.01; lg += 0.5)
+      for (double lk = -2; lk <= 2.01; lk += 0.5) {
+        double q[4] = {std::pow(10.0, lg), std::pow(10.0, lk), p[2], d.impact_time_s + dt};
+        const double c = cost_at(law, q, res.time_s, res.depth_m);
+        if (c < best) best = c, p[0] = q[0], p[1] = q[1], p[3] = q[3];
+      }
+
+  ceres::Problem problem;
+  auto* cost = new ceres::DynamicAutoDiffCostFunction<DragCost, 4>(
+      new DragCost{&law, &res.time_s, &res.depth_m});
+  cost->AddParameterBlock(4);
+  cost->SetNumResiduals(int(res.time_s.size()));
+  problem.AddResidualBlock(cost, nullptr, p);
+  // Held: the impact when not refined; the speed of a release at the surface (0: its sign
+  // and the contact time would trade places).
+  std::vector<int> held;
+  if (!opt.refine_impact || at_surface) held.push_back(2);
+  if (!opt.refine_impact) held.push_back(3);
+  if (!held.empty()) problem.SetManifold(p, new ceres::SubsetManifold(4, held));
+  std::vector<int> column(4, -1);  // each parameter's column in the Jacobian, -1 held
+  for (int k = 0, c = 0; k < 4; ++k)
+    if (std::find(held.begin(), held.end(), k) == held.end()) column[std::size_t(k)] = c++;
+  const int np = 4 - int(held.size());
+  problem.SetParameterLowerBound(p, 0, 0.0);
+  problem.SetParameterLowerBound(p, 1, 0.0);
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_QR;
+  so.max_num_iterations = opt.max_iterations;
+  so.function_tolerance = 1e-14;
+  so.parameter_tolerance = 1e-12;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  if (!summary.IsSolutionUsable()) throw ProcessingError(d.source + ": the drag fit failed: " + summary.message);
+
+  // Covariance from the Jacobian by QR, the residual scatter inflated for its correlation
+  // (the trajectory is smoothed, so neighbouring residuals are not independent).
+  std::vector<double> r;
+  ceres::CRSMatrix crs;
+  problem.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &r, nullptr, &crs);
+  const Eigen::Index n = Eigen::Index(r.size());
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n, np);
+  for (int i = 0; i < crs.num_rows; ++i)
+    for (int k = crs.rows[std::size_t(i)]; k < crs.rows[std::size_t(i) + 1]; ++k)
+      J(i, crs.cols[std::size_t(k)]) = crs.values[std::size_t(k)];
+  const Eigen::VectorXd e = Eigen::Map<const Eigen::VectorXd>(r.data(), n);
+  const double s2 = e.squaredNorm() / double(std::max<Eigen::Index>(n - np, 1)) * correlation_inflation(e);
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(J);
+  const Eigen::MatrixXd Rt = qr.matrixQR().topRows(np).triangularView<Eigen::Upper>();
+  const Eigen::MatrixXd Rinv = Rt.inverse();
+  Eigen::MatrixXd cov = s2 * Rinv * Rinv.transpose();
+  // A scale error common to all heights shifts the parameters by J^+ (drop x its sigma): a
+  // systematic part the residuals cannot show (they are as small with any scale).
+  if (d.depth_scale_sigma > 0) {
+    // Heights are scaled about the release point, h = v0^2 / 2g above the contact.
+    const double h = p[2] * p[2] / (2 * d.gravity_mps2);
+    const Eigen::VectorXd dz =
+        (Eigen::Map<const Eigen::VectorXd>(res.depth_m.data(), n).array() + h).matrix() * d.depth_scale_sigma;
+    const Eigen::VectorXd shift = qr.solve(dz);
+    cov += shift * shift.transpose();
+  }
+  const double rms = std::sqrt(e.squaredNorm() / double(n));
+  if (!(rms <= opt.max_residual_rms_m))
+    throw ProcessingError(fmt::format("{}: the drag law does not fit this run: {:.3g} mm RMS left (at most {:.3g} mm "
+                                      "expected); is the impact time right?",
+                                      d.source, 1e3 * rms, 1e3 * opt.max_residual_rms_m));
+  if (!cov.allFinite())
+    throw ProcessingError(d.source + ": the penetration does not determine gamma and kappa (a rank-deficient fit)");
+
+  // z_max and the stop time, and their sigmas by the delta method through the integration.
+  using Jet = ceres::Jet<double, 4>;
+  Jet pj[4];
+  for (int k = 0; k < 4; ++k) pj[k] = Jet(p[k], k);
+  std::vector<Jet> zj(res.time_s.size() + 1), vj(res.time_s.size() + 1);
+  std::vector<double> t_ext = res.time_s;
+  t_ext.push_back(res.time_s.back() + 10.0);  // far beyond: the model's own end (stopped, or not)
+  Jet stop;
+  law.run(pj, t_ext, zj.data(), vj.data(), &stop);
+  const Jet zmax = zj.back();
+  auto sigma_of = [&](const Jet& x) {
+    Eigen::VectorXd g(np);
+    for (int k = 0; k < 4; ++k)
+      if (column[std::size_t(k)] >= 0) g(column[std::size_t(k)]) = x.v(k);
+    return std::sqrt(std::max(0.0, g.dot(cov * g)));
+  };
+  res.gamma_kg_per_m = p[0], res.gamma_sigma = std::sqrt(cov(0, 0));
+  res.kappa_n_per_m = p[1], res.kappa_sigma = std::sqrt(cov(1, 1));
+  res.impact_speed_mps = p[2], res.impact_time_s = p[3];
+  if (column[2] >= 0) res.impact_speed_sigma_mps = std::sqrt(cov(column[2], column[2]));
+  if (column[3] >= 0) res.impact_time_sigma_s = std::sqrt(cov(column[3], column[3]));
+  res.z_max_m = zmax.a, res.z_max_sigma_m = sigma_of(zmax);
+  res.stop_time_s = stop.a;
+  if (stop.a >= 0) res.stop_time_sigma_s = sigma_of(stop);
+  res.residual_rms_m = rms;
+  res.accelerating_phase = d.mass_kg * d.gravity_mps2 > p[0] * p[2] * p[2];
+  res.points = std::size_t(n);
+  res.model_depth_m.assign(res.time_s.size(), 0.0);
+  res.model_speed_mps.assign(res.time_s.size(), 0.0);
+  double st;
+  law.run(p, res.time_s, res.model_depth_m.data(), res.model_speed_mps.data(), &st);
+  const bool moving = stop.a < 0 || stop.a > res.time_s.back();
+  if (moving) res.stop_time_s = -1, res.stop_time_sigma_s = 0;
+  res.ok = true;
+  res.message = fmt::format("drag law: gamma {:.4g} +- {:.2g} kg/m, kappa {:.4g} +- {:.2g} N/m, z_max {:.2f} +- {:.2g} mm, "
+                            "residual RMS {:.3g} um",
+                            res.gamma_kg_per_m, res.gamma_sigma, res.kappa_n_per_m, res.kappa_sigma, 1e3 * res.z_max_m,
+                            1e3 * res.z_max_sigma_m, 1e6 * res.residual_rms_m);
+  if (moving) res.message += "; still moving at the end of the data: z_max is the law's extrapolation";
+  if (res.gamma_sigma > 0.3 * res.gamma_kg_per_m)
+    res.message += d.depth_scale_sigma > 0 ? "; gamma is poorly determined: the depth scale is uncertain (short I/Q arcs; "
+                                             "calibrated receiver constants would fix it)"
+                                           : "; gamma is poorly determined by this penetration (too slow for v^2 to tell)";
+  return res;
+}
+
+}  // namespace radar

@@ -1,0 +1,558 @@
+// Batch track (batch_track.h): the Ceres problem is built here so that ceres/ceres.h stays out
+// of every other translation unit.
+//
+// Averaging error. A block of m consecutive samples is fitted by its mean path against the
+// path at the block's mean model position. The mean position is exact for the model (the
+// parabola's mean uses mean(tau^2) = mean(tau)^2 + var(t), the knots are linear in time), so
+// what is left is the curvature of the path in space: d(p) is a sum of two distances whose
+// Hessians (I - u u^T) / |p - a| have eigenvalues <= 1 / |p - a|, hence
+//   |mean_n d(p_n) - d(mean_n p_n)| <= (1/|p - tx| + 1/|p - rx_k|) |v|^2 var(t) / 2,
+//   var(t) = (m^2 - 1) / (12 fs^2),
+// plus the bed term's kink in the one block where a leg crosses the surface. At |v| = 3 m/s,
+// antennas >= 1 m away, K = 40 at 200 kHz: 2 * 9 * 3.3e-9 / 2 = 3e-8 m, against a block
+// noise sigma_d / sqrt(40) ~ 1.6e-5 m for sigma_d ~ 1e-4 m.
+#include "libradar/locate/batch_track.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <memory>
+
+#include "libradar/base/errors.h"
+#include "libradar/locate/batch_track_model.h"
+#include "libradar/iq/fit_common.h"
+#include "libradar/locate/locate.h"
+#include "libradar/base/optics.h"
+
+namespace radar {
+
+void BatchTrackOptions::validate() const {
+  require(knot_spacing >= 2 && knot_spacing <= 100000, "batch.knot_spacing", knot_spacing, "in [2, 100000] samples");
+  require(smoothing_order == 2 || smoothing_order == 3, "batch.smoothing_order", smoothing_order, "2 or 3");
+  require(smoothing_psd > 0 && smoothing_psd <= 1e20, "batch.smoothing_psd", smoothing_psd, "in (0, 1e20]");
+  require(min_flight_samples >= 2 && min_flight_samples <= 1e9, "batch.min_flight_samples", min_flight_samples,
+          "in [2, 1e9] samples");
+  require(max_iterations >= 1 && max_iterations <= 1000, "batch.max_iterations", max_iterations, "in [1, 1000]");
+  require(max_reduced_chi2 >= 1 && max_reduced_chi2 <= 1e12, "batch.max_reduced_chi2", max_reduced_chi2,
+          "in [1, 1e12]");
+}
+
+std::string BatchTrackResult::brief() const {
+  return fmt::format(
+      "batch track: {} ({}); impact {:.5f} +- {:.5f} m/s at {:.6f} s; chi2/dof {:.3f} (flight {:.3f}); "
+      "{} passes, {} iterations, {} knots, {} parameters; {:.3f} s",
+      ok ? "ok" : "FAILED", message, impact_speed_mps, impact_speed_sigma_mps, contact_time_s, reduced_chi2,
+      flight_reduced_chi2, passes, iterations, knots, parameters, total_time_s);
+}
+
+std::size_t first_contact_index(const Vec3* positions, std::size_t n, std::size_t from, const Scene& scene) {
+  const double zc = scene.contact_z_m();
+  for (std::size_t i = from; i < n; ++i)
+    if (positions[i].z() <= zc) return i;
+  return n;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+using namespace batch;
+
+struct Setup {
+  const Geometry* g;
+  BedModel bed;
+  const Scene* scene;
+  const BatchTrackInput* in;
+  BatchTrackOptions opt;
+  std::size_t R, N;
+  double fs;
+};
+
+template <int D>
+struct PassOutcome {
+  ceres::Solver::Summary summary;
+  bool cov_ok = false;
+  Eigen::Matrix<double, 2 * D, 2 * D> cov = Eigen::Matrix<double, 2 * D, 2 * D>::Zero();
+  std::size_t blocks = 0, parameters = 0, nonzeros = 0;
+  double solve_s = 0, cov_s = 0;
+};
+
+struct Block {
+  std::size_t a, b;  // samples [a, b)
+  long interval;     // 0: flight; j >= 1: between knots j - 1 and j
+};
+
+// Knots whose residuals the flight covariance needs: the flight touches knots 1..S only, and
+// the knots' influence on those decays along the chain as exp(-t / tau) with tau = (r / q)^(1 /
+// (2S)) the prior's smoothing time (r = sigma_p^2 / fs the position noise density). 40 tau with
+// sigma_p = 10 sigma_d (a GDOP of 10) leaves exp(-40) of the far knots' effect.
+template <int D>
+std::size_t near_knots(const Setup& s, const Model<D>& m) {
+  const double sp = 10 * *std::max_element(s.in->path_sigma_m.begin(), s.in->path_sigma_m.end());
+  const double tau = std::pow(sp * sp / s.fs / s.opt.smoothing_psd, 1.0 / (2 * s.opt.smoothing_order));
+  const double w = std::ceil(40 * tau / m.h()) + s.opt.smoothing_order + 1;
+  return std::size_t(std::min(double(m.M), std::max(w, double(s.opt.smoothing_order + 2))));
+}
+
+// One Ceres solve: the flight's observations alone (full = false, to place the indices cheaply)
+// or the whole model.
+template <int D>
+PassOutcome<D> solve_pass(const Setup& s, Model<D>& m, bool fit_flight, bool full) {
+  PassOutcome<D> out;
+  const Ctx ctx{s.g, &s.bed, m.p0, m.g, int(s.R)};
+  const std::size_t B = s.opt.average_observations ? m.K : 1;
+  const std::size_t M = full ? m.M : 0;
+  std::vector<Block> blocks;
+  blocks.reserve((m.nc - m.nr) / B + 1 + M * ((m.K + B - 1) / B));
+  for (std::size_t a = m.nr; a < m.nc; a += B) blocks.push_back({a, std::min(a + B, m.nc), 0});
+  for (std::size_t j = 1; j <= M; ++j) {
+    const std::size_t end = std::min(m.nc + j * m.K, m.N);
+    for (std::size_t a = m.nc + (j - 1) * m.K; a < end; a += B) blocks.push_back({a, std::min(a + B, end), long(j)});
+  }
+  std::vector<double> obs(blocks.size() * s.R), w(blocks.size() * s.R);
+  for (std::size_t i = 0; i < blocks.size(); ++i) {
+    const Block& bl = blocks[i];
+    const double cnt = double(bl.b - bl.a);
+    for (std::size_t k = 0; k < s.R; ++k) {
+      double sum = 0;
+      for (std::size_t n = bl.a; n < bl.b; ++n) sum += s.in->paths_m[n * s.R + k];
+      obs[i * s.R + k] = sum / cnt;
+      w[i * s.R + k] = std::sqrt(cnt) / s.in->path_sigma_m[k];
+    }
+  }
+
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // the interior prior is shared
+  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.disable_all_safety_checks = true;  // every block is built here, consistently: saves ~1 us per block
+  ceres::Problem problem(po), near(po);  // near: the flight and the knots it sees, for the covariance
+  const bool want_cov = full && fit_flight && s.opt.covariance;
+  const long W = want_cov ? long(near_knots(s, m)) : -1;
+  std::vector<std::unique_ptr<ceres::CostFunction>> costs;
+  costs.reserve(blocks.size() + 8);
+  double* f = m.f.data();
+  auto knot_ptr = [&](long j) { return m.q.data() + std::size_t(j) * D; };
+  auto add = [&](ceres::CostFunction* c, const std::vector<double*>& params, bool own, long last_knot) {
+    if (own) costs.emplace_back(c);
+    problem.AddResidualBlock(c, nullptr, params);
+    if (last_knot <= W) near.AddResidualBlock(c, nullptr, params);
+    std::size_t cols = 0;
+    for (std::size_t i = 0; i < params.size(); ++i) cols += std::size_t(c->parameter_block_sizes()[i]);
+    out.nonzeros += std::size_t(c->num_residuals()) * cols;
+    ++out.blocks;
+  };
+  problem.AddParameterBlock(f, 2 * D);
+  for (std::size_t i = 0; i < blocks.size(); ++i) {
+    const Block& bl = blocks[i];
+    const double* o = &obs[i * s.R];
+    const double* wi = &w[i * s.R];
+    const double cnt = double(bl.b - bl.a), mid = 0.5 * double(bl.a + bl.b - 1);
+    if (bl.interval == 0) {
+      const double t = m.tau(mid), var = (cnt * cnt - 1) / (12 * m.fs * m.fs);
+      add(new ceres::AutoDiffCostFunction<FlightObs<D>, ceres::DYNAMIC, 2 * D>(
+              new FlightObs<D>{&ctx, o, wi, t, t * t + var}, int(s.R)),
+          {f}, true, 0);
+    } else {
+      const long j = bl.interval;
+      const double u = (mid - double(m.nc + std::size_t(j - 1) * m.K)) / double(m.K);
+      if (j == 1)
+        add(new ceres::AutoDiffCostFunction<ContactObs<D>, ceres::DYNAMIC, 2 * D, D>(
+                new ContactObs<D>{&ctx, o, wi, u, m.tau(double(m.nc))}, int(s.R)),
+            {f, knot_ptr(1)}, true, 1);
+      else
+        add(new ceres::AutoDiffCostFunction<KnotObs<D>, ceres::DYNAMIC, D, D>(new KnotObs<D>{&ctx, o, wi, u}, int(s.R)),
+            {knot_ptr(j - 1), knot_ptr(j)}, true, j);
+    }
+  }
+  // Smoothness prior: the S-th difference of knots h apart under a white S-th derivative of
+  // spectral density q has variance q c_S h^(2S-1) (the difference is the process convolved
+  // with S boxes of width h: c_2 = 2/3, c_3 = 11/20).
+  const int S = s.opt.smoothing_order;
+  const double h = m.h(), cS = S == 2 ? 2.0 / 3.0 : 11.0 / 20.0;
+  const double wp = 1.0 / std::sqrt(s.opt.smoothing_psd * cS * std::pow(h, 2 * S - 1));
+  static constexpr double c2[3] = {1, -2, 1}, c3[4] = {-1, 3, -3, 1};
+  const double* coeff = S == 2 ? c2 : c3;
+  std::unique_ptr<ceres::CostFunction> interior;
+  if (S == 2)
+    interior = std::make_unique<InteriorPrior<D, 2>>(wp);
+  else
+    interior = std::make_unique<InteriorPrior<D, 3>>(wp);
+  for (long first = -(S - 1); first <= long(M) - S; ++first) {
+    if (first >= 1) {
+      std::vector<double*> ps;
+      for (long j = first; j <= first + S; ++j) ps.push_back(knot_ptr(j));
+      add(interior.get(), ps, false, first + S);
+      continue;
+    }
+    auto* bp = new BoundaryPrior<D>{m.g, wp, S + 1, {}, {}, {}};
+    auto* cost = new ceres::DynamicAutoDiffCostFunction<BoundaryPrior<D>, 4>(bp);
+    cost->AddParameterBlock(2 * D);
+    std::vector<double*> ps{f};
+    for (int i = 0; i <= S; ++i) {
+      const long j = first + i;
+      bp->coeff[i] = coeff[i];
+      bp->tau[i] = m.tau(double(m.nc)) + double(j) * h;
+      bp->block[i] = j <= 0 ? 0 : int(ps.size());
+      if (j > 0) {
+        cost->AddParameterBlock(D);
+        ps.push_back(knot_ptr(j));
+      }
+    }
+    cost->SetNumResiduals(D);
+    add(cost, ps, true, first + S);
+  }
+  if (!fit_flight) problem.SetParameterBlockConstant(f);
+  out.parameters = std::size_t(problem.NumParameters()) - (fit_flight ? 0 : 2 * D);
+
+  ceres::Solver::Options so =
+      fit::solver_options(full ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR, s.opt.max_iterations);
+  so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;  // measured faster than EIGEN_SPARSE here (free mode 0.5 vs 0.7 s)
+  so.logging_type = ceres::SILENT;
+  // The problem is nearly linear but, with the prior, badly conditioned along the knot chain:
+  // LM's default damping (radius 1e4) holds the smooth modes back for a dozen iterations.
+  so.initial_trust_region_radius = 1e12;
+  const auto t0 = Clock::now();
+  ceres::Solve(so, &problem, &out.summary);
+  out.solve_s = seconds_since(t0);
+  m.sync_contact_knot();
+
+  if (want_cov && out.summary.IsSolutionUsable()) {
+    const auto t1 = Clock::now();
+    ceres::Covariance::Options co;
+    co.algorithm_type = ceres::SPARSE_QR;
+    co.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
+    co.num_threads = 1;
+    ceres::Covariance cov(co);
+    const std::vector<std::pair<const double*, const double*>> want{{f, f}};
+    if (cov.Compute(want, &near)) {
+      Eigen::Matrix<double, 2 * D, 2 * D, Eigen::RowMajor> c;
+      out.cov_ok = cov.GetCovarianceBlock(f, f, c.data());
+      out.cov = c;
+    }
+    out.cov_s = seconds_since(t1);
+  }
+  return out;
+}
+
+// Starting positions: the per-sample trajectory given, or the K-sample means of the paths
+// located here.
+struct Coarse {
+  const Vec3* per_sample = nullptr;
+  std::vector<Vec3> blocks;
+  std::size_t K = 1, N = 0;
+  Vec3 at(std::size_t n) const {
+    n = std::min(n, N - 1);
+    if (per_sample) {  // a K-sample mean around n: starting knots with less noise
+      const std::size_t a = n >= K / 2 ? n - K / 2 : 0, b = std::min(N, a + K);
+      Vec3 s = Vec3::Zero();
+      for (std::size_t i = a; i < b; ++i) s += per_sample[i];
+      return s / double(b - a);
+    }
+    return blocks[n / K];
+  }
+};
+
+Coarse coarse_trajectory(const Setup& s) {
+  Coarse c;
+  c.K = std::size_t(s.opt.knot_spacing);
+  c.N = s.N;
+  if (s.in->positions_m) {
+    c.per_sample = s.in->positions_m;
+    return c;
+  }
+  LocateOptions lo;
+  lo.vertical = s.opt.vertical;
+  const Locator loc(*s.g, s.bed, lo);
+  std::vector<double> mean(s.R);
+  Vec3 p = s.scene->initial_position_m;
+  for (std::size_t a = 0; a < s.N; a += c.K) {
+    const std::size_t b = std::min(s.N, a + c.K);
+    for (std::size_t k = 0; k < s.R; ++k) {
+      double sum = 0;
+      for (std::size_t n = a; n < b; ++n) sum += s.in->paths_m[n * s.R + k];
+      mean[k] = sum / double(b - a);
+    }
+    double r2;
+    int it;
+    loc.solve(mean.data(), p, r2, it);
+    c.blocks.push_back(p);
+  }
+  return c;
+}
+
+std::size_t coarse_contact(const Coarse& c, std::size_t from, const Scene& sc) {
+  if (c.per_sample) return first_contact_index(c.per_sample, c.N, from, sc);
+  for (std::size_t b = from / c.K; b < c.blocks.size(); ++b)
+    if (c.blocks[b].z() <= sc.contact_z_m()) return std::max(from, b * c.K);
+  return c.N;
+}
+
+template <int D>
+void fitted_coords(const Vec3& p, double* out) {
+  if constexpr (D == 3) {
+    out[0] = p.x(), out[1] = p.y(), out[2] = p.z();
+  } else {
+    out[0] = p.z();
+  }
+}
+
+template <int D>
+void start_knots(Model<D>& m, const std::function<Vec3(std::size_t)>& at) {
+  for (std::size_t j = 1; j <= m.M; ++j) fitted_coords<D>(at(std::min(m.nc + j * m.K, m.N - 1)), &m.q[j * D]);
+  m.sync_contact_knot();
+}
+
+// Too short to fit: a fall from rest at the release point.
+template <int D>
+void hold_at_rest(Model<D>& m) {
+  m.f.fill(0.0);
+  fitted_coords<D>(m.p0, m.f.data());
+}
+
+// The flight's start: a linear least-squares parabola (g known) through the coarse positions,
+// by QR, with tau scaled to [0, 1]; at rest at the release point when too short to fit.
+template <int D>
+bool start_flight(const Setup& s, Model<D>& m, const Coarse& c) {
+  hold_at_rest(m);
+  if (m.nc - m.nr < std::size_t(s.opt.min_flight_samples)) return false;
+  const std::size_t step = std::max<std::size_t>(1, (m.nc - m.nr) / 2000);
+  const Eigen::Index rows = Eigen::Index((m.nc - m.nr + step - 1) / step);
+  const double T = m.tau(double(m.nc));
+  Eigen::MatrixXd A(rows, 2);
+  Eigen::Matrix<double, Eigen::Dynamic, D> y(rows, D);
+  for (Eigen::Index i = 0; i < rows; ++i) {
+    const std::size_t n = m.nr + std::size_t(i) * step;
+    const double t = m.tau(double(n));
+    A(i, 0) = 1.0;
+    A(i, 1) = t / T;
+    double q[D];
+    fitted_coords<D>(c.at(n), q);
+    for (int j = 0; j < D; ++j) y(i, j) = q[j];
+    y(i, D - 1) += 0.5 * m.g * t * t;
+  }
+  const Eigen::Matrix<double, 2, D> x = A.colPivHouseholderQr().solve(y);
+  if (!x.allFinite()) return true;  // keep the rest start
+  for (int j = 0; j < D; ++j) m.f[std::size_t(j)] = x(0, j), m.f[std::size_t(D + j)] = x(1, j) / T;
+  return true;
+}
+
+// Release (vertex) and contact (crossing of the contact height) of the model's parabola.
+template <int D>
+void indices_from_parabola(const Model<D>& m, bool fitted, double zc, std::size_t* nr, std::size_t* nc) {
+  const double zr = m.f[D - 1], vz = m.f[2 * D - 1], g = m.g;
+  const double disc = vz * vz + 2 * g * (zr - zc);
+  *nr = m.nr, *nc = m.nc;
+  if (disc >= 0) {
+    const double tc = (vz + std::sqrt(disc)) / g;
+    *nc = std::size_t(std::clamp(std::ceil(double(m.nr) + tc * m.fs - 1e-9), double(m.nr), double(m.N)));
+  }
+  if (fitted) {
+    const double tv = double(m.nr) + vz / g * m.fs;
+    if (tv >= 0 && tv < double(*nc)) *nr = std::size_t(std::ceil(tv - 1e-9));
+  }
+}
+
+// The model re-expressed on new indices: the parabola at the new release, the knots sampled
+// from knots_from (null: left for start_knots).
+template <int D>
+Model<D> rebased(const Model<D>& old, std::size_t nr, std::size_t nc, const std::function<Vec3(std::size_t)>& knots_from) {
+  Model<D> m = old;
+  m.resize(old.N, nr, nc, old.K);
+  const double dt = old.tau(double(nr));
+  old.parabola_at(dt, m.f.data());
+  for (int i = 0; i < D; ++i) m.f[std::size_t(D + i)] = old.f[std::size_t(D + i)];
+  m.f[2 * D - 1] -= old.g * dt;
+  if (knots_from) start_knots<D>(m, knots_from);
+  return m;
+}
+
+template <int D>
+BatchTrackResult run(const Setup& s, Vec3* position, Vec3* velocity) {
+  BatchTrackResult res;
+  const auto t_start = Clock::now();
+  const Scene& sc = *s.scene;
+  const double g = sc.gravity_mps2, zc = sc.contact_z_m();
+  const std::size_t K = std::size_t(s.opt.knot_spacing);
+  const Coarse coarse = coarse_trajectory(s);
+
+  Model<D> m;
+  m.fs = s.fs, m.g = g, m.p0 = sc.initial_position_m;
+  const std::size_t nr = s.in->release_index;
+  m.resize(s.N, nr, coarse_contact(coarse, nr, sc), K);
+  bool fit_flight = start_flight<D>(s, m, coarse);
+
+  // The indices first, on the flight alone (a few thousand blocks, 2 or 6 unknowns): the
+  // contact where the parabola meets the contact height, the release at its vertex (a release
+  // from rest, as the rest model assumes). The data hardly see the contact themselves: the
+  // deceleration starts at gamma v^2 / m (~0.6 g in the bundled scene), a few samples of
+  // mismatch cost well under a micrometre, so a search over the contact sample minimising the
+  // cost would follow the noise, while the crossing is known to a fraction of a sample.
+  auto account = [&res](const PassOutcome<D>& p) {
+    ++res.passes;
+    res.iterations += int(p.summary.iterations.size()) - 1;
+    res.solve_time_s += p.solve_s;
+    res.covariance_time_s += p.cov_s;
+  };
+  auto refine = [&](Model<D>& mm, bool fitted, const std::function<Vec3(std::size_t)>& knots_from) {
+    std::size_t nr2, nc2;
+    indices_from_parabola(mm, fitted, zc, &nr2, &nc2);
+    // Two samples of mismatch cost less than g (2 / fs)^2 / 2 ~ 1e-9 m at 200 kHz: not worth a pass.
+    auto moved = [](std::size_t x, std::size_t y) { return (x > y ? x - y : y - x) > 2; };
+    if (!moved(nc2, mm.nc) && !moved(nr2, mm.nr)) return false;
+    mm = rebased(mm, nr2, nc2, knots_from);
+    return true;
+  };
+  if (s.opt.refine_indices)
+    for (int i = 0; i < 6 && fit_flight; ++i) {
+      const PassOutcome<D> p = solve_pass<D>(s, m, true, false);
+      account(p);
+      if (!p.summary.IsSolutionUsable() || !refine(m, true, nullptr)) break;
+      fit_flight = m.nc - m.nr >= std::size_t(s.opt.min_flight_samples);
+    }
+  if (!fit_flight) hold_at_rest(m);
+  start_knots<D>(m, [&](std::size_t n) { return coarse.at(n); });
+  PassOutcome<D> pass = solve_pass<D>(s, m, fit_flight, true);
+  account(pass);
+  // Once more if the whole model moves the indices (the knots now know the contact better).
+  if (s.opt.refine_indices && pass.summary.IsSolutionUsable()) {
+    const Model<D> old = m;
+    if (refine(m, fit_flight, [&old](std::size_t n) { return old.position(n); })) {
+      fit_flight = m.nc - m.nr >= std::size_t(s.opt.min_flight_samples);
+      if (!fit_flight) hold_at_rest(m);
+      pass = solve_pass<D>(s, m, fit_flight, true);
+      account(pass);
+    }
+  }
+  res.release_index = m.nr;
+  res.contact_index = m.nc;
+  res.flight_fitted = fit_flight;
+  res.knots = m.M;
+  res.parameters = pass.parameters;
+  res.residual_blocks = pass.blocks;
+  res.jacobian_nonzeros = pass.nonzeros;
+
+  // Outputs and the per-sample chi-square (also checks the averaging against every sample).
+  double chi2 = 0, chi2_flight = 0;
+  bool finite = true;
+  std::vector<double> model(s.R);
+  for (std::size_t n = 0; n < s.N; ++n) {
+    const Vec3 p = m.position(n);
+    finite = finite && p.allFinite();
+    if (position) position[n] = p;
+    if (velocity) velocity[n] = m.velocity(n);
+    model_paths(*s.g, s.bed, p, model.data());
+    double c = 0;
+    for (std::size_t k = 0; k < s.R; ++k) c += std::pow((s.in->paths_m[n * s.R + k] - model[k]) / s.in->path_sigma_m[k], 2);
+    chi2 += c;
+    if (n >= m.nr && n < m.nc) chi2_flight += c;
+  }
+  // The knots, held by the prior, use far fewer degrees of freedom than their number: only the
+  // flight's are taken off (chi2/dof then sits below 1 by the knots' effective share, ~1e-3).
+  const double dof = std::max(1.0, double(s.N * s.R) - (fit_flight ? 2.0 * D : 0.0));
+  res.reduced_chi2 = chi2 / dof;
+  res.flight_reduced_chi2 =
+      m.nc > m.nr ? chi2_flight / std::max(1.0, double((m.nc - m.nr) * s.R) - (fit_flight ? 2.0 * D : 0.0)) : 0.0;
+
+  // Flight parameters and the impact.
+  std::array<int, 2 * D> axes;  // of each fitted parameter in (p_r, v_r)
+  for (int i = 0; i < D; ++i) axes[std::size_t(i)] = 3 - D + i, axes[std::size_t(D + i)] = 6 - D + i;
+  Eigen::Matrix<double, 6, 1> f6 = Eigen::Matrix<double, 6, 1>::Zero();
+  f6.head<3>() = m.p0;
+  for (int i = 0; i < 2 * D; ++i) f6[axes[std::size_t(i)]] = m.f[std::size_t(i)];
+  if (pass.cov_ok)
+    for (int i = 0; i < 2 * D; ++i)
+      for (int j = 0; j < 2 * D; ++j) res.flight_cov(axes[std::size_t(i)], axes[std::size_t(j)]) = pass.cov(i, j);
+  res.release_position_m = f6.head<3>();
+  res.release_velocity_mps = f6.tail<3>();
+  const double zr = f6[2], vz = f6[5];
+  const double disc = vz * vz + 2 * g * (zr - zc);
+  const double t_contact = double(m.nr) / s.fs + (disc >= 0 ? (vz + std::sqrt(std::max(disc, 0.0))) / g : 0.0);
+  res.impact_found = disc >= 0 && m.nc < s.N && t_contact <= double(s.N) / s.fs;
+  if (res.impact_found) {
+    const double vzc = std::sqrt(disc);  // downward z speed at contact
+    const double lat2 = D == 3 ? f6[3] * f6[3] + f6[4] * f6[4] : 0.0;
+    res.contact_time_s = t_contact;
+    res.impact_velocity_mps = Vec3(D == 3 ? f6[3] : 0.0, D == 3 ? f6[4] : 0.0, -vzc);
+    res.impact_speed_mps = std::sqrt(lat2 + disc);
+    if (res.impact_speed_mps > 0 && pass.cov_ok) {
+      Eigen::Matrix<double, 6, 1> J = Eigen::Matrix<double, 6, 1>::Zero();  // d speed / d(p_r, v_r)
+      J[2] = g / res.impact_speed_mps;
+      J[3] = f6[3] / res.impact_speed_mps;
+      J[4] = f6[4] / res.impact_speed_mps;
+      J[5] = vz / res.impact_speed_mps;
+      const double var = J.dot(res.flight_cov * J) * std::max(1.0, res.flight_reduced_chi2);
+      res.impact_speed_sigma_mps = std::sqrt(std::max(var, 0.0));
+    }
+  }
+
+  // Status.
+  const ceres::Solver::Summary& su = pass.summary;
+  res.ok = true;
+  res.message = fit_flight ? "free fall fitted" : "fall too short to fit: from rest at the release point";
+  if (su.termination_type != ceres::CONVERGENCE && su.termination_type != ceres::USER_SUCCESS) {
+    res.ok = false;
+    res.message = fmt::format("did not converge in {} iterations ({}): {}", su.iterations.size() - 1,
+                              ceres::TerminationTypeToString(su.termination_type), su.message);
+  } else if (!finite || !std::isfinite(res.reduced_chi2) || !std::isfinite(res.impact_speed_mps)) {
+    res.ok = false;
+    res.message = "the solution is not finite";
+  } else if (res.reduced_chi2 > s.opt.max_reduced_chi2) {
+    res.ok = false;
+    res.message = fmt::format("the model does not fit the paths: chi2/dof = {:.3g} > batch.max_reduced_chi2 = {:.3g}",
+                              res.reduced_chi2, s.opt.max_reduced_chi2);
+  } else if (fit_flight && s.opt.covariance && !pass.cov_ok) {
+    res.ok = false;
+    res.message = "the flight parameters are rank deficient (no covariance): the geometry cannot resolve them";
+  }
+  if (!res.ok || !finite) {  // never NaN: finite placeholders where the solution is not usable
+    if (!finite) {
+      if (position) std::fill(position, position + s.N, sc.initial_position_m);
+      if (velocity) std::fill(velocity, velocity + s.N, Vec3::Zero());
+      res.release_position_m = sc.initial_position_m;
+      res.release_velocity_mps.setZero();
+      res.flight_cov.setZero();
+    }
+    if (!std::isfinite(res.reduced_chi2)) res.reduced_chi2 = res.flight_reduced_chi2 = 0;
+    if (!std::isfinite(res.impact_speed_mps) || !std::isfinite(res.impact_speed_sigma_mps))
+      res.impact_speed_mps = res.impact_speed_sigma_mps = 0, res.impact_found = false;
+  }
+  res.total_time_s = seconds_since(t_start);
+  return res;
+}
+
+}  // namespace
+
+BatchTrackResult batch_track(const Geometry& g, const Scene& scene, const BatchTrackInput& in,
+                             const BatchTrackOptions& opt, Vec3* position, Vec3* velocity) {
+  opt.validate();
+  g.validate();
+  const std::size_t R = g.rx.size(), N = in.samples;
+  if (!in.paths_m) throw ConfigError("batch: no paths given");
+  require(N >= 2, "batch.samples", double(N), ">= 2");
+  require(in.sample_rate_hz > 0 && std::isfinite(in.sample_rate_hz), "batch.sample_rate_hz", in.sample_rate_hz, "> 0 Hz");
+  require(double(in.release_index) < double(N), "batch.release_index", double(in.release_index), "< samples");
+  const std::size_t min_rx = opt.vertical && in.positions_m ? 1 : 3;
+  require(R >= min_rx && R <= 16, "batch.receivers", double(R),
+          min_rx == 1 ? "in [1, 16]" : "in [3, 16] (positions_m not given, or free mode)");
+  require(in.path_sigma_m.size() == R, "batch.path_sigma_m.size", double(in.path_sigma_m.size()),
+          "the number of receivers");
+  for (std::size_t k = 0; k < R; ++k)
+    require(in.path_sigma_m[k] > 0 && std::isfinite(in.path_sigma_m[k]), "batch.path_sigma_m[" + std::to_string(k) + "]",
+            in.path_sigma_m[k], "> 0 m");
+  for (std::size_t i = 0; i < N * R; ++i)
+    if (!std::isfinite(in.paths_m[i])) {
+      BatchTrackResult r;
+      r.message = fmt::format("the path of receiver {} at sample {} is not finite", i % R, i / R);
+      if (position) std::fill(position, position + N, scene.initial_position_m);
+      if (velocity) std::fill(velocity, velocity + N, Vec3::Zero());
+      return r;
+    }
+  const Setup s{&g, BedModel::from_scene(scene), &scene, &in, opt, R, N, in.sample_rate_hz};
+  return opt.vertical ? run<1>(s, position, velocity) : run<3>(s, position, velocity);
+}
+
+}  // namespace radar

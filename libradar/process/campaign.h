@@ -1,0 +1,66 @@
+#pragma once
+// One run of a campaign (`radar analyze campaign`, docs/analysis.md): a recording processed
+// and its drag law fitted, or a trajectory CSV (a discrete-element simulation's) fitted by
+// the same code; and the campaign's table, one row per run.
+#include <string>
+#include <vector>
+
+#include "libradar/fit/drag_fit.h"
+#include "libradar/process/pipeline.h"
+
+namespace radar {
+
+struct CampaignRow {
+  std::string run;                 // the input file
+  std::string source = "radar";    // "radar" (a recording) or "csv" (a trajectory)
+  std::string status = "ok";       // "ok", or "failed: <message>"
+  double h_m = 0;                  // fall height: release to first contact
+  double impact_speed_mps = 0, impact_speed_sigma_mps = 0;
+  double z_max_m = 0, z_max_sigma_m = 0;
+  double H_m = 0;                  // h + z_max
+  double gamma_kg_per_m = 0, gamma_sigma = 0, kappa_n_per_m = 0, kappa_sigma = 0;
+  std::string trajectory_csv;      // the per-run model CSV beside the table (t_s after contact, z_m, v_mps, z_model_m, v_model_mps)
+  bool reused = false;             // read from an earlier campaign's result, not redone
+  bool ok() const { return status == "ok"; }
+};
+
+struct CampaignRunOptions {
+  ProcessOptions process = ProcessOptions::preset(ProcessOptions::Mode::Accurate);
+  DragFitOptions drag;
+  bool redo = false;  // false: a run whose result already holds /drag is read, not redone
+};
+
+// Processes the recording into out_dir/<name>-result.h5, fits the drag law into its /drag and
+// writes out_dir/<name>-model.csv. Never throws for the run's own faults: they become the
+// row's status (one failing run does not stop a campaign).
+CampaignRow campaign_run(const std::string& recording, const std::string& out_dir, const CampaignRunOptions& opt);
+
+// The drag law on one run's penetration given directly (a trajectory CSV): the row and its
+// model CSV in out_dir.
+CampaignRow campaign_row(const PenetrationData& d, const std::string& source, const std::string& out_dir,
+                         const DragFitOptions& opt);
+
+// A trajectory CSV (trajectory_csv.h) as a penetration: mass, g and lambda from the scene, the
+// contact where the depth first reaches 0, the impact speed from the CSV's speed column or
+// the depth's slope over the millisecond before.
+struct IntruderTrajectory;
+PenetrationData penetration_from_csv(const IntruderTrajectory& t, const Scene& scene);
+// The same from the files: the trajectory CSV and a scene JSON (docs/scene.md) for mass, g,
+// lambda and the contact height.
+PenetrationData penetration_from_csv(const std::string& csv_path, const std::string& scene_json);
+
+// The data and the fitted law, for the figures: t_s (after contact), z_m, v_mps, z_model_m,
+// v_model_mps; written atomically.
+void write_drag_model_csv(const std::string& path, const DragFitResult& fit);
+
+// The campaign's laws over its ok runs, in words: z_max against h and against H (power laws,
+// with the 1/3 and 1/2 exponents tested), gamma against the impact speed (saturating) and
+// kappa against it (a line). A law the runs cannot support is said so, not fitted.
+std::string campaign_summary(const std::vector<CampaignRow>& rows);
+
+// The table (docs/analysis.md): written atomically; read back for --merge (DataError naming
+// the file and line).
+void write_campaign_table(const std::string& path, const std::vector<CampaignRow>& rows, bool overwrite);
+std::vector<CampaignRow> read_campaign_table(const std::string& path);
+
+}  // namespace radar

@@ -1,0 +1,439 @@
+#include "libradar/process/pipeline.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "libradar/locate/batch_track.h"
+#include "libradar/locate/bed_index.h"
+#include "libradar/locate/cramer_rao.h"
+#include "libradar/base/errors.h"
+#include "libradar/process/block_means.h"
+#include "libradar/process/stream_track.h"
+#include "libradar/recording/recording.h"
+#include "libradar/locate/rts_smoother.h"
+#include "libradar/phase/slip_detect.h"
+
+namespace radar {
+
+namespace {
+
+// Why a trajectory cannot be the sphere's ("" if it can): a solve that did not converge, or a
+// path that leaves the space between the release point and the container.
+std::string implausible(const Tracked& t, const Scene& sc) {
+  const std::size_t N = t.traj.size();
+  if (t.locate.not_converged > N / 100)  // a few slow samples are noise; many mean the model does not hold
+    return fmt::format("locate did not converge on {:.1f} % of the samples", 100.0 * t.locate.not_converged / N);
+  const double margin = 0.02;  // metres beyond the container that noise or drift cannot explain
+  const double rmax = std::max(sc.bed_radius_m, sc.initial_position_m.head<2>().norm()) + margin;
+  for (std::size_t n = 0; n < N; ++n) {
+    const Vec3& p = t.traj.position_m[n];
+    if (p.z() > sc.initial_position_m.z() + margin || p.z() < sc.bed_surface_z_m - sc.bed_depth_m - margin ||
+        p.head<2>().norm() > rmax)
+      return fmt::format("the trajectory leaves the container at t = {:.4f} s ({:.3f}, {:.3f}, {:.3f}) m",
+                         t.traj.time_s[n], p.x(), p.y(), p.z());
+  }
+  return "";
+}
+
+// Per-sample SNR of each receiver, A^2 / (2 sigma^2), sigma of one sample = block sigma * sqrt(block).
+std::vector<double> per_sample_snr(const std::vector<ReceiverCorrection>& iq, const MotionDetection& det,
+                                   std::size_t block) {
+  std::vector<double> snr(iq.size());
+  for (std::size_t k = 0; k < iq.size(); ++k)
+    snr[k] = std::pow(iq[k].amplitude_v, 2) / (2 * std::pow(det.noise_sigma_v[k], 2) * double(block));
+  return snr;
+}
+
+// How well the located model explains the smoothed paths: the RMS residual against what the
+// noise alone leaves (R - unknowns of R paths' variance, each path's per-sample sigma
+// lambda / (2 pi sqrt(2 SNR)) times the smoothing's noise gain).
+struct Adequacy {
+  double reduced_chi2 = 0, misfit_m = 0;
+  bool fits(const VerticalFitOptions& o) const { return misfit_m <= o.max_misfit_m || reduced_chi2 <= o.max_reduced_chi2; }
+};
+Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambda, int degree, int unknowns) {
+  const double gain = SavitzkyGolay(t.half, degree).noise_gain();
+  const std::size_t R = snr.size();
+  double var = 0;
+  for (double s : snr) var += std::pow(lambda / (2 * M_PI) * gain, 2) / (2 * s) / double(R);
+  const double expected = var * double(R - unknowns) / double(R);
+  const double rms2 = std::pow(t.locate.residual_rms_m, 2);
+  return {expected > 0 ? rms2 / expected : 0.0, std::sqrt(std::max(0.0, rms2 - expected))};
+}
+
+// The RTS rung: a white-jerk Kalman filter and Rauch-Tung-Striebel pass over the unsmoothed
+// per-sample positions, each with its Cramer-Rao covariance; then the output samples. The
+// smoother's velocity replaces the Savitzky-Golay derivative.
+void rts_smooth(Tracked& t, const RecordingInfo& info, bool vertical, const std::vector<double>& snr, double lambda,
+                const ProcessOptions& opt, std::vector<std::string>& diagnostics) {
+  Trajectory& tr = t.traj;
+  const std::size_t n = tr.size(), R = info.num_receivers();
+  std::vector<double> sigma;
+  for (double s : snr) sigma.push_back(lambda / (2 * M_PI) / std::sqrt(2 * s * double(t.decimation)));
+  const Eigen::Matrix3d cov = locate_covariance(info.geometry, info.scene.initial_position_m, sigma.data(), vertical);
+  RtsOptions ro;
+  ro.vertical = vertical;
+  RtsSmoother filter(ro, info.sample_rate_hz / double(t.decimation));
+  RtsStorage storage(n, vertical);
+  filter.reset(tr.position_m[0], cov, storage);
+  filter.filter(tr.position_m.data(), &cov, 0, n, storage);
+  std::vector<Vec3> p(n), v(n);
+  const RtsSummary sum = filter.smooth(storage, p.data(), v.data(), nullptr, nullptr);
+  if (sum.skipped) diagnostics.push_back(fmt::format("RTS smoother: {} samples skipped", sum.skipped));
+  const std::size_t D = std::max<std::size_t>(1, opt.decimation(info.sample_rate_hz) / t.decimation);
+  Trajectory out;
+  for (std::size_t i = 0; i < n; i += D) {
+    out.time_s.push_back(tr.time_s[i]);
+    out.position_m.push_back(p[i]);
+    out.velocity_mps.push_back(v[i]);
+    out.path_m.insert(out.path_m.end(), &tr.path_m[i * R], &tr.path_m[i * R] + R);
+  }
+  tr = std::move(out);
+  t.decimation *= D;
+  t.half = std::size_t(std::lround(opt.smoothing.window_s * info.sample_rate_hz / 2));  // for the impact's spacing
+}
+
+// Every output sample located again (bed model or x, y changed): with a drift, z alone with x
+// and y from the drift line at the sample's time, warm-started in z; else from the release point.
+void relocate(Tracked& t, const RecordingInfo& info, const BedModel& bed, const LocateOptions& lo,
+              const LateralDrift* drift) {
+  Trajectory& tr = t.traj;
+  const Locator locator(info.geometry, bed, lo);
+  if (!drift) {
+    t.locate = locator.locate_all(tr.path_m.data(), tr.size(), info.scene.initial_position_m, tr.position_m.data());
+    return;
+  }
+  const std::size_t R = info.num_receivers();
+  LocateSummary& s = t.locate;
+  s = LocateSummary{};
+  s.samples = tr.size();
+  double sum2 = 0;
+  Vec3 p = info.scene.initial_position_m;
+  for (std::size_t i = 0; i < tr.size(); ++i) {  // one sample at a time: each its own x, y
+    p.head<2>() = drift->at(tr.time_s[i]);
+    const LocateSummary one = locator.locate_all(&tr.path_m[i * R], 1, p, &tr.position_m[i]);
+    p = tr.position_m[i];
+    s.not_converged += one.not_converged, s.rank_deficient += one.rank_deficient;
+    s.max_residual_m = std::max(s.max_residual_m, one.max_residual_m);
+    sum2 += one.residual_rms_m * one.residual_rms_m;
+  }
+  s.residual_rms_m = tr.size() ? std::sqrt(sum2 / double(tr.size())) : 0.0;
+}
+
+// Each receiver's path sigma after the smoothing: per-sample lambda / (2 pi sqrt(2 SNR)) times
+// the window's noise gain.
+std::vector<double> smoothed_path_sigma(const Tracked& t, const std::vector<double>& snr, double lambda, int degree) {
+  const double gain = SavitzkyGolay(t.half, degree).noise_gain();
+  std::vector<double> sigma;
+  for (double s : snr) sigma.push_back(lambda / (2 * M_PI) / std::sqrt(2 * s) * gain);
+  return sigma;
+}
+
+// The vertical model with a lateral drift: the drift line fitted to the free 3-D solve t holds,
+// then z located alone on it. false (with a diagnostic) when the fit fails: t stays free.
+bool model_lateral_drift(Tracked& t, const RecordingInfo& info, const std::vector<double>& snr, double lambda,
+                         const ProcessOptions& opt, ProcessResult& res, LateralDrift& drift) {
+  const Trajectory& tr = t.traj;
+  const std::vector<double> sigma = smoothed_path_sigma(t, snr, lambda, opt.smoothing.degree);
+  const std::size_t independent = std::max<std::size_t>(1, (2 * t.half + 1) / t.decimation);
+  // The detected start lags the release by milliseconds (a fall from rest moves slowly at
+  // first) and the drift runs from the release: the free fall's vertex gives it to microseconds.
+  double start = res.motion.start_time_s;
+  t.traj.velocity_mps.assign(tr.size(), Vec3::Zero());  // read by the fit's fallback only; computed later
+  const ImpactResult fall = fit_impact(tr, start, info.scene, independent, opt.impact);
+  const double g = fall.fitted_gravity_mps2 > 0 ? fall.fitted_gravity_mps2 : info.scene.gravity_mps2;
+  if (fall.fit_samples > 0) start = std::clamp(fall.fit_end_s + fall.fit_end_velocity_mps / g, 0.0, start);
+  drift = fit_lateral_drift(info.geometry, tr.time_s.data(), tr.position_m.data(), tr.size(),
+                            info.scene.initial_position_m, start, res.motion.stop_time_s, sigma.data(), independent,
+                            opt.drift);
+  if (!drift.ok) {
+    res.diagnostics.push_back(drift.message + "; solved in 3-D");
+    return false;
+  }
+  res.diagnostics.push_back(drift.message);
+  res.lateral_drift = true;
+  res.lateral_drift_mps = drift.velocity_mps, res.lateral_drift_sigma_mps = drift.sigma_mps;
+  LocateOptions lo = opt.locate;
+  lo.vertical = true;
+  relocate(t, info, BedModel::from_scene(info.scene), lo, &drift);
+  return true;
+}
+
+// The bed's index from the smoothed paths of the samples deep in the bed; with it, every
+// output sample is located again.
+void refit_bed_index(Tracked& t, const RecordingInfo& info, bool vertical, const LateralDrift* drift,
+                     const std::vector<double>& snr, double lambda, const ProcessOptions& opt, ProcessResult& res) {
+  Trajectory& tr = t.traj;
+  const std::vector<double> each = smoothed_path_sigma(t, snr, lambda, opt.smoothing.degree);
+  const double sigma = std::accumulate(each.begin(), each.end(), 0.0) / double(each.size());  // the receivers' mean
+  LocateOptions lo = opt.locate;
+  lo.vertical = vertical;
+  const double independent = std::max(1.0, double(2 * t.half + 1) / double(t.decimation));
+  const BedIndexResult b = estimate_bed_index(info.geometry, info.scene, lo, tr.path_m.data(), tr.position_m.data(),
+                                              tr.size(), sigma, independent, BedIndexOptions{});
+  res.diagnostics.push_back(b.message);
+  if (!b.ok) return;
+  res.bed_index = b.index, res.bed_index_sigma = b.sigma;
+  Scene sc = info.scene;
+  sc.bed_refractive_index = b.index * sc.refractive_index;
+  relocate(t, info, BedModel::from_scene(sc), lo, drift);
+}
+
+// The batch trajectory solve (--mode batch): one fit of rest, free-fall parabola and smoothed
+// penetration to every unsmoothed path; replaces the per-sample trajectory at the output
+// samples and gives the impact from the parabola's covariance. false (with a diagnostic) when
+// the model does not fit: the per-sample result stands.
+bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double motion_start_s,
+                 const std::vector<double>& snr, double lambda, Trajectory& traj, ImpactResult& impact,
+                 std::vector<std::string>& diagnostics) {
+  const std::size_t R = info.num_receivers(), n = t.raw.size() / R, first = t.raw_first;
+  const double fr = t.raw_rate_hz, step = double(t.decimation) * fr / info.sample_rate_hz, t0 = double(first) / fr;
+  BatchTrackInput in;  // its sample 0 is the segment's first: times from t0
+  in.paths_m = t.raw.data(), in.samples = n, in.sample_rate_hz = fr;
+  in.release_index = std::min(n - 1, std::size_t(std::max(0.0, motion_start_s - t0) * fr));
+  const double decimated = info.sample_rate_hz / fr;  // a low-pass before unwrapping averaged this many
+  for (double s : snr) in.path_sigma_m.push_back(lambda / (2 * M_PI) / std::sqrt(2 * s * decimated));
+  if (R >= 4) {  // redundant receivers: cycle slips show in the locate residual and are undone
+    SlipDetectOptions so;
+    so.wavelength_m = lambda;
+    so.noise_sigma_m = std::min(lambda / 20, *std::max_element(in.path_sigma_m.begin(), in.path_sigma_m.end()));
+    const SlipSummary slips =
+        correct_slips(info.geometry, BedModel::from_scene(info.scene), info.scene.initial_position_m, t.raw.data(), n, so);
+    if (!slips.ok || slips.corrected) diagnostics.push_back("cycle slips: " + slips.brief());
+  }
+  std::vector<Vec3> guess(n), position(n), velocity(n);  // the per-sample track, interpolated
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = double(first + i) / step;
+    const std::size_t j = std::min(traj.size() - 2, std::size_t(x));
+    guess[i] = traj.position_m[j] + (x - double(j)) * (traj.position_m[j + 1] - traj.position_m[j]);
+  }
+  in.positions_m = guess.data();
+  BatchTrackOptions bo;
+  bo.vertical = vertical;
+  const BatchTrackResult b = batch_track(info.geometry, info.scene, in, bo, position.data(), velocity.data());
+  if (!b.ok) {
+    diagnostics.push_back("batch solve: " + b.message + "; the per-sample trajectory is given instead");
+    return false;
+  }
+  for (std::size_t j = 0; j < traj.size(); ++j) {  // outside the segment the per-sample rest stands
+    const std::size_t i = std::size_t(std::lround(double(j) * step));
+    if (i >= first && i < first + n) traj.position_m[j] = position[i - first], traj.velocity_mps[j] = velocity[i - first];
+  }
+  if (!b.flight_fitted) return true;  // too short a fall: the per-sample impact (from rest) stands
+  impact = ImpactResult{};
+  impact.found = b.impact_found;
+  if (!b.impact_found) return true;
+  impact.speed_mps = b.impact_speed_mps, impact.speed_sigma_mps = b.impact_speed_sigma_mps;
+  impact.time_s = t0 + b.contact_time_s;
+  impact.position_m = position[std::min(n - 1, b.contact_index)];
+  impact.position_m.z() = info.scene.contact_z_m();
+  impact.fit_start_s = t0 + double(b.release_index) / fr, impact.fit_end_s = t0 + b.contact_time_s;
+  impact.fit_samples = b.contact_index - std::min(b.contact_index, b.release_index);
+  impact.fit_end_velocity_mps = b.impact_velocity_mps.z();
+  impact.method = "batch trajectory fit (g known)";
+  return true;
+}
+
+}  // namespace
+
+ProcessResult process_recording(const std::string& path, const ProcessOptions& options) {
+  options.validate();
+  RecordingReader rd(path);
+  rd.bridge_non_finite_runs(options.max_bridged_samples);
+  const RecordingInfo info = effective_info(rd.info(), options, path);  // every stage locates with its geometry
+  const std::size_t R = info.num_receivers(), N = info.num_samples;
+  const double fs = info.sample_rate_hz;
+  ProcessOptions opt = options;  // what the scene declares, unless told otherwise
+  if (opt.motion_model == ProcessOptions::Motion::Scene)
+    opt.motion_model = info.scene.motion_model == "vertical" ? ProcessOptions::Motion::Vertical
+                       : info.scene.motion_model == "planar" ? ProcessOptions::Motion::Planar
+                       : info.scene.motion_model == "free"   ? ProcessOptions::Motion::Free
+                                                             : ProcessOptions::Motion::Auto;
+  const bool planar = opt.motion_model == ProcessOptions::Motion::Planar;
+  if (planar) {
+    if (opt.batch || opt.rts || opt.locate.mode != LocateOptions::Mode::Fast)
+      throw ConfigError("motion_model planar: solved per sample by Gauss-Newton only (--mode fast, no --rts or --locate)");
+    const double deg = std::isfinite(opt.plane_azimuth_deg) ? opt.plane_azimuth_deg : info.scene.plane_azimuth_deg;
+    opt.locate.plane_azimuth_rad = deg * M_PI / 180;
+  }
+  if (opt.receiver_constants.empty() && opt.scene_receiver_constants) opt.receiver_constants = info.scene.receiver_constants;
+  using Declared = ProcessOptions::Declared;
+  auto declared = [](Declared d, bool scene) { return d == Declared::Scene ? scene : d == Declared::Yes; };
+  const bool estimate_bed = declared(opt.estimate_bed_index, info.scene.bed_index_model == "estimate");
+  // A free 3-D solve has x and y already: the drift is a model of the vertical drop.
+  const bool drifting =
+      declared(opt.lateral_drift, info.scene.lateral_drift) && opt.motion_model != ProcessOptions::Motion::Free && !planar;
+  if (R < 3)
+    throw ProcessingError(fmt::format("{}: {} receiver(s): locating in 3-D needs at least 3", path, R));
+  if (!opt.receiver_constants.empty() && opt.receiver_constants.size() != R)
+    throw ConfigError(fmt::format("receiver_constants: {} given for {} receivers", opt.receiver_constants.size(), R));
+  ProcessResult res;
+  Laps lap(res.stage_seconds);
+  res.num_receivers = R;
+  res.sample_rate_hz = fs;
+  res.geometry_source = opt.geometry_origin();
+  if (!info.complete)
+    res.diagnostics.push_back(fmt::format("the recording is incomplete (interrupted, or still being written): "
+                                          "processed its {} samples up to the last flush", N));
+  if (!info.gaps.empty())
+    res.diagnostics.push_back(fmt::format("the recording has {} gap{} ({} samples missing, processed as zeros)",
+                                          info.gaps.size(), info.gaps.size() == 1 ? "" : "s", info.missing_samples()));
+
+  // Pass 1: where the motion is, and the receivers' IQ constants.
+  const BlockMeans bm = read_block_means(rd, opt);
+  lap("read block means");
+  const double block_s = bm.block / fs;
+  const MotionDetection det = detect_motion(bm.means, R, block_s, opt.motion);
+  if (!det.found) throw ProcessingError(fmt::format("{}: no motion found ({} samples)", path, N));
+  res.motion = {true, bm.t0(fs) + det.start_block * block_s, bm.t0(fs) + det.stop_block * block_s,
+                bm.first + det.reference_blocks * bm.block};
+  if (det.reference_blocks == 0 && bm.first == 0)
+    res.diagnostics.push_back("no rest before the motion: the first sample is taken as the release point");
+  check_clipping(bm, R, det, info, opt.max_clipped_fraction, path, res.diagnostics);
+  std::vector<std::string> short_arcs;
+  res.iq = fit_receivers(bm, R, det, block_s, opt, path, short_arcs);
+  lap("IQ fit per receiver");
+  const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
+  bool vertical = false;
+  std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit, adequate or not
+  using Motion = ProcessOptions::Motion;
+  const bool joint = opt.motion_model != Motion::Free && !planar && !drifting &&  // the joint fit: vertical, no drift
+                     (opt.joint_fit == ProcessOptions::JointFit::Always ||
+                      (opt.joint_fit == ProcessOptions::JointFit::Auto &&
+                       (opt.locate.mode == LocateOptions::Mode::Accurate || opt.batch || opt.rts || !short_arcs.empty())));
+  if (joint) {
+    const VerticalFitResult vf =
+        fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
+    vertical = vf.ok && (vf.vertical || opt.motion_model == Motion::Vertical);
+    if (!vf.ok || !vf.vertical) res.diagnostics.push_back(vf.message);
+    if (vf.ok && !vf.converged) res.diagnostics.push_back(vf.convergence);
+    res.vertical_reduced_chi2 = vf.reduced_chi2;
+    res.vertical_misfit_m = vf.misfit_m;
+    if (vf.ok) vertical_iq = vf.iq;
+    if (vertical) res.iq = vf.iq;
+    if (vertical && !vf.z_m.empty()) {
+      const double drop = info.scene.initial_position_m.z() - *std::min_element(vf.z_m.begin(), vf.z_m.end());
+      if (drop > 0) res.depth_scale_sigma = vf.deepest_sigma_m / drop;
+    }
+    if (vf.ok && vf.deepest_sigma_m > opt.vertical.warn_depth_sigma_m)
+      res.diagnostics.push_back(fmt::format(
+          "vertical model: the I/Q arcs are short, so the depth scale is poorly determined: the lowest point is "
+          "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
+          1e3 * vf.deepest_sigma_m));
+    lap("joint vertical fit");
+  } else if (opt.motion_model != Motion::Free && !planar && !drifting) {
+    vertical = true;  // judged below by what the z-only solve leaves unexplained
+    vertical_iq = res.iq;
+  }
+  const std::vector<double> snr = per_sample_snr(res.iq, det, bm.block);
+  ProcessOptions topt = opt;  // the RTS smoother takes every sample, unsmoothed
+  if (opt.rts) topt.smoothing.window_s = 0, topt.output_decimation = 1;
+  Tracked tr = track(rd, info, res.iq, vertical, res.motion, topt, lap);
+  if (vertical && !joint && opt.motion_model == Motion::Auto) {
+    const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 1);
+    res.vertical_reduced_chi2 = a.reduced_chi2;
+    res.vertical_misfit_m = a.misfit_m;
+    if (!a.fits(opt.vertical)) {
+      res.diagnostics.push_back(fmt::format(
+          "the motion is not vertical: solving for z alone leaves {:.1f} um of path misfit beyond the noise "
+          "(reduced chi-square {:.1f}); solved in 3-D",
+          1e6 * a.misfit_m, a.reduced_chi2));
+      vertical = false;
+      tr = track(rd, info, res.iq, vertical, res.motion, topt, lap);
+    }
+  }
+  if (planar) {  // the richer model's own adequacy: what the plane leaves beyond the noise
+    const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 2);
+    if (!a.fits(opt.vertical))
+      res.diagnostics.push_back(fmt::format(
+          "the motion leaves the plane: solving in it leaves {:.1f} um of path misfit beyond the noise (reduced "
+          "chi-square {:.1f}); --motion-model free models it",
+          1e6 * a.misfit_m, a.reduced_chi2));
+  }
+  std::string why = implausible(tr, info.scene);
+  if (!why.empty() && !vertical && vertical_iq && opt.motion_model == Motion::Auto) {
+    // The one-sided geometry cannot resolve 3-D motion from these arcs: z alone is what the
+    // data support, lateral motion (if any) biasing it.
+    res.diagnostics.push_back("free 3-D model: " + why + "; solved for z alone instead");
+    vertical = true;
+    res.iq = *vertical_iq;
+    tr = track(rd, info, res.iq, vertical, res.motion, topt, lap);
+    why = implausible(tr, info.scene);
+  }
+  res.motion_model = vertical ? "vertical" : planar ? "planar" : "free";
+  if (opt.locate.mode == LocateOptions::Mode::ClosedForm && info.scene.models_bed())
+    res.diagnostics.push_back(fmt::format(
+        "closed-form locate ignores the bed (index {}): samples in it are placed too deep by about (n - 1) x depth",
+        info.scene.bed_refractive_index));
+  if (!why.empty())
+    throw ProcessingError(fmt::format("{}: {} ({} motion): the geometry or the IQ correction does not fit the data",
+                                      path, why, res.motion_model));
+  LateralDrift drift;  // the free 3-D solve's x, y fitted by a line, then z alone on it
+  if (drifting && model_lateral_drift(tr, info, snr, lambda, opt, res, drift)) {
+    vertical = true;
+    res.motion_model = "vertical+drift";
+    lap("lateral drift");
+  }
+  const LateralDrift* on_drift = res.lateral_drift ? &drift : nullptr;
+  for (const auto& m : short_arcs)
+    res.diagnostics.push_back(m + (vertical ? "; taken from the vertical joint fit of all receivers"
+                                            : "; assuming an ideal receiver (gain 1, skew 0)"));
+  if (estimate_bed) {
+    refit_bed_index(tr, info, vertical, on_drift, snr, lambda, opt, res);
+    lap("bed index");
+  }
+  if (opt.rts) {
+    rts_smooth(tr, info, vertical, snr, lambda, opt, res.diagnostics);
+    if (on_drift)  // the smoother's vertical model holds x, y at the start: they are the line's
+      for (std::size_t i = 0; i < tr.traj.size(); ++i) tr.traj.position_m[i].head<2>() = drift.at(tr.traj.time_s[i]);
+    lap("RTS smoother");
+  }
+  Trajectory& traj = tr.traj;
+  const std::size_t D = tr.decimation, M = traj.size();
+  const LocateSummary& ls = tr.locate;
+  const Vec3 p0 = info.scene.initial_position_m;
+  res.locate_residual_rms_m = ls.residual_rms_m;
+  res.gdop_at_rest = gdop(info.geometry, p0);
+  if (ls.rank_deficient)
+    res.diagnostics.push_back(fmt::format("locate: {} samples with a rank-deficient geometry", ls.rank_deficient));
+  if (ls.not_converged)
+    res.diagnostics.push_back(fmt::format("locate: {} samples did not converge", ls.not_converged));
+  if (!opt.rts) {  // the same window in output samples; a vertical solve leaves x and y constant
+    traj.velocity_mps.assign(M, Vec3::Zero());
+    const SavitzkyGolay dsg(std::max<std::size_t>(tr.half / D, 2), opt.smoothing.degree, 1);
+    for (int c = vertical && !on_drift ? 2 : 0; c < 3; ++c)
+      dsg.apply(traj.position_m[0].data() + c, M, 3, traj.velocity_mps[0].data() + c, 3);
+    for (auto& v : traj.velocity_mps) v *= fs / double(D);
+  }
+  lap("velocity");
+  res.impact = fit_impact(traj, res.motion.start_time_s, info.scene, std::max<std::size_t>(1, (2 * tr.half + 1) / D),
+                          opt.impact);
+  if (opt.batch) {
+    // The batch model's flight is a 3-D parabola: free, it holds a drift in flight.
+    batch_solve(tr, info, vertical && !on_drift, res.motion.start_time_s, snr, lambda, traj, res.impact,
+                res.diagnostics);
+    lap("batch solve");
+  }
+  if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
+  const CramerRaoBound crb = cramer_rao(info.geometry, p0, snr, lambda, planar ? opt.locate.plane_azimuth_rad : NAN);
+  res.crb_z_sigma_m = vertical ? crb.z_sigma_vertical_m : planar ? crb.z_sigma_planar_m : crb.z_sigma_free_m;
+  if (!vertical && !planar) {  // the richer model: say which direction the geometry leaves poorly determined
+    const std::string weak =
+        poorly_determined(crb.position_cov, SavitzkyGolay(tr.half, opt.smoothing.degree).noise_gain());
+    if (!weak.empty()) res.diagnostics.push_back("free 3-D model: after smoothing, " + weak);
+  }
+  const auto& im = res.impact;
+  if (im.fit_samples)
+    res.crb_speed_sigma_mps = impact_speed_bound(res.crb_z_sigma_m, fs, im.fit_end_s - im.fit_start_s,
+                                                 im.fit_end_velocity_mps, im.speed_mps, info.scene.gravity_mps2);
+
+  lap("impact and bounds");
+  if (!rd.bridged().empty()) res.diagnostics.push_back(describe_bridged(rd.bridged(), fs));
+  res.trajectory = std::move(traj);
+  return res;
+}
+
+}  // namespace radar

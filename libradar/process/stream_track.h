@@ -1,0 +1,41 @@
+#pragma once
+// Pass 2 of the offline pipeline (pipeline.h): the recording streamed in blocks, each
+// receiver's I/Q corrected, unwrapped, smoothed and evaluated at the output samples, then
+// located per output sample.
+#include <cstddef>
+#include <vector>
+
+#include "libradar/iq/ellipse_fit.h"
+#include "libradar/locate/locate.h"
+#include "libradar/process/pipeline.h"
+#include "libradar/base/process_result.h"
+#include "libradar/recording/recording.h"
+#include "libradar/base/stage_timer.h"
+
+namespace radar {
+
+// Rest kept each side of the motion where a rung holds full-rate data (batch, Doppler).
+inline constexpr double kBatchRest_s = 0.05;
+
+struct Tracked {
+  Trajectory traj;             // at the output samples: time, position, smoothed paths (velocity later)
+  std::size_t half = 0;        // smoothing half-window [full-rate samples]
+  std::size_t decimation = 1;  // full-rate samples per output sample
+  LocateSummary locate;
+  // Batch mode: unsmoothed absolute paths [n * R] at the phase rate, over the motion and
+  // kBatchRest_s of rest each side only (the batch fit needs no more: memory and time follow
+  // the motion, not the recording); raw_first is the phase-rate index of the first.
+  std::vector<double> raw;
+  std::size_t raw_first = 0;
+  double raw_rate_hz = 0;
+};
+
+// Corrected phases at full rate, smoothed and evaluated at the output samples; then absolute
+// paths (the rest phase belongs to the known initial position) and a position per output
+// sample. Memory: the read block plus the output (batch and Doppler: plus the motion's
+// segment). Laps "pass 2 read", "phase and smoothing" and "locate". info: rd's, with the
+// geometry processing uses (effective_info).
+Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<ReceiverCorrection>& iq, bool vertical,
+              const MotionSummary& motion, const ProcessOptions& opt, Laps& lap);
+
+}  // namespace radar

@@ -1,0 +1,96 @@
+// A campaign end to end on trajectories with known truth: per run the drag law, across runs
+// the power law of z_max against h.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include "libradar/process/campaign.h"
+#include "libradar/base/errors.h"
+#include "libradar/fit/power_law.h"
+#include "libradar/sim/simulator.h"
+#include "libradar/files/trajectory_csv.h"
+#include "tests/support.h"
+
+using namespace radar;
+
+namespace {
+
+// kappa that makes the drop from h stop at z_target (z_max falls as kappa grows): bisection.
+double kappa_for(SimOptions o, double z_target) {
+  double lo = 0.1, hi = 100;
+  for (int i = 0; i < 60; ++i) {
+    o.kappa_n_per_m = std::sqrt(lo * hi);
+    (MotionModel(o).z_max_m() > z_target ? lo : hi) = o.kappa_n_per_m;
+  }
+  return std::sqrt(lo * hi);
+}
+
+// The run as a DEM code would give it: depth below contact at 10 kHz with 5 um of noise.
+std::string write_trajectory(const SimOptions& o, const std::string& path, std::uint64_t seed) {
+  const MotionModel m(o);
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, 5e-6);
+  std::ofstream out(path);
+  out << "time [ms],depth [mm]\n";
+  for (double t = m.contact_time_s() - 0.02; t < o.duration_s; t += 1e-4)
+    out << 1e3 * t << "," << 1e3 * (o.scene.contact_z_m() - m.at(t).position_m.z() + noise(rng)) << "\n";
+  return path;
+}
+
+}  // namespace
+
+TEST_CASE("Campaign: a simulated campaign with a known power law gives back its exponent") {
+  test::TempDir tmp("radar-test-campaign");
+  std::vector<CampaignRow> rows;
+  const std::vector<double> heights = {0.05, 0.1, 0.15, 0.2, 0.27};
+  for (std::size_t j = 0; j < heights.size(); ++j) {
+    SimOptions o = test::sample_scene(heights[j], 1);
+    o.kappa_n_per_m = kappa_for(o, 0.08 * std::cbrt(heights[j] / 0.2));  // z_max = 0.08 (h / 0.2 m)^(1/3)
+    const std::string csv = write_trajectory(o, tmp.file("run" + std::to_string(j) + ".csv"), 10 + j);
+    TrajectoryCsvOptions to;
+    rows.push_back(campaign_row(penetration_from_csv(read_trajectory_csv(csv, to), o.scene), "csv", tmp.dir.string(),
+                                DragFitOptions{}));
+    INFO(rows.back().status);
+    REQUIRE(rows.back().ok());
+    CHECK(rows.back().h_m == Approx(heights[j]).epsilon(0.01));  // from the impact speed, v^2 / 2g
+    CHECK(std::abs(rows.back().kappa_n_per_m / o.kappa_n_per_m - 1) < 0.01);
+  }
+  std::vector<double> h, z, sz;
+  for (const auto& r : rows) h.push_back(r.h_m), z.push_back(r.z_max_m), sz.push_back(r.z_max_sigma_m);
+  const PowerLawFit f = fit_power_law(h, z, sz);
+  // The implied heights carry the impact speed's error (1e-4 relative): the exponent within
+  // 3 of its sigma, and the summary says the 1/3 law fits and the 1/2 law does not.
+  CHECK(std::abs(f.b - 1.0 / 3) < 3 * f.sigma_b + 1e-3);
+  const std::string s = campaign_summary(rows);
+  INFO(s);
+  CHECK(s.find("5 run(s), 5 ok, 0 failed") != std::string::npos);
+  const auto z_of = [&](const std::string& law) {
+    const std::size_t at = s.find("the " + law + " law: z = ");
+    REQUIRE(at != std::string::npos);
+    return std::stod(s.substr(at + law.size() + 13));
+  };
+  CHECK(std::abs(z_of("1/3")) < 3);
+  CHECK(std::abs(z_of("1/2")) > 5);
+}
+
+TEST_CASE("Campaign: the table round-trips, and a failed run stays in it") {
+  test::TempDir tmp("radar-test-campaign-table");
+  CampaignRow ok;
+  ok.run = "a, \"quoted\" run.h5", ok.h_m = 0.2, ok.z_max_m = 0.09, ok.H_m = 0.29, ok.gamma_kg_per_m = 0.006;
+  ok.trajectory_csv = "a-model.csv";
+  CampaignRow bad;
+  bad.run = "b.h5", bad.status = "failed: b.h5: no impact";
+  write_campaign_table(tmp.file("t.csv"), {ok, bad}, false);
+  const auto back = read_campaign_table(tmp.file("t.csv"));
+  REQUIRE(back.size() == 2);
+  CHECK(back[0].run == ok.run);
+  CHECK(back[0].z_max_m == Approx(0.09));
+  CHECK(back[0].trajectory_csv == "a-model.csv");
+  CHECK_FALSE(back[1].ok());
+  CHECK(back[1].status == bad.status);
+  CHECK_THROWS_AS(write_campaign_table(tmp.file("t.csv"), {ok}, false), DataError);
+  std::ofstream(tmp.file("bad.csv")) << "run,x\n1,2\n";
+  CHECK_THROWS_WITH(read_campaign_table(tmp.file("bad.csv")), Catch::Contains("bad.csv") && Catch::Contains("line 1"));
+}
