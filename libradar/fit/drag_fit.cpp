@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "libradar/base/errors.h"
+#include "libradar/base/residuals.h"
 #include "libradar/fit/impact_fit.h"
 #include "libradar/base/optics.h"
 

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "libradar/base/errors.h"
+#include "libradar/base/residuals.h"
 
 namespace radar {
 
@@ -50,21 +51,6 @@ void from_release_height(const Trajectory& tr, std::size_t ic, double motion_sta
 }
 
 }  // namespace
-
-// Residuals left by slow systematic errors (IQ mismatch repeats every turn) are correlated
-// beyond the smoothing window: the variance of a mean grows by 1 + 2 sum rho_k (summed
-// while the autocorrelation stays positive), so the sigma stays honest.
-double correlation_inflation(const Eigen::VectorXd& e) {
-  const double c0 = e.squaredNorm();
-  if (!(c0 > 0)) return 1.0;
-  double f = 1.0;
-  for (Eigen::Index lag = 1; lag < e.size() / 4; ++lag) {
-    const double rho = e.head(e.size() - lag).dot(e.tail(e.size() - lag)) / c0;
-    if (rho <= 0) break;
-    f += 2 * rho;
-  }
-  return f;
-}
 
 ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene& scene, std::size_t independent,
                         const ImpactFitOptions& opt) {

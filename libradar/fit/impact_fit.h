@@ -23,10 +23,6 @@ struct ImpactFitOptions {
   void validate() const;
 };
 
-// The factor by which correlated residuals e (in time order) inflate a fit's variance: 1 + 2
-// sum of their autocorrelations while positive. 1 for white residuals.
-double correlation_inflation(const Eigen::VectorXd& e);
-
 // t, position, velocity at full rate; motion_start_s from motion detection; `independent`
 // samples apart the smoothed positions have independent noise (the smoothing window).
 ImpactResult fit_impact(const Trajectory& traj, double motion_start_s, const Scene& scene,

@@ -4,16 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <mutex>
 
 #include "libradar/base/errors.h"
+#include "libradar/base/fftw.h"
 
 namespace radar {
-
-std::mutex& fftw_planner_mutex() {
-  static std::mutex m;
-  return m;
-}
 
 namespace {
 
@@ -87,7 +82,7 @@ IqDecimator::IqDecimator(const IqDecimatorOptions& opt) : opt_(opt), design_(des
   spec_ = reinterpret_cast<std::complex<double>*>(fftw_alloc_complex(L_));
   auto* s = reinterpret_cast<fftw_complex*>(spec_);
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+    const auto lock = fftw_planner_lock();
     fwd_ = fftw_plan_dft_1d(int(L_), s, s, FFTW_FORWARD, FFTW_ESTIMATE);
     inv_ = fftw_plan_dft_1d(int(L_), s, s, FFTW_BACKWARD, FFTW_ESTIMATE);
   }
@@ -100,7 +95,7 @@ IqDecimator::IqDecimator(const IqDecimatorOptions& opt) : opt_(opt), design_(des
 
 IqDecimator::~IqDecimator() {
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+    const auto lock = fftw_planner_lock();
     fftw_destroy_plan(static_cast<fftw_plan>(fwd_));
     fftw_destroy_plan(static_cast<fftw_plan>(inv_));
   }

@@ -16,15 +16,10 @@
 #include <complex>
 #include <cstddef>
 #include <cstdint>
-#include <mutex>
 #include <string>
 #include <vector>
 
 namespace radar {
-
-// FFTW's planner is global state: every FFT stage takes this lock around fftw_plan_* and
-// fftw_destroy_plan (IqDecimator, DopplerAnalyzer; smoothing.cpp still has a lock of its own).
-std::mutex& fftw_planner_mutex();
 
 struct IqDecimatorOptions {
   double sample_rate_hz = 200e3;  // input rate [Hz], [1, 1e9]

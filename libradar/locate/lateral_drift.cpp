@@ -7,7 +7,7 @@
 #include <cmath>
 
 #include "libradar/base/errors.h"
-#include "libradar/fit/impact_fit.h"
+#include "libradar/base/residuals.h"
 #include "libradar/locate/rts_smoother.h"
 
 namespace radar {

@@ -4,10 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <mutex>
 
 #include "libradar/base/errors.h"
-#include "libradar/iq/iq_decimator.h"  // fftw_planner_mutex
+#include "libradar/base/fftw.h"
 #include "libradar/phase/phase_tracker.h"
 
 namespace radar {
@@ -41,7 +40,7 @@ DopplerAnalyzer::DopplerAnalyzer(const DopplerOptions& opt) : opt_(opt) {
   fft_ = reinterpret_cast<std::complex<double>*>(fftw_alloc_complex(fft_len_));
   auto* f = reinterpret_cast<fftw_complex*>(fft_);
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+    const auto lock = fftw_planner_lock();
     plan_ = fftw_plan_dft_1d(int(fft_len_), f, f, FFTW_FORWARD, FFTW_ESTIMATE);
   }
   buf_.assign(opt_.frame_samples, 0.0);
@@ -49,7 +48,7 @@ DopplerAnalyzer::DopplerAnalyzer(const DopplerOptions& opt) : opt_(opt) {
 
 DopplerAnalyzer::~DopplerAnalyzer() {
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+    const auto lock = fftw_planner_lock();
     fftw_destroy_plan(static_cast<fftw_plan>(plan_));
   }
   fftw_free(fft_);

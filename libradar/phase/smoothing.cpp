@@ -7,10 +7,9 @@
 #include <cassert>
 #include <cmath>
 #include <complex>
-#include <mutex>
 
 #include "libradar/base/errors.h"
-#include "libradar/iq/iq_decimator.h"  // fftw_planner_mutex
+#include "libradar/base/fftw.h"
 #include "libradar/base/simd.h"
 
 namespace radar {
@@ -113,7 +112,7 @@ void SavitzkyGolay::centre_fft(const double* in, std::size_t count, std::size_t 
   fftw_complex* X = fftw_alloc_complex(nc);
   fftw_plan fwd, inv;
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+    const auto lock = fftw_planner_lock();
     fwd = fftw_plan_dft_r2c_1d(int(L), x, X, FFTW_ESTIMATE);
     inv = fftw_plan_dft_c2r_1d(int(L), X, x, FFTW_ESTIMATE);
   }
@@ -139,7 +138,7 @@ void SavitzkyGolay::centre_fft(const double* in, std::size_t count, std::size_t 
     for (std::size_t m = len - 1; m < avail; ++m) out[(s + m - half_) * os] = x[m] + c * wsum;
   }
   {
-    const std::lock_guard<std::mutex> lock(fftw_planner_mutex());
+    const auto lock = fftw_planner_lock();
     fftw_destroy_plan(fwd);
     fftw_destroy_plan(inv);
   }

@@ -14,7 +14,7 @@
 #include "libradar/process/stream_track.h"
 #include "libradar/recording/recording.h"
 #include "libradar/locate/rts_smoother.h"
-#include "libradar/phase/slip_detect.h"
+#include "libradar/locate/slip_detect.h"
 
 namespace radar {
 

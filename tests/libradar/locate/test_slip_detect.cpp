@@ -5,7 +5,7 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/locate/locate.h"
-#include "libradar/phase/slip_detect.h"
+#include "libradar/locate/slip_detect.h"
 #include "tests/support.h"
 
 using namespace radar;

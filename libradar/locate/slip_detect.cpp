@@ -1,4 +1,4 @@
-#include "libradar/phase/slip_detect.h"
+#include "libradar/locate/slip_detect.h"
 
 #include <Eigen/Dense>
 #include <algorithm>
