@@ -11,11 +11,11 @@
 
 #include "apps/campaign_runner.h"
 #include "apps/commands.h"
-#include "libradar/process/campaign.h"
-#include "libradar/base/errors.h"
 #include "libradar/base/atomic_file.h"
-#include "libradar/fit/drag_fit.h"
+#include "libradar/base/errors.h"
 #include "libradar/files/drag_io.h"
+#include "libradar/fit/drag_fit.h"
+#include "libradar/process/campaign.h"
 
 namespace radar::app {
 namespace {

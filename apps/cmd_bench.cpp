@@ -13,8 +13,8 @@
 #include "apps/progress.h"
 #include "calibration/calibrate.h"
 #include "daq/stream_bench.h"
-#include "libradar/bench/bench.h"
 #include "libradar/base/errors.h"
+#include "libradar/bench/bench.h"
 #include "libradar/process/pipeline.h"
 #include "libradar/recording/recording.h"
 

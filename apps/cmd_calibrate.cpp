@@ -14,8 +14,8 @@
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
 #include "libradar/files/geometry_file.h"
-#include "libradar/recording/recording.h"
 #include "libradar/files/scene_json.h"
+#include "libradar/recording/recording.h"
 #include "libradar/sim/sim_rig.h"
 #include "libradar/sim/simulator.h"
 

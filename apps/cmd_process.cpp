@@ -9,10 +9,10 @@
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
 #include "libradar/files/geometry_file.h"
-#include "libradar/process/online_recording.h"
-#include "libradar/process/pipeline.h"
 #include "libradar/files/result_file.h"
 #include "libradar/files/scene_json.h"
+#include "libradar/process/online_recording.h"
+#include "libradar/process/pipeline.h"
 
 namespace radar::app {
 namespace {

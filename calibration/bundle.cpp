@@ -10,9 +10,9 @@
 
 #include "calibration/calibrate.h"
 #include "calibration/observability.h"
-#include "libradar/iq/ellipse_fit.h"
 #include "libradar/base/errors.h"
 #include "libradar/base/optics.h"
+#include "libradar/iq/ellipse_fit.h"
 
 namespace radar::calib {
 namespace {

@@ -16,10 +16,10 @@
 #include <string>
 #include <vector>
 
-#include "libradar/files/geometry_file.h"
-#include "libradar/iq/motion_detect.h"
 #include "libradar/base/process_result.h"
 #include "libradar/base/scene.h"
+#include "libradar/files/geometry_file.h"
+#include "libradar/iq/motion_detect.h"
 
 namespace radar {
 struct SimOptions;

@@ -7,9 +7,9 @@
 
 #include "calibration/calibrate.h"
 #include "libradar/base/errors.h"
+#include "libradar/files/scene_json.h"
 #include "libradar/process/block_means.h"
 #include "libradar/recording/recording.h"
-#include "libradar/files/scene_json.h"
 #include "libradar/sim/simulator.h"
 
 namespace radar::calib {

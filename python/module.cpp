@@ -6,11 +6,11 @@
 
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
+#include "libradar/files/result_file.h"
+#include "libradar/files/scene_json.h"
 #include "libradar/process/online_recording.h"
 #include "libradar/process/pipeline.h"
 #include "libradar/recording/recording.h"
-#include "libradar/files/result_file.h"
-#include "libradar/files/scene_json.h"
 #include "libradar/sim/simulator.h"
 #include "python/convert.h"
 #include "radar/version.h"

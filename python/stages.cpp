@@ -4,13 +4,13 @@
 
 #include <complex>
 
-#include "libradar/fit/drag_fit.h"
-#include "libradar/files/drag_io.h"
-#include "libradar/iq/ellipse_fit.h"
 #include "libradar/base/errors.h"
-#include "libradar/fit/impact_fit.h"
-#include "libradar/locate/locate.h"
 #include "libradar/base/optics.h"
+#include "libradar/files/drag_io.h"
+#include "libradar/fit/drag_fit.h"
+#include "libradar/fit/impact_fit.h"
+#include "libradar/iq/ellipse_fit.h"
+#include "libradar/locate/locate.h"
 #include "libradar/phase/phase_tracker.h"
 #include "python/convert.h"
 

@@ -8,8 +8,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "libradar/bench/bench.h"
 #include "libradar/base/errors.h"
+#include "libradar/bench/bench.h"
 #include "libradar/recording/hdf5_io.h"
 #include "libradar/recording/recording.h"
 #include "libradar/sim/simulator.h"

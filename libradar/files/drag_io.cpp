@@ -6,9 +6,9 @@
 
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
+#include "libradar/files/result_file.h"
 #include "libradar/recording/hdf5_io.h"
 #include "libradar/recording/recording.h"
-#include "libradar/files/result_file.h"
 
 namespace radar {
 namespace {

@@ -17,8 +17,8 @@
 
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
-#include "libradar/files/importer_text.h"
 #include "libradar/base/json_walker.h"
+#include "libradar/files/importer_text.h"
 #include "libradar/files/scene_json.h"
 #include "libradar/sim/simulator.h"
 

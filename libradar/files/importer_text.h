@@ -6,8 +6,8 @@
 #include <string_view>
 #include <vector>
 
-#include "libradar/files/importer.h"
 #include "libradar/base/text_lines.h"
+#include "libradar/files/importer.h"
 
 namespace radar {
 

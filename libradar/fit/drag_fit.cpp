@@ -9,9 +9,9 @@
 #include <limits>
 
 #include "libradar/base/errors.h"
+#include "libradar/base/optics.h"
 #include "libradar/base/residuals.h"
 #include "libradar/fit/impact_fit.h"
-#include "libradar/base/optics.h"
 
 namespace radar {
 namespace {

@@ -12,9 +12,9 @@
 #include <fmt/format.h>
 
 #include "libradar/base/errors.h"
-#include "libradar/iq/fit_common.h"
 #include "libradar/fit/power_law.h"
 #include "libradar/fit/power_law_detail.h"
+#include "libradar/iq/fit_common.h"
 
 namespace radar {
 

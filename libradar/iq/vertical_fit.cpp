@@ -11,9 +11,9 @@
 #include <memory>
 #include <tuple>
 
-#include "libradar/iq/ellipse_fit.h"
 #include "libradar/base/errors.h"
 #include "libradar/base/optics.h"
+#include "libradar/iq/ellipse_fit.h"
 
 namespace radar {
 namespace {

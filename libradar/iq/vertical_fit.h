@@ -9,9 +9,9 @@
 #include <string>
 #include <vector>
 
-#include "libradar/iq/motion_detect.h"
 #include "libradar/base/process_result.h"
 #include "libradar/base/scene.h"
+#include "libradar/iq/motion_detect.h"
 
 namespace radar {
 

@@ -23,10 +23,10 @@
 #include <memory>
 
 #include "libradar/base/errors.h"
-#include "libradar/locate/batch_track_model.h"
-#include "libradar/iq/fit_common.h"
-#include "libradar/locate/locate.h"
 #include "libradar/base/optics.h"
+#include "libradar/iq/fit_common.h"
+#include "libradar/locate/batch_track_model.h"
+#include "libradar/locate/locate.h"
 
 namespace radar {
 

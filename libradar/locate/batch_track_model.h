@@ -7,9 +7,9 @@
 #include <cstddef>
 #include <vector>
 
-#include "libradar/iq/fit_common.h"
 #include "libradar/base/optics.h"
 #include "libradar/base/scene.h"
+#include "libradar/iq/fit_common.h"
 
 namespace radar::batch {
 

@@ -17,8 +17,8 @@
 // in air, or as its start.
 #include <cstddef>
 
-#include "libradar/locate/locate.h"
 #include "libradar/base/scene.h"
+#include "libradar/locate/locate.h"
 
 namespace radar {
 

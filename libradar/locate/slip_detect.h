@@ -40,9 +40,9 @@
 #include <string>
 #include <vector>
 
-#include "libradar/locate/locate.h"
 #include "libradar/base/optics.h"
 #include "libradar/base/scene.h"
+#include "libradar/locate/locate.h"
 
 namespace radar {
 

@@ -8,8 +8,8 @@
 #include <functional>
 #include <thread>
 
-#include "libradar/process/block_reader.h"
 #include "libradar/base/errors.h"
+#include "libradar/process/block_reader.h"
 
 namespace radar {
 namespace {

@@ -8,7 +8,7 @@
 
 #include "libradar/iq/ellipse_fit.h"
 #include "libradar/iq/motion_detect.h"
-#include "libradar/process/pipeline.h"
+#include "libradar/process/options.h"
 #include "libradar/recording/recording.h"
 
 namespace radar {

@@ -8,13 +8,13 @@
 #include <sstream>
 
 #include "libradar/base/atomic_file.h"
-#include "libradar/files/drag_io.h"
 #include "libradar/base/errors.h"
-#include "libradar/fit/power_law.h"
-#include "libradar/files/trajectory_csv.h"
-#include "libradar/recording/recording.h"
+#include "libradar/files/drag_io.h"
 #include "libradar/files/result_file.h"
 #include "libradar/files/scene_json.h"
+#include "libradar/files/trajectory_csv.h"
+#include "libradar/fit/power_law.h"
+#include "libradar/recording/recording.h"
 #include "libradar/sim/simulator.h"
 
 namespace radar {

@@ -6,8 +6,8 @@
 #include <string>
 #include <vector>
 
-#include "libradar/process/online_tracker.h"
 #include "libradar/base/process_result.h"
+#include "libradar/process/online_tracker.h"
 
 namespace radar {
 

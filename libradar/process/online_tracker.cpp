@@ -7,8 +7,8 @@
 #include <cstring>
 
 #include "libradar/base/errors.h"
-#include "libradar/fit/impact_fit.h"
 #include "libradar/base/optics.h"
+#include "libradar/fit/impact_fit.h"
 
 namespace radar {
 

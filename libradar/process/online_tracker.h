@@ -20,13 +20,13 @@
 #include <string>
 #include <vector>
 
-#include "libradar/locate/locate.h"
 #include "libradar/iq/motion_trigger.h"
-#include "libradar/process/block_means.h"
+#include "libradar/locate/locate.h"
 #include "libradar/phase/phase_tracker.h"
-#include "libradar/process/pipeline.h"
-#include "libradar/recording/recording.h"
 #include "libradar/phase/smoothing.h"
+#include "libradar/process/block_means.h"
+#include "libradar/process/options.h"
+#include "libradar/recording/recording.h"
 
 namespace radar {
 

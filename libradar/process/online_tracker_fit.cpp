@@ -5,8 +5,8 @@
 #include <cassert>
 #include <cmath>
 
-#include "libradar/iq/ellipse_fit.h"
 #include "libradar/base/errors.h"
+#include "libradar/iq/ellipse_fit.h"
 #include "libradar/process/online_tracker.h"
 
 namespace radar {

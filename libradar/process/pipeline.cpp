@@ -6,15 +6,15 @@
 #include <cmath>
 #include <numeric>
 
+#include "libradar/base/errors.h"
 #include "libradar/locate/batch_track.h"
 #include "libradar/locate/bed_index.h"
 #include "libradar/locate/cramer_rao.h"
-#include "libradar/base/errors.h"
+#include "libradar/locate/rts_smoother.h"
+#include "libradar/locate/slip_detect.h"
 #include "libradar/process/block_means.h"
 #include "libradar/process/stream_track.h"
 #include "libradar/recording/recording.h"
-#include "libradar/locate/rts_smoother.h"
-#include "libradar/locate/slip_detect.h"
 
 namespace radar {
 

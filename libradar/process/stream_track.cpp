@@ -8,13 +8,13 @@
 #include <deque>
 #include <numeric>
 
-#include "libradar/process/block_reader.h"
-#include "libradar/phase/doppler.h"
 #include "libradar/base/errors.h"
-#include "libradar/iq/iq_decimator.h"
 #include "libradar/base/optics.h"
+#include "libradar/iq/iq_decimator.h"
+#include "libradar/phase/doppler.h"
 #include "libradar/phase/phase_tracker.h"
 #include "libradar/phase/smoothing.h"
+#include "libradar/process/block_reader.h"
 
 namespace radar {
 

@@ -5,12 +5,12 @@
 #include <cstddef>
 #include <vector>
 
+#include "libradar/base/process_result.h"
+#include "libradar/base/stage_timer.h"
 #include "libradar/iq/ellipse_fit.h"
 #include "libradar/locate/locate.h"
-#include "libradar/process/pipeline.h"
-#include "libradar/base/process_result.h"
+#include "libradar/process/options.h"
 #include "libradar/recording/recording.h"
-#include "libradar/base/stage_timer.h"
 
 namespace radar {
 

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "libradar/recording/non_finite.h"
 #include "libradar/base/scene.h"
+#include "libradar/recording/non_finite.h"
 
 namespace radar {
 

@@ -9,8 +9,8 @@
 #include <exception>
 #include <filesystem>
 
-#include "libradar/bench/bench.h"
 #include "libradar/base/errors.h"
+#include "libradar/bench/bench.h"
 #include "libradar/files/result_file.h"
 #include "libradar/process/pipeline.h"
 #include "libradar/sim/simulator.h"

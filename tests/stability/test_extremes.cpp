@@ -8,14 +8,14 @@
 #include <limits>
 #include <random>
 
-#include "libradar/locate/cramer_rao.h"
 #include "libradar/base/errors.h"
+#include "libradar/locate/cramer_rao.h"
 #include "libradar/locate/locate.h"
 #include "libradar/locate/locate_closed_form.h"
+#include "libradar/locate/rts_smoother.h"
 #include "libradar/phase/phase_tracker.h"
 #include "libradar/process/pipeline.h"
 #include "libradar/recording/recording.h"
-#include "libradar/locate/rts_smoother.h"
 #include "libradar/sim/simulator.h"
 #include "tests/support.h"
 

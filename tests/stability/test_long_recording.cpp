@@ -10,9 +10,9 @@
 #include <vector>
 
 #include "libradar/phase/phase_tracker.h"
+#include "libradar/phase/smoothing.h"
 #include "libradar/process/pipeline.h"
 #include "libradar/recording/recording.h"
-#include "libradar/phase/smoothing.h"
 #include "tests/support.h"
 
 using namespace radar;

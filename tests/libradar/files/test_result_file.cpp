@@ -10,9 +10,9 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/files/inspect.h"
+#include "libradar/files/result_file.h"
 #include "libradar/recording/recording.h"
 #include "tests/support.h"
-#include "libradar/files/result_file.h"
 
 namespace fs = std::filesystem;
 using Catch::Matchers::Contains;

@@ -6,11 +6,11 @@
 #include <cmath>
 #include <random>
 
-#include "libradar/fit/drag_fit.h"
-#include "libradar/files/drag_io.h"
 #include "libradar/base/errors.h"
-#include "libradar/process/pipeline.h"
+#include "libradar/files/drag_io.h"
 #include "libradar/files/result_file.h"
+#include "libradar/fit/drag_fit.h"
+#include "libradar/process/pipeline.h"
 #include "libradar/sim/simulator.h"
 #include "tests/support.h"
 

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <random>
 
-#include "libradar/iq/ellipse_fit.h"
 #include "libradar/base/errors.h"
+#include "libradar/iq/ellipse_fit.h"
 #include "tests/support.h"
 
 using namespace radar;

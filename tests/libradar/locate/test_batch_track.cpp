@@ -5,11 +5,11 @@
 #include <cstdio>
 #include <random>
 
+#include "libradar/base/errors.h"
+#include "libradar/base/optics.h"
 #include "libradar/locate/batch_track.h"
 #include "libradar/locate/cramer_rao.h"
-#include "libradar/base/errors.h"
 #include "libradar/locate/locate.h"
-#include "libradar/base/optics.h"
 #include "tests/support.h"
 
 using namespace radar;

@@ -5,10 +5,10 @@
 #include <cmath>
 
 #include "libradar/locate/bed_index.h"
+#include "libradar/phase/smoothing.h"
 #include "libradar/process/pipeline.h"
 #include "libradar/recording/recording.h"
 #include "libradar/sim/simulator.h"
-#include "libradar/phase/smoothing.h"
 #include "tests/support.h"
 
 using namespace radar;

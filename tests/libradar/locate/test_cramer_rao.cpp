@@ -4,8 +4,8 @@
 #include <cmath>
 #include <random>
 
-#include "libradar/locate/cramer_rao.h"
 #include "libradar/fit/impact_fit.h"
+#include "libradar/locate/cramer_rao.h"
 #include "libradar/locate/locate.h"
 
 using namespace radar;

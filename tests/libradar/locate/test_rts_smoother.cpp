@@ -5,10 +5,10 @@
 #include <cstdio>
 #include <random>
 
-#include "libradar/locate/cramer_rao.h"
 #include "libradar/base/errors.h"
-#include "libradar/locate/locate.h"
 #include "libradar/base/optics.h"
+#include "libradar/locate/cramer_rao.h"
+#include "libradar/locate/locate.h"
 #include "libradar/locate/rts_smoother.h"
 #include "tests/support.h"
 

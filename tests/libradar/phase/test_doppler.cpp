@@ -6,8 +6,8 @@
 #include <random>
 #include <vector>
 
-#include "libradar/phase/doppler.h"
 #include "libradar/base/errors.h"
+#include "libradar/phase/doppler.h"
 #include "libradar/phase/phase_tracker.h"
 #include "tests/support.h"
 

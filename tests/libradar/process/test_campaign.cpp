@@ -6,11 +6,11 @@
 #include <fstream>
 #include <random>
 
-#include "libradar/process/campaign.h"
 #include "libradar/base/errors.h"
-#include "libradar/fit/power_law.h"
-#include "libradar/sim/simulator.h"
 #include "libradar/files/trajectory_csv.h"
+#include "libradar/fit/power_law.h"
+#include "libradar/process/campaign.h"
+#include "libradar/sim/simulator.h"
 #include "tests/support.h"
 
 using namespace radar;

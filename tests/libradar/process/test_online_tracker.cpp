@@ -2,9 +2,9 @@
 
 #include <cmath>
 
+#include "libradar/base/optics.h"
 #include "libradar/process/online_recording.h"
 #include "libradar/process/online_tracker.h"
-#include "libradar/base/optics.h"
 #include "tests/support.h"
 
 using namespace radar;

@@ -6,9 +6,9 @@
 #include <nlohmann/json.hpp>
 
 #include "libradar/base/errors.h"
+#include "libradar/files/result_file.h"
 #include "libradar/process/online_recording.h"
 #include "libradar/process/pipeline.h"
-#include "libradar/files/result_file.h"
 #include "libradar/recording/recording.h"
 #include "libradar/sim/simulator.h"
 #include "tests/support.h"

@@ -12,8 +12,8 @@
 
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
-#include "libradar/recording/hdf5_io.h"
 #include "libradar/files/inspect.h"
+#include "libradar/recording/hdf5_io.h"
 #include "libradar/recording/recording.h"
 #include "tests/support.h"
 

@@ -17,9 +17,9 @@
 #include <random>
 
 #include "libradar/base/errors.h"
-#include "libradar/recording/hdf5_io.h"
 #include "libradar/files/inspect.h"
 #include "libradar/process/pipeline.h"
+#include "libradar/recording/hdf5_io.h"
 #include "libradar/recording/recording.h"
 #include "libradar/recording/recording_live.h"
 #include "tests/support.h"

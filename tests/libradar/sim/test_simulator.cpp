@@ -7,8 +7,8 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/base/optics.h"
-#include "libradar/recording/recording.h"
 #include "libradar/files/scene_json.h"
+#include "libradar/recording/recording.h"
 #include "libradar/sim/simulator.h"
 #include "tests/support.h"
 

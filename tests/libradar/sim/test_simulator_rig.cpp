@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "libradar/base/errors.h"
-#include "libradar/recording/recording.h"
 #include "libradar/files/scene_json.h"
+#include "libradar/recording/recording.h"
 #include "libradar/sim/sim_rig.h"
 #include "libradar/sim/simulator.h"
 #include "tests/support.h"

@@ -1,4 +1,4 @@
-// ProcessOptions (pipeline.h): validation, the mode presets, provenance.
+// ProcessOptions (options.h): validation, the mode presets, provenance.
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -8,7 +8,7 @@
 #include <thread>
 
 #include "libradar/base/errors.h"
-#include "libradar/process/pipeline.h"
+#include "libradar/process/options.h"
 
 namespace radar {
 
