@@ -11,6 +11,7 @@
 
 #include "apps/campaign_runner.h"
 #include "apps/commands.h"
+#include "apps/process_options.h"
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
 #include "libradar/files/drag_io.h"
@@ -22,9 +23,10 @@ namespace {
 
 struct CampaignArgs {
   std::vector<std::string> runs, merge;
-  std::string dir, mode = "accurate", csv_scene, script = std::string(RADAR_SOURCE_DIR) + "/apps/analysis_plots.py";
+  std::string dir, csv_scene, script = std::string(RADAR_SOURCE_DIR) + "/apps/analysis_plots.py";
   int jobs = 0;
   bool redo = false, quiet = false, plots = true;
+  ProcessOptionArgs process;  // every option of radar process; the mode accurate unless given
 };
 
 int run_campaign(const CampaignArgs& a) {
@@ -40,10 +42,10 @@ int run_campaign(const CampaignArgs& a) {
       rows.push_back(std::move(r));
     }
   CampaignRunOptions opt;
-  opt.process = ProcessOptions::preset(a.mode == "fast" ? ProcessOptions::Mode::Fast
-                                       : a.mode == "batch" ? ProcessOptions::Mode::Batch
-                                                           : ProcessOptions::Mode::Accurate);
-  opt.process.num_threads = 1;  // the runs are the parallelism
+  std::vector<std::string> notes;
+  opt.process = given_process_options(a.process, notes, ProcessOptions::Mode::Accurate);
+  for (const std::string& n : notes) fmt::print(stderr, "radar: warning: {}\n", n);
+  if (!a.process.given.at("threads")->count()) opt.process.num_threads = 1;  // the runs are the parallelism
   opt.redo = a.redo;
   auto job = [&](std::size_t i) {
     const std::string& in = a.runs[i];
@@ -100,13 +102,13 @@ Command add_analyze(CLI::App& root, const std::string& /*command_line*/) {
   camp->add_option("runs", c->runs, "recordings (radar-iq v1), or intruder trajectories (.csv, docs/analysis.md)");
   camp->add_option("-o,--output-dir", c->dir, "where the results, campaign.csv, campaign-laws.txt and the PNGs go")->required();
   camp->add_option("--jobs", c->jobs, "runs side by side, 0 = all cores");
-  camp->add_option("--mode", c->mode, "radar process mode for the recordings")->check(CLI::IsMember({"fast", "accurate", "batch"}));
   camp->add_flag("--redo", c->redo, "redo runs whose result already holds /drag (default: read them back)");
   camp->add_option("--merge", c->merge, "campaign.csv tables of earlier jobs to merge (a job array's), before the runs");
   camp->add_option("--csv-scene", c->csv_scene, "scene JSON for the .csv runs: mass, g, lambda and the contact height");
   camp->add_flag("!--no-plots", c->plots, "skip the figures");
   camp->add_option("--plot-script", c->script, "the matplotlib script that draws the figures");
   camp->add_flag("-q,--quiet", c->quiet, "no progress bar or summary");
+  add_process_options(camp, c->process);  // for the recordings; --mode accurate unless given
   return {app, [args, c, camp]() {
             if (camp->parsed()) return run_campaign(*c);
             Args& a = *args;

@@ -9,6 +9,7 @@
 #include "libradar/files/result_file.h"
 #include "libradar/files/scene_json.h"
 #include "libradar/process/online_recording.h"
+#include "libradar/process/option_table.h"
 #include "libradar/process/pipeline.h"
 #include "libradar/recording/recording.h"
 #include "libradar/sim/simulator.h"
@@ -18,7 +19,8 @@
 namespace radar::python {
 
 void bind_stages(py::module_& m);
-ProcessOptions process_options(py::kwargs& kw, bool& online);  // process_options.cpp
+ProcessOptions process_options(py::kwargs& kw, std::vector<std::string>& notes);  // process_options.cpp
+std::string process_options_doc();
 
 namespace {
 
@@ -91,9 +93,10 @@ void write_recording(const std::string& path, const Array& iq, double sample_rat
 }
 
 py::dict process(const std::string& path, const py::object& output, const py::object& csv, bool force, py::kwargs kw) {
-  bool online = false;
-  const py::object iq_from = pop(kw, "iq_from");
-  const ProcessOptions opt = process_options(kw, online);
+  const py::object iq_from = pop(kw, "iq_from"), online_kw = pop(kw, "online");
+  const bool online = !online_kw.is_none() && online_kw.cast<bool>();
+  std::vector<std::string> notes;
+  const ProcessOptions opt = process_options(kw, notes);
   no_more_kwargs(kw, "process");
   if (!iq_from.is_none() && !online) throw ConfigError("iq_from: for the online tracker's first drop; needs online=True");
   const std::string iq_path = iq_from.is_none() ? "" : iq_from.cast<std::string>();  // with the GIL held
@@ -106,6 +109,7 @@ py::dict process(const std::string& path, const py::object& output, const py::ob
     if (!iq_path.empty()) o.initial_iq = read_iq_corrections(iq_path);
     r = online ? track_recording_online(path, o).result : process_recording(path, opt);
   }
+  r.diagnostics.insert(r.diagnostics.begin(), notes.begin(), notes.end());  // as the command line's
   if (!output.is_none()) write_result(output.cast<std::string>(), r, python_provenance("process", opt.to_json()), path, force);
   if (!csv.is_none()) write_trajectory_csv(csv.cast<std::string>(), r, path, force);
   return result_dict(r);
@@ -163,35 +167,30 @@ scene keys (initial_position_m, bed_surface_z_m, ...), None for the defaults. sa
 "int16" stores round(v / scale) counts. Refuses an existing path unless force.)");
   m.def("read_result", [](const std::string& path) { return result_dict(read_result(path)); }, py::arg("path"),
         R"(Reads a radar-result file (what radar process writes) into the dict radar.process returns.)");
-  m.def("process", &process, py::arg("path"), py::arg("output") = py::none(), py::arg("csv") = py::none(),
-        py::arg("force") = false,
-        R"(The offline pipeline on a recording, as `radar process` (docs/processing.md).
+  static const std::string process_doc = R"(The offline pipeline on a recording, as `radar process` (docs/processing.md).
 
 Returns a dict: time_s [M], position_m [M, 3], velocity_mps [M, 3], path_m [M, R] (absolute
 optical bistatic paths) in s, m, m/s; impact {found, speed_mps, speed_sigma_mps, time_s,
 position_m, method, ...}; iq (per receiver: gain, skew_rad, dc_i_v, dc_q_v, their sigmas, ...);
 motion; motion_model; crb_z_sigma_m and crb_speed_sigma_mps (Cramer-Rao bounds); diagnostics.
 output / csv: also write the result file / the CSV trajectory (refusing existing files unless
-force, and never the input).
+force, and never the input). online=True: the online tracker over the recording (radar
+process --online); iq_from: with online, a result file whose IQ corrections the first drop
+reuses (--iq-from). A result's provenance (json.loads of its "options" attribute, without
+"effective") given back as keywords reproduces its options.
+Raises DataError (bad file), ConfigError (bad option), ProcessingError (cannot be processed).
 
-Options (keywords; defaults as the command line's):
-  mode            "fast" | "accurate" | "batch"
-  motion_model    "scene" | "auto" | "vertical" | "planar" | "free"
-  phase           "atan2" | "increments" | "doppler" (default: the mode's)
-  locate          "closed-form" | "gauss-newton" | "ceres" (default: the mode's)
-  free_g          bool: fit g with the free fall instead of the scene's
-  impact_window_s fit at most this long before contact [s]; 0 = the whole fall
-  smoothing_window_s  path smoothing window [s], 0 = none
-  block_s         block-mean length for motion detection and the IQ fits [s]
-  iq_fit_points   block means given to each receiver's IQ fit
-  iq_decimation   low-pass and decimate the corrected I/Q by this before unwrapping
-  rts             bool: Rauch-Tung-Striebel smoother over the per-sample positions
-  geometry        path of a radar-geometry v1 JSON (radar calibrate) replacing the recording's
-  bridge_non_finite  longest run of NaN/Inf samples bridged [samples]; 0 = refuse any
-  threads         0 = all cores (the result does not depend on it)
-  online          bool: the online tracker over the recording (radar process --online)
-  iq_from         online: a result file whose IQ corrections the first drop reuses (--iq-from)
-Raises DataError (bad file), ConfigError (bad option), ProcessingError (cannot be processed).)");
+)" + process_options_doc();
+  m.def("process", &process, py::arg("path"), py::arg("output") = py::none(), py::arg("csv") = py::none(),
+        py::arg("force") = false, process_doc.c_str());
+  m.def(
+      "process_keywords",
+      [] {
+        std::vector<std::string> k = {"output", "csv", "force", "online", "iq_from"};
+        for (const ProcessOption& o : process_option_table()) k.push_back(o.python_name());
+        return k;
+      },
+      "Every keyword radar.process takes (the command line's process options, '_' for '-').");
   m.def("simulate", &simulate, py::arg("scene"), py::arg("path"), py::arg("force") = false,
         R"(Simulates a recording as `radar sim`: scene is a scene JSON file's path or the same as a dict (docs/scene.md).)");
   bind_stages(m);

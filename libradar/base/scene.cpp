@@ -1,9 +1,11 @@
 #include "libradar/base/scene.h"
 
 #include <cmath>
+#include <iterator>
 #include <string>
 
 #include "libradar/base/errors.h"
+#include "libradar/base/option_fields.h"
 
 namespace radar {
 namespace {
@@ -42,8 +44,7 @@ void Scene::validate(std::size_t num_receivers) const {
   require(bed_radius_m > 0 && std::isfinite(bed_radius_m), "scene.bed_radius_m", bed_radius_m, "> 0 m");
   require(bed_depth_m > 0 && std::isfinite(bed_depth_m), "scene.bed_depth_m", bed_depth_m, "> 0 m");
   require(bed_refractive_index >= 1 && bed_refractive_index <= 2, "scene.bed_refractive_index", bed_refractive_index, "in [1, 2]");
-  if (motion_model != "auto" && motion_model != "vertical" && motion_model != "planar" && motion_model != "free")
-    throw ConfigError("scene.motion_model = \"" + motion_model + "\": must be auto, vertical, planar or free");
+  choice_index({std::begin(kSceneMotionModels), std::end(kSceneMotionModels)}, motion_model, "scene.motion_model");
   require(plane_azimuth_deg >= -180 && plane_azimuth_deg <= 180, "scene.plane_azimuth_deg", plane_azimuth_deg,
           "in [-180, 180] deg");
   if (bed_index_model != "known" && bed_index_model != "estimate")

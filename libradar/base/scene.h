@@ -8,6 +8,10 @@
 
 namespace radar {
 
+// The motion models a scene may declare: the names of `radar process --motion-model` but its
+// "scene" (ProcessOptions::Motion; a test checks they parse as those).
+inline constexpr const char* kSceneMotionModels[] = {"auto", "vertical", "planar", "free"};
+
 using Vec3 = Eigen::Vector3d;
 
 inline constexpr double kSpeedOfLight_mps = 299792458.0;
@@ -42,7 +46,7 @@ struct Scene {
   // What the scene declares of the motion, the processing's default model: "auto" (the data
   // decide), "vertical" (a drop straight down: z alone), "planar" (in the vertical plane
   // through the release point at plane_azimuth_deg: the offset along it and z), "free" (x, y, z).
-  std::string motion_model = "auto";
+  std::string motion_model = "auto";  // one of kSceneMotionModels, the names radar process --motion-model takes
   double plane_azimuth_deg = 0.0;  // planar: the plane's horizontal axis, from +x towards +y, [-180, 180]
   // What the scene declares of the receivers: calibrated constants per receiver ([R]; nullopt =
   // estimate that one), or empty (estimate all). Known constants leave the per-run IQ problem a

@@ -11,13 +11,17 @@
 
 namespace radar {
 
-void ImpactFitOptions::validate() const {
-  require(guard_s >= 0 && guard_s <= 0.1, "impact.guard_s", guard_s, "in [0, 0.1] s");
-  require(max_window_s >= 0 && max_window_s <= 100, "impact.max_window_s", max_window_s, "in [0, 100] s");
-  require(min_window_s >= 1e-4 && min_window_s <= 1, "impact.min_window_s", min_window_s, "in [1e-4, 1] s");
-  require(gravity == Gravity::Known || gravity == Gravity::Free, "impact.gravity", double(int(gravity)),
-          "Known or Free");
+const std::vector<Field<ImpactFitOptions>>& ImpactFitOptions::fields() {
+  using O = ImpactFitOptions;
+  static const std::vector<Field<O>> f = {
+      choice("gravity", &O::gravity, "known: the scene's g; free: g fitted with the impact (4x the speed sigma)"),
+      number("guard_s", &O::guard_s, 0, 0.1, "s", "left out of the fall's fit after the release and before contact"),
+      number("max_window_s", &O::max_window_s, 0, 100, "s", "fit at most this long before contact, 0 = the whole fall"),
+      number("min_window_s", &O::min_window_s, 1e-4, 1, "s", "shorter falls take the speed from the trajectory")};
+  return f;
 }
+
+void ImpactFitOptions::validate() const { validate_fields(*this, fields(), "impact"); }
 
 namespace {
 

@@ -11,6 +11,7 @@
 #include <cstddef>
 
 #include "libradar/base/process_result.h"
+#include "libradar/base/option_fields.h"
 
 namespace radar {
 
@@ -20,7 +21,13 @@ struct ImpactFitOptions {
   double guard_s = 2e-3;       // left out after the release and before contact, [0, 0.1] s
   double max_window_s = 0.0;   // fit at most this long before contact; 0 = the whole fall, [0, 100] s
   double min_window_s = 4e-3;  // shorter falls take the speed from the trajectory, [1e-4, 1] s
+  static const std::vector<Field<ImpactFitOptions>>& fields();  // each field's range, unit and help: validate(), the option table
   void validate() const;
+};
+
+template <>
+struct EnumNames<ImpactFitOptions::Gravity> {
+  static constexpr const char* names[] = {"known", "free"};
 };
 
 // t, position, velocity at full rate; motion_start_s from motion detection; `independent`

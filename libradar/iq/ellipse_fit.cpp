@@ -70,15 +70,23 @@ EllipseFitResult& short_arc(EllipseFitResult& res, const ReceiverCorrection& c, 
 
 }  // namespace
 
+const std::vector<Field<EllipseFitOptions>>& EllipseFitOptions::fields() {
+  using O = EllipseFitOptions;
+  static const std::vector<Field<O>> f = {
+      flag("geometric", &O::geometric, "refine the algebraic fit by a geometric Levenberg-Marquardt fit (Ceres)"),
+      choice("algebraic", &O::algebraic, "the algebraic ellipse fit: alone, or the geometric fit's start"),
+      number("hyper_iterations", &O::hyper_iterations, 1, 100, "", "reweighting passes of hyper (1 = HyperLS)"),
+      number("amplitude_degree", &O::amplitude_degree, 0, kMaxCoeffs - 1, "",
+             "Chebyshev degree of the amplitude's drift A(t) (lowered on short arcs)"),
+      number("min_arc_turns", &O::min_arc_turns, 0.05, 5, "turns", "shorter arcs do not determine gain and skew"),
+      number("max_iterations", &O::max_iterations, 1, 1000, "", "Levenberg-Marquardt iterations"),
+      number("max_gain", &O::max_gain, 1.1, 100, "", "a fitted gain outside [1/max_gain, max_gain] is no receiver's"),
+      number("min_snr", &O::min_snr, 1, 1e6, "", "amplitude over residual RMS below this: the ellipse is noise")};
+  return f;
+}
+
 void EllipseFitOptions::validate() const {
-  require(amplitude_degree >= 0 && amplitude_degree < kMaxCoeffs, "iq.amplitude_degree", amplitude_degree, "in [0, 8]");
-  require(min_arc_turns >= 0.05 && min_arc_turns <= 5, "iq.min_arc_turns", min_arc_turns, "in [0.05, 5] turns");
-  require(max_iterations >= 1 && max_iterations <= 1000, "iq.max_iterations", max_iterations, "in [1, 1000]");
-  require(max_gain >= 1.1 && max_gain <= 100, "iq.max_gain", max_gain, "in [1.1, 100]");
-  require(min_snr >= 1 && min_snr <= 1e6, "iq.min_snr", min_snr, "in [1, 1e6]");
-  require(algebraic == AlgebraicFit::Direct || algebraic == AlgebraicFit::Taubin || algebraic == AlgebraicFit::Hyper,
-          "iq.algebraic", double(int(algebraic)), "Direct, Taubin or Hyper");
-  require(hyper_iterations >= 1 && hyper_iterations <= 100, "iq.hyper_iterations", hyper_iterations, "in [1, 100]");
+  validate_fields(*this, fields(), "iq");
   if (constants) {
     require(constants->gain > 0 && constants->gain <= 10, "iq.constants.gain", constants->gain, "in (0, 10]");
     require(std::abs(constants->skew_rad) < M_PI / 4, "iq.constants.skew_rad", constants->skew_rad, "in (-pi/4, pi/4)");

@@ -22,11 +22,16 @@
 #include <vector>
 
 #include "libradar/base/process_result.h"
+#include "libradar/base/option_fields.h"
 
 namespace radar {
 
 // The algebraic conic fits (see above).
 enum class AlgebraicFit { Direct, Taubin, Hyper };
+template <>
+struct EnumNames<AlgebraicFit> {
+  static constexpr const char* names[] = {"direct", "taubin", "hyper"};
+};
 
 struct EllipseFitOptions {
   bool geometric = true;            // refine the algebraic fit by LM (accurate path)
@@ -38,6 +43,7 @@ struct EllipseFitOptions {
   double max_gain = 5.0;            // a fitted gain outside [1/max_gain, max_gain] is no receiver's, [1.1, 100]
   double min_snr = 10.0;            // amplitude / residual RMS below this: the ellipse is noise, [1, 1e6]
   std::optional<ReceiverConstants> constants;  // known g, psi: fit the circle only
+  static const std::vector<Field<EllipseFitOptions>>& fields();  // each field's range, unit and help: validate(), the option table
   void validate() const;            // ConfigError naming the field
 };
 

@@ -7,12 +7,19 @@
 
 namespace radar {
 
-void MotionDetectOptions::validate() const {
-  require(noise_window_s >= 1e-4 && noise_window_s <= 10, "motion.noise_window_s", noise_window_s, "in [1e-4, 10] s");
-  require(threshold_sigma >= 3 && threshold_sigma <= 1000, "motion.threshold_sigma", threshold_sigma, "in [3, 1000]");
-  require(average_s >= 0 && average_s <= 0.1, "motion.average_s", average_s, "in [0, 0.1] s");
-  require(reference_fraction > 0 && reference_fraction <= 1, "motion.reference_fraction", reference_fraction, "in (0, 1]");
+const std::vector<Field<MotionDetectOptions>>& MotionDetectOptions::fields() {
+  using O = MotionDetectOptions;
+  static const std::vector<Field<O>> f = {
+      number("noise_window_s", &O::noise_window_s, 1e-4, 10, "s", "leading span the noise level is learnt from"),
+      number("threshold_sigma", &O::threshold_sigma, 3, 1000, "sigmas",
+             "displacement of the averaged I/Q that counts as motion, in noise sigmas"),
+      number("average_s", &O::average_s, 0, 0.1, "s", "moving average of the block means before thresholding"),
+      number("reference_fraction", &O::reference_fraction, 0, 1, "",
+             "the rest reference ends at this fraction of the detected start", Bounds::OpenLow)};
+  return f;
 }
+
+void MotionDetectOptions::validate() const { validate_fields(*this, fields(), "motion"); }
 
 namespace {
 

@@ -5,6 +5,8 @@
 #include <cstddef>
 #include <vector>
 
+#include "libradar/base/option_fields.h"
+
 namespace radar {
 
 struct MotionDetectOptions {
@@ -12,6 +14,7 @@ struct MotionDetectOptions {
   double threshold_sigma = 10.0;   // displacement that counts as motion, in noise sigmas of the averaged I/Q, [3, 1000]
   double average_s = 0.5e-3;       // moving average of the block means before thresholding, [0, 0.1] s
   double reference_fraction = 0.8; // the rest reference ends at this fraction of the detected start, (0, 1]
+  static const std::vector<Field<MotionDetectOptions>>& fields();  // each field's range, unit and help: validate(), the option table
   void validate() const;
 };
 

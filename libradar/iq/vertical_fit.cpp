@@ -181,15 +181,23 @@ bool joint_covariance(const Joint& J, std::size_t R, int nbasis, const double* h
 
 }  // namespace
 
-void VerticalFitOptions::validate() const {
-  require(max_points >= 50 && max_points <= 1000000, "vertical.max_points", double(max_points), "in [50, 1e6]");
-  require(max_iterations >= 1 && max_iterations <= 1000, "vertical.max_iterations", max_iterations, "in [1, 1000]");
-  require(amplitude_degree >= 0 && amplitude_degree < kMaxCoeffs, "vertical.amplitude_degree", amplitude_degree, "in [0, 8]");
-  require(max_misfit_m > 0 && max_misfit_m <= 0.01, "vertical.max_misfit_m", max_misfit_m, "in (0, 0.01] m");
-  require(max_reduced_chi2 >= 1 && max_reduced_chi2 <= 1e6, "vertical.max_reduced_chi2", max_reduced_chi2, "in [1, 1e6]");
-  require(warn_depth_sigma_m > 0 && warn_depth_sigma_m <= 1, "vertical.warn_depth_sigma_m", warn_depth_sigma_m,
-          "in (0, 1] m");
+const std::vector<Field<VerticalFitOptions>>& VerticalFitOptions::fields() {
+  using O = VerticalFitOptions;
+  static const std::vector<Field<O>> f = {
+      number("max_points", &O::max_points, 50, 1e6, "", "block means of the motion in the joint vertical fit"),
+      number("max_iterations", &O::max_iterations, 1, 1000, "", "the joint vertical fit's Levenberg-Marquardt iterations"),
+      number("amplitude_degree", &O::amplitude_degree, 0, kMaxCoeffs - 1, "",
+             "Chebyshev degree of the amplitude beyond 1/(r_tx r_rx)"),
+      number("max_misfit_m", &O::max_misfit_m, 0, 0.01, "m", "path misfit beyond the noise that still counts as vertical",
+             Bounds::OpenLow),
+      number("max_reduced_chi2", &O::max_reduced_chi2, 1, 1e6, "",
+             "without the joint fit: a z-only solve's reduced chi-square that counts as vertical"),
+      number("warn_depth_sigma_m", &O::warn_depth_sigma_m, 0, 1, "m", "warn when the lowest point is known worse than this",
+             Bounds::OpenLow)};
+  return f;
 }
+
+void VerticalFitOptions::validate() const { validate_fields(*this, fields(), "vertical"); }
 
 VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s, const MotionDetection& det,
                                const Geometry& geom, const Scene& scene, double lambda,

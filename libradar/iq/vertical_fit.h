@@ -12,6 +12,7 @@
 #include "libradar/base/process_result.h"
 #include "libradar/base/scene.h"
 #include "libradar/iq/motion_detect.h"
+#include "libradar/base/option_fields.h"
 
 namespace radar {
 
@@ -28,6 +29,7 @@ struct VerticalFitOptions {
   // fit's own chi-square is 0.96-1.0 on the same drops: its misfit alone decides.)
   double max_reduced_chi2 = 3.0;
   double warn_depth_sigma_m = 1e-4;  // warn when the lowest point is known worse than this, (0, 1] m
+  static const std::vector<Field<VerticalFitOptions>>& fields();  // each field's range, unit and help: validate(), the option table
   void validate() const;
 };
 

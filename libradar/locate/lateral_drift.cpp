@@ -12,10 +12,15 @@
 
 namespace radar {
 
-void LateralDriftOptions::validate() const {
-  require(min_motion_s >= 1e-4 && min_motion_s <= 10, "lateral_drift.min_motion_s", min_motion_s, "in [1e-4, 10] s");
-  require(min_samples >= 3 && min_samples <= 1000000, "lateral_drift.min_samples", double(min_samples), "in [3, 1e6]");
+const std::vector<Field<LateralDriftOptions>>& LateralDriftOptions::fields() {
+  using O = LateralDriftOptions;
+  static const std::vector<Field<O>> f = {
+      number("min_motion_s", &O::min_motion_s, 1e-4, 10, "s", "a shorter motion does not determine a drift velocity"),
+      number("min_samples", &O::min_samples, 3, 1e6, "", "independent samples the drift needs from the start on")};
+  return f;
 }
+
+void LateralDriftOptions::validate() const { validate_fields(*this, fields(), "lateral_drift"); }
 
 LateralDrift fit_lateral_drift(const Geometry& g, const double* time_s, const Vec3* positions, std::size_t n,
                                const Vec3& release_m, double start_s, double stop_s, const double* path_sigma_m,

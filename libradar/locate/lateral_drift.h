@@ -10,12 +10,14 @@
 #include <string>
 
 #include "libradar/base/scene.h"
+#include "libradar/base/option_fields.h"
 
 namespace radar {
 
 struct LateralDriftOptions {
   double min_motion_s = 0.005;  // a shorter motion does not determine a velocity, [1e-4, 10] s
   std::size_t min_samples = 5;  // independent samples from the start on, [3, 10^6]
+  static const std::vector<Field<LateralDriftOptions>>& fields();  // each field's range, unit and help: validate(), the option table
   void validate() const;        // ConfigError naming "lateral_drift.<field>"
 };
 

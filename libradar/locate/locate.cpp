@@ -38,12 +38,20 @@ void jacobian(const Geometry& g, const Vec3& p, Jac& H) {
 }
 }  // namespace
 
-void LocateOptions::validate() const {
-  require(max_iterations >= 1 && max_iterations <= 200, "locate.max_iterations", max_iterations, "in [1, 200]");
-  require(tolerance_m > 0 && tolerance_m <= 1e-3, "locate.tolerance_m", tolerance_m, "in (0, 1e-3] m");
-  require(std::isnan(plane_azimuth_rad) || std::abs(plane_azimuth_rad) <= M_PI + 1e-12, "locate.plane_azimuth_rad",
-          plane_azimuth_rad, "NaN (not planar) or in [-pi, pi]");
+const std::vector<Field<LocateOptions>>& LocateOptions::fields() {
+  using O = LocateOptions;
+  static const std::vector<Field<O>> f = {
+      choice("mode", &O::mode,
+             "per-sample locate: gauss-newton (fast), ceres (accurate), closed-form (no iteration; ignores the bed)"),
+      flag("vertical", &O::vertical, "solve z alone, x and y held at the start"),
+      number("plane_azimuth_rad", &O::plane_azimuth_rad, -M_PI - 1e-12, M_PI + 1e-12, "rad",
+             "planar: the plane's horizontal axis from +x towards +y (NaN: not planar)", Bounds::Closed, true),
+      number("max_iterations", &O::max_iterations, 1, 200, "", "Gauss-Newton iterations per sample"),
+      number("tolerance_m", &O::tolerance_m, 0, 1e-3, "m", "stop when the step is below this", Bounds::OpenLow)};
+  return f;
 }
+
+void LocateOptions::validate() const { validate_fields(*this, fields(), "locate"); }
 
 void model_paths(const Geometry& g, const BedModel& bed, const Vec3& p, double* out) {
   for (std::size_t k = 0; k < g.rx.size(); ++k) out[k] = bistatic_path(p, g.tx, g.rx[k], bed);

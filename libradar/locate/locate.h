@@ -14,6 +14,7 @@
 
 #include "libradar/base/optics.h"
 #include "libradar/base/scene.h"
+#include "libradar/base/option_fields.h"
 
 namespace radar {
 
@@ -27,7 +28,13 @@ struct LocateOptions {
   bool planar() const { return !vertical && std::isfinite(plane_azimuth_rad); }
   int max_iterations = 20;       // GN iterations per sample, [1, 200]
   double tolerance_m = 1e-10;    // stop when the step is below this, (0, 1e-3] m
+  static const std::vector<Field<LocateOptions>>& fields();  // each field's range, unit and help: validate(), the option table
   void validate() const;
+};
+
+template <>
+struct EnumNames<LocateOptions::Mode> {
+  static constexpr const char* names[] = {"gauss-newton", "ceres", "closed-form"};
 };
 
 struct LocateSummary {

@@ -135,16 +135,19 @@ void fast_atan2_block(const double* y, const double* x, std::size_t count, doubl
   atan2_lanes<V2>(y, x, count, out);
 }
 
-void PhaseOptions::validate() const {
-  require(method == Method::Atan2 || method == Method::Increments, "phase.method", double(int(method)),
-          "Atan2 or Increments");
-  require(arctan == Arctan::Std || arctan == Arctan::Polynomial, "phase.arctan", double(int(arctan)),
-          "Std or Polynomial");
-  require(anchor_interval >= 1 && anchor_interval <= 10000000, "phase.anchor_interval", double(anchor_interval),
-          "in [1, 10^7] samples");
-  require(block_samples >= 16 && block_samples <= (std::size_t(1) << 20), "phase.block_samples",
-          double(block_samples), "in [16, 2^20] samples");
+const std::vector<Field<PhaseOptions>>& PhaseOptions::fields() {
+  using O = PhaseOptions;
+  static const std::vector<Field<O>> f = {
+      choice("method", &O::method, "atan2 (every sample's wrapped phase, unwrapped) or increments (conjugate products)"),
+      choice("arctan", &O::arctan, "the arctangent: std (exact to rounding) or polynomial (vectorised, error <= 1e-11 rad)"),
+      number("anchor_interval", &O::anchor_interval, 1, 1e7, "samples",
+             "increments: every this many samples the phase is snapped to the wrapped phase"),
+      number("block_samples", &O::block_samples, 16, double(std::size_t(1) << 20), "samples",
+             "the vectorised pass's internal block (results do not depend on it)")};
+  return f;
 }
+
+void PhaseOptions::validate() const { validate_fields(*this, fields(), "phase"); }
 
 PhaseTracker::PhaseTracker(const PhaseOptions& opt) : opt_(opt) {
   opt_.validate();

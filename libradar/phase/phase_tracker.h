@@ -15,6 +15,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "libradar/base/option_fields.h"
+
 namespace radar {
 
 // Max |fast_atan2(y, x) - atan2(y, x)| [rad] over all finite (x, y) (minimax fit error
@@ -59,7 +61,17 @@ struct PhaseOptions {
   // Internal block for the vectorised pass (the scratch buffers are allocated once, at
   // construction). [16, 2^20] samples. Results do not depend on it.
   std::size_t block_samples = 1024;
+  static const std::vector<Field<PhaseOptions>>& fields();  // each field's range, unit and help: validate(), the option table
   void validate() const;
+};
+
+template <>
+struct EnumNames<PhaseOptions::Method> {
+  static constexpr const char* names[] = {"atan2", "increments"};
+};
+template <>
+struct EnumNames<PhaseOptions::Arctan> {
+  static constexpr const char* names[] = {"std", "polynomial"};
 };
 
 class PhaseTracker {

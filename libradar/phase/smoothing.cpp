@@ -22,10 +22,15 @@ constexpr std::size_t kDirectMaxLen = 64;
 constexpr std::size_t kMaxMoments = 7;
 }  // namespace
 
-void SmoothingOptions::validate() const {
-  require(window_s >= 0 && window_s <= 1, "smoothing.window_s", window_s, "in [0, 1] s");
-  require(degree >= 1 && degree <= 6, "smoothing.degree", degree, "in [1, 6]");
+const std::vector<Field<SmoothingOptions>>& SmoothingOptions::fields() {
+  using O = SmoothingOptions;
+  static const std::vector<Field<O>> f = {
+      number("window_s", &O::window_s, 0, 1, "s", "path smoothing window (Savitzky-Golay), 0 = none"),
+      number("degree", &O::degree, 1, 6, "", "the smoothing polynomial's degree")};
+  return f;
 }
+
+void SmoothingOptions::validate() const { validate_fields(*this, fields(), "smoothing"); }
 
 // For samples at positions 0..len-1, rows w(at) such that sum_j w_j y_j is the fitted
 // polynomial's deriv-th derivative at `at`: e(at) times the pseudo-inverse of the scaled

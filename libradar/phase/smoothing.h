@@ -6,11 +6,14 @@
 #include <cstddef>
 #include <vector>
 
+#include "libradar/base/option_fields.h"
+
 namespace radar {
 
 struct SmoothingOptions {
   double window_s = 2e-3;  // full window [s], [0, 1]; 0 = no smoothing
   int degree = 2;          // polynomial degree, [1, 6]
+  static const std::vector<Field<SmoothingOptions>>& fields();  // each field's range, unit and help: validate(), the option table
   void validate() const;
 };
 

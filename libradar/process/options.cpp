@@ -2,30 +2,61 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <array>
 #include <cmath>
-#include <nlohmann/json.hpp>
 #include <thread>
 
 #include "libradar/base/errors.h"
 #include "libradar/process/options.h"
+#include "libradar/process/option_table.h"
 
 namespace radar {
 
+const std::vector<Field<ProcessOptions>>& ProcessOptions::fields() {
+  using O = ProcessOptions;
+  static const std::vector<Field<O>> f = {
+      choice("motion_model", &O::motion_model,
+             "scene (what the recording declares, else auto), auto (vertical if the data agree), vertical (z alone), "
+             "planar (in a vertical plane), free (3-D)"),
+      number("plane_azimuth_deg", &O::plane_azimuth_deg, -180, 180, "deg",
+             "planar model: the plane's horizontal axis from +x towards +y (NaN: the scene's)", Bounds::Closed, true),
+      choice("joint_fit", &O::joint_fit,
+             "joint vertical fit of all receivers: auto (accurate mode, or arcs too short), always, never"),
+      number("block_s", &O::block_s, 0, 0.01, "s",
+             "block-mean length for motion detection and the IQ fits (longer at low SNR: averaging scales the "
+             "ellipse, never its shape)"),
+      number("max_fit_points", &O::max_fit_points, 100, 1e7, "", "block means given to each receiver's own IQ fit"),
+      number("read_samples", &O::read_samples, 256, 1e7, "samples", "samples per read: bounds the reader's memory"),
+      number("max_bridged_samples", &O::max_bridged_samples, 0, 1e6, "samples",
+             "longest run of NaN/Inf samples bridged by interpolation (and reported); 0 = refuse any"),
+      number("max_clipped_fraction", &O::max_clipped_fraction, 0, 1, "",
+             "int16: a receiver with more of the motion's blocks at the ADC's rails is refused"),
+      number("fine_means_max_samples", &O::fine_means_max_samples, 0, double(std::size_t(1) << 40), "samples",
+             "longer recordings find the motion from coarse block means first (memory follows the motion)"),
+      number("output_decimation", &O::output_decimation, 0, 1e6, "",
+             "full-rate samples per trajectory sample; 0 = 20 per smoothing window"),
+      flag("ideal_fallback", &O::ideal_fallback, "an arc too short to fit and no constants: assume an ideal receiver"),
+      flag("scene_receiver_constants", &O::scene_receiver_constants,
+           "take the scene's receiver_constants (a circle fit for each receiver it calibrates)"),
+      number("iq_decimation", &O::iq_decimation, 1, 1000, "", "low-pass and decimate the I/Q by this before unwrapping"),
+      flag("batch", &O::batch, "after the per-sample solve, one Ceres fit of the whole trajectory (--mode batch)"),
+      choice("estimate_bed_index", &O::estimate_bed_index,
+             "scene (the scene's bed_index_model), known (its bed_refractive_index), estimate (from the receivers' "
+             "disagreement, then locate with it)",
+             {"scene", "known", "estimate"}),
+      choice("lateral_drift", &O::lateral_drift,
+             "scene (the scene's lateral_drift), on (the vertical model with a constant lateral drift while moving, "
+             "estimated), off",
+             {"scene", "off", "on"}),
+      flag("rts", &O::rts,
+           "locate every sample unsmoothed, then a Rauch-Tung-Striebel smoother (white jerk) instead of Savitzky-Golay"),
+      flag("doppler", &O::doppler, "Doppler-aided unwrapping (low SNR), the run in pieces"),
+      number("num_threads", &O::num_threads, 0, 64, "", "threads, 0 = all cores (the results do not depend on it)")};
+  return f;
+}
+
 void ProcessOptions::validate() const {
-  require(block_s >= 0 && block_s <= 0.01, "block_s", block_s, "in [0, 0.01] s");
-  require(max_fit_points >= 100 && max_fit_points <= 10000000, "max_fit_points", double(max_fit_points), "in [100, 1e7]");
-  require(max_bridged_samples <= 1000000, "max_bridged_samples", double(max_bridged_samples), "in [0, 1e6]");
-  require(max_clipped_fraction >= 0 && max_clipped_fraction <= 1, "max_clipped_fraction", max_clipped_fraction, "in [0, 1]");
-  require(read_samples >= 256 && read_samples <= 10000000, "read_samples", double(read_samples), "in [256, 1e7]");
-  require(fine_means_max_samples <= (std::size_t(1) << 40), "fine_means_max_samples", double(fine_means_max_samples),
-          "in [0, 2^40]");
-  require(std::isnan(plane_azimuth_deg) || (plane_azimuth_deg >= -180 && plane_azimuth_deg <= 180), "plane_azimuth_deg",
-          plane_azimuth_deg, "NaN (the scene's) or in [-180, 180] deg");
-  require(num_threads <= 64, "num_threads", double(num_threads), "in [0, 64]");
-  require(iq_decimation >= 1 && iq_decimation <= 1000, "iq_decimation", double(iq_decimation), "in [1, 1000]");
+  validate_fields(*this, fields(), "");
   phase.validate();
-  require(output_decimation <= 1000000, "output_decimation", double(output_decimation), "in [0, 1e6]");
   motion.validate();
   iq.validate();
   smoothing.validate();
@@ -70,53 +101,6 @@ unsigned ProcessOptions::threads() const {
   return num_threads ? num_threads : std::max(1u, std::thread::hardware_concurrency());
 }
 
-std::string ProcessOptions::to_json() const {
-  const char* models[] = {"auto", "vertical", "free", "scene", "planar"};
-  nlohmann::json j = {
-      {"motion_model", models[int(motion_model)]}, {"plane_azimuth_deg", plane_azimuth_deg},
-      {"phase", {{"method", phase.method == PhaseOptions::Method::Atan2 ? "atan2" : "increments"},
-                 {"arctan", phase.arctan == PhaseOptions::Arctan::Std ? "std" : "polynomial"},
-                 {"anchor_interval", phase.anchor_interval}, {"iq_decimation", iq_decimation}, {"doppler", doppler}}},
-      {"batch", batch}, {"rts", rts},
-      {"bed_index", std::array<const char*, 3>{"scene", "known", "estimate"}[int(estimate_bed_index)]},
-      {"lateral_drift", std::array<const char*, 3>{"scene", "off", "on"}[int(lateral_drift)]},
-      {"drift", {{"min_motion_s", drift.min_motion_s}, {"min_samples", drift.min_samples}}},
-      {"scene_receiver_constants", scene_receiver_constants},
-      {"joint_fit", std::array<const char*, 3>{"auto", "always", "never"}[int(joint_fit)]},
-      {"vertical", {{"max_points", vertical.max_points}, {"max_iterations", vertical.max_iterations},
-                    {"amplitude_degree", vertical.amplitude_degree}, {"max_misfit_m", vertical.max_misfit_m},
-                    {"max_reduced_chi2", vertical.max_reduced_chi2},
-                    {"warn_depth_sigma_m", vertical.warn_depth_sigma_m}}},
-      {"block_s", block_s}, {"max_fit_points", max_fit_points}, {"read_samples", read_samples},
-      {"max_bridged_samples", max_bridged_samples}, {"max_clipped_fraction", max_clipped_fraction},
-      {"fine_means_max_samples", fine_means_max_samples},
-      {"output_decimation", output_decimation}, {"ideal_fallback", ideal_fallback},
-      {"motion", {{"noise_window_s", motion.noise_window_s}, {"threshold_sigma", motion.threshold_sigma},
-                  {"average_s", motion.average_s}, {"reference_fraction", motion.reference_fraction}}},
-      {"iq", {{"geometric", iq.geometric},
-              {"algebraic", std::array<const char*, 3>{"direct", "taubin", "hyper"}[int(iq.algebraic)]},
-              {"hyper_iterations", iq.hyper_iterations}, {"amplitude_degree", iq.amplitude_degree},
-              {"min_arc_turns", iq.min_arc_turns}, {"max_iterations", iq.max_iterations},
-              {"max_gain", iq.max_gain}, {"min_snr", iq.min_snr}}},
-      {"smoothing", {{"window_s", smoothing.window_s}, {"degree", smoothing.degree}}},
-      {"locate", {{"mode", std::array<const char*, 3>{"gauss-newton", "ceres", "closed-form"}[int(locate.mode)]},
-                  {"max_iterations", locate.max_iterations}, {"tolerance_m", locate.tolerance_m}}},
-      {"impact", {{"gravity", impact.gravity == ImpactFitOptions::Gravity::Known ? "known" : "free"},
-                  {"guard_s", impact.guard_s}, {"max_window_s", impact.max_window_s},
-                  {"min_window_s", impact.min_window_s}}}};
-  nlohmann::json rc = nlohmann::json::array();
-  for (const auto& c : receiver_constants)
-    rc.push_back(c ? nlohmann::json{{"gain", c->gain}, {"skew_rad", c->skew_rad}} : nlohmann::json());
-  j["receiver_constants"] = rc;
-  nlohmann::json geom;  // null: the recording's
-  if (geometry) {
-    nlohmann::json rx = nlohmann::json::array();
-    for (const Vec3& r : geometry->rx) rx.push_back({r.x(), r.y(), r.z()});
-    geom = {{"tx", {geometry->tx.x(), geometry->tx.y(), geometry->tx.z()}}, {"rx", rx}};
-  }
-  j["geometry"] = geom;
-  j["geometry_source"] = geometry_origin();
-  return j.dump();
-}
+std::string ProcessOptions::to_json() const { return process_options_json(*this); }
 
 }  // namespace radar

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "libradar/base/option_fields.h"
 #include "libradar/base/process_result.h"
 #include "libradar/fit/impact_fit.h"
 #include "libradar/iq/ellipse_fit.h"
@@ -60,6 +61,7 @@ struct ProcessOptions {
   bool ideal_fallback = true;         // arc too short and no constants: assume g = 1, psi = 0
   // [R] or empty; given, they override the scene's receiver_constants.
   std::vector<std::optional<ReceiverConstants>> receiver_constants;
+  std::string receiver_constants_source;  // the file they came from, for provenance; empty = not from a file
   // With receiver_constants empty, take the scene's (a circle fit for each receiver it
   // calibrates); false: estimate every receiver's gain and skew.
   bool scene_receiver_constants = true;
@@ -108,9 +110,24 @@ struct ProcessOptions {
   // fit, Ceres polish per sample), batch (joint fit, batch trajectory solve).
   enum class Mode { Fast, Accurate, Batch };
   static ProcessOptions preset(Mode mode);
+  // The fields of its own (not its stages'), each with its range, unit and help.
+  static const std::vector<Field<ProcessOptions>>& fields();
   void validate() const;
   std::size_t decimation(double sample_rate_hz) const;  // output_decimation, resolved
-  std::string to_json() const;        // the effective options, for provenance
+  std::string to_json() const;        // the effective options, for provenance (option_table.h)
+};
+
+template <>
+struct EnumNames<ProcessOptions::Motion> {
+  static constexpr const char* names[] = {"auto", "vertical", "free", "scene", "planar"};
+};
+template <>
+struct EnumNames<ProcessOptions::JointFit> {
+  static constexpr const char* names[] = {"auto", "always", "never"};
+};
+template <>
+struct EnumNames<ProcessOptions::Mode> {
+  static constexpr const char* names[] = {"fast", "accurate", "batch"};
 };
 
 // The recording's info with opt.geometry in place of its own, if given. ConfigError naming both

@@ -248,10 +248,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   const double fs = info.sample_rate_hz;
   ProcessOptions opt = options;  // what the scene declares, unless told otherwise
   if (opt.motion_model == ProcessOptions::Motion::Scene)
-    opt.motion_model = info.scene.motion_model == "vertical" ? ProcessOptions::Motion::Vertical
-                       : info.scene.motion_model == "planar" ? ProcessOptions::Motion::Planar
-                       : info.scene.motion_model == "free"   ? ProcessOptions::Motion::Free
-                                                             : ProcessOptions::Motion::Auto;
+    opt.motion_model = parse_enum<ProcessOptions::Motion>(info.scene.motion_model, "scene.motion_model");
   const bool planar = opt.motion_model == ProcessOptions::Motion::Planar;
   if (planar) {
     if (opt.batch || opt.rts || opt.locate.mode != LocateOptions::Mode::Fast)

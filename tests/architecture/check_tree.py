@@ -25,6 +25,7 @@ MAY_INCLUDE = {  # top folder -> top folders it may include
     "python": {"libradar", "python"},
 }
 MAX_FILE, MAX_FUNCTION, MAX_COMMAND = 600, 100, 200
+HEX = set("0123456789abcdefABCDEF")
 THREADS = re.compile(r"#include\s*<(thread|mutex|condition_variable|future|shared_mutex)>")
 SOCKETS = re.compile(r"#include\s*<(boost/asio[^>]*|boost/beast[^>]*|sys/socket\.h|netinet/[^>]*)>")
 
@@ -47,6 +48,8 @@ def strip(text: str) -> str:
             end = text.find(")" + m.group(1) + '"', i) if m else -1
             j = n if end < 0 else end + len(m.group(1)) + 2
             out.append(re.sub(r"[^\n]", " ", text[i:j])); i = j
+        elif c == "'" and i > 0 and text[i - 1] in HEX and i + 1 < n and text[i + 1] in HEX:
+            out.append(c); i += 1  # a digit separator (1'000'000), not a character literal
         elif c in "\"'":
             j = i + 1
             while j < n and text[j] != c:

@@ -23,7 +23,9 @@ grep -q "lateral drift: (" "$tmp/err" || fail "--lateral-drift on: no drift line
 echo '[{"gain": 1.1, "skew_deg": 5}, null, {"gain": 1.2, "skew_deg": 10}]' >"$tmp/constants.json"
 "$radar" process "$sample" -o "$tmp/c.h5" --receiver-constants "$tmp/constants.json" -q || fail "--receiver-constants"
 expect 2 "$tmp/x.h5" "estimate-iq" -- "$radar" process "$sample" -o "$tmp/x.h5" --estimate-iq --receiver-constants "$tmp/constants.json"
-expect 2 "$tmp/x.h5" "bed-index" -- "$radar" process "$sample" -o "$tmp/x.h5" --estimate-bed-index --bed-index known
+# Out of its range: the option named as typed, with its range and unit.
+expect 2 "$tmp/x.h5" "--smoothing-window = 2: must be in \[0, 1\] s" -- "$radar" process "$sample" -o "$tmp/x.h5" --smoothing-window 2
+expect 2 "$tmp/x.h5" "--vertical-max-iterations = \"0.5\": must be an integer" -- "$radar" process "$sample" -o "$tmp/x.h5" --vertical-max-iterations 0.5
 echo '[{"gain": 1.1}]' >"$tmp/bad-constants.json"
 expect 2 "$tmp/x.h5" "receiver_constants\[0\]" -- "$radar" process "$sample" -o "$tmp/x.h5" --receiver-constants "$tmp/bad-constants.json"
 

@@ -3,11 +3,13 @@
 as the command line, and each stage with known truth. Run by ctest with PYTHONPATH set to
 the module's build folder, RADAR_BINARY and RADAR_SOURCE_DIR."""
 import json
+import re
 import os
 import subprocess
 import tempfile
 import unittest
 
+import h5py
 import numpy as np
 
 import radar
@@ -79,8 +81,10 @@ class Bindings(unittest.TestCase):
     def test_options_are_checked_and_named(self):
         with self.assertRaisesRegex(radar.ConfigError, "mode = \"fastest\": must be one of fast, accurate, batch"):
             radar.process(SAMPLE, mode="fastest")
-        with self.assertRaisesRegex(radar.ConfigError, "block_s"):
-            radar.process(SAMPLE, block_s=1.0)
+        with self.assertRaisesRegex(radar.ConfigError, r"block = 1: must be in \[0, 0.01\] s"):
+            radar.process(SAMPLE, block=1.0)
+        with self.assertRaisesRegex(radar.ConfigError, "free_g = \"yes\": must be true or false"):
+            radar.process(SAMPLE, free_g="yes")
         with self.assertRaisesRegex(TypeError, "unexpected keyword argument 'moed'"):
             radar.process(SAMPLE, moed="fast")
         with self.assertRaisesRegex(radar.ProcessingError, "no motion found"):
@@ -88,6 +92,31 @@ class Bindings(unittest.TestCase):
             rec = radar.read_recording(SAMPLE, count=5000)
             radar.write_recording(still, rec["iq"], rec["sample_rate_hz"], rec["geometry"], rec["scene"])
             radar.process(still)
+
+    def test_keywords_are_the_command_lines_options(self):
+        # One table makes both: every option of `radar process --help` is a keyword, '-' as '_',
+        # but for the command line's printing (-q, --timings) and its help.
+        done = self.cli("process", "--help")
+        self.assertEqual(done.returncode, 0, done.stderr)
+        cli = set(re.findall(r"^\s+(?:-\w,)?--([a-z0-9-]+)", done.stdout, re.M)) - {"help", "quiet", "timings"}
+        python = {k.replace("_", "-") for k in radar.process_keywords()}
+        self.assertEqual(cli, python)
+        for k in radar.process_keywords():  # and each is in radar.process's documentation
+            self.assertIn(k, radar.process.__doc__)
+
+    def test_the_provenance_given_back_reproduces_the_run(self):
+        out = self.path("given.h5")
+        first = radar.process(self.recording, output=out, mode="accurate", smoothing_window=0.003, free_g=True,
+                              iq_fit_points=800, vertical_max_iterations=150)
+        with h5py.File(out, "r") as f:
+            options = json.loads(f.attrs["options"])
+        self.assertEqual(options["smoothing_window"], 0.003)
+        self.assertIs(options["free_g"], True)
+        self.assertEqual(options["locate"], "ceres")  # the mode's preset, written field by field
+        options.pop("effective")
+        again = radar.process(self.recording, **options)
+        self.assertEqual(again["impact"]["speed_mps"], first["impact"]["speed_mps"])
+        np.testing.assert_array_equal(again["position_m"], first["position_m"])
 
     def test_a_written_recording_reads_back_the_same(self):
         rec = radar.read_recording(SAMPLE)

@@ -256,7 +256,7 @@ TEST_CASE("Pipeline: geometry override") {
   const std::string res = tmp.file("result.h5");
   write_result(res, fixed, Provenance::current("test", given.to_json()), bad, false);
   CHECK(read_result(res).geometry_source == "calib.json");
-  CHECK(nlohmann::json::parse(given.to_json())["geometry"]["rx"][2][0] == o.geometry.rx[2].x());
+  CHECK(nlohmann::json::parse(given.to_json())["effective"]["geometry"]["rx"][2][0] == o.geometry.rx[2].x());
 
   // Another receiver count is refused, naming both counts.
   ProcessOptions four = given;
