@@ -208,12 +208,10 @@ void linear_start(const CalibrationRun& run, const RunConst& rc, std::size_t k, 
 
 std::string coord(const std::string& name, int j) { return name + "." + "xyz"[j]; }
 
-// solve = false: the plan, the Jacobian at the start (which is the truth) and the noise given.
-CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const CalibrationOptions& opt, bool solve) {
-  opt.validate();
-  const auto start = std::chrono::steady_clock::now();
+// One rig: every run has its receiver count and nominal geometry, and is whole.
+void check_runs(const std::vector<CalibrationRun>& runs) {
   if (runs.empty()) throw ConfigError("calibrate: no runs given");
-  const std::size_t R = runs[0].num_receivers(), nr = runs.size();
+  const std::size_t R = runs[0].num_receivers();
   for (const auto& run : runs) {
     if (run.num_receivers() != R)
       throw DataError(run.name, fmt::format("{} receivers, {} has {}: one rig, one receiver count",
@@ -225,20 +223,27 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
     if (run.iq_start.size() != R || run.noise_sigma_v.size() != R || run.iq.size() != run.time_s.size() * R * 2)
       throw ConfigError(run.name + ": inconsistent run (receiver fits, noise or samples of the wrong size)");
   }
-  CalibrationResult res;
-  res.nominal = runs[0].nominal;
-  Unknowns u(nr, R);
-  std::vector<RunConst> rc(nr);
-  for (int j = 0; j < 3; ++j) u.tx[std::size_t(j)] = res.nominal.tx[j];
-  for (std::size_t k = 0; k < R; ++k)
-    for (int j = 0; j < 3; ++j) u.rx[k][std::size_t(j)] = res.nominal.rx[k][j];
-  for (std::size_t r = 0; r < nr; ++r) {
+}
+
+std::vector<RunConst> run_constants(const std::vector<CalibrationRun>& runs) {
+  std::vector<RunConst> rc(runs.size());
+  for (std::size_t r = 0; r < runs.size(); ++r) {
     const CalibrationRun& run = runs[r];
     const StagePath* stage = run.stage ? &*run.stage : nullptr;
     rc[r] = {stage ? stage->position_m.front() : run.scene.initial_position_m, 0.5 * run.scene.gravity_mps2,
              2 * M_PI / run.wavelength_m, run.motion_start_s(), run.contact_time_s, stage};
-    u.t0[r] = run.release_time_s;
   }
+  return rc;
+}
+
+// The start before stage 1: the nominal geometry, the runs' release times, the receivers' constants.
+void start_values(const std::vector<CalibrationRun>& runs, const CalibrationOptions& opt, Unknowns& u) {
+  const std::size_t R = u.rx.size(), nr = runs.size();
+  const Geometry& nominal = runs[0].nominal;
+  for (int j = 0; j < 3; ++j) u.tx[std::size_t(j)] = nominal.tx[j];
+  for (std::size_t k = 0; k < R; ++k)
+    for (int j = 0; j < 3; ++j) u.rx[k][std::size_t(j)] = nominal.rx[k][j];
+  for (std::size_t r = 0; r < nr; ++r) u.t0[r] = runs[r].release_time_s;
   // The receivers' constants: the runs' own fits agree on them (one hardware), so their mean
   // starts the joint fit; declared ones are held when they are not estimated.
   for (std::size_t k = 0; k < R; ++k) {
@@ -248,101 +253,132 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
     if (!opt.estimate_receivers && declared.size() == R && declared[k]) g = declared[k]->gain, s = declared[k]->skew_rad;
     u.hw[k] = {g, s};
   }
-  if (solve) solve_paths(runs, rc, u, opt, res.diagnostics);
-  for (std::size_t r = 0; r < nr; ++r)
-    for (std::size_t k = 0; k < R; ++k) linear_start(runs[r], rc[r], k, u, r);
+}
 
-  // Stage 2: the raw I/Q of every run and receiver at once.
+// Stage 2: the raw I/Q of every run and receiver at once.
+struct IqProblem {
   ceres::Problem problem;
+  std::vector<ceres::ResidualBlockId> data_blocks, prior_blocks;
+  std::vector<std::vector<double>> point_time;  // [run] the times fitted
+};
+
+void build_iq_problem(IqProblem& p, const std::vector<CalibrationRun>& runs, const std::vector<RunConst>& rc, Unknowns& u,
+                      const CalibrationOptions& opt) {
+  const std::size_t R = u.rx.size(), nr = runs.size();
   const int nbasis = opt.amplitude_degree + 1;
-  std::vector<ceres::ResidualBlockId> data_blocks;
-  std::vector<std::vector<double>> point_time(nr);
+  p.point_time.resize(nr);
   for (std::size_t r = 0; r < nr; ++r) {
     const CalibrationRun& run = runs[r];
     for (std::size_t b : fit_points(run, opt.max_points_per_run)) {
       const double t = run.time_s[b];
-      point_time[r].push_back(t);
+      p.point_time[r].push_back(t);
       std::array<double, kAmp> basis{};
       fit::chebyshev(std::clamp(2 * (t - rc[r].ts) / (rc[r].te - rc[r].ts) - 1, -1.0, 1.0), nbasis, basis.data());
       for (std::size_t k = 0; k < R; ++k) {
         auto* f = new ceres::AutoDiffCostFunction<IqResidual, 2, 3, 3, 2, 1, kLocal>(new IqResidual{
             &rc[r], t, run.iq[(b * R + k) * 2], run.iq[(b * R + k) * 2 + 1], 1.0 / run.noise_sigma_v[k], basis});
-        const auto id = problem.AddResidualBlock(f, robust(opt.huber_sigma), u.tx.data(), u.rx[k].data(),
-                                                 u.hw[k].data(), &u.t0[r], u.of(r, k));
-        data_blocks.push_back(id);
+        const auto id = p.problem.AddResidualBlock(f, robust(opt.huber_sigma), u.tx.data(), u.rx[k].data(),
+                                                   u.hw[k].data(), &u.t0[r], u.of(r, k));
+        p.data_blocks.push_back(id);
       }
     }
   }
   for (std::size_t k = 0; k < R; ++k) {
-    fit::bound_gain_skew(problem, u.hw[k].data(), 0, 1);
-    if (!opt.estimate_receivers) problem.SetParameterBlockConstant(u.hw[k].data());
+    fit::bound_gain_skew(p.problem, u.hw[k].data(), 0, 1);
+    if (!opt.estimate_receivers) p.problem.SetParameterBlockConstant(u.hw[k].data());
   }
   std::vector<int> unused;
   for (int j = 3 + nbasis; j < kLocal; ++j) unused.push_back(j);
   if (!unused.empty())
-    for (auto& a : u.local) problem.SetManifold(a.data(), new ceres::SubsetManifold(kLocal, unused));
-  const std::vector<ceres::ResidualBlockId> prior_blocks = add_prior(problem, u, res.nominal, opt.prior_sigma_m);
-  if (solve) {
-    // Each run and receiver's own unknowns are eliminated block by block (Schur): the reduced
-    // system is the shared unknowns' alone, 3 + 5R + runs, whatever the number of samples.
-    ceres::Solver::Options so = fit::solver_options(ceres::DENSE_SCHUR, opt.max_iterations);
-    auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
-    for (auto& a : u.local) ordering->AddElementToGroup(a.data(), 0);
-    std::vector<double*> shared = {u.tx.data()};
-    for (std::size_t k = 0; k < R; ++k) shared.push_back(u.rx[k].data());
-    for (std::size_t k = 0; k < R; ++k) shared.push_back(u.hw[k].data());
-    for (double& t : u.t0) shared.push_back(&t);
-    for (std::size_t i = 0; i < shared.size(); ++i) ordering->AddElementToGroup(shared[i], int(1 + i));
-    so.linear_solver_ordering = ordering;
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
-    res.iterations = int(summary.iterations.size());
-    if (!summary.IsSolutionUsable()) throw ProcessingError("calibration, stage 2 (raw I/Q): " + summary.message);
-    res.diagnostics.push_back(fmt::format("stage 2 (raw I/Q): {} iterations, {}", res.iterations,
-                                          summary.termination_type == ceres::CONVERGENCE ? "converged" : summary.message));
-  }
+    for (auto& a : u.local) p.problem.SetManifold(a.data(), new ceres::SubsetManifold(kLocal, unused));
+  p.prior_blocks = add_prior(p.problem, u, runs[0].nominal, opt.prior_sigma_m);
+}
 
-  // The unknowns in column order, with their names.
+void solve_iq(ceres::Problem& problem, Unknowns& u, const CalibrationOptions& opt, CalibrationResult& res) {
+  const std::size_t R = u.rx.size();
+  // Each run and receiver's own unknowns are eliminated block by block (Schur): the reduced
+  // system is the shared unknowns' alone, 3 + 5R + runs, whatever the number of samples.
+  ceres::Solver::Options so = fit::solver_options(ceres::DENSE_SCHUR, opt.max_iterations);
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (auto& a : u.local) ordering->AddElementToGroup(a.data(), 0);
+  std::vector<double*> shared = {u.tx.data()};
+  for (std::size_t k = 0; k < R; ++k) shared.push_back(u.rx[k].data());
+  for (std::size_t k = 0; k < R; ++k) shared.push_back(u.hw[k].data());
+  for (double& t : u.t0) shared.push_back(&t);
+  for (std::size_t i = 0; i < shared.size(); ++i) ordering->AddElementToGroup(shared[i], int(1 + i));
+  so.linear_solver_ordering = ordering;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  res.iterations = int(summary.iterations.size());
+  if (!summary.IsSolutionUsable()) throw ProcessingError("calibration, stage 2 (raw I/Q): " + summary.message);
+  res.diagnostics.push_back(fmt::format("stage 2 (raw I/Q): {} iterations, {}", res.iterations,
+                                        summary.termination_type == ceres::CONVERGENCE ? "converged" : summary.message));
+}
+
+// The unknowns in column order, with their names.
+struct Columns {
   std::vector<double*> blocks;
   std::vector<std::string> names;
-  auto add_block = [&](double* p, std::vector<std::string> n) {
+  void add(double* p, const std::vector<std::string>& n) {
     blocks.push_back(p);
     names.insert(names.end(), n.begin(), n.end());
-  };
-  add_block(u.tx.data(), {coord("tx", 0), coord("tx", 1), coord("tx", 2)});
+  }
+};
+
+Columns columns(Unknowns& u, const std::vector<CalibrationRun>& runs, const CalibrationOptions& opt) {
+  const std::size_t R = u.rx.size(), nr = runs.size();
+  const int nbasis = opt.amplitude_degree + 1;
+  Columns c;
+  c.add(u.tx.data(), {coord("tx", 0), coord("tx", 1), coord("tx", 2)});
   for (std::size_t k = 0; k < R; ++k) {
     const std::string a = fmt::format("rx[{}]", k);
-    add_block(u.rx[k].data(), {coord(a, 0), coord(a, 1), coord(a, 2)});
+    c.add(u.rx[k].data(), {coord(a, 0), coord(a, 1), coord(a, 2)});
   }
   if (opt.estimate_receivers)
-    for (std::size_t k = 0; k < R; ++k) add_block(u.hw[k].data(), {fmt::format("gain[{}]", k), fmt::format("skew[{}]", k)});
+    for (std::size_t k = 0; k < R; ++k) c.add(u.hw[k].data(), {fmt::format("gain[{}]", k), fmt::format("skew[{}]", k)});
   for (std::size_t r = 0; r < nr; ++r) {
-    add_block(&u.t0[r], {fmt::format(runs[r].stage ? "run {} clock offset" : "run {} release time", r + 1)});
+    c.add(&u.t0[r], {fmt::format(runs[r].stage ? "run {} clock offset" : "run {} release time", r + 1)});
     for (std::size_t k = 0; k < R; ++k) {
       std::vector<std::string> n = {fmt::format("run {} rx[{}] I0", r + 1, k), fmt::format("run {} rx[{}] Q0", r + 1, k),
                                     fmt::format("run {} rx[{}] phase", r + 1, k)};
       for (int j = 0; j < nbasis; ++j) n.push_back(fmt::format("run {} rx[{}] amplitude {}", r + 1, k, j));
-      add_block(u.of(r, k), n);
+      c.add(u.of(r, k), n);
     }
   }
-  auto jacobian = [&](const std::vector<ceres::ResidualBlockId>& rows, std::vector<double>* resid) {
-    ceres::Problem::EvaluateOptions eo;
-    eo.parameter_blocks = blocks;
-    eo.residual_blocks = rows;
-    ceres::CRSMatrix crs;
-    problem.Evaluate(eo, nullptr, resid, nullptr, &crs);
-    return SparseRows{crs.num_rows, crs.num_cols, std::move(crs.rows), std::move(crs.cols), std::move(crs.values)};
-  };
+  return c;
+}
+
+SparseRows jacobian(ceres::Problem& problem, const Columns& c, const std::vector<ceres::ResidualBlockId>& rows,
+                    std::vector<double>* resid) {
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = c.blocks;
+  eo.residual_blocks = rows;
+  ceres::CRSMatrix crs;
+  problem.Evaluate(eo, nullptr, resid, nullptr, &crs);
+  return SparseRows{crs.num_rows, crs.num_cols, std::move(crs.rows), std::move(crs.cols), std::move(crs.values)};
+}
+
+struct Uncertainty {
+  Observability data;   // of the data alone
+  double s2 = 1;        // the covariance's scale
+  Eigen::MatrixXd cov;  // with the prior, scaled by s2
+};
+
+// What the data determine, alone and with the prior; fills the result's rank, undetermined
+// directions and reduced chi-square.
+Uncertainty assess_fit(IqProblem& p, const Columns& c, const CalibrationOptions& opt, bool solve, CalibrationResult& res) {
+  Uncertainty un;
   std::vector<double> resid;
-  const SparseRows J = jacobian(data_blocks, &resid);
+  const SparseRows J = jacobian(p.problem, c, p.data_blocks, &resid);
   const Eigen::VectorXd scale = column_norms(J);
-  const Observability data = assess(scaled_triangle(J, scale, {}), scale, opt.rank_tolerance);
+  un.data = assess(scaled_triangle(J, scale, {}), scale, opt.rank_tolerance);
+  const Observability& data = un.data;
   res.parameters = data.parameters;
   res.rank = data.rank;
-  for (const auto& d : data.null_directions) res.undetermined.push_back(describe_null(d, names));
+  for (const auto& d : data.null_directions) res.undetermined.push_back(describe_null(d, c.names));
   Observability with_prior = data;
-  if (!prior_blocks.empty()) {
-    const SparseRows P = jacobian(prior_blocks, nullptr);
+  if (!p.prior_blocks.empty()) {
+    const SparseRows P = jacobian(p.problem, c, p.prior_blocks, nullptr);
     const Eigen::VectorXd both = (scale.cwiseAbs2() + column_norms(P).cwiseAbs2()).cwiseSqrt();
     with_prior = assess(scaled_triangle(P, both, scaled_triangle(J, both, {})), both, opt.rank_tolerance);
   }
@@ -351,20 +387,29 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
   const double dof = std::max(1.0, double(resid.size()) - double(data.rank));
   res.reduced_chi2 = solve ? chi2 / dof : 1.0;
   // The noise estimate is the detector's; the residuals' own scale is the honest one.
-  const double s2 = solve ? std::max(res.reduced_chi2, 1e-12) : 1.0;
-  const Eigen::MatrixXd cov = with_prior.covariance * s2;
+  un.s2 = solve ? std::max(res.reduced_chi2, 1e-12) : 1.0;
+  un.cov = with_prior.covariance * un.s2;
+  return un;
+}
 
+double sigma(const Eigen::MatrixXd& cov, std::size_t i) { return std::sqrt(cov(Eigen::Index(i), Eigen::Index(i))); }
+
+// The calibrated geometry with its covariance and receivers, and each antenna's precision in words.
+void report_geometry(CalibrationResult& res, const Unknowns& u, const Uncertainty& un,
+                     const std::vector<CalibrationRun>& runs, const CalibrationOptions& opt) {
+  const std::size_t R = u.rx.size(), nr = runs.size();
+  const Eigen::MatrixXd& cov = un.cov;
   CalibratedGeometry& out = res.geometry;
   const std::size_t ng = 3 + 3 * R;
   out.geometry.tx = Vec3(u.tx[0], u.tx[1], u.tx[2]);
   for (std::size_t k = 0; k < R; ++k) out.geometry.rx.emplace_back(u.rx[k][0], u.rx[k][1], u.rx[k][2]);
   out.covariance_m2 = cov.topLeftCorner(Eigen::Index(ng), Eigen::Index(ng));
-  auto sigma = [&](std::size_t i) { return std::sqrt(cov(Eigen::Index(i), Eigen::Index(i))); };
-  out.tx_sigma_m = Vec3(sigma(0), sigma(1), sigma(2));
-  for (std::size_t k = 0; k < R; ++k) out.rx_sigma_m.emplace_back(sigma(3 + 3 * k), sigma(4 + 3 * k), sigma(5 + 3 * k));
+  out.tx_sigma_m = Vec3(sigma(cov, 0), sigma(cov, 1), sigma(cov, 2));
+  for (std::size_t k = 0; k < R; ++k)
+    out.rx_sigma_m.emplace_back(sigma(cov, 3 + 3 * k), sigma(cov, 4 + 3 * k), sigma(cov, 5 + 3 * k));
   if (opt.estimate_receivers)
     for (std::size_t k = 0; k < R; ++k)
-      out.receivers.push_back({u.hw[k][0], sigma(ng + 2 * k), u.hw[k][1], sigma(ng + 2 * k + 1)});
+      out.receivers.push_back({u.hw[k][0], sigma(cov, ng + 2 * k), u.hw[k][1], sigma(cov, ng + 2 * k + 1)});
   Vec3 field = Vec3::Zero();
   for (const auto& run : runs) field += run.scene.initial_position_m / double(nr);
   for (std::size_t a = 0; a <= R; ++a) {
@@ -372,43 +417,72 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
     const Vec3 pos = a == 0 ? out.geometry.tx : out.geometry.rx[a - 1];
     const Eigen::Matrix3d c = cov.block<3, 3>(Eigen::Index(3 * a), Eigen::Index(3 * a));
     const AntennaWords w = describe_antenna(name, c, pos, field);
-    const Eigen::Matrix3d cd = data.covariance.block<3, 3>(Eigen::Index(3 * a), Eigen::Index(3 * a)) * s2;
+    const Eigen::Matrix3d cd = un.data.covariance.block<3, 3>(Eigen::Index(3 * a), Eigen::Index(3 * a)) * un.s2;
     res.precision.push_back({name, w.along_m, w.across_min_m, w.across_max_m, w.worst, w.text,
                              describe_antenna(name, cd, pos, field).text});
   }
+}
 
-  // Residuals per run and receiver, unweighted by the loss, for the statistics and plots.
+// Residuals per run and receiver, unweighted by the loss, for the statistics and plots.
+void residual_stats(CalibrationResult& res, IqProblem& p, const Unknowns& u, const Eigen::MatrixXd& cov,
+                    const std::vector<CalibrationRun>& runs, const CalibrationOptions& opt) {
+  const std::size_t R = u.rx.size(), nr = runs.size();
+  const int nbasis = opt.amplitude_degree + 1;
   std::vector<double> plain;
   {
     ceres::Problem::EvaluateOptions eo;
-    eo.residual_blocks = data_blocks;
+    eo.residual_blocks = p.data_blocks;
     eo.apply_loss_function = false;
-    problem.Evaluate(eo, nullptr, &plain, nullptr, nullptr);
+    p.problem.Evaluate(eo, nullptr, &plain, nullptr, nullptr);
   }
   res.receiver_rms_sigma.assign(R, 0.0);
   res.residuals.assign(nr, std::vector<std::vector<std::array<double, 3>>>(R));
   std::size_t row = 0, total = 0;
   for (std::size_t r = 0; r < nr; ++r) {
+    const std::vector<double>& point_time = p.point_time[r];
     RunStats st;
     st.name = runs[r].name;
     st.release_time_s = u.t0[r];
     const std::size_t t0col = 3 + 3 * R + (opt.estimate_receivers ? 2 * R : 0) + r * (1 + R * (3 + nbasis));
-    st.release_time_sigma_s = sigma(t0col);
-    st.points = point_time[r].size();
+    st.release_time_sigma_s = sigma(cov, t0col);
+    st.points = point_time.size();
     st.residual_rms_sigma.assign(R, 0.0);
-    for (std::size_t j = 0; j < point_time[r].size(); ++j)
+    for (std::size_t j = 0; j < point_time.size(); ++j)
       for (std::size_t k = 0; k < R; ++k, row += 2) {
         const double ri = plain[row], rq = plain[row + 1], e2 = ri * ri + rq * rq;
         st.residual_rms_sigma[k] += e2;
         res.receiver_rms_sigma[k] += e2;
         if (opt.huber_sigma > 0 && e2 > opt.huber_sigma * opt.huber_sigma) ++st.outliers;
-        res.residuals[r][k].push_back({point_time[r][j], ri, rq});
+        res.residuals[r][k].push_back({point_time[j], ri, rq});
       }
     for (double& v : st.residual_rms_sigma) v = std::sqrt(v / (2.0 * double(st.points)));
     total += st.points;
     res.runs.push_back(std::move(st));
   }
   for (double& v : res.receiver_rms_sigma) v = std::sqrt(v / (2.0 * double(total)));
+}
+
+// solve = false: the plan, the Jacobian at the start (which is the truth) and the noise given.
+CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const CalibrationOptions& opt, bool solve) {
+  opt.validate();
+  const auto start = std::chrono::steady_clock::now();
+  check_runs(runs);
+  const std::size_t R = runs[0].num_receivers(), nr = runs.size();
+  CalibrationResult res;
+  res.nominal = runs[0].nominal;
+  Unknowns u(nr, R);
+  const std::vector<RunConst> rc = run_constants(runs);
+  start_values(runs, opt, u);
+  if (solve) solve_paths(runs, rc, u, opt, res.diagnostics);
+  for (std::size_t r = 0; r < nr; ++r)
+    for (std::size_t k = 0; k < R; ++k) linear_start(runs[r], rc[r], k, u, r);
+
+  IqProblem iq;
+  build_iq_problem(iq, runs, rc, u, opt);
+  if (solve) solve_iq(iq.problem, u, opt, res);
+  const Uncertainty un = assess_fit(iq, columns(u, runs, opt), opt, solve, res);
+  report_geometry(res, u, un, runs, opt);
+  residual_stats(res, iq, u, un.cov, runs, opt);
   if (res.rank < res.parameters)
     res.diagnostics.push_back(fmt::format("these runs do not determine {} direction(s) of the {} unknowns",
                                           res.parameters - res.rank, res.parameters));
