@@ -1,7 +1,9 @@
 #pragma once
-// Shared by the test files: a scratch directory removed at the end of the test.
+// Shared by the test files: a scratch directory removed at the end of the test, and the
+// bundled scene (data-samples/drop_h20cm.json) for the tests of its rig.
 #include <unistd.h>
 
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <functional>
@@ -31,10 +33,35 @@ struct TempDir {
   std::string file(const std::string& name) const { return (dir / name).string(); }
 };
 
-// The bundled drop (data-samples/drop_h20cm.json) released `height_m` above contact, long
-// enough to stop in the bed.
+// The bundled scene, data-samples/drop_h20cm.json, as load_sim_scene reads it (read once).
+inline SimOptions bundled_sim() {
+  static const SimOptions o = load_sim_scene(std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.json");
+  return o;
+}
+
+// The bundled rig's antennas: its transmitter and three receivers.
+inline Geometry bundled_geometry() { return bundled_sim().geometry; }
+
+// The bundled rig's transmitter and first `receivers` receivers as the "geometry" object of
+// a setup file, {"tx": [x, y, z], "rx": [[x, y, z], ...]}, in shortest round-trip digits.
+inline std::string bundled_geometry_json(std::size_t receivers = 3) {
+  const Geometry g = bundled_geometry();
+  const auto vec = [](const Vec3& v) {
+    std::string s = "[";
+    for (int i = 0; i < 3; ++i) {
+      char buf[32];
+      s.append(buf, std::to_chars(buf, buf + sizeof buf, v[i]).ptr).append(i < 2 ? ", " : "]");
+    }
+    return s;
+  };
+  std::string rx;
+  for (std::size_t k = 0; k < receivers; ++k) rx += (k ? ", " : "") + vec(g.rx.at(k));
+  return "{\"tx\": " + vec(g.tx) + ", \"rx\": [" + rx + "]}";
+}
+
+// The bundled drop released `height_m` above contact, long enough to stop in the bed.
 inline SimOptions sample_scene(double height_m, std::uint64_t seed) {
-  SimOptions o = load_sim_scene(std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.json");
+  SimOptions o = bundled_sim();
   o.scene.initial_position_m.z() = o.scene.contact_z_m() + height_m;
   o.seed = seed;
   o.duration_s = 0.25 + std::sqrt(2 * height_m / o.scene.gravity_mps2);
