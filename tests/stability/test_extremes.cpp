@@ -148,12 +148,12 @@ TEST_CASE("Stability: antennas nearly coplanar with the target") {
 }
 
 TEST_CASE("Stability: a target close to a transmitter-receiver baseline") {
-  // A forward receiver across the bed, so that its baseline with tx passes through pstar:
-  // there the unit vectors to tx and to that receiver cancel, and its path is at its minimum.
+  // The bundled rig with its first receiver moved forward across the bed, so that its
+  // baseline with tx passes through pstar: there the unit vectors to tx and to that
+  // receiver cancel, and its path is at its minimum.
   const Vec3 pstar(0.0, 0.0, 0.1);
-  Geometry g;
-  g.tx = {1.4, 0.0, 0.9};
-  g.rx = {g.tx + 2 * (pstar - g.tx), {1.45, -0.25, 0.95}, {1.40, 0.05, 0.65}};
+  Geometry g = test::bundled_geometry();
+  g.rx[0] = g.tx + 2 * (pstar - g.tx);
   const Vec3 axis = (g.rx[0] - g.tx).normalized();
   const Vec3 across = axis.cross(Vec3::UnitY()).normalized();  // one direction off the baseline
   const double sigma = 1e-4;  // path noise per sample at 33 dB (test_locate_closed_form.cpp)

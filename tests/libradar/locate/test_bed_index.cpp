@@ -50,9 +50,7 @@ TEST_CASE("BedIndex: the index of the beads is recovered from the paths, within 
 }
 
 TEST_CASE("BedIndex: too few samples in the bed and bad options are refused by name") {
-  Geometry g;
-  g.tx = Vec3(1.4, 0, 0.9);
-  g.rx = {Vec3(1.35, 0.25, 1.05), Vec3(1.45, -0.25, 0.95), Vec3(1.4, 0.05, 0.65)};
+  const Geometry g = test::bundled_geometry();
   Scene sc;
   std::vector<Vec3> p(50, Vec3(0, 0, 0.1));  // all above the surface
   std::vector<double> paths(150, 1.0);

@@ -7,17 +7,11 @@
 #include "libradar/fit/impact_fit.h"
 #include "libradar/locate/cramer_rao.h"
 #include "libradar/locate/locate.h"
+#include "tests/support.h"
 
 using namespace radar;
 
 namespace {
-Geometry one_side() {
-  Geometry g;
-  g.tx = {1.4, 0.0, 0.9};
-  g.rx = {{1.35, 0.25, 1.05}, {1.45, -0.25, 0.95}, {1.40, 0.05, 0.65}};
-  return g;
-}
-
 // Spread of the located z over n noisy draws of the paths of (0, 0, 0.1); the largest |x|.
 double z_spread(const Geometry& g, const LocateOptions& lo, double sigma, std::mt19937_64& rng, double& max_x) {
   std::normal_distribution<double> noise(0, sigma);
@@ -41,7 +35,7 @@ double z_spread(const Geometry& g, const LocateOptions& lo, double sigma, std::m
 }  // namespace
 
 TEST_CASE("CramerRao: per-sample locate attains the position bound, free and vertical") {
-  const Geometry g = one_side();
+  const Geometry g = test::bundled_geometry();
   const double lambda = 0.03, snr = 1000;  // 30 dB
   const CramerRaoBound b = cramer_rao(g, Vec3(0, 0, 0.1), {snr, snr, snr}, lambda);
   CHECK(b.path_sigma_m[0] == Approx(lambda / (2 * M_PI) / std::sqrt(2 * snr)));
@@ -59,7 +53,7 @@ TEST_CASE("CramerRao: per-sample locate attains the position bound, free and ver
 }
 
 TEST_CASE("CramerRao: the planar locate attains its bound, between the vertical and the free one") {
-  const Geometry g = one_side();
+  const Geometry g = test::bundled_geometry();
   const double lambda = 0.03, snr = 1000, az = M_PI / 2;  // the plane across the line of sight
   const CramerRaoBound b = cramer_rao(g, Vec3(0, 0, 0.1), {snr, snr, snr}, lambda, az);
   CHECK(b.z_sigma_vertical_m <= b.z_sigma_planar_m);  // one more unknown than vertical,

@@ -15,13 +15,6 @@ using namespace radar;
 
 namespace {
 
-Geometry one_sided() {
-  Geometry g;
-  g.tx = Vec3(1.4, 0, 0.9);
-  g.rx = {Vec3(1.35, 0.25, 1.05), Vec3(1.45, -0.25, 0.95), Vec3(1.4, 0.05, 0.65)};
-  return g;
-}
-
 struct Run {
   ProcessResult result;
   double z_rmse_m = 0;
@@ -36,7 +29,7 @@ Run process(const std::string& rec, const ProcessOptions& po) {
 }  // namespace
 
 TEST_CASE("LateralDrift: the drift line of noisy positions is recovered within its sigma") {
-  const Geometry g = one_sided();
+  const Geometry g = test::bundled_geometry();
   const Vec3 release(0.01, -0.02, 0.2);
   const double start = 0.05, stop = 0.3, v[2] = {0.01, -0.005};
   std::mt19937_64 rng(7);

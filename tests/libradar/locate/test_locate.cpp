@@ -4,14 +4,16 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/locate/locate.h"
+#include "tests/support.h"
 
 using namespace radar;
 
 namespace {
-Geometry one_side() {  // antennas 1.4 m to +x, elevated, as at the lab bench
-  Geometry g;
-  g.tx = {1.4, 0.0, 0.9};
-  g.rx = {{1.35, 0.25, 1.05}, {1.45, -0.25, 0.95}, {1.40, 0.05, 0.65}, {1.3, -0.1, 1.2}};
+// The bundled rig (antennas 1.4 m to +x, elevated, as at the lab bench) and a fourth
+// receiver above the others.
+Geometry one_side() {
+  Geometry g = test::bundled_geometry();
+  g.rx.push_back({1.3, -0.1, 1.2});
   return g;
 }
 }  // namespace

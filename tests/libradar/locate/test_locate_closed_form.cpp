@@ -7,15 +7,16 @@
 #include "libradar/base/errors.h"
 #include "libradar/locate/locate.h"
 #include "libradar/locate/locate_closed_form.h"
+#include "tests/support.h"
 
 using namespace radar;
 
 namespace {
-// data-samples/drop_h20cm.json; the fourth receiver is test_locate.cpp's, above the others.
+// The bundled rig and a fourth receiver (test_locate.cpp's, above the others), cut to
+// `receivers`.
 Geometry drop_geometry(int receivers) {
-  Geometry g;
-  g.tx = {1.4, 0.0, 0.9};
-  g.rx = {{1.35, 0.25, 1.05}, {1.45, -0.25, 0.95}, {1.40, 0.05, 0.65}, {1.3, -0.1, 1.2}};
+  Geometry g = test::bundled_geometry();
+  g.rx.push_back({1.3, -0.1, 1.2});
   g.rx.resize(std::size_t(receivers));
   return g;
 }
@@ -29,7 +30,8 @@ std::vector<Vec3> field_of_view() {
   return v;
 }
 
-const Vec3 kRelease(0.0, 0.0, 0.205);  // the sample's release point: the hint of a first sample
+// The sample's release point: the hint of a first sample.
+const Vec3 kRelease = test::bundled_sim().scene.initial_position_m;
 
 std::vector<double> paths_at(const Geometry& g, const Vec3& p) {
   std::vector<double> d(g.rx.size());
