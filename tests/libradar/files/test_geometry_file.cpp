@@ -24,8 +24,7 @@ bool same(const Vec3& a, const Vec3& b) { return same(a.x(), b.x()) && same(a.y(
 
 CalibratedGeometry calibration() {
   CalibratedGeometry g;
-  g.geometry.tx = Vec3(1.4, 0.0, 0.9);
-  g.geometry.rx = {Vec3(1.35, 0.25, 1.05), Vec3(1.45, -0.25, 0.95), Vec3(1.40, 0.05, 0.65)};
+  g.geometry = test::bundled_geometry();
   g.tx_sigma_m = Vec3(1e-4, 2e-4, kNaN);  // the data did not determine tx.z
   g.rx_sigma_m = {Vec3(1e-4, 1.5e-4, 3e-4), Vec3(1.1e-4, kNaN, 2e-4), Vec3(0.9e-4, 1e-4, 1e-4)};
   const int n = 12;
@@ -45,6 +44,12 @@ std::string with(const std::string& key, const std::string& value) {
   if (value.empty()) j.erase(key);
   else j[key] = nlohmann::json::parse(value);
   return j.dump();
+}
+
+// calibration()'s receiver positions with rx[1] moved onto rx[0], as JSON.
+std::string coincident_receivers() {
+  const nlohmann::json rx = nlohmann::json::parse(to_geometry_json(calibration()))["rx_m"];
+  return nlohmann::json::array({rx[0], rx[0], rx[2]}).dump();
 }
 
 std::string error_of(const std::string& text) {
@@ -145,7 +150,7 @@ TEST_CASE("GeometryFile: every bad input names the file and the key") {
       {with("tx_m", "[0, 0, null]"), "key 'tx_m[2]' must be a number"},  // a position is never undetermined
       {with("rx_m", "[]"), "key 'rx_m' must list at least one receiver"},
       {with("rx_m", "{}"), "key 'rx_m' must be an array"},
-      {with("rx_m", "[[1.35, 0.25, 1.05], [1.35, 0.25, 1.05], [1.4, 0.05, 0.65]]"), "rx[1] distance to rx[0]"},
+      {with("rx_m", coincident_receivers()), "rx[1] distance to rx[0]"},
       {with("tx_sigma_m", "[-1e-4, 0, 0]"), "tx_sigma_m[0] = -0.0001"},
       {"{\"tx_m\": [0, -0.3, 0.6], " + rx + ", \"tx_sigma_m\": [0, 0, 1e999]}", "number overflow parsing '1e999'"},
       {with("rx_sigma_m", "[[0, 0, 0]]"), "key 'rx_sigma_m' must have 3 elements"},

@@ -33,13 +33,17 @@ struct TempDir : radar::test::TempDir {
 
 void write_file(const std::string& path, const std::string& bytes) { std::ofstream(path, std::ios::binary) << bytes; }
 
+// The bundled rig's transmitter and first `receivers` receivers, its scene and carrier.
 ImportSetup setup(std::size_t receivers = 3) {
-  const char* rx[] = {"[1.35, 0.25, 1.05]", "[1.45, -0.25, 0.95]", "[1.40, 0.05, 0.65]"};
-  std::string list;
-  for (std::size_t k = 0; k < receivers; ++k) list += fmt::format("{}{}", k ? ", " : "", rx[k]);
-  return parse_import_setup(fmt::format(R"({{"geometry": {{"tx": [1.4, 0, 0.9], "rx": [{}]}},
-    "scene": {{"initial_position_m": [0, 0, 0.205], "projectile_radius_m": 0.005}},
-    "carrier_frequency_hz": 1e10, "start_time": "2024-05-01T12:00:00Z"}})", list), "setup.json");
+  const SimOptions bundled = test::bundled_sim();
+  ImportSetup s;
+  s.source = "setup.json";
+  s.geometry = bundled.geometry;
+  s.geometry.rx.resize(receivers);
+  s.scene = bundled.scene;
+  s.carrier_frequency_hz = bundled.carrier_frequency_hz;
+  s.start_time = "2024-05-01T12:00:00Z";
+  return s;
 }
 
 std::vector<double> read_all(const std::string& path, RecordingInfo* info = nullptr) {
@@ -383,7 +387,7 @@ TEST_CASE("Importer: options name the bad field") {
 TEST_CASE("Importer: a simulated drop exported as CSV gives the same impact speed") {
   TempDir tmp;
   // The bundled drop, shortened (0.2 m fall, contact at 0.24 s) and at 20 kHz to stay quick.
-  SimOptions sim = load_sim_scene(RADAR_SOURCE_DIR "/data-samples/drop_h20cm.json");
+  SimOptions sim = test::bundled_sim();
   sim.sample_rate_hz = 20e3;
   sim.duration_s = 0.3;
   simulate_to_file(sim, tmp / "sim.h5", Provenance::current("test"), true);

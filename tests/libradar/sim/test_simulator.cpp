@@ -16,19 +16,13 @@ using namespace radar;
 
 namespace {
 
-// The bundled drop's shape: tx and receivers on one side of the bed, 0.2 m fall.
+// The bundled drop (tx and receivers on one side of the bed, 0.2 m fall) at 20 kHz, with
+// the options' default seed and truth decimation: the noise these tests were written with.
 SimOptions drop_options() {
-  SimOptions o;
+  SimOptions o = test::bundled_sim();
   o.sample_rate_hz = 20e3;
-  o.duration_s = 0.4;
-  o.release_time_s = 0.04;
-  o.gamma_kg_per_m = 0.006;
-  o.kappa_n_per_m = 3.0;
-  o.geometry.tx = Vec3(1.4, 0, 0.9);
-  o.geometry.rx = {Vec3(1.35, 0.25, 1.05), Vec3(1.45, -0.25, 0.95), Vec3(1.4, 0.05, 0.65)};
-  o.scene.projectile_radius_m = 0.005;
-  o.scene.initial_position_m = Vec3(0, 0, 0.205);
-  o.receivers = {{1.1, 5, 0.2, -0.1, 0.3}, {0.85, -8, -0.3, 0.35, 1.2}, {1.2, 10, 0.1, 0.25, -2.0}};
+  o.seed = SimOptions{}.seed;
+  o.truth_decimation = SimOptions{}.truth_decimation;
   return o;
 }
 
@@ -265,7 +259,7 @@ TEST_CASE("Simulator: bad ranges are rejected naming the field") {
 }
 
 TEST_CASE("Simulator: the bundled scene stops inside the bed within the recording") {
-  const SimOptions o = load_sim_scene(RADAR_SOURCE_DIR "/data-samples/drop_h20cm.json");
+  const SimOptions o = test::bundled_sim();
   REQUIRE_NOTHROW(o.validate());
   const MotionModel mm(o);
   CHECK(mm.contact_time_s() < o.duration_s);
@@ -365,7 +359,7 @@ TEST_CASE("Simulator: int16 scale maps the largest sample near 30000 counts") {
 
 TEST_CASE("Simulator: the bundled recording matches its scene") {
   const std::string h5 = RADAR_SOURCE_DIR "/data-samples/drop_h20cm.h5";
-  const SimOptions o = load_sim_scene(RADAR_SOURCE_DIR "/data-samples/drop_h20cm.json");
+  const SimOptions o = test::bundled_sim();
   RecordingReader rec(h5);
   const Truth truth = rec.read_truth();
   const MotionModel mm(o);
