@@ -12,11 +12,12 @@ using namespace radar::daq;
 
 namespace {
 
-const char* const kConfig = R"({
+// Three receivers on the bundled rig's antennas.
+const std::string kConfig = R"({
   "subdevice": 0, "channels": [[0, 1], [2, 3], [4, 5]], "range_v": [-5, 5], "aref": "diff",
   "sample_rate_hz": 100000, "block_samples": 1000, "buffer_bytes": 1048576,
   "setup": {"carrier_frequency_hz": 2.4e10, "description": "bench",
-            "geometry": {"tx": [1.4, 0.0, 0.9], "rx": [[1.35, 0.25, 1.05], [1.45, -0.25, 0.95], [1.40, 0.05, 0.65]]},
+            "geometry": )" + test::bundled_geometry_json() + R"(,
             "scene": {"projectile_radius_m": 0.005}}})";
 
 [[maybe_unused]] std::string error_of(const std::function<void()>& f) {  // used with Comedi only

@@ -92,7 +92,7 @@ TEST_CASE("NI front end: radar's decoder reads its hello and blocks") {
     const std::string config = tmp.file("ni.json");
     std::ofstream(config) << R"({"channels": [["Dev1/ai0", "Dev1/ai1"], ["Dev1/ai2", "Dev1/ai3"]], "range_v": [-1, 1],
       "block_samples": 1000, "sample_type": ")" << type << R"(", "setup": {"description": "catch",
-      "geometry": {"tx": [1.4, 0.0, 0.9], "rx": [[1.35, 0.25, 1.05], [1.45, -0.25, 0.95]]}}})";
+      "geometry": )" << test::bundled_geometry_json(2) << "}}";  // the bundled rig's first two receivers
     FrontEnd fe(config);
     const int fd = connect_to(fe.port);
     proto::FrameDecoder dec;
