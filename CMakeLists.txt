@@ -10,6 +10,7 @@ endif()
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+include(GNUInstallDirs)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -72,6 +73,7 @@ else()
   add_subdirectory(libradar)
   add_subdirectory(daq)
   add_subdirectory(calibration)
+  add_subdirectory(bench)
   add_subdirectory(apps)
   # The Python module (python/), for Debian's interpreter, whichever python3 comes first on
   # PATH; not under the sanitizers (an instrumented module needs an instrumented interpreter).
@@ -80,6 +82,10 @@ else()
     find_package(pybind11 CONFIG REQUIRED)
     add_subdirectory(python)
   endif()
+endif()
+
+if(NOT RADAR_FUZZ)
+  include(cmake/install.cmake)  # share/radar, the CMake package, the Debian package
 endif()
 
 include(CTest)

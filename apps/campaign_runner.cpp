@@ -2,11 +2,8 @@
 
 #include <fmt/format.h>
 
-#include <atomic>
-#include <mutex>
-#include <thread>
-
 #include "apps/progress.h"
+#include "libradar/process/thread_pool.h"
 #include "libradar/recording/hdf5_io.h"
 
 namespace radar::app {
@@ -15,27 +12,18 @@ std::vector<CampaignRow> run_parallel(std::size_t count, int jobs, const std::fu
                                       bool progress) {
   h5::open_library();
   std::vector<CampaignRow> rows(count);
-  const unsigned workers =
-      unsigned(std::max<std::size_t>(1, std::min<std::size_t>(count, jobs > 0 ? unsigned(jobs) : std::thread::hardware_concurrency())));
-  std::atomic<std::size_t> next{0}, done{0};
-  std::mutex print;
+  std::size_t done = 0;
   Progress bar("radar analyze campaign", progress);
-  auto work = [&] {
-    for (std::size_t i; (i = next++) < count;) {
-      rows[i] = job(i);
-      const std::size_t d = ++done;
-      const std::lock_guard<std::mutex> lock(print);
-      if (!rows[i].ok()) {  // a failure is a line of its own, in a terminal or not
-        bar.done();
-        fmt::print(stderr, "radar: {}: {}\n", rows[i].run, rows[i].status);
-      }
-      bar.update(double(d) / double(count), fmt::format("{}/{} {}", d, count, rows[i].run));
-    }
-  };
-  std::vector<std::thread> pool;
-  for (unsigned w = 1; w < workers; ++w) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+  parallel_for(
+      count, jobs > 0 ? unsigned(jobs) : 0, [&](std::size_t i) { rows[i] = job(i); },
+      [&](std::size_t i) {
+        if (!rows[i].ok()) {  // a failure is a line of its own, in a terminal or not
+          bar.done();
+          fmt::print(stderr, "radar: {}: {}\n", rows[i].run, rows[i].status);
+        }
+        ++done;
+        bar.update(double(done) / double(count), fmt::format("{}/{} {}", done, count, rows[i].run));
+      });
   return rows;
 }
 

@@ -1,7 +1,6 @@
 #pragma once
-// Runs a campaign's runs side by side (`radar analyze campaign`): a pool of threads over the
-// inputs, a progress line on stderr, every run's fault kept in its row. Orchestration only:
-// the work is libradar's (campaign.h).
+// Runs a campaign's runs side by side (`radar analyze campaign`) on the toolkit's thread pool
+// (process/thread_pool.h), a progress line on stderr, every run's fault kept in its row.
 #include <functional>
 #include <string>
 #include <vector>

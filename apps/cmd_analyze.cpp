@@ -11,6 +11,7 @@
 
 #include "apps/campaign_runner.h"
 #include "apps/commands.h"
+#include "apps/resources.h"
 #include "apps/process_options.h"
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
@@ -23,7 +24,7 @@ namespace {
 
 struct CampaignArgs {
   std::vector<std::string> runs, merge;
-  std::string dir, csv_scene, script = std::string(RADAR_SOURCE_DIR) + "/apps/analysis_plots.py";
+  std::string dir, csv_scene, script;  // empty: the installed one
   int jobs = 0;
   bool redo = false, quiet = false, plots = true;
   ProcessOptionArgs process;  // every option of radar process; the mode accurate unless given
@@ -64,7 +65,8 @@ int run_campaign(const CampaignArgs& a) {
   const std::string summary = campaign_summary(rows);
   std::ofstream((fs::path(a.dir) / "campaign-laws.txt").string()) << summary;
   if (a.plots) {
-    const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}' '{}' >/dev/null", a.script, table, a.dir);
+    const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}' '{}' >/dev/null",
+                                        a.script.empty() ? share_path("scripts/analysis_plots.py") : a.script, table, a.dir);
     if (std::system(cmd.c_str()) != 0) fmt::print(stderr, "radar: warning: the figures were not drawn ({} failed)\n", cmd);
   }
   if (!a.quiet) fmt::print("{}wrote {}\n", summary, table);

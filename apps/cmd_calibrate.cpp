@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/resources.h"
 #include "apps/progress.h"
 #include "calibration/calibrate.h"
 #include "libradar/base/atomic_file.h"
@@ -24,7 +25,7 @@ namespace {
 
 struct Args {
   std::vector<std::string> inputs, points, stages;
-  std::string output, plan, report, plots, script = std::string(RADAR_SOURCE_DIR) + "/calibration/plot_residuals.py";
+  std::string output, plan, report, plots, script;  // empty: the installed one
   bool force = false, quiet = false, fixed_receivers = false;
   calib::CalibrationOptions opt;
 };
@@ -50,7 +51,8 @@ void plot(const Args& a, const calib::CalibrationResult& r) {
   const std::string csv = (std::filesystem::path(a.plots) / "residuals.csv").string();
   const std::string png = (std::filesystem::path(a.plots) / "residuals.png").string();
   calib::write_residuals_csv(csv, r, a.force);
-  const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}' '{}'", a.script, csv, png);
+  const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}' '{}'",
+                                      a.script.empty() ? share_path("scripts/plot_residuals.py") : a.script, csv, png);
   if (std::system(cmd.c_str()) != 0)
     fmt::print(stderr, "radar: warning: the residual plot was not drawn ({} failed); the CSV is in {}\n", cmd, csv);
 }

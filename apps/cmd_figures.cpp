@@ -10,6 +10,7 @@
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/resources.h"
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
 #include "libradar/files/result_file.h"
@@ -23,13 +24,14 @@ namespace fs = std::filesystem;
 const char* const kFigures[] = {"iq.png", "paths.png", "motion.png", "residuals.png"};
 
 struct Args {
-  std::string result, output, recording, script = std::string(RADAR_SOURCE_DIR) + "/apps/result_figures.py";
+  std::string result, output, recording, script;  // empty: the installed one
   bool force = false;
 };
 
 // /usr/bin/python3 SCRIPT WHAT RESULT OUT [--recording REC], without a shell (no quoting).
 void draw(const Args& a, const char* what, const std::string& out) {
-  std::vector<std::string> args = {"/usr/bin/python3", a.script, what, a.result, out};
+  std::vector<std::string> args = {"/usr/bin/python3",
+                                   a.script.empty() ? share_path("scripts/result_figures.py") : a.script, what, a.result, out};
   if (!a.recording.empty()) args.insert(args.end(), {"--recording", a.recording});
   std::vector<char*> argv;
   for (auto& s : args) argv.push_back(s.data());

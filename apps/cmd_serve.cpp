@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/resources.h"
 #include "apps/signals.h"
 #include "daq/comedi_source.h"
 #include "daq/dashboard.h"
@@ -55,7 +56,7 @@ std::unique_ptr<daq::Source> open_source(const ServeArgs& a, const CLI::Option* 
     const auto [host, port] = host_port(a.network);
     return std::make_unique<daq::NetworkSource>(host, port);
   }
-  const std::string scene = a.simulate.empty() ? std::string(RADAR_SOURCE_DIR) + "/data-samples/drop_h20cm.json" : a.simulate;
+  const std::string scene = a.simulate.empty() ? share_path("data-samples/drop_h20cm.json") : a.simulate;
   SimOptions opt = load_sim_scene(scene);
   if (seed->count()) opt.seed = a.seed;
   daq::SimSourceOptions so = a.sim;

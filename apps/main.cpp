@@ -14,7 +14,7 @@
 
 #include "apps/commands.h"
 #include "libradar/base/errors.h"
-#include "radar/version.h"
+#include "libradar/base/version.h"
 
 namespace {
 
@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
   for (int i = 0; i < argc; ++i) command_line += (i ? " " : "") + std::string(argv[i]);
 
   CLI::App root{"radar: CW-radar projectile tracking toolkit"};
-  root.set_version_flag("--version", std::string(radar::kToolkitVersion));
+  root.set_version_flag("--version", fmt::format("radar {} (commit {})", radar::kToolkitVersion, radar::kToolkitCommit));
   root.require_subcommand(1);
   std::vector<radar::app::Command> commands = {
       radar::app::add_sim(root, command_line), radar::app::add_process(root, command_line),

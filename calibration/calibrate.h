@@ -146,8 +146,4 @@ CalibrationResult predict(const std::vector<CalibrationRun>& runs, const Calibra
 // (+-5 cm around the z axis, from 0.205 m down to z = 0) [m].
 double worst_drop_path_error_m(const Geometry& g, const Geometry& truth);
 
-// `radar bench`'s calibration section (Markdown): a set of the rig simulated into `dir` (and
-// removed), calibrated at several fit sizes, with and without the prior, timed, and judged.
-std::string bench_markdown(const std::string& rig_scene, bool quick, const std::string& dir);
-
 }  // namespace radar::calib

@@ -110,4 +110,19 @@ void write_residuals_csv(const std::string& path, const CalibrationResult& r, bo
   file.commit();
 }
 
+double worst_drop_path_error_m(const Geometry& g, const Geometry& truth) {
+  double worst = 0;
+  for (double x = -0.05; x <= 0.051; x += 0.025)
+    for (double y = -0.05; y <= 0.051; y += 0.025)
+      for (double z = 0.0; z <= 0.21; z += 0.025)
+        for (std::size_t k = 0; k < truth.rx.size(); ++k) {
+          const Vec3 p(x, y, z), p0(x, y, 0.205);
+          auto change = [&](const Geometry& G) {
+            return (p - G.tx).norm() + (p - G.rx[k]).norm() - (p0 - G.tx).norm() - (p0 - G.rx[k]).norm();
+          };
+          worst = std::max(worst, std::abs(change(g) - change(truth)));
+        }
+  return worst;
+}
+
 }  // namespace radar::calib

@@ -32,3 +32,8 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_S
 file(READ ${CMAKE_CURRENT_SOURCE_DIR}/dashboard/index.html RADAR_DASHBOARD_PAGE)
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/dashboard_page.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cpp @ONLY)
 target_sources(radar_daq PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/dashboard_page.cpp)
+
+set_target_properties(radar_daq PROPERTIES EXPORT_NAME daq)
+install(TARGETS radar_daq EXPORT radarTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/radar/daq
+        FILES_MATCHING PATTERN "*.h" PATTERN "frontends" EXCLUDE PATTERN "dashboard" EXCLUDE)

@@ -9,7 +9,7 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/files/scene_json.h"
-#include "radar/version.h"
+#include "libradar/base/version.h"
 
 // Frames are little-endian on the wire and copied with memcpy: a big-endian host would need
 // byte swaps, and none of the lab's machines is one.
@@ -123,7 +123,7 @@ std::string hello_json(const StreamInfo& info) {
   setup.geometry = r.geometry;
   setup.scene = r.scene;
   const json j = {{"protocol_version", kVersion},
-                  {"toolkit_version", std::string(kToolkitVersion)},
+                  {"toolkit_version", toolkit_version_with_commit()},
                   {"source", info.source},
                   {"block_samples", info.block_samples},
                   {"start_time", r.start_time},

@@ -14,7 +14,7 @@
 #include "libradar/recording/recording.h"
 #include "libradar/sim/simulator.h"
 #include "python/convert.h"
-#include "radar/version.h"
+#include "libradar/base/version.h"
 
 namespace radar::python {
 
@@ -128,6 +128,7 @@ PYBIND11_MODULE(radar, m) {
   m.doc() = "The radar tracking toolkit from Python: recordings and results as numpy arrays (SI units: V, s, m, "
             "m/s), the whole process and each stage. See docs/python.md.";
   m.attr("__version__") = kToolkitVersion;
+  m.attr("__commit__") = kToolkitCommit;  // the commit the module was built from
   static py::exception<std::exception> base(m, "Error");
   static py::exception<DataError> data_error(m, "DataError", base.ptr());
   static py::exception<ConfigError> config_error(m, "ConfigError", base.ptr());

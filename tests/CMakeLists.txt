@@ -27,7 +27,7 @@ endfunction()
 radar_catch_tests(test_libradar libradar radar_core)
 # Outputs bit-identical to tests/regression/digests.json (tests/regression/README.md).
 add_executable(regression_outputs regression/outputs.cpp)
-target_link_libraries(regression_outputs PRIVATE radar_core)
+target_link_libraries(regression_outputs PRIVATE radar_bench)
 add_test(NAME "regression: outputs bit-identical" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/regression/regression.sh
          $<TARGET_FILE:radar> ${PROJECT_SOURCE_DIR} $<TARGET_FILE:regression_outputs>)
 set_tests_properties("regression: outputs bit-identical" PROPERTIES SKIP_RETURN_CODE 77)
@@ -54,3 +54,6 @@ set_tests_properties("browser: setup" PROPERTIES FIXTURES_SETUP browser)
 add_test(NAME "browser: dashboard" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/dashboard.sh $<TARGET_FILE:radar>
          ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/browser)
 set_tests_properties("browser: dashboard" PROPERTIES FIXTURES_REQUIRED browser)
+# The installed tree alone, a consumer of the CMake package, the Debian package (tests/install).
+add_test(NAME "install: the installed tree works alone, a consumer builds against it, the Debian package"
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})

@@ -13,8 +13,9 @@ build=${1:-$src/build-asan}
 # timings ASan's 2-3x slow-down breaks; their code runs under ASan in the Catch tests of
 # tests/daq (server, recorder, online tracker). The browser test too (a paced server and a
 # browser's timeouts): tests/daq's Catch cases drive the same dashboard code over HTTP and
-# WebSocket under ASan.
-exclude='^(Stability: a 10.8-sample recording|cli: bench$|daq: (record_kill|serve_record|watch)$|browser: )'
+# WebSocket under ASan. The install test too: it installs, packages and rebuilds against the
+# release tree, whose code the rest of the suite runs under ASan.
+exclude='^(Stability: a 10.8-sample recording|cli: bench$|daq: (record_kill|serve_record|watch)$|browser: |install: )'
 
 # -O1 -g1: what ASan is meant for (readable stacks with lines), and the heavy Ceres/Eigen
 # translation units compile much faster than at -O2 -g. Asserts stay on (no NDEBUG): the

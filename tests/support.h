@@ -11,9 +11,11 @@
 #include <string>
 
 #include "libradar/base/errors.h"
-#include "libradar/bench/bench.h"
+#include "libradar/base/memory.h"
 #include "libradar/recording/hdf5_io.h"
 #include "libradar/recording/recording.h"
+#include "libradar/process/pipeline.h"
+#include "libradar/sim/score.h"
 #include "libradar/sim/simulator.h"
 
 namespace radar::test {

@@ -6,10 +6,10 @@
 #include <cmath>
 #include <exception>
 #include <functional>
-#include <thread>
 
 #include "libradar/base/errors.h"
 #include "libradar/process/block_reader.h"
+#include "libradar/process/thread_pool.h"
 
 namespace radar {
 namespace {
@@ -125,26 +125,6 @@ void fit_points(const BlockMeans& bm, std::size_t R, std::size_t k, const Motion
   take(0, det.reference_blocks, max_points / 20, ts, true);
   take(det.start_block, det.stop_block, max_points, 0, false);
   take(det.stop_block, nb, max_points / 20, te, true);
-}
-
-// Runs f(0) ... f(n - 1) on up to `threads` threads (f(i) on thread i % threads); rethrows the
-// lowest index's exception, as a loop would have thrown it.
-void parallel_for(std::size_t n, unsigned threads, const std::function<void(std::size_t)>& f) {
-  std::vector<std::exception_ptr> errors(n);
-  auto work = [&](std::size_t t, std::size_t T) {
-    for (std::size_t i = t; i < n; i += T) try {
-        f(i);
-      } catch (...) {
-        errors[i] = std::current_exception();
-      }
-  };
-  const std::size_t T = std::max<std::size_t>(1, std::min<std::size_t>(threads, n));
-  std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < T; ++t) pool.emplace_back(work, t, T);
-  work(0, T);
-  for (auto& th : pool) th.join();
-  for (const auto& e : errors)
-    if (e) std::rethrow_exception(e);
 }
 
 }  // namespace

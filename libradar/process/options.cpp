@@ -3,11 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
 #include "libradar/base/errors.h"
 #include "libradar/process/options.h"
 #include "libradar/process/option_table.h"
+#include "libradar/process/thread_pool.h"
 
 namespace radar {
 
@@ -98,7 +98,7 @@ std::size_t ProcessOptions::decimation(double sample_rate_hz) const {
 }
 
 unsigned ProcessOptions::threads() const {
-  return num_threads ? num_threads : std::max(1u, std::thread::hardware_concurrency());
+  return num_threads ? num_threads : hardware_threads();
 }
 
 std::string ProcessOptions::to_json() const { return process_options_json(*this); }

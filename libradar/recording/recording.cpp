@@ -12,7 +12,7 @@
 #include "libradar/base/errors.h"
 #include "libradar/recording/hdf5_io.h"
 #include "libradar/recording/recording_layout.h"
-#include "radar/version.h"
+#include "libradar/base/version.h"
 
 namespace radar {
 using namespace detail;
@@ -57,7 +57,7 @@ constexpr TruthArray kTruthPerReceiver[] = {
 }  // namespace
 
 Provenance Provenance::current(const std::string& command_line, const std::string& options_json) {
-  return Provenance{kToolkitVersion, command_line, options_json};
+  return Provenance{toolkit_version_with_commit(), command_line, options_json};
 }
 
 std::uint64_t RecordingInfo::missing_samples() const {

@@ -6,14 +6,17 @@
 # treble the build. A parser that comes to call another stage fails to link here, naming the
 # symbol: add that stage's source to the list.
 set(RADAR_FUZZ_SOURCES
-    libradar/base/atomic_file.cpp libradar/base/errors.cpp libradar/files/geometry_file.cpp libradar/recording/hdf5_io.cpp
+    libradar/base/atomic_file.cpp libradar/base/errors.cpp libradar/base/option_fields.cpp libradar/files/geometry_file.cpp libradar/recording/hdf5_io.cpp
     libradar/files/importer.cpp libradar/files/importer_text.cpp libradar/recording/non_finite.cpp libradar/recording/recording.cpp
     libradar/recording/recording_layout.cpp
     libradar/base/scene.cpp libradar/files/scene_json.cpp libradar/sim/simulator.cpp libradar/base/text_lines.cpp
     daq/protocol.cpp daq/stream.cpp)
 list(TRANSFORM RADAR_FUZZ_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/)
-configure_file(${PROJECT_SOURCE_DIR}/libradar/base/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/radar/version.h @ONLY)
-add_library(radar_fuzz_parsers STATIC ${RADAR_FUZZ_SOURCES})
+configure_file(${PROJECT_SOURCE_DIR}/libradar/base/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/libradar/base/version.h @ONLY)
+set(commit_source ${CMAKE_CURRENT_BINARY_DIR}/generated/commit.cpp)
+execute_process(COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${commit_source}
+                -P ${PROJECT_SOURCE_DIR}/cmake/commit.cmake)
+add_library(radar_fuzz_parsers STATIC ${RADAR_FUZZ_SOURCES} ${commit_source})
 target_include_directories(radar_fuzz_parsers PUBLIC ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_include_directories(radar_fuzz_parsers SYSTEM PUBLIC ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(radar_fuzz_parsers PUBLIC ${HDF5_C_DEFINITIONS})

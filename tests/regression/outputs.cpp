@@ -10,7 +10,7 @@
 #include <filesystem>
 
 #include "libradar/base/errors.h"
-#include "libradar/bench/bench.h"
+#include "bench/ladder.h"
 #include "libradar/files/result_file.h"
 #include "libradar/process/pipeline.h"
 #include "libradar/sim/simulator.h"

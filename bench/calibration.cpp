@@ -6,12 +6,14 @@
 #include <cmath>
 #include <filesystem>
 
+#include "bench/calibration.h"
+#include "bench/ladder.h"
 #include "calibration/calibrate.h"
-#include "libradar/bench/bench.h"
 #include "libradar/process/pipeline.h"
 #include "libradar/sim/simulator.h"
 
-namespace radar::calib {
+namespace radar {
+using namespace calib;
 namespace {
 
 double seconds_since(std::chrono::steady_clock::time_point t) {
@@ -35,22 +37,7 @@ Reprocessed reprocess(const std::string& path, const CalibratedGeometry* cal, co
 
 }  // namespace
 
-double worst_drop_path_error_m(const Geometry& g, const Geometry& truth) {
-  double worst = 0;
-  for (double x = -0.05; x <= 0.051; x += 0.025)
-    for (double y = -0.05; y <= 0.051; y += 0.025)
-      for (double z = 0.0; z <= 0.21; z += 0.025)
-        for (std::size_t k = 0; k < truth.rx.size(); ++k) {
-          const Vec3 p(x, y, z), p0(x, y, 0.205);
-          auto change = [&](const Geometry& G) {
-            return (p - G.tx).norm() + (p - G.rx[k]).norm() - (p0 - G.tx).norm() - (p0 - G.rx[k]).norm();
-          };
-          worst = std::max(worst, std::abs(change(g) - change(truth)));
-        }
-  return worst;
-}
-
-std::string bench_markdown(const std::string& rig_scene, bool quick, const std::string& dir) {
+std::string calibration_bench_markdown(const std::string& rig_scene, bool quick, const std::string& dir) {
   const SimOptions rig = load_sim_scene(rig_scene);
   const std::vector<Vec3> points = {Vec3(-0.05, -0.04, 0.205), Vec3(0.05, -0.03, 0.185), Vec3(0.04, 0.05, 0.225),
                                     Vec3(-0.04, 0.05, 0.195), Vec3(0.0, 0.0, 0.215), Vec3(0.02, -0.02, 0.2)};
@@ -99,4 +86,4 @@ std::string bench_markdown(const std::string& rig_scene, bool quick, const std::
   return md;
 }
 
-}  // namespace radar::calib
+}  // namespace radar

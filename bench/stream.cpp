@@ -1,4 +1,4 @@
-#include "daq/stream_bench.h"
+#include "bench/stream.h"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -12,7 +12,8 @@
 #include "daq/server.h"
 #include "daq/sources.h"
 
-namespace radar::daq {
+namespace radar {
+using namespace daq;
 namespace {
 
 // Two seconds of the simulator's blocks (a drop and its rest), generated once and streamed round and round with
@@ -117,4 +118,4 @@ std::string stream_bench_markdown(const std::string& scene_path, double seconds,
       alone.recorder.gaps, crowded.realtime, crowded.recorder.gaps, crowded.slow_dropped);
 }
 
-}  // namespace radar::daq
+}  // namespace radar

@@ -1,4 +1,4 @@
-#include "libradar/bench/bench.h"
+#include "bench/ladder.h"
 
 #include <fmt/format.h>
 
@@ -73,21 +73,6 @@ void per_sample_paths(const ProcessResult& r, const Truth& truth, const SimOptio
 }
 
 }  // namespace
-
-double height_rmse_m(const Trajectory& tr, const Truth& truth) {
-  double s2 = 0;
-  std::size_t n = 0, j = 0;
-  for (std::size_t i = 0; i < truth.time_s.size(); ++i) {
-    const double t = truth.time_s[i];
-    if (t < truth.release_time_s || (truth.stop_time_s >= 0 && t > truth.stop_time_s)) continue;
-    while (j + 2 < tr.size() && tr.time_s[j + 1] <= t) ++j;
-    const double w = (t - tr.time_s[j]) / (tr.time_s[j + 1] - tr.time_s[j]);
-    const double z = (1 - w) * tr.position_m[j].z() + w * tr.position_m[j + 1].z();
-    s2 += std::pow(z - truth.position_m[i].z(), 2);
-    ++n;
-  }
-  return n ? std::sqrt(s2 / double(n)) : 0.0;
-}
 
 std::vector<BenchScene> bench_scenes(bool quick) {
   std::vector<BenchScene> s = {
@@ -235,15 +220,6 @@ BenchRow bench_run(const BenchScene& scene, const BenchRung& rung, const std::ve
 namespace {
 std::string num(double v, const char* f = "{:.3g}") { return v >= 0 ? fmt::format(fmt::runtime(f), v) : "—"; }
 }  // namespace
-
-void reset_peak_memory() { std::ofstream("/proc/self/clear_refs") << "5"; }
-double peak_memory_mb() {
-  std::ifstream in("/proc/self/status");
-  std::string line;
-  while (std::getline(in, line))
-    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
-  return 0;
-}
 
 std::string bench_markdown(const std::vector<BenchRow>& rows, const std::string& machine) {
   std::ostringstream md;

@@ -8,6 +8,8 @@
 #include <vector>
 
 #include "libradar/process/pipeline.h"
+#include "libradar/base/memory.h"
+#include "libradar/sim/score.h"
 #include "libradar/sim/simulator.h"
 
 namespace radar {
@@ -55,16 +57,6 @@ struct BenchRow {
 // Simulates the scene for each seed into `dir` (files removed afterwards) and runs the rung.
 BenchRow bench_run(const BenchScene& scene, const BenchRung& rung, const std::vector<std::uint64_t>& seeds,
                    const std::string& dir);
-
-// RMS height error over the motion (release to stop) against the truth, the trajectory
-// interpolated linearly between its output samples: that adds at most a dt^2 / 8 (0.4 um at
-// dt = 0.1 ms and the bed's ~300 m/s^2).
-double height_rmse_m(const Trajectory& tr, const Truth& truth);
-
-// Peak resident memory [MB] since the last reset, where Linux tells it (/proc/self/clear_refs,
-// VmHWM); 0 elsewhere.
-void reset_peak_memory();
-double peak_memory_mb();
 
 std::string bench_markdown(const std::vector<BenchRow>& rows, const std::string& machine);
 // The rung's wall time on each scene against the recording's length (one drop each, one

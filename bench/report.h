@@ -1,0 +1,32 @@
+#pragma once
+// `radar bench` (docs/benchmarks.md): every rung of the estimator ladder on the synthetic
+// scenes (ladder.h), the throughput on a long recording and on all cores, the batch rung
+// against the recording's length, `radar process` against a numpy pipeline side by side, the
+// acquisition path (stream.h) and the calibration (calibration.h), as one Markdown report
+// and the ladder's CSV. apps/cmd_bench.cpp only parses its options and writes the files.
+#include <cstddef>
+#include <functional>
+#include <string>
+
+namespace radar {
+
+struct BenchConfig {
+  bool quick = false;             // four scenes, one seed, shorter recordings (under a minute)
+  std::size_t seeds = 0;          // runs per scene and rung; 0 = 1 quick, 3 full
+  std::string work_dir;           // scratch recordings (made and removed)
+  std::string radar_binary;       // this `radar`, timed whole against numpy
+  std::string numpy_reference;    // the numpy/scipy pipeline's script
+  std::string bundled_scene;      // the acquisition path's scene (data-samples/drop_h20cm.json)
+  std::string rig_scene;          // the calibration's rig (data-samples/rig.json)
+  // Called after each ladder row with the fraction done and the row's name; may be empty.
+  std::function<void(double, const std::string&, double realtime)> progress;
+};
+
+struct BenchReport {
+  std::string markdown;  // bench.md
+  std::string csv;       // bench.csv: the ladder's rows (the Pareto plot's input)
+};
+
+BenchReport run_bench(const BenchConfig& config);
+
+}  // namespace radar
