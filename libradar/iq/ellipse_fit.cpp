@@ -12,6 +12,7 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/base/simd.h"
+#include "libradar/base/unwrap.h"
 
 namespace radar {
 namespace {
@@ -47,17 +48,8 @@ std::vector<double> unwrapped_phase(const std::vector<double>& i, const std::vec
                                     const ReceiverCorrection& c) {
   IqCorrector corr(c);
   std::vector<double> ph(i.size());
-  double prev = 0, offset = 0;
-  for (std::size_t n = 0; n < i.size(); ++n) {
-    const double w = std::arg(corr(i[n], q[n]));
-    if (n > 0) {
-      const double d = w - prev;
-      if (d > M_PI) offset -= 2 * M_PI;
-      if (d < -M_PI) offset += 2 * M_PI;
-    }
-    prev = w;
-    ph[n] = w + offset;
-  }
+  SummedTurns counter;  // the fits' form of the shared count: base/unwrap.h says why
+  for (std::size_t n = 0; n < i.size(); ++n) ph[n] = counter.next(std::arg(corr(i[n], q[n])));
   return ph;
 }
 

@@ -13,6 +13,7 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/base/optics.h"
+#include "libradar/base/unwrap.h"
 #include "libradar/iq/ellipse_fit.h"
 
 namespace radar {
@@ -214,13 +215,11 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
   for (const auto& c : initial) corr.emplace_back(c);
   std::vector<double> phi_ref(R, 0.0), unwrapped(nb * R);
   for (std::size_t k = 0; k < R; ++k) {
-    double prev = 0, off = 0;
+    SummedTurns counter;  // the fits' form of the shared count: base/unwrap.h says why
     for (std::size_t b = 0; b < nb; ++b) {
-      const double w = std::arg(corr[k](blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1]));
-      if (b) off += w - prev > M_PI ? -2 * M_PI : (w - prev < -M_PI ? 2 * M_PI : 0.0);
-      prev = w;
-      unwrapped[b * R + k] = w + off;
-      if (b < nref) phi_ref[k] += (w + off) / nref;
+      const double u = counter.next(std::arg(corr[k](blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1])));
+      unwrapped[b * R + k] = u;
+      if (b < nref) phi_ref[k] += u / nref;
     }
   }
   const std::size_t step = std::max<std::size_t>(1, (nb - nref + opt.max_points - 1) / opt.max_points);

@@ -7,6 +7,7 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/base/simd.h"
+#include "libradar/base/unwrap.h"
 
 namespace radar {
 namespace {
@@ -210,16 +211,12 @@ void PhaseTracker::block_atan2(const double* re, const double* im, std::size_t c
     out[0] = w[0];
     n = 1;
   }
-  std::int64_t k = cycles_;
-  double prev = prev_;
-  for (; n < count; ++n) {  // the cycle counter: branch-free compare-and-add
-    const double d = w[n] - prev;
-    k += std::int64_t(d < -M_PI) - std::int64_t(d > M_PI);
-    prev = w[n];
-    out[n] = kTwoPi * double(k) + w[n];
-  }
-  cycles_ = k;
-  prev_ = prev;
+  // The cycle counter the fits count turns with too (base/unwrap.h): a branch-free compare-and-add
+  // per sample, inlined, its count and last phase in registers.
+  CycleCounter counter{cycles_, prev_};
+  counter.unwrap(w + n, count - n, out + n);
+  cycles_ = counter.cycles;
+  prev_ = counter.wrapped;
 }
 
 // Increments: inc[n] = arg(z[n] conj(z[n-1])). The vectorised pass computes the small-angle
@@ -228,6 +225,9 @@ void PhaseTracker::block_atan2(const double* re, const double* im, std::size_t c
 // of anchor_interval) replaces the running offset by the wrapped phase, moving the 2 pi k it
 // was away from it into the integer counter. So the result equals the Atan2 rung's to within
 // anchor_interval * kIncrementMaxError (same cycle decisions: both take the step in (-pi, pi]).
+// It keeps its own lanes rather than the shared CycleCounter: the counter compares successive
+// wrapped phases, which would need the arctangent of every sample, the very cost this rung
+// avoids; here the count changes only at the anchors, by the rounding of the summed offset.
 void PhaseTracker::block_increments(const double* re, const double* im, std::size_t count, double* out) {
   if (count == 0) return;
   double* inc = scratch_.data();

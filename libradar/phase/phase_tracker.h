@@ -5,7 +5,8 @@
 //
 // Two passes per internal block of `PhaseOptions::block_samples`: a branch-free vectorised
 // pass (baseline SSE2, gcc -O2/-O3) writes wrapped phases or increments into a
-// scratch buffer, then a scalar pass counts cycles. The rungs (DESIGN.md §5, fast vs accurate):
+// scratch buffer, then a scalar pass counts cycles (Atan2: base/unwrap.h's CycleCounter, the
+// one the fits count with). The rungs (DESIGN.md §5, fast vs accurate):
 //   Method::Atan2, Arctan::Std         std::atan2 per sample (the reference, the default)
 //   Method::Atan2, Arctan::Polynomial  polynomial arctangent, |error| <= kFastAtan2MaxError
 //   Method::Increments                 arg(z[n] conj(z[n-1])) summed between anchors to the
