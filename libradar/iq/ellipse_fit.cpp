@@ -313,6 +313,132 @@ double arc_turns(const std::vector<double>& i, const std::vector<double>& q, con
   return (*hi - *lo) / (2 * M_PI);
 }
 
+namespace {
+
+// The start: the algebraic fit's ellipse, or the known constants with the centre from the
+// mean. false when there is no ellipse (res.message says why).
+bool start_correction(const std::vector<double>& iv, const std::vector<double>& qv, const EllipseFitOptions& opt,
+                      ReceiverCorrection& c, EllipseFitResult& res) {
+  const std::size_t n = iv.size();
+  c.gain = opt.constants ? opt.constants->gain : 1.0;
+  c.skew_rad = opt.constants ? opt.constants->skew_rad : 0.0;
+  if (!opt.constants) {
+    const AlgebraicFitResult alg = fit_ellipse_algebraic(iv, qv, opt.algebraic, c, opt.hyper_iterations);
+    res.message = alg.message;  // the fallback note, or why there is no ellipse
+    if (!alg.ok) return false;
+  }
+  if (opt.constants) {  // centre from the mean is a fair start for the circle fit
+    c.dc_i_v = std::accumulate(iv.begin(), iv.end(), 0.0) / n;
+    c.dc_q_v = std::accumulate(qv.begin(), qv.end(), 0.0) / n;
+    c.method = "constants";
+  }
+  return true;
+}
+
+// The amplitude A(t): its Chebyshev basis at each sample's time (t0 to t0 + span mapped to
+// [-1, 1]) and its coefficients, started by least squares on the start's corrected radii.
+struct Amplitude {
+  std::vector<std::array<double, kMaxCoeffs>> basis;  // [n]
+  std::array<double, kMaxCoeffs> coeffs{};            // the first nb used, the rest zero
+};
+
+Amplitude amplitude_start(const std::vector<double>& t, const std::vector<double>& iv, const std::vector<double>& qv,
+                          const ReceiverCorrection& c, int nb, double t0, double span) {
+  const std::size_t n = iv.size();
+  Amplitude a{std::vector<std::array<double, kMaxCoeffs>>(n), {}};
+  Eigen::MatrixXd B(n, nb);
+  Eigen::VectorXd rad(n);
+  IqCorrector corr0(c);
+  for (std::size_t k = 0; k < n; ++k) {
+    a.basis[k].fill(0.0);
+    chebyshev(2 * (t[k] - t0) / span - 1, nb, a.basis[k].data());
+    for (int j = 0; j < nb; ++j) B(k, j) = a.basis[k][j];
+    rad[k] = std::abs(corr0(iv[k], qv[k]));
+  }
+  const Eigen::VectorXd coef0 = B.colPivHouseholderQr().solve(rad);
+  for (int j = 0; j < nb; ++j) a.coeffs[j] = coef0[j];
+  return a;
+}
+
+// The shape's sigmas (I0, Q0, g, psi) from the Ceres covariance scaled by the residual
+// variance s2; left as they are when the covariance cannot be computed.
+void shape_sigmas(ceres::Problem& problem, const double* shape, double s2, ReceiverCorrection& c) {
+  ceres::Covariance::Options co;
+  co.algorithm_type = ceres::DENSE_SVD;
+  co.null_space_rank = -1;
+  ceres::Covariance cov(co);
+  std::vector<std::pair<const double*, const double*>> blocks = {{shape, shape}};
+  if (!cov.Compute(blocks, &problem)) return;
+  double m[16];
+  cov.GetCovarianceBlock(shape, shape, m);
+  c.dc_i_sigma_v = std::sqrt(std::max(0.0, m[0] * s2));
+  c.dc_q_sigma_v = std::sqrt(std::max(0.0, m[5] * s2));
+  c.gain_sigma = std::sqrt(std::max(0.0, m[10] * s2));
+  c.skew_sigma_rad = std::sqrt(std::max(0.0, m[15] * s2));
+}
+
+// Levenberg-Marquardt on every sample's orthogonal distance, the shape and the amplitude at
+// once (known constants: the centre and the amplitude only). false when it fails (res.message
+// says why).
+bool refine_geometric(const std::vector<double>& iv, const std::vector<double>& qv, Amplitude& amp, int nb,
+                      const EllipseFitOptions& opt, ReceiverCorrection& c, EllipseFitResult& res) {
+  const std::size_t n = iv.size();
+  std::array<double, 4> shape = {c.dc_i_v, c.dc_q_v, c.gain, c.skew_rad};
+  ceres::Problem problem;
+  for (std::size_t k = 0; k < n; ++k)
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GeometricResidual, 1, 4, kMaxCoeffs>(
+                                 new GeometricResidual{iv[k], qv[k], amp.basis[k]}),
+                             nullptr, shape.data(), amp.coeffs.data());
+  if (opt.constants) problem.SetManifold(shape.data(), new ceres::SubsetManifold(4, {2, 3}));
+  fit::bound_gain_skew(problem, shape.data(), 2, 3);
+  fit::fix_unused_coeffs(problem, amp.coeffs.data(), nb);
+  ceres::Solver::Options so = fit::solver_options(ceres::DENSE_QR, opt.max_iterations);
+  fit::order_as_added(problem, so);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+  if (!summary.IsSolutionUsable()) {
+    res.message = "geometric IQ fit failed: " + summary.message;
+    return false;
+  }
+  const double dof = std::max<double>(1.0, n - (opt.constants ? 2 : 4) - nb);
+  const double s2 = 2 * summary.final_cost / dof;
+  c.residual_rms_v = std::sqrt(s2);
+  shape_sigmas(problem, shape.data(), s2, c);
+  c.dc_i_v = shape[0];
+  c.dc_q_v = shape[1];
+  c.gain = shape[2];
+  c.skew_rad = shape[3];
+  if (!opt.constants) c.method = "geometric";
+  return true;
+}
+
+// A(tau), tau in [-1, 1] on the fit's time span.
+double amplitude_at(const Amplitude& amp, int nb, double tau) {
+  double a = amp.coeffs[0];
+  std::array<double, kMaxCoeffs> b0{};
+  chebyshev(tau, nb, b0.data());
+  for (int j = 1; j < nb; ++j) a += amp.coeffs[j] * b0[j];
+  return a;
+}
+
+// A short arc plus noise can be fitted by an absurd ellipse (tiny, or with a gain of 10)
+// around which the noise wraps: refuse what no receiver looks like (res.message says why).
+bool plausible(const ReceiverCorrection& c, const EllipseFitOptions& opt, EllipseFitResult& res) {
+  if (!opt.constants && (c.gain > opt.max_gain || c.gain < 1 / opt.max_gain)) {
+    res.message = fmt::format("implausible fit (gain {:.3g}, outside iq.max_gain = {}): the arc is too short", c.gain,
+                              opt.max_gain);
+    return false;
+  }
+  if (c.residual_rms_v > 0 && c.amplitude_v < opt.min_snr * c.residual_rms_v) {
+    res.message = fmt::format("implausible fit (amplitude {:.3g} V, only {:.3g} times the residual): the arc is too short or the SNR too low",
+                              c.amplitude_v, c.amplitude_v / c.residual_rms_v);
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
 EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<double>& iv,
                                 const std::vector<double>& qv, const EllipseFitOptions& opt) {
   opt.validate();
@@ -323,18 +449,7 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
     return res;
   }
   ReceiverCorrection c;
-  c.gain = opt.constants ? opt.constants->gain : 1.0;
-  c.skew_rad = opt.constants ? opt.constants->skew_rad : 0.0;
-  if (!opt.constants) {
-    const AlgebraicFitResult alg = fit_ellipse_algebraic(iv, qv, opt.algebraic, c, opt.hyper_iterations);
-    res.message = alg.message;  // the fallback note, or why there is no ellipse
-    if (!alg.ok) return res;
-  }
-  if (opt.constants) {  // centre from the mean is a fair start for the circle fit
-    c.dc_i_v = std::accumulate(iv.begin(), iv.end(), 0.0) / n;
-    c.dc_q_v = std::accumulate(qv.begin(), qv.end(), 0.0) / n;
-    c.method = "constants";
-  }
+  if (!start_correction(iv, qv, opt, c, res)) return res;
   c.arc_turns = arc_turns(iv, qv, c);
   if (!opt.constants && c.arc_turns < opt.min_arc_turns) {
     return short_arc(res, c, opt);
@@ -346,83 +461,15 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
   res.t0 = *std::min_element(t.begin(), t.end());
   res.t1 = *std::max_element(t.begin(), t.end());
   const double span = std::max(res.t1 - res.t0, 1e-12);
-
-  std::vector<std::array<double, kMaxCoeffs>> basis(n);
-  Eigen::MatrixXd B(n, nb);
-  Eigen::VectorXd rad(n);
-  IqCorrector corr0(c);
-  for (std::size_t k = 0; k < n; ++k) {
-    basis[k].fill(0.0);
-    chebyshev(2 * (t[k] - res.t0) / span - 1, nb, basis[k].data());
-    for (int j = 0; j < nb; ++j) B(k, j) = basis[k][j];
-    rad[k] = std::abs(corr0(iv[k], qv[k]));
-  }
-  const Eigen::VectorXd coef0 = B.colPivHouseholderQr().solve(rad);
-  std::array<double, 4> shape = {c.dc_i_v, c.dc_q_v, c.gain, c.skew_rad};
-  std::array<double, kMaxCoeffs> amp{};
-  for (int j = 0; j < nb; ++j) amp[j] = coef0[j];
-
-  if (opt.geometric || opt.constants) {
-    ceres::Problem problem;
-    for (std::size_t k = 0; k < n; ++k)
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GeometricResidual, 1, 4, kMaxCoeffs>(
-                                   new GeometricResidual{iv[k], qv[k], basis[k]}),
-                               nullptr, shape.data(), amp.data());
-    if (opt.constants) problem.SetManifold(shape.data(), new ceres::SubsetManifold(4, {2, 3}));
-    fit::bound_gain_skew(problem, shape.data(), 2, 3);
-    fit::fix_unused_coeffs(problem, amp.data(), nb);
-    ceres::Solver::Options so = fit::solver_options(ceres::DENSE_QR, opt.max_iterations);
-    fit::order_as_added(problem, so);
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
-    if (!summary.IsSolutionUsable()) {
-      res.message = "geometric IQ fit failed: " + summary.message;
-      return res;
-    }
-    const double dof = std::max<double>(1.0, n - (opt.constants ? 2 : 4) - nb);
-    const double s2 = 2 * summary.final_cost / dof;
-    c.residual_rms_v = std::sqrt(s2);
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::DENSE_SVD;
-    co.null_space_rank = -1;
-    ceres::Covariance cov(co);
-    std::vector<std::pair<const double*, const double*>> blocks = {{shape.data(), shape.data()}};
-    if (cov.Compute(blocks, &problem)) {
-      double m[16];
-      cov.GetCovarianceBlock(shape.data(), shape.data(), m);
-      c.dc_i_sigma_v = std::sqrt(std::max(0.0, m[0] * s2));
-      c.dc_q_sigma_v = std::sqrt(std::max(0.0, m[5] * s2));
-      c.gain_sigma = std::sqrt(std::max(0.0, m[10] * s2));
-      c.skew_sigma_rad = std::sqrt(std::max(0.0, m[15] * s2));
-    }
-    c.dc_i_v = shape[0];
-    c.dc_q_v = shape[1];
-    c.gain = shape[2];
-    c.skew_rad = shape[3];
-    if (!opt.constants) c.method = "geometric";
-  }
-  double a_rest = amp[0];  // amplitude at the first sample's time
-  std::array<double, kMaxCoeffs> b0{};
-  chebyshev(2 * (t[0] - res.t0) / span - 1, nb, b0.data());
-  for (int j = 1; j < nb; ++j) a_rest += amp[j] * b0[j];
-  c.amplitude_v = a_rest;
+  Amplitude amp = amplitude_start(t, iv, qv, c, nb, res.t0, span);
+  if ((opt.geometric || opt.constants) && !refine_geometric(iv, qv, amp, nb, opt, c, res)) return res;
+  c.amplitude_v = amplitude_at(amp, nb, 2 * (t[0] - res.t0) / span - 1);  // at the first sample's time
   c.arc_turns = arc_turns(iv, qv, c);
   res.correction = c;
   // The algebraic start can overstate a short arc: judge it again with the final fit.
   if (!opt.constants && c.arc_turns < opt.min_arc_turns) return short_arc(res, c, opt);
-  res.amplitude_coeffs.assign(amp.begin(), amp.begin() + nb);
-  // A short arc plus noise can be fitted by an absurd ellipse (tiny, or with a gain of 10)
-  // around which the noise wraps: refuse what no receiver looks like.
-  if (!opt.constants && (c.gain > opt.max_gain || c.gain < 1 / opt.max_gain)) {
-    res.message = fmt::format("implausible fit (gain {:.3g}, outside iq.max_gain = {}): the arc is too short", c.gain,
-                              opt.max_gain);
-    return res;
-  }
-  if (c.residual_rms_v > 0 && c.amplitude_v < opt.min_snr * c.residual_rms_v) {
-    res.message = fmt::format("implausible fit (amplitude {:.3g} V, only {:.3g} times the residual): the arc is too short or the SNR too low",
-                              c.amplitude_v, c.amplitude_v / c.residual_rms_v);
-    return res;
-  }
+  res.amplitude_coeffs.assign(amp.coeffs.begin(), amp.coeffs.begin() + nb);
+  if (!plausible(c, opt, res)) return res;
   res.ok = true;
   return res;
 }

@@ -180,6 +180,274 @@ bool joint_covariance(const Joint& J, std::size_t R, int nbasis, const double* h
   return true;
 }
 
+
+// The receivers' paths as functions of the height alone, x and y held at the release point.
+std::vector<Receiver> receivers_at_release(const Geometry& geom, const Scene& scene, double lambda) {
+  const Vec3 p0 = scene.initial_position_m;
+  const BedModel bed = BedModel::from_scene(scene);
+  std::vector<Receiver> rcv(geom.rx.size());
+  for (std::size_t k = 0; k < rcv.size(); ++k)
+    rcv[k] = {&geom.tx, &geom.rx[k], bed, p0.x(), p0.y(), p0.z(), bistatic_path(p0, geom.tx, geom.rx[k], bed),
+              (p0 - geom.tx).norm() * (p0 - geom.rx[k]).norm(), 2 * M_PI / lambda};
+  return rcv;
+}
+
+// Each receiver's phase at every block through its own correction, unwrapped, and its mean
+// over the rest: the phase that belongs to the release point.
+struct BlockPhases {
+  std::vector<double> unwrapped;  // [nb * R]
+  std::vector<double> ref;        // [R]
+  // Receiver k's path change at block b as its phase measures it.
+  double path_change(const Receiver& r, std::size_t R, std::size_t b, std::size_t k) const {
+    return (unwrapped[b * R + k] - ref[k]) / r.k;
+  }
+};
+
+BlockPhases block_phases(const std::vector<double>& blocks, std::size_t R, std::size_t nref,
+                         const std::vector<ReceiverCorrection>& initial) {
+  const std::size_t nb = blocks.size() / (2 * R);
+  BlockPhases ph{std::vector<double>(nb * R), std::vector<double>(R, 0.0)};
+  for (std::size_t k = 0; k < R; ++k) {
+    const IqCorrector corr(initial[k]);
+    SummedTurns counter;  // the fits' form of the shared count: base/unwrap.h says why
+    for (std::size_t b = 0; b < nb; ++b) {
+      const double u = counter.next(std::arg(corr(blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1])));
+      ph.unwrapped[b * R + k] = u;
+      if (b < nref) ph.ref[k] += u / nref;
+    }
+  }
+  return ph;
+}
+
+// What every start of the joint fit shares: the data, the receivers and the blocks fitted.
+struct JointData {
+  const std::vector<double>& blocks;  // block means [nb * R * 2]
+  std::size_t R;
+  const std::vector<Receiver>& rcv;
+  std::size_t nref;                   // blocks at rest
+  std::size_t rstep;                  // every rstep-th of them is fitted
+  std::vector<std::size_t> used;      // the blocks of the motion fitted
+  double block_s;
+  double ts, te;                      // the motion's span: the amplitude polynomial's time axis
+  int nbasis;                         // amplitude coefficients fitted
+  int max_iterations;
+};
+
+JointData joint_data(const std::vector<double>& blocks, double block_s, const MotionDetection& det,
+                     const std::vector<Receiver>& rcv, std::size_t nref, const VerticalFitOptions& opt) {
+  const std::size_t R = rcv.size(), nb = blocks.size() / (2 * R);
+  const std::size_t step = std::max<std::size_t>(1, (nb - nref + opt.max_points - 1) / opt.max_points);
+  std::vector<std::size_t> used;
+  for (std::size_t b = nref; b < nb; b += step) used.push_back(b);
+  const double ts = det.start_block * block_s, te = std::max(det.stop_block * block_s, ts + block_s);
+  const std::size_t rstep = std::max<std::size_t>(1, nref / std::max<std::size_t>(1, opt.max_points / 10));
+  return {blocks, R, rcv, nref, rstep, std::move(used), block_s, ts, te, opt.amplitude_degree + 1, opt.max_iterations};
+}
+
+// One instant's terms, receivers 0 to R - 1: block b's raw I and Q at the height *zp.
+void add_instant(const JointData& d, Joint& J, std::size_t b, double* zp) {
+  const double t = std::clamp((b + 0.5) * d.block_s, d.ts, d.te);
+  std::array<double, kMaxCoeffs> basis{};
+  chebyshev(2 * (t - d.ts) / (d.te - d.ts) - 1, d.nbasis, basis.data());
+  for (std::size_t k = 0; k < d.R; ++k) {
+    auto* cost = new ceres::AutoDiffCostFunction<JointResidual, 2, 1, 5, kMaxCoeffs>(
+        new JointResidual{&d.rcv[k], d.blocks[(b * d.R + k) * 2], d.blocks[(b * d.R + k) * 2 + 1], basis});
+    J.problem.AddResidualBlock(cost, nullptr, zp, J.c[k].data(), J.amp[k].data());
+    J.terms.push_back({cost, zp});
+  }
+}
+
+void order_heights_first(std::size_t R, Joint& J, ceres::Solver::Options& so) {
+  auto* ordering = new ceres::ParameterBlockOrdering;
+  for (auto& zj : J.z) ordering->AddElementToGroup(&zj, 0);
+  // The heights are eliminated (group 0, one array: their order is fixed); the receivers'
+  // blocks each in a group of its own, because Ceres orders a group's blocks by address.
+  for (std::size_t k = 0; k < R; ++k) {
+    ordering->AddElementToGroup(J.c[k].data(), int(1 + 2 * k));
+    ordering->AddElementToGroup(J.amp[k].data(), int(2 + 2 * k));
+  }
+  so.linear_solver_ordering.reset(ordering);
+}
+
+// One start's problem, built and solved: the rest's instants at the release height, the
+// motion's at heights of their own.
+void solve_joint(const JointData& d, Joint& J) {
+  for (std::size_t b = 0; b < d.nref; b += d.rstep, ++J.nres) add_instant(d, J, b, &J.z_rest);
+  for (std::size_t j = 0; j < d.used.size(); ++j, ++J.nres) add_instant(d, J, d.used[j], &J.z[j]);
+  J.problem.SetParameterBlockConstant(&J.z_rest);  // the gauge: at rest the sphere is at the release point
+  for (std::size_t k = 0; k < d.R; ++k) {
+    fit::bound_gain_skew(J.problem, J.c[k].data(), 2, 3);
+    fit::fix_unused_coeffs(J.problem, J.amp[k].data(), d.nbasis);
+  }
+  ceres::Solver::Options so = fit::solver_options(ceres::DENSE_SCHUR, d.max_iterations);
+  order_heights_first(d.R, J, so);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &J.problem, &summary);
+  J.usable = summary.IsSolutionUsable();
+  J.converged = summary.termination_type == ceres::CONVERGENCE;
+  if (!summary.iterations.empty()) J.last_cost_change = summary.iterations.back().cost_change;
+  J.cost = J.usable ? summary.final_cost : std::numeric_limits<double>::infinity();
+  J.why = summary.message;
+}
+
+// The height at block b that all receivers' paths agree on best: Gauss-Newton from z.
+double common_height(const JointData& d, const BlockPhases& ph, std::size_t b, double z) {
+  for (int it = 0; it < 8; ++it) {
+    double num = 0, den = 0;
+    for (std::size_t k = 0; k < d.R; ++k) {
+      const Receiver& r = d.rcv[k];
+      const double meas = ph.path_change(r, d.R, b, k);
+      const double slope = path_slope(r, z);
+      double sp;
+      num += slope * (meas - (path_at(r, z, sp) - r.d0));
+      den += slope * slope;
+    }
+    z += num / den;
+  }
+  return z;
+}
+
+// The height one receiver's path change meas gives alone: Newton from z, 1 cm a step at most.
+double receiver_height(const Receiver& r, double meas, double z) {
+  for (int it = 0; it < 8; ++it) {
+    double sp;
+    const double slope = path_slope(r, z);
+    if (std::abs(slope) < 1e-3) break;  // this receiver barely sees vertical motion here
+    z += std::clamp((meas - (path_at(r, z, sp) - r.d0)) / slope, -0.01, 0.01);
+  }
+  return z;
+}
+
+// The two starts' heights (see best_start), each instant starting from the last one's.
+void start_heights(const JointData& d, const BlockPhases& ph, double z0, Joint& a, Joint& b) {
+  std::vector<double> zk(d.R), zcur(d.R, z0);
+  double zls = z0;
+  for (std::size_t j = 0; j < d.used.size(); ++j) {
+    zls = common_height(d, ph, d.used[j], zls);
+    a.z[j] = zls;
+    for (std::size_t k = 0; k < d.R; ++k) {
+      zcur[k] = receiver_height(d.rcv[k], ph.path_change(d.rcv[k], d.R, d.used[j], k), zcur[k]);
+      zk[k] = zcur[k];
+    }
+    std::nth_element(zk.begin(), zk.begin() + d.R / 2, zk.end());
+    b.z[j] = zk[d.R / 2];
+  }
+}
+
+// The two starts' constants: (a) the receivers' own corrections, (b) the linear fit against
+// b's heights.
+void start_constants(const JointData& d, const BlockPhases& ph, const std::vector<ReceiverCorrection>& initial,
+                     Joint& a, Joint& b) {
+  for (std::size_t k = 0; k < d.R; ++k) {
+    a.c[k] = {initial[k].dc_i_v, initial[k].dc_q_v, initial[k].gain, initial[k].skew_rad,
+              std::remainder(ph.ref[k], 2 * M_PI)};
+    a.amp[k][0] = initial[k].amplitude_v;
+    std::tie(b.c[k], b.amp[k][0]) = linear_start(d.blocks, d.R, k, d.nref, d.used, b.z, d.rcv[k], initial[k]);
+  }
+}
+
+// Two starts, the better kept. (a) Heights from all receivers' paths by least squares with
+// the receivers' own corrections: right whenever those fits are sound. (b) Each receiver's
+// own height history, their median at each instant, and constants from the linear fit
+// against it: robust to a receiver whose ellipse fit went astray on a short arc. b is solved
+// only when a leaves more than the noise. noise2: what the cost would be if only noise were
+// left.
+std::unique_ptr<Joint> best_start(const JointData& d, const BlockPhases& ph,
+                                  const std::vector<ReceiverCorrection>& initial, const MotionDetection& det,
+                                  double z0, double& noise2) {
+  auto a = std::make_unique<Joint>(d.R, d.used.size(), z0);
+  auto b = std::make_unique<Joint>(d.R, d.used.size(), z0);
+  start_heights(d, ph, z0, *a, *b);
+  start_constants(d, ph, initial, *a, *b);
+  solve_joint(d, *a);
+  noise2 = 0;
+  for (std::size_t k = 0; k < d.R; ++k) noise2 += std::pow(det.noise_sigma_v[k], 2) * a->nres;
+  if (!a->usable || a->cost > 1.1 * noise2) solve_joint(d, *b);  // 2 cost = sum of squares = 2 n sigma^2 per receiver
+  return std::move(b->usable && b->cost < a->cost ? b : a);
+}
+
+// Each receiver's residual sum of squares over the instants fitted.
+std::vector<double> receiver_rss(Joint& J, std::size_t R) {
+  std::vector<double> rss(R, 0.0);
+  ceres::Problem::EvaluateOptions eo;
+  std::vector<double> residuals;
+  J.problem.Evaluate(eo, nullptr, &residuals, nullptr, nullptr);
+  for (std::size_t n = 0; n < J.nres; ++n)
+    for (std::size_t k = 0; k < R; ++k)
+      rss[k] += residuals[(n * R + k) * 2] * residuals[(n * R + k) * 2] +
+                residuals[(n * R + k) * 2 + 1] * residuals[(n * R + k) * 2 + 1];
+  return rss;
+}
+
+// The fitted constants into res.iq; chi2 and mis2, the mean squared path misfit beyond the
+// noise, turned into path by lambda / (2 pi A).
+void receiver_constants(const Joint& J, const std::vector<double>& rss, const MotionDetection& det, double lambda,
+                        int nbasis, const std::vector<ReceiverCorrection>& initial, VerticalFitResult& res,
+                        double& chi2, double& mis2) {
+  const std::size_t R = rss.size(), nres = J.nres;
+  chi2 = 0, mis2 = 0;
+  res.iq = initial;
+  for (std::size_t k = 0; k < R; ++k) {
+    const double s2 = std::pow(det.noise_sigma_v[k], 2);
+    chi2 += rss[k] / s2;
+    // Excess variance beyond the noise, less twice what the noise estimate's own scatter and
+    // the residual's sampling could produce by chance.
+    const double slack = 2 * s2 * std::sqrt(2.0 / std::max<std::size_t>(det.noise_samples, 1) + 1.0 / nres);
+    const double excess = std::max(0.0, rss[k] / (2.0 * nres) - s2 - slack);
+    mis2 += excess * std::pow(lambda / (2 * M_PI * J.amp[k][0]), 2) / R;
+    auto& q = res.iq[k];
+    q.dc_i_v = J.c[k][0], q.dc_q_v = J.c[k][1], q.gain = J.c[k][2], q.skew_rad = J.c[k][3];
+    q.amplitude_v = J.amp[k][0];
+    for (int j = 1; j < nbasis; ++j) q.amplitude_v += J.amp[k][j] * (j % 2 ? -1.0 : 1.0);  // T_j(-1)
+    q.residual_rms_v = std::sqrt(rss[k] / (2.0 * nres));
+    q.method = "vertical joint";
+  }
+}
+
+// The constants' sigmas and the deepest height's, from the residual scatter; left at zero
+// when the constants are rank deficient.
+void receiver_sigmas(const Joint& J, int nbasis, const std::vector<double>& rss, VerticalFitResult& res) {
+  const std::size_t R = rss.size(), nres = J.nres;
+  const std::size_t deep = std::size_t(std::min_element(J.z.begin(), J.z.end()) - J.z.begin());
+  JointCovariance cov;
+  if (!joint_covariance(J, R, nbasis, &J.z[deep], cov)) return;
+  double s2 = 0;  // pooled residual variance: the heights draw on every receiver
+  for (std::size_t k = 0; k < R; ++k) s2 += rss[k] / (2.0 * nres * R);
+  res.deepest_sigma_m = std::sqrt(std::max(0.0, cov.z_var * s2));
+  for (std::size_t k = 0; k < R; ++k) {
+    const Eigen::Matrix<double, 5, 5>& m = cov.c[k];
+    const double s2 = rss[k] / (2.0 * nres);  // residual variance of this receiver
+    auto& q = res.iq[k];
+    q.dc_i_sigma_v = std::sqrt(std::max(0.0, m(0, 0) * s2));
+    q.dc_q_sigma_v = std::sqrt(std::max(0.0, m(1, 1) * s2));
+    q.gain_sigma = std::sqrt(std::max(0.0, m(2, 2) * s2));
+    q.skew_sigma_rad = std::sqrt(std::max(0.0, m(3, 3) * s2));
+  }
+}
+
+// The verdict: chi-square, misfit, heights, and whether the fit converged.
+void summarise(const Joint& J, const JointData& d, double chi2, double mis2, double noise2,
+               const VerticalFitOptions& opt, VerticalFitResult& res) {
+  const std::size_t R = d.R, nres = J.nres;
+  const double dof = std::max(1.0, 2.0 * nres * R - double(d.used.size()) - R * (5.0 + d.nbasis));
+  res.reduced_chi2 = chi2 / dof;
+  res.misfit_m = std::sqrt(mis2);
+  res.time_s.reserve(d.used.size());
+  for (std::size_t j = 0; j < d.used.size(); ++j) res.time_s.push_back((d.used[j] + 0.5) * d.block_s);
+  res.z_m = J.z;
+  res.ok = true;
+  res.vertical = res.misfit_m <= opt.max_misfit_m;
+  res.message = fmt::format("vertical model: reduced chi-square {:.3g}, path misfit {:.3g} um: {}", res.reduced_chi2,
+                            1e6 * res.misfit_m, res.vertical ? "adequate" : "the motion is not vertical");
+  res.converged = J.converged;
+  if (!res.converged)  // the chi-square's fall per iteration: 2 cost change / the receivers' mean noise variance
+    res.convergence = fmt::format(
+        "vertical model: the joint fit stopped at vertical.max_iterations = {} before converging, its chi-square still "
+        "falling by {:.2g} per iteration (a long, flat valley, as short arcs make: the constants and heights are "
+        "less certain than their sigmas say)",
+        opt.max_iterations, 2 * J.last_cost_change * double(R * nres) / std::max(noise2, 1e-300));
+}
+
 }  // namespace
 
 void VerticalFitOptions::validate() const {
@@ -197,190 +465,27 @@ VerticalFitResult fit_vertical(const std::vector<double>& blocks, double block_s
                                const std::vector<ReceiverCorrection>& initial, const VerticalFitOptions& opt) {
   opt.validate();
   VerticalFitResult res;
-  const std::size_t R = geom.rx.size(), nb = blocks.size() / (2 * R);
-  const Vec3 p0 = scene.initial_position_m;
-  const BedModel bed = BedModel::from_scene(scene);
-  std::vector<Receiver> rcv(R);
-  for (std::size_t k = 0; k < R; ++k)
-    rcv[k] = {&geom.tx, &geom.rx[k], bed, p0.x(), p0.y(), p0.z(), bistatic_path(p0, geom.tx, geom.rx[k], bed),
-              (p0 - geom.tx).norm() * (p0 - geom.rx[k]).norm(), 2 * M_PI / lambda};
+  const std::vector<Receiver> rcv = receivers_at_release(geom, scene, lambda);
+  const std::size_t R = rcv.size(), nb = blocks.size() / (2 * R);
   const std::size_t nref = std::max<std::size_t>(det.reference_blocks, 1);
   if (nb < nref + 10) {
     res.message = "vertical model: too few samples after the rest";
     return res;
   }
-
   // Start: heights from the per-receiver corrections, unwrapped block by block.
-  std::vector<IqCorrector> corr;
-  for (const auto& c : initial) corr.emplace_back(c);
-  std::vector<double> phi_ref(R, 0.0), unwrapped(nb * R);
-  for (std::size_t k = 0; k < R; ++k) {
-    SummedTurns counter;  // the fits' form of the shared count: base/unwrap.h says why
-    for (std::size_t b = 0; b < nb; ++b) {
-      const double u = counter.next(std::arg(corr[k](blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1])));
-      unwrapped[b * R + k] = u;
-      if (b < nref) phi_ref[k] += u / nref;
-    }
-  }
-  const std::size_t step = std::max<std::size_t>(1, (nb - nref + opt.max_points - 1) / opt.max_points);
-  std::vector<std::size_t> used;
-  for (std::size_t b = nref; b < nb; b += step) used.push_back(b);
-  const double ts = det.start_block * block_s, te = std::max(det.stop_block * block_s, ts + block_s);
-  const int nbasis = opt.amplitude_degree + 1;
-  const std::size_t rstep = std::max<std::size_t>(1, nref / std::max<std::size_t>(1, opt.max_points / 10));
-  auto solve = [&](Joint& J) {
-    ceres::Problem& problem = J.problem;
-    auto add = [&](std::size_t b, double* zp) {
-      const double t = std::clamp((b + 0.5) * block_s, ts, te);
-      std::array<double, kMaxCoeffs> basis{};
-      chebyshev(2 * (t - ts) / (te - ts) - 1, nbasis, basis.data());
-      for (std::size_t k = 0; k < R; ++k) {
-        auto* cost = new ceres::AutoDiffCostFunction<JointResidual, 2, 1, 5, kMaxCoeffs>(
-            new JointResidual{&rcv[k], blocks[(b * R + k) * 2], blocks[(b * R + k) * 2 + 1], basis});
-        problem.AddResidualBlock(cost, nullptr, zp, J.c[k].data(), J.amp[k].data());
-        J.terms.push_back({cost, zp});
-      }
-    };
-    for (std::size_t b = 0; b < nref; b += rstep, ++J.nres) add(b, &J.z_rest);
-    for (std::size_t j = 0; j < used.size(); ++j, ++J.nres) add(used[j], &J.z[j]);
-    problem.SetParameterBlockConstant(&J.z_rest);  // the gauge: at rest the sphere is at the release point
-    for (std::size_t k = 0; k < R; ++k) {
-      fit::bound_gain_skew(problem, J.c[k].data(), 2, 3);
-      fit::fix_unused_coeffs(problem, J.amp[k].data(), nbasis);
-    }
-    ceres::Solver::Options so = fit::solver_options(ceres::DENSE_SCHUR, opt.max_iterations);
-    auto* ordering = new ceres::ParameterBlockOrdering;
-    for (auto& zj : J.z) ordering->AddElementToGroup(&zj, 0);
-    // The heights are eliminated (group 0, one array: their order is fixed); the receivers'
-    // blocks each in a group of its own, because Ceres orders a group's blocks by address.
-    for (std::size_t k = 0; k < R; ++k) {
-      ordering->AddElementToGroup(J.c[k].data(), int(1 + 2 * k));
-      ordering->AddElementToGroup(J.amp[k].data(), int(2 + 2 * k));
-    }
-    so.linear_solver_ordering.reset(ordering);
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
-    J.usable = summary.IsSolutionUsable();
-    J.converged = summary.termination_type == ceres::CONVERGENCE;
-    if (!summary.iterations.empty()) J.last_cost_change = summary.iterations.back().cost_change;
-    J.cost = J.usable ? summary.final_cost : std::numeric_limits<double>::infinity();
-    J.why = summary.message;
-  };
-
-  // Two starts, the better kept. (a) Heights from all receivers' paths by least squares with
-  // the receivers' own corrections: right whenever those fits are sound. (b) Each receiver's
-  // own height history, their median at each instant, and constants from the linear fit
-  // against it: robust to a receiver whose ellipse fit went astray on a short arc.
-  auto a = std::make_unique<Joint>(R, used.size(), p0.z());
-  auto b = std::make_unique<Joint>(R, used.size(), p0.z());
-  std::vector<double> zk(R), zcur(R, p0.z());
-  double zls = p0.z();
-  for (std::size_t j = 0; j < used.size(); ++j) {
-    for (int it = 0; it < 8; ++it) {
-      double num = 0, den = 0;
-      for (std::size_t k = 0; k < R; ++k) {
-        const double meas = (unwrapped[used[j] * R + k] - phi_ref[k]) / rcv[k].k;
-        const double slope = path_slope(rcv[k], zls);
-        double sp;
-        num += slope * (meas - (path_at(rcv[k], zls, sp) - rcv[k].d0));
-        den += slope * slope;
-      }
-      zls += num / den;
-    }
-    a->z[j] = zls;
-    for (std::size_t k = 0; k < R; ++k) {
-      const double meas = (unwrapped[used[j] * R + k] - phi_ref[k]) / rcv[k].k;
-      for (int it = 0; it < 8; ++it) {
-        double sp;
-        const double slope = path_slope(rcv[k], zcur[k]);
-        if (std::abs(slope) < 1e-3) break;  // this receiver barely sees vertical motion here
-        zcur[k] += std::clamp((meas - (path_at(rcv[k], zcur[k], sp) - rcv[k].d0)) / slope, -0.01, 0.01);
-      }
-      zk[k] = zcur[k];
-    }
-    std::nth_element(zk.begin(), zk.begin() + R / 2, zk.end());
-    b->z[j] = zk[R / 2];
-  }
-  for (std::size_t k = 0; k < R; ++k) {
-    a->c[k] = {initial[k].dc_i_v, initial[k].dc_q_v, initial[k].gain, initial[k].skew_rad,
-               std::remainder(phi_ref[k], 2 * M_PI)};
-    a->amp[k][0] = initial[k].amplitude_v;
-    std::tie(b->c[k], b->amp[k][0]) = linear_start(blocks, R, k, nref, used, b->z, rcv[k], initial[k]);
-  }
-  solve(*a);
-  double noise2 = 0;  // what the cost would be if only noise were left
-  for (std::size_t k = 0; k < R; ++k) noise2 += std::pow(det.noise_sigma_v[k], 2) * a->nres;
-  if (!a->usable || a->cost > 1.1 * noise2) solve(*b);  // 2 cost = sum of squares = 2 n sigma^2 per receiver
-  const std::unique_ptr<Joint> best = std::move(b->usable && b->cost < a->cost ? b : a);
+  const BlockPhases ph = block_phases(blocks, R, nref, initial);
+  const JointData d = joint_data(blocks, block_s, det, rcv, nref, opt);
+  double noise2;
+  const std::unique_ptr<Joint> best = best_start(d, ph, initial, det, scene.initial_position_m.z(), noise2);
   if (!best->usable) {
     res.message = "vertical model: the joint fit failed: " + best->why;
     return res;
   }
-  ceres::Problem& problem = best->problem;
-  std::vector<double>& z = best->z;
-  auto& c = best->c;
-  auto& amp = best->amp;
-  const std::size_t nres = best->nres;
-
-  // Misfit per receiver beyond its noise, turned into path by lambda / (2 pi A).
-  std::vector<double> rss(R, 0.0);
-  ceres::Problem::EvaluateOptions eo;
-  std::vector<double> residuals;
-  problem.Evaluate(eo, nullptr, &residuals, nullptr, nullptr);
-  for (std::size_t n = 0; n < nres; ++n)
-    for (std::size_t k = 0; k < R; ++k)
-      rss[k] += residuals[(n * R + k) * 2] * residuals[(n * R + k) * 2] +
-                residuals[(n * R + k) * 2 + 1] * residuals[(n * R + k) * 2 + 1];
-  double chi2 = 0, mis2 = 0;
-  res.iq = initial;
-  for (std::size_t k = 0; k < R; ++k) {
-    const double s2 = std::pow(det.noise_sigma_v[k], 2);
-    chi2 += rss[k] / s2;
-    // Excess variance beyond the noise, less twice what the noise estimate's own scatter and
-    // the residual's sampling could produce by chance.
-    const double slack = 2 * s2 * std::sqrt(2.0 / std::max<std::size_t>(det.noise_samples, 1) + 1.0 / nres);
-    const double excess = std::max(0.0, rss[k] / (2.0 * nres) - s2 - slack);
-    mis2 += excess * std::pow(lambda / (2 * M_PI * amp[k][0]), 2) / R;
-    auto& q = res.iq[k];
-    q.dc_i_v = c[k][0], q.dc_q_v = c[k][1], q.gain = c[k][2], q.skew_rad = c[k][3];
-    q.amplitude_v = amp[k][0];
-    for (int j = 1; j < nbasis; ++j) q.amplitude_v += amp[k][j] * (j % 2 ? -1.0 : 1.0);  // T_j(-1)
-    q.residual_rms_v = std::sqrt(rss[k] / (2.0 * nres));
-    q.method = "vertical joint";
-  }
-  const std::size_t deep = std::size_t(std::min_element(z.begin(), z.end()) - z.begin());
-  JointCovariance cov;
-  if (joint_covariance(*best, R, nbasis, &z[deep], cov)) {
-    double s2 = 0;  // pooled residual variance: the heights draw on every receiver
-    for (std::size_t k = 0; k < R; ++k) s2 += rss[k] / (2.0 * nres * R);
-    res.deepest_sigma_m = std::sqrt(std::max(0.0, cov.z_var * s2));
-    for (std::size_t k = 0; k < R; ++k) {
-      const Eigen::Matrix<double, 5, 5>& m = cov.c[k];
-      const double s2 = rss[k] / (2.0 * nres);  // residual variance of this receiver
-      auto& q = res.iq[k];
-      q.dc_i_sigma_v = std::sqrt(std::max(0.0, m(0, 0) * s2));
-      q.dc_q_sigma_v = std::sqrt(std::max(0.0, m(1, 1) * s2));
-      q.gain_sigma = std::sqrt(std::max(0.0, m(2, 2) * s2));
-      q.skew_sigma_rad = std::sqrt(std::max(0.0, m(3, 3) * s2));
-    }
-  }
-  const double dof = std::max(1.0, 2.0 * nres * R - double(used.size()) - R * (5.0 + nbasis));
-  res.reduced_chi2 = chi2 / dof;
-  res.misfit_m = std::sqrt(mis2);
-  res.time_s.reserve(used.size());
-  for (std::size_t j = 0; j < used.size(); ++j) res.time_s.push_back((used[j] + 0.5) * block_s);
-  res.z_m = z;
-  res.ok = true;
-  res.vertical = res.misfit_m <= opt.max_misfit_m;
-  res.message = fmt::format("vertical model: reduced chi-square {:.3g}, path misfit {:.3g} um: {}", res.reduced_chi2,
-                            1e6 * res.misfit_m, res.vertical ? "adequate" : "the motion is not vertical");
-  res.converged = best->converged;
-  if (!res.converged)  // the chi-square's fall per iteration: 2 cost change / the receivers' mean noise variance
-    res.convergence = fmt::format(
-        "vertical model: the joint fit stopped at vertical.max_iterations = {} before converging, its chi-square still "
-        "falling by {:.2g} per iteration (a long, flat valley, as short arcs make: the constants and heights are "
-        "less certain than their sigmas say)",
-        opt.max_iterations, 2 * best->last_cost_change * double(R * nres) / std::max(noise2, 1e-300));
+  const std::vector<double> rss = receiver_rss(*best, R);
+  double chi2, mis2;
+  receiver_constants(*best, rss, det, lambda, d.nbasis, initial, res, chi2, mis2);
+  receiver_sigmas(*best, d.nbasis, rss, res);
+  summarise(*best, d, chi2, mis2, noise2, opt, res);
   return res;
 }
 
