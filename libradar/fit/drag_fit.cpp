@@ -92,33 +92,24 @@ double cost_at(const Law& law, const double* p, const std::vector<double>& t, co
   return s;
 }
 
-}  // namespace
-
-void DragFitOptions::validate() const {
-  require(max_step_s >= 1e-6 && max_step_s <= 1e-3, "drag.max_step_s", max_step_s, "in [1e-6, 1e-3] s");
-  require(pre_contact_s >= 0 && pre_contact_s <= 0.1, "drag.pre_contact_s", pre_contact_s, "in [0, 0.1] s");
-  require(post_stop_s >= 0 && post_stop_s <= 1, "drag.post_stop_s", post_stop_s, "in [0, 1] s");
-  require(min_depth_m > 0 && min_depth_m <= 1, "drag.min_depth_m", min_depth_m, "in (0, 1] m");
-  require(min_points >= 5 && min_points <= 1000000, "drag.min_points", double(min_points), "in [5, 1e6]");
-  require(max_iterations >= 1 && max_iterations <= 1000, "drag.max_iterations", max_iterations, "in [1, 1000]");
-  require(max_residual_rms_m > 0 && max_residual_rms_m <= 0.1, "drag.max_residual_rms_m", max_residual_rms_m,
-          "in (0, 0.1] m");
-}
-
-DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
-  opt.validate();
+// The run's checks, and its deepest point (ProcessingError or ConfigError naming the source).
+std::size_t deepest_point(const PenetrationData& d, const DragFitOptions& opt) {
   if (d.time_s.size() != d.depth_m.size() || d.time_s.empty())
     throw ProcessingError(d.source + ": no trajectory to fit the drag law to");
   if (!(d.mass_kg > 0) || !(d.drag_length_m > 0) || !(d.gravity_mps2 > 0))
     throw ConfigError(fmt::format("{}: mass {} kg, drag length {} m, g {} m/s^2: must be > 0", d.source, d.mass_kg,
                                   d.drag_length_m, d.gravity_mps2));
-  // The window: some free fall before contact, the penetration, a little of the rest after.
   const auto deepest = std::max_element(d.depth_m.begin(), d.depth_m.end()) - d.depth_m.begin();
   if (d.depth_m[std::size_t(deepest)] < opt.min_depth_m)
     throw ProcessingError(fmt::format("{}: no penetration: the deepest point is {:.2f} mm below first contact", d.source,
                                       1e3 * d.depth_m[std::size_t(deepest)]));
-  const double t_from = d.impact_time_s - opt.pre_contact_s, t_to = d.time_s[std::size_t(deepest)] + opt.post_stop_s;
-  DragFitResult res;
+  return std::size_t(deepest);
+}
+
+// The window into res.time_s and res.depth_m: some free fall before contact, the
+// penetration, a little of the rest after. ProcessingError when the penetration is too short.
+void take_window(const PenetrationData& d, const DragFitOptions& opt, std::size_t deepest, DragFitResult& res) {
+  const double t_from = d.impact_time_s - opt.pre_contact_s, t_to = d.time_s[deepest] + opt.post_stop_s;
   std::size_t in_bed = 0;
   for (std::size_t i = 0; i < d.time_s.size(); ++i)
     if (d.time_s[i] >= t_from && d.time_s[i] <= t_to) {
@@ -129,13 +120,13 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
   if (in_bed < opt.min_points)
     throw ProcessingError(fmt::format("{}: too short: {} trajectory points in the penetration, at least {} needed",
                                       d.source, in_bed, opt.min_points));
-  const Law law{d.mass_kg, d.gravity_mps2, d.drag_length_m, opt.max_step_s};
+}
 
-  // Start: the best of a coarse grid in (log gamma, log kappa), the impact as given. A release
-  // at the surface has no free fall to time its contact: the motion's detection is a few
-  // milliseconds late, so the contact time is searched too.
-  const bool at_surface = d.impact_speed_mps < 0.01;
-  double p[4] = {0.0, 0.0, at_surface ? 0.0 : d.impact_speed_mps, d.impact_time_s};
+// Start: the best of a coarse grid in (log gamma, log kappa), the impact as given. A release
+// at the surface has no free fall to time its contact: the motion's detection is a few
+// milliseconds late, so the contact time is searched too.
+void grid_start(const Law& law, const PenetrationData& d, const DragFitResult& res, bool at_surface, double* p) {
+  p[0] = 0.0, p[1] = 0.0, p[2] = at_surface ? 0.0 : d.impact_speed_mps, p[3] = d.impact_time_s;
   double best = std::numeric_limits<double>::infinity();
   for (double dt = at_surface ? -0.01 : 0.0; dt <= (at_surface ? 0.002 : 0.0) + 1e-9; dt += 0.001)
     for (double lg = -4; lg <= 0.01; lg += 0.5)
@@ -144,23 +135,36 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
         const double c = cost_at(law, q, res.time_s, res.depth_m);
         if (c < best) best = c, p[0] = q[0], p[1] = q[1], p[3] = q[3];
       }
+}
 
-  ceres::Problem problem;
+// Held: the impact when not refined; the speed of a release at the surface (0: its sign
+// and the contact time would trade places).
+struct Held {
+  std::vector<int> held;    // the parameters held
+  std::vector<int> column;  // each parameter's column in the Jacobian, -1 held
+  int np;                   // parameters fitted
+};
+
+Held held_parameters(const DragFitOptions& opt, bool at_surface) {
+  Held h;
+  if (!opt.refine_impact || at_surface) h.held.push_back(2);
+  if (!opt.refine_impact) h.held.push_back(3);
+  h.column.assign(4, -1);
+  for (int k = 0, c = 0; k < 4; ++k)
+    if (std::find(h.held.begin(), h.held.end(), k) == h.held.end()) h.column[std::size_t(k)] = c++;
+  h.np = 4 - int(h.held.size());
+  return h;
+}
+
+// LM on the window's depths, the law integrated inside the cost; p from the start to the fit.
+void solve_law(ceres::Problem& problem, const Law& law, const DragFitResult& res, const Held& h,
+               const DragFitOptions& opt, const std::string& source, double* p) {
   auto* cost = new ceres::DynamicAutoDiffCostFunction<DragCost, 4>(
       new DragCost{&law, &res.time_s, &res.depth_m});
   cost->AddParameterBlock(4);
   cost->SetNumResiduals(int(res.time_s.size()));
   problem.AddResidualBlock(cost, nullptr, p);
-  // Held: the impact when not refined; the speed of a release at the surface (0: its sign
-  // and the contact time would trade places).
-  std::vector<int> held;
-  if (!opt.refine_impact || at_surface) held.push_back(2);
-  if (!opt.refine_impact) held.push_back(3);
-  if (!held.empty()) problem.SetManifold(p, new ceres::SubsetManifold(4, held));
-  std::vector<int> column(4, -1);  // each parameter's column in the Jacobian, -1 held
-  for (int k = 0, c = 0; k < 4; ++k)
-    if (std::find(held.begin(), held.end(), k) == held.end()) column[std::size_t(k)] = c++;
-  const int np = 4 - int(held.size());
+  if (!h.held.empty()) problem.SetManifold(p, new ceres::SubsetManifold(4, h.held));
   problem.SetParameterLowerBound(p, 0, 0.0);
   problem.SetParameterLowerBound(p, 1, 0.0);
   ceres::Solver::Options so;
@@ -170,10 +174,19 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
   so.parameter_tolerance = 1e-12;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
-  if (!summary.IsSolutionUsable()) throw ProcessingError(d.source + ": the drag fit failed: " + summary.message);
+  if (!summary.IsSolutionUsable()) throw ProcessingError(source + ": the drag fit failed: " + summary.message);
+}
 
-  // Covariance from the Jacobian by QR, the residual scatter inflated for its correlation
-  // (the trajectory is smoothed, so neighbouring residuals are not independent).
+struct LawCovariance {
+  Eigen::MatrixXd cov;  // of the fitted parameters, in their Jacobian columns
+  double rms;           // of the residuals [m]
+  Eigen::Index n;       // residuals
+};
+
+// Covariance from the Jacobian by QR, the residual scatter inflated for its correlation
+// (the trajectory is smoothed, so neighbouring residuals are not independent).
+LawCovariance law_covariance(ceres::Problem& problem, int np, const PenetrationData& d, const DragFitResult& res,
+                             const double* p) {
   std::vector<double> r;
   ceres::CRSMatrix crs;
   problem.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &r, nullptr, &crs);
@@ -198,15 +211,11 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
     const Eigen::VectorXd shift = qr.solve(dz);
     cov += shift * shift.transpose();
   }
-  const double rms = std::sqrt(e.squaredNorm() / double(n));
-  if (!(rms <= opt.max_residual_rms_m))
-    throw ProcessingError(fmt::format("{}: the drag law does not fit this run: {:.3g} mm RMS left (at most {:.3g} mm "
-                                      "expected); is the impact time right?",
-                                      d.source, 1e3 * rms, 1e3 * opt.max_residual_rms_m));
-  if (!cov.allFinite())
-    throw ProcessingError(d.source + ": the penetration does not determine gamma and kappa (a rank-deficient fit)");
+  return {cov, std::sqrt(e.squaredNorm() / double(n)), n};
+}
 
-  // z_max and the stop time, and their sigmas by the delta method through the integration.
+// z_max and the stop time, and their sigmas by the delta method through the integration.
+void depth_and_stop(const Law& law, const double* p, const Eigen::MatrixXd& cov, const Held& h, DragFitResult& res) {
   using Jet = ceres::Jet<double, 4>;
   Jet pj[4];
   for (int k = 0; k < 4; ++k) pj[k] = Jet(p[k], k);
@@ -217,29 +226,37 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
   law.run(pj, t_ext, zj.data(), vj.data(), &stop);
   const Jet zmax = zj.back();
   auto sigma_of = [&](const Jet& x) {
-    Eigen::VectorXd g(np);
+    Eigen::VectorXd g(h.np);
     for (int k = 0; k < 4; ++k)
-      if (column[std::size_t(k)] >= 0) g(column[std::size_t(k)]) = x.v(k);
+      if (h.column[std::size_t(k)] >= 0) g(h.column[std::size_t(k)]) = x.v(k);
     return std::sqrt(std::max(0.0, g.dot(cov * g)));
   };
-  res.gamma_kg_per_m = p[0], res.gamma_sigma = std::sqrt(cov(0, 0));
-  res.kappa_n_per_m = p[1], res.kappa_sigma = std::sqrt(cov(1, 1));
-  res.impact_speed_mps = p[2], res.impact_time_s = p[3];
-  if (column[2] >= 0) res.impact_speed_sigma_mps = std::sqrt(cov(column[2], column[2]));
-  if (column[3] >= 0) res.impact_time_sigma_s = std::sqrt(cov(column[3], column[3]));
   res.z_max_m = zmax.a, res.z_max_sigma_m = sigma_of(zmax);
   res.stop_time_s = stop.a;
   if (stop.a >= 0) res.stop_time_sigma_s = sigma_of(stop);
-  res.residual_rms_m = rms;
+}
+
+// The parameters and their sigmas, and the fitted model at the window's times.
+void law_result(const Law& law, const PenetrationData& d, const double* p, const LawCovariance& fit, const Held& h,
+                DragFitResult& res) {
+  const Eigen::MatrixXd& cov = fit.cov;
+  res.gamma_kg_per_m = p[0], res.gamma_sigma = std::sqrt(cov(0, 0));
+  res.kappa_n_per_m = p[1], res.kappa_sigma = std::sqrt(cov(1, 1));
+  res.impact_speed_mps = p[2], res.impact_time_s = p[3];
+  if (h.column[2] >= 0) res.impact_speed_sigma_mps = std::sqrt(cov(h.column[2], h.column[2]));
+  if (h.column[3] >= 0) res.impact_time_sigma_s = std::sqrt(cov(h.column[3], h.column[3]));
+  depth_and_stop(law, p, cov, h, res);
+  res.residual_rms_m = fit.rms;
   res.accelerating_phase = d.mass_kg * d.gravity_mps2 > p[0] * p[2] * p[2];
-  res.points = std::size_t(n);
+  res.points = std::size_t(fit.n);
   res.model_depth_m.assign(res.time_s.size(), 0.0);
   res.model_speed_mps.assign(res.time_s.size(), 0.0);
   double st;
   law.run(p, res.time_s, res.model_depth_m.data(), res.model_speed_mps.data(), &st);
-  const bool moving = stop.a < 0 || stop.a > res.time_s.back();
-  if (moving) res.stop_time_s = -1, res.stop_time_sigma_s = 0;
-  res.ok = true;
+}
+
+// The message, with what to distrust: an extrapolated z_max, a poorly determined gamma.
+void describe(const PenetrationData& d, bool moving, DragFitResult& res) {
   res.message = fmt::format("drag law: gamma {:.4g} +- {:.2g} kg/m, kappa {:.4g} +- {:.2g} N/m, z_max {:.2f} +- {:.2g} mm, "
                             "residual RMS {:.3g} um",
                             res.gamma_kg_per_m, res.gamma_sigma, res.kappa_n_per_m, res.kappa_sigma, 1e3 * res.z_max_m,
@@ -249,6 +266,45 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
     res.message += d.depth_scale_sigma > 0 ? "; gamma is poorly determined: the depth scale is uncertain (short I/Q arcs; "
                                              "calibrated receiver constants would fix it)"
                                            : "; gamma is poorly determined by this penetration (too slow for v^2 to tell)";
+}
+
+}  // namespace
+
+void DragFitOptions::validate() const {
+  require(max_step_s >= 1e-6 && max_step_s <= 1e-3, "drag.max_step_s", max_step_s, "in [1e-6, 1e-3] s");
+  require(pre_contact_s >= 0 && pre_contact_s <= 0.1, "drag.pre_contact_s", pre_contact_s, "in [0, 0.1] s");
+  require(post_stop_s >= 0 && post_stop_s <= 1, "drag.post_stop_s", post_stop_s, "in [0, 1] s");
+  require(min_depth_m > 0 && min_depth_m <= 1, "drag.min_depth_m", min_depth_m, "in (0, 1] m");
+  require(min_points >= 5 && min_points <= 1000000, "drag.min_points", double(min_points), "in [5, 1e6]");
+  require(max_iterations >= 1 && max_iterations <= 1000, "drag.max_iterations", max_iterations, "in [1, 1000]");
+  require(max_residual_rms_m > 0 && max_residual_rms_m <= 0.1, "drag.max_residual_rms_m", max_residual_rms_m,
+          "in (0, 0.1] m");
+}
+
+DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
+  opt.validate();
+  const std::size_t deepest = deepest_point(d, opt);
+  DragFitResult res;
+  take_window(d, opt, deepest, res);
+  const Law law{d.mass_kg, d.gravity_mps2, d.drag_length_m, opt.max_step_s};
+  const bool at_surface = d.impact_speed_mps < 0.01;
+  double p[4];
+  grid_start(law, d, res, at_surface, p);
+  const Held h = held_parameters(opt, at_surface);
+  ceres::Problem problem;
+  solve_law(problem, law, res, h, opt, d.source, p);
+  const LawCovariance fit = law_covariance(problem, h.np, d, res, p);
+  if (!(fit.rms <= opt.max_residual_rms_m))
+    throw ProcessingError(fmt::format("{}: the drag law does not fit this run: {:.3g} mm RMS left (at most {:.3g} mm "
+                                      "expected); is the impact time right?",
+                                      d.source, 1e3 * fit.rms, 1e3 * opt.max_residual_rms_m));
+  if (!fit.cov.allFinite())
+    throw ProcessingError(d.source + ": the penetration does not determine gamma and kappa (a rank-deficient fit)");
+  law_result(law, d, p, fit, h, res);
+  const bool moving = res.stop_time_s < 0 || res.stop_time_s > res.time_s.back();
+  if (moving) res.stop_time_s = -1, res.stop_time_sigma_s = 0;
+  res.ok = true;
+  describe(d, moving, res);
   return res;
 }
 
