@@ -1,31 +1,19 @@
-// Batch track (batch_track.h): the Ceres problem is built here so that ceres/ceres.h stays out
-// of every other translation unit.
-//
-// Averaging error. A block of m consecutive samples is fitted by its mean path against the
-// path at the block's mean model position. The mean position is exact for the model (the
-// parabola's mean uses mean(tau^2) = mean(tau)^2 + var(t), the knots are linear in time), so
-// what is left is the curvature of the path in space: d(p) is a sum of two distances whose
-// Hessians (I - u u^T) / |p - a| have eigenvalues <= 1 / |p - a|, hence
-//   |mean_n d(p_n) - d(mean_n p_n)| <= (1/|p - tx| + 1/|p - rx_k|) |v|^2 var(t) / 2,
-//   var(t) = (m^2 - 1) / (12 fs^2),
-// plus the bed term's kink in the one block where a leg crosses the surface. At |v| = 3 m/s,
-// antennas >= 1 m away, K = 40 at 200 kHz: 2 * 9 * 3.3e-9 / 2 = 3e-8 m, against a block
-// noise sigma_d / sqrt(40) ~ 1.6e-5 m for sigma_d ~ 1e-4 m.
+// Batch track (batch_track.h): the starts, the passes and the outputs; one pass's Ceres problem
+// is built in batch_track_pass.cpp. ceres/ceres.h stays in these two, so that it stays out of
+// every translation unit that uses the batch track (batch_track.h is free of it).
 #include "libradar/locate/batch_track.h"
 
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <functional>
-#include <memory>
 
 #include "libradar/base/errors.h"
 #include "libradar/base/optics.h"
-#include "libradar/iq/fit_common.h"
 #include "libradar/locate/batch_track_model.h"
+#include "libradar/locate/batch_track_pass.h"
 #include "libradar/locate/locate.h"
 
 namespace radar {
@@ -58,185 +46,7 @@ std::size_t first_contact_index(const Vec3* positions, std::size_t n, std::size_
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 using namespace batch;
-
-struct Setup {
-  const Geometry* g;
-  BedModel bed;
-  const Scene* scene;
-  const BatchTrackInput* in;
-  BatchTrackOptions opt;
-  std::size_t R, N;
-  double fs;
-};
-
-template <int D>
-struct PassOutcome {
-  ceres::Solver::Summary summary;
-  bool cov_ok = false;
-  Eigen::Matrix<double, 2 * D, 2 * D> cov = Eigen::Matrix<double, 2 * D, 2 * D>::Zero();
-  std::size_t blocks = 0, parameters = 0, nonzeros = 0;
-  double solve_s = 0, cov_s = 0;
-};
-
-struct Block {
-  std::size_t a, b;  // samples [a, b)
-  long interval;     // 0: flight; j >= 1: between knots j - 1 and j
-};
-
-// Knots whose residuals the flight covariance needs: the flight touches knots 1..S only, and
-// the knots' influence on those decays along the chain as exp(-t / tau) with tau = (r / q)^(1 /
-// (2S)) the prior's smoothing time (r = sigma_p^2 / fs the position noise density). 40 tau with
-// sigma_p = 10 sigma_d (a GDOP of 10) leaves exp(-40) of the far knots' effect.
-template <int D>
-std::size_t near_knots(const Setup& s, const Model<D>& m) {
-  const double sp = 10 * *std::max_element(s.in->path_sigma_m.begin(), s.in->path_sigma_m.end());
-  const double tau = std::pow(sp * sp / s.fs / s.opt.smoothing_psd, 1.0 / (2 * s.opt.smoothing_order));
-  const double w = std::ceil(40 * tau / m.h()) + s.opt.smoothing_order + 1;
-  return std::size_t(std::min(double(m.M), std::max(w, double(s.opt.smoothing_order + 2))));
-}
-
-// One Ceres solve: the flight's observations alone (full = false, to place the indices cheaply)
-// or the whole model.
-template <int D>
-PassOutcome<D> solve_pass(const Setup& s, Model<D>& m, bool fit_flight, bool full) {
-  PassOutcome<D> out;
-  const Ctx ctx{s.g, &s.bed, m.p0, m.g, int(s.R)};
-  const std::size_t B = s.opt.average_observations ? m.K : 1;
-  const std::size_t M = full ? m.M : 0;
-  std::vector<Block> blocks;
-  blocks.reserve((m.nc - m.nr) / B + 1 + M * ((m.K + B - 1) / B));
-  for (std::size_t a = m.nr; a < m.nc; a += B) blocks.push_back({a, std::min(a + B, m.nc), 0});
-  for (std::size_t j = 1; j <= M; ++j) {
-    const std::size_t end = std::min(m.nc + j * m.K, m.N);
-    for (std::size_t a = m.nc + (j - 1) * m.K; a < end; a += B) blocks.push_back({a, std::min(a + B, end), long(j)});
-  }
-  std::vector<double> obs(blocks.size() * s.R), w(blocks.size() * s.R);
-  for (std::size_t i = 0; i < blocks.size(); ++i) {
-    const Block& bl = blocks[i];
-    const double cnt = double(bl.b - bl.a);
-    for (std::size_t k = 0; k < s.R; ++k) {
-      double sum = 0;
-      for (std::size_t n = bl.a; n < bl.b; ++n) sum += s.in->paths_m[n * s.R + k];
-      obs[i * s.R + k] = sum / cnt;
-      w[i * s.R + k] = std::sqrt(cnt) / s.in->path_sigma_m[k];
-    }
-  }
-
-  ceres::Problem::Options po;
-  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;  // the interior prior is shared
-  po.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  po.disable_all_safety_checks = true;  // every block is built here, consistently: saves ~1 us per block
-  ceres::Problem problem(po), near(po);  // near: the flight and the knots it sees, for the covariance
-  const bool want_cov = full && fit_flight && s.opt.covariance;
-  const long W = want_cov ? long(near_knots(s, m)) : -1;
-  std::vector<std::unique_ptr<ceres::CostFunction>> costs;
-  costs.reserve(blocks.size() + 8);
-  double* f = m.f.data();
-  auto knot_ptr = [&](long j) { return m.q.data() + std::size_t(j) * D; };
-  auto add = [&](ceres::CostFunction* c, const std::vector<double*>& params, bool own, long last_knot) {
-    if (own) costs.emplace_back(c);
-    problem.AddResidualBlock(c, nullptr, params);
-    if (last_knot <= W) near.AddResidualBlock(c, nullptr, params);
-    std::size_t cols = 0;
-    for (std::size_t i = 0; i < params.size(); ++i) cols += std::size_t(c->parameter_block_sizes()[i]);
-    out.nonzeros += std::size_t(c->num_residuals()) * cols;
-    ++out.blocks;
-  };
-  problem.AddParameterBlock(f, 2 * D);
-  for (std::size_t i = 0; i < blocks.size(); ++i) {
-    const Block& bl = blocks[i];
-    const double* o = &obs[i * s.R];
-    const double* wi = &w[i * s.R];
-    const double cnt = double(bl.b - bl.a), mid = 0.5 * double(bl.a + bl.b - 1);
-    if (bl.interval == 0) {
-      const double t = m.tau(mid), var = (cnt * cnt - 1) / (12 * m.fs * m.fs);
-      add(new ceres::AutoDiffCostFunction<FlightObs<D>, ceres::DYNAMIC, 2 * D>(
-              new FlightObs<D>{&ctx, o, wi, t, t * t + var}, int(s.R)),
-          {f}, true, 0);
-    } else {
-      const long j = bl.interval;
-      const double u = (mid - double(m.nc + std::size_t(j - 1) * m.K)) / double(m.K);
-      if (j == 1)
-        add(new ceres::AutoDiffCostFunction<ContactObs<D>, ceres::DYNAMIC, 2 * D, D>(
-                new ContactObs<D>{&ctx, o, wi, u, m.tau(double(m.nc))}, int(s.R)),
-            {f, knot_ptr(1)}, true, 1);
-      else
-        add(new ceres::AutoDiffCostFunction<KnotObs<D>, ceres::DYNAMIC, D, D>(new KnotObs<D>{&ctx, o, wi, u}, int(s.R)),
-            {knot_ptr(j - 1), knot_ptr(j)}, true, j);
-    }
-  }
-  // Smoothness prior: the S-th difference of knots h apart under a white S-th derivative of
-  // spectral density q has variance q c_S h^(2S-1) (the difference is the process convolved
-  // with S boxes of width h: c_2 = 2/3, c_3 = 11/20).
-  const int S = s.opt.smoothing_order;
-  const double h = m.h(), cS = S == 2 ? 2.0 / 3.0 : 11.0 / 20.0;
-  const double wp = 1.0 / std::sqrt(s.opt.smoothing_psd * cS * std::pow(h, 2 * S - 1));
-  static constexpr double c2[3] = {1, -2, 1}, c3[4] = {-1, 3, -3, 1};
-  const double* coeff = S == 2 ? c2 : c3;
-  std::unique_ptr<ceres::CostFunction> interior;
-  if (S == 2)
-    interior = std::make_unique<InteriorPrior<D, 2>>(wp);
-  else
-    interior = std::make_unique<InteriorPrior<D, 3>>(wp);
-  for (long first = -(S - 1); first <= long(M) - S; ++first) {
-    if (first >= 1) {
-      std::vector<double*> ps;
-      for (long j = first; j <= first + S; ++j) ps.push_back(knot_ptr(j));
-      add(interior.get(), ps, false, first + S);
-      continue;
-    }
-    auto* bp = new BoundaryPrior<D>{m.g, wp, S + 1, {}, {}, {}};
-    auto* cost = new ceres::DynamicAutoDiffCostFunction<BoundaryPrior<D>, 4>(bp);
-    cost->AddParameterBlock(2 * D);
-    std::vector<double*> ps{f};
-    for (int i = 0; i <= S; ++i) {
-      const long j = first + i;
-      bp->coeff[i] = coeff[i];
-      bp->tau[i] = m.tau(double(m.nc)) + double(j) * h;
-      bp->block[i] = j <= 0 ? 0 : int(ps.size());
-      if (j > 0) {
-        cost->AddParameterBlock(D);
-        ps.push_back(knot_ptr(j));
-      }
-    }
-    cost->SetNumResiduals(D);
-    add(cost, ps, true, first + S);
-  }
-  if (!fit_flight) problem.SetParameterBlockConstant(f);
-  out.parameters = std::size_t(problem.NumParameters()) - (fit_flight ? 0 : 2 * D);
-
-  ceres::Solver::Options so =
-      fit::solver_options(full ? ceres::SPARSE_NORMAL_CHOLESKY : ceres::DENSE_QR, s.opt.max_iterations);
-  so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;  // measured faster than EIGEN_SPARSE here (free mode 0.5 vs 0.7 s)
-  so.logging_type = ceres::SILENT;
-  // The problem is nearly linear but, with the prior, badly conditioned along the knot chain:
-  // LM's default damping (radius 1e4) holds the smooth modes back for a dozen iterations.
-  so.initial_trust_region_radius = 1e12;
-  const auto t0 = Clock::now();
-  ceres::Solve(so, &problem, &out.summary);
-  out.solve_s = seconds_since(t0);
-  m.sync_contact_knot();
-
-  if (want_cov && out.summary.IsSolutionUsable()) {
-    const auto t1 = Clock::now();
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::SPARSE_QR;
-    co.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-    co.num_threads = 1;
-    ceres::Covariance cov(co);
-    const std::vector<std::pair<const double*, const double*>> want{{f, f}};
-    if (cov.Compute(want, &near)) {
-      Eigen::Matrix<double, 2 * D, 2 * D, Eigen::RowMajor> c;
-      out.cov_ok = cov.GetCovarianceBlock(f, f, c.data());
-      out.cov = c;
-    }
-    out.cov_s = seconds_since(t1);
-  }
-  return out;
-}
 
 // Starting positions: the per-sample trajectory given, or the K-sample means of the paths
 // located here.
@@ -370,72 +180,67 @@ Model<D> rebased(const Model<D>& old, std::size_t nr, std::size_t nc, const std:
   return m;
 }
 
+// The passes' counts and times into res.
 template <int D>
-BatchTrackResult run(const Setup& s, Vec3* position, Vec3* velocity) {
-  BatchTrackResult res;
-  const auto t_start = Clock::now();
-  const Scene& sc = *s.scene;
-  const double g = sc.gravity_mps2, zc = sc.contact_z_m();
-  const std::size_t K = std::size_t(s.opt.knot_spacing);
-  const Coarse coarse = coarse_trajectory(s);
+void account(BatchTrackResult& res, const PassOutcome<D>& p) {
+  ++res.passes;
+  res.iterations += int(p.summary.iterations.size()) - 1;
+  res.solve_time_s += p.solve_s;
+  res.covariance_time_s += p.cov_s;
+}
 
-  Model<D> m;
-  m.fs = s.fs, m.g = g, m.p0 = sc.initial_position_m;
-  const std::size_t nr = s.in->release_index;
-  m.resize(s.N, nr, coarse_contact(coarse, nr, sc), K);
-  bool fit_flight = start_flight<D>(s, m, coarse);
+// The release and the contact from the model's parabola; the model rebased on them if either
+// moved (knots from knots_from, or left for start_knots). false when neither did.
+template <int D>
+bool refine_indices(Model<D>& m, bool fitted, double zc, const std::function<Vec3(std::size_t)>& knots_from) {
+  std::size_t nr2, nc2;
+  indices_from_parabola(m, fitted, zc, &nr2, &nc2);
+  // Two samples of mismatch cost less than g (2 / fs)^2 / 2 ~ 1e-9 m at 200 kHz: not worth a pass.
+  auto moved = [](std::size_t x, std::size_t y) { return (x > y ? x - y : y - x) > 2; };
+  if (!moved(nc2, m.nc) && !moved(nr2, m.nr)) return false;
+  m = rebased(m, nr2, nc2, knots_from);
+  return true;
+}
 
-  // The indices first, on the flight alone (a few thousand blocks, 2 or 6 unknowns): the
-  // contact where the parabola meets the contact height, the release at its vertex (a release
-  // from rest, as the rest model assumes). The data hardly see the contact themselves: the
-  // deceleration starts at gamma v^2 / m (~0.6 g in the bundled scene), a few samples of
-  // mismatch cost well under a micrometre, so a search over the contact sample minimising the
-  // cost would follow the noise, while the crossing is known to a fraction of a sample.
-  auto account = [&res](const PassOutcome<D>& p) {
-    ++res.passes;
-    res.iterations += int(p.summary.iterations.size()) - 1;
-    res.solve_time_s += p.solve_s;
-    res.covariance_time_s += p.cov_s;
-  };
-  auto refine = [&](Model<D>& mm, bool fitted, const std::function<Vec3(std::size_t)>& knots_from) {
-    std::size_t nr2, nc2;
-    indices_from_parabola(mm, fitted, zc, &nr2, &nc2);
-    // Two samples of mismatch cost less than g (2 / fs)^2 / 2 ~ 1e-9 m at 200 kHz: not worth a pass.
-    auto moved = [](std::size_t x, std::size_t y) { return (x > y ? x - y : y - x) > 2; };
-    if (!moved(nc2, mm.nc) && !moved(nr2, mm.nr)) return false;
-    mm = rebased(mm, nr2, nc2, knots_from);
-    return true;
-  };
+// The passes; returns the last. The indices first, on the flight alone (a few thousand
+// blocks, 2 or 6 unknowns): the contact where the parabola meets the contact height, the
+// release at its vertex (a release from rest, as the rest model assumes). The data hardly see
+// the contact themselves: the deceleration starts at gamma v^2 / m (~0.6 g in the bundled
+// scene), a few samples of mismatch cost well under a micrometre, so a search over the contact
+// sample minimising the cost would follow the noise, while the crossing is known to a
+// fraction of a sample. fit_flight: whether the flight is long enough to fit, kept up to date.
+template <int D>
+PassOutcome<D> fit_passes(const Setup& s, Model<D>& m, const Coarse& coarse, bool& fit_flight, BatchTrackResult& res) {
+  const double zc = s.scene->contact_z_m();
   if (s.opt.refine_indices)
     for (int i = 0; i < 6 && fit_flight; ++i) {
       const PassOutcome<D> p = solve_pass<D>(s, m, true, false);
-      account(p);
-      if (!p.summary.IsSolutionUsable() || !refine(m, true, nullptr)) break;
+      account(res, p);
+      if (!p.summary.IsSolutionUsable() || !refine_indices(m, true, zc, nullptr)) break;
       fit_flight = m.nc - m.nr >= std::size_t(s.opt.min_flight_samples);
     }
   if (!fit_flight) hold_at_rest(m);
   start_knots<D>(m, [&](std::size_t n) { return coarse.at(n); });
   PassOutcome<D> pass = solve_pass<D>(s, m, fit_flight, true);
-  account(pass);
+  account(res, pass);
   // Once more if the whole model moves the indices (the knots now know the contact better).
   if (s.opt.refine_indices && pass.summary.IsSolutionUsable()) {
     const Model<D> old = m;
-    if (refine(m, fit_flight, [&old](std::size_t n) { return old.position(n); })) {
+    if (refine_indices(m, fit_flight, zc, [&old](std::size_t n) { return old.position(n); })) {
       fit_flight = m.nc - m.nr >= std::size_t(s.opt.min_flight_samples);
       if (!fit_flight) hold_at_rest(m);
       pass = solve_pass<D>(s, m, fit_flight, true);
-      account(pass);
+      account(res, pass);
     }
   }
-  res.release_index = m.nr;
-  res.contact_index = m.nc;
-  res.flight_fitted = fit_flight;
-  res.knots = m.M;
-  res.parameters = pass.parameters;
-  res.residual_blocks = pass.blocks;
-  res.jacobian_nonzeros = pass.nonzeros;
+  return pass;
+}
 
-  // Outputs and the per-sample chi-square (also checks the averaging against every sample).
+// Outputs and the per-sample chi-square (also checks the averaging against every sample).
+// false when a position is not finite.
+template <int D>
+bool sample_outputs(const Setup& s, const Model<D>& m, bool fit_flight, Vec3* position, Vec3* velocity,
+                    BatchTrackResult& res) {
   double chi2 = 0, chi2_flight = 0;
   bool finite = true;
   std::vector<double> model(s.R);
@@ -456,8 +261,13 @@ BatchTrackResult run(const Setup& s, Vec3* position, Vec3* velocity) {
   res.reduced_chi2 = chi2 / dof;
   res.flight_reduced_chi2 =
       m.nc > m.nr ? chi2_flight / std::max(1.0, double((m.nc - m.nr) * s.R) - (fit_flight ? 2.0 * D : 0.0)) : 0.0;
+  return finite;
+}
 
-  // Flight parameters and the impact.
+// Flight parameters and the impact.
+template <int D>
+void flight_and_impact(const Setup& s, const Model<D>& m, const PassOutcome<D>& pass, BatchTrackResult& res) {
+  const double g = s.scene->gravity_mps2, zc = s.scene->contact_z_m();
   std::array<int, 2 * D> axes;  // of each fitted parameter in (p_r, v_r)
   for (int i = 0; i < D; ++i) axes[std::size_t(i)] = 3 - D + i, axes[std::size_t(D + i)] = 6 - D + i;
   Eigen::Matrix<double, 6, 1> f6 = Eigen::Matrix<double, 6, 1>::Zero();
@@ -472,25 +282,26 @@ BatchTrackResult run(const Setup& s, Vec3* position, Vec3* velocity) {
   const double disc = vz * vz + 2 * g * (zr - zc);
   const double t_contact = double(m.nr) / s.fs + (disc >= 0 ? (vz + std::sqrt(std::max(disc, 0.0))) / g : 0.0);
   res.impact_found = disc >= 0 && m.nc < s.N && t_contact <= double(s.N) / s.fs;
-  if (res.impact_found) {
-    const double vzc = std::sqrt(disc);  // downward z speed at contact
-    const double lat2 = D == 3 ? f6[3] * f6[3] + f6[4] * f6[4] : 0.0;
-    res.contact_time_s = t_contact;
-    res.impact_velocity_mps = Vec3(D == 3 ? f6[3] : 0.0, D == 3 ? f6[4] : 0.0, -vzc);
-    res.impact_speed_mps = std::sqrt(lat2 + disc);
-    if (res.impact_speed_mps > 0 && pass.cov_ok) {
-      Eigen::Matrix<double, 6, 1> J = Eigen::Matrix<double, 6, 1>::Zero();  // d speed / d(p_r, v_r)
-      J[2] = g / res.impact_speed_mps;
-      J[3] = f6[3] / res.impact_speed_mps;
-      J[4] = f6[4] / res.impact_speed_mps;
-      J[5] = vz / res.impact_speed_mps;
-      const double var = J.dot(res.flight_cov * J) * std::max(1.0, res.flight_reduced_chi2);
-      res.impact_speed_sigma_mps = std::sqrt(std::max(var, 0.0));
-    }
+  if (!res.impact_found) return;
+  const double vzc = std::sqrt(disc);  // downward z speed at contact
+  const double lat2 = D == 3 ? f6[3] * f6[3] + f6[4] * f6[4] : 0.0;
+  res.contact_time_s = t_contact;
+  res.impact_velocity_mps = Vec3(D == 3 ? f6[3] : 0.0, D == 3 ? f6[4] : 0.0, -vzc);
+  res.impact_speed_mps = std::sqrt(lat2 + disc);
+  if (res.impact_speed_mps > 0 && pass.cov_ok) {
+    Eigen::Matrix<double, 6, 1> J = Eigen::Matrix<double, 6, 1>::Zero();  // d speed / d(p_r, v_r)
+    J[2] = g / res.impact_speed_mps;
+    J[3] = f6[3] / res.impact_speed_mps;
+    J[4] = f6[4] / res.impact_speed_mps;
+    J[5] = vz / res.impact_speed_mps;
+    const double var = J.dot(res.flight_cov * J) * std::max(1.0, res.flight_reduced_chi2);
+    res.impact_speed_sigma_mps = std::sqrt(std::max(var, 0.0));
   }
+}
 
-  // Status.
-  const ceres::Solver::Summary& su = pass.summary;
+// Status: ok, or why not.
+void judge(const Setup& s, const ceres::Solver::Summary& su, bool fit_flight, bool cov_ok, bool finite,
+           BatchTrackResult& res) {
   res.ok = true;
   res.message = fit_flight ? "free fall fitted" : "fall too short to fit: from rest at the release point";
   if (su.termination_type != ceres::CONVERGENCE && su.termination_type != ceres::USER_SUCCESS) {
@@ -504,22 +315,52 @@ BatchTrackResult run(const Setup& s, Vec3* position, Vec3* velocity) {
     res.ok = false;
     res.message = fmt::format("the model does not fit the paths: chi2/dof = {:.3g} > batch.max_reduced_chi2 = {:.3g}",
                               res.reduced_chi2, s.opt.max_reduced_chi2);
-  } else if (fit_flight && s.opt.covariance && !pass.cov_ok) {
+  } else if (fit_flight && s.opt.covariance && !cov_ok) {
     res.ok = false;
     res.message = "the flight parameters are rank deficient (no covariance): the geometry cannot resolve them";
   }
-  if (!res.ok || !finite) {  // never NaN: finite placeholders where the solution is not usable
-    if (!finite) {
-      if (position) std::fill(position, position + s.N, sc.initial_position_m);
-      if (velocity) std::fill(velocity, velocity + s.N, Vec3::Zero());
-      res.release_position_m = sc.initial_position_m;
-      res.release_velocity_mps.setZero();
-      res.flight_cov.setZero();
-    }
-    if (!std::isfinite(res.reduced_chi2)) res.reduced_chi2 = res.flight_reduced_chi2 = 0;
-    if (!std::isfinite(res.impact_speed_mps) || !std::isfinite(res.impact_speed_sigma_mps))
-      res.impact_speed_mps = res.impact_speed_sigma_mps = 0, res.impact_found = false;
+}
+
+// Never NaN: finite placeholders where the solution is not usable.
+void placeholders(const Setup& s, bool finite, Vec3* position, Vec3* velocity, BatchTrackResult& res) {
+  if (res.ok && finite) return;
+  if (!finite) {
+    if (position) std::fill(position, position + s.N, s.scene->initial_position_m);
+    if (velocity) std::fill(velocity, velocity + s.N, Vec3::Zero());
+    res.release_position_m = s.scene->initial_position_m;
+    res.release_velocity_mps.setZero();
+    res.flight_cov.setZero();
   }
+  if (!std::isfinite(res.reduced_chi2)) res.reduced_chi2 = res.flight_reduced_chi2 = 0;
+  if (!std::isfinite(res.impact_speed_mps) || !std::isfinite(res.impact_speed_sigma_mps))
+    res.impact_speed_mps = res.impact_speed_sigma_mps = 0, res.impact_found = false;
+}
+
+template <int D>
+BatchTrackResult run(const Setup& s, Vec3* position, Vec3* velocity) {
+  BatchTrackResult res;
+  const auto t_start = Clock::now();
+  const Scene& sc = *s.scene;
+  const std::size_t K = std::size_t(s.opt.knot_spacing);
+  const Coarse coarse = coarse_trajectory(s);
+
+  Model<D> m;
+  m.fs = s.fs, m.g = sc.gravity_mps2, m.p0 = sc.initial_position_m;
+  const std::size_t nr = s.in->release_index;
+  m.resize(s.N, nr, coarse_contact(coarse, nr, sc), K);
+  bool fit_flight = start_flight<D>(s, m, coarse);
+  const PassOutcome<D> pass = fit_passes(s, m, coarse, fit_flight, res);
+  res.release_index = m.nr;
+  res.contact_index = m.nc;
+  res.flight_fitted = fit_flight;
+  res.knots = m.M;
+  res.parameters = pass.parameters;
+  res.residual_blocks = pass.blocks;
+  res.jacobian_nonzeros = pass.nonzeros;
+  const bool finite = sample_outputs(s, m, fit_flight, position, velocity, res);
+  flight_and_impact(s, m, pass, res);
+  judge(s, pass.summary, fit_flight, pass.cov_ok, finite, res);
+  placeholders(s, finite, position, velocity, res);
   res.total_time_s = seconds_since(t_start);
   return res;
 }

@@ -1,6 +1,6 @@
 #pragma once
 // Batch track: the "accurate" rung of locate. One least-squares fit of a motion model to all
-// the paths of a recording (Ceres, batch_track.cpp; this header stays free of Ceres):
+// the paths of a recording (Ceres, batch_track.cpp and batch_track_pass.cpp; this header stays free of Ceres):
 //   rest    n <  release:            p = scene.initial_position_m (known, nothing fitted);
 //   flight  release <= n < contact:  p = p_r + v_r tau - g z^ tau^2 / 2, tau = (n - release) / fs,
 //                                    6 unknowns (2 in vertical mode: z_r, v_rz);
@@ -30,7 +30,7 @@ struct BatchTrackOptions {
                                   // 0.2 ms, |a| = 30 m/s^2 (measured: K = 20 and 40 give the same
                                   // height RMSE, 40 is 3x faster)
   bool average_observations = true;  // fit K-sample means of the paths (the error is bounded in
-                                     // batch_track.cpp, < 3e-8 m at K = 40, 200 kHz); false: every
+                                     // batch_track_pass.cpp, < 3e-8 m at K = 40, 200 kHz); false: every
                                      // sample (about K times slower)
   int smoothing_order = 3;        // differences the prior acts on: 2 = white acceleration, 3 = white jerk
   double smoothing_psd = 1e6;     // spectral density of that white process, (0, 1e20]:

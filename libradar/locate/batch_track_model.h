@@ -1,5 +1,5 @@
 #pragma once
-// The batch track's model (batch_track.cpp only; it includes Ceres): the position of the
+// The batch track's model (batch_track*.cpp only; it includes Ceres): the position of the
 // rest, the free-fall parabola and the knots after contact, and the Ceres cost terms of the
 // path observations and the smoothness prior.
 #include <Eigen/Core>
