@@ -8,7 +8,7 @@
 
 using radar::CycleCounter;
 
-TEST_CASE("Unwrap: a fresh counter takes the first phase as it is, from either end of (-pi, pi]") {
+TEST_CASE("Unwrap: a fresh counter takes the first phase as it is, +-pi included") {
   for (double w : {M_PI, -M_PI, 3.0, -3.0, 0.0}) {
     CycleCounter c;
     CHECK(c.next(w) == w);  // |w| <= pi is no step from the counter's 0: no turn counted
