@@ -57,3 +57,6 @@ set_tests_properties("browser: dashboard" PROPERTIES FIXTURES_REQUIRED browser)
 # The installed tree alone, a consumer of the CMake package, the Debian package (tests/install).
 add_test(NAME "install: the installed tree works alone, a consumer builds against it, the Debian package"
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+# The tree's rules (tests/architecture/check_tree.py, docs/architecture.md).
+add_test(NAME "architecture: the tree keeps its rules" COMMAND /usr/bin/python3
+         ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_tree.py ${PROJECT_SOURCE_DIR})

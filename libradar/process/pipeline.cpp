@@ -13,56 +13,13 @@
 #include "libradar/locate/rts_smoother.h"
 #include "libradar/locate/slip_detect.h"
 #include "libradar/process/block_means.h"
+#include "libradar/process/motion_model.h"
 #include "libradar/process/stream_track.h"
 #include "libradar/recording/recording.h"
 
 namespace radar {
 
 namespace {
-
-// Why a trajectory cannot be the sphere's ("" if it can): a solve that did not converge, or a
-// path that leaves the space between the release point and the container.
-std::string implausible(const Tracked& t, const Scene& sc) {
-  const std::size_t N = t.traj.size();
-  if (t.locate.not_converged > N / 100)  // a few slow samples are noise; many mean the model does not hold
-    return fmt::format("locate did not converge on {:.1f} % of the samples", 100.0 * t.locate.not_converged / N);
-  const double margin = 0.02;  // metres beyond the container that noise or drift cannot explain
-  const double rmax = std::max(sc.bed_radius_m, sc.initial_position_m.head<2>().norm()) + margin;
-  for (std::size_t n = 0; n < N; ++n) {
-    const Vec3& p = t.traj.position_m[n];
-    if (p.z() > sc.initial_position_m.z() + margin || p.z() < sc.bed_surface_z_m - sc.bed_depth_m - margin ||
-        p.head<2>().norm() > rmax)
-      return fmt::format("the trajectory leaves the container at t = {:.4f} s ({:.3f}, {:.3f}, {:.3f}) m",
-                         t.traj.time_s[n], p.x(), p.y(), p.z());
-  }
-  return "";
-}
-
-// Per-sample SNR of each receiver, A^2 / (2 sigma^2), sigma of one sample = block sigma * sqrt(block).
-std::vector<double> per_sample_snr(const std::vector<ReceiverCorrection>& iq, const MotionDetection& det,
-                                   std::size_t block) {
-  std::vector<double> snr(iq.size());
-  for (std::size_t k = 0; k < iq.size(); ++k)
-    snr[k] = std::pow(iq[k].amplitude_v, 2) / (2 * std::pow(det.noise_sigma_v[k], 2) * double(block));
-  return snr;
-}
-
-// How well the located model explains the smoothed paths: the RMS residual against what the
-// noise alone leaves (R - unknowns of R paths' variance, each path's per-sample sigma
-// lambda / (2 pi sqrt(2 SNR)) times the smoothing's noise gain).
-struct Adequacy {
-  double reduced_chi2 = 0, misfit_m = 0;
-  bool fits(const VerticalFitOptions& o) const { return misfit_m <= o.max_misfit_m || reduced_chi2 <= o.max_reduced_chi2; }
-};
-Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambda, int degree, int unknowns) {
-  const double gain = SavitzkyGolay(t.half, degree).noise_gain();
-  const std::size_t R = snr.size();
-  double var = 0;
-  for (double s : snr) var += std::pow(lambda / (2 * M_PI) * gain, 2) / (2 * s) / double(R);
-  const double expected = var * double(R - unknowns) / double(R);
-  const double rms2 = std::pow(t.locate.residual_rms_m, 2);
-  return {expected > 0 ? rms2 / expected : 0.0, std::sqrt(std::max(0.0, rms2 - expected))};
-}
 
 // The RTS rung: a white-jerk Kalman filter and Rauch-Tung-Striebel pass over the unsmoothed
 // per-sample positions, each with its Cramer-Rao covariance; then the output samples. The
@@ -237,187 +194,148 @@ bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double mo
   return true;
 }
 
-}  // namespace
 
-ProcessResult process_recording(const std::string& path, const ProcessOptions& options) {
-  options.validate();
-  RecordingReader rd(path);
-  rd.bridge_non_finite_runs(options.max_bridged_samples);
-  const RecordingInfo info = effective_info(rd.info(), options, path);  // every stage locates with its geometry
-  const std::size_t R = info.num_receivers(), N = info.num_samples;
-  const double fs = info.sample_rate_hz;
-  ProcessOptions opt = options;  // what the scene declares, unless told otherwise
+// What the scene declares, unless the options say otherwise: the motion model, the plane, the
+// receivers' constants, the bed's index, a lateral drift.
+struct Declared {
+  ProcessOptions opt;
+  ModelRequest model;
+  bool estimate_bed = false;
+};
+
+Declared declared(const ProcessOptions& options, const RecordingInfo& info, const std::string& path) {
+  Declared d;
+  d.opt = options;
+  ProcessOptions& opt = d.opt;
   if (opt.motion_model == ProcessOptions::Motion::Scene)
     opt.motion_model = parse_enum<ProcessOptions::Motion>(info.scene.motion_model, "scene.motion_model");
-  const bool planar = opt.motion_model == ProcessOptions::Motion::Planar;
-  if (planar) {
+  d.model.motion = opt.motion_model;
+  d.model.planar = opt.motion_model == ProcessOptions::Motion::Planar;
+  if (d.model.planar) {
     if (opt.batch || opt.rts || opt.locate.mode != LocateOptions::Mode::Fast)
       throw ConfigError("motion_model planar: solved per sample by Gauss-Newton only (--mode fast, no --rts or --locate)");
     const double deg = std::isfinite(opt.plane_azimuth_deg) ? opt.plane_azimuth_deg : info.scene.plane_azimuth_deg;
     opt.locate.plane_azimuth_rad = deg * M_PI / 180;
   }
   if (opt.receiver_constants.empty() && opt.scene_receiver_constants) opt.receiver_constants = info.scene.receiver_constants;
-  using Declared = ProcessOptions::Declared;
-  auto declared = [](Declared d, bool scene) { return d == Declared::Scene ? scene : d == Declared::Yes; };
-  const bool estimate_bed = declared(opt.estimate_bed_index, info.scene.bed_index_model == "estimate");
+  using D = ProcessOptions::Declared;
+  auto given = [](D x, bool scene) { return x == D::Scene ? scene : x == D::Yes; };
+  d.estimate_bed = given(opt.estimate_bed_index, info.scene.bed_index_model == "estimate");
   // A free 3-D solve has x and y already: the drift is a model of the vertical drop.
-  const bool drifting =
-      declared(opt.lateral_drift, info.scene.lateral_drift) && opt.motion_model != ProcessOptions::Motion::Free && !planar;
-  if (R < 3)
-    throw ProcessingError(fmt::format("{}: {} receiver(s): locating in 3-D needs at least 3", path, R));
+  d.model.drifting = given(opt.lateral_drift, info.scene.lateral_drift) &&
+                     opt.motion_model != ProcessOptions::Motion::Free && !d.model.planar;
+  const std::size_t R = info.num_receivers();
+  if (R < 3) throw ProcessingError(fmt::format("{}: {} receiver(s): locating in 3-D needs at least 3", path, R));
   if (!opt.receiver_constants.empty() && opt.receiver_constants.size() != R)
     throw ConfigError(fmt::format("receiver_constants: {} given for {} receivers", opt.receiver_constants.size(), R));
+  return d;
+}
+
+ProcessResult started_result(const RecordingInfo& info, const ProcessOptions& opt) {
   ProcessResult res;
-  Laps lap(res.stage_seconds);
-  res.num_receivers = R;
-  res.sample_rate_hz = fs;
+  res.num_receivers = info.num_receivers();
+  res.sample_rate_hz = info.sample_rate_hz;
   res.geometry_source = opt.geometry_origin();
   if (!info.complete)
     res.diagnostics.push_back(fmt::format("the recording is incomplete (interrupted, or still being written): "
-                                          "processed its {} samples up to the last flush", N));
+                                          "processed its {} samples up to the last flush", info.num_samples));
   if (!info.gaps.empty())
     res.diagnostics.push_back(fmt::format("the recording has {} gap{} ({} samples missing, processed as zeros)",
                                           info.gaps.size(), info.gaps.size() == 1 ? "" : "s", info.missing_samples()));
+  return res;
+}
 
-  // Pass 1: where the motion is, and the receivers' IQ constants.
-  const BlockMeans bm = read_block_means(rd, opt);
+// Pass 1: where the motion is, and the receivers' own IQ constants (into res).
+struct Survey {
+  BlockMeans bm;
+  MotionDetection det;
+  std::vector<std::string> short_arcs;  // receivers whose arcs are too short for their own fit
+};
+
+Survey survey(RecordingReader& rd, const RecordingInfo& info, const ProcessOptions& opt, const std::string& path,
+              ProcessResult& res, Laps& lap) {
+  Survey s;
+  const std::size_t R = info.num_receivers();
+  const double fs = info.sample_rate_hz;
+  s.bm = read_block_means(rd, opt);
   lap("read block means");
-  const double block_s = bm.block / fs;
-  const MotionDetection det = detect_motion(bm.means, R, block_s, opt.motion);
-  if (!det.found) throw ProcessingError(fmt::format("{}: no motion found ({} samples)", path, N));
-  res.motion = {true, bm.t0(fs) + det.start_block * block_s, bm.t0(fs) + det.stop_block * block_s,
-                bm.first + det.reference_blocks * bm.block};
-  if (det.reference_blocks == 0 && bm.first == 0)
+  const double block_s = s.bm.block / fs;
+  s.det = detect_motion(s.bm.means, R, block_s, opt.motion);
+  if (!s.det.found) throw ProcessingError(fmt::format("{}: no motion found ({} samples)", path, info.num_samples));
+  res.motion = {true, s.bm.t0(fs) + s.det.start_block * block_s, s.bm.t0(fs) + s.det.stop_block * block_s,
+                s.bm.first + s.det.reference_blocks * s.bm.block};
+  if (s.det.reference_blocks == 0 && s.bm.first == 0)
     res.diagnostics.push_back("no rest before the motion: the first sample is taken as the release point");
-  check_clipping(bm, R, det, info, opt.max_clipped_fraction, path, res.diagnostics);
-  std::vector<std::string> short_arcs;
-  res.iq = fit_receivers(bm, R, det, block_s, opt, path, short_arcs);
+  check_clipping(s.bm, R, s.det, info, opt.max_clipped_fraction, path, res.diagnostics);
+  res.iq = fit_receivers(s.bm, R, s.det, block_s, opt, path, s.short_arcs);
   lap("IQ fit per receiver");
+  return s;
+}
+
+// After the model: a lateral drift, the bed's index, the RTS smoother, each where asked.
+void refine(Tracked& tr, const RecordingInfo& info, const Declared& d, const Survey& s, ModelDecision& m,
+            ProcessResult& res, LateralDrift& drift, Laps& lap) {
+  const ProcessOptions& opt = d.opt;
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
-  bool vertical = false;
-  std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit, adequate or not
-  using Motion = ProcessOptions::Motion;
-  const bool joint = opt.motion_model != Motion::Free && !planar && !drifting &&  // the joint fit: vertical, no drift
-                     (opt.joint_fit == ProcessOptions::JointFit::Always ||
-                      (opt.joint_fit == ProcessOptions::JointFit::Auto &&
-                       (opt.locate.mode == LocateOptions::Mode::Accurate || opt.batch || opt.rts || !short_arcs.empty())));
-  if (joint) {
-    const VerticalFitResult vf =
-        fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
-    vertical = vf.ok && (vf.vertical || opt.motion_model == Motion::Vertical);
-    if (!vf.ok || !vf.vertical) res.diagnostics.push_back(vf.message);
-    if (vf.ok && !vf.converged) res.diagnostics.push_back(vf.convergence);
-    res.vertical_reduced_chi2 = vf.reduced_chi2;
-    res.vertical_misfit_m = vf.misfit_m;
-    if (vf.ok) vertical_iq = vf.iq;
-    if (vertical) res.iq = vf.iq;
-    if (vertical && !vf.z_m.empty()) {
-      const double drop = info.scene.initial_position_m.z() - *std::min_element(vf.z_m.begin(), vf.z_m.end());
-      if (drop > 0) res.depth_scale_sigma = vf.deepest_sigma_m / drop;
-    }
-    if (vf.ok && vf.deepest_sigma_m > opt.vertical.warn_depth_sigma_m)
-      res.diagnostics.push_back(fmt::format(
-          "vertical model: the I/Q arcs are short, so the depth scale is poorly determined: the lowest point is "
-          "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
-          1e3 * vf.deepest_sigma_m));
-    lap("joint vertical fit");
-  } else if (opt.motion_model != Motion::Free && !planar && !drifting) {
-    vertical = true;  // judged below by what the z-only solve leaves unexplained
-    vertical_iq = res.iq;
-  }
-  const std::vector<double> snr = per_sample_snr(res.iq, det, bm.block);
-  ProcessOptions topt = opt;  // the RTS smoother takes every sample, unsmoothed
-  if (opt.rts) topt.smoothing.window_s = 0, topt.output_decimation = 1;
-  Tracked tr = track(rd, info, res.iq, vertical, res.motion, topt, lap);
-  if (vertical && !joint && opt.motion_model == Motion::Auto) {
-    const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 1);
-    res.vertical_reduced_chi2 = a.reduced_chi2;
-    res.vertical_misfit_m = a.misfit_m;
-    if (!a.fits(opt.vertical)) {
-      res.diagnostics.push_back(fmt::format(
-          "the motion is not vertical: solving for z alone leaves {:.1f} um of path misfit beyond the noise "
-          "(reduced chi-square {:.1f}); solved in 3-D",
-          1e6 * a.misfit_m, a.reduced_chi2));
-      vertical = false;
-      tr = track(rd, info, res.iq, vertical, res.motion, topt, lap);
-    }
-  }
-  if (planar) {  // the richer model's own adequacy: what the plane leaves beyond the noise
-    const Adequacy a = adequacy(tr, snr, lambda, opt.smoothing.degree, 2);
-    if (!a.fits(opt.vertical))
-      res.diagnostics.push_back(fmt::format(
-          "the motion leaves the plane: solving in it leaves {:.1f} um of path misfit beyond the noise (reduced "
-          "chi-square {:.1f}); --motion-model free models it",
-          1e6 * a.misfit_m, a.reduced_chi2));
-  }
-  std::string why = implausible(tr, info.scene);
-  if (!why.empty() && !vertical && vertical_iq && opt.motion_model == Motion::Auto) {
-    // The one-sided geometry cannot resolve 3-D motion from these arcs: z alone is what the
-    // data support, lateral motion (if any) biasing it.
-    res.diagnostics.push_back("free 3-D model: " + why + "; solved for z alone instead");
-    vertical = true;
-    res.iq = *vertical_iq;
-    tr = track(rd, info, res.iq, vertical, res.motion, topt, lap);
-    why = implausible(tr, info.scene);
-  }
-  res.motion_model = vertical ? "vertical" : planar ? "planar" : "free";
-  if (opt.locate.mode == LocateOptions::Mode::ClosedForm && info.scene.models_bed())
-    res.diagnostics.push_back(fmt::format(
-        "closed-form locate ignores the bed (index {}): samples in it are placed too deep by about (n - 1) x depth",
-        info.scene.bed_refractive_index));
-  if (!why.empty())
-    throw ProcessingError(fmt::format("{}: {} ({} motion): the geometry or the IQ correction does not fit the data",
-                                      path, why, res.motion_model));
-  LateralDrift drift;  // the free 3-D solve's x, y fitted by a line, then z alone on it
-  if (drifting && model_lateral_drift(tr, info, snr, lambda, opt, res, drift)) {
-    vertical = true;
+  if (d.model.drifting && model_lateral_drift(tr, info, m.snr, lambda, opt, res, drift)) {
+    m.vertical = true;
     res.motion_model = "vertical+drift";
     lap("lateral drift");
   }
   const LateralDrift* on_drift = res.lateral_drift ? &drift : nullptr;
-  for (const auto& m : short_arcs)
-    res.diagnostics.push_back(m + (vertical ? "; taken from the vertical joint fit of all receivers"
-                                            : "; assuming an ideal receiver (gain 1, skew 0)"));
-  if (estimate_bed) {
-    refit_bed_index(tr, info, vertical, on_drift, snr, lambda, opt, res);
+  for (const auto& a : s.short_arcs)
+    res.diagnostics.push_back(a + (m.vertical ? "; taken from the vertical joint fit of all receivers"
+                                              : "; assuming an ideal receiver (gain 1, skew 0)"));
+  if (d.estimate_bed) {
+    refit_bed_index(tr, info, m.vertical, on_drift, m.snr, lambda, opt, res);
     lap("bed index");
   }
   if (opt.rts) {
-    rts_smooth(tr, info, vertical, snr, lambda, opt, res.diagnostics);
+    rts_smooth(tr, info, m.vertical, m.snr, lambda, opt, res.diagnostics);
     if (on_drift)  // the smoother's vertical model holds x, y at the start: they are the line's
       for (std::size_t i = 0; i < tr.traj.size(); ++i) tr.traj.position_m[i].head<2>() = drift.at(tr.traj.time_s[i]);
     lap("RTS smoother");
   }
+}
+
+// The velocity (the Savitzky-Golay derivative, unless the RTS smoother gave it) and the locate's summary.
+void velocity(Tracked& tr, const RecordingInfo& info, const ProcessOptions& opt, bool z_only, ProcessResult& res) {
   Trajectory& traj = tr.traj;
   const std::size_t D = tr.decimation, M = traj.size();
   const LocateSummary& ls = tr.locate;
-  const Vec3 p0 = info.scene.initial_position_m;
   res.locate_residual_rms_m = ls.residual_rms_m;
-  res.gdop_at_rest = gdop(info.geometry, p0);
+  res.gdop_at_rest = gdop(info.geometry, info.scene.initial_position_m);
   if (ls.rank_deficient)
     res.diagnostics.push_back(fmt::format("locate: {} samples with a rank-deficient geometry", ls.rank_deficient));
-  if (ls.not_converged)
-    res.diagnostics.push_back(fmt::format("locate: {} samples did not converge", ls.not_converged));
-  if (!opt.rts) {  // the same window in output samples; a vertical solve leaves x and y constant
-    traj.velocity_mps.assign(M, Vec3::Zero());
-    const SavitzkyGolay dsg(std::max<std::size_t>(tr.half / D, 2), opt.smoothing.degree, 1);
-    for (int c = vertical && !on_drift ? 2 : 0; c < 3; ++c)
-      dsg.apply(traj.position_m[0].data() + c, M, 3, traj.velocity_mps[0].data() + c, 3);
-    for (auto& v : traj.velocity_mps) v *= fs / double(D);
-  }
-  lap("velocity");
-  res.impact = fit_impact(traj, res.motion.start_time_s, info.scene, std::max<std::size_t>(1, (2 * tr.half + 1) / D),
-                          opt.impact);
+  if (ls.not_converged) res.diagnostics.push_back(fmt::format("locate: {} samples did not converge", ls.not_converged));
+  if (opt.rts) return;
+  // The same window in output samples; a vertical solve leaves x and y constant.
+  traj.velocity_mps.assign(M, Vec3::Zero());
+  const SavitzkyGolay dsg(std::max<std::size_t>(tr.half / D, 2), opt.smoothing.degree, 1);
+  for (int c = z_only ? 2 : 0; c < 3; ++c) dsg.apply(traj.position_m[0].data() + c, M, 3, traj.velocity_mps[0].data() + c, 3);
+  for (auto& v : traj.velocity_mps) v *= info.sample_rate_hz / double(D);
+}
+
+// The impact (the free fall's, or the batch fit's) and the Cramer-Rao bounds of the model used.
+void impact_and_bounds(Tracked& tr, const RecordingInfo& info, const Declared& d, const ModelDecision& m,
+                       bool on_drift, ProcessResult& res, Laps& lap) {
+  const ProcessOptions& opt = d.opt;
+  const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene), fs = info.sample_rate_hz;
+  Trajectory& traj = tr.traj;
+  res.impact = fit_impact(traj, res.motion.start_time_s, info.scene,
+                          std::max<std::size_t>(1, (2 * tr.half + 1) / tr.decimation), opt.impact);
   if (opt.batch) {
     // The batch model's flight is a 3-D parabola: free, it holds a drift in flight.
-    batch_solve(tr, info, vertical && !on_drift, res.motion.start_time_s, snr, lambda, traj, res.impact,
+    batch_solve(tr, info, m.vertical && !on_drift, res.motion.start_time_s, m.snr, lambda, traj, res.impact,
                 res.diagnostics);
     lap("batch solve");
   }
   if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
-  const CramerRaoBound crb = cramer_rao(info.geometry, p0, snr, lambda, planar ? opt.locate.plane_azimuth_rad : NAN);
-  res.crb_z_sigma_m = vertical ? crb.z_sigma_vertical_m : planar ? crb.z_sigma_planar_m : crb.z_sigma_free_m;
-  if (!vertical && !planar) {  // the richer model: say which direction the geometry leaves poorly determined
+  const bool planar = d.model.planar;
+  const CramerRaoBound crb = cramer_rao(info.geometry, info.scene.initial_position_m, m.snr, lambda,
+                                        planar ? opt.locate.plane_azimuth_rad : NAN);
+  res.crb_z_sigma_m = m.vertical ? crb.z_sigma_vertical_m : planar ? crb.z_sigma_planar_m : crb.z_sigma_free_m;
+  if (!m.vertical && !planar) {  // the richer model: say which direction the geometry leaves poorly determined
     const std::string weak =
         poorly_determined(crb.position_cov, SavitzkyGolay(tr.half, opt.smoothing.degree).noise_gain());
     if (!weak.empty()) res.diagnostics.push_back("free 3-D model: after smoothing, " + weak);
@@ -426,10 +344,40 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   if (im.fit_samples)
     res.crb_speed_sigma_mps = impact_speed_bound(res.crb_z_sigma_m, fs, im.fit_end_s - im.fit_start_s,
                                                  im.fit_end_velocity_mps, im.speed_mps, info.scene.gravity_mps2);
-
   lap("impact and bounds");
-  if (!rd.bridged().empty()) res.diagnostics.push_back(describe_bridged(rd.bridged(), fs));
-  res.trajectory = std::move(traj);
+}
+
+}  // namespace
+
+ProcessResult process_recording(const std::string& path, const ProcessOptions& options) {
+  options.validate();
+  RecordingReader rd(path);
+  rd.bridge_non_finite_runs(options.max_bridged_samples);
+  const RecordingInfo info = effective_info(rd.info(), options, path);  // every stage locates with its geometry
+  const Declared d = declared(options, info, path);
+  const ProcessOptions& opt = d.opt;
+  ProcessResult res = started_result(info, opt);
+  Laps lap(res.stage_seconds);
+  const Survey s = survey(rd, info, opt, path, res, lap);
+  ProcessOptions stream_opt = opt;  // the RTS smoother takes every sample, unsmoothed
+  if (opt.rts) stream_opt.smoothing.window_s = 0, stream_opt.output_decimation = 1;
+  ModelDecision m = decide_motion_model(rd, info, s.bm, s.det, !s.short_arcs.empty(), d.model, opt, stream_opt, res, lap);
+  Tracked& tr = m.tracked;
+  res.motion_model = m.vertical ? "vertical" : d.model.planar ? "planar" : "free";
+  if (opt.locate.mode == LocateOptions::Mode::ClosedForm && info.scene.models_bed())
+    res.diagnostics.push_back(fmt::format(
+        "closed-form locate ignores the bed (index {}): samples in it are placed too deep by about (n - 1) x depth",
+        info.scene.bed_refractive_index));
+  if (!m.implausible.empty())
+    throw ProcessingError(fmt::format("{}: {} ({} motion): the geometry or the IQ correction does not fit the data",
+                                      path, m.implausible, res.motion_model));
+  LateralDrift drift;  // the free 3-D solve's x, y fitted by a line, then z alone on it
+  refine(tr, info, d, s, m, res, drift, lap);
+  velocity(tr, info, opt, m.vertical && !res.lateral_drift, res);
+  lap("velocity");
+  impact_and_bounds(tr, info, d, m, res.lateral_drift, res, lap);
+  if (!rd.bridged().empty()) res.diagnostics.push_back(describe_bridged(rd.bridged(), info.sample_rate_hz));
+  res.trajectory = std::move(tr.traj);
   return res;
 }
 

@@ -221,10 +221,11 @@ void StreamTrack::finish(std::size_t k) {
     t.raw[n * R + k] = rest_path + lambda / (2 * M_PI) * (t.raw[n * R + k] - rk);
 }
 
-// Every block of the recording through every receiver's chain; returns the seconds spent
-// waiting for the file (with a second thread, what reading ahead did not hide).
-double read_all(RecordingReader& rd, StreamTrack& st) {
-  BlockReader blocks(rd, 0, st.N, st.B, st.opt.threads() > 1);
+// Every block of the recording through every receiver's chain of every correction set; returns
+// the seconds spent waiting for the file (with a second thread, what reading ahead did not hide).
+double read_all(RecordingReader& rd, std::deque<StreamTrack>& sets) {
+  const StreamTrack& first = sets.front();
+  BlockReader blocks(rd, 0, first.N, first.B, first.opt.threads() > 1);
   double read_s = 0;
   auto next = [&] {
     const auto t0 = std::chrono::steady_clock::now();
@@ -233,31 +234,41 @@ double read_all(RecordingReader& rd, StreamTrack& st) {
     return b;
   };
   for (BlockReader::Block blk; (blk = next()).count;) {
-    if (st.opt.progress) st.opt.progress(0.4 + 0.6 * double(blk.first + blk.count) / double(st.N));
-    for (std::size_t k = 0; k < st.R; ++k) st.block(k, blk.data, blk.count);
+    if (first.opt.progress) first.opt.progress(0.4 + 0.6 * double(blk.first + blk.count) / double(first.N));
+    for (StreamTrack& st : sets)
+      for (std::size_t k = 0; k < st.R; ++k) st.block(k, blk.data, blk.count);
   }
   return read_s;
 }
 
 }  // namespace
 
-Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<ReceiverCorrection>& iq, bool vertical,
-              const MotionSummary& motion, const ProcessOptions& opt, Laps& lap) {
-  StreamTrack st(info, iq, motion, opt);
-  const double read_s = read_all(rd, st);
-  for (std::size_t k = 0; k < st.R; ++k) st.finish(k);
+std::vector<Tracked> stream_paths(RecordingReader& rd, const RecordingInfo& info,
+                                  const std::vector<std::vector<ReceiverCorrection>>& iq_sets,
+                                  const MotionSummary& motion, const ProcessOptions& opt, Laps& lap) {
+  std::deque<StreamTrack> sets;  // in place: each owns its stages' buffers and FFTW plans
+  for (const auto& iq : iq_sets) sets.emplace_back(info, iq, motion, opt);
+  const double read_s = read_all(rd, sets);
+  std::vector<Tracked> out;
+  for (StreamTrack& st : sets) {
+    for (std::size_t k = 0; k < st.R; ++k) st.finish(k);
+    Tracked t = std::move(st.t);
+    t.traj.time_s.resize(st.M);
+    for (std::size_t j = 0; j < st.M; ++j) t.traj.time_s[j] = double(j * t.decimation) / info.sample_rate_hz;
+    t.traj.position_m.resize(st.M);
+    out.push_back(std::move(t));
+  }
   lap("phase and smoothing", "pass 2 read", read_s);
-  Tracked t = std::move(st.t);
-  const std::size_t M = st.M;
-  t.traj.time_s.resize(M);
-  for (std::size_t j = 0; j < M; ++j) t.traj.time_s[j] = double(j * t.decimation) / info.sample_rate_hz;
-  t.traj.position_m.resize(M);
+  return out;
+}
+
+void locate_paths(Tracked& t, const RecordingInfo& info, bool vertical, const ProcessOptions& opt, Laps& lap) {
   LocateOptions lo = opt.locate;
   lo.vertical = vertical;
-  const Locator locator(info.geometry, st.bed, lo);
-  t.locate = locator.locate_all(t.traj.path_m.data(), M, info.scene.initial_position_m, t.traj.position_m.data());
+  const Locator locator(info.geometry, BedModel::from_scene(info.scene), lo);
+  t.locate = locator.locate_all(t.traj.path_m.data(), t.traj.size(), info.scene.initial_position_m,
+                                t.traj.position_m.data());
   lap("locate");
-  return t;
 }
 
 }  // namespace radar

@@ -30,12 +30,18 @@ struct Tracked {
   double raw_rate_hz = 0;
 };
 
-// Corrected phases at full rate, smoothed and evaluated at the output samples; then absolute
-// paths (the rest phase belongs to the known initial position) and a position per output
-// sample. Memory: the read block plus the output (batch and Doppler: plus the motion's
-// segment). Laps "pass 2 read", "phase and smoothing" and "locate". info: rd's, with the
-// geometry processing uses (effective_info).
-Tracked track(RecordingReader& rd, const RecordingInfo& info, const std::vector<ReceiverCorrection>& iq, bool vertical,
-              const MotionSummary& motion, const ProcessOptions& opt, Laps& lap);
+// Pass 2, streamed: corrected phases at full rate, smoothed and evaluated at the output
+// samples, then absolute paths (the rest phase belongs to the known initial position): one
+// Tracked per set of IQ corrections, all from one reading of the file, their positions not yet
+// located. Memory: the read block plus each set's output (batch and Doppler: plus the motion's
+// segment). Laps "pass 2 read" and "phase and smoothing". info: rd's, with the geometry
+// processing uses (effective_info).
+std::vector<Tracked> stream_paths(RecordingReader& rd, const RecordingInfo& info,
+                                  const std::vector<std::vector<ReceiverCorrection>>& iq_sets,
+                                  const MotionSummary& motion, const ProcessOptions& opt, Laps& lap);
+
+// A position for each of t's output samples from its paths (vertical: z alone, x and y held at
+// the release point), warm-started from the previous one; lap "locate".
+void locate_paths(Tracked& t, const RecordingInfo& info, bool vertical, const ProcessOptions& opt, Laps& lap);
 
 }  // namespace radar

@@ -1,0 +1,198 @@
+#include "libradar/process/motion_model.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "libradar/base/optics.h"
+#include "libradar/iq/vertical_fit.h"
+#include "libradar/phase/smoothing.h"
+
+namespace radar {
+namespace {
+
+using Motion = ProcessOptions::Motion;
+
+// Per-sample SNR of each receiver, A^2 / (2 sigma^2), sigma of one sample = block sigma * sqrt(block).
+std::vector<double> per_sample_snr(const std::vector<ReceiverCorrection>& iq, const MotionDetection& det,
+                                   std::size_t block) {
+  std::vector<double> snr(iq.size());
+  for (std::size_t k = 0; k < iq.size(); ++k)
+    snr[k] = std::pow(iq[k].amplitude_v, 2) / (2 * std::pow(det.noise_sigma_v[k], 2) * double(block));
+  return snr;
+}
+
+// How well the located model explains the smoothed paths: the RMS residual against what the
+// noise alone leaves (R - unknowns of R paths' variance, each path's per-sample sigma
+// lambda / (2 pi sqrt(2 SNR)) times the smoothing's noise gain).
+struct Adequacy {
+  double reduced_chi2 = 0, misfit_m = 0;
+  bool fits(const VerticalFitOptions& o) const { return misfit_m <= o.max_misfit_m || reduced_chi2 <= o.max_reduced_chi2; }
+};
+Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambda, int degree, int unknowns) {
+  const double gain = SavitzkyGolay(t.half, degree).noise_gain();
+  const std::size_t R = snr.size();
+  double var = 0;
+  for (double s : snr) var += std::pow(lambda / (2 * M_PI) * gain, 2) / (2 * s) / double(R);
+  const double expected = var * double(R - unknowns) / double(R);
+  const double rms2 = std::pow(t.locate.residual_rms_m, 2);
+  return {expected > 0 ? rms2 / expected : 0.0, std::sqrt(std::max(0.0, rms2 - expected))};
+}
+
+// The joint fit runs for a vertical candidate when asked, or (auto) where the receivers' own
+// fits are not enough: the accurate rungs, and arcs too short for a receiver's own fit.
+bool wants_joint_fit(const ModelRequest& rq, const ProcessOptions& opt, bool short_arcs) {
+  using Joint = ProcessOptions::JointFit;
+  if (rq.motion == Motion::Free || rq.planar || rq.drifting) return false;
+  return opt.joint_fit == Joint::Always ||
+         (opt.joint_fit == Joint::Auto &&
+          (opt.locate.mode == LocateOptions::Mode::Accurate || opt.batch || opt.rts || short_arcs));
+}
+
+// The state of the decision while the candidates are tried.
+struct Decider {
+  const RecordingInfo& info;
+  const ModelRequest& rq;
+  const ProcessOptions& opt;
+  ProcessResult& res;
+  Laps& lap;
+  double lambda;
+  bool joint = false, vertical = false;
+  std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit's (adequate or not), or the receivers'
+  ModelDecision out;
+
+  void joint_fit(const BlockMeans& bm, const MotionDetection& det);
+  void candidate(const std::string& model, const std::string& test, const std::string& outcome) {
+    out.candidates.push_back({model, test, outcome});
+  }
+  void judge_z_only();
+  void judge_plane();
+  void fall_back_to_vertical(std::optional<Tracked>& joint_paths);
+};
+
+void Decider::joint_fit(const BlockMeans& bm, const MotionDetection& det) {
+  const double block_s = double(bm.block) / info.sample_rate_hz;
+  const VerticalFitResult vf = fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
+  vertical = vf.ok && (vf.vertical || rq.motion == Motion::Vertical);
+  if (!vf.ok || !vf.vertical) res.diagnostics.push_back(vf.message);
+  if (vf.ok && !vf.converged) res.diagnostics.push_back(vf.convergence);
+  res.vertical_reduced_chi2 = vf.reduced_chi2;
+  res.vertical_misfit_m = vf.misfit_m;
+  if (vf.ok) vertical_iq = vf.iq;
+  if (vertical) res.iq = vf.iq;
+  if (vertical && !vf.z_m.empty()) {
+    const double drop = info.scene.initial_position_m.z() - *std::min_element(vf.z_m.begin(), vf.z_m.end());
+    if (drop > 0) res.depth_scale_sigma = vf.deepest_sigma_m / drop;
+  }
+  if (vf.ok && vf.deepest_sigma_m > opt.vertical.warn_depth_sigma_m)
+    res.diagnostics.push_back(fmt::format(
+        "vertical model: the I/Q arcs are short, so the depth scale is poorly determined: the lowest point is "
+        "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
+        1e3 * vf.deepest_sigma_m));
+  candidate("vertical (joint fit)",
+            fmt::format("path misfit beyond the noise {:.1f} um (at most {:.1f})", 1e6 * vf.misfit_m,
+                        1e6 * opt.vertical.max_misfit_m),
+            !vf.ok ? "the fit failed: " + vf.message : vertical ? "chosen" : "rejected: " + vf.message);
+  lap("joint vertical fit");
+}
+
+// Without the joint fit, the vertical model is judged by what the z-only solve leaves
+// unexplained; rejected, the same paths are located in 3-D (a locate writes the positions
+// only: the paths stay as streamed).
+void Decider::judge_z_only() {
+  const Adequacy a = adequacy(out.tracked, out.snr, lambda, opt.smoothing.degree, 1);
+  res.vertical_reduced_chi2 = a.reduced_chi2;
+  res.vertical_misfit_m = a.misfit_m;
+  const std::string test = fmt::format("z-only solve: {:.1f} um of path misfit beyond the noise, reduced chi-square {:.1f}",
+                                       1e6 * a.misfit_m, a.reduced_chi2);
+  if (a.fits(opt.vertical)) return candidate("vertical (z-only solve)", test, "chosen");
+  res.diagnostics.push_back(fmt::format(
+      "the motion is not vertical: solving for z alone leaves {:.1f} um of path misfit beyond the noise "
+      "(reduced chi-square {:.1f}); solved in 3-D",
+      1e6 * a.misfit_m, a.reduced_chi2));
+  candidate("vertical (z-only solve)", test, "rejected: the misfit is beyond the noise");
+  vertical = false;
+  locate_paths(out.tracked, info, false, opt, lap);
+  candidate("free 3-D", "plausibility of the trajectory", "chosen unless implausible");
+}
+
+// The richer model's own adequacy: what the plane leaves beyond the noise (a warning only).
+void Decider::judge_plane() {
+  const Adequacy a = adequacy(out.tracked, out.snr, lambda, opt.smoothing.degree, 2);
+  const std::string test = fmt::format("{:.1f} um of path misfit beyond the noise, reduced chi-square {:.1f}",
+                                       1e6 * a.misfit_m, a.reduced_chi2);
+  if (a.fits(opt.vertical)) return candidate("planar", test, "chosen");
+  res.diagnostics.push_back(fmt::format(
+      "the motion leaves the plane: solving in it leaves {:.1f} um of path misfit beyond the noise (reduced "
+      "chi-square {:.1f}); --motion-model free models it",
+      1e6 * a.misfit_m, a.reduced_chi2));
+  candidate("planar", test, "chosen as asked, though it misfits");
+}
+
+// The one-sided geometry cannot resolve 3-D motion from these arcs: z alone is what the data
+// support, lateral motion (if any) biasing it; located on the joint fit's paths where it ran,
+// else on the receivers' own.
+void Decider::fall_back_to_vertical(std::optional<Tracked>& joint_paths) {
+  res.diagnostics.push_back("free 3-D model: " + out.implausible + "; solved for z alone instead");
+  candidate("free 3-D", "plausibility of the trajectory", "rejected: " + out.implausible);
+  vertical = true;
+  res.iq = *vertical_iq;
+  if (joint_paths) out.tracked = std::move(*joint_paths);
+  locate_paths(out.tracked, info, true, opt, lap);
+  out.implausible = implausible(out.tracked, info.scene);
+  candidate("vertical (fall-back)", "plausibility of the trajectory",
+            out.implausible.empty() ? "chosen" : "rejected: " + out.implausible);
+}
+
+}  // namespace
+
+std::string implausible(const Tracked& t, const Scene& sc) {
+  const std::size_t N = t.traj.size();
+  if (t.locate.not_converged > N / 100)  // a few slow samples are noise; many mean the model does not hold
+    return fmt::format("locate did not converge on {:.1f} % of the samples", 100.0 * t.locate.not_converged / N);
+  const double margin = 0.02;  // metres beyond the container that noise or drift cannot explain
+  const double rmax = std::max(sc.bed_radius_m, sc.initial_position_m.head<2>().norm()) + margin;
+  for (std::size_t n = 0; n < N; ++n) {
+    const Vec3& p = t.traj.position_m[n];
+    if (p.z() > sc.initial_position_m.z() + margin || p.z() < sc.bed_surface_z_m - sc.bed_depth_m - margin ||
+        p.head<2>().norm() > rmax)
+      return fmt::format("the trajectory leaves the container at t = {:.4f} s ({:.3f}, {:.3f}, {:.3f}) m",
+                         t.traj.time_s[n], p.x(), p.y(), p.z());
+  }
+  return "";
+}
+
+ModelDecision decide_motion_model(RecordingReader& rd, const RecordingInfo& info, const BlockMeans& bm,
+                                  const MotionDetection& det, bool short_arcs, const ModelRequest& rq,
+                                  const ProcessOptions& opt, const ProcessOptions& stream_opt, ProcessResult& res,
+                                  Laps& lap) {
+  Decider d{info, rq, opt, res, lap, wavelength_m(info.carrier_frequency_hz, info.scene), false, false, std::nullopt, {}};
+  d.joint = wants_joint_fit(rq, opt, short_arcs);
+  if (d.joint) {
+    d.joint_fit(bm, det);
+  } else if (rq.motion != Motion::Free && !rq.planar && !rq.drifting) {
+    d.vertical = true;  // judged below by what the z-only solve leaves unexplained
+    d.vertical_iq = res.iq;
+  }
+  d.out.snr = per_sample_snr(res.iq, det, bm.block);
+  // The free solve may prove implausible: then z alone with the joint fit's corrections, whose
+  // paths the same pass gives.
+  const bool may_fall_back = d.joint && d.vertical_iq && !d.vertical && rq.motion == Motion::Auto;
+  std::vector<std::vector<ReceiverCorrection>> sets = {res.iq};
+  if (may_fall_back) sets.push_back(*d.vertical_iq);
+  std::vector<Tracked> paths = stream_paths(rd, info, sets, res.motion, stream_opt, lap);
+  d.out.tracked = std::move(paths[0]);
+  std::optional<Tracked> joint_paths;
+  if (may_fall_back) joint_paths = std::move(paths[1]);
+  locate_paths(d.out.tracked, info, d.vertical, opt, lap);
+  if (d.vertical && !d.joint && rq.motion == Motion::Auto) d.judge_z_only();
+  if (rq.planar) d.judge_plane();
+  d.out.implausible = implausible(d.out.tracked, info.scene);
+  if (!d.out.implausible.empty() && !d.vertical && d.vertical_iq && rq.motion == Motion::Auto)
+    d.fall_back_to_vertical(joint_paths);
+  d.out.vertical = d.vertical;
+  return std::move(d.out);
+}
+
+}  // namespace radar
