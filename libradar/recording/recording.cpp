@@ -67,15 +67,10 @@ std::uint64_t RecordingInfo::missing_samples() const {
 }
 
 void RecordingInfo::validate() const {
-  require(std::isfinite(sample_rate_hz) && sample_rate_hz > 0, "sample_rate_hz", sample_rate_hz, "> 0 Hz");
-  require(std::isfinite(carrier_frequency_hz) && carrier_frequency_hz > 0, "carrier_frequency_hz",
-          carrier_frequency_hz, "> 0 Hz");
-  require(num_receivers() >= 1, "geometry.rx count", static_cast<double>(num_receivers()), ">= 1");
+  Setup::validate("");
   if (sample_type == SampleType::Int16)
     require(std::isfinite(scale) && scale > 0, "scale", scale, "> 0 V/count for int16 samples");
   require(chunk_samples >= 1, "chunk_samples", static_cast<double>(chunk_samples), ">= 1");
-  geometry.validate();
-  scene.validate(num_receivers());
 }
 
 // ---------------------------------------------------------------------------------------- reader

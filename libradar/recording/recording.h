@@ -10,10 +10,9 @@
 
 #include "libradar/base/scene.h"
 #include "libradar/recording/non_finite.h"
+#include "libradar/recording/setup.h"
 
 namespace radar {
-
-enum class SampleType { Float32, Int16 };
 
 // Who wrote a file and how: stored as attributes by every writer (DESIGN.md §5).
 struct Provenance {
@@ -30,17 +29,16 @@ struct RecordingGap {
   bool operator==(const RecordingGap& o) const { return file_index == o.file_index && missing == o.missing; }
 };
 
-struct RecordingInfo {
-  double sample_rate_hz = 200e3;        // > 0
-  double carrier_frequency_hz = 10e9;   // > 0
+// A recording is its set-up (rates, carrier, sample type, geometry, scene, description) and
+// what this run adds: when it started, how many samples, the int16 scale, the file's layout.
+struct RecordingInfo : Setup {
+  RecordingInfo() = default;
+  explicit RecordingInfo(const Setup& setup) : Setup(setup) {}
+
   std::string start_time;               // ISO 8601
-  std::string description;              // optional
   std::size_t num_samples = 0;          // N
-  SampleType sample_type = SampleType::Float32;
   double scale = 1.0;                   // volts per count (int16 only)
   std::size_t chunk_samples = 4096;     // HDF5 chunk length along N (writer) / as found (reader)
-  Geometry geometry;                    // R = geometry.rx.size()
-  Scene scene;
   std::string writer_version, writer_command_line;  // provenance found in the file, if any
   bool has_truth = false;
   // Written by LiveRecordingWriter (radar record); absent from other files, read as below.
@@ -48,10 +46,10 @@ struct RecordingInfo {
   bool complete = true;                  // reader: false when recording_complete = 0 (interrupted)
   std::vector<RecordingGap> gaps;        // reader: /gaps in file order; ignored by the writers
 
-  std::size_t num_receivers() const { return geometry.rx.size(); }
   double duration_s() const { return num_samples / sample_rate_hz; }
   std::uint64_t missing_samples() const;  // in all gaps
-  void validate() const;  // ConfigError naming the bad field
+  // ConfigError naming the bad field, the set-up's under the attributes' names ("sample_rate_hz").
+  void validate() const;
 };
 
 // What the simulator knows; optional group /truth, never read by processing.

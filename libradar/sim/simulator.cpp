@@ -65,9 +65,9 @@ std::string utc_now_iso8601() {
 
 void SimOptions::validate() const {
   auto finite = [](double x) { return std::isfinite(x); };
+  // The set-up allows any rate; the cap is what a synthesis can afford to compute and hold.
   require(sample_rate_hz > 0 && sample_rate_hz <= 10e6, "sim.sample_rate_hz", sample_rate_hz, "in (0, 1e7] Hz");
-  require(carrier_frequency_hz > 0 && finite(carrier_frequency_hz), "sim.carrier_frequency_hz", carrier_frequency_hz,
-          "> 0 Hz");
+  Setup::validate("sim.");
   require(duration_s > 0 && duration_s <= 3600, "sim.duration_s", duration_s, "in (0, 3600] s");
   require(duration_s * sample_rate_hz >= 1, "sim.duration_s", duration_s, ">= one sample period");
   require(release_time_s >= 0 && release_time_s < duration_s, "sim.release_time_s", release_time_s,
@@ -83,7 +83,6 @@ void SimOptions::validate() const {
   require(int16_scale_v >= 0 && finite(int16_scale_v), "sim.int16_scale_v", int16_scale_v,
           ">= 0 V per count (0 = automatic)");
   require(truth_decimation >= 1, "sim.truth_decimation", static_cast<double>(truth_decimation), ">= 1");
-  require(!geometry.rx.empty(), "geometry.rx count", 0, ">= 1 receiver");
   require(receivers.empty() || receivers.size() == geometry.rx.size(), "sim.receivers count",
           static_cast<double>(receivers.size()), "0 or the number of geometry.rx (" + std::to_string(geometry.rx.size()) + ")");
   for (std::size_t k = 0; k < receivers.size(); ++k) {
@@ -95,14 +94,12 @@ void SimOptions::validate() const {
     require(finite(r.dc_q) && std::abs(r.dc_q) <= 100, name + "dc_q", r.dc_q, "in [-100, 100] (x amplitude_v)");
     require(finite(r.phase0_rad), name + "phase0_rad", r.phase0_rad, "finite");
   }
-  geometry.validate();
   if (nominal_geometry) {
     require(nominal_geometry->rx.size() == geometry.rx.size(), "nominal_geometry.rx count",
             static_cast<double>(nominal_geometry->rx.size()),
             "the number of geometry.rx (" + std::to_string(geometry.rx.size()) + ")");
     nominal_geometry->validate("nominal_geometry");
   }
-  scene.validate(geometry.rx.size());
 }
 
 MotionModel::MotionModel(const SimOptions& opt) : opt_(opt) {
@@ -255,16 +252,11 @@ void SignalSynth::generate(const Vec3* positions, std::size_t count, double* out
 }
 
 RecordingInfo sim_recording_info(const SimOptions& opt) {
-  RecordingInfo info;
-  info.sample_rate_hz = opt.sample_rate_hz;
-  info.carrier_frequency_hz = opt.carrier_frequency_hz;
+  RecordingInfo info(opt);
   info.start_time = utc_now_iso8601();
-  info.description = opt.description;
   info.num_samples = static_cast<std::size_t>(std::llround(opt.duration_s * opt.sample_rate_hz));
-  info.sample_type = opt.sample_type;
   info.chunk_samples = 4096;
   info.geometry = opt.nominal_geometry.value_or(opt.geometry);  // what the lab believes
-  info.scene = opt.scene;
   return info;
 }
 

@@ -12,6 +12,8 @@
 
 namespace radar {
 
+// A simulated receiver's true IQ hardware: simulation truth that shapes the samples. What the
+// processing may know of a receiver is the set-up's scene.receiver_constants (calibration).
 struct SimReceiver {
   double gain = 1.0;                  // Q/I amplitude ratio, (0, 10]
   double skew_deg = 0.0;              // phase imbalance, (-45, 45)
@@ -19,9 +21,11 @@ struct SimReceiver {
   double phase0_rad = 0.0;            // receiver's constant phase
 };
 
-struct SimOptions {
-  double sample_rate_hz = 200e3;       // (0, 10 MHz]
-  double carrier_frequency_hz = 10e9;  // > 0
+// A simulated run: the set-up it is recorded with (libradar/recording/setup.h; here geometry
+// is the true antennas, which drive the synthesis, and sample_rate_hz at most 1e7) and what
+// only a simulation has: the run's timing, the signal and its noise, the drag law, the motion,
+// the receivers' true hardware and the truth kept.
+struct SimOptions : Setup {
   double duration_s = 0.4;             // (0, 3600]
   double release_time_s = 0.05;        // [0, duration)
   double amplitude_v = 0.5;            // I amplitude at rest [V], > 0
@@ -29,18 +33,16 @@ struct SimOptions {
   double gamma_kg_per_m = 0.01;        // drag law quadratic term, >= 0
   double kappa_n_per_m = 1.0;          // drag law depth term, >= 0
   Vec3 lateral_velocity_mps = Vec3::Zero();  // horizontal drift while moving (z ignored)
-  SampleType sample_type = SampleType::Float32;
   double int16_scale_v = 0.0;          // volts per count; 0 = chosen from the signal range
   std::uint64_t seed = 1;
   std::size_t truth_decimation = 10;   // /truth keeps every k-th sample, >= 1
-  Geometry geometry;                   // the true antennas: they drive the synthesis
   // The geometry the recording carries (a lab's tape-measured one, for calibration sets);
   // nullopt = the true one. Same receiver count as geometry.
   std::optional<Geometry> nominal_geometry;
-  Scene scene;
   std::vector<SimReceiver> receivers;  // [R]; empty = ideal receivers
-  std::string description;
-  void validate() const;               // ConfigError naming the bad field
+  // ConfigError naming the bad field ("sim.snr_db", "scene.gravity_mps2"): the set-up's
+  // fields too (Setup::validate("sim.")), so a SimOptions is never validated in part.
+  void validate() const;
 };
 
 // Parses a scene JSON file (docs/scene.md). Unknown keys are errors naming the key.

@@ -8,7 +8,7 @@
 set(RADAR_FUZZ_SOURCES
     libradar/base/atomic_file.cpp libradar/base/errors.cpp libradar/files/geometry_file.cpp libradar/recording/hdf5_io.cpp
     libradar/files/importer.cpp libradar/files/importer_text.cpp libradar/recording/non_finite.cpp libradar/recording/recording.cpp
-    libradar/recording/recording_layout.cpp
+    libradar/recording/recording_layout.cpp libradar/recording/setup.cpp
     libradar/base/scene.cpp libradar/files/scene_json.cpp libradar/sim/simulator.cpp libradar/base/text_lines.cpp
     daq/protocol.cpp daq/stream.cpp)
 list(TRANSFORM RADAR_FUZZ_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/)
