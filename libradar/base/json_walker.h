@@ -40,11 +40,16 @@ class JsonWalker {
     }
   }
 
-  // A misspelt key would otherwise be silently ignored and its default used.
-  void only_keys(const json& obj, const std::string& prefix, std::initializer_list<const char*> allowed) const {
+  // `prefix` the key path of `obj`, "" for the document itself.
+  void object(const json& obj, const std::string& prefix) const {
     if (!obj.is_object())
       fail(prefix.empty() ? fmt::format("the document must be a JSON object, got {}", obj.type_name())
                           : fmt::format("key '{}' must be an object, got {}", prefix, obj.type_name()));
+  }
+
+  // A misspelt key would otherwise be silently ignored and its default used.
+  void only_keys(const json& obj, const std::string& prefix, std::initializer_list<const char*> allowed) const {
+    object(obj, prefix);
     for (const auto& item : obj.items()) {
       bool known = false;
       for (const char* a : allowed) known = known || item.key() == a;

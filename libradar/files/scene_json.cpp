@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -108,18 +109,49 @@ void parse_receivers(const Walker& w, const json& j, std::vector<SimReceiver>& o
   }
 }
 
-}  // namespace
+// The scene file's top-level keys: the set-up's, then the simulation's (SimOptions beyond
+// its Setup). A key in neither list is unknown everywhere.
+constexpr const char* kSetupKeys[] = {"sample_rate_hz", "carrier_frequency_hz", "sample_type", "description",
+                                      "geometry", "scene"};
+constexpr const char* kSimulationKeys[] = {"duration_s", "release_time_s", "amplitude_v", "snr_db", "seed",
+                                           "int16_scale_v", "truth_decimation", "drag", "lateral_velocity_mps",
+                                           "receivers", "nominal_geometry"};
 
-SimOptions parse_sim_scene(const std::string& json_text, const std::string& source_name) {
-  const Walker w(source_name);
-  const json j = w.parse(json_text);
-  w.only_keys(j, "",
-              {"sample_rate_hz", "carrier_frequency_hz", "duration_s", "release_time_s", "amplitude_v", "snr_db",
-               "seed", "sample_type", "int16_scale_v", "truth_decimation", "description", "geometry", "scene",
-               "drag", "lateral_velocity_mps", "receivers", "nominal_geometry"});
-  SimOptions opt;
-  w.get(j, "", "sample_rate_hz", opt.sample_rate_hz);
-  w.get(j, "", "carrier_frequency_hz", opt.carrier_frequency_hz);
+template <std::size_t N>
+bool listed(const std::string& key, const char* const (&list)[N]) {
+  return std::any_of(list, list + N, [&](const char* k) { return key == k; });
+}
+
+// allow_simulation: a scene file; else the simulation's keys are refused, naming the first.
+void check_top_keys(const Walker& w, const json& j, bool allow_simulation) {
+  w.object(j, "");
+  for (const auto& item : j.items()) {
+    if (listed(item.key(), kSetupKeys)) continue;
+    if (!listed(item.key(), kSimulationKeys)) w.fail(fmt::format("unknown key '{}'", item.key()));
+    if (!allow_simulation)
+      w.fail(fmt::format("unknown key '{}': a scene file's simulation key (docs/scene.md), not part of a set-up",
+                         item.key()));
+  }
+}
+
+// The set-up's keys of a document whose keys were checked; the others are not read.
+Setup read_setup(const Walker& w, const json& j) {
+  Setup s;
+  w.get(j, "", "sample_rate_hz", s.sample_rate_hz);
+  w.get(j, "", "carrier_frequency_hz", s.carrier_frequency_hz);
+  w.get(j, "", "description", s.description);
+  std::string type = "float32";
+  w.get(j, "", "sample_type", type);
+  if (type != "float32" && type != "int16")
+    w.fail(fmt::format("key 'sample_type' must be \"float32\" or \"int16\", got \"{}\"", type));
+  s.sample_type = type == "int16" ? SampleType::Int16 : SampleType::Float32;
+  if (!j.contains("geometry")) w.fail("missing key 'geometry'");
+  s.geometry = parse_geometry(w, j["geometry"], "geometry");
+  if (j.contains("scene")) parse_scene(w, j["scene"], s.scene);
+  return s;
+}
+
+void read_simulation(const Walker& w, const json& j, SimOptions& opt) {
   w.get(j, "", "duration_s", opt.duration_s);
   w.get(j, "", "release_time_s", opt.release_time_s);
   w.get(j, "", "amplitude_v", opt.amplitude_v);
@@ -129,16 +161,7 @@ SimOptions parse_sim_scene(const std::string& json_text, const std::string& sour
   std::uint64_t decimation = opt.truth_decimation;
   w.get(j, "", "truth_decimation", decimation);
   opt.truth_decimation = static_cast<std::size_t>(decimation);
-  w.get(j, "", "description", opt.description);
-  std::string type = "float32";
-  w.get(j, "", "sample_type", type);
-  if (type != "float32" && type != "int16")
-    w.fail(fmt::format("key 'sample_type' must be \"float32\" or \"int16\", got \"{}\"", type));
-  opt.sample_type = type == "int16" ? SampleType::Int16 : SampleType::Float32;
-  if (!j.contains("geometry")) w.fail("missing key 'geometry'");
-  opt.geometry = parse_geometry(w, j["geometry"], "geometry");
   if (j.contains("nominal_geometry")) opt.nominal_geometry = parse_geometry(w, j["nominal_geometry"], "nominal_geometry");
-  if (j.contains("scene")) parse_scene(w, j["scene"], opt.scene);
   if (j.contains("drag")) {
     w.only_keys(j["drag"], "drag", {"gamma_kg_per_m", "kappa_n_per_m"});
     w.get(j["drag"], "drag", "gamma_kg_per_m", opt.gamma_kg_per_m);
@@ -149,6 +172,50 @@ SimOptions parse_sim_scene(const std::string& json_text, const std::string& sour
     for (int i = 0; i < 2; ++i) opt.lateral_velocity_mps[i] = w.number(lv[i], fmt::format("lateral_velocity_mps[{}]", i));
   }
   if (j.contains("receivers")) parse_receivers(w, j["receivers"], opt.receivers);
+}
+
+json setup_json(const Setup& s) {
+  auto arr = [](const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
+  const Scene& sc = s.scene;
+  return {{"sample_rate_hz", s.sample_rate_hz},
+          {"carrier_frequency_hz", s.carrier_frequency_hz},
+          {"sample_type", s.sample_type == SampleType::Int16 ? "int16" : "float32"},
+          {"description", s.description},
+          {"geometry", geometry_json(s.geometry)},
+          {"scene",
+           {{"initial_position_m", arr(sc.initial_position_m)},
+            {"bed_surface_z_m", sc.bed_surface_z_m},
+            {"projectile_radius_m", sc.projectile_radius_m},
+            {"projectile_mass_kg", sc.projectile_mass_kg},
+            {"gravity_mps2", sc.gravity_mps2},
+            {"drag_length_m", sc.drag_length_m},
+            {"refractive_index", sc.refractive_index},
+            {"bed_radius_m", sc.bed_radius_m},
+            {"bed_depth_m", sc.bed_depth_m},
+            {"bed_refractive_index", sc.bed_refractive_index},
+            {"motion_model", sc.motion_model},
+            {"plane_azimuth_deg", sc.plane_azimuth_deg},
+            {"receiver_constants", constants_json(sc.receiver_constants)},
+            {"bed_index_model", sc.bed_index_model},
+            {"lateral_drift", sc.lateral_drift}}}};
+}
+
+}  // namespace
+
+Setup parse_setup(const std::string& json_text, const std::string& source_name, SimulationKeys simulation_keys) {
+  const Walker w(source_name);
+  const json j = w.parse(json_text);
+  check_top_keys(w, j, simulation_keys == SimulationKeys::Ignored);
+  return read_setup(w, j);
+}
+
+SimOptions parse_sim_scene(const std::string& json_text, const std::string& source_name) {
+  const Walker w(source_name);
+  const json j = w.parse(json_text);
+  check_top_keys(w, j, true);
+  SimOptions opt;
+  static_cast<Setup&>(opt) = read_setup(w, j);
+  read_simulation(w, j, opt);
   return opt;
 }
 
@@ -163,50 +230,33 @@ std::string read_text_file(const std::string& path) {
 
 SimOptions load_sim_scene(const std::string& path) { return parse_sim_scene(read_text_file(path), path); }
 
+Setup load_setup(const std::string& path, SimulationKeys simulation_keys) {
+  return parse_setup(read_text_file(path), path, simulation_keys);
+}
+
 std::vector<std::optional<ReceiverConstants>> load_receiver_constants(const std::string& path) {
   const Walker w(path);
   return parse_constants(w, w.parse(read_text_file(path)), "receiver_constants");
 }
 
+std::string to_setup_json(const Setup& setup) { return setup_json(setup).dump(); }
+
 std::string to_scene_json(const SimOptions& opt) {
-  auto arr = [](const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
-  const Scene& sc = opt.scene;
   json receivers = json::array();
   for (const SimReceiver& r : opt.receivers)
     receivers.push_back({{"gain", r.gain}, {"skew_deg", r.skew_deg}, {"dc_i", r.dc_i}, {"dc_q", r.dc_q},
                          {"phase0_rad", r.phase0_rad}});
-  json j = {
-      {"sample_rate_hz", opt.sample_rate_hz},
-      {"carrier_frequency_hz", opt.carrier_frequency_hz},
-      {"duration_s", opt.duration_s},
-      {"release_time_s", opt.release_time_s},
-      {"amplitude_v", opt.amplitude_v},
-      {"snr_db", opt.snr_db},
-      {"seed", opt.seed},
-      {"sample_type", opt.sample_type == SampleType::Int16 ? "int16" : "float32"},
-      {"int16_scale_v", opt.int16_scale_v},
-      {"truth_decimation", static_cast<std::uint64_t>(opt.truth_decimation)},
-      {"description", opt.description},
-      {"geometry", geometry_json(opt.geometry)},
-      {"scene",
-       {{"initial_position_m", arr(sc.initial_position_m)},
-        {"bed_surface_z_m", sc.bed_surface_z_m},
-        {"projectile_radius_m", sc.projectile_radius_m},
-        {"projectile_mass_kg", sc.projectile_mass_kg},
-        {"gravity_mps2", sc.gravity_mps2},
-        {"drag_length_m", sc.drag_length_m},
-        {"refractive_index", sc.refractive_index},
-        {"bed_radius_m", sc.bed_radius_m},
-        {"bed_depth_m", sc.bed_depth_m},
-        {"bed_refractive_index", sc.bed_refractive_index},
-        {"motion_model", sc.motion_model},
-        {"plane_azimuth_deg", sc.plane_azimuth_deg},
-        {"receiver_constants", constants_json(sc.receiver_constants)},
-        {"bed_index_model", sc.bed_index_model},
-        {"lateral_drift", sc.lateral_drift}}},
-      {"drag", {{"gamma_kg_per_m", opt.gamma_kg_per_m}, {"kappa_n_per_m", opt.kappa_n_per_m}}},
-      {"lateral_velocity_mps", json::array({opt.lateral_velocity_mps.x(), opt.lateral_velocity_mps.y()})},
-      {"receivers", receivers}};
+  json j = setup_json(opt);
+  j["duration_s"] = opt.duration_s;
+  j["release_time_s"] = opt.release_time_s;
+  j["amplitude_v"] = opt.amplitude_v;
+  j["snr_db"] = opt.snr_db;
+  j["seed"] = opt.seed;
+  j["int16_scale_v"] = opt.int16_scale_v;
+  j["truth_decimation"] = static_cast<std::uint64_t>(opt.truth_decimation);
+  j["drag"] = {{"gamma_kg_per_m", opt.gamma_kg_per_m}, {"kappa_n_per_m", opt.kappa_n_per_m}};
+  j["lateral_velocity_mps"] = json::array({opt.lateral_velocity_mps.x(), opt.lateral_velocity_mps.y()});
+  j["receivers"] = receivers;
   // Only when set: the options of a scene without one stay as they were.
   if (opt.nominal_geometry) j["nominal_geometry"] = geometry_json(*opt.nominal_geometry);
   return j.dump();  // compact: it is stored as a one-line provenance attribute
