@@ -54,7 +54,7 @@ class ComediSource : public Source {
     set_up_channels();
     set_up_command();
     const std::size_t R = opt.channels.size();
-    info_.recording = opt.setup;
+    info_.recording = RecordingInfo(opt.setup);
     info_.recording.sample_rate_hz = rate_hz_;
     info_.recording.sample_type = SampleType::Int16;
     info_.recording.scale = conv_.scale_v;

@@ -7,7 +7,6 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/files/scene_json.h"
-#include "libradar/sim/simulator.h"
 
 namespace radar::daq {
 
@@ -32,6 +31,7 @@ void ComediOptions::validate() const {
           double(buffer_bytes), "0 (the driver's) or in [4096, 2^31) bytes");
   require(setup.geometry.rx.size() == channels.size(), "comedi.setup.geometry.rx count", double(setup.geometry.rx.size()),
           fmt::format("one antenna per channel pair ({})", channels.size()));
+  setup.validate("comedi.setup.");
 }
 
 ComediOptions parse_comedi_options(const std::string& json_text, const std::string& source_name) {
@@ -85,12 +85,9 @@ ComediOptions parse_comedi_options(const std::string& json_text, const std::stri
   if (!j.contains("setup") || !j["setup"].is_object()) fail("key 'setup' must be a scene-file object with 'geometry' (docs/scene.md)");
   for (const char* key : {"sample_rate_hz", "sample_type"})
     if (j["setup"].contains(key)) fail(fmt::format("key 'setup.{}' is set by the source (the config's own keys)", key));
-  // The scene parser owns the setup's keys: the same names and errors as a scene file.
-  const SimOptions s = parse_sim_scene(j["setup"].dump(), source_name + ": setup");
-  o.setup.carrier_frequency_hz = s.carrier_frequency_hz;
-  o.setup.description = s.description;
-  o.setup.geometry = s.geometry;
-  o.setup.scene = s.scene;
+  // The scene parser owns the setup's keys: the same names and errors as a scene file, whose
+  // simulation keys the setup may hold (docs/daq.md) and nothing reads.
+  o.setup = parse_setup(j["setup"].dump(), source_name + ": setup", SimulationKeys::Ignored);
   o.validate();
   return o;
 }

@@ -26,8 +26,9 @@ struct ComediOptions {
   double sample_rate_hz = 200e3;         // [Hz] per channel, (0, 1e7]; the card's timer may round it
   std::size_t block_samples = 2000;      // samples per channel per block, [1, 1e6]
   std::size_t buffer_bytes = 0;          // kernel buffer, 0 = the driver's, else [4096, 2^31)
-  // The hello's setup: geometry (one rx per channel pair), scene, carrier, description.
-  RecordingInfo setup;
+  // The hello's setup: geometry (one rx per channel pair), scene, carrier, description. Its
+  // sample_rate_hz and sample_type are not read: the card's rate and int16 counts replace them.
+  Setup setup;
 
   void validate() const;  // ConfigError naming the bad field ("comedi.<key> = ...")
 };

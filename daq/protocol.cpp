@@ -115,20 +115,13 @@ json parse_json(const std::string& text) {
 
 std::string hello_json(const StreamInfo& info) {
   const RecordingInfo& r = info.recording;
-  SimOptions setup;  // the scene-file form (docs/scene.md) carries rates, geometry and scene
-  setup.sample_rate_hz = r.sample_rate_hz;
-  setup.carrier_frequency_hz = r.carrier_frequency_hz;
-  setup.sample_type = r.sample_type;
-  setup.description = r.description;
-  setup.geometry = r.geometry;
-  setup.scene = r.scene;
   const json j = {{"protocol_version", kVersion},
                   {"toolkit_version", std::string(kToolkitVersion)},
                   {"source", info.source},
                   {"block_samples", info.block_samples},
                   {"start_time", r.start_time},
                   {"scale", r.scale},
-                  {"setup", json::parse(to_scene_json(setup))}};
+                  {"setup", json::parse(to_setup_json(r))}};  // the set-up's keys of a scene file
   return j.dump();
 }
 
@@ -145,10 +138,10 @@ StreamInfo parse_hello(const std::string& json_text, const std::string& peer) {
                                       j["protocol_version"].dump(), kVersion));
   StreamInfo info;
   try {
-    const SimOptions setup = parse_sim_scene(need("setup").dump(), peer + ": hello setup");
+    // A peer may send a whole scene file (docs/protocol.md): what only the simulator uses
+    // describes no stream.
     RecordingInfo& r = info.recording;
-    r = sim_recording_info(setup);
-    r.num_samples = 0;
+    r = RecordingInfo(parse_setup(need("setup").dump(), peer + ": hello setup", SimulationKeys::Ignored));
     info.source = need("source").get<std::string>();
     info.block_samples = need("block_samples").get<std::size_t>();
     r.start_time = need("start_time").get<std::string>();

@@ -10,13 +10,13 @@
 namespace radar::python {
 namespace {
 
-// A scene JSON (docs/scene.md) with `scene` in place: the simulator's parser validates it and
-// names a bad key as the scene file would.
+// A set-up document (docs/scene.md) with `scene` in place: the set-up's parser reads it and
+// names a bad key as a scene file would.
 nlohmann::json scene_document(const Scene& scene) {
-  SimOptions o;
-  o.scene = scene;
-  o.geometry.rx.assign(3, Vec3(1, 0, 1));  // the parser wants one; only the scene is used
-  return nlohmann::json::parse(to_scene_json(o));
+  Setup s;
+  s.scene = scene;
+  s.geometry.rx.assign(3, Vec3(1, 0, 1));  // the parser wants one; only the scene is used
+  return nlohmann::json::parse(to_setup_json(s));
 }
 
 }  // namespace
@@ -83,7 +83,7 @@ Scene scene_from(const py::object& scene) {
   const nlohmann::json given = nlohmann::json::parse(python_to_json(scene));  // kept alive: items() refers to it
   if (!given.is_object()) throw ConfigError("scene: must be a dict of docs/scene.md's scene keys");
   for (const auto& [key, value] : given.items()) doc["scene"][key] = value;
-  return parse_sim_scene(doc.dump(), "scene").scene;
+  return parse_setup(doc.dump(), "scene").scene;
 }
 
 py::dict scene_dict(const Scene& s) { return json_to_python(scene_document(s)["scene"].dump()); }

@@ -20,7 +20,6 @@
 #include "libradar/base/json_walker.h"
 #include "libradar/files/importer_text.h"
 #include "libradar/files/scene_json.h"
-#include "libradar/sim/simulator.h"
 
 namespace radar {
 namespace {
@@ -200,37 +199,27 @@ ImportSetup parse_import_setup(const std::string& json_text, const std::string& 
   auto fail = [&](const std::string& m) -> void { throw DataError(source_name, m); };
   // The walker's parse: a number beyond a double's range (1e999) is json::out_of_range, not
   // a parse_error, and escaped as such (found by fuzz_import_setup).
-  const json j = JsonWalker(source_name).parse(json_text);
+  json j = JsonWalker(source_name).parse(json_text);
   if (!j.is_object()) fail("expected a JSON object with \"geometry\" and \"scene\"");
-  for (const auto& item : j.items())
-    if (item.key() != "geometry" && item.key() != "scene" && item.key() != "sample_rate_hz" &&
-        item.key() != "carrier_frequency_hz" && item.key() != "start_time" && item.key() != "description")
-      fail(fmt::format("unknown key '{}'", item.key()));
-  // The simulator's scene parser owns the "geometry" and "scene" keys: the same objects in
-  // both files, the same key-naming errors, and no second list of scene keys to keep in step.
-  json sub = json::object();
-  for (const char* key : {"geometry", "scene"})
-    if (j.contains(key)) sub[key] = j[key];
-  const SimOptions sim = parse_sim_scene(sub.dump(), source_name);
-  ImportSetup s;
-  s.source = source_name;
-  s.geometry = sim.geometry;
-  s.scene = sim.scene;
-  for (auto [key, out] : {std::pair{"sample_rate_hz", &s.sample_rate_hz}, std::pair{"carrier_frequency_hz", &s.carrier_frequency_hz}}) {
-    if (!j.contains(key)) continue;
-    if (!j[key].is_number() || !(j[key].get<double>() > 0) || !std::isfinite(j[key].get<double>()))
+  if (j.contains("sample_type"))
+    fail("key 'sample_type' is not the setup's: the recording stores the input's samples (--binary-type)");
+  for (const char* key : {"sample_rate_hz", "carrier_frequency_hz"})
+    if (j.contains(key) && !(j[key].is_number() && j[key].get<double>() > 0 && std::isfinite(j[key].get<double>())))
       fail(fmt::format("key '{}' must be a number > 0, got {}", key, j[key].dump()));
-    *out = j[key].get<double>();
+  ImportSetup s;
+  if (j.contains("start_time")) {
+    if (!j["start_time"].is_string()) fail(fmt::format("key 'start_time' must be a string, got {}", j["start_time"].type_name()));
+    s.start_time = j["start_time"].get<std::string>();
+    j.erase("start_time");
   }
-  for (auto [key, out] : {std::pair{"start_time", &s.start_time}, std::pair{"description", &s.description}}) {
-    if (!j.contains(key)) continue;
-    if (!j[key].is_string()) fail(fmt::format("key '{}' must be a string, got {}", key, j[key].type_name()));
-    *out = j[key].get<std::string>();
-  }
+  // The scene parser owns the set-up's keys: the same objects as in a scene file, the same
+  // key-naming errors (unknown keys and the simulator's refused), no second list to keep in step.
+  static_cast<Setup&>(s) = parse_setup(j.dump(), source_name, SimulationKeys::Refused);
+  s.has_sample_rate = j.contains("sample_rate_hz");
+  s.source = source_name;
   if (s.geometry.rx.empty()) fail("key 'geometry.rx' must list at least one receiver");
   try {
-    s.geometry.validate();
-    s.scene.validate();
+    s.validate();
   } catch (const ConfigError& e) {
     fail(e.what());
   }
@@ -288,7 +277,7 @@ ImportSummary import_recording(const std::string& input, const ImportSetup& setu
   const std::size_t R = setup.geometry.num_receivers();
   ImportSummary sum;
   sum.num_receivers = R;
-  sum.sample_rate_hz = opt.sample_rate_hz > 0 ? opt.sample_rate_hz : setup.sample_rate_hz;
+  sum.sample_rate_hz = opt.sample_rate_hz > 0 ? opt.sample_rate_hz : setup.has_sample_rate ? setup.sample_rate_hz : 0;
   sum.rate_source = opt.sample_rate_hz > 0 ? "option" : "setup";
 
   std::unique_ptr<TextSource> text;
@@ -313,15 +302,12 @@ ImportSummary import_recording(const std::string& input, const ImportSetup& setu
   }
   if (text) text->set_sample_rate(sum.sample_rate_hz);
 
-  RecordingInfo info;
+  RecordingInfo info(setup);
   info.sample_rate_hz = sum.sample_rate_hz;
-  info.carrier_frequency_hz = opt.carrier_frequency_hz > 0       ? opt.carrier_frequency_hz
-                              : setup.carrier_frequency_hz > 0 ? setup.carrier_frequency_hz
-                                                               : 10e9;
+  if (opt.carrier_frequency_hz > 0) info.carrier_frequency_hz = opt.carrier_frequency_hz;
   info.start_time = setup.start_time.empty() ? mtime_iso8601(input) : setup.start_time;
-  info.description = setup.description.empty() ? "imported from " + input : setup.description;
-  info.geometry = setup.geometry;
-  info.scene = setup.scene;
+  if (setup.description.empty()) info.description = "imported from " + input;
+  info.sample_type = SampleType::Float32;
   if (binary && opt.binary_type == BinarySample::Int16) {
     info.sample_type = SampleType::Int16;  // the counts are kept exactly, with the same scale
     info.scale = opt.scale_v_per_count;

@@ -42,14 +42,13 @@ struct ImportOptions {
   std::string to_json() const;        // the options, for provenance
 };
 
-// The experiment around the data: docs/import.md, "setup JSON".
-struct ImportSetup {
-  Geometry geometry;
-  Scene scene;
-  double sample_rate_hz = 0.0;        // 0 = not given
-  double carrier_frequency_hz = 0.0;  // 0 = not given
-  std::string start_time, description;
-  std::string source;                 // the file it came from
+// The experiment around the data (docs/import.md, "setup JSON"): the set-up, of which the file
+// may leave out the rates (the carrier is then Setup's 10 GHz default), and the run's start.
+// Its sample_type is not the file's: the import stores what the input holds (binary_type).
+struct ImportSetup : Setup {
+  bool has_sample_rate = false;  // the file gave sample_rate_hz; else the option or the time column
+  std::string start_time;        // ISO 8601; "" = the input file's modification time
+  std::string source;            // the file it came from
 };
 
 // DataError naming the file and the key for unknown keys, bad values and bad syntax.

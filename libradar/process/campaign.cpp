@@ -15,7 +15,6 @@
 #include "libradar/files/trajectory_csv.h"
 #include "libradar/fit/power_law.h"
 #include "libradar/recording/recording.h"
-#include "libradar/sim/simulator.h"
 
 namespace radar {
 namespace {
@@ -154,7 +153,8 @@ PenetrationData penetration_from_csv(const IntruderTrajectory& t, const Scene& s
 PenetrationData penetration_from_csv(const std::string& csv_path, const std::string& scene_json) {
   if (scene_json.empty())
     throw ConfigError(csv_path + ": a trajectory CSV needs --csv-scene SCENE.json (mass, g, lambda, contact height)");
-  const Scene scene = load_sim_scene(scene_json).scene;
+  // A scene file or a lab's set-up: only the scene is needed, the simulation is not read.
+  const Scene scene = load_setup(scene_json, SimulationKeys::Ignored).scene;
   TrajectoryCsvOptions to;
   to.contact_z_m = scene.contact_z_m();
   return penetration_from_csv(read_trajectory_csv(csv_path, to), scene);

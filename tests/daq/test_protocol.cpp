@@ -117,6 +117,20 @@ TEST_CASE("Protocol: the hello carries rates, geometry and scene") {
   CHECK(back.recording.scene.bed_surface_z_m == info.recording.scene.bed_surface_z_m);
 }
 
+// docs/protocol.md: a peer may send a whole scene file; what only the simulator uses is ignored.
+TEST_CASE("Protocol: the hello's setup is the set-up; a scene file's simulation keys are ignored") {
+  const StreamInfo info = int16_stream();
+  nlohmann::json j = nlohmann::json::parse(proto::hello_json(info));
+  for (const char* key : {"duration_s", "snr_db", "seed", "drag", "receivers"}) CHECK_FALSE(j["setup"].contains(key));
+  j["setup"]["snr_db"] = "not read";
+  j["setup"]["drag"] = {{"gamma_kg_per_m", -1}};
+  const StreamInfo back = proto::parse_hello(j.dump(), "peer");
+  CHECK(back.recording.geometry.rx == info.recording.geometry.rx);
+  CHECK(back.recording.description == info.recording.description);
+  j["setup"]["snr"] = 3;  // nobody's key: the setup parser names it
+  CHECK_THROWS_WITH(proto::parse_hello(j.dump(), "peer"), Catch::Contains("hello setup: unknown key 'snr'"));
+}
+
 TEST_CASE("Protocol: bad hellos and mismatched data frames name what is wrong") {
   const StreamInfo info = int16_stream();
   CHECK_THROWS_WITH(proto::parse_hello("[1,2]", "fe"), Catch::Contains("not a JSON object"));

@@ -336,6 +336,10 @@ TEST_CASE("Importer: setup JSON errors name the file and the key") {
   CHECK_THAT(err("{" + geometry + R"(, "sample_rate_hz": -1})"), Contains("'sample_rate_hz' must be a number > 0"));
   CHECK_THAT(err("{" + geometry + R"(, "scene": {"gravity_mps2": 0}})"), Contains("scene.gravity_mps2"));
   CHECK_THAT(err(R"({"scene": {}})"), Contains("missing key 'geometry'"));
+  // A set-up, not a scene file: the simulator's keys would be silently meaningless here.
+  CHECK_THAT(err("{" + geometry + R"(, "snr_db": 30})"), StartsWith("lab.json: unknown key 'snr_db'"));
+  CHECK_THAT(err("{" + geometry + R"(, "sample_type": "int16"})"), Contains("'sample_type' is not the setup's"));
+  CHECK_THAT(err("{" + geometry + R"(, "start_time": 5})"), Contains("'start_time' must be a string"));
   CHECK_THAT(err("{" + geometry), Contains("JSON syntax error at byte"));
 }
 
