@@ -118,7 +118,7 @@ TEST_CASE("Protocol: the hello carries rates, geometry and scene") {
 }
 
 // docs/protocol.md: a peer may send a whole scene file; what only the simulator uses is ignored.
-TEST_CASE("Protocol: the hello's setup is the set-up; a scene file's simulation keys are ignored") {
+TEST_CASE("Protocol: the hello's setup is the set-up, and a scene file's simulation keys are ignored") {
   const StreamInfo info = int16_stream();
   nlohmann::json j = nlohmann::json::parse(proto::hello_json(info));
   for (const char* key : {"duration_s", "snr_db", "seed", "drag", "receivers"}) CHECK_FALSE(j["setup"].contains(key));

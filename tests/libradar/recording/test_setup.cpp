@@ -124,7 +124,7 @@ TEST_CASE("Setup: parse_setup(to_setup_json(s)) reproduces s") {
              StartsWith("/nonexistent/lab.json: cannot open"));
 }
 
-TEST_CASE("Setup: a set-up file refuses the simulator's keys; a hello or a card's config ignores them") {
+TEST_CASE("Setup: a set-up file refuses the simulator's keys, a hello or a card's config ignores them") {
   const std::string with_snr = "{" + kGeometry + R"(, "snr_db": 12, "drag": {"gamma": "not read"}})";
   CHECK_THAT(data_error(with_snr), StartsWith("lab.json: unknown key 'drag': a scene file's simulation key"));
   const Setup ignored = parse_setup(with_snr, "hello", SimulationKeys::Ignored);
