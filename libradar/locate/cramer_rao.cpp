@@ -8,16 +8,15 @@
 namespace radar {
 
 CramerRaoBound cramer_rao(const Geometry& g, const Vec3& p, const std::vector<double>& snr, double lambda,
-                          double plane_azimuth_rad) {
+                          double plane_azimuth_rad, const BedModel& bed) {
   CramerRaoBound b;
   const Eigen::Index R = Eigen::Index(g.rx.size());
   Eigen::MatrixXd Hw(R, 3);  // rows scaled by 1 / sigma_d: the Fisher information is Hw^T Hw
-  const Vec3 ut = (p - g.tx).normalized();
-  for (Eigen::Index k = 0; k < R; ++k) {
+  visit_paths(g, bed, p, [&](std::size_t k, double, const Vec3& grad, double) {
     const double sd = lambda / (2 * M_PI) / std::sqrt(2 * snr[k]);
     b.path_sigma_m.push_back(sd);
-    Hw.row(k) = (ut + (p - g.rx[k]).normalized()).transpose() / sd;
-  }
+    Hw.row(Eigen::Index(k)) = grad.transpose() / sd;
+  });
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(Hw, Eigen::ComputeFullV);
   const auto& s = svd.singularValues();
   if (s.size() == 3 && s[2] > 1e-12 * s[0]) {  // (V S^-2 V^T), by SVD: no normal equations

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "libradar/base/optics.h"
 #include "libradar/base/scene.h"
 
 namespace radar {
@@ -19,9 +20,10 @@ struct CramerRaoBound {
   double z_sigma_planar_m = NAN;       // z with the offset along a vertical plane (when one is given)
 };
 
-// snr[k] = A_k^2 / (2 sigma_k^2) per sample; plane_azimuth_rad: the planar model's plane.
+// snr[k] = A_k^2 / (2 sigma_k^2) per sample; plane_azimuth_rad: the planar model's plane; bed:
+// the refractive bed, whose term is in the Jacobian where a leg crosses it (visit_paths).
 CramerRaoBound cramer_rao(const Geometry& g, const Vec3& p, const std::vector<double>& snr, double wavelength_m,
-                          double plane_azimuth_rad = NAN);
+                          double plane_azimuth_rad = NAN, const BedModel& bed = BedModel{});
 
 // Bound on the speed at a known contact height, sqrt(v^2 + 2 g (z - z_c)) at the end of a
 // free-fall window [t_end - window_s, t_end] sampled at fs with independent height noise

@@ -24,7 +24,7 @@ void LateralDriftOptions::validate() const { validate_fields(*this, fields(), "l
 
 LateralDrift fit_lateral_drift(const Geometry& g, const double* time_s, const Vec3* positions, std::size_t n,
                                const Vec3& release_m, double start_s, double stop_s, const double* path_sigma_m,
-                               std::size_t independent, const LateralDriftOptions& opt) {
+                               std::size_t independent, const LateralDriftOptions& opt, const BedModel& bed) {
   opt.validate();
   LateralDrift d;
   d.origin_m = release_m.head<2>();
@@ -49,7 +49,7 @@ LateralDrift fit_lateral_drift(const Geometry& g, const double* time_s, const Ve
     Eigen::VectorXd b(m);
     for (Eigen::Index j = 0; j < m; ++j) {
       const std::size_t i = i0 + std::size_t(j) * step;
-      const Eigen::Matrix3d cov = locate_covariance(g, positions[i], path_sigma_m, false);
+      const Eigen::Matrix3d cov = locate_covariance(g, positions[i], path_sigma_m, false, bed);
       const double w = 1 / std::sqrt(cov(axis, axis));  // the GDOP changes along the fall
       const bool moving = !d.rest_fitted || time_s[i] <= stop_s;
       if (moving) A(j, 0) = w * (std::min(time_s[i], stop_s) - start_s) / span;  // scaled: R of the QR is O(1)

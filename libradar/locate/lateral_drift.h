@@ -9,6 +9,7 @@
 #include <cstddef>
 #include <string>
 
+#include "libradar/base/optics.h"
 #include "libradar/base/scene.h"
 #include "libradar/base/option_fields.h"
 
@@ -44,9 +45,10 @@ struct LateralDrift {
 // the velocity through the release point from start_s to stop_s and the rest after stop_s,
 // by weighted least squares (QR, time scaled to [0, 1]), each sample weighted by its lateral
 // Cramer-Rao variance (path_sigma_m [R]: each receiver's path sigma); the sigma from the
-// residual scatter, inflated by the residuals' autocorrelation as the impact fit's.
+// residual scatter, inflated by the residuals' autocorrelation as the impact fit's. bed: the
+// refractive bed of the scene, in the Cramer-Rao variances of the samples in it.
 LateralDrift fit_lateral_drift(const Geometry& g, const double* time_s, const Vec3* positions, std::size_t n,
                                const Vec3& release_m, double start_s, double stop_s, const double* path_sigma_m,
-                               std::size_t independent, const LateralDriftOptions& opt);
+                               std::size_t independent, const LateralDriftOptions& opt, const BedModel& bed);
 
 }  // namespace radar

@@ -67,7 +67,7 @@ class Locator {
 bool refine_position_ceres(const Geometry& g, const BedModel& bed, const double* paths, Vec3& p, bool vertical);
 
 // Geometric dilution of precision sqrt(trace((H^T H)^-1)) at p; infinite when singular.
-double gdop(const Geometry& g, const Vec3& p);
+double gdop(const Geometry& g, const Vec3& p, const BedModel& bed = BedModel{});
 
 // Model paths at p: out[k] for each receiver.
 void model_paths(const Geometry& g, const BedModel& bed, const Vec3& p, double* out);

@@ -215,13 +215,15 @@ RtsSummary RtsSmoother::smooth(const RtsStorage& storage, Vec3* position, Vec3* 
   return summary_;
 }
 
-Eigen::Matrix3d locate_covariance(const Geometry& g, const Vec3& p, const double* sigma, bool vertical) {
+Eigen::Matrix3d locate_covariance(const Geometry& g, const Vec3& p, const double* sigma, bool vertical,
+                                  const BedModel& bed) {
   constexpr double inf = std::numeric_limits<double>::infinity();
   using Rows = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, 16, 3>;
   const Eigen::Index R = Eigen::Index(g.rx.size());
   Rows Hw(R, 3);  // rows weighted by 1 / sigma_d: the Fisher information is Hw^T Hw
-  const Vec3 ut = (p - g.tx).normalized();
-  for (Eigen::Index k = 0; k < R; ++k) Hw.row(k) = (ut + (p - g.rx[std::size_t(k)]).normalized()).transpose() / sigma[k];
+  visit_paths(g, bed, p, [&](std::size_t k, double, const Vec3& grad, double) {
+    Hw.row(Eigen::Index(k)) = grad.transpose() / sigma[k];
+  });
   Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
   if (vertical) {
     const double fz = Hw.col(2).squaredNorm();

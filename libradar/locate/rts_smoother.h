@@ -10,6 +10,7 @@
 #include <cstddef>
 #include <vector>
 
+#include "libradar/base/optics.h"
 #include "libradar/base/scene.h"
 
 namespace radar {
@@ -88,7 +89,9 @@ class RtsSmoother {
 
 // Measurement covariance of a position located from paths of per-sample sigma path_sigma_m[k]
 // (sigma_d^2 (H^T H)^-1 with the rows weighted, by SVD); vertical: the z variance alone, in
-// (2, 2). Infinite variances where the geometry is singular. No allocation.
-Eigen::Matrix3d locate_covariance(const Geometry& g, const Vec3& p, const double* path_sigma_m, bool vertical);
+// (2, 2). Infinite variances where the geometry is singular. No allocation. bed: its term is in
+// H where a leg crosses it (visit_paths).
+Eigen::Matrix3d locate_covariance(const Geometry& g, const Vec3& p, const double* path_sigma_m, bool vertical,
+                                  const BedModel& bed = BedModel{});
 
 }  // namespace radar

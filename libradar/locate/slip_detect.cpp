@@ -119,8 +119,9 @@ void SlipDetector::linearise(const Vec3& p) const {
   if (have_lin_ && (p - lin_at_).norm() <= kLinearisationReuse_m) return;
   const std::size_t R = r_;
   Jac H(R, 3);
-  const Vec3 ut = (p - geom_.tx).normalized();
-  for (std::size_t k = 0; k < R; ++k) H.row(k) = (ut + (p - geom_.rx[k]).normalized()).transpose();
+  visit_paths(geom_, bed_, p, [&](std::size_t k, double, const Vec3& grad, double) {
+    H.row(Eigen::Index(k)) = grad.transpose();
+  });
   const Eigen::ColPivHouseholderQR<Jac> qr(H);
   SqMat Q = qr.householderQ();
   const Eigen::Index rank = qr.rank();
@@ -137,7 +138,9 @@ void SlipDetector::linearise(const Vec3& p) const {
 // 0.45 m legs at most 5 um, a seventh of the statistic's sigma (35 um at 100 um of noise, W = 16).
 bool SlipDetector::chord_step(const double* d, Vec3& p, double* r) const {
   constexpr double kMaxStep_m = 5e-3;  // beyond: a slip or a new start, solved in full
-  if (bed_.excess_index != 0.0) return false;  // the projector's H is the Jacobian in air only
+  // The error bound above is the legs' curvature in air: near the surface the bed's chords curve
+  // far more, and kink where a leg crosses the rim or the point the surface.
+  if (bed_.excess_index != 0.0) return false;
   linearise(p);
   if (!lin_full_rank_) return false;
   const std::size_t R = r_;

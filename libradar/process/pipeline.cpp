@@ -105,7 +105,7 @@ bool model_lateral_drift(Tracked& t, const RecordingInfo& info, const std::vecto
   if (fall.fit_samples > 0) start = std::clamp(fall.fit_end_s + fall.fit_end_velocity_mps / g, 0.0, start);
   drift = fit_lateral_drift(info.geometry, tr.time_s.data(), tr.position_m.data(), tr.size(),
                             info.scene.initial_position_m, start, res.motion.stop_time_s, sigma.data(), independent,
-                            opt.drift);
+                            opt.drift, BedModel::from_scene(info.scene));
   if (!drift.ok) {
     res.diagnostics.push_back(drift.message + "; solved in 3-D");
     return false;

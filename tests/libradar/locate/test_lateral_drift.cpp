@@ -43,7 +43,7 @@ TEST_CASE("LateralDrift: the drift line of noisy positions is recovered within i
   }
   const double sigma[3] = {1e-6, 1e-6, 1e-6};
   const LateralDrift d =
-      fit_lateral_drift(g, t.data(), p.data(), t.size(), release, start, stop, sigma, 20, LateralDriftOptions{});
+      fit_lateral_drift(g, t.data(), p.data(), t.size(), release, start, stop, sigma, 20, LateralDriftOptions{}, BedModel{});
   INFO(d.message);
   REQUIRE(d.ok);
   CHECK(d.samples == 175);  // every 20th sample from the start on
@@ -59,12 +59,12 @@ TEST_CASE("LateralDrift: the drift line of noisy positions is recovered within i
   CHECK(d.at(0.1).x() == Approx(release.x() + d.velocity_mps.x() * 0.05));
 
   const LateralDrift brief =
-      fit_lateral_drift(g, t.data(), p.data(), t.size(), release, start, start + 1e-3, sigma, 20, LateralDriftOptions{});
+      fit_lateral_drift(g, t.data(), p.data(), t.size(), release, start, start + 1e-3, sigma, 20, LateralDriftOptions{}, BedModel{});
   CHECK_FALSE(brief.ok);
   CHECK_THAT(brief.message, Catch::Contains("too short"));
   LateralDriftOptions bad;
   bad.min_samples = 1;
-  CHECK_THROWS_WITH(fit_lateral_drift(g, t.data(), p.data(), t.size(), release, start, stop, sigma, 20, bad),
+  CHECK_THROWS_WITH(fit_lateral_drift(g, t.data(), p.data(), t.size(), release, start, stop, sigma, 20, bad, BedModel{}),
                     Catch::Contains("lateral_drift.min_samples"));
 }
 
