@@ -1,8 +1,10 @@
 #pragma once
 // Locate: the projectile position from the R bistatic optical paths of one sample.
 //   fast:     Gauss-Newton (Eigen fixed-size, no allocation), warm-started from the previous
-//             sample, Jacobian of the geometric legs (the bed's small correction is in the
-//             residual, so the fixed point is exact);
+//             sample, with the exact Jacobian: the legs' geometric part and, where the bed is
+//             modelled and a leg crosses it, its refraction term (optical_leg_gradient; near
+//             the surface, for low antennas, the larger part). Across the bed's kinks (a leg's
+//             chord changing boundary) see across_kink in locate.cpp;
 //   accurate: the GN solution polished by Ceres with the exact, autodiff Jacobian;
 //   closed:   the closed form alone (locate_closed_form.h): no iteration, geometric paths
 //             (the bed ignored).
@@ -64,6 +66,9 @@ class Locator {
 };
 
 // Ceres polish of one solution with the exact Jacobian (locate_ceres.cpp); vertical: z only.
+// True when it converged: a tolerance met, or the iteration limit reached with the cost
+// unchanged beyond rounding (the start was the minimum); false at a failure or while the cost
+// still falls.
 bool refine_position_ceres(const Geometry& g, const BedModel& bed, const double* paths, Vec3& p, bool vertical);
 
 // Geometric dilution of precision sqrt(trace((H^T H)^-1)) at p; infinite when singular.

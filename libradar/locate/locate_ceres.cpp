@@ -2,6 +2,9 @@
 // heaviest header of the build.
 #include <ceres/ceres.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "libradar/locate/locate.h"
 
 namespace radar {
@@ -19,6 +22,14 @@ struct PathResidual {
 }  // namespace
 
 bool refine_position_ceres(const Geometry& g, const BedModel& bed, const double* paths, Vec3& p, bool vertical) {
+  const PathResidual residual{&g, &bed, paths};
+  const auto half_sum2 = [&](const double* x) {  // Ceres' cost; the Locator allows 16 receivers at most
+    double r[16], sum = 0;
+    residual(x, r);
+    for (std::size_t k = 0; k < g.rx.size(); ++k) sum += 0.5 * r[k] * r[k];
+    return sum;
+  };
+  const double before = half_sum2(p.data());
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   ceres::Problem problem(po);
@@ -35,7 +46,16 @@ bool refine_position_ceres(const Geometry& g, const BedModel& bed, const double*
   so.logging_type = ceres::SILENT;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
-  return summary.IsSolutionUsable();
+  if (summary.termination_type == ceres::CONVERGENCE) return true;
+  // The function tolerance is below double's rounding (2.2e-16): started at Gauss-Newton's
+  // solution, Ceres may take its 20 iterations in steps of rounding size, or give up after
+  // steps whose predicted decrease rounds to nothing, without meeting it. That is converged
+  // too when the cost did not change beyond its rounding, sum |r_k| eps |d_k| <=
+  // sqrt(2 cost R) eps max |d_k| for residuals r_k of paths d_k (4 eps for the subtraction).
+  const double after = half_sum2(p.data());
+  double dmax = 0;
+  for (std::size_t k = 0; k < g.rx.size(); ++k) dmax = std::max(dmax, std::abs(paths[k]));
+  return std::abs(after - before) <= 4 * 2.2e-16 * std::sqrt(2 * before * double(g.rx.size())) * dmax;
 }
 
 }  // namespace radar

@@ -78,7 +78,7 @@ TEST_CASE("Locate: the bed's slower wave is in the model, so a deep point is fou
   int it;
   with.solve(d, p, r2, it);
   without.solve(d, q, r2, it);
-  // The Jacobian omits the bed term, but the residual has it: the fixed point is exact.
+  // Exact paths: the solution is exact to the tolerance times the GDOP.
   CHECK((p - truth).norm() < 1e-8);
   // Ignoring the index misplaces the sphere by centimetres (DESIGN.md §3: ~2 cm at 10 cm).
   CHECK((q - truth).norm() > 5e-3);
