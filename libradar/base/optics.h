@@ -97,32 +97,17 @@ T optical_leg(const T* p, const double* a, const BedModel& bed) {
 }
 
 namespace detail {
-// A chord end at s on boundary `by` (the point x = p + s d on it, d = a - p): the boundary's
-// equation f(x) = 0 holds while p moves, x moving by (1 - s) dp at fixed s. With
-// F(s, p) = f(x), implicit differentiation gives ds/dp = -F_p / F_s and
-// d2s/dp2 = -(F_pp + F_ps s_p^T + s_p F_ps^T + F_ss s_p s_p^T) / F_s, where F_p = (1 - s) grad f,
-// F_s = grad f . d, F_pp = (1 - s)^2 Hf, F_ps = -grad f + (1 - s) Hf d, F_ss = d^T Hf d: for the
-// slab's planes f = z - z0 (Hf = 0), for the wall f = x^2 + y^2 - R^2 (Hf = 2 diag(1, 1, 0)).
-inline void chord_end_derivatives(ChordEnd by, double s, const Vec3& p, const Vec3& d, Vec3& ds,
-                                  Eigen::Matrix3d& dds) {
-  ds.setZero(), dds.setZero();
-  if (by == ChordEnd::Leg) return;  // s = 0 or 1 whatever p
-  const bool wall = by == ChordEnd::Wall;
-  const Vec3 x = p + s * d;
-  const Vec3 gf = wall ? Vec3(2 * x.x(), 2 * x.y(), 0.0) : Vec3::UnitZ();
-  const Vec3 hd = wall ? Vec3(2 * d.x(), 2 * d.y(), 0.0) : Vec3::Zero();  // Hf d
-  const double w = 1.0 - s, fs = gf.dot(d);
-  ds = -w / fs * gf;
-  const Vec3 fps = w * hd - gf;
-  dds = -(fps * ds.transpose() + ds * fps.transpose() + d.dot(hd) * ds * ds.transpose()) / fs;
-  if (wall) dds.topLeftCorner<2, 2>() -= Eigen::Matrix2d::Identity() * (2 * w * w / fs);
-}
+// optical_leg_gradient's bed term (optics.cpp, out of line: the bed-free legs stay short):
+// adds the excess index times the chord length's gradient and Hessian to grad (the geometric
+// gradient on entry), curvature and *hessian (when not null); returns the term's length.
+double bed_term(const Vec3& p, const Vec3& a, const BedModel& bed, double len, Vec3& grad, double& curvature,
+                Eigen::Matrix3d* hessian);
 }  // namespace detail
 
 // The optical leg p -> a (optical_leg's value) and its derivatives with respect to p: the
 // geometric part's gradient (p - a) / |p - a| and Hessian (I - u u^T) / |p - a| and, only when
 // the bed is modelled and the leg meets it, the excess index times those of the chord length
-// L = (s1 - s0) |a - p|, both of whose ends move with p (chord_end_derivatives).
+// L = (s1 - s0) |a - p|, both of whose ends move with p (optics.cpp).
 // `curvature`: a bound on the Hessian's 2-norm, 1 / |a - p| plus the excess index times the
 // chord's Frobenius norm; the locate's convergence test bounds the step it has not yet taken
 // with it. `hessian` (when not null) receives the Hessian. Where an end switches boundary (the
@@ -135,20 +120,7 @@ inline double optical_leg_gradient(const Vec3& p, const Vec3& a, const BedModel&
   curvature = 1 / len;
   if (hessian) *hessian = (Eigen::Matrix3d::Identity() - grad * grad.transpose()) / len;
   if (bed.excess_index == 0.0) return len;
-  const BedChord<double> c = bed_chord(p.data(), a.data(), bed);
-  if (!c.meets()) return len;
-  const Vec3 d(dx, dy, dz);
-  Vec3 ds0, ds1;
-  Eigen::Matrix3d dds0, dds1;
-  detail::chord_end_derivatives(c.enter, c.s0, p, d, ds0, dds0);
-  detail::chord_end_derivatives(c.leave, c.s1, p, d, ds1, dds1);
-  const Vec3 ds = ds1 - ds0;
-  const Eigen::Matrix3d hl = len * (dds1 - dds0) + ds * grad.transpose() + grad * ds.transpose() +
-                             (c.s1 - c.s0) / len * (Eigen::Matrix3d::Identity() - grad * grad.transpose());
-  grad += bed.excess_index * (ds * len + (c.s1 - c.s0) * grad);
-  curvature += bed.excess_index * hl.norm();
-  if (hessian) *hessian += bed.excess_index * hl;
-  return len + bed.excess_index * ((c.s1 - c.s0) * len);
+  return len + detail::bed_term(p, a, bed, len, grad, curvature, hessian);
 }
 
 template <typename T>

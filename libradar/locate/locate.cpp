@@ -63,22 +63,27 @@ double linearise(const Geometry& g, const BedModel& bed, const Vec3& p, const do
 }
 
 // The Gauss-Newton step gn corrected by the residuals' second-order term into Newton's,
-// (H^T H - C) step = H^T r = R^T R gn with C = sum_k e_k Hess_k. Without it Gauss-Newton
-// converges at the rate ||(H^T H)^-1 C|| only, which nears one where the legs graze the bed's
-// surface (their chords curve strongly with the point), the geometry is poor and the residual
-// at the solution is not zero (noise, R > 3). e = r - H gn, the residual the step leaves (the
-// solution's to first order): the residual r itself, far from the solution mostly the
-// distance to it, would spoil the first steps. By the QR's R rather than the normal
-// equations: (I - R^-T C R^-1) y = R gn, step = R^-1 y; gn is kept when that matrix is not
+// (J^T J - C) step = J^T r = R^T R gn, with J = H S the Jacobian in the unknowns' directions
+// (the columns of S: x y z, or the plane's two) and C = S^T (sum_k e_k Hess_k) S. Without it
+// Gauss-Newton converges at the rate ||(J^T J)^-1 C|| only, which nears one where the legs
+// graze the bed's surface (their chords curve strongly with the point), the geometry is poor
+// and the residual at the solution is not zero (noise, more paths than unknowns). e = r - J gn,
+// the residual the step leaves (the solution's to first order): the residual r itself, far
+// from the solution mostly the distance to it, would spoil the first steps. By the QR's R
+// (J P = Q R, P its column permutation) rather than the normal equations:
+// (I - R^-T P^T C P R^-1) y = R P^T gn, step = P R^-1 y; gn is kept when that matrix is not
 // positive definite.
-Vec3 newton_step(const Jac& H, const Res& r, const Hessians& hess, const Eigen::Matrix3d& R, const Vec3& gn) {
-  const Res e = r - H * gn;
+template <int M>
+Eigen::Matrix<double, M, 1> newton_step(const Res& e, const Hessians& hess, const Eigen::Matrix<double, 3, M>& S,
+                                        const Eigen::Matrix<double, M, M>& R, const Eigen::Matrix<double, M, M>& P,
+                                        const Eigen::Matrix<double, M, 1>& gn) {
+  using Mat = Eigen::Matrix<double, M, M>;
   Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
   for (Eigen::Index k = 0; k < e.size(); ++k) C += e[k] * hess[std::size_t(k)];
-  const Eigen::Matrix3d Rinv = R.triangularView<Eigen::Upper>().solve(Eigen::Matrix3d::Identity());
-  const Eigen::LLT<Eigen::Matrix3d> llt(Eigen::Matrix3d::Identity() - Rinv.transpose() * C * Rinv);
+  const Mat Rinv = R.template triangularView<Eigen::Upper>().solve(Mat::Identity());
+  const Eigen::LLT<Mat> llt(Mat::Identity() - Rinv.transpose() * P.transpose() * S.transpose() * C * S * P * Rinv);
   if (llt.info() != Eigen::Success) return gn;
-  return Rinv * llt.solve(R * gn);
+  return P * Rinv * llt.solve(R * P.transpose() * gn);
 }
 
 // Which boundaries every leg's chord through the bed ends on (chord_code), transmit leg first.
@@ -198,6 +203,7 @@ bool Locator::solve_vertical(const double* paths, Vec3& p, double& res2, int& it
   const std::size_t R = geom_.rx.size();
   const bool bed = bed_.excess_index != 0.0;
   Signature sig = bed ? signature(geom_, bed_, p) : Signature{};
+  const Eigen::Matrix3d z_only = Vec3::UnitZ() * Vec3::UnitZ().transpose();
   bool full_rank = true;
   iterations = 0;
   for (int it = 0; it < opt_.max_iterations; ++it) {
@@ -220,10 +226,11 @@ bool Locator::solve_vertical(const double* paths, Vec3& p, double& res2, int& it
       }
     }
     full_rank = hh > 1e-12;
+    const double gn = full_rank ? hr / hh : 0.0;
     Vec3 q = p;
-    q.z() += full_rank ? hr / hh : 0.0;
-    const bool kink = across_kink_if(geom_, bed_, opt_.tolerance_m, paths, p, q, sig, Vec3::UnitZ() * Vec3::UnitZ().transpose());
-    const double step = q.z() - p.z();
+    q.z() += gn;
+    const bool kink = across_kink_if(geom_, bed_, opt_.tolerance_m, paths, p, q, sig, z_only);
+    const double step = kink ? q.z() - p.z() : gn;
     p = q;
     iterations = it + 1;
     // Converged when the next step would be below the tolerance: the paths' curvature leaves
@@ -250,19 +257,31 @@ bool Locator::solve_planar(const double* paths, Vec3& p, double& res2, int& iter
   Jac2 J(R, 2);
   Res r(R);
   const Eigen::Matrix3d plane = u * u.transpose() + Vec3::UnitZ() * Vec3::UnitZ().transpose();
-  Signature sig = bed_.excess_index != 0.0 ? signature(geom_, bed_, p) : Signature{};
+  Eigen::Matrix<double, 3, 2> columns;  // the unknowns' directions
+  columns << u, Vec3::UnitZ();
+  const bool bed = bed_.excess_index != 0.0;
+  Hessians hess;
+  Signature sig = bed ? signature(geom_, bed_, p) : Signature{};
   bool full_rank = true;
   iterations = 0;
   for (int it = 0; it < opt_.max_iterations; ++it) {
-    linearise(geom_, bed_, p, paths, r, H);
+    if (bed)
+      linearise(geom_, bed_, p, paths, r, H, hess);
+    else
+      linearise(geom_, bed_, p, paths, r, H);
     res2 = r.squaredNorm();
     J.col(0) = H * u, J.col(1) = H.col(2);
     const Eigen::ColPivHouseholderQR<Jac2> qr(J);
     full_rank = qr.rank() == 2;
-    const Eigen::Vector2d d = qr.solve(r);
-    Vec3 q = p + d[0] * u + Vec3(0, 0, d[1]);
-    if (across_kink_if(geom_, bed_, opt_.tolerance_m, paths, p, q, sig, plane)) res2 = residual2(geom_, bed_, q, paths);
-    const double step = (q - p).norm();
+    Eigen::Vector2d d = qr.solve(r);
+    if (bed && full_rank && R > 2)  // Newton's term, as in the free solve
+      d = newton_step<2>(r - J * d, hess, columns, qr.matrixR().topLeftCorner<2, 2>().triangularView<Eigen::Upper>(),
+                         qr.colsPermutation().toDenseMatrix().cast<double>(), d);
+    const Vec3 gn = d[0] * u + Vec3(0, 0, d[1]);
+    Vec3 q = p + gn;
+    const bool kink = across_kink_if(geom_, bed_, opt_.tolerance_m, paths, p, q, sig, plane);
+    if (kink) res2 = residual2(geom_, bed_, q, paths);
+    const double step = kink ? (q - p).norm() : gn.norm();
     p = q;
     iterations = it + 1;
     if (step < opt_.tolerance_m) return full_rank;  // res2: as in solve()
@@ -274,40 +293,55 @@ bool Locator::solve_planar(const double* paths, Vec3& p, double& res2, int& iter
 bool Locator::solve(const double* paths, Vec3& p, double& res2, int& iterations) const {
   if (opt_.vertical) return solve_vertical(paths, p, res2, iterations);
   if (opt_.planar()) return solve_planar(paths, p, res2, iterations);
+  return bed_.excess_index != 0.0 ? solve_free<true>(paths, p, res2, iterations)
+                                  : solve_free<false>(paths, p, res2, iterations);
+}
+
+// Free 3-D; Bed: the bed is modelled (its second-order term and kinks). Two instances, so the
+// bed-free one does exactly what it did before the bed's term was in the Jacobian.
+template <bool Bed>
+bool Locator::solve_free(const double* paths, Vec3& p, double& res2, int& iterations) const {
   const Eigen::Index R = Eigen::Index(geom_.rx.size());
   Jac H(R, 3);
   Res r(R);
-  const bool bed = bed_.excess_index != 0.0;
-  Eigen::Matrix3d Rqr;
-  Hessians hess;
-  Signature sig = bed ? signature(geom_, bed_, p) : Signature{};
+  [[maybe_unused]] Eigen::Matrix3d Rqr;
+  [[maybe_unused]] Hessians hess;
+  [[maybe_unused]] Signature sig;
+  if constexpr (Bed) sig = signature(geom_, bed_, p);
   bool full_rank = true;
   iterations = 0;
   for (int it = 0; it < opt_.max_iterations; ++it) {
     // Legs once per iteration, for both the model and its Jacobian (and with the bed the
-    // residuals' second-order term).
-    const double curvature2 = bed ? linearise(geom_, bed_, p, paths, r, H, hess) : linearise(geom_, bed_, p, paths, r, H);
+    // paths' Hessians, for the residuals' second-order term).
+    double curvature2;
+    if constexpr (Bed)
+      curvature2 = linearise(geom_, bed_, p, paths, r, H, hess);
+    else
+      curvature2 = linearise(geom_, bed_, p, paths, r, H);
     res2 = r.squaredNorm();
     // Householder QR: the columns are sums of unit vectors, alike in scale, so pivoting buys
     // nothing but its cost; a near-singular one goes to the pivoted QR, which finds the rank
     // and a basic solution.
     Vec3 step;
     double pinv_norm = std::numeric_limits<double>::infinity();
-    Eigen::Matrix3d* const Rq = bed ? &Rqr : nullptr;
+    Eigen::Matrix3d* const Rq = Bed ? &Rqr : nullptr;
     if (R == 3   ? householder_step<3>(H, r, step, pinv_norm, Rq)
         : R == 4 ? householder_step<4>(H, r, step, pinv_norm, Rq)
                  : householder_step<Eigen::Dynamic>(H, r, step, pinv_norm, Rq)) {
       full_rank = true;
-      if (bed && R > 3) step = newton_step(H, r, hess, Rqr, step);
+      if (Bed && R > 3) step = newton_step<3>(r - H * step, hess, Eigen::Matrix3d::Identity(), Rqr, Eigen::Matrix3d::Identity(), step);
     } else {
       const Eigen::ColPivHouseholderQR<Jac> piv(H);
       full_rank = piv.rank() == 3;
       step = piv.solve(r);
     }
-    Vec3 q = p + step;
-    const bool kink = across_kink_if(geom_, bed_, opt_.tolerance_m, paths, p, q, sig, Eigen::Matrix3d::Identity());
-    step = q - p;
-    p = q;
+    bool kink = false;
+    if constexpr (Bed) {
+      Vec3 q = p + step;
+      kink = across_kink_if(geom_, bed_, opt_.tolerance_m, paths, p, q, sig, Eigen::Matrix3d::Identity());
+      step = q - p;
+    }
+    p += step;
     iterations = it + 1;
     // Converged when the next step would be below the tolerance. The Jacobian is exact (the
     // bed's term in it) and the convergence quadratic: the paths' curvature leaves at most

@@ -61,6 +61,8 @@ class Locator {
   Geometry geom_;
   BedModel bed_;
   LocateOptions opt_;
+  template <bool Bed>
+  bool solve_free(const double* paths, Vec3& p, double& res2, int& iterations) const;
   bool solve_vertical(const double* paths, Vec3& p, double& res2, int& iterations) const;
   bool solve_planar(const double* paths, Vec3& p, double& res2, int& iterations) const;
 };
