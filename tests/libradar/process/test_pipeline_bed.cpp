@@ -1,6 +1,6 @@
 // End to end through a refractive bed seen by low antennas: the legs graze the bed's surface,
 // where its term in the paths' gradient outweighs the geometric one (docs/processing.md,
-// "Locate"). Simulated, processed in each mode, compared with the truth.
+// "Locating through the bed"). Simulated, processed in each mode, compared with the truth.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -45,9 +45,11 @@ TEST_CASE("Pipeline: low antennas over a bed of index 1.05, every mode converges
   // fit in free 3-D with four. Not asked: free 3-D with three receivers, where near the surface
   // the bed's terms, alike for the low legs, make the Jacobian nearly singular (GDOP ~100 at
   // 5 mm depth, 16 in air) and three paths have more than one exact solution millimetres apart;
-  // nor the per-sample free or planar solve with four, which past a leg's switch from the top
-  // to the wall (a concave kink of its path) can settle in a local minimum beside the true one
-  // (docs/processing.md, "Locate"): the batch fit's smooth trajectory does not.
+  // nor the per-sample free solve with four, which past a leg's switch from the top to the
+  // wall (a concave kink of its path) settles here in a local minimum beside the true one
+  // (docs/processing.md, "Locating through the bed"): the batch fit's smooth trajectory does
+  // not. (The planar solve finds the heights, but near the surface the bed raises its GDOP
+  // above the bound at rest this check uses.)
   const Run runs[] = {{false, M::Fast, Motion::Scene},
                       {false, M::Accurate, Motion::Scene},
                       {false, M::Batch, Motion::Scene},
