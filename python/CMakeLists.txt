@@ -5,6 +5,16 @@ set_target_properties(radar_python PROPERTIES OUTPUT_NAME radar RADAR_SHARED_HDF
 target_link_libraries(radar_python PRIVATE radar_core)
 target_include_directories(radar_python PRIVATE ${PROJECT_SOURCE_DIR})
 set_target_properties(radar_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
-# Where Debian's /usr/bin/python3 looks under a prefix of /usr (docs/install.md): another
-# prefix P needs PYTHONPATH=P/lib/python3/dist-packages.
-install(TARGETS radar_python LIBRARY DESTINATION lib/python3/dist-packages)
+# Installed where Debian's /usr/bin/python3 looks under the prefix (docs/install.md): under
+# /usr (the Debian package) lib/python3/dist-packages, elsewhere lib/python3.X/dist-packages,
+# which Debian's interpreter searches under /usr/local; any other prefix needs PYTHONPATH.
+# Chosen at install time, since `cmake --install --prefix` decides the prefix then.
+execute_process(COMMAND ${PYTHON_EXECUTABLE} -c "import sys; print('python%d.%d' % sys.version_info[:2])"
+                OUTPUT_VARIABLE RADAR_PYTHON_VERSION_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
+install(CODE "
+  if(CMAKE_INSTALL_PREFIX MATCHES \"(^|/)usr/?$\")
+    set(radar_python_dest lib/python3/dist-packages)
+  else()
+    set(radar_python_dest lib/${RADAR_PYTHON_VERSION_DIR}/dist-packages)
+  endif()
+  file(INSTALL \"$<TARGET_FILE:radar_python>\" DESTINATION \"\${CMAKE_INSTALL_PREFIX}/\${radar_python_dest}\")")

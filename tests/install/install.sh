@@ -21,7 +21,7 @@ for f in bin/radar lib/libradar_core.a lib/libradar_daq.a lib/libradar_calibrati
          share/radar/frontends/ni_frontend.py; do
   [[ -e "$tmp/prefix/$f" ]] || fail "not installed: $f"
 done
-ls "$tmp/prefix"/lib/python3/dist-packages/radar*.so >/dev/null 2>&1 || fail "the Python module is not installed"
+ls "$tmp/prefix"/lib/python3.*/dist-packages/radar*.so >/dev/null 2>&1 || fail "the Python module is not installed"
 mv "$tmp/prefix" "$tmp/moved"  # relocatable: nothing refers to where it was installed
 p="$tmp/moved"
 cp -r "$src/tests/consumer" "$tmp/consumer"
@@ -51,7 +51,7 @@ port=\$(sed -n 's/.* on 127\.0\.0\.1:\([0-9]*\)\$/\1/p' serve.out)
 "\$radar" record --port "\$port" --seconds 0.5 -o served.h5 >/dev/null 2>err.txt || fail "record: \$(cat err.txt)"
 kill \$serve && wait \$serve || true
 "\$radar" info served.h5 | grep -q "N = 100000, 0.5 s" || fail "the served recording: \$("\$radar" info served.h5)"
-PYTHONPATH="$p/lib/python3/dist-packages" /usr/bin/python3 -c "
+PYTHONPATH="$(echo "$p"/lib/python3.*/dist-packages)" /usr/bin/python3 -c "
 import radar
 r = radar.process('run.h5', mode='accurate')
 assert abs(r['impact']['speed_mps'] - 1.98091) < 2e-3, r['impact']
