@@ -149,7 +149,10 @@ Reduced reduce(const std::string& path, const CalibrationOptions& opt) {
                                       1e3 * (d.t_detect - d.bm.t0(d.fs)), 1e3 * opt.rest_s));
   std::vector<std::string> short_arcs;
   check_clipping(d.bm, R, det, info, 0.0, path, short_arcs);  // the bundle fits every block mean: none may be clipped
-  run.iq_start = fit_receivers(d.bm, R, det, block_s, po, path, short_arcs);
+  // The bundle's model holds each run's offsets constant (its start must be of that model).
+  ProcessOptions constant_offsets = po;
+  constant_offsets.iq.dc_drift_degree = 0;
+  run.iq_start = fit_receivers(d.bm, R, det, block_s, constant_offsets, path, short_arcs);
   run.noise_sigma_v = det.noise_sigma_v;
   return d;
 }
@@ -241,6 +244,7 @@ std::vector<CalibrationRun> plan_runs(const SimOptions& rig, const std::vector<V
     o.snr_db = 400;  // noise-free: the plan needs the model, not a draw of the noise
     if (o.nominal_geometry) o.geometry = *o.nominal_geometry;  // the plan's truth is what the lab believes
     o.nominal_geometry.reset();
+    o.bench = BenchEffects{};  // the plan models the ideal bench: a real one's effects are what calibration meets
     CalibrationRun run;
     run.name = fmt::format("point {} ({:.3f}, {:.3f}, {:.3f})", j + 1, points[j].x(), points[j].y(), points[j].z());
     run.nominal = o.geometry;

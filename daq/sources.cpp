@@ -99,20 +99,22 @@ SimSource::SimSource(const SimOptions& scene, const SimSourceOptions& opt, const
     throw ConfigError(fmt::format("sim_source.drop_period_s = {}: must be >= the drop ({:.3f} s)", opt_.drop_period_s, drop_s));
   next_timer_ = static_cast<std::uint64_t>(std::llround(opt_.first_drop_s * fs));
   positions_.resize(opt_.block_samples);
+  velocities_.resize(opt_.block_samples);
   volts_.resize(opt_.block_samples * info_.num_receivers() * 2);
 }
 
-Vec3 SimSource::position(std::uint64_t n) {
+MotionState SimSource::state(std::uint64_t n) {
+  const MotionState rest{scene_.scene.initial_position_m, Vec3::Zero()};
   if (drop_start_ < 0) {
-    if (opt_.drop_period_s <= 0 || n < next_timer_) return scene_.scene.initial_position_m;
+    if (opt_.drop_period_s <= 0 || n < next_timer_) return rest;
     drop_start_ = static_cast<std::int64_t>(n);
     ++drops_;
     while (next_timer_ <= n) next_timer_ += std::llround(opt_.drop_period_s * scene_.sample_rate_hz);
   }
   const std::uint64_t m = n - static_cast<std::uint64_t>(drop_start_.load());
-  if (m < drop_samples_) return motion_.at((m + release_offset_) / scene_.sample_rate_hz).position_m;
+  if (m < drop_samples_) return motion_.at((m + release_offset_) / scene_.sample_rate_hz);
   drop_start_ = -1;
-  return scene_.scene.initial_position_m;
+  return rest;
 }
 
 bool SimSource::next(Block& out) {
@@ -122,8 +124,12 @@ bool SimSource::next(Block& out) {
     drop_start_ = static_cast<std::int64_t>(next_index_);
     ++drops_;
   }
-  for (std::size_t j = 0; j < count; ++j) positions_[j] = position(next_index_ + j);
-  synth_.generate(positions_.data(), count, volts_.data());
+  for (std::size_t j = 0; j < count; ++j) {
+    const MotionState s = state(next_index_ + j);
+    positions_[j] = s.position_m;
+    velocities_[j] = s.velocity_mps;
+  }
+  synth_.generate(positions_.data(), count, volts_.data(), nullptr, velocities_.data());
   fill_block(info_, pacer_, volts_.data(), count, sequence_, next_index_, out);
   return true;
 }

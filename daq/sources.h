@@ -56,7 +56,7 @@ class SimSource : public Source {
   std::string status() const override;
 
  private:
-  Vec3 position(std::uint64_t n);
+  MotionState state(std::uint64_t n);
   SimOptions scene_;
   SimSourceOptions opt_;
   StreamInfo info_;
@@ -68,7 +68,7 @@ class SimSource : public Source {
   std::atomic<std::int64_t> drop_start_{-1};  // sample of the current drop's start; -1 = at rest above the bed
   std::atomic<bool> trigger_requested_{false};
   std::atomic<std::uint64_t> drops_{0};
-  std::vector<Vec3> positions_;
+  std::vector<Vec3> positions_, velocities_;
   std::vector<double> volts_;
 };
 

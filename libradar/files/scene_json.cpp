@@ -19,6 +19,8 @@ namespace {
 using nlohmann::json;
 using Walker = JsonWalker;
 
+json vec3_json(const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); }
+
 // [{"gain": 1.1, "skew_deg": 4.0}, null, ...]: one entry per receiver, null = estimate it.
 std::vector<std::optional<ReceiverConstants>> parse_constants(const Walker& w, const json& j, const std::string& path) {
   const json& arr = w.array(j, path);
@@ -87,11 +89,85 @@ Geometry parse_geometry(const Walker& w, const json& j, const std::string& key) 
 }
 
 json geometry_json(const Geometry& g) {
-  auto arr = [](const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
   json rx = json::array();
-  for (const Vec3& r : g.rx) rx.push_back(arr(r));
-  return {{"tx", arr(g.tx)}, {"rx", rx}};
+  for (const Vec3& r : g.rx) rx.push_back(vec3_json(r));
+  return {{"tx", vec3_json(g.tx)}, {"rx", rx}};
 }
+
+std::vector<double> numbers(const Walker& w, const json& j, const std::string& path) {
+  const json& arr = w.array(j, path);
+  std::vector<double> out;
+  for (std::size_t i = 0; i < arr.size(); ++i) out.push_back(w.number(arr[i], fmt::format("{}[{}]", path, i)));
+  return out;
+}
+
+ReceiverBench parse_receiver_bench(const Walker& w, const json& j, const std::string& p) {
+  w.only_keys(j, p, {"dc_drift_i", "dc_drift_q", "dc_walk_per_sqrt_s", "clutter", "clutter_phase_rad"});
+  ReceiverBench r;
+  if (j.contains("dc_drift_i")) r.dc_drift_i = numbers(w, j["dc_drift_i"], p + ".dc_drift_i");
+  if (j.contains("dc_drift_q")) r.dc_drift_q = numbers(w, j["dc_drift_q"], p + ".dc_drift_q");
+  w.get(j, p, "dc_walk_per_sqrt_s", r.dc_walk_per_sqrt_s);
+  w.get(j, p, "clutter", r.clutter);
+  w.get(j, p, "clutter_phase_rad", r.clutter_phase_rad);
+  return r;
+}
+
+BenchEffects parse_bench(const Walker& w, const json& j) {
+  w.only_keys(j, "bench",
+              {"receivers", "echo_planes", "beamwidth_deg", "aim_m", "carrier_drift_ppm_per_s", "adc_channel_interval_s", "crosstalk",
+               "crosstalk_phase_rad"});
+  BenchEffects b;
+  if (j.contains("receivers")) {
+    const json& arr = w.array(j["receivers"], "bench.receivers");
+    for (std::size_t k = 0; k < arr.size(); ++k)
+      b.receivers.push_back(parse_receiver_bench(w, arr[k], fmt::format("bench.receivers[{}]", k)));
+  }
+  if (j.contains("echo_planes")) {
+    const json& arr = w.array(j["echo_planes"], "bench.echo_planes");
+    for (std::size_t k = 0; k < arr.size(); ++k) {
+      const std::string p = fmt::format("bench.echo_planes[{}]", k);
+      w.only_keys(arr[k], p, {"point_m", "normal", "reflection", "phase_rad"});
+      if (!arr[k].contains("point_m") || !arr[k].contains("normal") || !arr[k].contains("reflection"))
+        w.fail(fmt::format("key '{}' must contain 'point_m', 'normal' and 'reflection'", p));
+      EchoPlane e;
+      e.point_m = w.vec3(arr[k]["point_m"], p + ".point_m");
+      e.normal = w.vec3(arr[k]["normal"], p + ".normal");
+      w.get(arr[k], p, "reflection", e.reflection);
+      w.get(arr[k], p, "phase_rad", e.phase_rad);
+      b.echo_planes.push_back(e);
+    }
+  }
+  w.get(j, "bench", "beamwidth_deg", b.beamwidth_deg);
+  if (j.contains("aim_m")) b.aim_m = w.vec3(j["aim_m"], "bench.aim_m");
+  w.get(j, "bench", "carrier_drift_ppm_per_s", b.carrier_drift_ppm_per_s);
+  w.get(j, "bench", "adc_channel_interval_s", b.adc_channel_interval_s);
+  w.get(j, "bench", "crosstalk", b.crosstalk);
+  w.get(j, "bench", "crosstalk_phase_rad", b.crosstalk_phase_rad);
+  return b;
+}
+
+json bench_json(const BenchEffects& b) {
+  json planes = json::array();
+  for (const EchoPlane& e : b.echo_planes)
+    planes.push_back({{"point_m", vec3_json(e.point_m)}, {"normal", vec3_json(e.normal)}, {"reflection", e.reflection},
+                      {"phase_rad", e.phase_rad}});
+  json receivers = json::array();
+  for (const ReceiverBench& r : b.receivers)
+    receivers.push_back({{"dc_drift_i", r.dc_drift_i},
+                         {"dc_drift_q", r.dc_drift_q},
+                         {"dc_walk_per_sqrt_s", r.dc_walk_per_sqrt_s},
+                         {"clutter", r.clutter},
+                         {"clutter_phase_rad", r.clutter_phase_rad}});
+  return {{"receivers", receivers},
+          {"echo_planes", planes},
+          {"beamwidth_deg", b.beamwidth_deg},
+          {"aim_m", vec3_json(b.aim_m)},
+          {"carrier_drift_ppm_per_s", b.carrier_drift_ppm_per_s},
+          {"adc_channel_interval_s", b.adc_channel_interval_s},
+          {"crosstalk", b.crosstalk},
+          {"crosstalk_phase_rad", b.crosstalk_phase_rad}};
+}
+
 
 void parse_receivers(const Walker& w, const json& j, std::vector<SimReceiver>& out) {
   const json& arr = w.array(j, "receivers");
@@ -115,7 +191,7 @@ constexpr const char* kSetupKeys[] = {"sample_rate_hz", "carrier_frequency_hz", 
                                       "geometry", "scene"};
 constexpr const char* kSimulationKeys[] = {"duration_s", "release_time_s", "amplitude_v", "snr_db", "seed",
                                            "int16_scale_v", "truth_decimation", "drag", "lateral_velocity_mps",
-                                           "receivers", "nominal_geometry"};
+                                           "receivers", "nominal_geometry", "bench"};
 
 template <std::size_t N>
 bool listed(const std::string& key, const char* const (&list)[N]) {
@@ -172,10 +248,10 @@ void read_simulation(const Walker& w, const json& j, SimOptions& opt) {
     for (int i = 0; i < 2; ++i) opt.lateral_velocity_mps[i] = w.number(lv[i], fmt::format("lateral_velocity_mps[{}]", i));
   }
   if (j.contains("receivers")) parse_receivers(w, j["receivers"], opt.receivers);
+  if (j.contains("bench")) opt.bench = parse_bench(w, j["bench"]);
 }
 
 json setup_json(const Setup& s) {
-  auto arr = [](const Vec3& v) { return json::array({v.x(), v.y(), v.z()}); };
   const Scene& sc = s.scene;
   return {{"sample_rate_hz", s.sample_rate_hz},
           {"carrier_frequency_hz", s.carrier_frequency_hz},
@@ -183,7 +259,7 @@ json setup_json(const Setup& s) {
           {"description", s.description},
           {"geometry", geometry_json(s.geometry)},
           {"scene",
-           {{"initial_position_m", arr(sc.initial_position_m)},
+           {{"initial_position_m", vec3_json(sc.initial_position_m)},
             {"bed_surface_z_m", sc.bed_surface_z_m},
             {"projectile_radius_m", sc.projectile_radius_m},
             {"projectile_mass_kg", sc.projectile_mass_kg},
@@ -259,6 +335,7 @@ std::string to_scene_json(const SimOptions& opt) {
   j["receivers"] = receivers;
   // Only when set: the options of a scene without one stay as they were.
   if (opt.nominal_geometry) j["nominal_geometry"] = geometry_json(*opt.nominal_geometry);
+  if (opt.bench.any()) j["bench"] = bench_json(opt.bench);
   return j.dump();  // compact: it is stored as a one-line provenance attribute
 }
 

@@ -9,6 +9,7 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/base/optics.h"
+#include "libradar/sim/bench_synth.h"
 
 namespace radar {
 namespace {
@@ -94,6 +95,7 @@ void SimOptions::validate() const {
     require(finite(r.dc_q) && std::abs(r.dc_q) <= 100, name + "dc_q", r.dc_q, "in [-100, 100] (x amplitude_v)");
     require(finite(r.phase0_rad), name + "phase0_rad", r.phase0_rad, "finite");
   }
+  bench.validate(geometry.rx.size(), sample_rate_hz);
   if (nominal_geometry) {
     require(nominal_geometry->rx.size() == geometry.rx.size(), "nominal_geometry.rx count",
             static_cast<double>(nominal_geometry->rx.size()),
@@ -207,7 +209,10 @@ SignalSynth::SignalSynth(const SimOptions& opt)
     rest_product_.push_back((p0 - opt_.geometry.tx).norm() * (p0 - opt_.geometry.rx[k]).norm());
     skew_rad_.push_back(receivers_[k].skew_deg * M_PI / 180);
   }
+  if (opt_.bench.any()) bench_ = std::make_unique<BenchSynth>(opt_, receivers_);
 }
+
+SignalSynth::~SignalSynth() = default;
 
 double SignalSynth::amplitude_v(const Vec3& p, std::size_t k) const {
   const Geometry& g = opt_.geometry;
@@ -222,6 +227,10 @@ double SignalSynth::int16_scale_v(const MotionModel& motion) const {
   double peak = 0;
   for (std::size_t n = 0; n < N; ++n) {
     const Vec3 p = motion.at(n / opt_.sample_rate_hz).position_m;
+    if (bench_) {
+      peak = std::max(peak, bench_->peak_v(p));
+      continue;
+    }
     for (std::size_t k = 0; k < receivers_.size(); ++k) {
       const SimReceiver& r = receivers_[k];
       const double a = amplitude_v(p, k);
@@ -231,8 +240,21 @@ double SignalSynth::int16_scale_v(const MotionModel& motion) const {
   return (peak + 5 * sigma_) / kInt16TargetCounts;
 }
 
-void SignalSynth::generate(const Vec3* positions, std::size_t count, double* out, double* paths) {
+void SignalSynth::generate(const Vec3* positions, std::size_t count, double* out, double* paths,
+                           const Vec3* velocities) {
   const std::size_t R = receivers_.size();
+  if (bench_) {
+    if (opt_.bench.adc_channel_interval_s > 0 && !velocities)
+      throw ConfigError("sim.bench.adc_channel_interval_s: this simulation has no velocities for the channels' delays");
+    for (std::size_t j = 0; j < count; ++j, ++next_sample_) {
+      double* iq = &out[j * R * 2];
+      bench_->sample(positions[j], velocities ? velocities[j] : Vec3::Zero(), next_sample_ / opt_.sample_rate_hz, iq,
+                     paths ? &paths[j * R] : nullptr);
+      for (std::size_t c = 0; c < 2 * R; ++c) iq[c] += noise_(rng_);
+    }
+    return;
+  }
+  next_sample_ += count;
   const double A = opt_.amplitude_v;
   for (std::size_t j = 0; j < count; ++j) {
     for (std::size_t k = 0; k < R; ++k) {
@@ -279,14 +301,15 @@ void simulate_to_file(const SimOptions& opt, const std::string& path, const Prov
   truth.path_m.reserve(M * R);
   std::vector<double> block(kBlockSamples * R * 2), paths(kBlockSamples * R);
   std::vector<MotionState> states(kBlockSamples);
-  std::vector<Vec3> positions(kBlockSamples);
+  std::vector<Vec3> positions(kBlockSamples), velocities(kBlockSamples);
   for (std::size_t first = 0; first < N; first += kBlockSamples) {
     const std::size_t count = std::min(kBlockSamples, N - first);
     for (std::size_t j = 0; j < count; ++j) {
       states[j] = motion.at((first + j) / opt.sample_rate_hz);
       positions[j] = states[j].position_m;
+      velocities[j] = states[j].velocity_mps;
     }
-    synth.generate(positions.data(), count, block.data(), paths.data());
+    synth.generate(positions.data(), count, block.data(), paths.data(), velocities.data());
     for (std::size_t j = 0; j < count; ++j) {
       const std::size_t n = first + j;
       if (n % opt.truth_decimation != 0) continue;

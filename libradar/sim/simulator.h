@@ -2,6 +2,7 @@
 // The physically faithful simulator of DESIGN.md §3 (docs/scene.md): rest, release, free
 // fall, penetration under the seed's drag law until the sphere stops, rest.
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <random>
 #include <string>
@@ -9,8 +10,11 @@
 
 #include "libradar/base/optics.h"
 #include "libradar/recording/recording.h"
+#include "libradar/sim/bench_effects.h"
 
 namespace radar {
+
+class BenchSynth;
 
 // A simulated receiver's true IQ hardware: simulation truth that shapes the samples. What the
 // processing may know of a receiver is the set-up's scene.receiver_constants (calibration).
@@ -40,6 +44,7 @@ struct SimOptions : Setup {
   // nullopt = the true one. Same receiver count as geometry.
   std::optional<Geometry> nominal_geometry;
   std::vector<SimReceiver> receivers;  // [R]; empty = ideal receivers
+  BenchEffects bench;                  // the rig's imperfections; none by default
   // ConfigError naming the bad field ("sim.snr_db", "scene.gravity_mps2"): the set-up's
   // fields too (Setup::validate("sim.")), so a SimOptions is never validated in part.
   void validate() const;
@@ -72,8 +77,13 @@ class MotionModel {
 class SignalSynth {
  public:
   explicit SignalSynth(const SimOptions& opt);  // ConfigError naming the bad field
+  ~SignalSynth();
   // out[(j * R + k) * 2 + c] volts for positions[j]; paths[j * R + k] [m] when not null.
-  void generate(const Vec3* positions, std::size_t count, double* out, double* paths = nullptr);
+  // The samples follow each other at the sample rate from the first call's time 0 (the bench's
+  // drifts are functions of that time); velocities[j], when given, serve the multiplexed
+  // ADC's channel delays (required when the scene declares bench.adc_channel_interval_s).
+  void generate(const Vec3* positions, std::size_t count, double* out, double* paths = nullptr,
+                const Vec3* velocities = nullptr);
   // Volts per count that keeps the whole motion within int16 (opt.int16_scale_v if set).
   double int16_scale_v(const MotionModel& motion) const;
   const SimReceiver& receiver(std::size_t k) const { return receivers_[k]; }
@@ -87,6 +97,8 @@ class SignalSynth {
   std::vector<double> rest_product_, skew_rad_;
   std::mt19937_64 rng_;
   std::normal_distribution<double> noise_;
+  std::unique_ptr<BenchSynth> bench_;  // null: the ideal signal of DESIGN.md §3
+  std::uint64_t next_sample_ = 0;
 };
 
 // The recording attributes of a simulated run (start time now, no truth flag).

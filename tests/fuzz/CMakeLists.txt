@@ -9,7 +9,7 @@ set(RADAR_FUZZ_SOURCES
     libradar/base/atomic_file.cpp libradar/base/errors.cpp libradar/base/option_fields.cpp libradar/files/geometry_file.cpp libradar/recording/hdf5_io.cpp
     libradar/files/importer.cpp libradar/files/importer_text.cpp libradar/recording/non_finite.cpp libradar/recording/recording.cpp
     libradar/recording/recording_layout.cpp libradar/recording/setup.cpp
-    libradar/base/scene.cpp libradar/files/scene_json.cpp libradar/sim/simulator.cpp libradar/base/text_lines.cpp
+    libradar/base/scene.cpp libradar/files/scene_json.cpp libradar/sim/simulator.cpp libradar/sim/bench_synth.cpp libradar/sim/bench_effects.cpp libradar/base/text_lines.cpp
     daq/protocol.cpp daq/stream.cpp)
 list(TRANSFORM RADAR_FUZZ_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/)
 configure_file(${PROJECT_SOURCE_DIR}/libradar/base/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/libradar/base/version.h @ONLY)
