@@ -14,10 +14,8 @@
 #include "libradar/recording/recording.h"
 
 namespace radar {
-namespace {
 
-// The bundled sample's rig (data-samples/drop_h20cm.json): tx and receivers 1.4 m to +x.
-SimOptions nominal() {
+SimOptions nominal_scene() {
   SimOptions o;
   o.duration_s = 0.4;
   o.release_time_s = 0.04;
@@ -35,8 +33,10 @@ SimOptions nominal() {
   return o;
 }
 
+namespace {
+
 BenchScene make(const std::string& name, const std::string& what, const std::function<void(SimOptions&)>& edit) {
-  BenchScene s{name, what, nominal()};
+  BenchScene s{name, what, nominal_scene()};
   edit(s.sim);
   const double fall = std::sqrt(2 * (s.sim.scene.initial_position_m.z() - s.sim.scene.contact_z_m()) / 9.81);
   s.sim.duration_s = s.sim.release_time_s + fall + 0.12;  // the penetration and some rest

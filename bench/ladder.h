@@ -26,6 +26,10 @@ struct BenchRung {
   bool per_sample = false;       // no smoothing, every sample: the per-sample path error
 };
 
+// The bundled sample's rig and drop (data-samples/drop_h20cm.json: tx and receivers 1.4 m
+// to +x, a 0.2 m fall), 0.4 s: the scenes' starting point.
+SimOptions nominal_scene();
+
 // quick: few scenes, short recordings (the README's run, well under a minute).
 std::vector<BenchScene> bench_scenes(bool quick);
 std::vector<BenchRung> bench_rungs();

@@ -9,6 +9,29 @@
 
 namespace radar {
 
+// A receiver's DC offsets drifting in time (the oscillator's leakage and the static clutter
+// on a real bench): dc(t) = sum_j c_j T_j(tau) beyond the constant offsets, T_j Chebyshev
+// (j = 1..degree), tau = 2 (t - t0) / (t1 - t0) - 1 on the span the IQ fit saw, held at its
+// ends outside it (extrapolated polynomials run away). degree 0 = constant offsets.
+struct DcDrift {
+  static constexpr int kMaxDegree = 3;
+  int degree = 0;
+  double t0_s = 0.0, t1_s = 1.0;
+  double i_v[kMaxDegree] = {0, 0, 0}, q_v[kMaxDegree] = {0, 0, 0};  // c_1 .. c_degree [V]
+  // The drift beyond the constant offsets at time t [s]: (di, dq) [V].
+  void at(double t, double& di, double& dq) const {
+    di = dq = 0;
+    if (degree == 0) return;
+    const double tau = t <= t0_s ? -1.0 : t >= t1_s ? 1.0 : 2 * (t - t0_s) / (t1_s - t0_s) - 1;
+    double prev = 1.0, cur = tau;  // T_0, T_1
+    for (int j = 0; j < degree; ++j) {
+      di += i_v[j] * cur, dq += q_v[j] * cur;
+      const double next = 2 * tau * cur - prev;
+      prev = cur, cur = next;
+    }
+  }
+};
+
 struct ReceiverCorrection {
   double gain = 1.0;          // Q/I amplitude ratio g
   double skew_rad = 0.0;      // phase imbalance psi
@@ -18,6 +41,7 @@ struct ReceiverCorrection {
   double arc_turns = 0.0;     // turns the I/Q trace covered (1 = a full circle)
   double gain_sigma = 0, skew_sigma_rad = 0, dc_i_sigma_v = 0, dc_q_sigma_v = 0;  // 1-sigma
   std::string method;         // "geometric", "algebraic", "constants"
+  DcDrift dc_drift;           // the offsets' drift in time, chosen by the IQ fit (degree 0 = none)
 };
 
 struct ImpactResult {

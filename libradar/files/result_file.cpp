@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -32,6 +33,41 @@ constexpr CorrectionField kCorrection[] = {
     {"skew_sigma_rad", &ReceiverCorrection::skew_sigma_rad},
     {"dc_i_sigma_v", &ReceiverCorrection::dc_i_sigma_v},
     {"dc_q_sigma_v", &ReceiverCorrection::dc_q_sigma_v}};
+
+// The offsets' drift (DcDrift), only where one was modelled: results without stay as they were.
+constexpr std::size_t kDrift = DcDrift::kMaxDegree;
+void write_dc_drift(const h5::Node& g, const std::vector<ReceiverCorrection>& iq) {
+  if (std::none_of(iq.begin(), iq.end(), [](const ReceiverCorrection& c) { return c.dc_drift.degree > 0; })) return;
+  const std::size_t k = iq.size();
+  std::vector<double> degree, span, di, dq;
+  for (const ReceiverCorrection& c : iq) {
+    const DcDrift& d = c.dc_drift;
+    degree.push_back(d.degree);
+    span.insert(span.end(), {d.t0_s, d.t1_s});
+    di.insert(di.end(), d.i_v, d.i_v + kDrift);
+    dq.insert(dq.end(), d.q_v, d.q_v + kDrift);
+  }
+  h5::write_doubles(g, "dc_drift_degree", degree.data(), {k});
+  h5::write_doubles(g, "dc_drift_span_s", span.data(), {k, 2});
+  h5::write_doubles(g, "dc_drift_i_v", di.data(), {k, kDrift});
+  h5::write_doubles(g, "dc_drift_q_v", dq.data(), {k, kDrift});
+}
+
+void read_dc_drift(const h5::Node& g, std::vector<ReceiverCorrection>& iq) {
+  if (!h5::exists(g, "dc_drift_degree")) return;
+  const std::size_t k = iq.size();
+  const auto degree = h5::read_doubles(g, "dc_drift_degree", {k});
+  const auto span = h5::read_doubles(g, "dc_drift_span_s", {k, 2});
+  const auto di = h5::read_doubles(g, "dc_drift_i_v", {k, kDrift});
+  const auto dq = h5::read_doubles(g, "dc_drift_q_v", {k, kDrift});
+  for (std::size_t i = 0; i < k; ++i) {
+    DcDrift& d = iq[i].dc_drift;
+    d.degree = static_cast<int>(std::clamp(degree[i], 0.0, double(kDrift)));
+    d.t0_s = span[2 * i], d.t1_s = span[2 * i + 1];
+    std::copy(&di[i * kDrift], &di[i * kDrift] + kDrift, d.i_v);
+    std::copy(&dq[i * kDrift], &dq[i * kDrift] + kDrift, d.q_v);
+  }
+}
 
 std::vector<double> flatten(const std::vector<Vec3>& v) {
   std::vector<double> out;
@@ -136,6 +172,7 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
       std::vector<std::string> methods;
       for (const auto& c : r.iq) methods.push_back(c.method);
       h5::write_strings(g, "method", methods);
+      write_dc_drift(g, r.iq);
     }
     {
       const h5::Node g = h5::create_group(f, "motion");
@@ -218,6 +255,7 @@ ProcessResult read_result(const std::string& path) {
     }
     const auto methods = h5::read_strings(c, "method", k);
     for (std::size_t i = 0; i < k; ++i) r.iq[i].method = methods[i];
+    read_dc_drift(c, r.iq);
   }
 
   const h5::Node mo = h5::open_group(f, "motion");

@@ -35,6 +35,8 @@ Vec3 interpolate(const Trajectory& tr, double time) {
   return (1 - f) * tr.position_m[i - 1] + f * tr.position_m[i];
 }
 
+constexpr int kMaxPasses = 5;  // of the free-fall fit (see fit_impact)
+
 // Falls too short to fit: the sphere was at rest at the release height and falls with g
 // known, so it meets the bed at sqrt(2 g h) (0 for a release at the surface). The sigma is
 // the scatter of the trajectory's vertical velocity over the rest, which bounds what the
@@ -75,14 +77,16 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
   r.position_m = tr.position_m[ic];
   r.position_m.z() = zc;
   double t_end = tr.time_s[ic] - opt.guard_s;
-  const double t_start = std::max(motion_start_s + opt.guard_s, opt.max_window_s > 0 ? t_end - opt.max_window_s : -1e300);
+  double t_start = std::max(motion_start_s + opt.guard_s, opt.max_window_s > 0 ? t_end - opt.max_window_s : -1e300);
   if (t_end - t_start < opt.min_window_s) {
     from_release_height(tr, ic, motion_start_s, scene, r);
     return r;
   }
   const std::size_t step = std::max<std::size_t>(independent, 1);
-  // Twice: the window's end follows the contact time the first fit finds.
-  for (int pass = 0; pass < 2; ++pass) {
+  // Twice: the window's end follows the contact time the first fit finds; more while its start
+  // moves after the release the fit finds.
+  int passes = 2;
+  for (int pass = 0; pass < passes; ++pass) {
     const std::size_t i0 = index_at(tr.time_s, t_start), i1 = index_at(tr.time_s, t_end);
     const Eigen::Index m = Eigen::Index((i1 - i0) / step);
     if (m < np + 1) {
@@ -135,7 +139,14 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
     r.fitted_gravity_mps2 = free_g ? g : 0.0;
     r.fitted_gravity_sigma_mps2 = free_g ? std::sqrt(std::max(0.0, cov(2, 2))) : 0.0;
     r.method = free_g ? "free-fall fit (g free)" : "free-fall fit (g known)";
+    // A motion detected before the release (a drifting DC moves the rest point) puts rest into
+    // the window: the fall's vertex, where the fitted velocity is zero, is the release.
+    const double after_release = t_end + v0 / g + opt.guard_s;
     t_end = std::max(t_start + opt.min_window_s, r.time_s - opt.guard_s);
+    if (after_release > t_start + 1e-9 && after_release < t_end - opt.min_window_s && passes < kMaxPasses) {
+      t_start = after_release;
+      passes = std::max(passes, pass + 2);
+    }
   }
   const Vec3 p = interpolate(tr, r.time_s);
   r.position_m = Vec3(p.x(), p.y(), zc);

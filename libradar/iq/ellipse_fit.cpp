@@ -28,18 +28,35 @@ struct GeometricResidual {
 
   template <typename T>
   bool operator()(const T* shape, const T* amp, T* r) const {
+    r[0] = distance(T(i) - shape[0], T(q) - shape[1], shape, amp);
+    return true;
+  }
+  // ic, qd: the sample less the centre.
+  template <typename T>
+  T distance(const T& ic, const T& qd, const T* shape, const T* amp) const {
     using std::cos;
     using std::sin;
     using std::sqrt;
-    const T ic = T(i) - shape[0];
     const T s = sin(shape[3]), c = cos(shape[3]);
-    const T qc = ((T(q) - shape[1]) / shape[2] - ic * s) / c;
+    const T qc = (qd / shape[2] - ic * s) / c;
     const T rad = sqrt(ic * ic + qc * qc + T(1e-30));
     T a = amp[0];
     for (int k = 1; k < kMaxCoeffs; ++k) a += amp[k] * basis[k];
     const T ux = ic / rad, uy = qc / rad;
     const T mx = ux - s / c * uy, my = uy / (shape[2] * c);
-    r[0] = (rad - a) / sqrt(mx * mx + my * my);
+    return (rad - a) / sqrt(mx * mx + my * my);
+  }
+};
+
+// The same with the centre drifting: I0 + sum_j d_j T_j(tau), Q0 likewise (DcDrift).
+constexpr int kMaxDrift = DcDrift::kMaxDegree;
+struct GeometricDriftResidual : GeometricResidual {
+  std::array<double, kMaxDrift> drift_basis;  // T_1 .. T_3 at the sample's own time on the drift's span
+  template <typename T>
+  bool operator()(const T* shape, const T* amp, const T* drift, T* r) const {
+    T ci = shape[0], cq = shape[1];
+    for (int j = 0; j < kMaxDrift; ++j) ci += drift[j] * drift_basis[j], cq += drift[kMaxDrift + j] * drift_basis[j];
+    r[0] = distance(T(i) - ci, T(q) - cq, shape, amp);
     return true;
   }
 };
@@ -71,6 +88,9 @@ const std::vector<Field<EllipseFitOptions>>& EllipseFitOptions::fields() {
       number("amplitude_degree", &O::amplitude_degree, 0, kMaxCoeffs - 1, "",
              "Chebyshev degree of the amplitude's drift A(t) (lowered on short arcs)"),
       number("min_arc_turns", &O::min_arc_turns, 0.05, 5, "turns", "shorter arcs do not determine gain and skew"),
+      number("dc_drift_degree", &O::dc_drift_degree, 0, DcDrift::kMaxDegree, "",
+             "highest Chebyshev degree of the DC offsets' drift in time the geometric fit may choose (by the "
+             "information criterion); 0 = constant offsets"),
       number("max_iterations", &O::max_iterations, 1, 1000, "", "Levenberg-Marquardt iterations"),
       number("max_gain", &O::max_gain, 1.1, 100, "", "a fitted gain outside [1/max_gain, max_gain] is no receiver's"),
       number("min_snr", &O::min_snr, 1, 1e6, "", "amplitude over residual RMS below this: the ellipse is noise")};
@@ -348,7 +368,18 @@ bool start_correction(const std::vector<double>& iv, const std::vector<double>& 
 struct Amplitude {
   std::vector<std::array<double, kMaxCoeffs>> basis;  // [n]
   std::array<double, kMaxCoeffs> coeffs{};            // the first nb used, the rest zero
+  std::vector<std::array<double, kMaxDrift>> drift_basis;  // [n] T_1.. of the offsets' drift, set where one is tried
 };
+
+// The drift's basis at the samples' own times, on their span.
+void drift_basis(const std::vector<double>& sample_t, double t0, double t1, Amplitude& a) {
+  a.drift_basis.resize(sample_t.size());
+  for (std::size_t k = 0; k < sample_t.size(); ++k) {
+    std::array<double, kMaxDrift + 1> b{};
+    chebyshev(2 * (sample_t[k] - t0) / std::max(t1 - t0, 1e-12) - 1, kMaxDrift + 1, b.data());
+    std::copy(b.begin() + 1, b.end(), a.drift_basis[k].begin());
+  }
+}
 
 Amplitude amplitude_start(const std::vector<double>& t, const std::vector<double>& iv, const std::vector<double>& qv,
                           const ReceiverCorrection& c, int nb, double t0, double span) {
@@ -388,15 +419,31 @@ void shape_sigmas(ceres::Problem& problem, const double* shape, double s2, Recei
 // Levenberg-Marquardt on every sample's orthogonal distance, the shape and the amplitude at
 // once (known constants: the centre and the amplitude only). false when it fails (res.message
 // says why).
+// drift_degree > 0: the offsets drift too (DcDrift), c.dc_drift its start and its result.
 bool refine_geometric(const std::vector<double>& iv, const std::vector<double>& qv, Amplitude& amp, int nb,
-                      const EllipseFitOptions& opt, ReceiverCorrection& c, EllipseFitResult& res) {
+                      const EllipseFitOptions& opt, ReceiverCorrection& c, EllipseFitResult& res,
+                      int drift_degree = 0) {
   const std::size_t n = iv.size();
   std::array<double, 4> shape = {c.dc_i_v, c.dc_q_v, c.gain, c.skew_rad};
+  std::array<double, 2 * kMaxDrift> drift{};
+  for (int j = 0; j < c.dc_drift.degree; ++j) drift[j] = c.dc_drift.i_v[j], drift[kMaxDrift + j] = c.dc_drift.q_v[j];
   ceres::Problem problem;
-  for (std::size_t k = 0; k < n; ++k)
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GeometricResidual, 1, 4, kMaxCoeffs>(
-                                 new GeometricResidual{iv[k], qv[k], amp.basis[k]}),
-                             nullptr, shape.data(), amp.coeffs.data());
+  for (std::size_t k = 0; k < n; ++k) {
+    if (drift_degree == 0) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GeometricResidual, 1, 4, kMaxCoeffs>(
+                                   new GeometricResidual{iv[k], qv[k], amp.basis[k]}),
+                               nullptr, shape.data(), amp.coeffs.data());
+    } else {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<GeometricDriftResidual, 1, 4, kMaxCoeffs, 2 * kMaxDrift>(
+                                   new GeometricDriftResidual{{iv[k], qv[k], amp.basis[k]}, amp.drift_basis[k]}),
+                               nullptr, shape.data(), amp.coeffs.data(), drift.data());
+    }
+  }
+  if (drift_degree > 0 && drift_degree < kMaxDrift) {
+    std::vector<int> unused;
+    for (int j = drift_degree; j < kMaxDrift; ++j) unused.push_back(j), unused.push_back(kMaxDrift + j);
+    problem.SetManifold(drift.data(), new ceres::SubsetManifold(2 * kMaxDrift, unused));
+  }
   if (opt.constants) problem.SetManifold(shape.data(), new ceres::SubsetManifold(4, {2, 3}));
   fit::bound_gain_skew(problem, shape.data(), 2, 3);
   fit::fix_unused_coeffs(problem, amp.coeffs.data(), nb);
@@ -408,9 +455,11 @@ bool refine_geometric(const std::vector<double>& iv, const std::vector<double>& 
     res.message = "geometric IQ fit failed: " + summary.message;
     return false;
   }
-  const double dof = std::max<double>(1.0, n - (opt.constants ? 2 : 4) - nb);
+  const double dof = std::max<double>(1.0, n - (opt.constants ? 2 : 4) - nb - 2 * drift_degree);
   const double s2 = 2 * summary.final_cost / dof;
   c.residual_rms_v = std::sqrt(s2);
+  c.dc_drift.degree = drift_degree;
+  for (int j = 0; j < drift_degree; ++j) c.dc_drift.i_v[j] = drift[j], c.dc_drift.q_v[j] = drift[kMaxDrift + j];
   shape_sigmas(problem, shape.data(), s2, c);
   c.dc_i_v = shape[0];
   c.dc_q_v = shape[1];
@@ -418,6 +467,43 @@ bool refine_geometric(const std::vector<double>& iv, const std::vector<double>& 
   c.skew_rad = shape[3];
   if (!opt.constants) c.method = "geometric";
   return true;
+}
+
+// The offsets' drift, its degree chosen by the Bayesian information criterion
+// n ln(RSS / n) + p ln n: each degree adds two parameters (I and Q), kept only when they
+// explain more of the residual than ln n each. Capped by the arc: a drift and the ellipse's
+// shape trade off unless the phase turns at least twice per degree.
+void choose_dc_drift(const std::vector<double>& sample_t, const std::vector<double>& iv, const std::vector<double>& qv,
+                     Amplitude& amp, int nb, const EllipseFitOptions& opt, ReceiverCorrection& c, EllipseFitResult& res) {
+  const int max_degree = std::min(opt.dc_drift_degree, static_cast<int>(std::floor(c.arc_turns / 2)));
+  if (max_degree == 0) return;
+  c.dc_drift.t0_s = *std::min_element(sample_t.begin(), sample_t.end());
+  c.dc_drift.t1_s = *std::max_element(sample_t.begin(), sample_t.end());
+  drift_basis(sample_t, c.dc_drift.t0_s, c.dc_drift.t1_s, amp);
+  const double n = double(iv.size());
+  const int fixed = (opt.constants ? 2 : 4) + nb;
+  auto bic = [&](const ReceiverCorrection& x) {
+    const double p = fixed + 2 * x.dc_drift.degree;
+    const double rss = x.residual_rms_v * x.residual_rms_v * std::max(1.0, n - p);
+    return n * std::log(std::max(rss, 1e-300) / n) + p * std::log(n);
+  };
+  const double constant = bic(c);
+  double best = constant;
+  ReceiverCorrection start = c;
+  const Amplitude amp0 = amp;
+  for (int degree = 1; degree <= max_degree; ++degree) {
+    // Each from the constant offsets' fit: a quadratic drift need not improve on a line first.
+    ReceiverCorrection trial = start;
+    Amplitude trial_amp = amp0;
+    EllipseFitResult scratch;
+    if (!refine_geometric(iv, qv, trial_amp, nb, opt, trial, scratch, degree)) continue;
+    const double b = bic(trial);
+    if (b >= best) continue;
+    best = b, c = trial, amp = trial_amp;
+  }
+  if (c.dc_drift.degree > 0)
+    res.message = fmt::format("the DC offsets drift: degree {} (information criterion {:.1f} below the constant "
+                              "offsets')", c.dc_drift.degree, constant - best);
 }
 
 // A(tau), tau in [-1, 1] on the fit's time span.
@@ -448,11 +534,12 @@ bool plausible(const ReceiverCorrection& c, const EllipseFitOptions& opt, Ellips
 }  // namespace
 
 EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<double>& iv,
-                                const std::vector<double>& qv, const EllipseFitOptions& opt) {
+                                const std::vector<double>& qv, const EllipseFitOptions& opt,
+                                const std::vector<double>& sample_t) {
   opt.validate();
   EllipseFitResult res;
   const std::size_t n = iv.size();
-  if (n < 10 || t.size() != n || qv.size() != n) {
+  if (n < 10 || t.size() != n || qv.size() != n || (!sample_t.empty() && sample_t.size() != n)) {
     res.message = fmt::format("{} samples: too few to fit the receiver model", n);
     return res;
   }
@@ -471,6 +558,7 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
   const double span = std::max(res.t1 - res.t0, 1e-12);
   Amplitude amp = amplitude_start(t, iv, qv, c, nb, res.t0, span);
   if ((opt.geometric || opt.constants) && !refine_geometric(iv, qv, amp, nb, opt, c, res)) return res;
+  if (opt.geometric || opt.constants) choose_dc_drift(sample_t.empty() ? t : sample_t, iv, qv, amp, nb, opt, c, res);
   c.amplitude_v = amplitude_at(amp, nb, 2 * (t[0] - res.t0) / span - 1);  // at the first sample's time
   c.arc_turns = arc_turns(iv, qv, c);
   res.correction = c;

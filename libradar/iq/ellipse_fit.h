@@ -39,6 +39,9 @@ struct EllipseFitOptions {
   int hyper_iterations = 20;        // reweighting passes of Hyper (1 = HyperLS), [1, 100]
   int amplitude_degree = 4;         // Chebyshev degree of A(t), [0, 8]; lowered on short arcs
   double min_arc_turns = 0.35;      // shorter arcs do not determine g and psi, [0.05, 5] turns
+  // The DC offsets may drift (a real bench's oscillator leakage and clutter): the geometric fit
+  // tries Chebyshev degrees up to this and keeps the one the information criterion picks, [0, 3].
+  int dc_drift_degree = DcDrift::kMaxDegree;
   int max_iterations = 100;         // LM iterations, [1, 1000]
   double max_gain = 5.0;            // a fitted gain outside [1/max_gain, max_gain] is no receiver's, [1.1, 100]
   double min_snr = 10.0;            // amplitude / residual RMS below this: the ellipse is noise, [1, 1e6]
@@ -74,9 +77,12 @@ struct EllipseFitResult {
 };
 
 // Fits the receiver model to samples (t[n], i[n], q[n]). Samples should span the motion;
-// samples at rest may be included (they pin one point of the ellipse).
+// samples at rest may be included (they pin one point of the ellipse), their t clamped to the
+// motion's ends for the amplitude model; sample_t, when given, holds every sample's own time,
+// on which the offsets' drift runs (empty: t).
 EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<double>& i,
-                                const std::vector<double>& q, const EllipseFitOptions& opt);
+                                const std::vector<double>& q, const EllipseFitOptions& opt,
+                                const std::vector<double>& sample_t = {});
 
 // Direct algebraic fit only (Halir & Flusser 1998), exposed for tests and the ladder.
 // Returns false when the points do not determine an ellipse (b^2 - 4ac >= 0).

@@ -107,9 +107,11 @@ namespace {
 
 // Fit points of receiver k: the motion's blocks, plus some of the rests before and after
 // (their time clamped to the motion's ends, where the amplitude model meets them).
+// own_t: every point's own time (the offsets' drift runs on it).
 void fit_points(const BlockMeans& bm, std::size_t R, std::size_t k, const MotionDetection& det, double block_s,
-                std::size_t max_points, std::vector<double>& t, std::vector<double>& i, std::vector<double>& q) {
-  t.clear(), i.clear(), q.clear();
+                std::size_t max_points, std::vector<double>& t, std::vector<double>& i, std::vector<double>& q,
+                std::vector<double>& own_t) {
+  t.clear(), i.clear(), q.clear(), own_t.clear();
   const std::size_t nb = bm.means.size() / (2 * R);
   auto take = [&](std::size_t b0, std::size_t b1, std::size_t budget, double clamp_t, bool clamp) {
     if (b1 <= b0 || budget == 0) return;
@@ -117,6 +119,7 @@ void fit_points(const BlockMeans& bm, std::size_t R, std::size_t k, const Motion
     for (std::size_t b = b0; b < b1; b += step) {
       if (bm.is_clipped(b, R, k)) continue;  // pulled inside the circle: would bias the fit
       t.push_back(clamp ? clamp_t : (b + 0.5) * block_s);
+      own_t.push_back((b + 0.5) * block_s);
       i.push_back(bm.means[(b * R + k) * 2]);
       q.push_back(bm.means[(b * R + k) * 2 + 1]);
     }
@@ -135,22 +138,41 @@ std::vector<ReceiverCorrection> fit_receivers(const BlockMeans& bm, std::size_t 
   std::vector<ReceiverCorrection> iq(R);
   std::vector<std::string> notes(R);
   parallel_for(R, opt.threads(), [&](std::size_t k) {
-    std::vector<double> ft, fi, fq;
-    fit_points(bm, R, k, det, block_s, opt.max_fit_points, ft, fi, fq);
+    std::vector<double> ft, fi, fq, own_t;
+    fit_points(bm, R, k, det, block_s, opt.max_fit_points, ft, fi, fq, own_t);
     EllipseFitOptions eo = opt.iq;
     if (!opt.receiver_constants.empty() && opt.receiver_constants[k]) eo.constants = opt.receiver_constants[k];
-    EllipseFitResult fr = fit_iq_ellipse(ft, fi, fq, eo);
+    EllipseFitResult fr = fit_iq_ellipse(ft, fi, fq, eo, own_t);
     if (!fr.ok && !eo.constants && opt.ideal_fallback) {
       notes[k] = fmt::format("receiver {}: {}", k, fr.message);
       eo.constants = ReceiverConstants{};
-      fr = fit_iq_ellipse(ft, fi, fq, eo);
+      fr = fit_iq_ellipse(ft, fi, fq, eo, own_t);
     }
     if (!fr.ok) throw ProcessingError(fmt::format("{}: receiver {}: {}", path, k, fr.message));
     iq[k] = fr.correction;
+    // The fit's times count from the means' first block; the drift's, from the recording's start.
+    const double t0 = double(bm.first) * block_s / double(bm.block);
+    iq[k].dc_drift.t0_s += t0, iq[k].dc_drift.t1_s += t0;
   });
   for (auto& n : notes)
     if (!n.empty()) short_arcs.push_back(std::move(n));
   return iq;
+}
+
+const std::vector<double>& undrifted_means(const BlockMeans& bm, std::size_t R, double block_s,
+                                           const std::vector<ReceiverCorrection>& iq, std::vector<double>& scratch) {
+  if (std::none_of(iq.begin(), iq.end(), [](const ReceiverCorrection& c) { return c.dc_drift.degree > 0; }))
+    return bm.means;
+  scratch = bm.means;
+  const std::size_t nb = bm.means.size() / (2 * R);
+  const double t0 = double(bm.first) * block_s / double(bm.block);
+  for (std::size_t b = 0; b < nb; ++b)
+    for (std::size_t k = 0; k < R; ++k) {
+      double di, dq;
+      iq[k].dc_drift.at(t0 + (double(b) + 0.5) * block_s, di, dq);
+      scratch[(b * R + k) * 2] -= di, scratch[(b * R + k) * 2 + 1] -= dq;
+    }
+  return scratch;
 }
 
 // Clipped samples lie inside the circle (their phase is off by up to the clipped fraction of

@@ -38,6 +38,12 @@ std::vector<ReceiverCorrection> fit_receivers(const BlockMeans& bm, std::size_t 
                                               double block_s, const ProcessOptions& opt, const std::string& path,
                                               std::vector<std::string>& short_arcs);
 
+// The block means less each receiver's fitted DC drift (ReceiverCorrection::dc_drift), for
+// the fits that hold the offsets constant: the means themselves when none drifts, else a
+// copy made in `scratch`.
+const std::vector<double>& undrifted_means(const BlockMeans& bm, std::size_t R, double block_s,
+                                           const std::vector<ReceiverCorrection>& iq, std::vector<double>& scratch);
+
 // Int16 recordings: notes each receiver whose motion (det's blocks) has blocks with clipped
 // samples in `diagnostics`; ProcessingError naming `path` when their fraction exceeds
 // max_fraction (0: any clipping is refused).

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "libradar/base/errors.h"
 #include "libradar/base/optics.h"
 #include "libradar/iq/vertical_fit.h"
 #include "libradar/phase/smoothing.h"
@@ -52,9 +53,13 @@ bool wants_joint_fit(const ModelRequest& rq, const ProcessOptions& opt, bool sho
 
 // The state of the decision while the candidates are tried.
 struct Decider {
+  RecordingReader& rd;
   const RecordingInfo& info;
+  const BlockMeans& bm;
+  const MotionDetection& det;
   const ModelRequest& rq;
   const ProcessOptions& opt;
+  const ProcessOptions& stream_opt;
   ProcessResult& res;
   Laps& lap;
   double lambda;
@@ -62,7 +67,10 @@ struct Decider {
   std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit's (adequate or not), or the receivers'
   ModelDecision out;
 
-  void joint_fit(const BlockMeans& bm, const MotionDetection& det);
+  VerticalFitResult run_joint(const std::vector<ReceiverCorrection>& iq) const;
+  std::optional<std::vector<ReceiverCorrection>> drifting_offsets() const;
+  void drift_chosen(const std::vector<ReceiverCorrection>& iq, double misfit_m, double constant_misfit_m);
+  void joint_fit();
   void candidate(const std::string& model, const std::string& test, const std::string& outcome) {
     out.candidates.push_back({model, test, outcome});
   }
@@ -71,9 +79,60 @@ struct Decider {
   void fall_back_to_vertical(std::optional<Tracked>& joint_paths);
 };
 
-void Decider::joint_fit(const BlockMeans& bm, const MotionDetection& det) {
+VerticalFitResult Decider::run_joint(const std::vector<ReceiverCorrection>& iq) const {
   const double block_s = double(bm.block) / info.sample_rate_hz;
-  const VerticalFitResult vf = fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
+  std::vector<double> scratch;
+  const std::vector<double>& means = undrifted_means(bm, info.num_receivers(), block_s, iq, scratch);
+  return fit_vertical(means, block_s, det, info.geometry, info.scene, lambda, iq, opt.vertical);
+}
+
+// The receivers refitted with offsets that may drift in time (iq.dc_drift_degree): nullopt
+// when the information criterion keeps every receiver's constant, or the refit fails.
+std::optional<std::vector<ReceiverCorrection>> Decider::drifting_offsets() const {
+  if (opt.iq.dc_drift_degree == 0 || rq.motion == Motion::Free) return std::nullopt;
+  std::vector<std::string> notes;
+  std::vector<ReceiverCorrection> iq;
+  try {
+    iq = fit_receivers(bm, info.num_receivers(), det, double(bm.block) / info.sample_rate_hz, opt, "", notes);
+  } catch (const ProcessingError&) {
+    return std::nullopt;
+  }
+  if (std::none_of(iq.begin(), iq.end(), [](const ReceiverCorrection& c) { return c.dc_drift.degree > 0; }))
+    return std::nullopt;
+  return iq;
+}
+
+void Decider::drift_chosen(const std::vector<ReceiverCorrection>& iq, double misfit_m, double constant_misfit_m) {
+  std::string which;
+  for (std::size_t k = 0; k < iq.size(); ++k)
+    if (iq[k].dc_drift.degree > 0) which += fmt::format("{}{} (degree {})", which.empty() ? "" : ", ", k, iq[k].dc_drift.degree);
+  res.diagnostics.push_back(fmt::format(
+      "the DC offsets drift in time (receivers {}): with constant offsets the vertical fall left {:.1f} um of path "
+      "misfit beyond the noise, with the drift modelled {:.1f} um: modelled, vertical",
+      which, 1e6 * constant_misfit_m, 1e6 * misfit_m));
+}
+
+void Decider::joint_fit() {
+  VerticalFitResult vf = run_joint(res.iq);
+  const bool constant_fits = vf.ok && (vf.vertical || rq.motion == Motion::Vertical);
+  candidate("vertical (joint fit)",
+            fmt::format("path misfit beyond the noise {:.1f} um (at most {:.1f})", 1e6 * vf.misfit_m,
+                        1e6 * opt.vertical.max_misfit_m),
+            !vf.ok ? "the fit failed: " + vf.message : constant_fits ? "chosen" : "rejected: " + vf.message);
+  if (vf.ok && !vf.vertical) {
+    if (const auto drifted = drifting_offsets()) {
+      const VerticalFitResult vd = run_joint(*drifted);
+      const bool fits = vd.ok && vd.vertical;
+      candidate("vertical with drifting DC offsets (joint fit)",
+                fmt::format("path misfit beyond the noise {:.1f} um (at most {:.1f})", 1e6 * vd.misfit_m,
+                            1e6 * opt.vertical.max_misfit_m),
+                fits ? "chosen" : "rejected: " + vd.message);
+      if (fits) {
+        drift_chosen(vd.iq, vd.misfit_m, vf.misfit_m);
+        vf = vd;
+      }
+    }
+  }
   vertical = vf.ok && (vf.vertical || rq.motion == Motion::Vertical);
   if (!vf.ok || !vf.vertical) res.diagnostics.push_back(vf.message);
   if (vf.ok && !vf.converged) res.diagnostics.push_back(vf.convergence);
@@ -90,10 +149,6 @@ void Decider::joint_fit(const BlockMeans& bm, const MotionDetection& det) {
         "vertical model: the I/Q arcs are short, so the depth scale is poorly determined: the lowest point is "
         "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
         1e3 * vf.deepest_sigma_m));
-  candidate("vertical (joint fit)",
-            fmt::format("path misfit beyond the noise {:.1f} um (at most {:.1f})", 1e6 * vf.misfit_m,
-                        1e6 * opt.vertical.max_misfit_m),
-            !vf.ok ? "the fit failed: " + vf.message : vertical ? "chosen" : "rejected: " + vf.message);
   lap("joint vertical fit");
 }
 
@@ -107,11 +162,29 @@ void Decider::judge_z_only() {
   const std::string test = fmt::format("z-only solve: {:.1f} um of path misfit beyond the noise, reduced chi-square {:.1f}",
                                        1e6 * a.misfit_m, a.reduced_chi2);
   if (a.fits(opt.vertical)) return candidate("vertical (z-only solve)", test, "chosen");
+  candidate("vertical (z-only solve)", test, "rejected: the misfit is beyond the noise");
+  if (const auto drifted = drifting_offsets()) {
+    // One more pass over the file, paid only where the constant offsets misfit.
+    Tracked t = std::move(stream_paths(rd, info, {*drifted}, res.motion, stream_opt, lap)[0]);
+    locate_paths(t, info, true, opt, lap);
+    const Adequacy d = adequacy(t, out.snr, lambda, opt.smoothing.degree, 1);
+    const bool fits = d.fits(opt.vertical);
+    candidate("vertical with drifting DC offsets (z-only solve)",
+              fmt::format("{:.1f} um of path misfit beyond the noise, reduced chi-square {:.1f}", 1e6 * d.misfit_m,
+                          d.reduced_chi2),
+              fits ? "chosen" : "rejected: the misfit is beyond the noise");
+    if (fits) {
+      drift_chosen(*drifted, d.misfit_m, a.misfit_m);
+      res.iq = *drifted;
+      res.vertical_reduced_chi2 = d.reduced_chi2, res.vertical_misfit_m = d.misfit_m;
+      out.tracked = std::move(t);
+      return;
+    }
+  }
   res.diagnostics.push_back(fmt::format(
       "the motion is not vertical: solving for z alone leaves {:.1f} um of path misfit beyond the noise "
       "(reduced chi-square {:.1f}); solved in 3-D",
       1e6 * a.misfit_m, a.reduced_chi2));
-  candidate("vertical (z-only solve)", test, "rejected: the misfit is beyond the noise");
   vertical = false;
   locate_paths(out.tracked, info, false, opt, lap);
   candidate("free 3-D", "plausibility of the trajectory", "chosen unless implausible");
@@ -167,10 +240,11 @@ ModelDecision decide_motion_model(RecordingReader& rd, const RecordingInfo& info
                                   const MotionDetection& det, bool short_arcs, const ModelRequest& rq,
                                   const ProcessOptions& opt, const ProcessOptions& stream_opt, ProcessResult& res,
                                   Laps& lap) {
-  Decider d{info, rq, opt, res, lap, wavelength_m(info.carrier_frequency_hz, info.scene), false, false, std::nullopt, {}};
+  Decider d{rd, info, bm, det, rq, opt, stream_opt, res, lap, wavelength_m(info.carrier_frequency_hz, info.scene),
+            false, false, std::nullopt, {}};
   d.joint = wants_joint_fit(rq, opt, short_arcs);
   if (d.joint) {
-    d.joint_fit(bm, det);
+    d.joint_fit();
   } else if (rq.motion != Motion::Free && !rq.planar && !rq.drifting) {
     d.vertical = true;  // judged below by what the z-only solve leaves unexplained
     d.vertical_iq = res.iq;

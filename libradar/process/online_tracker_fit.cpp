@@ -116,6 +116,7 @@ OnlineTracker::Fit OnlineTracker::fit(bool fallback, bool accept_short, std::str
   const BlockMeans bm = held_means(det);
   ProcessOptions po = po_;
   po.ideal_fallback = fallback;
+  po.iq.dc_drift_degree = 0;  // the live corrector holds the offsets constant: a fitted drift would not be applied
   std::vector<std::string> notes;
   auto fits = [&](const ProcessOptions& o, std::vector<ReceiverCorrection>& iq) {
     try {

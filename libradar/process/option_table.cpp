@@ -129,6 +129,7 @@ std::vector<ProcessOption> make_table() {
       stage("detect-reference-fraction", adv, &O::motion, "motion", "reference_fraction"),
       stage("iq-hyper-iterations", adv, &O::iq, "iq", "hyper_iterations"),
       stage("iq-amplitude-degree", adv, &O::iq, "iq", "amplitude_degree"),
+      stage("iq-dc-drift-degree", adv, &O::iq, "iq", "dc_drift_degree"),
       stage("iq-min-arc-turns", adv, &O::iq, "iq", "min_arc_turns"),
       stage("iq-max-iterations", adv, &O::iq, "iq", "max_iterations"),
       stage("iq-max-gain", adv, &O::iq, "iq", "max_gain"),

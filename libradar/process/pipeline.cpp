@@ -267,7 +267,11 @@ Survey survey(RecordingReader& rd, const RecordingInfo& info, const ProcessOptio
   if (s.det.reference_blocks == 0 && s.bm.first == 0)
     res.diagnostics.push_back("no rest before the motion: the first sample is taken as the release point");
   check_clipping(s.bm, R, s.det, info, opt.max_clipped_fraction, path, res.diagnostics);
-  res.iq = fit_receivers(s.bm, R, s.det, block_s, opt, path, s.short_arcs);
+  // Constant offsets first: a drift is a candidate of the motion model (motion_model.h), tried
+  // only where the constant ones leave the vertical fall misfitting.
+  ProcessOptions constant_offsets = opt;
+  constant_offsets.iq.dc_drift_degree = 0;
+  res.iq = fit_receivers(s.bm, R, s.det, block_s, constant_offsets, path, s.short_arcs);
   lap("IQ fit per receiver");
   return s;
 }

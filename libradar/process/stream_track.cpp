@@ -32,7 +32,7 @@ constexpr std::size_t kDopplerPiece = std::size_t(1) << 18, kDopplerJoin = 64;
 struct StreamTrack {
   StreamTrack(const RecordingInfo& info, const std::vector<ReceiverCorrection>& iq, const MotionSummary& motion,
               const ProcessOptions& opt);
-  void block(std::size_t k, const double* buf, std::size_t count);  // buf: a read block, all receivers
+  void block(std::size_t k, const double* buf, std::size_t first, std::size_t count);  // buf: read block from sample `first`, all receivers
   void finish(std::size_t k);  // the recording's end: receiver k's last phases, then its absolute paths
 
   void rates(std::size_t rest_samples);
@@ -58,6 +58,8 @@ struct StreamTrack {
   double fq;       // the phase rate, fs / Q
   std::size_t Dq = 1, Nq = 0, M = 0, nref = 0;  // smoother decimation, phase-rate samples, outputs, rest samples
   std::vector<IqCorrector> correctors;
+  std::vector<DcDrift> drifts;
+  std::vector<double> undrifted;  // one receiver's block less its offsets' drift
   std::deque<PhaseTracker> trackers;  // deques: the stages own buffers and FFTW plans, built in place
   std::deque<DecimatingSmoother> smoothers;
   std::deque<IqDecimator> lowpass;
@@ -117,6 +119,8 @@ void StreamTrack::build_stages(const std::vector<ReceiverCorrection>& iq) {
   const SavitzkyGolay sg(t.half / Q, opt.smoothing.degree);
   for (std::size_t k = 0; k < R; ++k) {
     correctors.emplace_back(iq[k]);
+    drifts.push_back(iq[k].dc_drift);
+    if (iq[k].dc_drift.degree > 0) undrifted.resize(2 * B);
     trackers.emplace_back(opt.phase);
     smoothers.emplace_back(sg, Dq, B);
     if (Q > 1) lowpass.emplace_back(qo);
@@ -196,13 +200,23 @@ void StreamTrack::unwrap(std::size_t k, const std::complex<double>* zk, std::siz
   given[k] += count;
 }
 
-void StreamTrack::block(std::size_t k, const double* buf, std::size_t count) {
+void StreamTrack::block(std::size_t k, const double* buf, std::size_t first, std::size_t count) {
+  std::size_t stride = 2 * R;
+  const double* iq = buf + 2 * k;
+  if (drifts[k].degree > 0) {  // the offsets' drift taken off first: the correctors' arithmetic stays the constant one's
+    for (std::size_t n = 0; n < count; ++n) {
+      double di, dq;
+      drifts[k].at(double(first + n) / fs, di, dq);
+      undrifted[2 * n] = iq[n * stride] - di, undrifted[2 * n + 1] = iq[n * stride + 1] - dq;
+    }
+    iq = undrifted.data(), stride = 2;
+  }
   if (split) {
-    correctors[k].apply(buf + 2 * k, 2 * R, count, re.data(), im.data());
+    correctors[k].apply(iq, stride, count, re.data(), im.data());
     track_in_place(k, count, [&](double* ph) { trackers[k].process(re.data(), im.data(), count, ph); });
     return;
   }
-  for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](buf[(n * R + k) * 2], buf[(n * R + k) * 2 + 1]);
+  for (std::size_t n = 0; n < count; ++n) z[n] = correctors[k](iq[n * stride], iq[n * stride + 1]);
   if (Q == 1) unwrap(k, z.data(), count);
   else unwrap(k, zq.data(), lowpass[k].process(z.data(), count, zq.data()));
 }
@@ -236,7 +250,7 @@ double read_all(RecordingReader& rd, std::deque<StreamTrack>& sets) {
   for (BlockReader::Block blk; (blk = next()).count;) {
     if (first.opt.progress) first.opt.progress(0.4 + 0.6 * double(blk.first + blk.count) / double(first.N));
     for (StreamTrack& st : sets)
-      for (std::size_t k = 0; k < st.R; ++k) st.block(k, blk.data, blk.count);
+      for (std::size_t k = 0; k < st.R; ++k) st.block(k, blk.data, blk.first, blk.count);
   }
   return read_s;
 }

@@ -5,7 +5,7 @@ dataset and attribute, per JSON value and per CSV or text file, provenance left 
     digest.py DIR -o DIGESTS.json       write the digests
     digest.py DIR --check DIGESTS.json  exit 1 naming every output that differs
 """
-import argparse, hashlib, json, pathlib, sys
+import argparse, hashlib, json, os, pathlib, sys
 
 import h5py
 import numpy as np
@@ -117,7 +117,7 @@ def main():
                                else f"{f}: {k} {'missing' if k not in d[f] else 'new'}")
         if bad:
             print(f"regression: {len(bad)} outputs differ from {a.check}:", file=sys.stderr)
-            for b in bad[:40]:
+            for b in (bad if os.environ.get("REGRESSION_ALL") else bad[:40]):
                 print("  " + b, file=sys.stderr)
             sys.exit(1)
         print(f"regression: {sum(len(v) for v in d.values())} digests of {len(d)} files as in {a.check}")
