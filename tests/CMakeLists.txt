@@ -47,6 +47,9 @@ add_test(NAME "python: bindings" COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE
 set_tests_properties("python: bindings" PROPERTIES ENVIRONMENT
   "PYTHONPATH=$<TARGET_FILE_DIR:radar_python>;RADAR_BINARY=$<TARGET_FILE:radar>;RADAR_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 endif()
+# Recordings of an independent numpy generator through `radar process` (tests/reference).
+add_test(NAME "reference: the independent numpy generator" COMMAND /usr/bin/python3
+         ${CMAKE_CURRENT_SOURCE_DIR}/reference/test_bench_generator.py $<TARGET_FILE:radar> ${PROJECT_SOURCE_DIR})
 # The dashboard end to end in Debian's headless chromium (tests/browser): its driver,
 # playwright-core from npm, is installed into the build tree first.
 add_test(NAME "browser: setup" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/setup.sh ${CMAKE_BINARY_DIR}/browser)

@@ -24,7 +24,11 @@ import scoring  # noqa: E402
 RADAR, SOURCE = (sys.argv[1], sys.argv[2]) if len(sys.argv) > 2 else (os.environ.get("RADAR_BINARY"), bg.SOURCE_DIR)
 
 # The issue's targets on nominal recordings: the impact speed within 0.05 %, the heights within
-# 0.2 mm RMS over the fall; and the speed within 3 reported sigmas (a two-sided 99.7 % band).
+# 0.2 mm RMS over the fall; and the speed within 3 reported sigmas (a two-sided 99.7 % band
+# if the sigma covered the error). Measured over 12 seeds per rig and height, the pulls' RMS
+# is 1.0-1.6 for 2 cm drops and 1.5-2.4 for 20 cm ones (the sigma leaves out what the IQ fit
+# leaves systematically, docs/processing.md), the same on the C++ simulator's recordings:
+# at seed 7 every pull here is below 2.7, another seed may exceed 3 (tests/reference/README.md).
 SPEED_REL_TARGET = 5e-4
 RMSE_TARGET_M = 2e-4
 PULL_LIMIT = 3.0
@@ -110,11 +114,19 @@ class Process(unittest.TestCase):
                 self.assertLess(abs(s["speed_error_rel"]), SPEED_REL_TARGET, what)
                 self.assertLess(abs(s["pull"]), PULL_LIMIT, what)
                 self.assertLess(s["rmse_fall"], RMSE_TARGET_M, what)
+                self.assertLess(s["rmse_motion"], RMSE_TARGET_M, what)  # the penetration too
 
     def test_every_rig_at_2_and_20_cm(self):
         for rig in ("bundled", "low4", "ring5"):
             for height in ("0.02", "0.2"):
                 self.check(f"{rig}-{height}", ["--rig", rig, "--height", height, "--seed", "7"])
+
+    def test_a_bed_of_index_1_03(self):
+        # The bed's optics (each leg's excess inside the cylinder) as the generator models them.
+        # Declared as 1.0 instead, the same file gives 1.05 mm RMS over the motion (3.1 mm at
+        # the bottom): five times the target.
+        self.check("bundled-bed", ["--rig", "bundled", "--height", "0.2", "--seed", "9", "--bed-index", "1.03"],
+                   modes=("fast",))
 
     def test_int16_counts(self):
         self.check("bundled-int16", ["--rig", "bundled", "--height", "0.15", "--seed", "8", "--int16"], modes=("fast",))
