@@ -6,8 +6,9 @@ error (mm, over the free fall and over the whole motion), the exit code and the 
 A measurement, not a test: nothing here passes or fails.
 
 Usage: robustness_table.py RADAR_BINARY [--rigs bundled,low4] [--modes fast,accurate]
-           [--height 0.2] [--seed 11] [--json table.json] [--workdir DIR]
-Prints the table as Markdown on stdout.
+           [--effects DC,echo] [--height 0.2] [--seed 11] [--json table.json] [--workdir DIR]
+           [--compact]
+Prints the table as Markdown on stdout (--compact: one row per recording).
 """
 import argparse
 import json
@@ -71,6 +72,38 @@ def markdown(rows):
     return "\n".join(lines)
 
 
+# Short forms of the warnings for the compact table (the full text is in the long one).
+SHORT = [("no rest before the motion", "no rest"), ("motion is not vertical", "not vertical: 3-D"),
+         ("depth scale is poorly determined", "depth scale"), ("free 3-D model: after smoothing", None)]
+
+
+def short_warnings(warnings):
+    out = []
+    for w in warnings:
+        tag = next((t for key, t in SHORT if key in w), w[:60])
+        if tag and tag not in out:
+            out.append(tag)
+    return ", ".join(out) or "none"
+
+
+def compact(rows, modes):
+    """One row per recording: each mode's speed error, pull and RMSE side by side."""
+    head = "| rig | effect | strength | " + " | ".join(
+        f"{m}: exit, speed err %, pull, RMSE fall mm, warnings" for m in modes) + " |"
+    lines = [head, "|" + "---|" * (3 + len(modes))]
+    for i in range(0, len(rows), len(modes)):
+        group = rows[i:i + len(modes)]
+        cells = []
+        for r in group:
+            if r["exit"] == 0:
+                cells.append(f"{r['exit']}, {100 * r['speed_error_rel']:+.4f}, {r['pull']:+.1f}, "
+                             f"{1e3 * r['rmse_fall']:.3f}, {short_warnings(r['warnings'])}")
+            else:
+                cells.append(f"{r['exit']}, {short_warnings(r['warnings'])}")
+        lines.append(f"| {group[0]['rig']} | {group[0]['effect']} | {group[0]['strength']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main(argv):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("radar", help="the radar binary")
@@ -80,6 +113,7 @@ def main(argv):
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--effects", default="", help="comma-separated effect names' prefixes (default all)")
     ap.add_argument("--json", help="also write the rows as JSON")
+    ap.add_argument("--compact", action="store_true", help="one row per recording, the warnings abbreviated")
     ap.add_argument("--workdir", help="keep the files here (default a temporary folder)")
     a = ap.parse_args(argv)
     modes, rigs = a.modes.split(","), a.rigs.split(",")
@@ -97,7 +131,7 @@ def main(argv):
     if a.json:
         with open(a.json, "w") as f:
             json.dump(rows, f, indent=1)
-    print(markdown(rows))
+    print(compact(rows, modes) if a.compact else markdown(rows))
     return 0
 
 

@@ -20,8 +20,8 @@ def read_truth(path):
 
 def truth_height(truth, t):
     """z at the times t by cubic Hermite interpolation of /truth's heights and vertical
-    velocities: exact on the parabola of the free fall, and within Δa h^2 / 8 (about 4e-8 m
-    for h = 0.1 ms) at the kinks of contact and stop."""
+    velocities: exact on the parabola of the free fall, and off by the order of Δa h^2 / 8 at
+    the kinks of contact and stop (Δa up to 40 m/s^2, h = 0.1 ms: below 1e-7 m)."""
     tt, z, v = truth["time_s"], truth["position_m"][:, 2], truth["velocity_mps"][:, 2]
     i = np.clip(np.searchsorted(tt, t, side="right") - 1, 0, len(tt) - 2)
     h = tt[i + 1] - tt[i]

@@ -97,13 +97,13 @@ class Process(unittest.TestCase):
     def tearDownClass(cls):
         cls.tmp.cleanup()
 
-    def check(self, name, generator_args, modes=("fast", "accurate"), extra=()):
+    def check(self, name, generator_args, modes=("fast", "accurate")):
         recording = os.path.join(self.tmp.name, name + ".h5")
         generate(recording, *generator_args)
         for mode in modes:
             with self.subTest(recording=name, mode=mode):
                 result = os.path.join(self.tmp.name, f"{name}-{mode}-result.h5")
-                code, stderr = scoring.run_process(RADAR, recording, result, mode, extra)
+                code, stderr = scoring.run_process(RADAR, recording, result, mode)
                 self.assertEqual(code, 0, stderr)
                 s = scoring.score(recording, result)
                 what = (f"{name} {mode}: speed error {s['speed_error_rel']:.2e} (pull {s['pull']:.2f}), "
