@@ -17,7 +17,7 @@ namespace radar::app {
 
 Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
   struct Args {
-    bool quick = false, plot = true;
+    bool quick = false, plot = true, robustness_only = false;
     std::string dir = "bench-results", script, reference;
     std::size_t seeds = 0;
   };
@@ -27,12 +27,14 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
   app->add_option("-o,--output-dir", args->dir, "where bench.md, bench.csv and pareto.png go");
   app->add_option("--seeds", args->seeds, "runs per scene and rung (default 1 quick, 3 full)");
   app->add_flag("!--no-plot", args->plot, "skip the Pareto PNG");
+  app->add_flag("--robustness-only", args->robustness_only,
+                "only the robustness table (each bench effect at three strengths): bench.md, no CSV or plot");
   app->add_option("--plot-script", args->script, "the matplotlib script that draws the Pareto front (default: the installed one)");
   app->add_option("--numpy-reference", args->reference, "the numpy/scipy pipeline timed side by side (default: the installed one)");
   return {app, [args] {
             const Args& a = *args;
             BenchConfig c;
-            c.quick = a.quick, c.seeds = a.seeds;
+            c.quick = a.quick, c.seeds = a.seeds, c.robustness_only = a.robustness_only;
             c.work_dir = (std::filesystem::path(a.dir) / "recordings").string();
             c.radar_binary = std::filesystem::read_symlink("/proc/self/exe").string();
             c.numpy_reference = a.reference.empty() ? share_path("scripts/numpy_pipeline.py") : a.reference;
@@ -48,9 +50,9 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
             std::filesystem::remove_all(c.work_dir);
             const std::string csv = (std::filesystem::path(a.dir) / "bench.csv").string();
             std::ofstream(std::filesystem::path(a.dir) / "bench.md") << report.markdown;
-            std::ofstream(csv) << report.csv;
+            if (!a.robustness_only) std::ofstream(csv) << report.csv;
             fmt::print("{}", report.markdown);
-            if (a.plot) {
+            if (a.plot && !a.robustness_only) {
               const std::string png = (std::filesystem::path(a.dir) / "pareto.png").string();
               const std::string script = a.script.empty() ? share_path("scripts/pareto_plot.py") : a.script;
               const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}' '{}'", script, csv, png);

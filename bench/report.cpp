@@ -163,6 +163,7 @@ std::string legend(const std::vector<BenchScene>& scenes, const std::vector<Benc
 
 BenchReport run_bench(const BenchConfig& c) {
   std::filesystem::create_directories(c.work_dir);
+  if (c.robustness_only) return {robustness_markdown(c.quick, c.work_dir), ""};
   std::vector<std::uint64_t> seeds;
   for (std::size_t i = 0; i < (c.seeds ? c.seeds : c.quick ? 1 : 3); ++i) seeds.push_back(1000 + i);
   const auto scenes = bench_scenes(c.quick);

@@ -13,6 +13,7 @@ namespace radar {
 struct BenchConfig {
   bool quick = false;             // four scenes, one seed, shorter recordings (under a minute)
   std::size_t seeds = 0;          // runs per scene and rung; 0 = 1 quick, 3 full
+  bool robustness_only = false;   // the robustness table alone (robustness.h)
   std::string work_dir;           // scratch recordings (made and removed)
   std::string radar_binary;       // this `radar`, timed whole against numpy
   std::string numpy_reference;    // the numpy/scipy pipeline's script
