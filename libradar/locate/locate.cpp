@@ -1,5 +1,7 @@
 #include "libradar/locate/locate.h"
 
+#include <fmt/format.h>
+
 #include <Eigen/Dense>
 #include <cmath>
 #include <limits>
@@ -68,8 +70,10 @@ double gdop(const Geometry& g, const Vec3& p) {
 
 Locator::Locator(const Geometry& g, const BedModel& bed, const LocateOptions& opt) : geom_(g), bed_(bed), opt_(opt) {
   opt_.validate();
-  if (g.rx.size() < 3 || g.rx.size() > kMaxRx)
-    throw ConfigError("locate: needs 3 to 16 receivers, the geometry has " + std::to_string(g.rx.size()));
+  // Unknowns per sample: z alone (vertical), the in-plane offset and z, or x, y and z.
+  const std::size_t unknowns = opt_.mode == LocateOptions::Mode::ClosedForm ? 3 : opt_.vertical ? 1 : opt_.planar() ? 2 : 3;
+  if (g.rx.size() < unknowns || g.rx.size() > kMaxRx)
+    throw ConfigError(fmt::format("locate: needs {} to {} receivers, the geometry has {}", unknowns, kMaxRx, g.rx.size()));
   if (opt_.planar() && opt_.mode != LocateOptions::Mode::Fast)
     throw ConfigError("locate: the planar model is solved by Gauss-Newton only (locate.mode fast)");
 }

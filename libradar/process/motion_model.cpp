@@ -8,6 +8,7 @@
 #include "libradar/base/errors.h"
 #include "libradar/base/optics.h"
 #include "libradar/iq/vertical_fit.h"
+#include "libradar/locate/slip_repair.h"
 #include "libradar/phase/smoothing.h"
 
 namespace radar {
@@ -71,6 +72,7 @@ struct Decider {
   std::optional<std::vector<ReceiverCorrection>> drifting_offsets() const;
   void drift_chosen(const std::vector<ReceiverCorrection>& iq, double misfit_m, double constant_misfit_m);
   void joint_fit();
+  void repair_slips();
   void candidate(const std::string& model, const std::string& test, const std::string& outcome) {
     out.candidates.push_back({model, test, outcome});
   }
@@ -150,6 +152,34 @@ void Decider::joint_fit() {
         "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
         1e3 * vf.deepest_sigma_m));
   lap("joint vertical fit");
+}
+
+// A vertical fall's cycle slips, found and undone on the located paths (slip_repair.h); the
+// batch rung's unsmoothed paths take the same turns from the step on.
+void Decider::repair_slips() {
+  Tracked& t = out.tracked;
+  SlipRepairOptions so;
+  so.wavelength_m = lambda;
+  so.max_step_samples = (2 * t.half + 1) / std::max<std::size_t>(1, t.decimation) + 2;
+  const std::vector<double> before = t.traj.path_m;
+  const SlipRepairResult r = repair_vertical_slips(info.geometry, BedModel::from_scene(info.scene), opt.locate,
+                                                   info.scene.initial_position_m, t.traj.time_s.data(), t.traj.size(),
+                                                   t.traj.path_m.data(), so);
+  for (const std::string& note : r.notes) res.diagnostics.push_back("cycle slips: " + note);
+  if (r.repaired == 0) return;
+  const std::size_t R = info.num_receivers();
+  for (std::size_t k = 0; k < R && !t.raw.empty(); ++k) {
+    double applied = 0;  // turns taken off receiver k's raw paths so far
+    for (std::size_t n = 0; n < t.traj.size(); ++n) {
+      const double turns = (before[n * R + k] - t.traj.path_m[n * R + k]) / lambda;
+      if (std::abs(turns - std::round(turns)) > so.integer_tolerance || std::round(turns) == applied) continue;
+      const double delta = std::round(turns) - applied;  // a step repaired at this output sample
+      applied = std::round(turns);
+      const std::size_t from = std::max(std::size_t(std::ceil(t.traj.time_s[n] * t.raw_rate_hz)), t.raw_first);
+      for (std::size_t i = from - t.raw_first; i < t.raw.size() / R; ++i) t.raw[i * R + k] -= delta * lambda;
+    }
+  }
+  locate_paths(t, info, true, opt, lap);
 }
 
 // Without the joint fit, the vertical model is judged by what the z-only solve leaves
@@ -260,6 +290,7 @@ ModelDecision decide_motion_model(RecordingReader& rd, const RecordingInfo& info
   std::optional<Tracked> joint_paths;
   if (may_fall_back) joint_paths = std::move(paths[1]);
   locate_paths(d.out.tracked, info, d.vertical, opt, lap);
+  if (d.vertical) d.repair_slips();
   if (d.vertical && !d.joint && rq.motion == Motion::Auto) d.judge_z_only();
   if (rq.planar) d.judge_plane();
   d.out.implausible = implausible(d.out.tracked, info.scene);

@@ -1,16 +1,11 @@
 // The IQ fit's drifting DC offsets (libradar/iq/ellipse_fit.h, DcDrift): found when the data
-// hold one, left out when they do not, and what a drifting bench then gives end to end.
+// hold one, left out when they do not (end to end: tests/libradar/process/test_bench_robustness.cpp).
 #include <catch2/catch.hpp>
 
 #include <cmath>
 #include <random>
 
 #include "libradar/iq/ellipse_fit.h"
-#include "libradar/process/pipeline.h"
-#include "libradar/recording/recording.h"
-#include "libradar/sim/score.h"
-#include "libradar/sim/simulator.h"
-#include "tests/support.h"
 
 using namespace radar;
 
@@ -103,33 +98,4 @@ TEST_CASE("IQ fit: a short arc does not trade its shape for a drift") {
   const EllipseFitResult r = fit_iq_ellipse(tr.t, tr.i, tr.q, EllipseFitOptions{});
   REQUIRE(r.ok);
   CHECK(r.correction.dc_drift.degree == 0);
-}
-
-TEST_CASE("Pipeline: a bench whose DC drifts gives the nominal drop's numbers") {
-  // The bundled drop with every receiver's offsets drifting by 10-20 % of the amplitude over
-  // the run (the issue's bench): the vertical model must be kept and the heights stay at the
-  // noise level. Bound: the nominal drop's height RMSE is ~4 um; the issue's target is 0.2 mm
-  // (constant offsets: 0.34 mm at 10 %, and the run went 3-D).
-  test::TempDir tmp("radar-test-dc-drift");
-  for (double f : {0.1, 0.2}) {
-    SimOptions o = test::bundled_sim();
-    o.duration_s = 0.3;
-    o.bench.receivers.resize(o.geometry.rx.size());
-    for (std::size_t k = 0; k < o.bench.receivers.size(); ++k) {
-      o.bench.receivers[k].dc_drift_i = {k % 2 ? f : -f};
-      o.bench.receivers[k].dc_drift_q = {0.5 * f, -0.5 * f};
-    }
-    const std::string file = tmp.file("dc_drift.h5");
-    simulate_to_file(o, file, Provenance::current("test"), true);
-    const Truth truth = RecordingReader(file).read_truth();
-    for (auto mode : {ProcessOptions::Mode::Fast, ProcessOptions::Mode::Accurate}) {
-      const ProcessResult r = process_recording(file, ProcessOptions::preset(mode));
-      INFO("drift " << f << ", mode " << int(mode));
-      CHECK(r.motion_model == "vertical");
-      CHECK(height_rmse_m(r.trajectory, truth) < 0.2e-3);
-      const double dv = r.impact.speed_mps - truth.impact_speed_mps;
-      CHECK(std::abs(dv) < 5e-4 * truth.impact_speed_mps);  // the issue's target: 0.05 %
-      // (Its reported sigma does not yet hold the IQ fit's systematic part: issue 19, item 8.)
-    }
-  }
 }
