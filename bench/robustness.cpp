@@ -69,12 +69,16 @@ struct Rung {
   ProcessOptions opt;
 };
 
-std::string first_line(const std::vector<std::string>& diagnostics) {
+// Every diagnosis, each cut short: the table's column shows what the run said, in order.
+std::string diagnoses(const std::vector<std::string>& diagnostics) {
   if (diagnostics.empty()) return "none";
-  std::string d = diagnostics.front();
-  for (char& c : d)
-    if (c == '|' || c == '\n') c = ' ';
-  return d.size() > 110 ? d.substr(0, 107) + "..." : d;
+  std::string out;
+  for (std::string d : diagnostics) {
+    for (char& c : d)
+      if (c == '|' || c == '\n') c = ' ';
+    out += (out.empty() ? "" : "; ") + (d.size() > 70 ? d.substr(0, 67) + "..." : d);
+  }
+  return out;
 }
 
 std::string row(const Effect& e, double strength, const Rung& rung, std::uint64_t seed, const std::string& dir) {
@@ -93,10 +97,10 @@ std::string row(const Effect& e, double strength, const Rung& rung, std::uint64_
     const double dv = r.impact.speed_mps - truth.impact_speed_mps;
     out = fmt::format("| {} | {:g} | {} | {} | {:.3f} | {:.1f} | {:.3f} | {} | {} |\n", e.name, strength, rung.name, seed,
                       100 * dv / truth.impact_speed_mps, r.impact.speed_sigma_mps > 0 ? dv / r.impact.speed_sigma_mps : 0.0,
-                      1e3 * height_rmse_m(r.trajectory, truth), r.motion_model, first_line(r.diagnostics));
+                      1e3 * height_rmse_m(r.trajectory, truth), r.motion_model, diagnoses(r.diagnostics));
   } catch (const std::runtime_error& err) {
     out = fmt::format("| {} | {:g} | {} | {} | — | — | — | refused | {} |\n", e.name, strength, rung.name, seed,
-                      first_line({err.what()}));
+                      diagnoses({err.what()}));
   }
   std::filesystem::remove(file);
   return out;
@@ -112,7 +116,7 @@ std::string robustness_markdown(bool quick, const std::string& work_dir) {
       "## Robustness: the bench's effects\n\n"
       "The bundled rig and 0.2 m drop (0.3 s) with one effect of a real bench at three strengths (docs/scene.md, "
       "`bench`). Speed error and pull (error / reported sigma) of the impact speed, height RMSE over the motion, the "
-      "model chosen and the first diagnosis printed. |pull| > 3 with no diagnosis is a confident wrong number.\n\n"
+      "model chosen and what the run said (each diagnosis cut short). |pull| > 3 with no diagnosis is a confident wrong number.\n\n"
       "| effect | strength | rung | seed | speed error [%] | pull | height RMSE [mm] | model | diagnosis |\n"
       "|---|---|---|---|---|---|---|---|---|\n";
   for (const Effect& e : effects()) {

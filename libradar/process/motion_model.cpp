@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <cmath>
 
@@ -249,6 +251,35 @@ void Decider::fall_back_to_vertical(std::optional<Tracked>& joint_paths) {
 }
 
 }  // namespace
+
+std::string lateral_wander(const Trajectory& tr, double t0, double t1, const Eigen::Matrix3d& cov, double gain) {
+  std::vector<std::size_t> in;
+  for (std::size_t n = 0; n < tr.size(); ++n)
+    if (tr.time_s[n] > t0 && tr.time_s[n] < t1) in.push_back(n);
+  if (in.size() < 10) return "";
+  const double tc = 0.5 * (t0 + t1), ts = std::max(0.5 * (t1 - t0), 1e-9);  // scaled time: a conditioned basis
+  Eigen::MatrixXd A(Eigen::Index(in.size()), 3);
+  for (Eigen::Index j = 0; j < A.rows(); ++j) {
+    const double u = (tr.time_s[in[std::size_t(j)]] - tc) / ts;
+    A.row(j) << 1.0, u, u * u;
+  }
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
+  double wander[2], sigma[2];
+  for (int i = 0; i < 2; ++i) {
+    Eigen::VectorXd y(A.rows());
+    for (Eigen::Index j = 0; j < A.rows(); ++j) y[j] = tr.position_m[in[std::size_t(j)]][i];
+    const Eigen::VectorXd e = y - A * qr.solve(y);
+    wander[i] = std::sqrt(e.squaredNorm() / double(e.size()));
+    sigma[i] = std::sqrt(std::max(0.0, cov(i, i))) * gain;
+  }
+  const double ratio = std::max(wander[0] / sigma[0], wander[1] / sigma[1]);
+  if (!(ratio > kMaxWander) || std::max(wander[0], wander[1]) < kMinWander_m) return "";
+  return fmt::format(
+      "free 3-D model: its lateral positions wander around a smooth path by {:.3f} mm in x and {:.3f} mm in y "
+      "({:.0f} times the solve's own noise): no falling sphere moves so; an echo, crosstalk, drifting DC offsets or an "
+      "IQ correction in error are likelier than lateral motion, and the heights may be off by as much",
+      1e3 * wander[0], 1e3 * wander[1], ratio);
+}
 
 std::string implausible(const Tracked& t, const Scene& sc) {
   const std::size_t N = t.traj.size();

@@ -6,6 +6,8 @@
 // or by whether its trajectory can be the sphere's; the first that passes is chosen and every
 // candidate's test and outcome is stated. Pass 2 reads the file once: when the fall-back to
 // the joint fit's IQ corrections may be needed, its paths come from the same pass.
+#include <Eigen/Core>
+
 #include <optional>
 #include <string>
 #include <vector>
@@ -49,6 +51,16 @@ ModelDecision decide_motion_model(RecordingReader& rd, const RecordingInfo& info
                                   const MotionDetection& det, bool short_arcs, const ModelRequest& request,
                                   const ProcessOptions& opt, const ProcessOptions& stream_opt, ProcessResult& res,
                                   Laps& lap);
+
+// The 3-D solve's lateral positions against a smooth path (a quadratic in time over the
+// motion, t0 to t1, each of x and y): a falling sphere that drifts sideways moves smoothly,
+// while an echo, crosstalk or drifting offsets make the lateral solution wander with the phase.
+// A warning when either wanders by more than kMaxWander sigmas of the solve's own lateral noise
+// (cov: one sample's position covariance, scaled by the smoothing's noise gain) and by at least
+// kMinWander_m (below it, a tenth of the heights' target on a real bench, nothing a user would act
+// on: at 60 dB the IQ fits' last errors make the lateral solution wander by 5 um); "" otherwise.
+inline constexpr double kMaxWander = 5.0, kMinWander_m = 20e-6;
+std::string lateral_wander(const Trajectory& tr, double t0, double t1, const Eigen::Matrix3d& cov, double gain);
 
 // Why a trajectory cannot be the sphere's ("" if it can): a solve that did not converge, or a
 // path that leaves the space between the release point and the container.

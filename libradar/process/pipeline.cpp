@@ -343,6 +343,9 @@ void impact_and_bounds(Tracked& tr, const RecordingInfo& info, const Declared& d
     const std::string weak =
         poorly_determined(crb.position_cov, SavitzkyGolay(tr.half, opt.smoothing.degree).noise_gain());
     if (!weak.empty()) res.diagnostics.push_back("free 3-D model: after smoothing, " + weak);
+    const std::string wander = lateral_wander(traj, res.motion.start_time_s, res.motion.stop_time_s, crb.position_cov,
+                                              SavitzkyGolay(tr.half, opt.smoothing.degree).noise_gain());
+    if (!wander.empty()) res.diagnostics.push_back(wander);
   }
   const auto& im = res.impact;
   if (im.fit_samples)
