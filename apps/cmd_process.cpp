@@ -28,8 +28,9 @@ void print_impact(const ImpactResult& im) {
     fmt::print("no impact: the projectile never reached the bed\n");
     return;
   }
-  fmt::print("impact speed {:.5f} m/s +- {:.2g} m/s at t = {:.5f} s ({}){}\n", im.speed_mps, im.speed_sigma_mps,
-             im.time_s, im.method,
+  fmt::print("impact speed {:.5f} m/s +- {:.2g} m/s at t = {:.5f} s ({}: {}){}\n", im.speed_mps, im.speed_sigma_mps,
+             im.time_s, im.speed_source == "declared_height" ? "NOT MEASURED, from the declared height" : "measured",
+             im.method,
              im.fitted_gravity_mps2 > 0
                  ? fmt::format("; g = {:.4f} +- {:.2g} m/s^2", im.fitted_gravity_mps2, im.fitted_gravity_sigma_mps2)
                  : "");

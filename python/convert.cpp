@@ -116,6 +116,7 @@ py::dict impact_dict(const ImpactResult& r) {
   d["fit_start_s"] = r.fit_start_s, d["fit_end_s"] = r.fit_end_s, d["fit_samples"] = r.fit_samples;
   d["fit_residual_rms_m"] = r.fit_residual_rms_m, d["method"] = r.method;
   d["fitted_gravity_mps2"] = r.fitted_gravity_mps2, d["fitted_gravity_sigma_mps2"] = r.fitted_gravity_sigma_mps2;
+  d["speed_source"] = r.speed_source, d["speed_sigma_from_height_mps"] = r.speed_sigma_from_height_mps;
   return d;
 }
 

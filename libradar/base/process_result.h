@@ -35,6 +35,15 @@ struct ImpactResult {
   double fit_end_velocity_sigma_mps = 0.0;  // 1-sigma of fit_end_velocity_mps (12 or 192 sigma^2/(N T^2), DESIGN.md §3)
   double fitted_gravity_mps2 = 0.0;         // g from the fit with g free (0: g known, not fitted)
   double fitted_gravity_sigma_mps2 = 0.0;   // its 1-sigma
+  // Where speed_mps comes from: "fit" (the free fall's parabola, or the batch fit's) or
+  // "declared_height" (sqrt(2 g h) of the scene's release height: the fall too short to fit,
+  // nothing measured); empty when not found.
+  std::string speed_source;
+  // The speed's 1-sigma that the declared release height's (scene.initial_position_sigma_m)
+  // carries: all of speed_sigma_mps for "declared_height". A fit's speed inherits it too (the
+  // trajectory, and so the contact height, are referenced to the declared release point), but
+  // its speed_sigma_mps is the fit's alone.
+  double speed_sigma_from_height_mps = 0.0;
 };
 
 struct MotionSummary {

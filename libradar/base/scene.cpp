@@ -34,6 +34,8 @@ double Scene::mass_kg() const {
 
 void Scene::validate(std::size_t num_receivers) const {
   require_finite(initial_position_m, "scene.initial_position_m");
+  require(initial_position_sigma_m >= 0 && initial_position_sigma_m < 1, "scene.initial_position_sigma_m",
+          initial_position_sigma_m, "in [0, 1) m");
   require(std::isfinite(bed_surface_z_m), "scene.bed_surface_z_m", bed_surface_z_m, "finite");
   require(projectile_radius_m >= 0 && projectile_radius_m < 1, "scene.projectile_radius_m", projectile_radius_m, "in [0, 1) m");
   require(projectile_mass_kg != 0 && std::isfinite(projectile_mass_kg), "scene.projectile_mass_kg", projectile_mass_kg,

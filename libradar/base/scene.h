@@ -34,6 +34,11 @@ struct ReceiverConstants {
 
 struct Scene {
   Vec3 initial_position_m = Vec3::Zero();  // projectile centre at rest before release [m]
+  // 1-sigma of the declared release height [m], >= 0. The default is a height measured with a
+  // tape or a ruler against the bed surface (a millimetre). A fall too short to fit takes its
+  // impact speed from the declared height, and its sigma from this.
+  static constexpr double kDefaultInitialPositionSigma_m = 1e-3;
+  double initial_position_sigma_m = kDefaultInitialPositionSigma_m;
   double bed_surface_z_m = 0.0;            // height of the bed surface [m]
   double projectile_radius_m = 0.0;        // [m], >= 0
   double projectile_mass_kg = -1.0;        // [kg], > 0; negative = steel sphere of the radius

@@ -198,7 +198,8 @@ std::string describe_recording(const std::string& path) {
   for (std::size_t k = 0; k < R; ++k)
     line(s, "", "rx{} {}, {:.4f} m from the initial position", k, vec(info.geometry.rx[k]),
          (info.geometry.rx[k] - sc.initial_position_m).norm());
-  line(s, "scene", "initial position {}, bed surface z = {:.4f} m", vec(sc.initial_position_m), sc.bed_surface_z_m);
+  line(s, "scene", "initial position {} (height +- {:.2g} mm), bed surface z = {:.4f} m", vec(sc.initial_position_m),
+       1e3 * sc.initial_position_sigma_m, sc.bed_surface_z_m);
   line(s, "", "projectile radius {:.4g} m, mass {:.4g} kg{}, g = {:.4g} m/s^2", sc.projectile_radius_m,
        sc.mass_kg(), sc.projectile_mass_kg > 0 ? "" : " (steel sphere)", sc.gravity_mps2);
   line(s, "", "bed radius {:.4g} m, depth {:.4g} m, index {:.4g}{}, drag length {:.4g} m", sc.bed_radius_m,
@@ -231,8 +232,13 @@ std::string describe_result(const std::string& path) {
   const ImpactResult& im = r.impact;
   if (im.found) {
     line(s, "impact", "{:.5g} +- {:.2g} m/s at t = {:.6g} s, position {}", im.speed_mps, im.speed_sigma_mps, im.time_s, vec(im.position_m));
-    line(s, "", "{}: window {:.6g} .. {:.6g} s, {} samples, residual RMS {:.3g} m", im.method, im.fit_start_s,
-         im.fit_end_s, im.fit_samples, im.fit_residual_rms_m);
+    if (im.speed_source == "declared_height")
+      line(s, "", "speed source declared_height: {}; not measured", im.method);
+    else
+      line(s, "", "speed source {}: {}: window {:.6g} .. {:.6g} s, {} samples, residual RMS {:.3g} m", im.speed_source,
+           im.method, im.fit_start_s, im.fit_end_s, im.fit_samples, im.fit_residual_rms_m);
+    line(s, "", "the declared release height's uncertainty alone: +- {:.2g} m/s{}", im.speed_sigma_from_height_mps,
+         im.speed_source == "declared_height" ? "" : " (not in the fit's sigma)");
   } else {
     line(s, "impact", "not found{}", im.method.empty() ? "" : " (" + im.method + ")");
   }

@@ -125,6 +125,8 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
       h5::write_double_attr(g, "fitted_gravity_mps2", im.fitted_gravity_mps2);
       h5::write_double_attr(g, "fitted_gravity_sigma_mps2", im.fitted_gravity_sigma_mps2);
       h5::write_string_attr(g, "method", im.method);
+      h5::write_string_attr(g, "speed_source", im.speed_source);
+      h5::write_double_attr(g, "speed_sigma_from_height_mps", im.speed_sigma_from_height_mps);
     }
     if (!r.iq.empty()) {
       const h5::Node g = h5::create_group(f, "iq_correction");
@@ -208,6 +210,10 @@ ProcessResult read_result(const std::string& path) {
   im.fitted_gravity_mps2 = h5::read_double_attr_or(g, "fitted_gravity_mps2", 0.0);
   im.fitted_gravity_sigma_mps2 = h5::read_double_attr_or(g, "fitted_gravity_sigma_mps2", 0.0);
   im.method = h5::read_string_attr(g, "method");
+  // Results written before the source was recorded: their method said it.
+  const bool from_rest = im.method.rfind("from rest", 0) == 0;
+  im.speed_source = h5::read_string_attr_or(g, "speed_source", !im.found ? "" : from_rest ? "declared_height" : "fit");
+  im.speed_sigma_from_height_mps = h5::read_double_attr_or(g, "speed_sigma_from_height_mps", 0.0);
 
   if (h5::exists(f, "iq_correction")) {
     const h5::Node c = h5::open_group(f, "iq_correction");

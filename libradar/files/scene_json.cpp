@@ -50,10 +50,11 @@ json constants_json(const std::vector<std::optional<ReceiverConstants>>& constan
 
 void parse_scene(const Walker& w, const json& j, Scene& sc) {
   w.only_keys(j, "scene",
-              {"initial_position_m", "bed_surface_z_m", "projectile_radius_m", "projectile_mass_kg", "gravity_mps2",
+              {"initial_position_m", "initial_position_sigma_m", "bed_surface_z_m", "projectile_radius_m", "projectile_mass_kg", "gravity_mps2",
                "drag_length_m", "refractive_index", "bed_radius_m", "bed_depth_m", "bed_refractive_index",
                "motion_model", "plane_azimuth_deg", "receiver_constants", "bed_index_model", "lateral_drift"});
   if (j.contains("initial_position_m")) sc.initial_position_m = w.vec3(j["initial_position_m"], "scene.initial_position_m");
+  w.get(j, "scene", "initial_position_sigma_m", sc.initial_position_sigma_m);
   w.get(j, "scene", "bed_surface_z_m", sc.bed_surface_z_m);
   w.get(j, "scene", "projectile_radius_m", sc.projectile_radius_m);
   w.get(j, "scene", "projectile_mass_kg", sc.projectile_mass_kg);
@@ -184,6 +185,7 @@ json setup_json(const Setup& s) {
           {"geometry", geometry_json(s.geometry)},
           {"scene",
            {{"initial_position_m", arr(sc.initial_position_m)},
+            {"initial_position_sigma_m", sc.initial_position_sigma_m},
             {"bed_surface_z_m", sc.bed_surface_z_m},
             {"projectile_radius_m", sc.projectile_radius_m},
             {"projectile_mass_kg", sc.projectile_mass_kg},

@@ -23,6 +23,27 @@ const std::vector<Field<ImpactFitOptions>>& ImpactFitOptions::fields() {
 
 void ImpactFitOptions::validate() const { validate_fields(*this, fields(), "impact"); }
 
+double declared_fall_m(const Scene& scene) {
+  return std::max(scene.initial_position_m.z() - scene.contact_z_m(), 0.0);
+}
+
+// Half the width of the speed's interval over h -+ sigma_h (h >= 0: the sphere cannot start
+// below contact, where it rests on the bed): g sigma_h / v where sigma_h << h, and
+// sqrt(2 g sigma_h) for a release at the surface, where the first-order g sigma_h / v diverges.
+double declared_speed_sigma(const Scene& scene) {
+  const double h = declared_fall_m(scene), s = scene.initial_position_sigma_m, g = scene.gravity_mps2;
+  const auto v = [g](double x) { return std::sqrt(2 * g * std::max(x, 0.0)); };
+  return std::max(v(h + s) - v(h), v(h) - v(h - s));
+}
+
+std::string declared_speed_warning(const ImpactResult& r, const Scene& scene) {
+  if (!r.found || r.speed_source != "declared_height") return "";
+  return fmt::format(
+      "impact: speed not measured, derived from the declared release height: sqrt(2 g h) with h = {:.4g} m +- "
+      "{:.2g} m (scene.initial_position_sigma_m) gives {:.4g} +- {:.2g} m/s; {}",
+      declared_fall_m(scene), scene.initial_position_sigma_m, r.speed_mps, r.speed_sigma_mps, r.method);
+}
+
 namespace {
 
 std::size_t index_at(const std::vector<double>& t, double time) {
@@ -36,22 +57,31 @@ Vec3 interpolate(const Trajectory& tr, double time) {
 }
 
 // Falls too short to fit: the sphere was at rest at the release height and falls with g
-// known, so it meets the bed at sqrt(2 g h) (0 for a release at the surface). The sigma is
-// the scatter of the trajectory's vertical velocity over the rest, which bounds what the
-// data could say about any departure from that.
+// known, so it meets the bed at sqrt(2 g h) (0 for a release at the surface). Nothing of it
+// is measured: its sigma is the declared height's. `why` says why no fit.
 void from_release_height(const Trajectory& tr, std::size_t ic, double motion_start_s, const Scene& scene,
-                         ImpactResult& r) {
-  const double h = scene.initial_position_m.z() - scene.contact_z_m();
-  r.speed_mps = std::sqrt(2 * scene.gravity_mps2 * std::max(h, 0.0));
-  const std::size_t n = std::max<std::size_t>(std::min(index_at(tr.time_s, motion_start_s), tr.size()), 2);
-  double m = 0, s2 = 0;
-  for (std::size_t i = 0; i < n; ++i) m += tr.velocity_mps[i].z() / n;
-  for (std::size_t i = 0; i < n; ++i) s2 += std::pow(tr.velocity_mps[i].z() - m, 2) / (n - 1);
-  r.speed_sigma_mps = std::sqrt(s2);
+                         const std::string& why, ImpactResult& r) {
+  const double h = declared_fall_m(scene);
+  r.speed_mps = std::sqrt(2 * scene.gravity_mps2 * h);
+  r.speed_sigma_mps = r.speed_sigma_from_height_mps = declared_speed_sigma(scene);
+  r.speed_source = "declared_height";
   // Released at the surface, the centre sits at contact height from the start and noise takes
   // it below at once: the contact is the release, when the motion starts.
   r.time_s = h > 0 ? tr.time_s[ic] : motion_start_s;
-  r.method = "from rest at the release height (fall too short to fit)";
+  r.method = "from rest at the release height (fall too short to fit: " + why + ")";
+}
+
+// Variance of the smoothed height over the rest, the samples before `until`: what each fit
+// point's noise is at least (same smoothing, the sphere still). 0 when the rest holds fewer
+// than kMinRest samples: no floor.
+double rest_variance(const Trajectory& tr, double until) {
+  constexpr std::size_t kMinRest = 10;
+  const std::size_t n = std::min(index_at(tr.time_s, until), tr.size());
+  if (n < kMinRest) return 0.0;
+  double m = 0, s2 = 0;
+  for (std::size_t i = 0; i < n; ++i) m += tr.position_m[i].z() / double(n);
+  for (std::size_t i = 0; i < n; ++i) s2 += std::pow(tr.position_m[i].z() - m, 2) / double(n - 1);
+  return s2;
 }
 
 }  // namespace
@@ -77,7 +107,10 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
   double t_end = tr.time_s[ic] - opt.guard_s;
   const double t_start = std::max(motion_start_s + opt.guard_s, opt.max_window_s > 0 ? t_end - opt.max_window_s : -1e300);
   if (t_end - t_start < opt.min_window_s) {
-    from_release_height(tr, ic, motion_start_s, scene, r);
+    const std::string why = fmt::format("{:.3g} ms between the guards after the motion start and before contact, "
+                                        "under impact.min_window_s = {:.3g} ms",
+                                        1e3 * std::max(t_end - t_start, 0.0), 1e3 * opt.min_window_s);
+    from_release_height(tr, ic, motion_start_s, scene, why, r);
     return r;
   }
   const std::size_t step = std::max<std::size_t>(independent, 1);
@@ -86,7 +119,8 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
     const std::size_t i0 = index_at(tr.time_s, t_start), i1 = index_at(tr.time_s, t_end);
     const Eigen::Index m = Eigen::Index((i1 - i0) / step);
     if (m < np + 1) {
-      from_release_height(tr, ic, motion_start_s, scene, r);
+      const std::string why = fmt::format("{} independent points in the window, {} parameters", m, np);
+      from_release_height(tr, ic, motion_start_s, scene, why, r);
       return r;
     }
     const double g_known = scene.gravity_mps2;
@@ -103,14 +137,17 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
     const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
     const Eigen::VectorXd x = qr.solve(y);
     const Eigen::VectorXd e = y - A * x;
-    const double s2 = e.squaredNorm() / double(std::max<Eigen::Index>(m - np, 1)) * correlation_inflation(e);
+    const double z0 = x[0], v0 = x[1], g = free_g ? x[2] : g_known;
+    // The residuals' variance, but never below the rest's: with a few points (a short fall)
+    // their few degrees of freedom can make it arbitrarily small. The rest ends a guard
+    // before the release, the fitted parabola's vertex (from rest).
+    const double s2_fit = e.squaredNorm() / double(std::max<Eigen::Index>(m - np, 1)) * correlation_inflation(e);
+    const double s2 = std::max(s2_fit, g > 0 ? rest_variance(tr, t_end + v0 / g - opt.guard_s) : 0.0);
     const Eigen::MatrixXd Rm = qr.matrixQR().topRows(np).triangularView<Eigen::Upper>();
     const Eigen::MatrixXd Rinv = Rm.inverse();
     const Eigen::MatrixXd cov = s2 * Rinv * Rinv.transpose();
-    const double z0 = x[0], v0 = x[1], g = free_g ? x[2] : g_known;
     if (!(g > 0)) {  // a fitted g <= 0: the window holds no free fall (noise, or at rest)
-      from_release_height(tr, ic, motion_start_s, scene, r);
-      r.method += fmt::format("; the g-free fit gave g = {:.3g} m/s^2", g);
+      from_release_height(tr, ic, motion_start_s, scene, fmt::format("the g-free fit gave g = {:.3g} m/s^2", g), r);
       return r;
     }
     const double disc = v0 * v0 + 2 * g * (z0 - zc);
@@ -135,6 +172,8 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
     r.fitted_gravity_mps2 = free_g ? g : 0.0;
     r.fitted_gravity_sigma_mps2 = free_g ? std::sqrt(std::max(0.0, cov(2, 2))) : 0.0;
     r.method = free_g ? "free-fall fit (g free)" : "free-fall fit (g known)";
+    r.speed_source = "fit";
+    r.speed_sigma_from_height_mps = declared_speed_sigma(scene);
     t_end = std::max(t_start + opt.min_window_s, r.time_s - opt.guard_s);
   }
   const Vec3 p = interpolate(tr, r.time_s);

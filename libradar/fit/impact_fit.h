@@ -9,6 +9,7 @@
 // depth scale all show as an apparent g; the fitted g and its sigma are reported).
 #include <Eigen/Core>
 #include <cstddef>
+#include <string>
 
 #include "libradar/base/process_result.h"
 #include "libradar/base/option_fields.h"
@@ -32,7 +33,20 @@ struct EnumNames<ImpactFitOptions::Gravity> {
 
 // t, position, velocity at full rate; motion_start_s from motion detection; `independent`
 // samples apart the smoothed positions have independent noise (the smoothing window).
+// A fall too short to fit (speed_source "declared_height") takes sqrt(2 g h) of the declared
+// height and declared_speed_sigma's sigma. A fit's sigma is the residuals', never below the
+// rest's smoothed-height scatter (a short fall's few points can make the residuals' tiny).
 ImpactResult fit_impact(const Trajectory& traj, double motion_start_s, const Scene& scene,
                         std::size_t independent, const ImpactFitOptions& opt);
+
+// The declared fall h from the release point to contact [m], >= 0.
+double declared_fall_m(const Scene& scene);
+// The 1-sigma of sqrt(2 g h) that the declared height's sigma (scene.initial_position_sigma_m)
+// carries: half the width of its interval over h -+ sigma_h, h >= 0 (g sigma_h / v where
+// sigma_h << h; sqrt(2 g sigma_h) for a release at the surface).
+double declared_speed_sigma(const Scene& scene);
+// The run's warning for an impact speed that was not measured (speed_source "declared_height"),
+// naming the height, its sigma and why; "" otherwise.
+std::string declared_speed_warning(const ImpactResult& r, const Scene& scene);
 
 }  // namespace radar

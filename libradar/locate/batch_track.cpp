@@ -25,6 +25,7 @@ void BatchTrackOptions::validate() const {
   require(min_flight_samples >= 2 && min_flight_samples <= 1e9, "batch.min_flight_samples", min_flight_samples,
           "in [2, 1e9] samples");
   require(max_iterations >= 1 && max_iterations <= 1000, "batch.max_iterations", max_iterations, "in [1, 1000]");
+  require(max_window_s >= 0 && max_window_s <= 100, "batch.max_window_s", max_window_s, "in [0, 100] s");
   require(max_reduced_chi2 >= 1 && max_reduced_chi2 <= 1e12, "batch.max_reduced_chi2", max_reduced_chi2,
           "in [1, 1e12]");
 }
@@ -156,6 +157,7 @@ void indices_from_parabola(const Model<D>& m, bool fitted, double zc, std::size_
   const double zr = m.f[D - 1], vz = m.f[2 * D - 1], g = m.g;
   const double disc = vz * vz + 2 * g * (zr - zc);
   *nr = m.nr, *nc = m.nc;
+  if (!(g > 0)) return;  // a g-free fit gone astray: judged at the end
   if (disc >= 0) {
     const double tc = (vz + std::sqrt(disc)) / g;
     *nc = std::size_t(std::clamp(std::ceil(double(m.nr) + tc * m.fs - 1e-9), double(m.nr), double(m.N)));
@@ -244,6 +246,7 @@ bool sample_outputs(const Setup& s, const Model<D>& m, bool fit_flight, Vec3* po
   double chi2 = 0, chi2_flight = 0;
   bool finite = true;
   std::vector<double> model(s.R);
+  const std::size_t nw = m.first_observed();  // before it, the flight is extrapolated: not judged
   for (std::size_t n = 0; n < s.N; ++n) {
     const Vec3 p = m.position(n);
     finite = finite && p.allFinite();
@@ -252,30 +255,38 @@ bool sample_outputs(const Setup& s, const Model<D>& m, bool fit_flight, Vec3* po
     model_paths(*s.g, s.bed, p, model.data());
     double c = 0;
     for (std::size_t k = 0; k < s.R; ++k) c += std::pow((s.in->paths_m[n * s.R + k] - model[k]) / s.in->path_sigma_m[k], 2);
+    if (n >= m.nr && n < nw) continue;
     chi2 += c;
-    if (n >= m.nr && n < m.nc) chi2_flight += c;
+    if (n >= nw && n < m.nc) chi2_flight += c;
   }
   // The knots, held by the prior, use far fewer degrees of freedom than their number: only the
   // flight's are taken off (chi2/dof then sits below 1 by the knots' effective share, ~1e-3).
-  const double dof = std::max(1.0, double(s.N * s.R) - (fit_flight ? 2.0 * D : 0.0));
+  const double k = fit_flight ? 2.0 * D + (s.opt.free_gravity ? 1 : 0) : 0.0;
+  const double dof = std::max(1.0, double((s.N - (nw - m.nr)) * s.R) - k);
   res.reduced_chi2 = chi2 / dof;
-  res.flight_reduced_chi2 =
-      m.nc > m.nr ? chi2_flight / std::max(1.0, double((m.nc - m.nr) * s.R) - (fit_flight ? 2.0 * D : 0.0)) : 0.0;
+  res.flight_reduced_chi2 = m.nc > nw ? chi2_flight / std::max(1.0, double((m.nc - nw) * s.R) - k) : 0.0;
   return finite;
 }
 
 // Flight parameters and the impact.
 template <int D>
 void flight_and_impact(const Setup& s, const Model<D>& m, const PassOutcome<D>& pass, BatchTrackResult& res) {
-  const double g = s.scene->gravity_mps2, zc = s.scene->contact_z_m();
+  const double g = m.g, zc = s.scene->contact_z_m();
   std::array<int, 2 * D> axes;  // of each fitted parameter in (p_r, v_r)
   for (int i = 0; i < D; ++i) axes[std::size_t(i)] = 3 - D + i, axes[std::size_t(D + i)] = 6 - D + i;
   Eigen::Matrix<double, 6, 1> f6 = Eigen::Matrix<double, 6, 1>::Zero();
   f6.head<3>() = m.p0;
   for (int i = 0; i < 2 * D; ++i) f6[axes[std::size_t(i)]] = m.f[std::size_t(i)];
+  Eigen::Matrix<double, 7, 7> cov7 = Eigen::Matrix<double, 7, 7>::Zero();  // (p_r, v_r, g)
   if (pass.cov_ok)
-    for (int i = 0; i < 2 * D; ++i)
-      for (int j = 0; j < 2 * D; ++j) res.flight_cov(axes[std::size_t(i)], axes[std::size_t(j)]) = pass.cov(i, j);
+    for (int i = 0; i <= 2 * D; ++i)
+      for (int j = 0; j <= 2 * D; ++j)
+        cov7(i < 2 * D ? axes[std::size_t(i)] : 6, j < 2 * D ? axes[std::size_t(j)] : 6) = pass.cov(i, j);
+  res.flight_cov = cov7.topLeftCorner<6, 6>();
+  res.window_start_index = m.first_observed();
+  res.gravity_mps2 = g;
+  const double inflation = std::max(1.0, res.flight_reduced_chi2);
+  res.gravity_sigma_mps2 = s.opt.free_gravity ? std::sqrt(std::max(cov7(6, 6) * inflation, 0.0)) : 0.0;
   res.release_position_m = f6.head<3>();
   res.release_velocity_mps = f6.tail<3>();
   const double zr = f6[2], vz = f6[5];
@@ -289,12 +300,13 @@ void flight_and_impact(const Setup& s, const Model<D>& m, const PassOutcome<D>& 
   res.impact_velocity_mps = Vec3(D == 3 ? f6[3] : 0.0, D == 3 ? f6[4] : 0.0, -vzc);
   res.impact_speed_mps = std::sqrt(lat2 + disc);
   if (res.impact_speed_mps > 0 && pass.cov_ok) {
-    Eigen::Matrix<double, 6, 1> J = Eigen::Matrix<double, 6, 1>::Zero();  // d speed / d(p_r, v_r)
+    Eigen::Matrix<double, 7, 1> J = Eigen::Matrix<double, 7, 1>::Zero();  // d speed / d(p_r, v_r, g)
     J[2] = g / res.impact_speed_mps;
     J[3] = f6[3] / res.impact_speed_mps;
     J[4] = f6[4] / res.impact_speed_mps;
     J[5] = vz / res.impact_speed_mps;
-    const double var = J.dot(res.flight_cov * J) * std::max(1.0, res.flight_reduced_chi2);
+    J[6] = (zr - zc) / res.impact_speed_mps;  // speed^2 = |v_r|^2 + 2 g (z_r - zc)
+    const double var = J.dot(cov7 * J) * inflation;
     res.impact_speed_sigma_mps = std::sqrt(std::max(var, 0.0));
   }
 }
@@ -311,6 +323,9 @@ void judge(const Setup& s, const ceres::Solver::Summary& su, bool fit_flight, bo
   } else if (!finite || !std::isfinite(res.reduced_chi2) || !std::isfinite(res.impact_speed_mps)) {
     res.ok = false;
     res.message = "the solution is not finite";
+  } else if (!(res.gravity_mps2 > 0)) {
+    res.ok = false;
+    res.message = fmt::format("the g-free flight fit gave g = {:.3g} m/s^2: no free fall", res.gravity_mps2);
   } else if (res.reduced_chi2 > s.opt.max_reduced_chi2) {
     res.ok = false;
     res.message = fmt::format("the model does not fit the paths: chi2/dof = {:.3g} > batch.max_reduced_chi2 = {:.3g}",
@@ -346,6 +361,7 @@ BatchTrackResult run(const Setup& s, Vec3* position, Vec3* velocity) {
 
   Model<D> m;
   m.fs = s.fs, m.g = sc.gravity_mps2, m.p0 = sc.initial_position_m;
+  m.window = std::size_t(std::llround(s.opt.max_window_s * s.fs));
   const std::size_t nr = s.in->release_index;
   m.resize(s.N, nr, coarse_contact(coarse, nr, sc), K);
   bool fit_flight = start_flight<D>(s, m, coarse);

@@ -3,7 +3,9 @@
 // the paths of a recording (Ceres, batch_track.cpp and batch_track_pass.cpp; this header stays free of Ceres):
 //   rest    n <  release:            p = scene.initial_position_m (known, nothing fitted);
 //   flight  release <= n < contact:  p = p_r + v_r tau - g z^ tau^2 / 2, tau = (n - release) / fs,
-//                                    6 unknowns (2 in vertical mode: z_r, v_rz);
+//                                    6 unknowns (2 in vertical mode: z_r, v_rz), and g with
+//                                    free_gravity; observed over the whole flight, or over its
+//                                    last max_window_s before contact;
 //   contact <= n:                    knots every K samples, linear in between, with a smoothness
 //                                    prior on their 2nd (white acceleration) or 3rd (white jerk)
 //                                    differences; the knot at contact is the parabola's point
@@ -44,6 +46,10 @@ struct BatchTrackOptions {
   int max_iterations = 50;        // Levenberg-Marquardt iterations per pass, [1, 1000]
   double max_reduced_chi2 = 25.0; // beyond, the model does not fit the paths: ok = false, [1, 1e12]
   bool covariance = true;         // compute the flight covariance (impact speed sigma)
+  bool free_gravity = false;      // g a parameter of the flight (its sigma 4x at the window's end, as the
+                                  // impact fit's), else the scene's
+  double max_window_s = 0.0;      // the flight observed at most this long before contact, [0, 100] s;
+                                  // 0 = all of it. Earlier, the parabola is extrapolated, not fitted
   void validate() const;          // ConfigError naming "batch.<field>"
 };
 
@@ -74,6 +80,9 @@ struct BatchTrackResult {
   Vec3 impact_velocity_mps = Vec3::Zero();
   double impact_speed_mps = 0.0;     // |v| at contact (|v_z| in vertical mode)
   double impact_speed_sigma_mps = 0.0;  // 1-sigma, inflated by sqrt(flight chi2) when above 1
+  std::size_t window_start_index = 0;   // first flight sample observed (release_index without max_window_s)
+  double gravity_mps2 = 0.0;            // g of the flight: fitted with free_gravity, else the scene's
+  double gravity_sigma_mps2 = 0.0;      // its 1-sigma (0: not fitted), inflated as the speed's
   double reduced_chi2 = 0.0;         // of all per-sample path residuals, dof = N R - flight parameters
   double flight_reduced_chi2 = 0.0;  // of the flight's per-sample path residuals
   int iterations = 0;                // LM iterations, all passes

@@ -17,7 +17,6 @@ struct Ctx {
   const Geometry* g;
   const BedModel* bed;
   Vec3 p0;
-  double gz;
   int R;
 };
 
@@ -32,9 +31,10 @@ inline void place(const T* q, const Vec3& p0, T* p) {
 }
 
 // The parabola's fitted coordinates at tau after release, f = [p_r, v_r]; tau2 is tau^2 at a
-// point, or the mean of tau^2 over a block.
-template <int D, typename T>
-inline void parabola(const T* f, double tau, double tau2, double g, T* q) {
+// point, or the mean of tau^2 over a block; g a number or Ceres' parameter (free_gravity: the
+// same arithmetic, so that a constant g gives the numbers a double gives).
+template <int D, typename T, typename G>
+inline void parabola(const T* f, double tau, double tau2, const G& g, T* q) {
   for (int i = 0; i < D; ++i) q[i] = f[i] + f[D + i] * tau;
   q[D - 1] -= T(0.5 * g * tau2);
 }
@@ -52,9 +52,9 @@ struct FlightObs {
   const double *obs, *w;
   double tau, tau2;
   template <typename T>
-  bool operator()(const T* f, T* r) const {
+  bool operator()(const T* f, const T* g, T* r) const {
     T q[D];
-    parabola<D>(f, tau, tau2, c->gz, q);
+    parabola<D>(f, tau, tau2, g[0], q);
     path_residuals<D>(*c, q, obs, w, r);
     return true;
   }
@@ -80,9 +80,9 @@ struct ContactObs {  // the first interval: from the parabola's point at contact
   const double *obs, *w;
   double u, tau_c;
   template <typename T>
-  bool operator()(const T* f, const T* b, T* r) const {
+  bool operator()(const T* f, const T* g, const T* b, T* r) const {
     T a[D], q[D];
-    parabola<D>(f, tau_c, tau_c * tau_c, c->gz, a);
+    parabola<D>(f, tau_c, tau_c * tau_c, g[0], a);
     for (int i = 0; i < D; ++i) q[i] = (1.0 - u) * a[i] + u * b[i];
     path_residuals<D>(*c, q, obs, w, r);
     return true;
@@ -132,18 +132,18 @@ class InteriorPrior<D, 3> : public ceres::SizedCostFunction<D, D, D, D, D> {
 // A difference that reaches back into the parabola: knots at or before contact are its points.
 template <int D>
 struct BoundaryPrior {
-  double g, w;
+  double w;
   int n;                 // knots in the difference, order + 1
   double coeff[4];
   double tau[4];         // for parabola knots: time after release
-  int block[4];          // 0: the parabola (parameter block 0), j >= 1: parameter block j
+  int block[4];          // 0: the parabola (parameter blocks 0 and 1, f and g), j >= 2: parameter block j
   template <typename T>
   bool operator()(T const* const* x, T* r) const {
     for (int i = 0; i < D; ++i) r[i] = T(0.0);
     for (int s = 0; s < n; ++s) {
       T q[D];
       if (block[s] == 0)
-        parabola<D>(x[0], tau[s], tau[s] * tau[s], g, q);
+        parabola<D>(x[0], tau[s], tau[s] * tau[s], x[1][0], q);
       else
         for (int i = 0; i < D; ++i) q[i] = x[block[s]][i];
       for (int i = 0; i < D; ++i) r[i] += coeff[s] * q[i];
@@ -157,12 +157,14 @@ struct BoundaryPrior {
 template <int D>
 struct Model {
   std::size_t N = 0, nr = 0, nc = 0, K = 2, M = 0;  // knots 0..M at nc + j K
-  double fs = 1.0, g = 9.81;
+  std::size_t window = 0;         // flight samples observed before contact (max_window_s); 0 = all
+  double fs = 1.0, g = 9.81;      // g: the scene's, or Ceres' parameter (free_gravity)
   Vec3 p0 = Vec3::Zero();
   std::array<double, 2 * D> f{};  // p_r, v_r: fitted coordinates
   std::vector<double> q;          // (M + 1) * D; knot 0 is the parabola's point at contact
 
   double h() const { return double(K) / fs; }
+  std::size_t first_observed() const { return window > 0 && nc - nr > window ? nc - window : nr; }
   double tau(double n) const { return (n - double(nr)) / fs; }
   void parabola_at(double t, double* out) const { parabola<D>(f.data(), t, t * t, g, out); }
   void knot(long j, double* out) const {

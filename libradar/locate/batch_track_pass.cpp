@@ -48,7 +48,7 @@ std::vector<Block> observation_blocks(const Setup& s, const Model<D>& m, bool fu
   const std::size_t M = full ? m.M : 0;
   std::vector<Block> blocks;
   blocks.reserve((m.nc - m.nr) / B + 1 + M * ((m.K + B - 1) / B));
-  for (std::size_t a = m.nr; a < m.nc; a += B) blocks.push_back({a, std::min(a + B, m.nc), 0});
+  for (std::size_t a = m.first_observed(); a < m.nc; a += B) blocks.push_back({a, std::min(a + B, m.nc), 0});
   for (std::size_t j = 1; j <= M; ++j) {
     const std::size_t end = std::min(m.nc + j * m.K, m.N);
     for (std::size_t a = m.nc + (j - 1) * m.K; a < end; a += B) blocks.push_back({a, std::min(a + B, end), long(j)});
@@ -83,7 +83,7 @@ ceres::Problem::Options problem_options() {
 template <int D>
 struct PassProblem {
   PassProblem(const Setup& s, const Model<D>& m, long near_knot, std::size_t terms)
-      : ctx{s.g, &s.bed, m.p0, m.g, int(s.R)}, problem(problem_options()), near(problem_options()), W(near_knot) {
+      : ctx{s.g, &s.bed, m.p0, int(s.R)}, problem(problem_options()), near(problem_options()), W(near_knot) {
     costs.reserve(terms + 8);
   }
   const Ctx ctx;
@@ -91,6 +91,7 @@ struct PassProblem {
   std::vector<std::unique_ptr<ceres::CostFunction>> costs;
   std::unique_ptr<ceres::CostFunction> interior;  // the prior's term between free knots, shared
   long W;
+  const double* fixed_g = nullptr;  // g when it is not fitted: no column of the Jacobian
   std::size_t blocks = 0, nonzeros = 0;
 
   void add(ceres::CostFunction* c, const std::vector<double*>& params, bool own, long last_knot) {
@@ -98,7 +99,8 @@ struct PassProblem {
     problem.AddResidualBlock(c, nullptr, params);
     if (last_knot <= W) near.AddResidualBlock(c, nullptr, params);
     std::size_t cols = 0;
-    for (std::size_t i = 0; i < params.size(); ++i) cols += std::size_t(c->parameter_block_sizes()[i]);
+    for (std::size_t i = 0; i < params.size(); ++i)
+      if (params[i] != fixed_g) cols += std::size_t(c->parameter_block_sizes()[i]);
     nonzeros += std::size_t(c->num_residuals()) * cols;
     ++blocks;
   }
@@ -114,7 +116,7 @@ double* knot_ptr(Model<D>& m, long j) {
 template <int D>
 void add_observations(PassProblem<D>& pp, const Setup& s, Model<D>& m, const std::vector<Block>& blocks,
                       const std::vector<double>& obs, const std::vector<double>& w) {
-  double* f = m.f.data();
+  double *f = m.f.data(), *g = &m.g;
   for (std::size_t i = 0; i < blocks.size(); ++i) {
     const Block& bl = blocks[i];
     const double* o = &obs[i * s.R];
@@ -122,16 +124,16 @@ void add_observations(PassProblem<D>& pp, const Setup& s, Model<D>& m, const std
     const double cnt = double(bl.b - bl.a), mid = 0.5 * double(bl.a + bl.b - 1);
     if (bl.interval == 0) {
       const double t = m.tau(mid), var = (cnt * cnt - 1) / (12 * m.fs * m.fs);
-      pp.add(new ceres::AutoDiffCostFunction<FlightObs<D>, ceres::DYNAMIC, 2 * D>(
+      pp.add(new ceres::AutoDiffCostFunction<FlightObs<D>, ceres::DYNAMIC, 2 * D, 1>(
                  new FlightObs<D>{&pp.ctx, o, wi, t, t * t + var}, int(s.R)),
-             {f}, true, 0);
+             {f, g}, true, 0);
     } else {
       const long j = bl.interval;
       const double u = (mid - double(m.nc + std::size_t(j - 1) * m.K)) / double(m.K);
       if (j == 1)
-        pp.add(new ceres::AutoDiffCostFunction<ContactObs<D>, ceres::DYNAMIC, 2 * D, D>(
+        pp.add(new ceres::AutoDiffCostFunction<ContactObs<D>, ceres::DYNAMIC, 2 * D, 1, D>(
                    new ContactObs<D>{&pp.ctx, o, wi, u, m.tau(double(m.nc))}, int(s.R)),
-               {f, knot_ptr(m, 1)}, true, 1);
+               {f, g, knot_ptr(m, 1)}, true, 1);
       else
         pp.add(new ceres::AutoDiffCostFunction<KnotObs<D>, ceres::DYNAMIC, D, D>(new KnotObs<D>{&pp.ctx, o, wi, u},
                                                                                   int(s.R)),
@@ -161,10 +163,11 @@ void add_prior(PassProblem<D>& pp, const Setup& s, Model<D>& m, std::size_t M) {
       pp.add(pp.interior.get(), ps, false, first + S);
       continue;
     }
-    auto* bp = new BoundaryPrior<D>{m.g, wp, S + 1, {}, {}, {}};
+    auto* bp = new BoundaryPrior<D>{wp, S + 1, {}, {}, {}};
     auto* cost = new ceres::DynamicAutoDiffCostFunction<BoundaryPrior<D>, 4>(bp);
     cost->AddParameterBlock(2 * D);
-    std::vector<double*> ps{m.f.data()};
+    cost->AddParameterBlock(1);
+    std::vector<double*> ps{m.f.data(), &m.g};
     for (int i = 0; i <= S; ++i) {
       const long j = first + i;
       bp->coeff[i] = coeff[i];
@@ -191,20 +194,29 @@ ceres::Solver::Options pass_solver_options(const Setup& s, bool full) {
   return so;
 }
 
-// The flight parameters' covariance, from the near problem.
+// The flight parameters' covariance (and g's, when fitted), from the near problem.
 template <int D>
-void flight_covariance(PassProblem<D>& pp, double* f, PassOutcome<D>& out) {
+void flight_covariance(PassProblem<D>& pp, double* f, double* g, bool free_g, PassOutcome<D>& out) {
   const auto t1 = Clock::now();
   ceres::Covariance::Options co;
   co.algorithm_type = ceres::SPARSE_QR;
   co.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
   co.num_threads = 1;
   ceres::Covariance cov(co);
-  const std::vector<std::pair<const double*, const double*>> want{{f, f}};
+  std::vector<std::pair<const double*, const double*>> want{{f, f}};
+  if (free_g) want.insert(want.end(), {{f, g}, {g, g}});
   if (cov.Compute(want, &pp.near)) {
     Eigen::Matrix<double, 2 * D, 2 * D, Eigen::RowMajor> c;
     out.cov_ok = cov.GetCovarianceBlock(f, f, c.data());
-    out.cov = c;
+    out.cov.template topLeftCorner<2 * D, 2 * D>() = c;
+    if (free_g) {
+      Eigen::Matrix<double, 2 * D, 1> fg;
+      double gg = 0;
+      out.cov_ok = out.cov_ok && cov.GetCovarianceBlock(f, g, fg.data()) && cov.GetCovarianceBlock(g, g, &gg);
+      out.cov.template topRightCorner<2 * D, 1>() = fg;
+      out.cov.template bottomLeftCorner<1, 2 * D>() = fg.transpose();
+      out.cov(2 * D, 2 * D) = gg;
+    }
   }
   out.cov_s = seconds_since(t1);
 }
@@ -219,12 +231,19 @@ PassOutcome<D> solve_pass(const Setup& s, Model<D>& m, bool fit_flight, bool ful
   block_means(s, blocks, obs, w);
   const bool want_cov = full && fit_flight && s.opt.covariance;
   PassProblem<D> pp(s, m, want_cov ? long(near_knots(s, m)) : -1, blocks.size());
-  double* f = m.f.data();
+  double *f = m.f.data(), *g = &m.g;
+  const bool free_g = fit_flight && s.opt.free_gravity;
+  if (!free_g) pp.fixed_g = g;
   pp.problem.AddParameterBlock(f, 2 * D);
+  pp.problem.AddParameterBlock(g, 1);
   add_observations(pp, s, m, blocks, obs, w);
   add_prior(pp, s, m, full ? m.M : 0);
   if (!fit_flight) pp.problem.SetParameterBlockConstant(f);
-  out.parameters = std::size_t(pp.problem.NumParameters()) - (fit_flight ? 0 : 2 * D);
+  if (!free_g) {
+    pp.problem.SetParameterBlockConstant(g);
+    if (pp.near.HasParameterBlock(g)) pp.near.SetParameterBlockConstant(g);
+  }
+  out.parameters = std::size_t(pp.problem.NumParameters()) - (fit_flight ? 0 : 2 * D) - (free_g ? 0 : 1);
   out.blocks = pp.blocks, out.nonzeros = pp.nonzeros;
 
   const ceres::Solver::Options so = pass_solver_options(s, full);
@@ -232,7 +251,7 @@ PassOutcome<D> solve_pass(const Setup& s, Model<D>& m, bool fit_flight, bool ful
   ceres::Solve(so, &pp.problem, &out.summary);
   out.solve_s = seconds_since(t0);
   m.sync_contact_knot();
-  if (want_cov && out.summary.IsSolutionUsable()) flight_covariance(pp, f, out);
+  if (want_cov && out.summary.IsSolutionUsable()) flight_covariance(pp, f, g, free_g, out);
   return out;
 }
 

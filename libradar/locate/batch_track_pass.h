@@ -30,7 +30,8 @@ template <int D>
 struct PassOutcome {
   ceres::Solver::Summary summary;
   bool cov_ok = false;
-  Eigen::Matrix<double, 2 * D, 2 * D> cov = Eigen::Matrix<double, 2 * D, 2 * D>::Zero();
+  // Of (p_r, v_r) in fitted coordinates, then g (its row and column zero when not fitted).
+  Eigen::Matrix<double, 2 * D + 1, 2 * D + 1> cov = Eigen::Matrix<double, 2 * D + 1, 2 * D + 1>::Zero();
   std::size_t blocks = 0, parameters = 0, nonzeros = 0;
   double solve_s = 0, cov_s = 0;
 };

@@ -346,6 +346,8 @@ void OnlineTracker::end_drop(std::uint64_t stop, const std::string& why, OnlineO
     drop_.impact = fit_impact(tr, double(drop_.start_index) / fs_, info_.scene,
                               std::max<std::size_t>(1, (2 * half_ + 1) / D_), po_.impact);
     drop_.tracked = true;
+    const std::string declared = declared_speed_warning(drop_.impact, info_.scene);
+    if (!declared.empty()) drop_.message += (drop_.message.empty() ? "" : "; ") + declared;
     if (drop_.iq_fit == "own") prev_iq_ = drop_.iq, prev_own_ = true;  // reused ones stay; ideal receivers are no fit
     message_ = drop_.impact.found ? fmt::format("drop {} ended: impact {:.3f} m/s", drops_, drop_.impact.speed_mps)
                                   : fmt::format("drop {} ended: no impact", drops_);

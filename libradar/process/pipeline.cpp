@@ -99,7 +99,6 @@ bool model_lateral_drift(Tracked& t, const RecordingInfo& info, const std::vecto
   // The detected start lags the release by milliseconds (a fall from rest moves slowly at
   // first) and the drift runs from the release: the free fall's vertex gives it to microseconds.
   double start = res.motion.start_time_s;
-  t.traj.velocity_mps.assign(tr.size(), Vec3::Zero());  // read by the fit's fallback only; computed later
   const ImpactResult fall = fit_impact(tr, start, info.scene, independent, opt.impact);
   const double g = fall.fitted_gravity_mps2 > 0 ? fall.fitted_gravity_mps2 : info.scene.gravity_mps2;
   if (fall.fit_samples > 0) start = std::clamp(fall.fit_end_s + fall.fit_end_velocity_mps / g, 0.0, start);
@@ -141,11 +140,12 @@ void refit_bed_index(Tracked& t, const RecordingInfo& info, bool vertical, const
 
 // The batch trajectory solve (--mode batch): one fit of rest, free-fall parabola and smoothed
 // penetration to every unsmoothed path; replaces the per-sample trajectory at the output
-// samples and gives the impact from the parabola's covariance. false (with a diagnostic) when
-// the model does not fit: the per-sample result stands.
+// samples and gives the impact from the parabola's covariance, with the impact fit's g (known
+// or free) and window. false (with a diagnostic) when the model does not fit: the per-sample
+// result stands.
 bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double motion_start_s,
-                 const std::vector<double>& snr, double lambda, Trajectory& traj, ImpactResult& impact,
-                 std::vector<std::string>& diagnostics) {
+                 const std::vector<double>& snr, double lambda, const ImpactFitOptions& io, Trajectory& traj,
+                 ImpactResult& impact, std::vector<std::string>& diagnostics) {
   const std::size_t R = info.num_receivers(), n = t.raw.size() / R, first = t.raw_first;
   const double fr = t.raw_rate_hz, step = double(t.decimation) * fr / info.sample_rate_hz, t0 = double(first) / fr;
   BatchTrackInput in;  // its sample 0 is the segment's first: times from t0
@@ -170,6 +170,8 @@ bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double mo
   in.positions_m = guess.data();
   BatchTrackOptions bo;
   bo.vertical = vertical;
+  bo.free_gravity = io.gravity == ImpactFitOptions::Gravity::Free;
+  bo.max_window_s = io.max_window_s;
   const BatchTrackResult b = batch_track(info.geometry, info.scene, in, bo, position.data(), velocity.data());
   if (!b.ok) {
     diagnostics.push_back("batch solve: " + b.message + "; the per-sample trajectory is given instead");
@@ -187,10 +189,14 @@ bool batch_solve(Tracked& t, const RecordingInfo& info, bool vertical, double mo
   impact.time_s = t0 + b.contact_time_s;
   impact.position_m = position[std::min(n - 1, b.contact_index)];
   impact.position_m.z() = info.scene.contact_z_m();
-  impact.fit_start_s = t0 + double(b.release_index) / fr, impact.fit_end_s = t0 + b.contact_time_s;
-  impact.fit_samples = b.contact_index - std::min(b.contact_index, b.release_index);
+  impact.fit_start_s = t0 + double(b.window_start_index) / fr, impact.fit_end_s = t0 + b.contact_time_s;
+  impact.fit_samples = b.contact_index - std::min(b.contact_index, b.window_start_index);
   impact.fit_end_velocity_mps = b.impact_velocity_mps.z();
-  impact.method = "batch trajectory fit (g known)";
+  impact.fitted_gravity_mps2 = bo.free_gravity ? b.gravity_mps2 : 0.0;
+  impact.fitted_gravity_sigma_mps2 = b.gravity_sigma_mps2;
+  impact.method = bo.free_gravity ? "batch trajectory fit (g free)" : "batch trajectory fit (g known)";
+  impact.speed_source = "fit";
+  impact.speed_sigma_from_height_mps = declared_speed_sigma(info.scene);
   return true;
 }
 
@@ -326,11 +332,13 @@ void impact_and_bounds(Tracked& tr, const RecordingInfo& info, const Declared& d
                           std::max<std::size_t>(1, (2 * tr.half + 1) / tr.decimation), opt.impact);
   if (opt.batch) {
     // The batch model's flight is a 3-D parabola: free, it holds a drift in flight.
-    batch_solve(tr, info, m.vertical && !on_drift, res.motion.start_time_s, m.snr, lambda, traj, res.impact,
-                res.diagnostics);
+    batch_solve(tr, info, m.vertical && !on_drift, res.motion.start_time_s, m.snr, lambda, opt.impact, traj,
+                res.impact, res.diagnostics);
     lap("batch solve");
   }
   if (!res.impact.found) res.diagnostics.push_back("the projectile never reached the bed surface");
+  const std::string declared = declared_speed_warning(res.impact, info.scene);
+  if (!declared.empty()) res.diagnostics.push_back(declared);
   const bool planar = d.model.planar;
   const CramerRaoBound crb = cramer_rao(info.geometry, info.scene.initial_position_m, m.snr, lambda,
                                         planar ? opt.locate.plane_azimuth_rad : NAN);

@@ -196,6 +196,8 @@ RecordingReader::RecordingReader(const std::string& path) : impl_(std::make_uniq
   const auto p0 = h5::read_doubles_attr(scene, "initial_position_m", 3);
   info.scene.initial_position_m = Vec3(p0[0], p0[1], p0[2]);
   info.scene.bed_surface_z_m = h5::read_double_attr(scene, "bed_surface_z_m");
+  info.scene.initial_position_sigma_m =
+      h5::read_double_attr_or(scene, "initial_position_sigma_m", Scene::kDefaultInitialPositionSigma_m);
   for (const auto& f : kOptionalScene)
     info.scene.*f.member = h5::read_double_attr_or(scene, f.name, info.scene.*f.member);
   info.scene.motion_model = h5::read_string_attr_or(scene, "motion_model", "auto");

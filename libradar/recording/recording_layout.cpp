@@ -80,6 +80,10 @@ h5::Node write_layout(const h5::Node& file, const RecordingInfo& info, const Pro
   const h5::Node scene = h5::create_group(file, "scene");
   h5::write_doubles_attr(scene, "initial_position_m", info.scene.initial_position_m.data(), 3);
   h5::write_double_attr(scene, "bed_surface_z_m", info.scene.bed_surface_z_m);
+  // Only when not the default, as the string keys below: files written before it existed
+  // read as the default, and so do files that leave it out.
+  if (info.scene.initial_position_sigma_m != Scene::kDefaultInitialPositionSigma_m)
+    h5::write_double_attr(scene, "initial_position_sigma_m", info.scene.initial_position_sigma_m);
   for (const auto& f : kOptionalScene)
     // A negative mass means "the steel sphere of the radius": leave it to the default.
     if (f.member != &Scene::projectile_mass_kg || info.scene.projectile_mass_kg > 0)
