@@ -52,7 +52,8 @@ ProcessResult make_result() {
     c.method = k == 1 ? "constants" : "geometric";
     r.iq.push_back(c);
   }
-  r.impact = {true, 2.345, 0.004, 0.0312, Vec3(0.01, 0.02, 0.055), 0.01, 0.03, 4000, 2e-5, -2.3, "free-fall fit (g known)"};
+  r.impact = {true, 2.345, 0.004, 0.0312, Vec3(0.01, 0.02, 0.055), 0.01, 0.03, 4000, 2e-5, -2.3, "free-fall fit (g known)",
+              1e-4, 0.0, 0.0, "fit", 0.0049};
   r.motion = {true, 0.0102, 0.21, 2040};
   r.locate_residual_rms_m = 3e-5;
   r.gdop_at_rest = 4.2;
@@ -94,6 +95,8 @@ TEST_CASE("ResultFile: round trip keeps every field") {
   CHECK(g.impact.position_m == r.impact.position_m);
   CHECK(g.impact.fit_samples == 4000);
   CHECK(g.impact.method == r.impact.method);
+  CHECK(g.impact.speed_source == "fit");
+  CHECK(g.impact.speed_sigma_from_height_mps == 0.0049);
   CHECK(g.lateral_drift);
   CHECK(g.lateral_drift_mps == r.lateral_drift_mps);
   CHECK(g.lateral_drift_sigma_mps == r.lateral_drift_sigma_mps);
@@ -106,7 +109,7 @@ TEST_CASE("ResultFile: round trip keeps every field") {
 
   const std::string text = describe_file(path);
   CHECK_THAT(text, Contains("2.345") && Contains("radar process in.h5") && Contains("constants") &&
-                       Contains("second line"));
+                       Contains("second line") && Contains("speed source fit"));
 }
 
 TEST_CASE("ResultFile: an empty result (nothing found) round-trips") {

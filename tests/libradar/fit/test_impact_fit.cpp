@@ -173,3 +173,53 @@ TEST_CASE("ImpactFit: options name the bad field") {
   CHECK_THAT(bad([](auto& o) { o.gravity = static_cast<ImpactFitOptions::Gravity>(7); }),
              Catch::Contains("impact.gravity"));
 }
+
+TEST_CASE("ImpactFit: the declared height's speed sigma, from a release at the surface to a long fall") {
+  Scene s;
+  s.projectile_radius_m = 0.005;
+  s.initial_position_sigma_m = 1e-3;
+  const double g = s.gravity_mps2;
+  auto at = [&](double h) {
+    s.initial_position_m.z() = s.contact_z_m() + h;
+    return declared_speed_sigma(s);
+  };
+  CHECK(at(0.0) == Approx(std::sqrt(2 * g * 1e-3)).epsilon(1e-12));
+  // Far above sigma_h: the first order g sigma_h / v, to the second order's (sigma_h / h) / 4.
+  const double h = 0.2, v = std::sqrt(2 * g * h);
+  CHECK(at(h) == Approx(g * 1e-3 / v).epsilon(1e-3 / h));
+  // Never below the first order (v is concave in h: the low side's step is the larger), and
+  // from h = sigma_h, where the low side reaches the surface (v to 0), falling as h grows.
+  CHECK(at(1e-3) == Approx(std::sqrt(2 * g * 1e-3)).epsilon(1e-12));
+  double last = at(1e-3);
+  for (double x : {3e-3, 1e-2, 0.1}) {
+    CHECK(at(x) < last);
+    CHECK(at(x) >= g * 1e-3 / std::sqrt(2 * g * x));
+    last = at(x);
+  }
+  s.initial_position_sigma_m = 0;  // a height declared exact: nothing to carry
+  CHECK(at(0.1) == 0.0);
+}
+
+TEST_CASE("ImpactFit: a fall of three points: the rest's noise is the floor of its sigma") {
+  // 1 mm fall (14.3 ms) at 20 kHz, points 2 ms apart (a smoothing window), 4 ms guards: 3
+  // points for 2 parameters, 1 degree of freedom. The residuals' variance is then chi-square with one
+  // degree of freedom: below a tenth of the truth in a quarter of the runs.
+  Scene s;
+  s.projectile_radius_m = 0.005;
+  s.initial_position_m = {0, 0, 0.006};
+  const double sigma = 2e-6, truth = std::sqrt(2 * 9.81 * 0.001);
+  int outside = 0, runs = 300;
+  for (int seed = 0; seed < runs; ++seed) {
+    const Trajectory t = parabola(0.006, 0.05, 0.005, 9.81, 20000, 0.1, sigma, 5000 + seed);
+    ImpactFitOptions opt;
+    opt.guard_s = 4e-3;
+    const ImpactResult r = fit_impact(t, 0.05, s, 40, opt);
+    REQUIRE(r.speed_source == "fit");
+    REQUIRE(r.fit_samples == 3);
+    outside += std::abs(r.speed_mps - truth) > 3 * r.speed_sigma_mps;
+  }
+  // With the floor (the rest's scatter, 920 points: within 5 %) the pulls are about Gaussian:
+  // 0.27 % beyond 3 sigma, 0.8 of 300; more than 5 has a probability below 1e-3. Without it a
+  // t distribution of one degree of freedom leaves 20 % beyond 3.
+  CHECK(outside <= 5);
+}
