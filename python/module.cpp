@@ -172,7 +172,8 @@ scene keys (initial_position_m, bed_surface_z_m, ...), None for the defaults. sa
 
 Returns a dict: time_s [M], position_m [M, 3], velocity_mps [M, 3], path_m [M, R] (absolute
 optical bistatic paths) in s, m, m/s; impact {found, speed_mps, speed_sigma_mps, time_s,
-position_m, method, ...}; iq (per receiver: gain, skew_rad, dc_i_v, dc_q_v, their sigmas, ...);
+position_m, method, speed_source ("fit", or "declared_height": not measured, the fall too short),
+...}; iq (per receiver: gain, skew_rad, dc_i_v, dc_q_v, their sigmas, ...);
 motion; motion_model; crb_z_sigma_m and crb_speed_sigma_mps (Cramer-Rao bounds); diagnostics.
 output / csv: also write the result file / the CSV trajectory (refusing existing files unless
 force, and never the input). online=True: the online tracker over the recording (radar

@@ -217,6 +217,10 @@ Declared declared(const ProcessOptions& options, const RecordingInfo& info, cons
     opt.motion_model = parse_enum<ProcessOptions::Motion>(info.scene.motion_model, "scene.motion_model");
   d.model.motion = opt.motion_model;
   d.model.planar = opt.motion_model == ProcessOptions::Motion::Planar;
+  if (!d.model.planar && !std::isnan(opt.plane_azimuth_deg))  // given, it would be ignored
+    throw ConfigError(fmt::format("plane_azimuth_deg = {} (--plane-azimuth): only the planar motion model has a plane, "
+                                  "this run's is {}",
+                                  opt.plane_azimuth_deg, to_string(opt.motion_model)));
   if (d.model.planar) {
     if (opt.batch || opt.rts || opt.locate.mode != LocateOptions::Mode::Fast)
       throw ConfigError("motion_model planar: solved per sample by Gauss-Newton only (--mode fast, no --rts or --locate)");

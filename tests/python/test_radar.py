@@ -51,10 +51,33 @@ class Bindings(unittest.TestCase):
             py = radar.process(self.recording, mode=mode)
             # The same code on the same file: equal to the last bit (threads do not matter).
             self.assertEqual(py["impact"]["speed_mps"], cli["impact"]["speed_mps"])
+            self.assertEqual(py["impact"]["speed_source"], "fit")
+            self.assertEqual(cli["impact"]["speed_source"], "fit")
             np.testing.assert_array_equal(py["position_m"], cli["position_m"])
         truth = radar.read_recording(self.recording, count=0)["truth"]
         # 0.1 % of the truth: the accuracy bound for nominal scenes.
         self.assertAlmostEqual(py["impact"]["speed_mps"], truth["impact_speed_mps"], delta=1e-3 * truth["impact_speed_mps"])
+
+    def test_a_release_at_the_surface_says_its_speed_is_not_measured(self):
+        with open(SCENE) as f:
+            scene = json.load(f)
+        scene.update(duration_s=0.15)
+        scene["scene"]["initial_position_m"] = [0.0, 0.0, 0.005]  # the centre at contact
+        scene["scene"]["initial_position_sigma_m"] = 0.002
+        rec = self.path("surface.h5")
+        radar.simulate(scene, rec)
+        py = radar.process(rec)
+        self.assertEqual(py["impact"]["speed_source"], "declared_height")
+        self.assertEqual(py["impact"]["speed_mps"], 0.0)
+        # sqrt(2 g sigma_h): the speed of a fall of one sigma_h, the scene's 2 mm.
+        self.assertAlmostEqual(py["impact"]["speed_sigma_mps"], (2 * 9.81 * 0.002) ** 0.5, delta=1e-12)
+        self.assertTrue(any("speed not measured" in d for d in py["diagnostics"]), py["diagnostics"])
+        out = self.path("surface-result.h5")
+        done = self.cli("process", rec, "-o", out)
+        self.assertEqual(done.returncode, 0, done.stderr)
+        self.assertIn("NOT MEASURED, from the declared height", done.stdout)
+        self.assertIn("warning: impact: speed not measured", done.stderr)
+        self.assertIn("speed source declared_height", self.cli("info", out).stdout)
 
     def test_online_with_an_earlier_results_iq_corrections(self):
         out = self.path("earlier.h5")
