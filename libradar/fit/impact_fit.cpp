@@ -71,16 +71,21 @@ void from_release_height(const Trajectory& tr, std::size_t ic, double motion_sta
   r.method = "from rest at the release height (fall too short to fit: " + why + ")";
 }
 
-// Variance of the smoothed height over the rest, the samples before `until`: what each fit
-// point's noise is at least (same smoothing, the sphere still). 0 when the rest holds fewer
+// Variance of the smoothed height over the rest just before `until` (as long as the fit's
+// window, and at least kSpan_s: some 25 smoothing windows): what each fit point's noise is at
+// least (the same smoothing, the sphere still). Only the rest's end: a long rest also holds
+// the slow drifts of the DC offsets, which are no noise of the fall. 0 when it holds fewer
 // than kMinRest samples: no floor.
-double rest_variance(const Trajectory& tr, double until) {
+double rest_variance(const Trajectory& tr, double until, double span_s) {
   constexpr std::size_t kMinRest = 10;
-  const std::size_t n = std::min(index_at(tr.time_s, until), tr.size());
-  if (n < kMinRest) return 0.0;
+  constexpr double kSpan_s = 0.05;
+  const std::size_t b = std::min(index_at(tr.time_s, until), tr.size());
+  const std::size_t a = index_at(tr.time_s, until - std::max(span_s, kSpan_s));
+  if (b < a + kMinRest) return 0.0;
+  const double n = double(b - a);
   double m = 0, s2 = 0;
-  for (std::size_t i = 0; i < n; ++i) m += tr.position_m[i].z() / double(n);
-  for (std::size_t i = 0; i < n; ++i) s2 += std::pow(tr.position_m[i].z() - m, 2) / double(n - 1);
+  for (std::size_t i = a; i < b; ++i) m += tr.position_m[i].z() / n;
+  for (std::size_t i = a; i < b; ++i) s2 += std::pow(tr.position_m[i].z() - m, 2) / (n - 1);
   return s2;
 }
 
@@ -138,18 +143,18 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
     const Eigen::VectorXd x = qr.solve(y);
     const Eigen::VectorXd e = y - A * x;
     const double z0 = x[0], v0 = x[1], g = free_g ? x[2] : g_known;
-    // The residuals' variance, but never below the rest's: with a few points (a short fall)
-    // their few degrees of freedom can make it arbitrarily small. The rest ends a guard
-    // before the release, the fitted parabola's vertex (from rest).
-    const double s2_fit = e.squaredNorm() / double(std::max<Eigen::Index>(m - np, 1)) * correlation_inflation(e);
-    const double s2 = std::max(s2_fit, g > 0 ? rest_variance(tr, t_end + v0 / g - opt.guard_s) : 0.0);
-    const Eigen::MatrixXd Rm = qr.matrixQR().topRows(np).triangularView<Eigen::Upper>();
-    const Eigen::MatrixXd Rinv = Rm.inverse();
-    const Eigen::MatrixXd cov = s2 * Rinv * Rinv.transpose();
     if (!(g > 0)) {  // a fitted g <= 0: the window holds no free fall (noise, or at rest)
       from_release_height(tr, ic, motion_start_s, scene, fmt::format("the g-free fit gave g = {:.3g} m/s^2", g), r);
       return r;
     }
+    // The residuals' variance, but never below the rest's: with a few points (a short fall)
+    // their few degrees of freedom can make it arbitrarily small. The rest ends a guard
+    // before the release, the fitted parabola's vertex (from rest).
+    const double s2_fit = e.squaredNorm() / double(std::max<Eigen::Index>(m - np, 1)) * correlation_inflation(e);
+    const double s2 = std::max(s2_fit, rest_variance(tr, t_end + v0 / g - opt.guard_s, t_end - t_start));
+    const Eigen::MatrixXd Rm = qr.matrixQR().topRows(np).triangularView<Eigen::Upper>();
+    const Eigen::MatrixXd Rinv = Rm.inverse();
+    const Eigen::MatrixXd cov = s2 * Rinv * Rinv.transpose();
     const double disc = v0 * v0 + 2 * g * (z0 - zc);
     const double speed = std::sqrt(std::max(disc, 0.0));
     const double tau_c = (v0 + speed) / g;
@@ -166,7 +171,7 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
     r.fit_start_s = t_start;
     r.fit_end_s = t_end;
     r.fit_samples = std::size_t(m);
-    r.fit_residual_rms_m = std::sqrt(s2);
+    r.fit_residual_rms_m = std::sqrt(s2_fit);  // the residuals' own, the floor aside
     r.fit_end_velocity_mps = v0;
     r.fit_end_velocity_sigma_mps = std::sqrt(std::max(0.0, cov(1, 1)));
     r.fitted_gravity_mps2 = free_g ? g : 0.0;
