@@ -28,9 +28,10 @@ struct Drop {
 };
 
 Drop make_drop(double height_m, std::uint64_t seed, double fs = 200e3, Vec3 lateral = Vec3::Zero(),
-               double duration_s = 0.0, bool vertical_locate = true) {
+               double duration_s = 0.0, bool vertical_locate = true, double gravity_mps2 = 9.81) {
   Drop d;
   d.sim = test::sample_scene(height_m, seed);
+  d.sim.scene.gravity_mps2 = gravity_mps2;  // the data's g; the fits are given the scene's 9.81
   d.sim.sample_rate_hz = fs;
   d.sim.lateral_velocity_mps = lateral;
   if (duration_s > 0) d.sim.duration_s = duration_s;
@@ -58,6 +59,7 @@ Drop make_drop(double height_m, std::uint64_t seed, double fs = 200e3, Vec3 late
   lo.vertical = vertical_locate;
   d.fast.resize(d.N);
   Locator(g, bed, lo).locate_all(d.paths.data(), d.N, d.sim.scene.initial_position_m, d.fast.data());
+  d.sim.scene.gravity_mps2 = 9.81;
   return d;
 }
 
@@ -132,6 +134,44 @@ TEST_CASE("BatchTrack: vertical drop, impact speed at the Cramer-Rao bound and h
   const std::size_t before = nc - 200;
   CHECK(std::abs(vel[before].z() - (-d.sim.scene.gravity_mps2 * (before / d.sim.sample_rate_hz - d.sim.release_time_s))) <
         5 * r.impact_speed_sigma_mps);
+}
+
+TEST_CASE("BatchTrack: g free recovers the data's g, a window observes the flight's end only") {
+  // The data fall with 9.6 m/s^2 (a drag, or a depth scale 2 % off), the scene says 9.81.
+  Drop d = make_drop(0.20, 19, 200e3, Vec3::Zero(), 0.0, true, 9.6);
+  const BatchTrackInput in = input_of(d);
+  BatchTrackOptions opt;
+  opt.vertical = true;
+  const BatchTrackResult known = batch_track(d.sim.geometry, d.sim.scene, in, opt, nullptr, nullptr);
+  opt.free_gravity = true;
+  const BatchTrackResult free = batch_track(d.sim.geometry, d.sim.scene, in, opt, nullptr, nullptr);
+  INFO(known.brief() << "\n" << free.brief());
+  REQUIRE(free.ok);
+  REQUIRE(free.impact_found);
+  CHECK(known.gravity_mps2 == 9.81);
+  CHECK(known.gravity_sigma_mps2 == 0);
+  // g within 4 of its sigmas, the speed within 3 (fixed seed); g known cannot fit the paths
+  // (a parabola of the wrong curvature: chi2/dof far beyond 1) or, if it does, is biased.
+  CHECK(std::abs(free.gravity_mps2 - 9.6) < 4 * free.gravity_sigma_mps2);
+  CHECK(std::abs(free.impact_speed_mps - d.speed) < 3 * free.impact_speed_sigma_mps);
+  CHECK(free.reduced_chi2 == Approx(1.0).margin(0.02));  // white noise of the stated sigma, as above
+  CHECK((!known.ok || std::abs(known.impact_speed_mps - d.speed) > 10 * known.impact_speed_sigma_mps));
+  // The window: the flight observed over its last 50 ms (10000 samples), the parabola before it
+  // extrapolated; the speed still within 3 sigma, a larger sigma (fewer samples, shorter T).
+  opt.max_window_s = 0.05;
+  const BatchTrackResult window = batch_track(d.sim.geometry, d.sim.scene, in, opt, nullptr, nullptr);
+  INFO(window.brief());
+  REQUIRE(window.ok);
+  CHECK(window.contact_index - window.window_start_index == 10000);
+  CHECK(free.window_start_index == free.release_index);
+  CHECK(std::abs(window.impact_speed_mps - d.speed) < 3 * window.impact_speed_sigma_mps);
+  CHECK(window.impact_speed_sigma_mps > 2 * free.impact_speed_sigma_mps);
+  CHECK(std::abs(window.gravity_mps2 - 9.6) < 4 * window.gravity_sigma_mps2);
+  std::printf("BatchTrack g free: g %.5f +- %.5f, speed %.6f +- %.6f (truth %.6f); g known: %s, speed %.6f; "
+              "50 ms window: g %.4f +- %.4f, speed %.6f +- %.6f\n",
+              free.gravity_mps2, free.gravity_sigma_mps2, free.impact_speed_mps, free.impact_speed_sigma_mps, d.speed,
+              known.ok ? "ok" : known.message.c_str(), known.impact_speed_mps, window.gravity_mps2,
+              window.gravity_sigma_mps2, window.impact_speed_mps, window.impact_speed_sigma_mps);
 }
 
 TEST_CASE("BatchTrack: free mode with lateral drift") {

@@ -209,6 +209,7 @@ Check motion_start_moves() {
   return [](const Outcome& a, const Outcome& b) { CHECK(a.ok().motion.start_time_s != b.ok().motion.start_time_s); };
 }
 
+// The table itself: over 100 lines because it has a row per option, not logic.
 std::vector<Row> rows() {
   const Recordings& r = recordings();
   const Given accurate = {{"mode", "accurate"}}, batch = {{"mode", "batch"}}, drift = {{"lateral-drift", "on"}};

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <random>
 
-#include "libradar/fit/impact_fit.h"
 #include "libradar/process/pipeline.h"
 #include "tests/support.h"
 
