@@ -359,11 +359,11 @@ std::vector<Row> rows() {
        warns("below iq.min_arc_turns = 5")},
       {"iq-max-iterations", "the IQ fits' iterations", Rec::Drop, {}, "1", kGains},
       {"iq-max-gain", "a gain beyond 1.15 is implausible", Rec::Drop, {}, "1.15", warns("outside iq.max_gain = 1.15")},
-      {"iq-min-snr", "an amplitude below 1000 residuals is noise", Rec::Drop, {}, "1000",
+      {"iq-min-snr", "an amplitude below 1000 residuals is noise: the receiver refused (here 24)", Rec::Drop, {},
+       "1000",
        [](const Outcome& a, const Outcome& b) {
-         CHECK_FALSE(any_contains(a.ok().diagnostics, "times the residual"));
-         CHECK((b.result ? any_contains(b.result->diagnostics, "times the residual")
-                         : b.error.find("times the residual") != std::string::npos));
+         a.ok();
+         CHECK_THAT(b.error, Catch::Contains("times the residual"));
        }},
       {"vertical-max-iterations", "the joint fit stops at 1 iteration", Rec::Drop, accurate, "1",
        warns("stopped at vertical.max_iterations = 1")},
