@@ -28,7 +28,8 @@ struct ProcessOptions {
   // Planar: in the vertical plane through the release point at plane_azimuth_deg (fast mode).
   enum class Motion { Auto, Vertical, Free, Scene, Planar };
   Motion motion_model = Motion::Scene;
-  double plane_azimuth_deg = std::numeric_limits<double>::quiet_NaN();  // planar, [-180, 180]; NaN = the scene's
+  // planar, [-180, 180]; NaN = the scene's. Given with another model, process_recording refuses it (ConfigError).
+  double plane_azimuth_deg = std::numeric_limits<double>::quiet_NaN();
   // The joint vertical fit of all receivers' raw I/Q: auto runs it in accurate mode, and in
   // fast mode only when an arc is too short for a receiver's own fit (fast mode otherwise
   // judges the vertical model by the residuals of the z-only solve).
