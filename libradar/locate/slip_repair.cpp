@@ -34,6 +34,17 @@ void prediction_error(const Geometry& g, const BedModel& bed, const LocateOption
   }
 }
 
+// The paths' misfit to the vertical model located on all receivers: what a repair must lower.
+double misfit(const Geometry& g, const BedModel& bed, const LocateOptions& locate, const Vec3& start, std::size_t M,
+              const double* paths) {
+  LocateOptions lo = locate;
+  lo.vertical = true;
+  lo.mode = LocateOptions::Mode::Fast;
+  std::vector<Vec3> pos(M);
+  const LocateSummary s = Locator(g, bed, lo).locate_all(paths, M, start, pos.data());
+  return s.residual_rms_m;
+}
+
 struct Step {
   bool found = false, whole = false;  // a step; of whole turns within max_step_samples
   std::size_t before = 0, after = 0;  // the last sample at the old level, the first at the new
@@ -115,8 +126,20 @@ SlipRepairResult repair_vertical_slips(const Geometry& g, const BedModel& bed, c
       if (s.found && s.whole && (k_best == R || s.after < best.after)) k_best = k, best = s, best_pred = pred;
     }
     if (k_best == R) break;
+    // Kept only if the receivers then agree better: with slips in several receivers at once a
+    // prediction can itself be off by whole turns.
+    const std::vector<double> kept(paths + best.before * R, paths + M * R);
+    const double before = misfit(g, bed, locate, start, M, paths);
     for (std::size_t n = best.before + 1; n < best.after; ++n) paths[n * R + k_best] = best_pred[n];
     for (std::size_t n = best.after; n < M; ++n) paths[n * R + k_best] -= best.turns * opt.wavelength_m;
+    if (!(misfit(g, bed, locate, start, M, paths) < 0.5 * before)) {
+      std::copy(kept.begin(), kept.end(), paths + best.before * R);
+      out.notes.push_back(fmt::format("receiver {}: a step of {:+d} turns at t = {:.4f} s that undone leaves the "
+                                      "receivers no closer: not repaired (slips in several receivers at once?)",
+                                      k_best, best.turns, time_s[best.after]));
+      out.unrepaired = true;
+      return out;
+    }
     ++out.repaired;
     out.spoiled_samples += best.after - best.before - 1;
     out.notes.push_back(fmt::format(

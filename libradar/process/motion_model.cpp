@@ -17,6 +17,7 @@ namespace radar {
 namespace {
 
 using Motion = ProcessOptions::Motion;
+constexpr std::size_t kDriftFitPoints = 4000;  // block means per receiver for the drifting-DC candidate
 
 // Per-sample SNR of each receiver, A^2 / (2 sigma^2), sigma of one sample = block sigma * sqrt(block).
 std::vector<double> per_sample_snr(const std::vector<ReceiverCorrection>& iq, const MotionDetection& det,
@@ -71,7 +72,8 @@ struct Decider {
   ModelDecision out;
 
   VerticalFitResult run_joint(const std::vector<ReceiverCorrection>& iq) const;
-  std::optional<std::vector<ReceiverCorrection>> drifting_offsets() const;
+  std::optional<std::vector<ReceiverCorrection>> drifting_offsets();
+  std::string drift_verdict;  // why drifting offsets do not explain a misfit, once tried
   void drift_chosen(const std::vector<ReceiverCorrection>& iq, double misfit_m, double constant_misfit_m);
   void joint_fit();
   void repair_slips();
@@ -92,17 +94,25 @@ VerticalFitResult Decider::run_joint(const std::vector<ReceiverCorrection>& iq) 
 
 // The receivers refitted with offsets that may drift in time (iq.dc_drift_degree): nullopt
 // when the information criterion keeps every receiver's constant, or the refit fails.
-std::optional<std::vector<ReceiverCorrection>> Decider::drifting_offsets() const {
+std::optional<std::vector<ReceiverCorrection>> Decider::drifting_offsets() {
   if (opt.iq.dc_drift_degree == 0 || rq.motion == Motion::Free) return std::nullopt;
   std::vector<std::string> notes;
   std::vector<ReceiverCorrection> iq;
+  // A drift's few more parameters need more points than fast mode's 500: on the bundled drop
+  // with 10 % of drift, 500 left 54 um of misfit, 2000 left 9 um (paid only when tried).
+  ProcessOptions more = opt;
+  more.max_fit_points = std::max(opt.max_fit_points, kDriftFitPoints);
   try {
-    iq = fit_receivers(bm, info.num_receivers(), det, double(bm.block) / info.sample_rate_hz, opt, "", notes);
-  } catch (const ProcessingError&) {
+    iq = fit_receivers(bm, info.num_receivers(), det, double(bm.block) / info.sample_rate_hz, more, "", notes);
+  } catch (const ProcessingError& e) {
+    drift_verdict = std::string("their refit failed: ") + e.what();
     return std::nullopt;
   }
-  if (std::none_of(iq.begin(), iq.end(), [](const ReceiverCorrection& c) { return c.dc_drift.degree > 0; }))
+  if (std::none_of(iq.begin(), iq.end(), [](const ReceiverCorrection& c) { return c.dc_drift.degree > 0; })) {
+    drift_verdict = "no receiver's offsets drift by the information criterion";
+    candidate("vertical with drifting DC offsets", "each receiver's IQ fit with drifting offsets", "rejected: " + drift_verdict);
     return std::nullopt;
+  }
   return iq;
 }
 
@@ -205,6 +215,7 @@ void Decider::judge_z_only() {
               fmt::format("{:.1f} um of path misfit beyond the noise, reduced chi-square {:.1f}", 1e6 * d.misfit_m,
                           d.reduced_chi2),
               fits ? "chosen" : "rejected: the misfit is beyond the noise");
+    drift_verdict = fmt::format("with the drift modelled {:.1f} um are left", 1e6 * d.misfit_m);
     if (fits) {
       drift_chosen(*drifted, d.misfit_m, a.misfit_m);
       res.iq = *drifted;
@@ -215,8 +226,8 @@ void Decider::judge_z_only() {
   }
   res.diagnostics.push_back(fmt::format(
       "the motion is not vertical: solving for z alone leaves {:.1f} um of path misfit beyond the noise "
-      "(reduced chi-square {:.1f}); solved in 3-D",
-      1e6 * a.misfit_m, a.reduced_chi2));
+      "(reduced chi-square {:.1f}){}; solved in 3-D",
+      1e6 * a.misfit_m, a.reduced_chi2, drift_verdict.empty() ? "" : ", and drifting DC offsets do not explain it (" + drift_verdict + ")"));
   vertical = false;
   locate_paths(out.tracked, info, false, opt, lap);
   candidate("free 3-D", "plausibility of the trajectory", "chosen unless implausible");
