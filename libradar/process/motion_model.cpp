@@ -144,11 +144,16 @@ void Decider::joint_fit() {
       if (fits) {
         drift_chosen(vd.iq, vd.misfit_m, vf.misfit_m);
         vf = vd;
+      } else {
+        drift_verdict = fmt::format("with the drift modelled {:.1f} um are left", 1e6 * vd.misfit_m);
       }
     }
   }
   vertical = vf.ok && (vf.vertical || rq.motion == Motion::Vertical);
-  if (!vf.ok || !vf.vertical) res.diagnostics.push_back(vf.message);
+  if (!vf.ok || !vf.vertical)
+    res.diagnostics.push_back(vf.message + (vf.ok && !vf.vertical && !drift_verdict.empty()
+                                                ? "; drifting DC offsets do not explain it (" + drift_verdict + ")"
+                                                : ""));
   if (vf.ok && !vf.converged) res.diagnostics.push_back(vf.convergence);
   res.vertical_reduced_chi2 = vf.reduced_chi2;
   res.vertical_misfit_m = vf.misfit_m;
