@@ -10,6 +10,7 @@
 
 #include "bench/calibration.h"
 #include "bench/ladder.h"
+#include "bench/robustness.h"
 #include "bench/stream.h"
 #include "libradar/base/errors.h"
 #include "libradar/process/pipeline.h"
@@ -162,6 +163,7 @@ std::string legend(const std::vector<BenchScene>& scenes, const std::vector<Benc
 
 BenchReport run_bench(const BenchConfig& c) {
   std::filesystem::create_directories(c.work_dir);
+  if (c.robustness_only) return {robustness_markdown(c.quick, c.work_dir), ""};
   std::vector<std::uint64_t> seeds;
   for (std::size_t i = 0; i < (c.seeds ? c.seeds : c.quick ? 1 : 3); ++i) seeds.push_back(1000 + i);
   const auto scenes = bench_scenes(c.quick);
@@ -180,7 +182,7 @@ BenchReport run_bench(const BenchConfig& c) {
                                           work) +
                  "\n" + against_numpy(work, c.radar_binary, c.numpy_reference) + "\n" +
                  stream_bench_markdown(c.bundled_scene, c.quick ? 10.0 : 60.0, work) + "\n" +
-                 calibration_bench_markdown(c.rig_scene, c.quick, work);
+                 calibration_bench_markdown(c.rig_scene, c.quick, work) + "\n" + robustness_markdown(c.quick, work);
   out.csv = bench_csv(rows);
   return out;
 }

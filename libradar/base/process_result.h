@@ -9,6 +9,29 @@
 
 namespace radar {
 
+// A receiver's DC offsets drifting in time (the oscillator's leakage and the static clutter
+// on a real bench): dc(t) = sum_j c_j T_j(tau) beyond the constant offsets, T_j Chebyshev
+// (j = 1..degree), tau = 2 (t - t0) / (t1 - t0) - 1 on the span the IQ fit saw, held at its
+// ends outside it (extrapolated polynomials run away). degree 0 = constant offsets.
+struct DcDrift {
+  static constexpr int kMaxDegree = 3;
+  int degree = 0;
+  double t0_s = 0.0, t1_s = 1.0;
+  double i_v[kMaxDegree] = {0, 0, 0}, q_v[kMaxDegree] = {0, 0, 0};  // c_1 .. c_degree [V]
+  // The drift beyond the constant offsets at time t [s]: (di, dq) [V].
+  void at(double t, double& di, double& dq) const {
+    di = dq = 0;
+    if (degree == 0) return;
+    const double tau = t <= t0_s ? -1.0 : t >= t1_s ? 1.0 : 2 * (t - t0_s) / (t1_s - t0_s) - 1;
+    double prev = 1.0, cur = tau;  // T_0, T_1
+    for (int j = 0; j < degree; ++j) {
+      di += i_v[j] * cur, dq += q_v[j] * cur;
+      const double next = 2 * tau * cur - prev;
+      prev = cur, cur = next;
+    }
+  }
+};
+
 struct ReceiverCorrection {
   double gain = 1.0;          // Q/I amplitude ratio g
   double skew_rad = 0.0;      // phase imbalance psi
@@ -18,6 +41,7 @@ struct ReceiverCorrection {
   double arc_turns = 0.0;     // turns the I/Q trace covered (1 = a full circle)
   double gain_sigma = 0, skew_sigma_rad = 0, dc_i_sigma_v = 0, dc_q_sigma_v = 0;  // 1-sigma
   std::string method;         // "geometric", "algebraic", "constants"
+  DcDrift dc_drift;           // the offsets' drift in time, chosen by the IQ fit (degree 0 = none)
 };
 
 struct ImpactResult {
@@ -35,6 +59,15 @@ struct ImpactResult {
   double fit_end_velocity_sigma_mps = 0.0;  // 1-sigma of fit_end_velocity_mps (12 or 192 sigma^2/(N T^2), DESIGN.md §3)
   double fitted_gravity_mps2 = 0.0;         // g from the fit with g free (0: g known, not fitted)
   double fitted_gravity_sigma_mps2 = 0.0;   // its 1-sigma
+  // Where speed_mps comes from: "fit" (the free fall's parabola, or the batch fit's) or
+  // "declared_height" (sqrt(2 g h) of the scene's release height: the fall too short to fit,
+  // nothing measured); empty when not found.
+  std::string speed_source;
+  // The speed's 1-sigma that the declared release height's (scene.initial_position_sigma_m)
+  // carries: all of speed_sigma_mps for "declared_height". A fit's speed inherits it too (the
+  // trajectory, and so the contact height, are referenced to the declared release point), but
+  // its speed_sigma_mps is the fit's alone.
+  double speed_sigma_from_height_mps = 0.0;
 };
 
 struct MotionSummary {

@@ -2,17 +2,22 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Dense>
+
 #include <algorithm>
 #include <cmath>
 
+#include "libradar/base/errors.h"
 #include "libradar/base/optics.h"
 #include "libradar/iq/vertical_fit.h"
+#include "libradar/locate/slip_repair.h"
 #include "libradar/phase/smoothing.h"
 
 namespace radar {
 namespace {
 
 using Motion = ProcessOptions::Motion;
+constexpr std::size_t kDriftFitPoints = 4000;  // block means per receiver for the drifting-DC candidate
 
 // Per-sample SNR of each receiver, A^2 / (2 sigma^2), sigma of one sample = block sigma * sqrt(block).
 std::vector<double> per_sample_snr(const std::vector<ReceiverCorrection>& iq, const MotionDetection& det,
@@ -52,9 +57,13 @@ bool wants_joint_fit(const ModelRequest& rq, const ProcessOptions& opt, bool sho
 
 // The state of the decision while the candidates are tried.
 struct Decider {
+  RecordingReader& rd;
   const RecordingInfo& info;
+  const BlockMeans& bm;
+  const MotionDetection& det;
   const ModelRequest& rq;
   const ProcessOptions& opt;
+  const ProcessOptions& stream_opt;
   ProcessResult& res;
   Laps& lap;
   double lambda;
@@ -62,7 +71,12 @@ struct Decider {
   std::optional<std::vector<ReceiverCorrection>> vertical_iq;  // a usable joint fit's (adequate or not), or the receivers'
   ModelDecision out;
 
-  void joint_fit(const BlockMeans& bm, const MotionDetection& det);
+  VerticalFitResult run_joint(const std::vector<ReceiverCorrection>& iq) const;
+  std::optional<std::vector<ReceiverCorrection>> drifting_offsets();
+  std::string drift_verdict;  // why drifting offsets do not explain a misfit, once tried
+  void drift_chosen(const std::vector<ReceiverCorrection>& iq, double misfit_m, double constant_misfit_m);
+  void joint_fit();
+  void repair_slips();
   void candidate(const std::string& model, const std::string& test, const std::string& outcome) {
     out.candidates.push_back({model, test, outcome});
   }
@@ -71,11 +85,75 @@ struct Decider {
   void fall_back_to_vertical(std::optional<Tracked>& joint_paths);
 };
 
-void Decider::joint_fit(const BlockMeans& bm, const MotionDetection& det) {
+VerticalFitResult Decider::run_joint(const std::vector<ReceiverCorrection>& iq) const {
   const double block_s = double(bm.block) / info.sample_rate_hz;
-  const VerticalFitResult vf = fit_vertical(bm.means, block_s, det, info.geometry, info.scene, lambda, res.iq, opt.vertical);
+  std::vector<double> scratch;
+  const std::vector<double>& means = undrifted_means(bm, info.num_receivers(), block_s, iq, scratch);
+  return fit_vertical(means, block_s, det, info.geometry, info.scene, lambda, iq, opt.vertical);
+}
+
+// The receivers refitted with offsets that may drift in time (iq.dc_drift_degree): nullopt
+// when the information criterion keeps every receiver's constant, or the refit fails.
+std::optional<std::vector<ReceiverCorrection>> Decider::drifting_offsets() {
+  if (opt.iq.dc_drift_degree == 0 || rq.motion == Motion::Free) return std::nullopt;
+  std::vector<std::string> notes;
+  std::vector<ReceiverCorrection> iq;
+  // A drift's few more parameters need more points than fast mode's 500: on the bundled drop
+  // with 10 % of drift, 500 left 54 um of misfit, 2000 left 9 um (paid only when tried).
+  ProcessOptions more = opt;
+  more.max_fit_points = std::max(opt.max_fit_points, kDriftFitPoints);
+  try {
+    iq = fit_receivers(bm, info.num_receivers(), det, double(bm.block) / info.sample_rate_hz, more, "", notes);
+  } catch (const ProcessingError& e) {
+    drift_verdict = std::string("their refit failed: ") + e.what();
+    return std::nullopt;
+  }
+  if (std::none_of(iq.begin(), iq.end(), [](const ReceiverCorrection& c) { return c.dc_drift.degree > 0; })) {
+    drift_verdict = "no receiver's offsets drift by the information criterion";
+    candidate("vertical with drifting DC offsets", "each receiver's IQ fit with drifting offsets", "rejected: " + drift_verdict);
+    return std::nullopt;
+  }
+  return iq;
+}
+
+void Decider::drift_chosen(const std::vector<ReceiverCorrection>& iq, double misfit_m, double constant_misfit_m) {
+  std::string which;
+  for (std::size_t k = 0; k < iq.size(); ++k)
+    if (iq[k].dc_drift.degree > 0) which += fmt::format("{}{} (degree {})", which.empty() ? "" : ", ", k, iq[k].dc_drift.degree);
+  res.diagnostics.push_back(fmt::format(
+      "the DC offsets drift in time (receivers {}): with constant offsets the vertical fall left {:.1f} um of path "
+      "misfit beyond the noise, with the drift modelled {:.1f} um: modelled, vertical",
+      which, 1e6 * constant_misfit_m, 1e6 * misfit_m));
+}
+
+void Decider::joint_fit() {
+  VerticalFitResult vf = run_joint(res.iq);
+  const bool constant_fits = vf.ok && (vf.vertical || rq.motion == Motion::Vertical);
+  candidate("vertical (joint fit)",
+            fmt::format("path misfit beyond the noise {:.1f} um (at most {:.1f})", 1e6 * vf.misfit_m,
+                        1e6 * opt.vertical.max_misfit_m),
+            !vf.ok ? "the fit failed: " + vf.message : constant_fits ? "chosen" : "rejected: " + vf.message);
+  if (vf.ok && !vf.vertical) {
+    if (const auto drifted = drifting_offsets()) {
+      const VerticalFitResult vd = run_joint(*drifted);
+      const bool fits = vd.ok && vd.vertical;
+      candidate("vertical with drifting DC offsets (joint fit)",
+                fmt::format("path misfit beyond the noise {:.1f} um (at most {:.1f})", 1e6 * vd.misfit_m,
+                            1e6 * opt.vertical.max_misfit_m),
+                fits ? "chosen" : "rejected: " + vd.message);
+      if (fits) {
+        drift_chosen(vd.iq, vd.misfit_m, vf.misfit_m);
+        vf = vd;
+      } else {
+        drift_verdict = fmt::format("with the drift modelled {:.1f} um are left", 1e6 * vd.misfit_m);
+      }
+    }
+  }
   vertical = vf.ok && (vf.vertical || rq.motion == Motion::Vertical);
-  if (!vf.ok || !vf.vertical) res.diagnostics.push_back(vf.message);
+  if (!vf.ok || !vf.vertical)
+    res.diagnostics.push_back(vf.message + (vf.ok && !vf.vertical && !drift_verdict.empty()
+                                                ? "; drifting DC offsets do not explain it (" + drift_verdict + ")"
+                                                : ""));
   if (vf.ok && !vf.converged) res.diagnostics.push_back(vf.convergence);
   res.vertical_reduced_chi2 = vf.reduced_chi2;
   res.vertical_misfit_m = vf.misfit_m;
@@ -90,11 +168,35 @@ void Decider::joint_fit(const BlockMeans& bm, const MotionDetection& det) {
         "vertical model: the I/Q arcs are short, so the depth scale is poorly determined: the lowest point is "
         "known to +-{:.2g} mm only; calibrated receiver constants (--receiver-constants) would fix it",
         1e3 * vf.deepest_sigma_m));
-  candidate("vertical (joint fit)",
-            fmt::format("path misfit beyond the noise {:.1f} um (at most {:.1f})", 1e6 * vf.misfit_m,
-                        1e6 * opt.vertical.max_misfit_m),
-            !vf.ok ? "the fit failed: " + vf.message : vertical ? "chosen" : "rejected: " + vf.message);
   lap("joint vertical fit");
+}
+
+// A vertical fall's cycle slips, found and undone on the located paths (slip_repair.h); the
+// batch rung's unsmoothed paths take the same turns from the step on.
+void Decider::repair_slips() {
+  Tracked& t = out.tracked;
+  SlipRepairOptions so;
+  so.wavelength_m = lambda;
+  so.max_step_samples = (2 * t.half + 1) / std::max<std::size_t>(1, t.decimation) + 2;
+  const std::vector<double> before = t.traj.path_m;
+  const SlipRepairResult r = repair_vertical_slips(info.geometry, BedModel::from_scene(info.scene), opt.locate,
+                                                   info.scene.initial_position_m, t.traj.time_s.data(), t.traj.size(),
+                                                   t.traj.path_m.data(), so);
+  for (const std::string& note : r.notes) res.diagnostics.push_back("cycle slips: " + note);
+  if (r.repaired == 0) return;
+  const std::size_t R = info.num_receivers();
+  for (std::size_t k = 0; k < R && !t.raw.empty(); ++k) {
+    double applied = 0;  // turns taken off receiver k's raw paths so far
+    for (std::size_t n = 0; n < t.traj.size(); ++n) {
+      const double turns = (before[n * R + k] - t.traj.path_m[n * R + k]) / lambda;
+      if (std::abs(turns - std::round(turns)) > so.integer_tolerance || std::round(turns) == applied) continue;
+      const double delta = std::round(turns) - applied;  // a step repaired at this output sample
+      applied = std::round(turns);
+      const std::size_t from = std::max(std::size_t(std::ceil(t.traj.time_s[n] * t.raw_rate_hz)), t.raw_first);
+      for (std::size_t i = from - t.raw_first; i < t.raw.size() / R; ++i) t.raw[i * R + k] -= delta * lambda;
+    }
+  }
+  locate_paths(t, info, true, opt, lap);
 }
 
 // Without the joint fit, the vertical model is judged by what the z-only solve leaves
@@ -107,11 +209,30 @@ void Decider::judge_z_only() {
   const std::string test = fmt::format("z-only solve: {:.1f} um of path misfit beyond the noise, reduced chi-square {:.1f}",
                                        1e6 * a.misfit_m, a.reduced_chi2);
   if (a.fits(opt.vertical)) return candidate("vertical (z-only solve)", test, "chosen");
+  candidate("vertical (z-only solve)", test, "rejected: the misfit is beyond the noise");
+  if (const auto drifted = drifting_offsets()) {
+    // One more pass over the file, paid only where the constant offsets misfit.
+    Tracked t = std::move(stream_paths(rd, info, {*drifted}, res.motion, stream_opt, lap)[0]);
+    locate_paths(t, info, true, opt, lap);
+    const Adequacy d = adequacy(t, out.snr, lambda, opt.smoothing.degree, 1);
+    const bool fits = d.fits(opt.vertical);
+    candidate("vertical with drifting DC offsets (z-only solve)",
+              fmt::format("{:.1f} um of path misfit beyond the noise, reduced chi-square {:.1f}", 1e6 * d.misfit_m,
+                          d.reduced_chi2),
+              fits ? "chosen" : "rejected: the misfit is beyond the noise");
+    drift_verdict = fmt::format("with the drift modelled {:.1f} um are left", 1e6 * d.misfit_m);
+    if (fits) {
+      drift_chosen(*drifted, d.misfit_m, a.misfit_m);
+      res.iq = *drifted;
+      res.vertical_reduced_chi2 = d.reduced_chi2, res.vertical_misfit_m = d.misfit_m;
+      out.tracked = std::move(t);
+      return;
+    }
+  }
   res.diagnostics.push_back(fmt::format(
       "the motion is not vertical: solving for z alone leaves {:.1f} um of path misfit beyond the noise "
-      "(reduced chi-square {:.1f}); solved in 3-D",
-      1e6 * a.misfit_m, a.reduced_chi2));
-  candidate("vertical (z-only solve)", test, "rejected: the misfit is beyond the noise");
+      "(reduced chi-square {:.1f}){}; solved in 3-D",
+      1e6 * a.misfit_m, a.reduced_chi2, drift_verdict.empty() ? "" : ", and drifting DC offsets do not explain it (" + drift_verdict + ")"));
   vertical = false;
   locate_paths(out.tracked, info, false, opt, lap);
   candidate("free 3-D", "plausibility of the trajectory", "chosen unless implausible");
@@ -147,6 +268,35 @@ void Decider::fall_back_to_vertical(std::optional<Tracked>& joint_paths) {
 
 }  // namespace
 
+std::string lateral_wander(const Trajectory& tr, double t0, double t1, const Eigen::Matrix3d& cov, double gain) {
+  std::vector<std::size_t> in;
+  for (std::size_t n = 0; n < tr.size(); ++n)
+    if (tr.time_s[n] > t0 && tr.time_s[n] < t1) in.push_back(n);
+  if (in.size() < 10) return "";
+  const double tc = 0.5 * (t0 + t1), ts = std::max(0.5 * (t1 - t0), 1e-9);  // scaled time: a conditioned basis
+  Eigen::MatrixXd A(Eigen::Index(in.size()), 3);
+  for (Eigen::Index j = 0; j < A.rows(); ++j) {
+    const double u = (tr.time_s[in[std::size_t(j)]] - tc) / ts;
+    A.row(j) << 1.0, u, u * u;
+  }
+  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
+  double wander[2], sigma[2];
+  for (int i = 0; i < 2; ++i) {
+    Eigen::VectorXd y(A.rows());
+    for (Eigen::Index j = 0; j < A.rows(); ++j) y[j] = tr.position_m[in[std::size_t(j)]][i];
+    const Eigen::VectorXd e = y - A * qr.solve(y);
+    wander[i] = std::sqrt(e.squaredNorm() / double(e.size()));
+    sigma[i] = std::sqrt(std::max(0.0, cov(i, i))) * gain;
+  }
+  const double ratio = std::max(wander[0] / sigma[0], wander[1] / sigma[1]);
+  if (!(ratio > kMaxWander) || std::max(wander[0], wander[1]) < kMinWander_m) return "";
+  return fmt::format(
+      "free 3-D model: its lateral positions wander around a smooth path by {:.3f} mm in x and {:.3f} mm in y "
+      "({:.0f} times the solve's own noise): no falling sphere moves so; an echo, crosstalk, drifting DC offsets or an "
+      "IQ correction in error are likelier than lateral motion, and the heights may be off by as much",
+      1e3 * wander[0], 1e3 * wander[1], ratio);
+}
+
 std::string implausible(const Tracked& t, const Scene& sc) {
   const std::size_t N = t.traj.size();
   if (t.locate.not_converged > N / 100)  // a few slow samples are noise; many mean the model does not hold
@@ -167,10 +317,11 @@ ModelDecision decide_motion_model(RecordingReader& rd, const RecordingInfo& info
                                   const MotionDetection& det, bool short_arcs, const ModelRequest& rq,
                                   const ProcessOptions& opt, const ProcessOptions& stream_opt, ProcessResult& res,
                                   Laps& lap) {
-  Decider d{info, rq, opt, res, lap, wavelength_m(info.carrier_frequency_hz, info.scene), false, false, std::nullopt, {}};
+  Decider d{rd, info, bm, det, rq, opt, stream_opt, res, lap, wavelength_m(info.carrier_frequency_hz, info.scene),
+            false, false, std::nullopt, {}};
   d.joint = wants_joint_fit(rq, opt, short_arcs);
   if (d.joint) {
-    d.joint_fit(bm, det);
+    d.joint_fit();
   } else if (rq.motion != Motion::Free && !rq.planar && !rq.drifting) {
     d.vertical = true;  // judged below by what the z-only solve leaves unexplained
     d.vertical_iq = res.iq;
@@ -186,6 +337,7 @@ ModelDecision decide_motion_model(RecordingReader& rd, const RecordingInfo& info
   std::optional<Tracked> joint_paths;
   if (may_fall_back) joint_paths = std::move(paths[1]);
   locate_paths(d.out.tracked, info, d.vertical, opt, lap);
+  if (d.vertical) d.repair_slips();
   if (d.vertical && !d.joint && rq.motion == Motion::Auto) d.judge_z_only();
   if (rq.planar) d.judge_plane();
   d.out.implausible = implausible(d.out.tracked, info.scene);
