@@ -343,7 +343,7 @@ bool Locator::solve_free(const double* paths, Vec3& p, double& res2, int& iterat
     if constexpr (Bed) {
       Vec3 q = p + step;
       kink = across_kink_if(geom_, bed_, opt_.tolerance_m, paths, p, q, sig, Eigen::Matrix3d::Identity());
-      step = q - p;
+      if (kink) step = q - p;
     }
     p += step;
     iterations = it + 1;
