@@ -42,6 +42,9 @@ struct ReceiverCorrection {
   double gain_sigma = 0, skew_sigma_rad = 0, dc_i_sigma_v = 0, dc_q_sigma_v = 0;  // 1-sigma
   std::string method;         // "geometric", "algebraic", "constants"
   DcDrift dc_drift;           // the offsets' drift in time, chosen by the IQ fit (degree 0 = none)
+  // 1-sigma of the rest's absolute path [m] (every path is referred to the rest phase): the
+  // constants' sigmas at the rest point and the rest's noise (process/uncertainty); 0 = not computed.
+  double rest_path_sigma_m = 0.0;
 };
 
 struct ImpactResult {
@@ -68,6 +71,10 @@ struct ImpactResult {
   // trajectory, and so the contact height, are referenced to the declared release point), but
   // its speed_sigma_mps is the fit's alone.
   double speed_sigma_from_height_mps = 0.0;
+  // speed_sigma_mps's parts (process/uncertainty), added in quadrature: the fit's own (the
+  // residuals' scatter) and the rest phases' (each receiver's rest_path_sigma_m through the
+  // trajectory into the fit: one error for the whole run, which no number of samples averages).
+  double speed_sigma_fit_mps = 0.0, speed_sigma_from_rest_mps = 0.0;
 };
 
 struct MotionSummary {
@@ -82,6 +89,9 @@ struct Trajectory {
   std::vector<Vec3> position_m;      // [M]
   std::vector<Vec3> velocity_mps;    // [M]
   std::vector<double> path_m;        // [M * R] absolute optical bistatic paths, row-major
+  // [M] or empty: each coordinate's 1-sigma, the noise's and the rest phases' (process/uncertainty);
+  // NaN for a coordinate held at the declared release point (x, y of the vertical model).
+  std::vector<Vec3> position_sigma_m;
   std::size_t size() const { return time_s.size(); }
 };
 

@@ -143,6 +143,8 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
       h5::write_doubles(t, "position_m", flatten(r.trajectory.position_m).data(), {m, 3});
       h5::write_doubles(t, "velocity_mps", flatten(r.trajectory.velocity_mps).data(), {m, 3});
       h5::write_doubles(t, "path_m", r.trajectory.path_m.data(), {m, k});
+      if (!r.trajectory.position_sigma_m.empty())
+        h5::write_doubles(t, "position_sigma_m", flatten(r.trajectory.position_sigma_m).data(), {m, 3});
     }
     {
       const ImpactResult& im = r.impact;
@@ -163,6 +165,10 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
       h5::write_string_attr(g, "method", im.method);
       h5::write_string_attr(g, "speed_source", im.speed_source);
       h5::write_double_attr(g, "speed_sigma_from_height_mps", im.speed_sigma_from_height_mps);
+      if (im.speed_sigma_fit_mps > 0) {
+        h5::write_double_attr(g, "speed_sigma_fit_mps", im.speed_sigma_fit_mps);
+        h5::write_double_attr(g, "speed_sigma_from_rest_mps", im.speed_sigma_from_rest_mps);
+      }
     }
     if (!r.iq.empty()) {
       const h5::Node g = h5::create_group(f, "iq_correction");
@@ -175,6 +181,9 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
       for (const auto& c : r.iq) methods.push_back(c.method);
       h5::write_strings(g, "method", methods);
       write_dc_drift(g, r.iq);
+      for (std::size_t i = 0; i < k; ++i) column[i] = r.iq[i].rest_path_sigma_m;
+      if (std::any_of(column.begin(), column.end(), [](double x) { return x > 0; }))
+        h5::write_doubles(g, "rest_path_sigma_m", column.data(), {k});
     }
     {
       const h5::Node g = h5::create_group(f, "motion");
@@ -229,6 +238,7 @@ ProcessResult read_result(const std::string& path) {
   r.trajectory.position_m = to_vec3(h5::read_doubles(t, "position_m", {m, 3}));
   r.trajectory.velocity_mps = to_vec3(h5::read_doubles(t, "velocity_mps", {m, 3}));
   r.trajectory.path_m = h5::read_doubles(t, "path_m", {m, k});
+  if (h5::exists(t, "position_sigma_m")) r.trajectory.position_sigma_m = to_vec3(h5::read_doubles(t, "position_sigma_m", {m, 3}));
 
   const h5::Node g = h5::open_group(f, "impact");
   ImpactResult& im = r.impact;
@@ -251,6 +261,8 @@ ProcessResult read_result(const std::string& path) {
   const bool from_rest = im.method.rfind("from rest", 0) == 0;
   im.speed_source = h5::read_string_attr_or(g, "speed_source", !im.found ? "" : from_rest ? "declared_height" : "fit");
   im.speed_sigma_from_height_mps = h5::read_double_attr_or(g, "speed_sigma_from_height_mps", 0.0);
+  im.speed_sigma_fit_mps = h5::read_double_attr_or(g, "speed_sigma_fit_mps", 0.0);
+  im.speed_sigma_from_rest_mps = h5::read_double_attr_or(g, "speed_sigma_from_rest_mps", 0.0);
 
   if (h5::exists(f, "iq_correction")) {
     const h5::Node c = h5::open_group(f, "iq_correction");
@@ -262,6 +274,10 @@ ProcessResult read_result(const std::string& path) {
     const auto methods = h5::read_strings(c, "method", k);
     for (std::size_t i = 0; i < k; ++i) r.iq[i].method = methods[i];
     read_dc_drift(c, r.iq);
+    if (h5::exists(c, "rest_path_sigma_m")) {
+      const auto column = h5::read_doubles(c, "rest_path_sigma_m", {k});
+      for (std::size_t i = 0; i < k; ++i) r.iq[i].rest_path_sigma_m = column[i];
+    }
   }
 
   const h5::Node mo = h5::open_group(f, "motion");

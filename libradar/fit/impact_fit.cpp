@@ -203,4 +203,29 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
   return r;
 }
 
+double impact_speed_response(const Trajectory& tr, const ImpactResult& r, const Scene& scene, std::size_t independent,
+                             const ImpactFitOptions& opt, const std::vector<double>& dz) {
+  if (!r.found || r.speed_source != "fit" || !(r.speed_mps > 0) || dz.size() != tr.size()) return 0.0;
+  const bool free_g = opt.gravity == ImpactFitOptions::Gravity::Free;
+  const Eigen::Index np = free_g ? 3 : 2;
+  const std::size_t step = std::max<std::size_t>(independent, 1);
+  const std::size_t i0 = index_at(tr.time_s, r.fit_start_s), i1 = index_at(tr.time_s, r.fit_end_s);
+  const Eigen::Index m = Eigen::Index((i1 - i0) / step);
+  if (m < np + 1) return 0.0;
+  Eigen::MatrixXd A(m, np);
+  Eigen::VectorXd y(m);
+  for (Eigen::Index j = 0; j < m; ++j) {  // the fit's design (fit_impact), the heights' change as data
+    const std::size_t i = i0 + std::size_t(j) * step;
+    const double tau = tr.time_s[i] - r.fit_end_s;
+    A(j, 0) = 1.0, A(j, 1) = tau;
+    if (free_g) A(j, 2) = -0.5 * tau * tau;
+    y[j] = dz[i];
+  }
+  const Eigen::VectorXd dx = A.householderQr().solve(y);
+  const double g = free_g ? r.fitted_gravity_mps2 : scene.gravity_mps2, v = r.speed_mps, v0 = r.fit_end_velocity_mps;
+  double dv = (g * dx[0] + v0 * dx[1]) / v;  // speed = sqrt(v0^2 + 2 g (z0 - zc))
+  if (free_g) dv += (v * v - v0 * v0) / (2 * g) / v * dx[2];
+  return dv;
+}
+
 }  // namespace radar

@@ -39,6 +39,13 @@ struct EnumNames<ImpactFitOptions::Gravity> {
 ImpactResult fit_impact(const Trajectory& traj, double motion_start_s, const Scene& scene,
                         std::size_t independent, const ImpactFitOptions& opt);
 
+// The change of a fitted impact speed r (speed_source "fit", from fit_impact with the same
+// independent and opt) when every height of tr moves by dz[i] (i < tr.size()), to first order:
+// the fit is linear in the heights, so this is its exact response to an error that is the
+// same in every run's trajectory shape (a systematic), e.g. a shifted rest phase. 0 otherwise.
+double impact_speed_response(const Trajectory& tr, const ImpactResult& r, const Scene& scene, std::size_t independent,
+                             const ImpactFitOptions& opt, const std::vector<double>& dz);
+
 // The declared fall h from the release point to contact [m], >= 0.
 double declared_fall_m(const Scene& scene);
 // The 1-sigma of sqrt(2 g h) that the declared height's sigma (scene.initial_position_sigma_m)

@@ -15,6 +15,7 @@
 #include "libradar/process/block_means.h"
 #include "libradar/process/motion_model.h"
 #include "libradar/process/stream_track.h"
+#include "libradar/process/uncertainty.h"
 #include "libradar/recording/recording.h"
 
 namespace radar {
@@ -366,6 +367,24 @@ void impact_and_bounds(Tracked& tr, const RecordingInfo& info, const Declared& d
   lap("impact and bounds");
 }
 
+// What the noise and the IQ constants' errors leave in each position and in the impact speed.
+void uncertainty(const Tracked& tr, const RecordingInfo& info, const Survey& s, const ModelDecision& m,
+                 const ProcessOptions& opt, ProcessResult& res) {
+  const std::size_t R = info.num_receivers(), rest_blocks = std::max<std::size_t>(s.det.reference_blocks, 1);
+  UncertaintyInput in;
+  in.rest_iq.assign(R, 0.0);
+  for (std::size_t b = 0; b < rest_blocks; ++b)  // the rest reference's raw mean: where its phase was taken
+    for (std::size_t k = 0; k < R; ++k)
+      in.rest_iq[k] += std::complex<double>(s.bm.means[(b * R + k) * 2], s.bm.means[(b * R + k) * 2 + 1]) / double(rest_blocks);
+  in.rest_samples = res.motion.rest_samples;
+  in.snr = m.snr;
+  in.path_sigma_m = smoothed_path_sigma(tr, m.snr, wavelength_m(info.carrier_frequency_hz, info.scene), opt.smoothing.degree);
+  in.z_only = m.vertical;
+  in.independent = std::max<std::size_t>(1, (2 * tr.half + 1) / tr.decimation);
+  in.impact = opt.impact;
+  add_uncertainty(info, in, res);
+}
+
 }  // namespace
 
 ProcessResult process_recording(const std::string& path, const ProcessOptions& options) {
@@ -397,6 +416,8 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   impact_and_bounds(tr, info, d, m, res.lateral_drift, res, lap);
   if (!rd.bridged().empty()) res.diagnostics.push_back(describe_bridged(rd.bridged(), info.sample_rate_hz));
   res.trajectory = std::move(tr.traj);
+  uncertainty(tr, info, s, m, opt, res);
+  lap("uncertainty");
   return res;
 }
 

@@ -1,0 +1,141 @@
+#include "libradar/process/uncertainty.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <limits>
+
+#include "libradar/base/optics.h"
+#include "libradar/iq/ellipse_fit.h"
+#include "libradar/iq/phase_sigma.h"
+
+namespace radar {
+
+namespace {
+
+// The error sources of one receiver: its IQ constants, then the rest mean's noise.
+constexpr std::size_t kSources = kIqConstants + 1;
+constexpr std::size_t kMaxReceivers = 64;
+using Jacobian = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxReceivers, 3>;
+
+// One receiver's phase errors along the run: d path / d source at a sample's phase, less the
+// same at the rest phase (every path is referred to it), each source scaled by its sigma.
+class ReceiverErrors {
+ public:
+  ReceiverErrors(const ReceiverCorrection& c, std::complex<double> rest_iq, double rest_noise_rad, double lambda,
+                 double rest_range2)
+      : c_(c), sigma_(constant_sigmas(c)), k_(lambda / (2 * M_PI)), range2_(rest_range2) {
+    const std::complex<double> z = IqCorrector(c)(rest_iq.real(), rest_iq.imag());
+    theta_r_ = std::arg(z), amplitude_r_ = std::abs(z);
+    grad_r_ = corrected_phase_gradient(c, rest_iq.real(), rest_iq.imag());
+    noise_ = rest_noise_rad;
+  }
+  // 1-sigma of the rest's absolute path [m].
+  double rest_sigma_m() const {
+    double v = noise_ * noise_;
+    for (std::size_t q = 0; q < kIqConstants; ++q) v += std::pow(grad_r_[q] * sigma_[q], 2);
+    return k_ * std::sqrt(v);
+  }
+  // Each source's path error [m] at 1 sigma at the sample whose path is `path` rest_path away
+  // from the rest's, its amplitude the rest's times range2 / rest_range2 (1 / (r_tx r_rx)).
+  // A phase within kSame of the last one's reuses its gradient: the rests before and after the
+  // fall cost nothing.
+  const std::array<double, kSources>& at(double path_change, double range2) {
+    const double theta = theta_r_ + path_change / k_, amplitude = amplitude_r_ * range2_ / range2;
+    constexpr double kSame = 1e-3;  // rad: the gradient changes by that fraction of itself
+    if (std::abs(theta - last_theta_) > kSame || std::abs(amplitude / last_amplitude_ - 1) > kSame) {
+      const std::complex<double> raw = raw_sample(c_, amplitude, theta);
+      const std::array<double, kIqConstants> g = corrected_phase_gradient(c_, raw.real(), raw.imag());
+      for (std::size_t q = 0; q < kIqConstants; ++q) err_[q] = k_ * (g[q] - grad_r_[q]) * sigma_[q];
+      err_[kIqConstants] = -k_ * noise_;
+      last_theta_ = theta, last_amplitude_ = amplitude;
+    }
+    return err_;
+  }
+
+ private:
+  ReceiverCorrection c_;
+  std::array<double, kIqConstants> sigma_, grad_r_{};
+  double k_, range2_, theta_r_ = 0, amplitude_r_ = 0, noise_ = 0;
+  double last_theta_ = std::numeric_limits<double>::infinity(), last_amplitude_ = 1;
+  std::array<double, kSources> err_{};
+};
+
+// Row k of the paths' Jacobian at p and the product of the two legs' lengths (the amplitude's 1 / (r_tx r_rx)).
+void jacobian(const Geometry& g, const BedModel& bed, const Vec3& p, Jacobian& H, std::vector<double>& range2) {
+  visit_paths(g, bed, p, [&](std::size_t k, double, const Vec3& grad, double) {
+    H.row(Eigen::Index(k)) = grad.transpose();
+    range2[k] = (p - g.tx).norm() * (p - g.rx[k]).norm();
+  });
+}
+
+// The locate's response to the paths: z alone (3 x R, rows x and y zero) or all three.
+Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxReceivers> response(const Jacobian& H, bool z_only) {
+  Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxReceivers> G(3, H.rows());
+  G.setZero();
+  if (z_only) {
+    const double n2 = H.col(2).squaredNorm();
+    if (n2 > 0) G.row(2) = H.col(2).transpose() / n2;
+    return G;
+  }
+  const Eigen::ColPivHouseholderQR<Jacobian> qr(H);
+  if (qr.rank() < 3) return G;  // the locate said so; no sigma from a rank-deficient geometry
+  for (Eigen::Index k = 0; k < H.rows(); ++k) {
+    Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxReceivers, 1> e = Eigen::VectorXd::Unit(H.rows(), k);
+    G.col(k) = qr.solve(e);
+  }
+  return G;
+}
+
+}  // namespace
+
+void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, ProcessResult& res) {
+  const std::size_t R = info.num_receivers();
+  Trajectory& tr = res.trajectory;
+  const std::size_t M = tr.size();
+  if (res.iq.size() != R || in.rest_iq.size() != R || R > kMaxReceivers || M == 0) return;
+  Scene scene = info.scene;
+  if (res.bed_index > 0) scene.bed_refractive_index = res.bed_index * scene.refractive_index;
+  const BedModel bed = BedModel::from_scene(scene);
+  const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
+  const Vec3 r0 = info.scene.initial_position_m;
+  std::vector<ReceiverErrors> rx;
+  std::vector<double> rest_path(R), rest_range2(R);
+  for (std::size_t k = 0; k < R; ++k) {
+    const double noise = 1 / std::sqrt(2 * in.snr[k] * double(std::max<std::size_t>(in.rest_samples, 1)));
+    rest_range2[k] = (r0 - info.geometry.tx).norm() * (r0 - info.geometry.rx[k]).norm();
+    rx.emplace_back(res.iq[k], in.rest_iq[k], noise, lambda, rest_range2[k]);
+    res.iq[k].rest_path_sigma_m = rx.back().rest_sigma_m();
+    rest_path[k] = bistatic_path(r0, info.geometry.tx, info.geometry.rx[k], bed);
+  }
+  // Each source's height error along the run, for the impact fit's response.
+  std::vector<std::vector<double>> dz(R * kSources, std::vector<double>(M));
+  tr.position_sigma_m.assign(M, Vec3::Zero());
+  Jacobian H(Eigen::Index(R), 3);
+  std::vector<double> range2(R);
+  for (std::size_t j = 0; j < M; ++j) {
+    jacobian(info.geometry, bed, tr.position_m[j], H, range2);
+    const auto G = response(H, in.z_only);
+    Vec3 var = Vec3::Zero();
+    for (std::size_t k = 0; k < R; ++k) {
+      const Vec3 gk = G.col(Eigen::Index(k));
+      // The noise is the rest's; the signal falls as 1 / (r_tx r_rx) away from the antennas.
+      var += gk.cwiseAbs2() * std::pow(in.path_sigma_m[k] * range2[k] / rest_range2[k], 2);
+      const auto& e = rx[k].at(tr.path_m[j * R + k] - rest_path[k], range2[k]);
+      for (std::size_t s = 0; s < kSources; ++s) {
+        var += gk.cwiseAbs2() * e[s] * e[s];
+        dz[k * kSources + s][j] = gk.z() * e[s];
+      }
+    }
+    tr.position_sigma_m[j] = var.cwiseSqrt();
+    if (in.z_only) tr.position_sigma_m[j].head<2>().setConstant(std::numeric_limits<double>::quiet_NaN());
+  }
+  ImpactResult& im = res.impact;
+  if (im.speed_source != "fit") return;
+  double v2 = 0;
+  for (const auto& d : dz) v2 += std::pow(impact_speed_response(tr, im, info.scene, in.independent, in.impact, d), 2);
+  im.speed_sigma_fit_mps = im.speed_sigma_mps;
+  im.speed_sigma_from_rest_mps = std::sqrt(v2);
+  im.speed_sigma_mps = std::hypot(im.speed_sigma_fit_mps, im.speed_sigma_from_rest_mps);
+}
+
+}  // namespace radar
