@@ -1,12 +1,138 @@
 #include "apps/campaign_runner.h"
 
 #include <fmt/format.h>
+#include <sys/stat.h>
 
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <optional>
+
+#include "apps/outputs.h"
 #include "apps/progress.h"
+#include "libradar/base/errors.h"
 #include "libradar/process/thread_pool.h"
 #include "libradar/recording/hdf5_io.h"
 
 namespace radar::app {
+namespace {
+namespace fs = std::filesystem;
+
+// FNV-1a, 64 bits: a few lines, no library; it detects a changed file, it is no defence
+// against someone forging one.
+std::uint64_t fnv1a(const char* data, std::size_t n, std::uint64_t h = 0xcbf29ce484222325ull) {
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ static_cast<unsigned char>(data[i])) * 0x100000001b3ull;
+  return h;
+}
+
+std::string hex(std::uint64_t h) { return fmt::format("{:016x}", h); }
+
+fs::path canonical_of(const std::string& p) {
+  std::error_code ec;
+  const fs::path c = fs::weakly_canonical(fs::absolute(p), ec);
+  return ec ? fs::absolute(p).lexically_normal() : c;
+}
+
+// The first and the last MiB: a re-recorded run differs in its header and in its samples'
+// ends, and hashing 2 MiB costs milliseconds where the whole file could be gigabytes.
+std::uint64_t hash_ends(const std::string& path, std::uintmax_t size) {
+  constexpr std::uintmax_t kChunk = 1 << 20;
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> buf(kChunk);
+  std::uint64_t h = fnv1a(nullptr, 0);
+  auto take = [&](std::uintmax_t from, std::uintmax_t n) {
+    in.seekg(std::streamoff(from));
+    in.read(buf.data(), std::streamsize(n));
+    if (std::uintmax_t(in.gcount()) != n) throw DataError(path, "cannot read it to check it is the run's input");
+    h = fnv1a(buf.data(), n, h);
+  };
+  take(0, std::min(size, kChunk));
+  if (size > kChunk) take(std::max(kChunk, size - kChunk), std::min(kChunk, size - kChunk));
+  return h;
+}
+
+std::optional<InputIdentity> read_identity(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return std::nullopt;
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    InputIdentity id;
+    id.path = j.at("path"), id.size_bytes = j.at("size_bytes"), id.mtime_ns = j.at("mtime_ns"), id.hash = j.at("fnv1a64_ends");
+    return id;
+  } catch (const std::exception&) {
+    return std::nullopt;  // unreadable: no claim, the run is redone
+  }
+}
+
+void write_identity(const std::string& path, const InputIdentity& id) {
+  const nlohmann::json j = {{"path", id.path}, {"size_bytes", id.size_bytes}, {"mtime_ns", id.mtime_ns}, {"fnv1a64_ends", id.hash}};
+  write_text_atomically(path, j.dump(1) + "\n");
+}
+
+}  // namespace
+
+RunFiles run_files(const std::string& input, const std::string& campaign_dir) {
+  const fs::path parent = canonical_of(input).parent_path();
+  const std::string name = parent.filename().empty() ? "root" : parent.filename().string();
+  const std::string p = parent.string();
+  RunFiles f;
+  f.folder = fmt::format("{}-{}", name, hex(fnv1a(p.data(), p.size())).substr(0, 8));
+  const fs::path base = fs::path(campaign_dir) / f.folder / fs::path(input).stem();
+  f.result = base.string() + "-result.h5", f.model = base.string() + "-model.csv", f.identity = base.string() + "-input.json";
+  return f;
+}
+
+std::string InputIdentity::differences(const InputIdentity& s) const {
+  std::vector<std::string> d;
+  if (path != s.path) d.push_back(fmt::format("it was {}", s.path));
+  if (size_bytes != s.size_bytes) d.push_back(fmt::format("{} bytes, were {}", size_bytes, s.size_bytes));
+  if (mtime_ns != s.mtime_ns) d.push_back("modified since");
+  if (hash != s.hash) d.push_back("its content differs");
+  return fmt::format("{}", fmt::join(d, ", "));
+}
+
+InputIdentity input_identity(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) throw DataError(path, std::strerror(errno));
+  InputIdentity id;
+  id.path = canonical_of(path).string();
+  id.size_bytes = std::uintmax_t(st.st_size);
+  id.mtime_ns = (long long)st.st_mtim.tv_sec * 1000000000LL + st.st_mtim.tv_nsec;
+  id.hash = hex(hash_ends(path, id.size_bytes));
+  return id;
+}
+
+CampaignRow campaign_job(const std::string& in, const CampaignJob& job, std::string& note) {
+  const RunFiles f = run_files(in, job.dir);
+  const std::string dir = (fs::path(job.dir) / f.folder).string();
+  CampaignRow row;
+  try {
+    make_output_dir(dir);
+    if (fs::path(in).extension() == ".csv") {
+      row = campaign_row(penetration_from_csv(in, job.csv_scene), "csv", dir, job.run.drag);
+    } else {
+      const InputIdentity now = input_identity(in);
+      CampaignRunOptions opt = job.run;
+      const std::optional<InputIdentity> stored = read_identity(f.identity);
+      const std::string changed = stored ? now.differences(*stored) : "no input identity recorded beside it";
+      if (!opt.redo && !changed.empty()) {
+        opt.redo = true;
+        if (fs::exists(f.result)) note = fmt::format("{}: its stored result was redone ({})", in, changed);
+      }
+      // Gone before the result is rewritten: a crash in between leaves no claim behind.
+      if (opt.redo) fs::remove(f.identity);
+      row = campaign_run(in, dir, opt);
+      if (row.ok() && opt.redo) write_identity(f.identity, now);
+    }
+  } catch (const std::exception& e) {
+    row.status = std::string("failed: ") + e.what();
+  }
+  row.run = in;
+  if (!row.trajectory_csv.empty()) row.trajectory_csv = (fs::path(f.folder) / row.trajectory_csv).string();
+  if (fs::path(in).extension() == ".csv") row.source = "csv";
+  return row;
+}
 
 std::vector<CampaignRow> run_parallel(std::size_t count, int jobs, const std::function<CampaignRow(std::size_t)>& job,
                                       bool progress) {

@@ -1,6 +1,8 @@
 #pragma once
 // Runs a campaign's runs side by side (`radar analyze campaign`) on the toolkit's thread pool
-// (process/thread_pool.h), a progress line on stderr, every run's fault kept in its row.
+// (process/thread_pool.h), a progress line on stderr, every run's fault kept in its row; where
+// each run's outputs go, and when a stored one may be reused (docs/analysis.md).
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -8,6 +10,39 @@
 #include "libradar/process/campaign.h"
 
 namespace radar::app {
+
+// A run's outputs, in a folder of their own inside the campaign's: named after the input's
+// folder and a hash of that folder's canonical path ("day1-3fa2c1d0"), so that day1/drop-001.h5
+// and day2/drop-001.h5 never share a result, and a resumed campaign finds its results again.
+struct RunFiles {
+  std::string folder;                   // relative to the campaign's folder
+  std::string result, model, identity;  // full paths: <stem>-result.h5, <stem>-model.csv, <stem>-input.json
+};
+RunFiles run_files(const std::string& input, const std::string& campaign_dir);
+
+// What a stored result came from: the input's canonical path, size, modification time and a
+// 64-bit FNV-1a hash of its first and last MiB (the whole file when it is under 2 MiB).
+// DataError naming the file when it cannot be read.
+struct InputIdentity {
+  std::string path;
+  std::uintmax_t size_bytes = 0;
+  long long mtime_ns = 0;
+  std::string hash;  // 16 hex digits
+  // What differs from `stored`, in words ("" when nothing does).
+  std::string differences(const InputIdentity& stored) const;
+};
+InputIdentity input_identity(const std::string& path);
+
+struct CampaignJob {
+  std::string dir;        // the campaign's folder
+  std::string csv_scene;  // the .csv runs' scene JSON
+  CampaignRunOptions run;
+};
+
+// One run into its RunFiles: a recording processed and fitted (campaign_run), its stored
+// result reused only when the identity recorded beside it matches the input's now; or a
+// trajectory CSV fitted (always: it is quick). `note` says why a stored result was redone.
+CampaignRow campaign_job(const std::string& input, const CampaignJob& job, std::string& note);
 
 // job(i) makes row i; jobs <= 0 = all cores. The rows come back in the inputs' order.
 std::vector<CampaignRow> run_parallel(std::size_t count, int jobs, const std::function<CampaignRow(std::size_t)>& job,

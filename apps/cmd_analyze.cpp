@@ -3,14 +3,12 @@
 // (docs/analysis.md)
 #include <fmt/format.h>
 
-#include <fstream>
-#include <memory>
-#include <optional>
-
 #include <filesystem>
+#include <memory>
 
 #include "apps/campaign_runner.h"
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/resources.h"
 #include "apps/process_options.h"
 #include "libradar/base/atomic_file.h"
@@ -30,11 +28,33 @@ struct CampaignArgs {
   ProcessOptionArgs process;  // every option of radar process; the mode accurate unless given
 };
 
+const char* const kCampaignFigures[] = {"trajectories.png", "drag_speed.png", "zmax_speed.png", "zmax_power.png"};
+
+// Every file the campaign may write, for the check that none is an input.
+std::vector<std::string> campaign_outputs(const CampaignArgs& a) {
+  namespace fs = std::filesystem;
+  std::vector<std::string> out = {a.dir};
+  for (const char* f : {"campaign.csv", "campaign-laws.txt"}) out.push_back((fs::path(a.dir) / f).string());
+  for (const char* f : kCampaignFigures) out.push_back((fs::path(a.dir) / f).string());
+  for (const std::string& in : a.runs) {
+    const RunFiles f = run_files(in, a.dir);
+    out.insert(out.end(), {f.result, f.model, f.identity});
+  }
+  return out;
+}
+
 int run_campaign(const CampaignArgs& a) {
   namespace fs = std::filesystem;
   if (a.dir.empty()) throw ConfigError("analyze campaign: -o DIR is required");
   if (a.runs.empty() && a.merge.empty()) throw ConfigError("analyze campaign: give the runs (or --merge TABLE.csv ...)");
-  fs::create_directories(a.dir);
+  std::vector<std::string> inputs = a.runs;
+  inputs.insert(inputs.end(), a.merge.begin(), a.merge.end());
+  inputs.insert(inputs.end(), {a.csv_scene, a.script});
+  refuse_outputs_over_inputs(inputs, campaign_outputs(a));
+  // Before any run is processed: a campaign must not spend hours to fail at its table.
+  make_output_dir(a.dir);
+  const std::string table = (fs::path(a.dir) / "campaign.csv").string(), laws = (fs::path(a.dir) / "campaign-laws.txt").string();
+  check_output_path(table, true);
   std::vector<CampaignRow> rows;
   for (const std::string& t : a.merge)  // per-run tables of earlier jobs (a job array), merged
     for (CampaignRow& r : read_campaign_table(t)) {
@@ -42,32 +62,25 @@ int run_campaign(const CampaignArgs& a) {
         r.trajectory_csv = fs::relative(fs::absolute(fs::path(t).parent_path() / r.trajectory_csv), fs::absolute(a.dir)).string();
       rows.push_back(std::move(r));
     }
-  CampaignRunOptions opt;
+  CampaignJob job;
+  job.dir = a.dir, job.csv_scene = a.csv_scene;
   std::vector<std::string> notes;
-  opt.process = given_process_options(a.process, notes, ProcessOptions::Mode::Accurate);
+  job.run.process = given_process_options(a.process, notes, ProcessOptions::Mode::Accurate);
   for (const std::string& n : notes) fmt::print(stderr, "radar: warning: {}\n", n);
-  if (!a.process.given.at("threads")->count()) opt.process.num_threads = 1;  // the runs are the parallelism
-  opt.redo = a.redo;
-  auto job = [&](std::size_t i) {
-    const std::string& in = a.runs[i];
-    if (fs::path(in).extension() != ".csv") return campaign_run(in, a.dir, opt);
-    try {
-      return campaign_row(penetration_from_csv(in, a.csv_scene), "csv", a.dir, opt.drag);
-    } catch (const std::exception& e) {
-      CampaignRow row;
-      row.run = in, row.source = "csv", row.status = std::string("failed: ") + e.what();
-      return row;
-    }
-  };
-  for (CampaignRow& r : run_parallel(a.runs.size(), a.jobs, job, !a.quiet)) rows.push_back(std::move(r));
-  const std::string table = (fs::path(a.dir) / "campaign.csv").string();
+  if (!a.process.given.at("threads")->count()) job.run.process.num_threads = 1;  // the runs are the parallelism
+  job.run.redo = a.redo;
+  std::vector<std::string> redone(a.runs.size());
+  auto one = [&](std::size_t i) { return campaign_job(a.runs[i], job, redone[i]); };
+  for (CampaignRow& r : run_parallel(a.runs.size(), a.jobs, one, !a.quiet)) rows.push_back(std::move(r));
+  for (const std::string& n : redone)
+    if (!n.empty()) fmt::print(stderr, "radar: {}\n", n);
   write_campaign_table(table, rows, true);
   const std::string summary = campaign_summary(rows);
-  std::ofstream((fs::path(a.dir) / "campaign-laws.txt").string()) << summary;
+  write_text_atomically(laws, summary);
   if (a.plots) {
-    const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}' '{}' >/dev/null",
-                                        a.script.empty() ? share_path("scripts/analysis_plots.py") : a.script, table, a.dir);
-    if (std::system(cmd.c_str()) != 0) fmt::print(stderr, "radar: warning: the figures were not drawn ({} failed)\n", cmd);
+    const std::string script = a.script.empty() ? share_path("scripts/analysis_plots.py") : a.script;
+    if (const int rc = run_python(script, {table, a.dir}, true); rc != 0)
+      fmt::print(stderr, "radar: warning: the figures were not drawn ({} exited {})\n", script, rc);
   }
   if (!a.quiet) fmt::print("{}wrote {}\n", summary, table);
   std::size_t failed = 0, reused = 0;
@@ -117,6 +130,7 @@ Command add_analyze(CLI::App& root, const std::string& /*command_line*/) {
             a.opt.refine_impact = !a.fixed_impact;
             a.opt.validate();
             const bool csv = std::filesystem::path(a.result).extension() == ".csv";
+            refuse_outputs_over_inputs({a.result, a.recording, a.csv_scene}, {a.model});
             if (!a.model.empty()) check_output_path(a.model, a.force);
             const DragFitResult r = fit_drag(
                 csv ? penetration_from_csv(a.result, a.csv_scene) : penetration_from_result(a.result, a.recording), a.opt);

@@ -4,11 +4,10 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/progress.h"
 #include "apps/resources.h"
 #include "bench/report.h"
@@ -35,6 +34,7 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
             const Args& a = *args;
             BenchConfig c;
             c.quick = a.quick, c.seeds = a.seeds, c.robustness_only = a.robustness_only;
+            make_output_dir(a.dir);  // before the hour of measuring, not after it
             c.work_dir = (std::filesystem::path(a.dir) / "recordings").string();
             c.radar_binary = std::filesystem::read_symlink("/proc/self/exe").string();
             c.numpy_reference = a.reference.empty() ? share_path("scripts/numpy_pipeline.py") : a.reference;
@@ -49,15 +49,14 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
             bar.done();
             std::filesystem::remove_all(c.work_dir);
             const std::string csv = (std::filesystem::path(a.dir) / "bench.csv").string();
-            std::ofstream(std::filesystem::path(a.dir) / "bench.md") << report.markdown;
-            if (!a.robustness_only) std::ofstream(csv) << report.csv;
+            write_text_atomically((std::filesystem::path(a.dir) / "bench.md").string(), report.markdown);
+            if (!a.robustness_only) write_text_atomically(csv, report.csv);
             fmt::print("{}", report.markdown);
             if (a.plot && !a.robustness_only) {
               const std::string png = (std::filesystem::path(a.dir) / "pareto.png").string();
               const std::string script = a.script.empty() ? share_path("scripts/pareto_plot.py") : a.script;
-              const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}' '{}'", script, csv, png);
-              if (std::system(cmd.c_str()) != 0)
-                fmt::print(stderr, "radar: warning: no Pareto plot ({} failed: needs python3-matplotlib)\n", cmd);
+              if (const int rc = run_python(script, {csv, png}); rc != 0)
+                fmt::print(stderr, "radar: warning: no Pareto plot ({} exited {}: needs python3-matplotlib)\n", script, rc);
             }
             return 0;
           }};

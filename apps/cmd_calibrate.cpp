@@ -2,13 +2,12 @@
 // radar calibrate --plan RIG.json --release-point X,Y,Z ...
 #include <fmt/format.h>
 
-#include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/resources.h"
 #include "apps/progress.h"
 #include "calibration/calibrate.h"
@@ -47,14 +46,13 @@ int run_plan(const Args& a) {
 
 // The plots: residuals per receiver and run, drawn by matplotlib (no plotting library in C++).
 void plot(const Args& a, const calib::CalibrationResult& r) {
-  std::filesystem::create_directories(a.plots);
+  make_output_dir(a.plots);
   const std::string csv = (std::filesystem::path(a.plots) / "residuals.csv").string();
   const std::string png = (std::filesystem::path(a.plots) / "residuals.png").string();
   calib::write_residuals_csv(csv, r, a.force);
-  const std::string cmd = fmt::format("/usr/bin/python3 '{}' '{}' '{}'",
-                                      a.script.empty() ? share_path("scripts/plot_residuals.py") : a.script, csv, png);
-  if (std::system(cmd.c_str()) != 0)
-    fmt::print(stderr, "radar: warning: the residual plot was not drawn ({} failed); the CSV is in {}\n", cmd, csv);
+  const std::string script = a.script.empty() ? share_path("scripts/plot_residuals.py") : a.script;
+  if (const int rc = run_python(script, {csv, png}); rc != 0)
+    fmt::print(stderr, "radar: warning: the residual plot was not drawn ({} exited {}); the CSV is in {}\n", script, rc, csv);
 }
 
 }  // namespace
@@ -88,7 +86,14 @@ Command add_calibrate(CLI::App& root, const std::string& command_line) {
             if (a.inputs.empty() && a.stages.empty())
               throw ConfigError("calibrate: give the calibration recordings (or --plan RIG.json)");
             if (a.output.empty()) throw ConfigError("calibrate: -o GEOMETRY.json is required");
+            std::vector<std::string> inputs = a.inputs, outputs = {a.output, a.report};
+            for (const std::string& st : a.stages)  // REC.h5,STAGE.csv
+              inputs.insert(inputs.end(), {st.substr(0, st.rfind(',')), st.substr(st.rfind(',') + 1)});
+            for (const char* f : {"residuals.csv", "residuals.png"})
+              if (!a.plots.empty()) outputs.push_back((std::filesystem::path(a.plots) / f).string());
+            refuse_outputs_over_inputs(inputs, outputs);
             check_output_path(a.output, a.force);
+            if (!a.report.empty()) check_output_path(a.report, a.force);
             std::vector<calib::CalibrationRun> runs;
             Progress bar("radar calibrate", !a.quiet);  // the runs' reduction is the long part; the solve follows
             for (const std::string& in : a.inputs) {
@@ -112,9 +117,7 @@ Command add_calibrate(CLI::App& root, const std::string& command_line) {
                                              .dump(2);
             write_geometry_file(a.output, r.geometry, a.force);
             if (!a.report.empty()) {
-              AtomicFile f(a.report, a.force);
-              std::ofstream(f.temp_path()) << r.report();
-              f.commit();
+              write_text_atomically(a.report, r.report(), a.force);
             }
             if (!a.plots.empty()) plot(a, r);
             if (!a.quiet) fmt::print("{}\nwrote {}\n", r.report(), a.output);

@@ -3,44 +3,41 @@
 // The result is read here first, so that a bad file is named as everywhere (exit 2); the
 // drawing is matplotlib's, in apps/result_figures.py.
 #include <fmt/format.h>
-#include <spawn.h>
-#include <sys/wait.h>
 
 #include <filesystem>
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/resources.h"
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
 #include "libradar/files/result_file.h"
-
-extern char** environ;
 
 namespace radar::app {
 namespace {
 namespace fs = std::filesystem;
 
 const char* const kFigures[] = {"iq.png", "paths.png", "motion.png", "residuals.png"};
+constexpr int kScriptSaidWhy = 4;
 
 struct Args {
   std::string result, output, recording, script;  // empty: the installed one
   bool force = false;
 };
 
-// /usr/bin/python3 SCRIPT WHAT RESULT OUT [--recording REC], without a shell (no quoting).
-void draw(const Args& a, const char* what, const std::string& out) {
-  std::vector<std::string> args = {"/usr/bin/python3",
-                                   a.script.empty() ? share_path("scripts/result_figures.py") : a.script, what, a.result, out};
+// /usr/bin/python3 SCRIPT WHAT RESULT OUT [--recording REC] (resources.h: no shell, no quoting).
+// The script's exit code: 0 drawn, 4 it failed, said why in one line and left no figure.
+int draw(const Args& a, const char* what, const std::string& out) {
+  std::vector<std::string> args = {what, a.result, out};
   if (!a.recording.empty()) args.insert(args.end(), {"--recording", a.recording});
-  std::vector<char*> argv;
-  for (auto& s : args) argv.push_back(s.data());
-  argv.push_back(nullptr);
-  pid_t pid = 0;
-  int status = 0;
-  if (posix_spawn(&pid, argv[0], nullptr, nullptr, argv.data(), environ) != 0 || waitpid(pid, &status, 0) != pid ||
-      !WIFEXITED(status) || WEXITSTATUS(status) != 0)
-    throw ProcessingError(fmt::format("{}: the figures could not be drawn ({} {} failed)", a.result, args[0], args[1]));
+  return run_python(a.script.empty() ? share_path("scripts/result_figures.py") : a.script, args);
+}
+
+// The command's exit code for the script's: its own line said why (4), or ours does.
+int drawn(int rc, const Args& a) {
+  if (rc == 0 || rc == kScriptSaidWhy) return rc ? 1 : 0;
+  throw ProcessingError(fmt::format("{}: the figures could not be drawn (/usr/bin/python3 exited {})", a.result, rc));
 }
 
 void add_common(CLI::App* app, Args& a, const char* output_help) {
@@ -60,10 +57,15 @@ Command add_plot(CLI::App& root, const std::string& /*command_line*/) {
   return {app, [a]() {
             read_result(a->result);  // a bad file: DataError naming it, before anything is drawn
             const std::string dir = a->output.empty() ? fs::path(a->result).replace_extension("").string() : a->output;
-            fs::create_directories(dir);
+            std::vector<std::string> outputs = {dir};
+            for (const char* f : kFigures) outputs.push_back((fs::path(dir) / f).string());
+            refuse_outputs_over_inputs({a->result, a->recording, a->script}, outputs);
+            const bool made = make_output_dir(dir);
             for (const char* f : kFigures) check_output_path((fs::path(dir) / f).string(), a->force, a->result);
-            draw(*a, "plot", dir);
-            return 0;
+            const int rc = draw(*a, "plot", dir);
+            std::error_code ec;
+            if (rc != 0 && made) fs::remove(dir, ec);  // the folder it made, if the failure left it empty
+            return drawn(rc, *a);
           }};
 }
 
@@ -74,8 +76,9 @@ Command add_report(CLI::App& root, const std::string& /*command_line*/) {
   return {app, [a]() {
             read_result(a->result);
             const std::string page = a->output.empty() ? fs::path(a->result).replace_extension(".html").string() : a->output;
+            refuse_outputs_over_inputs({a->result, a->recording, a->script}, {page});
             AtomicFile out(page, a->force, a->result);  // a page appears complete or not at all
-            draw(*a, "report", out.temp_path());
+            if (const int rc = drawn(draw(*a, "report", out.temp_path()), *a)) return rc;
             out.commit();
             fmt::print("{}\n", page);
             return 0;

@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "libradar/base/errors.h"
 #include "libradar/files/importer.h"
 
@@ -56,6 +57,7 @@ Command add_import(CLI::App& root, const std::string& command_line) {
                 throw ConfigError(fmt::format("columns = \"{}\": must be I,Q pairs, one per receiver", a.columns));
               for (std::size_t i = 0; i < list.size(); ++i) (i % 2 ? opt.q_columns : opt.i_columns).push_back(list[i]);
             }
+            refuse_outputs_over_inputs({a.input, a.setup}, {a.output});
             const ImportSetup setup = load_import_setup(a.setup);
             const ImportSummary s = import_recording(a.input, setup, opt, a.output, command_line, a.force);
             if (!a.quiet) fmt::print("{} -> {}: {}\n", a.input, a.output, s.brief());

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/process_options.h"
 #include "apps/progress.h"
 #include "libradar/base/atomic_file.h"
@@ -58,6 +59,7 @@ Command add_process(CLI::App& root, const std::string& command_line) {
             std::vector<std::string> notes;
             ProcessOptions opt = given_process_options(a.options, notes);
             // Before the work, not after: a refused output must not cost a whole run.
+            refuse_outputs_over_inputs({a.input, a.iq_from}, {a.output, a.csv});
             check_output_path(a.output, a.force, a.input);
             if (!a.csv.empty()) check_output_path(a.csv, a.force, a.input);
             Progress bar("radar process", !a.quiet);

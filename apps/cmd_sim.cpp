@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "libradar/files/scene_json.h"
 #include "libradar/sim/sim_rig.h"
 #include "libradar/sim/simulator.h"
@@ -37,6 +38,7 @@ Command add_sim(CLI::App& root, const std::string& command_line) {
       ->needs(offset);
 
   return {app, [args, seed, release, command_line] {
+            refuse_outputs_over_inputs({args->scene}, {args->output});
             SimOptions opt = load_sim_scene(args->scene);
             if (seed->count()) opt.seed = args->seed;
             if (args->int16) opt.sample_type = SampleType::Int16;

@@ -2,13 +2,25 @@
 // The scripts and bundled data the command uses (figures, the bundled scene and rig, the
 // numpy reference), found beside the executable as installed: <prefix>/bin/radar reads
 // <prefix>/share/radar/ (the build tree has the same layout: build/apps/radar and
-// build/share/radar). RADAR_DATA_DIR, if set, is used instead. docs/install.md.
+// build/share/radar). RADAR_DATA_DIR, if set, is used instead. docs/install.md. And how
+// they are run: as an argument vector, never through a shell.
 #include <string>
+#include <vector>
 
 namespace radar::app {
 
 // The share directory's path of `relative` ("scripts/result_figures.py",
 // "data-samples/drop_h20cm.json"); DataError naming it when it is not there.
 std::string share_path(const std::string& relative);
+
+// Runs argv[0] (a path, not looked up in PATH) with the arguments argv[1..] as they are: no
+// shell sees them, so quotes, `;` or `$(...)` in a path are only characters of that path.
+// Its stdout goes to /dev/null when quiet_stdout; stderr is ours. Returns its exit code, 127
+// when it could not be started, 128 + the signal when one ended it.
+int run_program(const std::vector<std::string>& argv, bool quiet_stdout = false);
+
+// "/usr/bin/python3 SCRIPT" and the arguments: the scripts' interpreter (Debian's, with numpy,
+// h5py and matplotlib; the python3 first on PATH may be another).
+int run_python(const std::string& script, const std::vector<std::string>& args, bool quiet_stdout = false);
 
 }  // namespace radar::app

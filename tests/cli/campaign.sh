@@ -22,10 +22,12 @@ if /usr/bin/python3 -c "import matplotlib" 2>/dev/null; then
 fi
 
 # Resumed: the three are read back, not redone (their results untouched).
-stamp=$(stat -c %Y.%N "$tmp/c/h0.10-result.h5")
+result=$(echo "$tmp"/c/*/h0.10-result.h5)
+[[ -f $result ]] || fail "no result of h0.10 in a folder of its own: $(ls -R "$tmp/c")"
+stamp=$(stat -c %Y.%N "$result")
 "$radar" analyze campaign "$tmp"/h0.{10,15,20}.h5 -o "$tmp/c" --no-plots 2>"$tmp/err" >/dev/null || fail "resume"
-grep -q "done before" "$tmp/err" || fail "resumed runs not said: $(cat "$tmp/err")"
-[[ $(stat -c %Y.%N "$tmp/c/h0.10-result.h5") == "$stamp" ]] || fail "a done run was redone"
+grep -q "3 of the runs done before" "$tmp/err" || fail "resumed runs not said: $(cat "$tmp/err")"
+[[ $(stat -c %Y.%N "$result") == "$stamp" ]] || fail "a done run was redone"
 
 # Two jobs (a job array), then their tables merged; a DEM-like trajectory CSV in one of them.
 /usr/bin/python3 "$src/tests/cli/drag_law_csv.py" 0.008 2.0 1.4 >"$tmp/dem.csv" || fail "dem.csv"
@@ -34,7 +36,7 @@ grep -q "done before" "$tmp/err" || fail "resumed runs not said: $(cat "$tmp/err
 "$radar" analyze campaign --merge "$tmp/job1/campaign.csv" "$tmp/job2/campaign.csv" -o "$tmp/merged" --no-plots >"$tmp/out" ||
   fail "merge"
 grep -q "3 run(s)" "$tmp/out" || fail "merged summary: $(cat "$tmp/out")"
-grep -q "../job2/dem-model.csv" "$tmp/merged/campaign.csv" || fail "the merged table does not find the model CSVs: $(cat "$tmp/merged/campaign.csv")"
+grep -qE '"\.\./job2/[^/"]+/dem-model.csv"' "$tmp/merged/campaign.csv" || fail "the merged table does not find the model CSVs: $(cat "$tmp/merged/campaign.csv")"
 grep -q 'dem.csv",csv,0.09' "$tmp/merged/campaign.csv" || fail "the csv run: $(cat "$tmp/merged/campaign.csv")"
 /usr/bin/python3 - "$tmp/merged/campaign.csv" <<'PY' || fail "the DEM run's drag law"
 import csv, sys
