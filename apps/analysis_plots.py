@@ -12,7 +12,8 @@ v_model_mps), relative to the campaign file. Writes into OUT_DIR (created if nee
                     law and the 1/3 and 1/2 laws (each with its best prefactor) for comparison
 Only runs with status "ok" are drawn. Measured (source "radar") and simulated (source "csv",
 DEM) runs have their own marker and legend entry. Bad input: one line on stderr, exit 2;
-matplotlib missing: exit 3 (the input is checked first, with numpy alone).
+matplotlib missing: exit 3 (the input is checked first, with numpy alone); drawing or writing
+failed: one line, exit 4, and no figure changed (all are written, then renamed into place).
 """
 import csv
 import math
@@ -20,6 +21,9 @@ import os
 import sys
 
 import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from figure_files import run, save_all  # noqa: E402 - beside this script, installed or not
 
 COLUMNS = ["run", "source", "h_m", "impact_speed_mps", "impact_speed_sigma_mps", "z_max_m", "z_max_sigma_m", "H_m",
            "gamma_kg_per_m", "gamma_sigma", "kappa_n_per_m", "kappa_sigma", "status"]
@@ -139,7 +143,7 @@ def points_by_source(ax, runs, x, y, x_sigma, y_sigma):
                     fmt=marker, ms=5, capsize=2, label=name)
 
 
-def plot_trajectories(plt, runs, models, per_run, png):
+def plot_trajectories(plt, runs, models, per_run):
     n = len(models)
     rows = n if per_run else 1
     fig, axes = plt.subplots(rows, 2, figsize=(11, 3.2 * rows + 0.8), squeeze=False)
@@ -161,10 +165,10 @@ def plot_trajectories(plt, runs, models, per_run, png):
         axes[r][1].legend(fontsize=6)
     fig.suptitle("penetration: data (markers) and the fitted drag model (lines)")
     fig.tight_layout()
-    fig.savefig(png, dpi=110)
+    return fig
 
 
-def plot_drag(plt, runs, png):
+def plot_drag(plt, runs):
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     for ax, key, sig, label in ((axes[0], "gamma_kg_per_m", "gamma_sigma", "gamma [kg/m]"),
                                 (axes[1], "kappa_n_per_m", "kappa_sigma", "kappa [N/m]")):
@@ -175,10 +179,10 @@ def plot_drag(plt, runs, png):
         ax.legend(fontsize=8)
     fig.suptitle("drag coefficients against the impact speed")
     fig.tight_layout()
-    fig.savefig(png, dpi=110)
+    return fig
 
 
-def plot_zmax_speed(plt, runs, png):
+def plot_zmax_speed(plt, runs):
     fig, ax = plt.subplots(figsize=(6, 4.5))
     points_by_source(ax, runs, "impact_speed_mps", "z_max_m", "impact_speed_sigma_mps", "z_max_sigma_m")
     ax.set_xlabel("impact speed [m/s]")
@@ -186,10 +190,10 @@ def plot_zmax_speed(plt, runs, png):
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(png, dpi=110)
+    return fig
 
 
-def plot_power(plt, runs, png):
+def plot_power(plt, runs):
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
     everything = runs
     for ax, key, label in ((axes[0], "h_m", "fall height h [m]"), (axes[1], "H_m", "total drop H = h + z_max [m]")):
@@ -212,7 +216,7 @@ def plot_power(plt, runs, png):
         ax.legend(fontsize=8)
     fig.suptitle("final depth against the drop height: power laws")
     fig.tight_layout()
-    fig.savefig(png, dpi=110)
+    return fig
 
 
 def main(argv):
@@ -235,20 +239,23 @@ def main(argv):
         os.makedirs(out, exist_ok=True)
     except OSError as e:
         raise BadInput(f"{out}: cannot create the output directory: {e.strerror}") from None
-    written = []
+    figures = []
     if models:
-        plot_trajectories(plt, with_model, models, "--per-run" in argv, os.path.join(out, "trajectories.png"))
-        written.append("trajectories.png")
+        figures.append((plot_trajectories(plt, with_model, models, "--per-run" in argv), "trajectories.png"))
     for name, fn in (("drag_speed.png", plot_drag), ("zmax_speed.png", plot_zmax_speed), ("zmax_power.png", plot_power)):
-        fn(plt, runs, os.path.join(out, name))
-        written.append(name)
-    print(f"{len(runs)} runs plotted into {out}: {', '.join(written)}")
+        figures.append((fn(plt, runs), name))
+    save_all([(fig, os.path.join(out, name)) for fig, name in figures], 110)
+    print(f"{len(runs)} runs plotted into {out}: {', '.join(name for _, name in figures)}")
     return 0
 
 
-if __name__ == "__main__":
+def checked_main():
     try:
-        sys.exit(main(sys.argv[1:]))
+        return main(sys.argv[1:])
     except BadInput as e:
         print(f"analysis_plots.py: {e}", file=sys.stderr)
-        sys.exit(2)
+        return 2
+
+
+if __name__ == "__main__":
+    run(checked_main, "analysis_plots.py")

@@ -8,7 +8,8 @@
 plot writes iq.png, paths.png, motion.png and residuals.png into OUTDIR (iq.png only when
 the recording is found: the result names it as given to radar process). report writes one
 self-contained HTML page: the figures inline, the numbers with their sigmas, the diagnostics
-and the provenance."""
+and the provenance. Exit codes: 0 drawn; 2 bad arguments; 4 failed, said in one line, no
+figure changed (all are written, then renamed into place)."""
 import argparse
 import base64
 import html
@@ -19,6 +20,9 @@ import sys
 
 import h5py
 import matplotlib
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from figure_files import run, save_all  # noqa: E402 - beside this script, installed or not
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -224,15 +228,15 @@ def main():
     r = load(a.result, a.recording)
     figs = figures(r)
     if a.what == "plot":
-        for name, (fig, _) in figs.items():
-            fig.savefig(os.path.join(a.out, name + ".png"), dpi=DPI)
+        save_all([(fig, os.path.join(a.out, name + ".png")) for name, (fig, _) in figs.items()], DPI)
         print("\n".join(os.path.join(a.out, n + ".png") for n in figs))
-    else:
+    else:  # into radar's temporary page, renamed into place when this has succeeded
         with open(a.out, "w") as f:
             f.write(report(r, a.result, figs))
     if not r["recording"]:
         print(f"note: recording {r['attrs'].get('input_file', '')!r} not found: no I/Q figure", file=sys.stderr)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    run(main, "result_figures.py")

@@ -10,6 +10,7 @@ include(CMakePackageConfigHelpers)
 set(RADAR_SHARE_FILES
     apps/result_figures.py scripts/result_figures.py
     apps/analysis_plots.py scripts/analysis_plots.py
+    apps/figure_files.py scripts/figure_files.py
     apps/pareto_plot.py scripts/pareto_plot.py
     calibration/plot_residuals.py scripts/plot_residuals.py
     tests/reference/numpy_pipeline.py scripts/numpy_pipeline.py

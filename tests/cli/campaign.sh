@@ -29,6 +29,28 @@ stamp=$(stat -c %Y.%N "$result")
 grep -q "3 of the runs done before" "$tmp/err" || fail "resumed runs not said: $(cat "$tmp/err")"
 [[ $(stat -c %Y.%N "$result") == "$stamp" ]] || fail "a done run was redone"
 
+# Two days' runs of one name: each its own result and row. Then day 1 re-recorded (another
+# height) under the same name: its stored result is redone, and said so; day 2's is kept.
+mkdir -p "$tmp/day1" "$tmp/day2"
+"$radar" sim "$tmp/h0.10.json" -o "$tmp/day1/drop-001.h5" >/dev/null || fail "sim day 1"
+"$radar" sim "$tmp/h0.20.json" -o "$tmp/day2/drop-001.h5" >/dev/null || fail "sim day 2"
+speeds() {  # the table's impact speeds of day 1 and day 2, 2 decimals
+  /usr/bin/python3 -c 'import csv, sys
+rows = {r["run"].split("/")[-2]: r for r in csv.DictReader(open(sys.argv[1]))}
+assert len(rows) == 2, rows
+print(" ".join("%.2f" % float(rows[d]["impact_speed_mps"]) for d in ("day1", "day2")))' "$tmp/days/campaign.csv"
+}
+"$radar" analyze campaign "$tmp"/day{1,2}/drop-001.h5 -o "$tmp/days" -q --no-plots || fail "two days"
+# sqrt(2 g h): 1.40 m/s from 0.10 m, 1.98 from 0.20 (the fits are good to 1e-3 m/s, docs/analysis.md).
+[[ $(speeds) == "1.40 1.98" ]] || fail "two runs of one name: impact speeds $(speeds), expected 1.40 1.98"
+[[ $(find "$tmp/days" -name drop-001-result.h5 | wc -l) == 2 ]] || fail "not two results: $(ls -R "$tmp/days")"
+sleep 0.01  # a new modification time even on a coarse clock
+"$radar" sim "$tmp/h0.15.json" -o "$tmp/day1/drop-001.h5" --force >/dev/null || fail "re-record day 1"
+"$radar" analyze campaign "$tmp"/day{1,2}/drop-001.h5 -o "$tmp/days" --no-plots >/dev/null 2>"$tmp/err" || fail "resume days"
+[[ $(speeds) == "1.72 1.98" ]] || fail "re-recorded run: impact speeds $(speeds), expected 1.72 1.98"
+grep -q "day1/drop-001.h5: its stored result was redone (.*its content differs" "$tmp/err" || fail "the redone run is not said: $(cat "$tmp/err")"
+grep -q "1 of the runs done before" "$tmp/err" || fail "day 2 not reused: $(cat "$tmp/err")"
+
 # Two jobs (a job array), then their tables merged; a DEM-like trajectory CSV in one of them.
 /usr/bin/python3 "$src/tests/cli/drag_law_csv.py" 0.008 2.0 1.4 >"$tmp/dem.csv" || fail "dem.csv"
 "$radar" analyze campaign "$tmp/h0.10.h5" -o "$tmp/job1" -q --no-plots || fail "job 1"
