@@ -12,6 +12,7 @@
 #include "apps/outputs.h"
 #include "apps/progress.h"
 #include "libradar/base/errors.h"
+#include "libradar/files/drag_io.h"
 #include "libradar/process/thread_pool.h"
 #include "libradar/recording/hdf5_io.h"
 
@@ -103,7 +104,7 @@ InputIdentity input_identity(const std::string& path) {
   return id;
 }
 
-CampaignRow campaign_job(const std::string& in, const CampaignJob& job, std::string& note) {
+CampaignRow campaign_job(const std::string& in, const CampaignJob& job, RunNotes& notes) {
   const RunFiles f = run_files(in, job.dir);
   const std::string dir = (fs::path(job.dir) / f.folder).string();
   CampaignRow row;
@@ -118,12 +119,16 @@ CampaignRow campaign_job(const std::string& in, const CampaignJob& job, std::str
       const std::string changed = stored ? now.differences(*stored) : "no input identity recorded beside it";
       if (!opt.redo && !changed.empty()) {
         opt.redo = true;
-        if (fs::exists(f.result)) note = fmt::format("{}: its stored result was redone ({})", in, changed);
+        if (fs::exists(f.result)) notes.redone = changed;
       }
       // Gone before the result is rewritten: a crash in between leaves no claim behind.
       if (opt.redo) fs::remove(f.identity);
       row = campaign_run(in, dir, opt);
       if (row.ok() && opt.redo) write_identity(f.identity, now);
+      if (row.ok()) {
+        const DragFitResult drag = read_drag_group(f.result);
+        notes.accelerating = drag.accelerating_phase, notes.still_moving = drag.stop_time_s < 0;
+      }
     }
   } catch (const std::exception& e) {
     row.status = std::string("failed: ") + e.what();
@@ -132,6 +137,23 @@ CampaignRow campaign_job(const std::string& in, const CampaignJob& job, std::str
   if (!row.trajectory_csv.empty()) row.trajectory_csv = (fs::path(f.folder) / row.trajectory_csv).string();
   if (fs::path(in).extension() == ".csv") row.source = "csv";
   return row;
+}
+
+std::string describe(const std::vector<RunNotes>& notes, const std::vector<std::string>& runs, bool quiet) {
+  std::string s;
+  std::vector<std::string> moving;
+  std::size_t accelerating = 0;
+  for (std::size_t i = 0; i < notes.size(); ++i) {
+    if (!notes[i].redone.empty()) s += fmt::format("radar: {}: its stored result was redone ({})\n", runs[i], notes[i].redone);
+    if (notes[i].still_moving) moving.push_back(runs[i]);
+    accelerating += notes[i].accelerating;
+  }
+  if (!moving.empty())
+    s += fmt::format("radar: {} run(s) still moving at the end of their data, z_max the law's extrapolation: {}\n",
+                     moving.size(), fmt::join(moving, ", "));
+  if (accelerating && !quiet)
+    s += fmt::format("radar: {} of the runs accelerate at first (gravity above the drag at contact)\n", accelerating);
+  return s;
 }
 
 std::vector<CampaignRow> run_parallel(std::size_t count, int jobs, const std::function<CampaignRow(std::size_t)>& job,

@@ -39,10 +39,21 @@ struct CampaignJob {
   CampaignRunOptions run;
 };
 
+// What a run's /drag says beyond its row, and why a stored result was not reused.
+struct RunNotes {
+  std::string redone;         // "" when not
+  bool accelerating = false;  // gravity above the drag at contact: it first speeds up
+  bool still_moving = false;  // at the end of its data: z_max is the law's extrapolation
+};
+
 // One run into its RunFiles: a recording processed and fitted (campaign_run), its stored
-// result reused only when the identity recorded beside it matches the input's now; or a
-// trajectory CSV fitted (always: it is quick). `note` says why a stored result was redone.
-CampaignRow campaign_job(const std::string& input, const CampaignJob& job, std::string& note);
+// result reused only when the identity recorded beside it matches the input's now, its /drag
+// read back for the notes; or a trajectory CSV fitted (always: it is quick).
+CampaignRow campaign_job(const std::string& input, const CampaignJob& job, RunNotes& notes);
+
+// The notes of a campaign's runs as lines for stderr (each ending in a newline; "" for none);
+// quiet: the warnings only (redone, still moving), not how many accelerate at first.
+std::string describe(const std::vector<RunNotes>& notes, const std::vector<std::string>& runs, bool quiet);
 
 // job(i) makes row i; jobs <= 0 = all cores. The rows come back in the inputs' order.
 std::vector<CampaignRow> run_parallel(std::size_t count, int jobs, const std::function<CampaignRow(std::size_t)>& job,

@@ -69,11 +69,10 @@ int run_campaign(const CampaignArgs& a) {
   for (const std::string& n : notes) fmt::print(stderr, "radar: warning: {}\n", n);
   if (!a.process.given.at("threads")->count()) job.run.process.num_threads = 1;  // the runs are the parallelism
   job.run.redo = a.redo;
-  std::vector<std::string> redone(a.runs.size());
-  auto one = [&](std::size_t i) { return campaign_job(a.runs[i], job, redone[i]); };
+  std::vector<RunNotes> run_notes(a.runs.size());
+  auto one = [&](std::size_t i) { return campaign_job(a.runs[i], job, run_notes[i]); };
   for (CampaignRow& r : run_parallel(a.runs.size(), a.jobs, one, !a.quiet)) rows.push_back(std::move(r));
-  for (const std::string& n : redone)
-    if (!n.empty()) fmt::print(stderr, "radar: {}\n", n);
+  fmt::print(stderr, "{}", describe(run_notes, a.runs, a.quiet));
   write_campaign_table(table, rows, true);
   const std::string summary = campaign_summary(rows);
   write_text_atomically(laws, summary);

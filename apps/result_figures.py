@@ -119,7 +119,8 @@ def fig_motion(r):
             ax.axvline(im["time_s"], color="k", lw=0.5)
     if d is not None and len(d.get("time_s", [])):
         zc = im["position_m"][2]
-        a.plot(d["time_s"], 1e3 * (zc - d["model_depth_m"]), ":", lw=2, label="drag model")
+        law = f"drag model: gamma {d['gamma_kg_per_m']:.4g} kg/m, kappa {d['kappa_n_per_m']:.4g} N/m"
+        a.plot(d["time_s"], 1e3 * (zc - d["model_depth_m"]), ":", lw=2, label=law)
         b.plot(d["time_s"], -d["model_speed_mps"], ":", lw=2, label="drag model")
     a.set(ylabel="height [mm]", title=f"impact {im.get('speed_mps', 0):.5f} m/s" if im.get("found") else "no impact")
     b.set(xlabel="t [s]", ylabel="vertical velocity [m/s]")
@@ -161,6 +162,23 @@ def pm(v, s, unit, fmt=".6g"):
     return f"{v:{fmt}} &plusmn; {s:.2g} {unit}" if s else f"{v:{fmt}} {unit}"
 
 
+def drag_rows(d):
+    """/drag (radar analyze drag) as the report's rows: every number it holds, with its sigma."""
+    moving = d["stop_time_s"] < 0
+    rows = [("drag gamma", pm(d["gamma_kg_per_m"], d["gamma_sigma_kg_per_m"], "kg/m")),
+            ("drag kappa", pm(d["kappa_n_per_m"], d["kappa_sigma_n_per_m"], "N/m")),
+            ("final depth z_max", pm(1e3 * d["z_max_m"], 1e3 * d["z_max_sigma_m"], "mm")
+             + (" (the law's extrapolation: still moving at the end of the data)" if moving else "")),
+            ("stop", "beyond the data" if moving else pm(d["stop_time_s"], d["stop_time_sigma_s"], "s")),
+            ("impact speed of the drag fit", pm(d["impact_speed_mps"], d["impact_speed_sigma_mps"], "m/s")),
+            ("accelerating phase", "yes: gravity above the drag at contact, it first speeds up"
+             if int(d["accelerating_phase"]) else "no: the drag above gravity from the contact on"),
+            ("drag fit residual RMS", f"{1e6 * d['residual_rms_m']:.3g} &micro;m over {int(d['points'])} points")]
+    if d.get("message"):
+        rows.append(("drag fit", html.escape(text(d["message"]))))
+    return rows
+
+
 def report(r, result_path, figs):
     a, im, d = r["attrs"], r["impact"], r["drag"]
     rows = []
@@ -176,9 +194,7 @@ def report(r, result_path, figs):
              ("path residual RMS", f"{1e6 * a.get('locate_residual_rms_m', 0):.3g} &micro;m"),
              ("height bound per sample", f"{1e6 * a.get('crb_z_sigma_m', 0):.3g} &micro;m")]
     if d is not None:
-        rows += [("drag gamma", pm(d["gamma_kg_per_m"], d["gamma_sigma_kg_per_m"], "kg/m")),
-                 ("drag kappa", pm(d["kappa_n_per_m"], d["kappa_sigma_n_per_m"], "N/m")),
-                 ("final depth z_max", pm(1e3 * d["z_max_m"], 1e3 * d["z_max_sigma_m"], "mm"))]
+        rows += drag_rows(d)
     iq_rows = ""
     if r["iq"] is not None:
         c = r["iq"]

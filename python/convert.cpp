@@ -143,6 +143,21 @@ py::dict result_dict(const ProcessResult& r) {
   return d;
 }
 
+py::dict drag_dict(const DragFitResult& r) {
+  py::dict d;
+  d["ok"] = r.ok, d["message"] = r.message;
+  d["gamma_kg_per_m"] = r.gamma_kg_per_m, d["gamma_sigma"] = r.gamma_sigma;
+  d["kappa_n_per_m"] = r.kappa_n_per_m, d["kappa_sigma"] = r.kappa_sigma;
+  d["z_max_m"] = r.z_max_m, d["z_max_sigma_m"] = r.z_max_sigma_m;
+  d["stop_time_s"] = r.stop_time_s, d["stop_time_sigma_s"] = r.stop_time_sigma_s;
+  d["impact_speed_mps"] = r.impact_speed_mps, d["impact_speed_sigma_mps"] = r.impact_speed_sigma_mps;
+  d["impact_time_s"] = r.impact_time_s, d["impact_time_sigma_s"] = r.impact_time_sigma_s;
+  d["residual_rms_m"] = r.residual_rms_m, d["points"] = r.points, d["accelerating_phase"] = r.accelerating_phase;
+  d["time_s"] = array1d(r.time_s), d["depth_m"] = array1d(r.depth_m);
+  d["model_depth_m"] = array1d(r.model_depth_m), d["model_speed_mps"] = array1d(r.model_speed_mps);
+  return d;
+}
+
 py::object pop(py::kwargs& kw, const char* key) {
   if (!kw.contains(key)) return py::none();
   py::object v = kw[key];

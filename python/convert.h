@@ -10,6 +10,7 @@
 
 #include "libradar/base/process_result.h"
 #include "libradar/base/scene.h"
+#include "libradar/fit/drag_fit.h"
 
 namespace radar::python {
 namespace py = pybind11;
@@ -36,6 +37,7 @@ py::dict correction_dict(const ReceiverCorrection& c);
 ReceiverCorrection correction_from(const py::dict& d);
 py::dict impact_dict(const ImpactResult& r);
 py::dict result_dict(const ProcessResult& r);
+py::dict drag_dict(const DragFitResult& r);  // fit_drag's, and read_result's "drag"
 
 // Removes and returns kw[key]; None when absent.
 py::object pop(py::kwargs& kw, const char* key);

@@ -6,6 +6,7 @@
 
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
+#include "libradar/files/drag_io.h"
 #include "libradar/files/result_file.h"
 #include "libradar/files/scene_json.h"
 #include "libradar/process/online_recording.h"
@@ -122,6 +123,12 @@ void simulate(const py::object& scene, const std::string& path, bool force) {
   simulate_to_file(opt, path, python_provenance("simulate", to_scene_json(opt)), force);
 }
 
+py::dict read_result_py(const std::string& path) {
+  py::dict d = result_dict(read_result(path));
+  d["drag"] = has_drag_group(path) ? py::object(drag_dict(read_drag_group(path))) : py::object(py::none());
+  return d;
+}
+
 }  // namespace
 
 PYBIND11_MODULE(radar, m) {
@@ -166,8 +173,9 @@ z_max_m; else None). count = None reads to the end. Raises DataError naming the 
 geometry: {"tx": [x, y, z], "rx": [[x, y, z], ...]} in metres; scene: a dict of docs/scene.md's
 scene keys (initial_position_m, bed_surface_z_m, ...), None for the defaults. sample_type
 "int16" stores round(v / scale) counts. Refuses an existing path unless force.)");
-  m.def("read_result", [](const std::string& path) { return result_dict(read_result(path)); }, py::arg("path"),
-        R"(Reads a radar-result file (what radar process writes) into the dict radar.process returns.)");
+  m.def("read_result", &read_result_py, py::arg("path"),
+        R"(Reads a radar-result file (what radar process writes) into the dict radar.process returns, with
+"drag": the drag law radar analyze drag added to it (the dict fit_drag returns), or None.)");
   static const std::string process_doc = R"(The offline pipeline on a recording, as `radar process` (docs/processing.md).
 
 Returns a dict: time_s [M], position_m [M, 3], velocity_mps [M, 3], path_m [M, R] (absolute

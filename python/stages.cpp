@@ -142,17 +142,7 @@ py::dict fit_drag_py(const py::object& result, const py::object& recording, bool
     py::gil_scoped_release unlocked;
     r = fit_drag(data, o);
   }
-  py::dict d;
-  d["ok"] = r.ok, d["message"] = r.message;
-  d["gamma_kg_per_m"] = r.gamma_kg_per_m, d["gamma_sigma"] = r.gamma_sigma;
-  d["kappa_n_per_m"] = r.kappa_n_per_m, d["kappa_sigma"] = r.kappa_sigma;
-  d["z_max_m"] = r.z_max_m, d["z_max_sigma_m"] = r.z_max_sigma_m;
-  d["stop_time_s"] = r.stop_time_s, d["stop_time_sigma_s"] = r.stop_time_sigma_s;
-  d["impact_speed_mps"] = r.impact_speed_mps, d["impact_speed_sigma_mps"] = r.impact_speed_sigma_mps;
-  d["impact_time_s"] = r.impact_time_s, d["residual_rms_m"] = r.residual_rms_m, d["points"] = r.points;
-  d["time_s"] = array1d(r.time_s), d["depth_m"] = array1d(r.depth_m);
-  d["model_depth_m"] = array1d(r.model_depth_m), d["model_speed_mps"] = array1d(r.model_speed_mps);
-  return d;
+  return drag_dict(r);
 }
 
 }  // namespace
@@ -200,8 +190,10 @@ independent: samples apart the positions' noise is independent (the smoothing wi
         R"(The drag law m dv/dt = m g - gamma v^2 - kappa lam (1 - exp(-z/lam)) fitted to a result file's penetration.
 
 recording: the recording for the scene (mass, g, lambda) when the result does not name it.
-Returns {ok, message, gamma_kg_per_m, kappa_n_per_m, z_max_m, stop_time_s, impact_speed_mps,
-their sigmas, residual_rms_m, time_s, depth_m, model_depth_m, model_speed_mps}.)");
+Returns {ok, message, gamma_kg_per_m, kappa_n_per_m, z_max_m, stop_time_s (-1: still moving at
+the end of the data), impact_speed_mps, impact_time_s, their sigmas, residual_rms_m,
+accelerating_phase (gravity above the drag at contact: it first speeds up), points, time_s,
+depth_m, model_depth_m, model_speed_mps}: the keys of read_result's "drag".)");
 }
 
 }  // namespace radar::python

@@ -16,6 +16,9 @@ echo "not a recording" >"$tmp/broken.h5"
 grep -q "4 run(s), 3 ok, 1 failed" "$tmp/out" || fail "summary: $(cat "$tmp/out")"
 grep -q "broken.h5: failed" "$tmp/err" || fail "the failing run is not reported: $(cat "$tmp/err")"
 grep -q "z_max against h: z_max = " "$tmp/out" || fail "no power law: $(cat "$tmp/out")"
+# Read from each run's /drag: at 1.4 to 2 m/s, gamma v^2 (0.012 to 0.024 N) is below m g
+# (0.040 N), so all three first speed up.
+grep -q "3 of the runs accelerate at first" "$tmp/err" || fail "the accelerating phase not said: $(cat "$tmp/err")"
 [[ $(grep -c ',"ok",' "$tmp/c/campaign.csv") == 3 ]] || fail "table: $(cat "$tmp/c/campaign.csv")"
 if /usr/bin/python3 -c "import matplotlib" 2>/dev/null; then
   for png in trajectories drag_speed zmax_speed zmax_power; do [[ -s "$tmp/c/$png.png" ]] || fail "no $png.png"; done
@@ -50,6 +53,13 @@ sleep 0.01  # a new modification time even on a coarse clock
 [[ $(speeds) == "1.72 1.98" ]] || fail "re-recorded run: impact speeds $(speeds), expected 1.72 1.98"
 grep -q "day1/drop-001.h5: its stored result was redone (.*its content differs" "$tmp/err" || fail "the redone run is not said: $(cat "$tmp/err")"
 grep -q "1 of the runs done before" "$tmp/err" || fail "day 2 not reused: $(cat "$tmp/err")"
+
+# A recording cut 48 ms after the contact (at 0.202 s; the sphere stops at 0.315 s): /drag's stop
+# is "beyond the data", said with the run's name.
+sed 's/"duration_s": 0.4/"duration_s": 0.25/' "$tmp/h0.20.json" >"$tmp/short.json"
+"$radar" sim "$tmp/short.json" -o "$tmp/short.h5" >/dev/null || fail "sim short"
+"$radar" analyze campaign "$tmp/short.h5" -o "$tmp/cshort" -q --no-plots 2>"$tmp/err" || fail "short run: $(cat "$tmp/err")"
+grep -q "still moving at the end of their data.*short.h5" "$tmp/err" || fail "still moving not said: $(cat "$tmp/err")"
 
 # Two jobs (a job array), then their tables merged; a DEM-like trajectory CSV in one of them.
 /usr/bin/python3 "$src/tests/cli/drag_law_csv.py" 0.008 2.0 1.4 >"$tmp/dem.csv" || fail "dem.csv"

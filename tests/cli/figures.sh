@@ -22,6 +22,11 @@ page="$tmp/run.html"
 [[ $(grep -o 'src="data:image/png;base64,' "$page" | wc -l) == 4 ]] || fail "report: not four inline figures"
 grep -q "impact speed</th><td>1.9809.* &plusmn; " "$page" || fail "report: no impact speed with its sigma"
 grep -q "drag gamma" "$page" || fail "report: no drag fit"
+# All of /drag: the sample's sphere stops at 0.3148 s (its truth, radar sim), and at 1.98 m/s
+# gamma v^2 = 0.024 N is below m g = 0.040 N, so it first speeds up.
+grep -q "<th>stop</th><td>0.314" "$page" || fail "report: no stop time of the drag fit"
+grep -q "<th>accelerating phase</th><td>yes" "$page" || fail "report: no accelerating phase"
+grep -q "<th>impact speed of the drag fit</th><td>1.98" "$page" || fail "report: no impact speed of the drag fit"
 grep -q "radar process" "$page" || fail "report: no provenance"
 ! grep -qE '(src|href)="(https?:|file:|/)' "$page" || fail "report: refers to files outside the page"
 

@@ -191,6 +191,23 @@ class Bindings(unittest.TestCase):
         truth = radar.read_recording(SAMPLE, count=0)["truth"]
         # The fit's own sigma bounds the error (5 sigma), with 2 % for the drag law's model error.
         self.assertLess(abs(fit["z_max_m"] - truth["z_max_m"]), 5 * fit["z_max_sigma_m"] + 0.02 * truth["z_max_m"])
+        # The accelerating phase is m g > gamma v0^2 at contact, from the fit's own numbers (the
+        # sample: 0.040 N against 0.024 N, far from the edge).
+        scene = radar.read_recording(SAMPLE, count=0)["scene"]
+        mass = 7800 * 4 / 3 * np.pi * scene["projectile_radius_m"] ** 3  # the steel sphere (no mass given)
+        self.assertLess(scene["projectile_mass_kg"], 0)
+        weight, drag = mass * scene["gravity_mps2"], fit["gamma_kg_per_m"] * fit["impact_speed_mps"] ** 2
+        self.assertEqual(fit["accelerating_phase"], weight > drag)
+        self.assertTrue(fit["accelerating_phase"])
+
+        # read_result: no /drag before radar analyze drag, the same fit to the last bit after it.
+        self.assertIsNone(radar.read_result(out)["drag"])
+        done = self.cli("analyze", "drag", out, "-q")
+        self.assertEqual(done.returncode, 0, done.stderr)
+        stored = radar.read_result(out)["drag"]
+        for key in ("gamma_kg_per_m", "kappa_n_per_m", "z_max_m", "stop_time_s", "impact_speed_mps", "accelerating_phase", "points"):
+            self.assertEqual(stored[key], fit[key], key)
+        np.testing.assert_array_equal(stored["model_depth_m"], fit["model_depth_m"])
 
     def test_the_worked_example_runs(self):
         png = self.path("drop.png")
