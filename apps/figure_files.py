@@ -17,7 +17,10 @@ def save_all(figures, dpi):
                 raise IsADirectoryError(f"{path} is a folder")
             folder, name = os.path.split(path)
             temps.append(os.path.join(folder, f".{name}.tmp-{os.getpid()}"))
-            fig.savefig(temps[-1], dpi=dpi, format="png")
+            try:
+                fig.savefig(temps[-1], dpi=dpi, format="png")
+            except OSError as e:  # named by the figure's own name, not the temporary's
+                raise OSError(f"{path}: cannot write: {e.strerror or e}") from None
         for tmp, (_, path) in zip(temps, figures):
             os.replace(tmp, path)
     finally:

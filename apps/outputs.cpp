@@ -29,10 +29,10 @@ void refuse_outputs_over_inputs(const std::vector<std::string>& inputs, const st
     if (out.empty()) continue;
     for (const std::string& in : inputs)
       if (!in.empty() && one_file(out, in))
-        throw DataError(out, "is the input " + in + ": an output never overwrites an input (--force or not)");
+        throw DataError(out, "would overwrite the input " + in + " (refused, --force or not)");
     for (std::size_t j = 0; j < i; ++j)
       if (!outputs[j].empty() && one_file(out, outputs[j]))
-        throw DataError(out, "is also the output " + outputs[j] + ": two outputs cannot be one file");
+        throw DataError(out, "is also the output " + outputs[j] + " (two outputs cannot be one file)");
   }
 }
 

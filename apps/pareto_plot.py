@@ -3,9 +3,13 @@
 Usage: pareto_plot.py bench.csv pareto.png   (called by `radar bench`)
 """
 import csv
+import os
 import sys
 
 import matplotlib
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from figure_files import run, save_all  # noqa: E402 - beside this script, installed or not
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -46,8 +50,9 @@ def main(csv_path, png_path):
     axes[1].legend(fontsize=7)  # the height panel has every scene (a release at the surface has no speed error)
     fig.suptitle("radar bench: error against throughput (lines: the Pareto front per scene)")
     fig.tight_layout()
-    fig.savefig(png_path, dpi=110)
+    save_all([(fig, png_path)], 110)
+    return 0
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    run(lambda: main(sys.argv[1], sys.argv[2]), "pareto_plot.py")

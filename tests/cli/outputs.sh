@@ -23,7 +23,7 @@ ln "$tmp/rec.h5" "$tmp/hard.h5"
 refused() {
   local out=$1 in=$2
   shift 3
-  expect_one_line 2 "is the input" -- "$@"
+  expect_one_line 2 "would overwrite the input" -- "$@"
   grep -qF -- "$out" "$tmp/err" && grep -qF -- "$in" "$tmp/err" || fail "'$*' does not name $out and $in: $(cat "$tmp/err")"
   [[ $(sums) == "$before" ]] || fail "'$*' changed an input"
 }
@@ -44,7 +44,7 @@ refused "$tmp/rec.h5" "$tmp/rec.h5" -- "$radar" analyze campaign "$tmp/rec.h5" -
 mkdir -p "$tmp/part" && "$radar" analyze campaign "$tmp/dem.csv" --csv-scene "$scene" -o "$tmp/part" -q --no-plots ||
   fail "campaign part"
 table_before=$(md5sum <"$tmp/part/campaign.csv")
-expect_one_line 2 "is the input" -- "$radar" analyze campaign --merge "$tmp/part/campaign.csv" -o "$tmp/part"
+expect_one_line 2 "would overwrite the input" -- "$radar" analyze campaign --merge "$tmp/part/campaign.csv" -o "$tmp/part"
 [[ $(md5sum <"$tmp/part/campaign.csv") == "$table_before" ]] || fail "the merged table was written over"
 
 # No shell: an output folder whose name closes a quote and runs a command.

@@ -28,5 +28,12 @@ expect_one_line 2 "locked.h5: cannot open: Permission denied" -- "${as_user[@]}"
 expect_one_line 2 "ro/x.h5: cannot write in directory" -- "${as_user[@]}" "$radar" process "$tmp/in.h5" -o "$tmp/ro/x.h5"
 expect_one_line 2 "ro/x.csv: cannot write in directory" -- "${as_user[@]}" "$radar" process "$tmp/in.h5" -o "$tmp/rw/x.h5" --csv "$tmp/ro/x.csv"
 expect_one_line 2 "ro/x.h5: cannot write in directory" -- "${as_user[@]}" "$radar" sim "$tmp/scene.json" -o "$tmp/ro/x.h5"
+# A campaign finds its folder unwritable before it processes a run (no result anywhere); a
+# folder it cannot make is one line too; radar plot the same.
+expect_one_line 2 "ro/campaign.csv: cannot write in directory" -- "${as_user[@]}" "$radar" analyze campaign "$tmp/in.h5" -o "$tmp/ro" --no-plots
+expect_one_line 2 "ro/c: cannot create the folder: Permission denied" -- "${as_user[@]}" "$radar" analyze campaign "$tmp/in.h5" -o "$tmp/ro/c"
+"$radar" process "$tmp/in.h5" -o "$tmp/result.h5" -q && chmod 644 "$tmp/result.h5" || fail "process"
+expect_one_line 2 "ro/iq.png: cannot write in directory" -- "${as_user[@]}" "$radar" plot "$tmp/result.h5" -o "$tmp/ro"
+expect_one_line 2 "ro/figs: cannot create the folder: Permission denied" -- "${as_user[@]}" "$radar" plot "$tmp/result.h5" -o "$tmp/ro/figs"
 [[ -z $(ls -A "$tmp/ro") && -z $(ls -A "$tmp/rw") ]] || fail "files left behind: $(ls -A "$tmp/ro" "$tmp/rw")"
 echo "permissions.sh: all checks passed"
