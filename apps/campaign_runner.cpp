@@ -27,8 +27,6 @@ std::uint64_t fnv1a(const char* data, std::size_t n, std::uint64_t h = 0xcbf29ce
   return h;
 }
 
-std::string hex(std::uint64_t h) { return fmt::format("{:016x}", h); }
-
 fs::path canonical_of(const std::string& p) {
   std::error_code ec;
   const fs::path c = fs::weakly_canonical(fs::absolute(p), ec);
@@ -57,7 +55,7 @@ std::optional<InputIdentity> read_identity(const std::string& path) {
   std::ifstream in(path);
   if (!in) return std::nullopt;
   try {
-    const nlohmann::json j = nlohmann::json::parse(in);
+    const nlohmann::json j = nlohmann::json::parse(in).at("recording");
     InputIdentity id;
     id.path = j.at("path"), id.size_bytes = j.at("size_bytes"), id.mtime_ns = j.at("mtime_ns"), id.hash = j.at("fnv1a64_ends");
     return id;
@@ -66,19 +64,34 @@ std::optional<InputIdentity> read_identity(const std::string& path) {
   }
 }
 
+// Under "recording": the input's path and time are provenance, which the regression digests
+// leave out (tests/regression/digest.py).
 void write_identity(const std::string& path, const InputIdentity& id) {
   const nlohmann::json j = {{"path", id.path}, {"size_bytes", id.size_bytes}, {"mtime_ns", id.mtime_ns}, {"fnv1a64_ends", id.hash}};
-  write_text_atomically(path, j.dump(1) + "\n");
+  write_text_atomically(path, nlohmann::json{{"recording", j}}.dump(1) + "\n");
 }
 
 }  // namespace
 
-RunFiles run_files(const std::string& input, const std::string& campaign_dir) {
-  const fs::path parent = canonical_of(input).parent_path();
-  const std::string name = parent.filename().empty() ? "root" : parent.filename().string();
-  const std::string p = parent.string();
+std::string common_folder(const std::vector<std::string>& inputs) {
+  fs::path root;
+  for (std::size_t i = 0; i < inputs.size(); ++i) {
+    const fs::path parent = canonical_of(inputs[i]).parent_path();
+    if (i == 0) {
+      root = parent;
+      continue;
+    }
+    fs::path common;
+    for (auto a = root.begin(), b = parent.begin(); a != root.end() && b != parent.end() && *a == *b; ++a, ++b) common /= *a;
+    root = common;
+  }
+  return root.string();
+}
+
+RunFiles run_files(const std::string& input, const std::string& campaign_dir, const std::string& root) {
   RunFiles f;
-  f.folder = fmt::format("{}-{}", name, hex(fnv1a(p.data(), p.size())).substr(0, 8));
+  const fs::path folder = canonical_of(input).parent_path().lexically_relative(root);
+  f.folder = folder == "." ? "" : folder.string();
   const fs::path base = fs::path(campaign_dir) / f.folder / fs::path(input).stem();
   f.result = base.string() + "-result.h5", f.model = base.string() + "-model.csv", f.identity = base.string() + "-input.json";
   return f;
@@ -100,12 +113,12 @@ InputIdentity input_identity(const std::string& path) {
   id.path = canonical_of(path).string();
   id.size_bytes = std::uintmax_t(st.st_size);
   id.mtime_ns = (long long)st.st_mtim.tv_sec * 1000000000LL + st.st_mtim.tv_nsec;
-  id.hash = hex(hash_ends(path, id.size_bytes));
+  id.hash = fmt::format("{:016x}", hash_ends(path, id.size_bytes));
   return id;
 }
 
 CampaignRow campaign_job(const std::string& in, const CampaignJob& job, RunNotes& notes) {
-  const RunFiles f = run_files(in, job.dir);
+  const RunFiles f = run_files(in, job.dir, job.root);
   const std::string dir = (fs::path(job.dir) / f.folder).string();
   CampaignRow row;
   try {

@@ -11,14 +11,18 @@
 
 namespace radar::app {
 
-// A run's outputs, in a folder of their own inside the campaign's: named after the input's
-// folder and a hash of that folder's canonical path ("day1-3fa2c1d0"), so that day1/drop-001.h5
-// and day2/drop-001.h5 never share a result, and a resumed campaign finds its results again.
+// A run's outputs: below the campaign's folder, in the folder that mirrors the input's below
+// the runs' common folder (runs/day1/drop-001.h5 and runs/day2/drop-001.h5 give
+// day1/drop-001-result.h5 and day2/drop-001-result.h5; runs of one folder, none), so that two
+// runs of one name never share a result and the same runs find their results again.
 struct RunFiles {
-  std::string folder;                   // relative to the campaign's folder
+  std::string folder;                   // relative to the campaign's folder ("" for none)
   std::string result, model, identity;  // full paths: <stem>-result.h5, <stem>-model.csv, <stem>-input.json
 };
-RunFiles run_files(const std::string& input, const std::string& campaign_dir);
+RunFiles run_files(const std::string& input, const std::string& campaign_dir, const std::string& common_folder);
+
+// The deepest folder holding every input (links and ../ resolved).
+std::string common_folder(const std::vector<std::string>& inputs);
 
 // What a stored result came from: the input's canonical path, size, modification time and a
 // 64-bit FNV-1a hash of its first and last MiB (the whole file when it is under 2 MiB).
@@ -35,6 +39,7 @@ InputIdentity input_identity(const std::string& path);
 
 struct CampaignJob {
   std::string dir;        // the campaign's folder
+  std::string root;       // the runs' common folder (common_folder)
   std::string csv_scene;  // the .csv runs' scene JSON
   CampaignRunOptions run;
 };

@@ -36,8 +36,9 @@ std::vector<std::string> campaign_outputs(const CampaignArgs& a) {
   std::vector<std::string> out = {a.dir};
   for (const char* f : {"campaign.csv", "campaign-laws.txt"}) out.push_back((fs::path(a.dir) / f).string());
   for (const char* f : kCampaignFigures) out.push_back((fs::path(a.dir) / f).string());
+  const std::string root = common_folder(a.runs);
   for (const std::string& in : a.runs) {
-    const RunFiles f = run_files(in, a.dir);
+    const RunFiles f = run_files(in, a.dir, root);
     out.insert(out.end(), {f.result, f.model, f.identity});
   }
   return out;
@@ -63,7 +64,7 @@ int run_campaign(const CampaignArgs& a) {
       rows.push_back(std::move(r));
     }
   CampaignJob job;
-  job.dir = a.dir, job.csv_scene = a.csv_scene;
+  job.dir = a.dir, job.root = common_folder(a.runs), job.csv_scene = a.csv_scene;
   std::vector<std::string> notes;
   job.run.process = given_process_options(a.process, notes, ProcessOptions::Mode::Accurate);
   for (const std::string& n : notes) fmt::print(stderr, "radar: warning: {}\n", n);

@@ -25,8 +25,8 @@ if /usr/bin/python3 -c "import matplotlib" 2>/dev/null; then
 fi
 
 # Resumed: the three are read back, not redone (their results untouched).
-result=$(echo "$tmp"/c/*/h0.10-result.h5)
-[[ -f $result ]] || fail "no result of h0.10 in a folder of its own: $(ls -R "$tmp/c")"
+result="$tmp/c/h0.10-result.h5"  # runs of one folder: their outputs side by side
+[[ -f $result ]] || fail "no result of h0.10: $(ls -R "$tmp/c")"
 stamp=$(stat -c %Y.%N "$result")
 "$radar" analyze campaign "$tmp"/h0.{10,15,20}.h5 -o "$tmp/c" --no-plots 2>"$tmp/err" >/dev/null || fail "resume"
 grep -q "3 of the runs done before" "$tmp/err" || fail "resumed runs not said: $(cat "$tmp/err")"
@@ -46,7 +46,7 @@ print(" ".join("%.2f" % float(rows[d]["impact_speed_mps"]) for d in ("day1", "da
 "$radar" analyze campaign "$tmp"/day{1,2}/drop-001.h5 -o "$tmp/days" -q --no-plots || fail "two days"
 # sqrt(2 g h): 1.40 m/s from 0.10 m, 1.98 from 0.20 (the fits are good to 1e-3 m/s, docs/analysis.md).
 [[ $(speeds) == "1.40 1.98" ]] || fail "two runs of one name: impact speeds $(speeds), expected 1.40 1.98"
-[[ $(find "$tmp/days" -name drop-001-result.h5 | wc -l) == 2 ]] || fail "not two results: $(ls -R "$tmp/days")"
+[[ -f "$tmp/days/day1/drop-001-result.h5" && -f "$tmp/days/day2/drop-001-result.h5" ]] || fail "not two results: $(ls -R "$tmp/days")"
 sleep 0.01  # a new modification time even on a coarse clock
 "$radar" sim "$tmp/h0.15.json" -o "$tmp/day1/drop-001.h5" --force >/dev/null || fail "re-record day 1"
 "$radar" analyze campaign "$tmp"/day{1,2}/drop-001.h5 -o "$tmp/days" --no-plots >/dev/null 2>"$tmp/err" || fail "resume days"
@@ -68,7 +68,7 @@ grep -q "still moving at the end of their data.*short.h5" "$tmp/err" || fail "st
 "$radar" analyze campaign --merge "$tmp/job1/campaign.csv" "$tmp/job2/campaign.csv" -o "$tmp/merged" --no-plots >"$tmp/out" ||
   fail "merge"
 grep -q "3 run(s)" "$tmp/out" || fail "merged summary: $(cat "$tmp/out")"
-grep -qE '"\.\./job2/[^/"]+/dem-model.csv"' "$tmp/merged/campaign.csv" || fail "the merged table does not find the model CSVs: $(cat "$tmp/merged/campaign.csv")"
+grep -q '"../job2/dem-model.csv"' "$tmp/merged/campaign.csv" || fail "the merged table does not find the model CSVs: $(cat "$tmp/merged/campaign.csv")"
 grep -q 'dem.csv",csv,0.09' "$tmp/merged/campaign.csv" || fail "the csv run: $(cat "$tmp/merged/campaign.csv")"
 /usr/bin/python3 - "$tmp/merged/campaign.csv" <<'PY' || fail "the DEM run's drag law"
 import csv, sys

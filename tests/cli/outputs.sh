@@ -47,6 +47,11 @@ table_before=$(md5sum <"$tmp/part/campaign.csv")
 expect_one_line 2 "would overwrite the input" -- "$radar" analyze campaign --merge "$tmp/part/campaign.csv" -o "$tmp/part"
 [[ $(md5sum <"$tmp/part/campaign.csv") == "$table_before" ]] || fail "the merged table was written over"
 
+# Two runs that would share their outputs (one stem, side by side): refused before either runs.
+cp "$tmp/dem.csv" "$tmp/rec.csv"
+expect_one_line 2 "two outputs cannot be one file" -- "$radar" analyze campaign "$tmp/rec.h5" "$tmp/rec.csv" --csv-scene "$scene" -o "$tmp/both"
+[[ ! -e "$tmp/both" ]] || fail "the refused campaign made its folder"
+
 # No shell: an output folder whose name closes a quote and runs a command.
 odd="$tmp/it's;touch $tmp/pwned;'"
 "$radar" analyze campaign "$tmp/dem.csv" --csv-scene "$scene" -o "$odd" -q 2>"$tmp/err" || fail "campaign into $odd: $(cat "$tmp/err")"
