@@ -27,12 +27,6 @@ std::uint64_t fnv1a(const char* data, std::size_t n, std::uint64_t h = 0xcbf29ce
   return h;
 }
 
-fs::path canonical_of(const std::string& p) {
-  std::error_code ec;
-  const fs::path c = fs::weakly_canonical(fs::absolute(p), ec);
-  return ec ? fs::absolute(p).lexically_normal() : c;
-}
-
 // The first and the last MiB: a re-recorded run differs in its header and in its samples'
 // ends, and hashing 2 MiB costs milliseconds where the whole file could be gigabytes.
 std::uint64_t hash_ends(const std::string& path, std::uintmax_t size) {
@@ -76,7 +70,7 @@ void write_identity(const std::string& path, const InputIdentity& id) {
 std::string common_folder(const std::vector<std::string>& inputs) {
   fs::path root;
   for (std::size_t i = 0; i < inputs.size(); ++i) {
-    const fs::path parent = canonical_of(inputs[i]).parent_path();
+    const fs::path parent = fs::path(canonical_path(inputs[i])).parent_path();
     if (i == 0) {
       root = parent;
       continue;
@@ -90,7 +84,7 @@ std::string common_folder(const std::vector<std::string>& inputs) {
 
 RunFiles run_files(const std::string& input, const std::string& campaign_dir, const std::string& root) {
   RunFiles f;
-  const fs::path folder = canonical_of(input).parent_path().lexically_relative(root);
+  const fs::path folder = fs::path(canonical_path(input)).parent_path().lexically_relative(root);
   f.folder = folder == "." ? "" : folder.string();
   const fs::path base = fs::path(campaign_dir) / f.folder / fs::path(input).stem();
   f.result = base.string() + "-result.h5", f.model = base.string() + "-model.csv", f.identity = base.string() + "-input.json";
@@ -110,7 +104,7 @@ InputIdentity input_identity(const std::string& path) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) throw DataError(path, std::strerror(errno));
   InputIdentity id;
-  id.path = canonical_of(path).string();
+  id.path = canonical_path(path);
   id.size_bytes = std::uintmax_t(st.st_size);
   id.mtime_ns = (long long)st.st_mtim.tv_sec * 1000000000LL + st.st_mtim.tv_nsec;
   id.hash = fmt::format("{:016x}", hash_ends(path, id.size_bytes));

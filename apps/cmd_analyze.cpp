@@ -31,12 +31,11 @@ struct CampaignArgs {
 const char* const kCampaignFigures[] = {"trajectories.png", "drag_speed.png", "zmax_speed.png", "zmax_power.png"};
 
 // Every file the campaign may write, for the check that none is an input.
-std::vector<std::string> campaign_outputs(const CampaignArgs& a) {
+std::vector<std::string> campaign_outputs(const CampaignArgs& a, const std::string& root) {
   namespace fs = std::filesystem;
   std::vector<std::string> out = {a.dir};
   for (const char* f : {"campaign.csv", "campaign-laws.txt"}) out.push_back((fs::path(a.dir) / f).string());
   for (const char* f : kCampaignFigures) out.push_back((fs::path(a.dir) / f).string());
-  const std::string root = common_folder(a.runs);
   for (const std::string& in : a.runs) {
     const RunFiles f = run_files(in, a.dir, root);
     out.insert(out.end(), {f.result, f.model, f.identity});
@@ -51,7 +50,9 @@ int run_campaign(const CampaignArgs& a) {
   std::vector<std::string> inputs = a.runs;
   inputs.insert(inputs.end(), a.merge.begin(), a.merge.end());
   inputs.insert(inputs.end(), {a.csv_scene, a.script});
-  refuse_outputs_over_inputs(inputs, campaign_outputs(a));
+  CampaignJob job;
+  job.dir = a.dir, job.root = common_folder(a.runs), job.csv_scene = a.csv_scene;
+  refuse_outputs_over_inputs(inputs, campaign_outputs(a, job.root));
   // Before any run is processed: a campaign must not spend hours to fail at its table.
   make_output_dir(a.dir);
   const std::string table = (fs::path(a.dir) / "campaign.csv").string(), laws = (fs::path(a.dir) / "campaign-laws.txt").string();
@@ -63,8 +64,6 @@ int run_campaign(const CampaignArgs& a) {
         r.trajectory_csv = fs::relative(fs::absolute(fs::path(t).parent_path() / r.trajectory_csv), fs::absolute(a.dir)).string();
       rows.push_back(std::move(r));
     }
-  CampaignJob job;
-  job.dir = a.dir, job.root = common_folder(a.runs), job.csv_scene = a.csv_scene;
   std::vector<std::string> notes;
   job.run.process = given_process_options(a.process, notes, ProcessOptions::Mode::Accurate);
   for (const std::string& n : notes) fmt::print(stderr, "radar: warning: {}\n", n);

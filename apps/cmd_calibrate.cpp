@@ -116,9 +116,7 @@ Command add_calibrate(CLI::App& root, const std::string& command_line) {
                                                         {"options", nlohmann::json::parse(prov.options_json)}}
                                              .dump(2);
             write_geometry_file(a.output, r.geometry, a.force);
-            if (!a.report.empty()) {
-              write_text_atomically(a.report, r.report(), a.force);
-            }
+            if (!a.report.empty()) write_text_atomically(a.report, r.report(), a.force);
             if (!a.plots.empty()) plot(a, r);
             if (!a.quiet) fmt::print("{}\nwrote {}\n", r.report(), a.output);
             return 0;

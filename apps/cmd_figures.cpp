@@ -36,7 +36,8 @@ int draw(const Args& a, const char* what, const std::string& out) {
 
 // The command's exit code for the script's: its own line said why (4), or ours does.
 int drawn(int rc, const Args& a) {
-  if (rc == 0 || rc == kScriptSaidWhy) return rc ? 1 : 0;
+  if (rc == 0) return 0;
+  if (rc == kScriptSaidWhy) return 1;
   throw ProcessingError(fmt::format("{}: the figures could not be drawn (/usr/bin/python3 exited {})", a.result, rc));
 }
 

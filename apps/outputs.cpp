@@ -10,18 +10,17 @@ namespace radar::app {
 namespace {
 namespace fs = std::filesystem;
 
-// The path with links and ./.. resolved as far as it exists (an output usually does not).
-fs::path canonical_of(const std::string& p) {
-  std::error_code ec;
-  fs::path c = fs::weakly_canonical(fs::absolute(p), ec);
-  return ec ? fs::absolute(p).lexically_normal() : c;
-}
-
 bool one_file(const std::string& a, const std::string& b) {
-  return canonical_of(a) == canonical_of(b) || same_file(a, b);
+  return canonical_path(a) == canonical_path(b) || same_file(a, b);
 }
 
 }  // namespace
+
+std::string canonical_path(const std::string& p) {
+  std::error_code ec;
+  const fs::path c = fs::weakly_canonical(fs::absolute(p), ec);
+  return (ec ? fs::absolute(p).lexically_normal() : c).string();
+}
 
 void refuse_outputs_over_inputs(const std::vector<std::string>& inputs, const std::vector<std::string>& outputs) {
   for (std::size_t i = 0; i < outputs.size(); ++i) {

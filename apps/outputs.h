@@ -13,6 +13,9 @@ namespace radar::app {
 // Empty paths (an option not given) are skipped.
 void refuse_outputs_over_inputs(const std::vector<std::string>& inputs, const std::vector<std::string>& outputs);
 
+// The absolute path with links, ./ and ../ resolved as far as it exists (an output often does not).
+std::string canonical_path(const std::string& path);
+
 // Creates `dir` and its parents; DataError naming it (not a filesystem exception) when it
 // cannot be made. Returns whether it was created (false: it existed).
 bool make_output_dir(const std::string& dir);
