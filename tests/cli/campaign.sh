@@ -53,6 +53,15 @@ sleep 0.01  # a new modification time even on a coarse clock
 [[ $(speeds) == "1.72 1.98" ]] || fail "re-recorded run: impact speeds $(speeds), expected 1.72 1.98"
 grep -q "day1/drop-001.h5: its stored result was redone (.*its content differs" "$tmp/err" || fail "the redone run is not said: $(cat "$tmp/err")"
 grep -q "1 of the runs done before" "$tmp/err" || fail "day 2 not reused: $(cat "$tmp/err")"
+# Day 2 re-recorded with another noise seed, its size and modification time put back as they
+# were (cp -p, an archive restored): only the content hash tells, and it does.
+touch -r "$tmp/day2/drop-001.h5" "$tmp/stamp"
+size=$(stat -c %s "$tmp/day2/drop-001.h5")
+"$radar" sim "$tmp/h0.20.json" -o "$tmp/day2/drop-001.h5" --force --seed 99 >/dev/null || fail "re-record day 2"
+touch -r "$tmp/stamp" "$tmp/day2/drop-001.h5"
+[[ $(stat -c %s "$tmp/day2/drop-001.h5") == "$size" ]] || fail "the re-recording changed the size: cannot test the hash alone"
+"$radar" analyze campaign "$tmp"/day{1,2}/drop-001.h5 -o "$tmp/days" --no-plots >/dev/null 2>"$tmp/err" || fail "resume days again"
+grep -q "day2/drop-001.h5: its stored result was redone (its content differs)" "$tmp/err" || fail "the hash did not tell: $(cat "$tmp/err")"
 
 # A recording cut 48 ms after the contact (at 0.202 s; the sphere stops at 0.315 s): /drag's stop
 # is "beyond the data", said with the run's name.
