@@ -11,6 +11,7 @@
 #include "apps/progress.h"
 #include "apps/resources.h"
 #include "bench/report.h"
+#include "libradar/base/atomic_file.h"
 
 namespace radar::app {
 
@@ -35,6 +36,7 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
             BenchConfig c;
             c.quick = a.quick, c.seeds = a.seeds, c.robustness_only = a.robustness_only;
             make_output_dir(a.dir);  // before the hour of measuring, not after it
+            check_output_path((std::filesystem::path(a.dir) / "bench.md").string(), true);
             c.work_dir = (std::filesystem::path(a.dir) / "recordings").string();
             c.radar_binary = std::filesystem::read_symlink("/proc/self/exe").string();
             c.numpy_reference = a.reference.empty() ? share_path("scripts/numpy_pipeline.py") : a.reference;

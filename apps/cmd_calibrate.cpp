@@ -94,6 +94,7 @@ Command add_calibrate(CLI::App& root, const std::string& command_line) {
             refuse_outputs_over_inputs(inputs, outputs);
             check_output_path(a.output, a.force);
             if (!a.report.empty()) check_output_path(a.report, a.force);
+            if (!a.plots.empty()) make_output_dir(a.plots);  // refused now, not after the solve
             std::vector<calib::CalibrationRun> runs;
             Progress bar("radar calibrate", !a.quiet);  // the runs' reduction is the long part; the solve follows
             for (const std::string& in : a.inputs) {
