@@ -1,7 +1,10 @@
 #include "apps/outputs.h"
 
+#include <sys/stat.h>
+
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
@@ -10,9 +13,39 @@ namespace radar::app {
 namespace {
 namespace fs = std::filesystem;
 
-bool one_file(const std::string& a, const std::string& b) {
-  return canonical_path(a) == canonical_path(b) || same_file(a, b);
+// A path resolved once: its canonical name and, when it exists, its device and inode.
+struct FileKey {
+  std::string name;
+  bool exists = false;
+  std::pair<dev_t, ino_t> inode{};
+};
+
+FileKey key_of(const std::string& p) {
+  FileKey k;
+  k.name = canonical_path(p);
+  struct stat st {};
+  k.exists = ::stat(p.c_str(), &st) == 0;
+  k.inode = {st.st_dev, st.st_ino};
+  return k;
 }
+
+// Paths by key, each resolved once: a campaign of thousands of runs is checked in milliseconds.
+class Seen {
+ public:
+  const std::string* find(const FileKey& k) const {
+    if (auto it = by_name_.find(k.name); it != by_name_.end()) return &it->second;
+    if (auto it = by_inode_.find(k.inode); k.exists && it != by_inode_.end()) return &it->second;
+    return nullptr;
+  }
+  void add(const FileKey& k, const std::string& p) {
+    by_name_.emplace(k.name, p);
+    if (k.exists) by_inode_.emplace(k.inode, p);
+  }
+
+ private:
+  std::map<std::string, std::string> by_name_;
+  std::map<std::pair<dev_t, ino_t>, std::string> by_inode_;
+};
 
 }  // namespace
 
@@ -23,15 +56,17 @@ std::string canonical_path(const std::string& p) {
 }
 
 void refuse_outputs_over_inputs(const std::vector<std::string>& inputs, const std::vector<std::string>& outputs) {
-  for (std::size_t i = 0; i < outputs.size(); ++i) {
-    const std::string& out = outputs[i];
-    if (out.empty()) continue;
-    for (const std::string& in : inputs)
-      if (!in.empty() && one_file(out, in))
-        throw DataError(out, "would overwrite the input " + in + " (refused, --force or not)");
-    for (std::size_t j = 0; j < i; ++j)
-      if (!outputs[j].empty() && one_file(out, outputs[j]))
-        throw DataError(out, "is also the output " + outputs[j] + " (two outputs cannot be one file)");
+  Seen in, out;
+  for (const std::string& p : inputs)
+    if (!p.empty()) in.add(key_of(p), p);
+  for (const std::string& p : outputs) {
+    if (p.empty()) continue;
+    const FileKey k = key_of(p);
+    if (const std::string* i = in.find(k))
+      throw DataError(p, "would overwrite the input " + *i + " (refused, --force or not)");
+    if (const std::string* o = out.find(k))
+      throw DataError(p, "is also the output " + *o + " (two outputs cannot be one file)");
+    out.add(k, p);
   }
 }
 
