@@ -8,7 +8,8 @@
 plot writes iq.png, paths.png, motion.png and residuals.png into OUTDIR (iq.png only when
 the recording is found: the result names it as given to radar process). report writes one
 self-contained HTML page: the figures inline, the numbers with their sigmas, the diagnostics
-and the provenance."""
+and the provenance. Exit codes: 0 drawn; 2 bad arguments; 4 failed, said in one line, no
+figure changed (all are written, then renamed into place)."""
 import argparse
 import base64
 import html
@@ -19,6 +20,9 @@ import sys
 
 import h5py
 import matplotlib
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from figure_files import run, save_all  # noqa: E402 - beside this script, installed or not
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -115,7 +119,8 @@ def fig_motion(r):
             ax.axvline(im["time_s"], color="k", lw=0.5)
     if d is not None and len(d.get("time_s", [])):
         zc = im["position_m"][2]
-        a.plot(d["time_s"], 1e3 * (zc - d["model_depth_m"]), ":", lw=2, label="drag model")
+        law = f"drag model: gamma {d['gamma_kg_per_m']:.4g} kg/m, kappa {d['kappa_n_per_m']:.4g} N/m"
+        a.plot(d["time_s"], 1e3 * (zc - d["model_depth_m"]), ":", lw=2, label=law)
         b.plot(d["time_s"], -d["model_speed_mps"], ":", lw=2, label="drag model")
     a.set(ylabel="height [mm]", title=f"impact {im.get('speed_mps', 0):.5f} m/s" if im.get("found") else "no impact")
     b.set(xlabel="t [s]", ylabel="vertical velocity [m/s]")
@@ -157,6 +162,23 @@ def pm(v, s, unit, fmt=".6g"):
     return f"{v:{fmt}} &plusmn; {s:.2g} {unit}" if s else f"{v:{fmt}} {unit}"
 
 
+def drag_rows(d):
+    """/drag (radar analyze drag) as the report's rows: every number it holds, with its sigma."""
+    moving = d["stop_time_s"] < 0
+    rows = [("drag gamma", pm(d["gamma_kg_per_m"], d["gamma_sigma_kg_per_m"], "kg/m")),
+            ("drag kappa", pm(d["kappa_n_per_m"], d["kappa_sigma_n_per_m"], "N/m")),
+            ("final depth z_max", pm(1e3 * d["z_max_m"], 1e3 * d["z_max_sigma_m"], "mm")
+             + (" (the law's extrapolation: still moving at the end of the data)" if moving else "")),
+            ("stop", "beyond the data" if moving else pm(d["stop_time_s"], d["stop_time_sigma_s"], "s")),
+            ("impact speed of the drag fit", pm(d["impact_speed_mps"], d["impact_speed_sigma_mps"], "m/s")),
+            ("accelerating phase", "yes: gravity above the drag at contact, it first speeds up"
+             if int(d["accelerating_phase"]) else "no: the drag above gravity from the contact on"),
+            ("drag fit residual RMS", f"{1e6 * d['residual_rms_m']:.3g} &micro;m over {int(d['points'])} points")]
+    if d.get("message"):
+        rows.append(("drag fit", html.escape(text(d["message"]))))
+    return rows
+
+
 def report(r, result_path, figs):
     a, im, d = r["attrs"], r["impact"], r["drag"]
     rows = []
@@ -172,9 +194,7 @@ def report(r, result_path, figs):
              ("path residual RMS", f"{1e6 * a.get('locate_residual_rms_m', 0):.3g} &micro;m"),
              ("height bound per sample", f"{1e6 * a.get('crb_z_sigma_m', 0):.3g} &micro;m")]
     if d is not None:
-        rows += [("drag gamma", pm(d["gamma_kg_per_m"], d["gamma_sigma_kg_per_m"], "kg/m")),
-                 ("drag kappa", pm(d["kappa_n_per_m"], d["kappa_sigma_n_per_m"], "N/m")),
-                 ("final depth z_max", pm(1e3 * d["z_max_m"], 1e3 * d["z_max_sigma_m"], "mm"))]
+        rows += drag_rows(d)
     iq_rows = ""
     if r["iq"] is not None:
         c = r["iq"]
@@ -224,15 +244,15 @@ def main():
     r = load(a.result, a.recording)
     figs = figures(r)
     if a.what == "plot":
-        for name, (fig, _) in figs.items():
-            fig.savefig(os.path.join(a.out, name + ".png"), dpi=DPI)
+        save_all([(fig, os.path.join(a.out, name + ".png")) for name, (fig, _) in figs.items()], DPI)
         print("\n".join(os.path.join(a.out, n + ".png") for n in figs))
-    else:
+    else:  # into radar's temporary page, renamed into place when this has succeeded
         with open(a.out, "w") as f:
             f.write(report(r, a.result, figs))
     if not r["recording"]:
         print(f"note: recording {r['attrs'].get('input_file', '')!r} not found: no I/Q figure", file=sys.stderr)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    run(main, "result_figures.py")
