@@ -18,6 +18,17 @@ struct DcDrift {
   int degree = 0;
   double t0_s = 0.0, t1_s = 1.0;
   double i_v[kMaxDegree] = {0, 0, 0}, q_v[kMaxDegree] = {0, 0, 0};  // c_1 .. c_degree [V]
+  double i_sigma_v[kMaxDegree] = {0, 0, 0}, q_sigma_v[kMaxDegree] = {0, 0, 0};  // their 1-sigmas (0: not known)
+  // T_1 .. T_degree of the drift's Chebyshev basis at time t [s], into T[0 .. degree).
+  void basis(double t, double* T) const {
+    const double tau = t <= t0_s ? -1.0 : t >= t1_s ? 1.0 : 2 * (t - t0_s) / (t1_s - t0_s) - 1;
+    double prev = 1.0, cur = tau;
+    for (int j = 0; j < degree; ++j) {
+      T[j] = cur;
+      const double next = 2 * tau * cur - prev;
+      prev = cur, cur = next;
+    }
+  }
   // The drift beyond the constant offsets at time t [s]: (di, dq) [V].
   void at(double t, double& di, double& dq) const {
     di = dq = 0;

@@ -399,14 +399,16 @@ Amplitude amplitude_start(const std::vector<double>& t, const std::vector<double
   return a;
 }
 
-// The shape's sigmas (I0, Q0, g, psi) from the Ceres covariance scaled by the residual
-// variance s2; left as they are when the covariance cannot be computed.
-void shape_sigmas(ceres::Problem& problem, const double* shape, double s2, ReceiverCorrection& c) {
+// The shape's sigmas (I0, Q0, g, psi) and the drift's (drift: its block, when modelled) from
+// the Ceres covariance scaled by the residual variance s2; left as they are when the
+// covariance cannot be computed.
+void shape_sigmas(ceres::Problem& problem, const double* shape, const double* drift, double s2, ReceiverCorrection& c) {
   ceres::Covariance::Options co;
   co.algorithm_type = ceres::DENSE_SVD;
   co.null_space_rank = -1;
   ceres::Covariance cov(co);
   std::vector<std::pair<const double*, const double*>> blocks = {{shape, shape}};
+  if (drift) blocks.push_back({drift, drift});
   if (!cov.Compute(blocks, &problem)) return;
   double m[16];
   cov.GetCovarianceBlock(shape, shape, m);
@@ -414,6 +416,14 @@ void shape_sigmas(ceres::Problem& problem, const double* shape, double s2, Recei
   c.dc_q_sigma_v = std::sqrt(std::max(0.0, m[5] * s2));
   c.gain_sigma = std::sqrt(std::max(0.0, m[10] * s2));
   c.skew_sigma_rad = std::sqrt(std::max(0.0, m[15] * s2));
+  if (!drift) return;
+  constexpr int n = 2 * kMaxDrift;
+  double d[n * n];
+  cov.GetCovarianceBlock(drift, drift, d);
+  for (int j = 0; j < c.dc_drift.degree; ++j) {
+    c.dc_drift.i_sigma_v[j] = std::sqrt(std::max(0.0, d[j * n + j] * s2));
+    c.dc_drift.q_sigma_v[j] = std::sqrt(std::max(0.0, d[(kMaxDrift + j) * n + kMaxDrift + j] * s2));
+  }
 }
 
 // Levenberg-Marquardt on every sample's orthogonal distance, the shape and the amplitude at
@@ -460,7 +470,7 @@ bool refine_geometric(const std::vector<double>& iv, const std::vector<double>& 
   c.residual_rms_v = std::sqrt(s2);
   c.dc_drift.degree = drift_degree;
   for (int j = 0; j < drift_degree; ++j) c.dc_drift.i_v[j] = drift[j], c.dc_drift.q_v[j] = drift[kMaxDrift + j];
-  shape_sigmas(problem, shape.data(), s2, c);
+  shape_sigmas(problem, shape.data(), drift_degree > 0 ? drift.data() : nullptr, s2, c);
   c.dc_i_v = shape[0];
   c.dc_q_v = shape[1];
   c.gain = shape[2];

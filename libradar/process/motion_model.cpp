@@ -10,6 +10,7 @@
 #include "libradar/base/errors.h"
 #include "libradar/base/optics.h"
 #include "libradar/iq/vertical_fit.h"
+#include "libradar/locate/cramer_rao.h"
 #include "libradar/locate/slip_repair.h"
 #include "libradar/phase/smoothing.h"
 
@@ -83,6 +84,12 @@ struct Decider {
   void judge_z_only();
   void judge_plane();
   void fall_back_to_vertical(std::optional<Tracked>& joint_paths);
+  // The fast path's drifting-offset candidate, kept while the 3-D solve is judged.
+  std::optional<Tracked> drift_paths;
+  std::vector<ReceiverCorrection> drift_iq;
+  double drift_misfit_m = 0, drift_chi2 = 0;
+  std::string wander() const;
+  void keep_vertical(std::optional<Tracked>& joint_paths, const std::string& why);
 };
 
 VerticalFitResult Decider::run_joint(const std::vector<ReceiverCorrection>& iq) const {
@@ -228,6 +235,7 @@ void Decider::judge_z_only() {
       out.tracked = std::move(t);
       return;
     }
+    if (d.misfit_m < a.misfit_m) drift_paths = std::move(t), drift_iq = *drifted, drift_misfit_m = d.misfit_m, drift_chi2 = d.reduced_chi2;
   }
   res.diagnostics.push_back(fmt::format(
       "the motion is not vertical: solving for z alone leaves {:.1f} um of path misfit beyond the noise "
@@ -263,6 +271,44 @@ void Decider::fall_back_to_vertical(std::optional<Tracked>& joint_paths) {
   locate_paths(out.tracked, info, true, opt, lap);
   out.implausible = implausible(out.tracked, info.scene);
   candidate("vertical (fall-back)", "plausibility of the trajectory",
+            out.implausible.empty() ? "chosen" : "rejected: " + out.implausible);
+}
+
+// What the free 3-D solve's lateral positions say (lateral_wander): "" when they move as a
+// sphere can, else the warning.
+std::string Decider::wander() const {
+  const CramerRaoBound crb = cramer_rao(info.geometry, info.scene.initial_position_m, out.snr, lambda);
+  return lateral_wander(out.tracked.traj, res.motion.start_time_s, res.motion.stop_time_s, crb.position_cov,
+                        SavitzkyGolay(out.tracked.half, opt.smoothing.degree).noise_gain());
+}
+
+// The vertical model misfits, but lateral motion does not explain the misfit either (the 3-D
+// solve wanders as no sphere moves): an echo, crosstalk or drifting offsets are likelier, and
+// the vertical model, which holds x and y, is the better of the two (on the bench's effects:
+// heights 3-5 times closer, docs/processing.md). Its misfit goes into the sigmas
+// (process/uncertainty).
+void Decider::keep_vertical(std::optional<Tracked>& joint_paths, const std::string& why) {
+  for (std::string& d : res.diagnostics) {
+    const std::string tail = "; solved in 3-D";
+    if (d.size() > tail.size() && d.compare(d.size() - tail.size(), tail.size(), tail) == 0) d.erase(d.size() - tail.size());
+  }
+  candidate("free 3-D", "its lateral positions against a smooth path", "rejected: " + why.substr(why.find(':') + 2));
+  vertical = true;
+  if (drift_paths) {
+    res.iq = drift_iq, res.vertical_misfit_m = drift_misfit_m, res.vertical_reduced_chi2 = drift_chi2;
+    out.tracked = std::move(*drift_paths);
+  } else {
+    res.iq = *vertical_iq;
+    if (joint_paths) out.tracked = std::move(*joint_paths);
+    locate_paths(out.tracked, info, true, opt, lap);
+  }
+  out.implausible = implausible(out.tracked, info.scene);
+  res.diagnostics.push_back(fmt::format(
+      "lateral motion does not explain the vertical model's misfit either (the 3-D solve wanders as no falling sphere "
+      "moves: an echo, crosstalk, drifting DC offsets or an IQ correction in error are likelier): kept the vertical "
+      "model{}, its {:.1f} um of path misfit carried in the sigmas",
+      drift_paths ? " with drifting DC offsets" : "", 1e6 * res.vertical_misfit_m));
+  candidate("vertical (misfit unexplained by lateral motion)", "plausibility of the trajectory",
             out.implausible.empty() ? "chosen" : "rejected: " + out.implausible);
 }
 
@@ -343,6 +389,8 @@ ModelDecision decide_motion_model(RecordingReader& rd, const RecordingInfo& info
   d.out.implausible = implausible(d.out.tracked, info.scene);
   if (!d.out.implausible.empty() && !d.vertical && d.vertical_iq && rq.motion == Motion::Auto)
     d.fall_back_to_vertical(joint_paths);
+  else if (!d.vertical && d.vertical_iq && rq.motion == Motion::Auto)
+    if (const std::string w = d.wander(); !w.empty()) d.keep_vertical(joint_paths, w);
   d.out.vertical = d.vertical;
   return std::move(d.out);
 }

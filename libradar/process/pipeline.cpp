@@ -377,9 +377,15 @@ void uncertainty(const Tracked& tr, const RecordingInfo& info, const Survey& s, 
     for (std::size_t k = 0; k < R; ++k)
       in.rest_iq[k] += std::complex<double>(s.bm.means[(b * R + k) * 2], s.bm.means[(b * R + k) * 2 + 1]) / double(rest_blocks);
   in.rest_samples = res.motion.rest_samples;
+  in.rest_time_s = 0.5 * double(res.motion.rest_samples) / info.sample_rate_hz;
   in.snr = m.snr;
   in.path_sigma_m = smoothed_path_sigma(tr, m.snr, wavelength_m(info.carrier_frequency_hz, info.scene), opt.smoothing.degree);
   in.z_only = m.vertical;
+  // The misfit a model was kept with, though beyond what its adequacy test accepts (the IQ
+  // constants' errors, already in the budget, make up the misfit of one that passes).
+  const bool explained = res.vertical_misfit_m <= opt.vertical.max_misfit_m ||
+                         res.vertical_reduced_chi2 <= opt.vertical.max_reduced_chi2;
+  in.model_misfit_m = m.vertical && !explained ? res.vertical_misfit_m : 0.0;
   in.independent = std::max<std::size_t>(1, (2 * tr.half + 1) / tr.decimation);
   in.impact = opt.impact;
   add_uncertainty(info, in, res);

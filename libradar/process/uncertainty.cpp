@@ -12,8 +12,13 @@ namespace radar {
 
 namespace {
 
-// The error sources of one receiver: its IQ constants, then the rest mean's noise.
-constexpr std::size_t kSources = kIqConstants + 1;
+// The error sources of one receiver: its IQ constants, the rest mean's noise, the model's
+// misfit, and the drifting offsets' coefficients. A phase distortion the model does not
+// describe (an echo, crosstalk, offsets that drift or IQ constants biased beyond their sigmas)
+// is there at the rest phase too, and moves every path referred to it by as much as the
+// misfit it leaves.
+constexpr std::size_t kNoise = kIqConstants, kMisfit = kIqConstants + 1, kDrift = kIqConstants + 2;
+constexpr std::size_t kSources = kDrift + 2 * DcDrift::kMaxDegree;
 constexpr std::size_t kMaxReceivers = 64;
 using Jacobian = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxReceivers, 3>;
 
@@ -21,41 +26,59 @@ using Jacobian = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxReceivers, 3>;
 // same at the rest phase (every path is referred to it), each source scaled by its sigma.
 class ReceiverErrors {
  public:
-  ReceiverErrors(const ReceiverCorrection& c, std::complex<double> rest_iq, double rest_noise_rad, double lambda,
-                 double rest_range2)
-      : c_(c), sigma_(constant_sigmas(c)), k_(lambda / (2 * M_PI)), range2_(rest_range2) {
+  ReceiverErrors(const ReceiverCorrection& c, std::complex<double> rest_iq, double rest_time_s, double rest_noise_rad,
+                 double misfit_m, double lambda, double rest_range2)
+      : c_(c), sigma_(constant_sigmas(c)), k_(lambda / (2 * M_PI)), range2_(rest_range2), misfit_(misfit_m),
+        noise_(rest_noise_rad) {
     const std::complex<double> z = IqCorrector(c)(rest_iq.real(), rest_iq.imag());
     theta_r_ = std::arg(z), amplitude_r_ = std::abs(z);
     grad_r_ = corrected_phase_gradient(c, rest_iq.real(), rest_iq.imag());
-    noise_ = rest_noise_rad;
+    drift_r_ = drift_terms(grad_r_, rest_time_s);
   }
   // 1-sigma of the rest's absolute path [m].
   double rest_sigma_m() const {
-    double v = noise_ * noise_;
+    double v = noise_ * noise_ + std::pow(misfit_ / k_, 2);
     for (std::size_t q = 0; q < kIqConstants; ++q) v += std::pow(grad_r_[q] * sigma_[q], 2);
+    for (double d : drift_r_) v += d * d;
     return k_ * std::sqrt(v);
   }
-  // Each source's path error [m] at 1 sigma at the sample whose path is `path` rest_path away
-  // from the rest's, its amplitude the rest's times range2 / rest_range2 (1 / (r_tx r_rx)).
-  // A phase within kSame of the last one's reuses its gradient: the rests before and after the
-  // fall cost nothing.
-  const std::array<double, kSources>& at(double path_change, double range2) {
+  // Each source's path error [m] at 1 sigma at time t, at the sample whose path is
+  // path_change away from the rest's, its amplitude the rest's times rest_range2 / range2
+  // (1 / (r_tx r_rx)). A phase within kSame of the last one's reuses its gradient: the rests
+  // before and after the fall cost nothing.
+  const std::array<double, kSources>& at(double t, double path_change, double range2) {
     const double theta = theta_r_ + path_change / k_, amplitude = amplitude_r_ * range2_ / range2;
     constexpr double kSame = 1e-3;  // rad: the gradient changes by that fraction of itself
     if (std::abs(theta - last_theta_) > kSame || std::abs(amplitude / last_amplitude_ - 1) > kSame) {
       const std::complex<double> raw = raw_sample(c_, amplitude, theta);
-      const std::array<double, kIqConstants> g = corrected_phase_gradient(c_, raw.real(), raw.imag());
-      for (std::size_t q = 0; q < kIqConstants; ++q) err_[q] = k_ * (g[q] - grad_r_[q]) * sigma_[q];
-      err_[kIqConstants] = -k_ * noise_;
+      grad_ = corrected_phase_gradient(c_, raw.real(), raw.imag());
       last_theta_ = theta, last_amplitude_ = amplitude;
     }
+    for (std::size_t q = 0; q < kIqConstants; ++q) err_[q] = k_ * (grad_[q] - grad_r_[q]) * sigma_[q];
+    err_[kNoise] = -k_ * noise_;
+    err_[kMisfit] = misfit_;
+    const auto drift = drift_terms(grad_, t);
+    for (std::size_t j = 0; j < drift.size(); ++j) err_[kDrift + j] = k_ * (drift[j] - drift_r_[j]);
     return err_;
   }
 
  private:
+  // The phase change [rad] each drift coefficient at 1 sigma makes at time t (the offsets'
+  // gradients times the Chebyshev term), I's then Q's.
+  std::array<double, 2 * DcDrift::kMaxDegree> drift_terms(const std::array<double, kIqConstants>& g, double t) const {
+    std::array<double, 2 * DcDrift::kMaxDegree> d{};
+    double T[DcDrift::kMaxDegree] = {0, 0, 0};
+    c_.dc_drift.basis(t, T);
+    for (int j = 0; j < c_.dc_drift.degree; ++j) {
+      d[std::size_t(j)] = g[0] * T[j] * c_.dc_drift.i_sigma_v[j];
+      d[std::size_t(DcDrift::kMaxDegree + j)] = g[1] * T[j] * c_.dc_drift.q_sigma_v[j];
+    }
+    return d;
+  }
   ReceiverCorrection c_;
-  std::array<double, kIqConstants> sigma_, grad_r_{};
-  double k_, range2_, theta_r_ = 0, amplitude_r_ = 0, noise_ = 0;
+  std::array<double, kIqConstants> sigma_, grad_r_{}, grad_{};
+  std::array<double, 2 * DcDrift::kMaxDegree> drift_r_{};
+  double k_, range2_, misfit_, noise_, theta_r_ = 0, amplitude_r_ = 0;
   double last_theta_ = std::numeric_limits<double>::infinity(), last_amplitude_ = 1;
   std::array<double, kSources> err_{};
 };
@@ -103,7 +126,7 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
   for (std::size_t k = 0; k < R; ++k) {
     const double noise = 1 / std::sqrt(2 * in.snr[k] * double(std::max<std::size_t>(in.rest_samples, 1)));
     rest_range2[k] = (r0 - info.geometry.tx).norm() * (r0 - info.geometry.rx[k]).norm();
-    rx.emplace_back(res.iq[k], in.rest_iq[k], noise, lambda, rest_range2[k]);
+    rx.emplace_back(res.iq[k], in.rest_iq[k], in.rest_time_s, noise, in.model_misfit_m, lambda, rest_range2[k]);
     res.iq[k].rest_path_sigma_m = rx.back().rest_sigma_m();
     rest_path[k] = bistatic_path(r0, info.geometry.tx, info.geometry.rx[k], bed);
   }
@@ -120,7 +143,7 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
       const Vec3 gk = G.col(Eigen::Index(k));
       // The noise is the rest's; the signal falls as 1 / (r_tx r_rx) away from the antennas.
       var += gk.cwiseAbs2() * std::pow(in.path_sigma_m[k] * range2[k] / rest_range2[k], 2);
-      const auto& e = rx[k].at(tr.path_m[j * R + k] - rest_path[k], range2[k]);
+      const auto& e = rx[k].at(tr.time_s[j], tr.path_m[j * R + k] - rest_path[k], range2[k]);
       for (std::size_t s = 0; s < kSources; ++s) {
         var += gk.cwiseAbs2() * e[s] * e[s];
         dz[k * kSources + s][j] = gk.z() * e[s];

@@ -2,8 +2,8 @@
 // The run's uncertainty beyond the per-sample noise (issue: a small sigma on a wrong number).
 // The IQ constants are estimated once per run: their error distorts every receiver's phase
 // the same way all run long (iq/phase_sigma.h), a ripple over each turn and a shift of the
-// rest phase every absolute path is referred to; and the rest phase's own noise shifts every
-// later path too. Both are carried, to first order, through each sample's locate (the
+// rest phase every absolute path is referred to; the rest phase's own noise shifts every later
+// path too, and so does whatever the model leaves unexplained (its misfit beyond the noise). Both are carried, to first order, through each sample's locate (the
 // Jacobian's pseudo-inverse) into /trajectory/position_sigma_m, and through the free-fall fit
 // (fit/impact_fit's linear response) into the impact speed's sigma.
 #include <complex>
@@ -18,9 +18,11 @@ namespace radar {
 struct UncertaintyInput {
   std::vector<std::complex<double>> rest_iq;  // each receiver's raw rest point (I + jQ) [V]
   std::size_t rest_samples = 0;               // full-rate samples the rest phase averaged
+  double rest_time_s = 0;                     // their middle [s] (where drifting offsets are taken at rest)
   std::vector<double> snr;                    // each receiver's per-sample SNR
   std::vector<double> path_sigma_m;           // each receiver's path noise after the smoothing [m]
   bool z_only = false;                        // the vertical solve: x and y held, not measured
+  double model_misfit_m = 0;                  // each path's misfit beyond the noise the model left (vertical_misfit_m) [m]
   std::size_t independent = 1;                // output samples apart the noise is independent
   ImpactFitOptions impact;                    // the impact fit's options (its window and g)
 };

@@ -361,12 +361,13 @@ std::vector<Row> rows() {
       {"iq-hyper-iterations", "hyper's passes", Rec::Drop, {{"algebraic-iq", "true"}}, "1", kGains},
       {"iq-amplitude-degree", "the amplitude's polynomial (capped at the arc's whole turns: here 1)", Rec::Drop, {},
        "0", kGains},
-      {"iq-dc-drift-degree", "no drifting-DC candidate: constant offsets misfit the vertical fall, solved in 3-D",
-       Rec::DriftingDc, {}, "0",
+      {"iq-dc-drift-degree", "no drifting-DC candidate: constant offsets misfit the vertical fall, kept as the 3-D "
+       "solve wanders", Rec::DriftingDc, {}, "0",
        [](const Outcome& a, const Outcome& b) {
          CHECK(a.ok().motion_model == "vertical");
          CHECK(any_contains(a.ok().diagnostics, "the DC offsets drift in time"));
-         CHECK(b.ok().motion_model == "free");
+         CHECK_FALSE(any_contains(b.ok().diagnostics, "the DC offsets drift in time"));
+         CHECK(any_contains(b.ok().diagnostics, "lateral motion does not explain the vertical model's misfit"));
        }},
       {"iq-min-arc-turns", "arcs below 5 turns: gain and skew from the joint fit", Rec::Drop, {}, "5",
        warns("below iq.min_arc_turns = 5")},
