@@ -14,7 +14,7 @@
 import pathlib, re, sys
 
 # libradar's folders in the order of the chain: each may include itself and those before it.
-STAGES = ["base", "recording", "iq", "phase", "locate", "fit", "sim", "files", "process"]
+STAGES = ["base", "recording", "iq", "phase", "locate", "fit", "sim", "files", "dem", "process"]
 TOP = ["libradar", "daq", "calibration", "bench", "apps", "python"]
 MAY_INCLUDE = {  # top folder -> top folders it may include
     "libradar": {"libradar"},
