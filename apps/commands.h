@@ -25,5 +25,8 @@ Command add_calibrate(CLI::App& root, const std::string& command_line);
 Command add_analyze(CLI::App& root, const std::string& command_line);
 Command add_plot(CLI::App& root, const std::string& command_line);
 Command add_report(CLI::App& root, const std::string& command_line);
+// The `dem` family (docs/dem.md): main.cpp makes the parent `radar dem`; each adds one
+// subcommand under it.
+Command add_dem_fields(CLI::App& dem, const std::string& command_line);
 
 }  // namespace radar::app

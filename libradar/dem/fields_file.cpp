@@ -117,7 +117,7 @@ std::string fields_options_json(const FieldsOptions& o, const DumpReaderOptions&
 
 FieldsSummary write_fields(const std::vector<std::string>& dumps, const std::string& out, const FieldsOptions& opt,
                            const DumpReaderOptions& dump_opt, const Provenance& prov, bool overwrite,
-                           const std::function<void(std::size_t, double)>& progress) {
+                           const FieldsProgress& progress) {
   opt.validate(), dump_opt.validate();
   if (dumps.empty()) throw ConfigError("fields: give at least one dump file");
   check_output_path(out, overwrite);
@@ -145,7 +145,7 @@ FieldsSummary write_fields(const std::vector<std::string>& dumps, const std::str
       cg->process(frame, fields);
       writer->append(fields);
       if (sum.frames++ == 0) sum.bed_particles = fields.bed_particles;
-      if (progress) progress(sum.frames, frame.time_s);
+      if (progress) progress(sum.frames, double(sum.files - 1) / double(dumps.size()), frame.time_s);
     }
   }
   if (!writer) throw DataError(dumps.front(), "the dumps hold no frame");

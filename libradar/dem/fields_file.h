@@ -54,10 +54,11 @@ struct FieldsSummary {
 
 // Every frame of `dumps` (ordered by their first TIMESTEP), coarse-grained into `out`.
 // DataError "FILE:LINE: ..." for bad dumps, or for a frame earlier than the one before;
-// `progress(frames done, time_s)` after each frame when given.
+// `progress(frames done, fraction of the files done, the frame's time_s)` after each frame.
+using FieldsProgress = std::function<void(std::size_t, double, double)>;
 FieldsSummary write_fields(const std::vector<std::string>& dumps, const std::string& out, const FieldsOptions& opt,
                            const DumpReaderOptions& dump_opt, const Provenance& prov, bool overwrite,
-                           const std::function<void(std::size_t, double)>& progress = {});
+                           const FieldsProgress& progress = {});
 
 // The effective options as JSON (provenance).
 std::string fields_options_json(const FieldsOptions& resolved, const DumpReaderOptions& dump_opt);
