@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "bench/calibration.h"
+#include "bench/dem.h"
 #include "bench/ladder.h"
 #include "bench/robustness.h"
 #include "bench/stream.h"
@@ -182,7 +183,8 @@ BenchReport run_bench(const BenchConfig& c) {
                                           work) +
                  "\n" + against_numpy(work, c.radar_binary, c.numpy_reference) + "\n" +
                  stream_bench_markdown(c.bundled_scene, c.quick ? 10.0 : 60.0, work) + "\n" +
-                 calibration_bench_markdown(c.rig_scene, c.quick, work) + "\n" + robustness_markdown(c.quick, work);
+                 calibration_bench_markdown(c.rig_scene, c.quick, work) + "\n" + robustness_markdown(c.quick, work) + "\n" +
+                 dem_bench_markdown(c.quick);
   out.csv = bench_csv(rows);
   return out;
 }

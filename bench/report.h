@@ -2,8 +2,9 @@
 // `radar bench` (docs/benchmarks.md): every rung of the estimator ladder on the synthetic
 // scenes (ladder.h), the throughput on a long recording and on all cores, the batch rung
 // against the recording's length, `radar process` against a numpy pipeline side by side, the
-// acquisition path (stream.h) and the calibration (calibration.h), as one Markdown report
-// and the ladder's CSV. apps/cmd_bench.cpp only parses its options and writes the files.
+// acquisition path (stream.h), the calibration (calibration.h) and the DEM coarse-graining
+// (dem.h), as one Markdown report and the ladder's CSV. apps/cmd_bench.cpp only parses its
+// options and writes the files.
 #include <cstddef>
 #include <functional>
 #include <string>

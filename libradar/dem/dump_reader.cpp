@@ -182,15 +182,27 @@ bool DumpReader::next(DumpFrame& f) {
   return true;
 }
 
+// Only a file's first lines are read: its first frame's header (ITEM: TIME and UNITS may come
+// first), not its atoms.
 std::vector<std::string> order_dump_files(const std::vector<std::string>& paths) {
   std::vector<std::pair<long long, std::string>> first;
-  DumpReaderOptions opt;
-  opt.timestep_s = 1;  // only the step is looked at
   for (const std::string& p : paths) {
-    DumpReader r(p, opt);
-    DumpFrame f;
-    if (!r.next(f)) throw DataError(p, "holds no dump frame");
-    first.emplace_back(f.timestep, p);
+    LineReader lines(p);
+    std::string_view line;
+    long long step = 0;
+    bool found = false;
+    for (int n = 0; !found && n < 8 && lines.next(line);) {
+      if (trim(line).empty()) continue;
+      ++n;
+      if (item(line) != "TIMESTEP") continue;
+      const std::string_view v = lines.next(line) ? trim(line) : std::string_view{};
+      const auto r = std::from_chars(v.data(), v.data() + v.size(), step);
+      if (v.empty() || r.ec != std::errc() || r.ptr != v.data() + v.size())
+        throw DataError(fmt::format("{}:{}", p, lines.line_number()), "TIMESTEP: not followed by an integer step");
+      found = true;
+    }
+    if (!found) throw DataError(p, "holds no dump frame (no ITEM: TIMESTEP among its first lines)");
+    first.emplace_back(step, p);
   }
   std::stable_sort(first.begin(), first.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
   std::vector<std::string> out;

@@ -117,3 +117,14 @@ put("recording", "truth-and-gaps", bytes([0] * 30 + [1, 0, 0, 1, 1, 1] + [255] *
 
 # The target also parses the whole input (after the first byte) as a hello: a raw one.
 put("protocol", "raw-hello-json", b"\x00" + json.dumps(hello_int16).encode())
+
+# --- dem_dump: the first byte chooses --timestep (odd) or none; then a dump custom text.
+dem_header = "ITEM: TIMESTEP\n{step}\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS ff ff ff\n-0.01 0.01\n-0.01 0.01\n0 0.06\n"
+dem_atoms = "1 1 0.001 0.002 0.0015 0 0 -0.1 0.0015 1.3e-06\n2 2 -0.001 0 0.03 0 0 -1 0.005 0.004\n"
+dem_frame = dem_header.format(step=100, n=2) + "ITEM: ATOMS id type x y z vx vy vz radius mass\n" + dem_atoms
+put("dem_dump", "two-frames", b"\x01" + (dem_frame + "\n" + dem_frame.replace("100", "200", 1)).encode())
+put("dem_dump", "time-no-mass-scaled", b"\x00" + ("ITEM: TIME\n0.5\nITEM: UNITS\nsi\n" + dem_header.format(step=7, n=1) +
+    "ITEM: ATOMS vz xs ys zs type id radius vx vy\n-1 0.5 0.5 0.1 1 9 0.0015 0 0\n").encode())
+put("dem_dump", "bad-count", b"\x01" + dem_frame.replace("ATOMS\n2", "ATOMS\n3").encode())
+put("dem_dump", "bad-truncated", b"\x01" + dem_frame[:-30].encode())
+put("dem_dump", "bad-missing-radius", b"\x01" + dem_frame.replace(" radius", " r").encode())
