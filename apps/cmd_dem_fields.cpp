@@ -1,4 +1,7 @@
-// radar dem fields DUMP... -o FIELDS.h5   coarse-grained fields of a DEM run (docs/dem.md)
+// radar dem fields DUMP... -o FIELDS.h5   coarse-grained fields of a DEM run
+// radar dem cavity FIELDS.h5               the cavity's collapse, into /cavity
+// radar dem pressure FIELDS.h5             the kinetic-pressure length, into /pressure_profile
+// (docs/dem.md)
 #include <fmt/format.h>
 
 #include <memory>
@@ -6,7 +9,9 @@
 #include "apps/commands.h"
 #include "apps/progress.h"
 #include "libradar/base/errors.h"
+#include "libradar/dem/cavity.h"
 #include "libradar/dem/fields_file.h"
+#include "libradar/dem/pressure_profile.h"
 
 namespace radar::app {
 namespace {
@@ -71,6 +76,57 @@ Command add_dem_fields(CLI::App& dem, const std::string& command_line) {
   app->add_flag("-f,--force", a->force, "replace FIELDS.h5 if it exists");
   app->add_flag("-q,--quiet", a->quiet, "no progress or summary");
   return {app, [a, command_line]() { return run_fields(*a, command_line); }};
+}
+
+Command add_dem_cavity(CLI::App& dem, const std::string& /*command_line*/) {
+  struct Args {
+    std::string fields;
+    CavityOptions opt;
+    bool force = false, quiet = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto* app = dem.add_subcommand("cavity", "The cavity's profile and its collapse h = A (t_c - t)^alpha; writes /cavity");
+  app->add_option("fields", a->fields, "FIELDS.h5 of radar dem fields, updated in place (atomically)")->required();
+  app->add_option("--threshold", a->opt.threshold, "phi_RCP: the void's edge is where phi reaches half of it");
+  app->add_option("--min-radius", a->opt.min_radius_w, "the fit's smallest neck radius, in kernel widths w");
+  app->add_flag("-f,--force", a->force, "replace an existing /cavity");
+  app->add_flag("-q,--quiet", a->quiet, "print nothing on success");
+  return {app, [a]() {
+            const CavityResult r = analyse_cavity(read_fields_file(a->fields), a->opt);
+            write_cavity_group(a->fields, r, options_json(a->opt).dump(), a->force);
+            if (!a->quiet)
+              fmt::print("alpha {:.3f} +- {:.3f}, t_c {:.5f} +- {:.2g} s, neck at z {:.2f} mm ({:.2f} mm below the surface); "
+                         "fit over {} frames, t {:.5f} to {:.5f} s, residual RMS {:.3g} mm\n",
+                         r.alpha, r.alpha_sigma, r.collapse_time_s, r.collapse_time_sigma_s, 1e3 * r.collapse_z_m,
+                         1e3 * r.collapse_depth_m, r.fit_points, r.fit_start_s, r.fit_end_s, 1e3 * r.residual_rms_m);
+            return 0;
+          }};
+}
+
+Command add_dem_pressure(CLI::App& dem, const std::string& /*command_line*/) {
+  struct Args {
+    std::string fields;
+    PressureOptions opt;
+    bool force = false, quiet = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto* app = dem.add_subcommand("pressure", "The kinetic pressure ahead of the intruder and its decay length xi; "
+                                             "writes /pressure_profile");
+  app->add_option("fields", a->fields, "FIELDS.h5 of radar dem fields --intruder-type, updated in place (atomically)")
+      ->required();
+  app->add_option("--sector-width", a->opt.sector_width_m, "the sector's width D [m] (default: the intruder's diameter)");
+  app->add_option("--floor", a->opt.floor, "the fit ends where the mean scaled profile falls below this");
+  app->add_flag("-f,--force", a->force, "replace an existing /pressure_profile");
+  app->add_flag("-q,--quiet", a->quiet, "print nothing on success");
+  return {app, [a]() {
+            const PressureProfile p = analyse_pressure(read_fields_file(a->fields), a->opt);
+            write_pressure_group(a->fields, p, options_json(a->opt).dump(), a->force);
+            if (!a->quiet)
+              fmt::print("xi {:.3f} +- {:.2g} mm ({:.3f} D, D = {:.3g} mm) over {} frames, z' {:.2f} to {:.2f} mm\n",
+                         1e3 * p.decay_length_m, 1e3 * p.decay_length_sigma_m, p.decay_length_m / p.sector_width_m,
+                         1e3 * p.sector_width_m, p.frames_fitted, 1e3 * p.fit_from_m, 1e3 * p.fit_to_m);
+            return 0;
+          }};
 }
 
 }  // namespace radar::app

@@ -28,5 +28,7 @@ Command add_report(CLI::App& root, const std::string& command_line);
 // The `dem` family (docs/dem.md): main.cpp makes the parent `radar dem`; each adds one
 // subcommand under it.
 Command add_dem_fields(CLI::App& dem, const std::string& command_line);
+Command add_dem_cavity(CLI::App& dem, const std::string& command_line);
+Command add_dem_pressure(CLI::App& dem, const std::string& command_line);
 
 }  // namespace radar::app

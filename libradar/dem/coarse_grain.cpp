@@ -115,7 +115,7 @@ void CoarseGrainer::process(const DumpFrame& f, FieldFrame& out) {
   const FieldsOptions& o = setup_.options;
   for (auto* a : {&mass_, &p_rho_, &p_theta_, &p_z_, &kinetic_}) std::fill(a->begin(), a->end(), 0.0);
   out.time_s = f.time_s;
-  out.intruder_position_m.fill(NAN), out.intruder_velocity_mps.fill(NAN);
+  out.intruder_position_m.fill(NAN), out.intruder_velocity_mps.fill(NAN), out.intruder_radius_m = NAN;
   out.bed_particles = 0;
   bool intruder = false;
   for (std::size_t i = 0; i < f.size(); ++i) {
@@ -123,6 +123,7 @@ void CoarseGrainer::process(const DumpFrame& f, FieldFrame& out) {
       if (intruder) throw DataError(f.source, fmt::format("more than one particle of the intruder's type {}", o.intruder_type));
       intruder = true;
       out.intruder_position_m = {f.x[i], f.y[i], f.z[i]}, out.intruder_velocity_mps = {f.vx[i], f.vy[i], f.vz[i]};
+      out.intruder_radius_m = f.radius[i];
       continue;
     }
     const double dx = f.x[i] - o.axis_x_m, dy = f.y[i] - o.axis_y_m, rho_i = std::hypot(dx, dy);

@@ -62,6 +62,7 @@ struct FieldFrame {
   std::vector<double> packing_fraction, velocity_z_mps, velocity_rho_mps, kinetic_pressure_pa;
   // The intruder (FieldsOptions::intruder_type): NaN when that type is absent from the frame.
   std::array<double, 3> intruder_position_m{}, intruder_velocity_mps{};
+  double intruder_radius_m = 0;
   std::size_t bed_particles = 0;  // particles coarse-grained (all but the intruder)
 };
 

@@ -4,7 +4,7 @@
 
 #include <chrono>
 #include <cmath>
-#include <nlohmann/json.hpp>
+#include <filesystem>
 
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
@@ -22,6 +22,8 @@ struct FieldsWriter::Impl {
   h5::Node root;
   std::vector<h5::Node> fields;  // the four [T, Nz, Nr], then time_s, bed_particles
   std::vector<h5::Node> intruder;  // time_s, position_m, velocity_mps
+  h5::Node intruder_group;
+  double intruder_radius = NAN;  // the first seen
   hsize_t rows = 0;
   Impl(const std::string& path, bool overwrite) : file(path, overwrite) {}
 };
@@ -49,7 +51,8 @@ FieldsWriter::FieldsWriter(const std::string& path, const FieldsSetup& s, const 
   m.fields.push_back(detail::create_extendable(m.root, "time_s", H5T_IEEE_F64LE, {}, 256));
   m.fields.push_back(detail::create_extendable(m.root, "bed_particles", H5T_STD_I64LE, {}, 256));
   if (o.intruder_type > 0) {
-    const h5::Node g = h5::create_group(m.root, "intruder");
+    m.intruder_group = h5::create_group(m.root, "intruder");
+    const h5::Node& g = m.intruder_group;
     h5::write_int_attr(g, "type", o.intruder_type);
     m.intruder.push_back(detail::create_extendable(g, "time_s", H5T_IEEE_F64LE, {}, 256));
     m.intruder.push_back(detail::create_extendable(g, "position_m", H5T_IEEE_F64LE, {3}, 256));
@@ -70,13 +73,15 @@ void FieldsWriter::append(const FieldFrame& f) {
     detail::append_rows(m.intruder[0], m.rows, 1, H5T_NATIVE_DOUBLE, &f.time_s);
     detail::append_rows(m.intruder[1], m.rows, 1, H5T_NATIVE_DOUBLE, f.intruder_position_m.data());
     detail::append_rows(m.intruder[2], m.rows, 1, H5T_NATIVE_DOUBLE, f.intruder_velocity_mps.data());
+    if (std::isnan(m.intruder_radius)) m.intruder_radius = f.intruder_radius_m;
   }
   ++m.rows;
 }
 
 void FieldsWriter::commit() {
   Impl& m = *impl_;
-  m.fields.clear(), m.intruder.clear();
+  if (m.intruder_group.handle.valid()) h5::write_double_attr(m.intruder_group, "radius_m", m.intruder_radius);
+  m.fields.clear(), m.intruder.clear(), m.intruder_group = {};
   h5::close_file(m.root);
   m.file.commit();
 }
@@ -103,16 +108,30 @@ FieldsFile read_fields_file(const std::string& path) {
     const h5::Node g = h5::open_group(f, "intruder");
     r.intruder_position_m = h5::read_doubles(g, "position_m", {t, 3});
     r.intruder_velocity_mps = h5::read_doubles(g, "velocity_mps", {t, 3});
+    r.intruder_radius_m = h5::read_double_attr_or(g, "radius_m", NAN);
   }
   return r;
 }
 
-std::string fields_options_json(const FieldsOptions& o, const DumpReaderOptions& d) {
-  nlohmann::json j;
-  for (const auto& f : FieldsOptions::fields()) j[f.key] = f.get(o);
-  for (const auto& f : DumpReaderOptions::fields())
-    j[f.key] = std::isnan(f.get(d)) ? nlohmann::json(nullptr) : nlohmann::json(f.get(d));
-  return j.dump();
+void add_fields_group(const std::string& path, const std::string& name, bool overwrite,
+                      const std::function<void(const h5::Node&)>& fill) {
+  {
+    const h5::Node f = h5::open_file(path);
+    if (h5::read_string_attr_or(f, "format", "") != kFieldsFormat)
+      h5::fail(path, "", fmt::format("not a fields file (format '{}'; radar dem fields writes them)", kFieldsFormat));
+    if (h5::exists(f, name) && !overwrite)
+      throw DataError(path, fmt::format("/{} exists (an earlier analysis): --force to replace it", name));
+  }
+  AtomicFile out(path, true);
+  std::filesystem::copy_file(path, out.temp_path(), std::filesystem::copy_options::overwrite_existing);
+  {
+    h5::Node f = h5::open_file_for_update(out.temp_path());
+    if (h5::exists(f, name) && H5Ldelete(f.id(), name.c_str(), H5P_DEFAULT) < 0)
+      throw DataError(path, fmt::format("/{}: cannot replace: {}", name, h5::hdf5_error()));
+    fill(h5::create_group(f, name));
+    h5::close_file(f);
+  }
+  out.commit();
 }
 
 FieldsSummary write_fields(const std::vector<std::string>& dumps, const std::string& out, const FieldsOptions& opt,
@@ -136,7 +155,9 @@ FieldsSummary write_fields(const std::vector<std::string>& dumps, const std::str
         sum.setup = setup_fields(opt, frame);
         cg = std::make_unique<CoarseGrainer>(sum.setup);
         Provenance p = prov;
-        p.options_json = fields_options_json(sum.setup.options, dump_opt);
+        nlohmann::json j = options_json(sum.setup.options);
+        j.update(options_json(dump_opt));
+        p.options_json = j.dump();
         writer = std::make_unique<FieldsWriter>(out, sum.setup, p, overwrite);
       }
       if (frame.time_s < last)

@@ -4,15 +4,20 @@
 // axis_m [2], particle_density_kg_m3, toolkit_version, command_line, options; datasets time_s
 // [T], rho_m [Nr], z_m [Nz], packing_fraction, velocity_z_mps, velocity_rho_mps,
 // kinetic_pressure_pa [T, Nz, Nr], bed_particles [T]; with an intruder type, intruder/time_s
-// [T], intruder/position_m [T, 3], intruder/velocity_mps [T, 3] (NaN where it is absent).
+// [T], intruder/position_m [T, 3], intruder/velocity_mps [T, 3] (NaN where it is absent) and
+// its attribute radius_m (NaN if it never appeared).
 // Written frame by frame under a temporary name, renamed on success.
+#include <cmath>
 #include <cstddef>
 #include <functional>
+#include <limits>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "libradar/dem/coarse_grain.h"
+#include "libradar/recording/hdf5_io.h"
 #include "libradar/recording/recording.h"
 
 namespace radar {
@@ -40,6 +45,7 @@ struct FieldsFile {
   std::vector<double> time_s, rho_m, z_m;
   std::vector<double> packing_fraction, velocity_z_mps, velocity_rho_mps, kinetic_pressure_pa;  // [T, Nz, Nr]
   std::vector<double> intruder_position_m, intruder_velocity_mps;  // [T, 3]; empty without an intruder
+  double intruder_radius_m = std::numeric_limits<double>::quiet_NaN();
   std::size_t frames() const { return time_s.size(); }
   std::size_t at(std::size_t t, std::size_t k, std::size_t j) const { return (t * z_m.size() + k) * rho_m.size() + j; }
 };
@@ -60,7 +66,21 @@ FieldsSummary write_fields(const std::vector<std::string>& dumps, const std::str
                            const DumpReaderOptions& dump_opt, const Provenance& prov, bool overwrite,
                            const FieldsProgress& progress = {});
 
-// The effective options as JSON (provenance).
-std::string fields_options_json(const FieldsOptions& resolved, const DumpReaderOptions& dump_opt);
+// Adds (or with overwrite replaces) the group `name` in a fields file, atomically: a copy is
+// edited by `fill(group)` and renamed over it, so a crash leaves the old file whole. DataError
+// if the group exists and !overwrite, or the file is no fields file.
+void add_fields_group(const std::string& path, const std::string& name, bool overwrite,
+                      const std::function<void(const h5::Node&)>& fill);
+
+// Options as a JSON object of their fields (provenance): {"key": value, ...}, NaN as null.
+template <class O>
+nlohmann::json options_json(const O& o) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& f : O::fields()) {
+    const double v = f.get(o);
+    j[f.key] = std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v);
+  }
+  return j;
+}
 
 }  // namespace radar

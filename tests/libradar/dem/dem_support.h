@@ -99,3 +99,33 @@ inline std::vector<Particle> stratified_packing(double half, double height, doub
 }
 
 }  // namespace radar::test
+
+#include "libradar/dem/fields_file.h"
+
+namespace radar::test {
+
+// Frames coarse-grained in memory into what read_fields_file would give (no file).
+inline FieldsFile fields_of(const std::vector<DumpFrame>& frames, FieldsOptions opt) {
+  const FieldsSetup s = setup_fields(opt, frames.front());
+  CoarseGrainer cg(s);
+  FieldsFile f;
+  f.width_m = s.options.width_m, f.particle_density_kg_m3 = s.options.particle_density_kg_m3;
+  f.rho_m = s.grid.rho_m, f.z_m = s.grid.z_m;
+  FieldFrame out;
+  for (const DumpFrame& frame : frames) {
+    cg.process(frame, out);
+    f.time_s.push_back(frame.time_s);
+    f.packing_fraction.insert(f.packing_fraction.end(), out.packing_fraction.begin(), out.packing_fraction.end());
+    f.velocity_z_mps.insert(f.velocity_z_mps.end(), out.velocity_z_mps.begin(), out.velocity_z_mps.end());
+    f.velocity_rho_mps.insert(f.velocity_rho_mps.end(), out.velocity_rho_mps.begin(), out.velocity_rho_mps.end());
+    f.kinetic_pressure_pa.insert(f.kinetic_pressure_pa.end(), out.kinetic_pressure_pa.begin(), out.kinetic_pressure_pa.end());
+    if (opt.intruder_type > 0) {
+      f.intruder_position_m.insert(f.intruder_position_m.end(), out.intruder_position_m.begin(), out.intruder_position_m.end());
+      f.intruder_velocity_mps.insert(f.intruder_velocity_mps.end(), out.intruder_velocity_mps.begin(), out.intruder_velocity_mps.end());
+      if (std::isnan(f.intruder_radius_m)) f.intruder_radius_m = out.intruder_radius_m;
+    }
+  }
+  return f;
+}
+
+}  // namespace radar::test
