@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# radar dem cavity and radar dem pressure end to end, on synthetic dumps with a known answer
+# (tests/cli/dem_synth.py): /cavity and /pressure_profile written into FIELDS.h5 atomically and
+# replaced only with --force, alpha and xi within 4 sigma of the truth; a run without a
+# pinch-off or without an intruder exits 1, a file that is no fields file exits 2.
+# Usage: dem_analyses.sh RADAR_BINARY SOURCE_DIR
+source "$(dirname "$0")/common.bash"
+/usr/bin/python3 -c "import numpy, h5py" 2>/dev/null || { echo "skipped: no numpy/h5py"; exit 0; }
+
+mkdir -p "$tmp/c" "$tmp/p"
+/usr/bin/python3 "$src/tests/cli/dem_synth.py" collapse "$tmp/c" && /usr/bin/python3 "$src/tests/cli/dem_synth.py" pressure "$tmp/p" ||
+  fail "dem_synth.py"
+"$radar" dem fields "$tmp"/c/dump.*.txt -o "$tmp/c.h5" --timestep 1e-6 --axis 0,0 -q || fail "fields (collapse)"
+"$radar" dem cavity "$tmp/c.h5" >"$tmp/out" 2>"$tmp/err" || fail "cavity: $(cat "$tmp/err")"
+grep -q "^alpha 0\.[0-9]* +- " "$tmp/out" || fail "cavity printed: $(cat "$tmp/out")"
+"$radar" dem fields "$tmp/p/dump.sphere.txt" -o "$tmp/p.h5" --timestep 1e-6 --axis 0,0 --intruder-type 2 -q ||
+  fail "fields (pressure)"
+"$radar" dem pressure "$tmp/p.h5" -q || fail "pressure"
+/usr/bin/python3 - "$tmp/c.h5" "$tmp/p.h5" <<'PY' || fail "/cavity, /pressure_profile"
+import sys, h5py, numpy as np
+c = h5py.File(sys.argv[1], "r")["cavity"]
+a = dict(c.attrs)
+assert abs(a["alpha"] - 0.42) < 4 * a["alpha_sigma"], a
+assert abs(a["collapse_time_s"] - 0.05) < 4 * a["collapse_time_sigma_s"], a
+assert abs(a["collapse_z_m"] - 0.035) < 0.0095 and a["threshold"] == 0.64 and a["fit_points"] >= 10, a
+assert abs(a["collapse_depth_m"] - (a["surface_z_m"] - a["collapse_z_m"])) < 1e-12, a
+assert c["profile_m"].shape == (22, len(h5py.File(sys.argv[1], "r")["z_m"])), c["profile_m"].shape
+p = h5py.File(sys.argv[2], "r")["pressure_profile"]
+b = dict(p.attrs)
+assert abs(b["decay_length_m"] - 4e-3) < 4 * b["decay_length_sigma_m"], b
+assert p["scaled"].shape == (11, len(p["z_prime_m"])) and np.nanmax(p["scaled"][:]) == 1, p["scaled"].shape
+assert b["fit_range_m"][0] > b["fit_range_m"][1] and b["sector_width_m"] == 0.01, b
+PY
+# Replaced only with --force; a refused run leaves the file as it was.
+cp "$tmp/c.h5" "$tmp/before.h5"
+expect 2 "" "/cavity exists" -- "$radar" dem cavity "$tmp/c.h5"
+cmp -s "$tmp/c.h5" "$tmp/before.h5" || fail "a refused analysis changed the file"
+"$radar" dem cavity "$tmp/c.h5" --force --threshold 0.6 -q || fail "--force"
+/usr/bin/python3 -c "import h5py,sys; assert h5py.File(sys.argv[1])['cavity'].attrs['threshold'] == 0.6" "$tmp/c.h5" ||
+  fail "--force did not replace /cavity"
+no_temporaries
+# The bundled LIGGGHTS dump: a sphere barely in, no pinch-off, too few frames ahead of it.
+"$radar" dem fields "$src/data-samples/dem_pour.dump" -o "$tmp/pour.h5" --timestep 2e-6 --axis 0,0 -q || fail "pour"
+expect 1 "" "processing failed" -- "$radar" dem cavity "$tmp/pour.h5"
+expect 1 "" "no intruder" -- "$radar" dem pressure "$tmp/pour.h5"
+expect 2 "" "not an HDF5 file" -- "$radar" dem cavity "$tmp/p/dump.sphere.txt"
+expect 2 "" "not 'radar-dem-fields'" -- "$radar" dem pressure "$src/data-samples/drop_h20cm.h5"
+expect 2 "" "cavity.threshold" -- "$radar" dem cavity "$tmp/c.h5" --force --threshold 2
+echo "dem analyses: ok"
