@@ -79,7 +79,7 @@ TEST_CASE("DEM dump: columns in any order, many frames per file, the step times 
   CHECK_FALSE(r.next(f));
 }
 
-TEST_CASE("DEM dump: ITEM: TIME is the frame's time; no mass column; scaled coordinates") {
+TEST_CASE("DEM dump: ITEM: TIME is the frame's time, no mass column, scaled coordinates") {
   test::TempDir d;
   test::DumpText o;
   o.time = true, o.mass = false;
