@@ -166,6 +166,10 @@ CavityResult analyse_cavity(const FieldsFile& f, const CavityOptions& opt) {
   std::vector<double> ts, hs;
   for (std::size_t t = peak; t < closing; ++t)
     if (r.neck_radius_m[t] >= opt.min_radius_w * f.width_m) ts.push_back(f.time_s[t]), hs.push_back(r.neck_radius_m[t]);
+  if (!hs.empty() && hs.back() > hs.front() * 2 / 3)
+    throw ProcessingError(fmt::format("the neck does not collapse: {:.3g} mm at its widest, {:.3g} mm at t = {:.5g} s, "
+                                      "its last frame of at least {} w before it shuts",
+                                      1e3 * hs.front(), 1e3 * hs.back(), ts.back(), opt.min_radius_w));
   if (ts.size() < 5)
     throw ProcessingError(fmt::format("the collapse spans {} frames with a neck of at least {} w (5 needed): dump more often",
                                       ts.size(), opt.min_radius_w));

@@ -22,7 +22,7 @@ namespace radar {
 
 struct CavityOptions {
   double threshold = 0.64;    // phi_RCP: the void's edge is where phi reaches threshold / 2, (0, 1]
-  double min_radius_w = 3.0;  // the fit's smallest neck radius, in units of the kernel's w, [0, 100]
+  double min_radius_w = 2.0;  // the fit's smallest neck radius, in units of the kernel's w, [0, 100]
   static const std::vector<Field<CavityOptions>>& fields();
   void validate() const;
 };
@@ -48,7 +48,8 @@ struct CavityResult {
 // half the largest row's, linear between rows; NaN if none does.
 double free_surface_z(const FieldsFile& fields);
 
-// ProcessingError when there is no void, no pinch-off, or fewer than 5 frames to fit.
+// ProcessingError when there is no void, no pinch-off, fewer than 5 frames to fit, or a neck
+// that does not narrow to 2/3 of its widest over them (a void shut at once, or noise's).
 CavityResult analyse_cavity(const FieldsFile& fields, const CavityOptions& opt);
 
 // Adds /cavity to the fields file (atomically: a copy edited and renamed over it). DataError

@@ -89,11 +89,11 @@ PressureProfile analyse_pressure(const FieldsFile& f, const PressureOptions& opt
   std::vector<bool> used(frames, false);
   double lo = INFINITY, hi = -INFINITY;
   for (std::size_t t = 0; t < frames; ++t) {
-    const double zi = f.intruder_position_m[3 * t + 2];
-    used[t] = std::isfinite(zi) && !(zi > surface);
+    const double zi = f.intruder_position_m[3 * t + 2], vz = f.intruder_velocity_mps[3 * t + 2];
+    used[t] = std::isfinite(zi) && !(zi > surface) && vz < 0;  // in the bed, going down: "ahead" is below
     if (used[t]) lo = std::min(lo, zi), hi = std::max(hi, zi);
   }
-  if (!(lo <= hi)) throw ProcessingError("the intruder is never below the free surface");
+  if (!(lo <= hi)) throw ProcessingError("the intruder is never below the free surface and going down");
   const long m0 = long(std::floor((f.z_m.front() - hi) / dz)), m1 = long(std::ceil((f.z_m.back() - lo) / dz));
   for (long m = m0; m <= m1; ++m) p.z_prime_m.push_back(double(m) * dz);
   const std::size_t nm = p.z_prime_m.size();

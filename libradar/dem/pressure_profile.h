@@ -3,7 +3,7 @@
 // averaged over a sector of width D about the axis (the rings rho <= D/2, area-weighted), in
 // the intruder's co-moving frame z' = z - z_i(t), divided by its largest value per frame,
 // decays as exp(-|z'| / xi) ahead of (below) the intruder.
-//   - frames used: the intruder present and its centre below the free surface;
+//   - frames used: the intruder present, its centre below the free surface, going down;
 //   - the window, chosen by the mean scaled profile: from 2w below its peak ahead of the
 //     intruder (the kernel's reach: above that the peak's smoothing bends it) down to where it
 //     first falls below `floor`;

@@ -24,23 +24,24 @@ double void_radius(double z, double t) {
   return std::min(22e-3, h + 0.4 * std::max(0.0, std::abs(z - kZc) - 8e-3));
 }
 
-// Frames every 2.5 ms to just after t_c, each a fresh random packing with the void carved.
-std::vector<DumpFrame> collapse_frames(std::uint64_t seed) {
+// Frames every 2.5 ms to just after t_c, each a fresh random packing with the void carved;
+// `sudden`: the neck keeps its 12 mm and shuts at t_c at once.
+std::vector<DumpFrame> collapse_frames(std::uint64_t seed, bool sudden = false) {
   std::vector<DumpFrame> frames;
   for (int n = 0; n <= 21; ++n) {
     const double t = 2.5e-3 * n;
     std::vector<test::Particle> bed;
     for (const auto& p : test::stratified_packing(11 * kCell, 22 * kCell, kCell, kR, 92, seed * 100 + n))
-      if (std::hypot(p.x, p.y) >= void_radius(p.z, t)) bed.push_back(p);
+      if (std::hypot(p.x, p.y) >= void_radius(p.z, sudden && t < kTc ? 0.0 : t)) bed.push_back(p);
     frames.push_back(test::to_frame(bed, t));
   }
   return frames;
 }
 
-FieldsFile collapse_fields(std::uint64_t seed) {
+FieldsFile collapse_fields(std::uint64_t seed, bool sudden = false) {
   FieldsOptions o;
   o.axis_x_m = o.axis_y_m = 0;
-  return test::fields_of(collapse_frames(seed), o);
+  return test::fields_of(collapse_frames(seed, sudden), o);
 }
 
 }  // namespace
@@ -62,14 +63,18 @@ TEST_CASE("DEM cavity: a known collapse gives alpha with an honest sigma") {
     CHECK(r.collapse_depth_m == Approx(r.surface_z_m - r.collapse_z_m));
     CHECK(r.alpha_sigma > 0);
     CHECK(std::abs(r.alpha - kAlpha) < 4 * r.alpha_sigma);  // 4 sigma: 1 in 16 000 by chance
-    CHECK(std::abs(r.collapse_time_s - kTc) < 4 * r.collapse_time_sigma_s);
+    // The kernel shuts a neck narrower than about 1.6 w early, and reads the ones fitted down
+    // to 2w a little narrow: t_c comes early by up to the time from 1.6 w to 0,
+    // (1.6 w / A)^(1/alpha) = 1.1 ms, which its sigma does not hold.
+    CHECK(std::abs(r.collapse_time_s - kTc) < 4 * r.collapse_time_sigma_s + 1.1e-3);
     pull2 += std::pow((r.alpha - kAlpha) / r.alpha_sigma, 2);
     REQUIRE(r.profile_m.size() == f.frames() * f.z_m.size());
   }
   // The pulls' RMS over the seeds: near 1 for an honest sigma; 4 seeds give it a spread of
   // about 1/sqrt(8), so (0.3, 2) rejects a sigma wrong by a factor of 2 or more. (Over 16
-  // seeds: RMS 1.18, alpha 0.408 on average, the kernel's bias at the narrowest necks fitted
-  // a third of a sigma; the linearised covariance's sigmas gave an RMS of 1.46.)
+  // seeds: RMS 1.30, alpha 0.412 on average with sigma 0.026, the kernel's bias at the
+  // narrowest necks fitted a third of a sigma; the linearised covariance's sigmas were 1.4 x
+  // smaller. Starting from a neck of 5w instead of 8w: alpha 0.48 +- 0.12, RMS 0.85.)
   const double rms = std::sqrt(pull2 / seeds);
   INFO("pull RMS " << rms);
   CHECK(rms > 0.3);
@@ -92,6 +97,8 @@ TEST_CASE("DEM cavity: no void, or no pinch-off, is a processing error") {
     frames[n] = test::to_frame(ps, 1e-3 * n);
   }
   CHECK_THROWS_WITH(analyse_cavity(test::fields_of(frames, o), {}), Catch::Contains("never pinches off"));
+  // A neck that keeps its width and shuts at once: no collapse to fit.
+  CHECK_THROWS_WITH(analyse_cavity(collapse_fields(5, true), {}), Catch::Contains("the neck does not collapse"));
   CavityOptions bad;
   bad.threshold = 0;
   CHECK_THROWS_WITH(analyse_cavity(bed, bad), Catch::Contains("cavity.threshold = 0"));
