@@ -31,6 +31,24 @@ assert abs(b["decay_length_m"] - 4e-3) < 4 * b["decay_length_sigma_m"], b
 assert p["scaled"].shape == (11, len(p["z_prime_m"])) and np.nanmax(p["scaled"][:]) == 1, p["scaled"].shape
 assert b["fit_range_m"][0] > b["fit_range_m"][1] and b["sector_width_m"] == 0.01, b
 PY
+# A fields file as another tool writes it with h5py (float32 fields, a 32-bit version, a
+# 1-element width, variable-length strings): read alike, alpha as from the original.
+/usr/bin/python3 - "$tmp/c.h5" "$tmp/h5py.h5" <<'PY' || fail "h5py copy"
+import sys, h5py, numpy as np
+src, dst = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "w")
+dst.attrs["format"] = "radar-dem-fields"
+dst.attrs["format_version"] = np.int32(1)
+dst.attrs["width_m"] = np.array([src.attrs["width_m"]])
+dst.attrs["particle_density_kg_m3"] = src.attrs["particle_density_kg_m3"]
+for name in ("time_s", "rho_m", "z_m", "packing_fraction", "velocity_z_mps", "velocity_rho_mps", "kinetic_pressure_pa"):
+    dst[name] = src[name][:].astype(np.float32 if src[name].ndim == 3 else np.float64)
+PY
+"$radar" dem cavity "$tmp/h5py.h5" >"$tmp/out2" 2>"$tmp/err" || fail "cavity of an h5py file: $(cat "$tmp/err")"
+/usr/bin/python3 -c "
+import sys, h5py
+a, b = (h5py.File(p, 'r')['cavity'].attrs for p in sys.argv[1:])
+assert abs(a['alpha'] - b['alpha']) < 0.1 * a['alpha_sigma'], (a['alpha'], b['alpha'])" "$tmp/c.h5" "$tmp/h5py.h5" ||
+  fail "float32 fields moved alpha"
 # Replaced only with --force; a refused run leaves the file as it was.
 cp "$tmp/c.h5" "$tmp/before.h5"
 expect 2 "" "/cavity exists" -- "$radar" dem cavity "$tmp/c.h5"
