@@ -1,7 +1,8 @@
 #pragma once
-// Synthetic DEM frames for the dem tests: particles, their `dump custom` text, and a uniform
+// Synthetic DEM frames for the dem tests: particles, their `dump custom` text, a uniform
 // random packing (one particle at a uniform random place in each cell of a cubic lattice: a
-// uniform density in expectation, with far smaller count fluctuations than a Poisson gas).
+// uniform density in expectation, with far smaller count fluctuations than a Poisson gas),
+// and frames coarse-grained into a fields file in memory.
 #include <cmath>
 #include <fstream>
 #include <random>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "libradar/dem/dump_reader.h"
+#include "libradar/dem/fields_file.h"
 
 namespace radar::test {
 
@@ -98,11 +100,6 @@ inline std::vector<Particle> stratified_packing(double half, double height, doub
   return ps;
 }
 
-}  // namespace radar::test
-
-#include "libradar/dem/fields_file.h"
-
-namespace radar::test {
 
 // Frames coarse-grained in memory into what read_fields_file would give (no file).
 inline FieldsFile fields_of(const std::vector<DumpFrame>& frames, FieldsOptions opt) {
