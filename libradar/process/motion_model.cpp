@@ -89,6 +89,7 @@ struct Decider {
   std::vector<ReceiverCorrection> drift_iq;
   double drift_misfit_m = 0, drift_chi2 = 0;
   std::string wander() const;
+  std::string free_misfit() const;
   void keep_vertical(std::optional<Tracked>& joint_paths, const std::string& why);
 };
 
@@ -282,8 +283,18 @@ std::string Decider::wander() const {
                         SavitzkyGolay(out.tracked.half, opt.smoothing.degree).noise_gain());
 }
 
+// With more receivers than unknowns the free solve has a misfit of its own: lateral motion
+// that explains the vertical model's misfit leaves none. "" when it fits, else why not.
+std::string Decider::free_misfit() const {
+  if (info.num_receivers() <= 3) return "";
+  const Adequacy a = adequacy(out.tracked, out.snr, lambda, opt.smoothing.degree, 3);
+  if (a.fits(opt.vertical)) return "";
+  return fmt::format("free 3-D model: it misfits too: {:.1f} um of path misfit beyond the noise (reduced chi-square {:.1f})",
+                     1e6 * a.misfit_m, a.reduced_chi2);
+}
+
 // The vertical model misfits, but lateral motion does not explain the misfit either (the 3-D
-// solve wanders as no sphere moves): an echo, crosstalk or drifting offsets are likelier, and
+// solve wanders as no sphere moves, or misfits itself): an echo, crosstalk or drifting offsets are likelier, and
 // the vertical model, which holds x and y, is the better of the two (on the bench's effects:
 // heights 3-5 times closer, docs/processing.md). Its misfit goes into the sigmas
 // (process/uncertainty).
@@ -304,9 +315,10 @@ void Decider::keep_vertical(std::optional<Tracked>& joint_paths, const std::stri
   }
   out.implausible = implausible(out.tracked, info.scene);
   res.diagnostics.push_back(fmt::format(
-      "lateral motion does not explain the vertical model's misfit either (the 3-D solve wanders as no falling sphere "
-      "moves: an echo, crosstalk, drifting DC offsets or an IQ correction in error are likelier): kept the vertical "
-      "model{}, its {:.1f} um of path misfit carried in the sigmas",
+      "lateral motion does not explain the vertical model's misfit either (the 3-D solve {}: an echo, crosstalk, "
+      "drifting DC offsets or an IQ correction in error are likelier): kept the vertical model{}, its {:.1f} um of path "
+      "misfit carried in the sigmas",
+      why.find("wander") != std::string::npos ? "wanders as no falling sphere moves" : "misfits as well",
       drift_paths ? " with drifting DC offsets" : "", 1e6 * res.vertical_misfit_m));
   candidate("vertical (misfit unexplained by lateral motion)", "plausibility of the trajectory",
             out.implausible.empty() ? "chosen" : "rejected: " + out.implausible);
@@ -390,7 +402,7 @@ ModelDecision decide_motion_model(RecordingReader& rd, const RecordingInfo& info
   if (!d.out.implausible.empty() && !d.vertical && d.vertical_iq && rq.motion == Motion::Auto)
     d.fall_back_to_vertical(joint_paths);
   else if (!d.vertical && d.vertical_iq && rq.motion == Motion::Auto)
-    if (const std::string w = d.wander(); !w.empty()) d.keep_vertical(joint_paths, w);
+    if (const std::string w = d.wander().empty() ? d.free_misfit() : d.wander(); !w.empty()) d.keep_vertical(joint_paths, w);
   d.out.vertical = d.vertical;
   return std::move(d.out);
 }

@@ -83,12 +83,29 @@ class ReceiverErrors {
   std::array<double, kSources> err_{};
 };
 
-// Row k of the paths' Jacobian at p and the product of the two legs' lengths (the amplitude's 1 / (r_tx r_rx)).
-void jacobian(const Geometry& g, const BedModel& bed, const Vec3& p, Jacobian& H, std::vector<double>& range2) {
-  visit_paths(g, bed, p, [&](std::size_t k, double, const Vec3& grad, double) {
+// Row k of the paths' Jacobian at p, the model's path and the product of the two legs' lengths
+// (the amplitude's 1 / (r_tx r_rx)).
+void jacobian(const Geometry& g, const BedModel& bed, const Vec3& p, Jacobian& H, std::vector<double>& path,
+              std::vector<double>& range2) {
+  visit_paths(g, bed, p, [&](std::size_t k, double d, const Vec3& grad, double) {
     H.row(Eigen::Index(k)) = grad.transpose();
+    path[k] = d;
     range2[k] = (p - g.tx).norm() * (p - g.rx[k]).norm();
   });
+}
+
+// What the located model leaves in the paths beyond their noise, locally: the residuals'
+// mean square over a window of +-half samples less the noise's, >= 0 [m^2]; r2[j] the mean
+// square residual of sample j over the receivers, noise2 what the noise alone leaves there.
+std::vector<double> local_misfit2(const std::vector<double>& r2, const std::vector<double>& noise2, std::size_t half) {
+  const std::size_t M = r2.size();
+  std::vector<double> out(M), cum(M + 1, 0.0), cum_noise(M + 1, 0.0);
+  for (std::size_t j = 0; j < M; ++j) cum[j + 1] = cum[j] + r2[j], cum_noise[j + 1] = cum_noise[j] + noise2[j];
+  for (std::size_t j = 0; j < M; ++j) {
+    const std::size_t a = j > half ? j - half : 0, b = std::min(M, j + half + 1);
+    out[j] = std::max(0.0, (cum[b] - cum[a] - cum_noise[b] + cum_noise[a]) / double(b - a));
+  }
+  return out;
 }
 
 // The locate's response to the paths: z alone (3 x R, rows x and y zero) or all three.
@@ -134,23 +151,41 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
   std::vector<std::vector<double>> dz(R * kSources, std::vector<double>(M));
   tr.position_sigma_m.assign(M, Vec3::Zero());
   Jacobian H(Eigen::Index(R), 3);
-  std::vector<double> range2(R);
+  std::vector<double> range2(R), model(R), r2(M), noise2(M);
+  std::vector<Vec3> gain2(M);  // sum over the receivers of G_k^2: a path error common to all in position
+  const double unknowns = in.z_only ? 1.0 : 3.0;
   for (std::size_t j = 0; j < M; ++j) {
-    jacobian(info.geometry, bed, tr.position_m[j], H, range2);
+    jacobian(info.geometry, bed, tr.position_m[j], H, model, range2);
     const auto G = response(H, in.z_only);
     Vec3 var = Vec3::Zero();
+    gain2[j].setZero();
+    r2[j] = noise2[j] = 0;
     for (std::size_t k = 0; k < R; ++k) {
       const Vec3 gk = G.col(Eigen::Index(k));
+      gain2[j] += gk.cwiseAbs2();
       // The noise is the rest's; the signal falls as 1 / (r_tx r_rx) away from the antennas.
-      var += gk.cwiseAbs2() * std::pow(in.path_sigma_m[k] * range2[k] / rest_range2[k], 2);
+      const double noise = in.path_sigma_m[k] * range2[k] / rest_range2[k];
+      var += gk.cwiseAbs2() * noise * noise;
+      r2[j] += std::pow(tr.path_m[j * R + k] - model[k], 2) / double(R);
+      noise2[j] += noise * noise * (double(R) - unknowns) / double(R) / double(R);
       const auto& e = rx[k].at(tr.time_s[j], tr.path_m[j * R + k] - rest_path[k], range2[k]);
       for (std::size_t s = 0; s < kSources; ++s) {
         var += gk.cwiseAbs2() * e[s] * e[s];
         dz[k * kSources + s][j] = gk.z() * e[s];
       }
     }
-    tr.position_sigma_m[j] = var.cwiseSqrt();
-    if (in.z_only) tr.position_sigma_m[j].head<2>().setConstant(std::numeric_limits<double>::quiet_NaN());
+    tr.position_sigma_m[j] = var;
+  }
+  // A distortion the model does not describe (an echo, crosstalk, wandering offsets) shows in
+  // the residuals only in part: of an error of s per path, R - unknowns parts in R are left in
+  // the residuals, the rest moved the position; so each sample's position takes the local
+  // misfit times R / (R - unknowns) per path. Over a window of the smoothing's length x 5.
+  const std::vector<double> m2 = local_misfit2(r2, noise2, 5 * in.independent);
+  for (std::size_t j = 0; j < M; ++j) {
+    Vec3& v = tr.position_sigma_m[j];
+    if (double(R) > unknowns) v += gain2[j] * m2[j] * double(R) / (double(R) - unknowns);
+    v = v.cwiseSqrt();
+    if (in.z_only) v.head<2>().setConstant(std::numeric_limits<double>::quiet_NaN());
   }
   ImpactResult& im = res.impact;
   if (im.speed_source != "fit") return;
