@@ -68,6 +68,8 @@ Command add_calibrate(CLI::App& root, const std::string& command_line) {
                   "a stage run REC.h5,STAGE.csv: the target moved through the CSV's positions (t_s,x_m,y_m,z_m) (repeat)");
   app->add_option("--prior-sigma", args->opt.prior_sigma_m,
                   "1-sigma of the nominal antenna positions [m] (the tape measure's), 0 = the data alone");
+  app->add_option("--poorly-determined", args->opt.poorly_determined_m,
+                  "name the antennas' directions known worse than this 1-sigma [m] as poorly determined");
   app->add_flag("--fixed-receivers", args->fixed_receivers,
                 "hold each receiver's gain and skew at the scene's receiver_constants (or its own fits) instead of fitting them");
   app->add_option("--points-per-run", args->opt.max_points_per_run, "block means of each drop in the joint fit");

@@ -315,34 +315,48 @@ void solve_iq(ceres::Problem& problem, Unknowns& u, const CalibrationOptions& op
                                         summary.termination_type == ceres::CONVERGENCE ? "converged" : summary.message));
 }
 
-// The unknowns in column order, with their names.
+// The unknowns in column order, with their names and physical scales (observability.h).
 struct Columns {
   std::vector<double*> blocks;
   std::vector<std::string> names;
-  void add(double* p, const std::vector<std::string>& n) {
+  std::vector<double> scale;
+  void add(double* p, const std::vector<std::string>& n, const std::vector<double>& s) {
     blocks.push_back(p);
     names.insert(names.end(), n.begin(), n.end());
+    scale.insert(scale.end(), s.begin(), s.end());
   }
+  void add(double* p, const std::vector<std::string>& n, double s) { add(p, n, std::vector<double>(n.size(), s)); }
+  Eigen::VectorXd scales() const { return Eigen::Map<const Eigen::VectorXd>(scale.data(), Eigen::Index(scale.size())); }
 };
 
+// The scales: an antenna coordinate its distance from the field (a sigma beyond it leaves the
+// antenna anywhere in the room), a gain 1 and a skew 1 rad, a release time (clock offset) the
+// run's fall, a receiver's offsets and amplitude coefficients its amplitude, a phase 1 rad.
 Columns columns(Unknowns& u, const std::vector<CalibrationRun>& runs, const CalibrationOptions& opt) {
   const std::size_t R = u.rx.size(), nr = runs.size();
   const int nbasis = opt.amplitude_degree + 1;
+  Vec3 field = Vec3::Zero();
+  for (const auto& run : runs) field += (run.stage ? run.stage->position_m.front() : run.scene.initial_position_m) / double(nr);
   Columns c;
-  c.add(u.tx.data(), {coord("tx", 0), coord("tx", 1), coord("tx", 2)});
+  const Geometry& g = runs[0].nominal;
+  c.add(u.tx.data(), {coord("tx", 0), coord("tx", 1), coord("tx", 2)}, (g.tx - field).norm());
   for (std::size_t k = 0; k < R; ++k) {
     const std::string a = fmt::format("rx[{}]", k);
-    c.add(u.rx[k].data(), {coord(a, 0), coord(a, 1), coord(a, 2)});
+    c.add(u.rx[k].data(), {coord(a, 0), coord(a, 1), coord(a, 2)}, (g.rx[k] - field).norm());
   }
   if (opt.estimate_receivers)
-    for (std::size_t k = 0; k < R; ++k) c.add(u.hw[k].data(), {fmt::format("gain[{}]", k), fmt::format("skew[{}]", k)});
+    for (std::size_t k = 0; k < R; ++k) c.add(u.hw[k].data(), {fmt::format("gain[{}]", k), fmt::format("skew[{}]", k)}, 1.0);
   for (std::size_t r = 0; r < nr; ++r) {
-    c.add(&u.t0[r], {fmt::format(runs[r].stage ? "run {} clock offset" : "run {} release time", r + 1)});
+    const CalibrationRun& run = runs[r];
+    c.add(&u.t0[r], {fmt::format(run.stage ? "run {} clock offset" : "run {} release time", r + 1)},
+          std::max(run.contact_time_s - run.motion_start_s(), 1e-3));
     for (std::size_t k = 0; k < R; ++k) {
+      const double amp = std::max(run.iq_start[k].amplitude_v, 1e-12);
       std::vector<std::string> n = {fmt::format("run {} rx[{}] I0", r + 1, k), fmt::format("run {} rx[{}] Q0", r + 1, k),
                                     fmt::format("run {} rx[{}] phase", r + 1, k)};
-      for (int j = 0; j < nbasis; ++j) n.push_back(fmt::format("run {} rx[{}] amplitude {}", r + 1, k, j));
-      c.add(u.of(r, k), n);
+      std::vector<double> sc = {amp, amp, 1.0};
+      for (int j = 0; j < nbasis; ++j) n.push_back(fmt::format("run {} rx[{}] amplitude {}", r + 1, k, j)), sc.push_back(amp);
+      c.add(u.of(r, k), n, sc);
     }
   }
   return c;
@@ -370,8 +384,9 @@ Uncertainty assess_fit(IqProblem& p, const Columns& c, const CalibrationOptions&
   Uncertainty un;
   std::vector<double> resid;
   const SparseRows J = jacobian(p.problem, c, p.data_blocks, &resid);
-  const Eigen::VectorXd scale = column_norms(J);
-  un.data = assess(scaled_triangle(J, scale, {}), scale, opt.rank_tolerance);
+  const Eigen::VectorXd scale = c.scales();
+  // The data alone: a direction they fix to no better than one physical scale is undetermined.
+  un.data = assess(scaled_triangle(J, scale, {}), scale, opt.rank_tolerance, 1.0);
   const Observability& data = un.data;
   res.parameters = data.parameters;
   res.rank = data.rank;
@@ -379,8 +394,7 @@ Uncertainty assess_fit(IqProblem& p, const Columns& c, const CalibrationOptions&
   Observability with_prior = data;
   if (!p.prior_blocks.empty()) {
     const SparseRows P = jacobian(p.problem, c, p.prior_blocks, nullptr);
-    const Eigen::VectorXd both = (scale.cwiseAbs2() + column_norms(P).cwiseAbs2()).cwiseSqrt();
-    with_prior = assess(scaled_triangle(P, both, scaled_triangle(J, both, {})), both, opt.rank_tolerance);
+    with_prior = assess(scaled_triangle(P, scale, scaled_triangle(J, scale, {})), scale, opt.rank_tolerance);
   }
   double chi2 = 0;
   for (double x : resid) chi2 += x * x;
@@ -480,8 +494,13 @@ CalibrationResult run_calibration(const std::vector<CalibrationRun>& runs, const
   IqProblem iq;
   build_iq_problem(iq, runs, rc, u, opt);
   if (solve) solve_iq(iq.problem, u, opt, res);
-  const Uncertainty un = assess_fit(iq, columns(u, runs, opt), opt, solve, res);
+  const Columns cols = columns(u, runs, opt);
+  const Uncertainty un = assess_fit(iq, cols, opt, solve, res);
   report_geometry(res, u, un, runs, opt);
+  const Eigen::Index ng = Eigen::Index(3 + 3 * R);
+  res.poorly_determined_m = opt.poorly_determined_m;
+  res.poorly_determined = poorly_determined(un.cov.topLeftCorner(ng, ng), un.data.covariance.topLeftCorner(ng, ng) * un.s2,
+                                            cols.names, opt.poorly_determined_m);
   residual_stats(res, iq, u, un.cov, runs, opt);
   if (res.rank < res.parameters)
     res.diagnostics.push_back(fmt::format("these runs do not determine {} direction(s) of the {} unknowns",

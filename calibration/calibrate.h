@@ -40,9 +40,14 @@ struct CalibrationOptions {
   // split of the bisectors between tx and rx determined only to centimetres by the data (the
   // report gives both): the tape measure's own precision then decides them.
   double prior_sigma_m = 0.01;
-  double rank_tolerance = 1e-7;        // singular value of the column-scaled Jacobian, relative to the largest, below
-                                       // which a direction counts as undetermined, (0, 0.01]
-  double poorly_determined_m = 1e-3;   // antenna directions known worse than this are named, (0, 1] m
+  // Singular value of the Jacobian with its columns scaled by the unknowns' physical scales
+  // (observability.h), relative to the largest, below which a direction counts as
+  // numerically undetermined, (0, 0.01]. The data alone also leave undetermined what they fix
+  // to no better than one physical scale (an antenna to no better than its distance).
+  double rank_tolerance = 1e-7;
+  // Directions of the antenna coordinates whose posterior 1-sigma exceeds this are named as
+  // poorly determined, in the report, the geometry file and the plan, (0, 1] m.
+  double poorly_determined_m = 1e-3;
   int max_iterations = 100;            // per stage, [1, 1000]
   MotionDetectOptions motion;
   void validate() const;               // ConfigError naming the field
@@ -116,6 +121,10 @@ struct CalibrationResult {
   double reduced_chi2 = 0;
   std::size_t parameters = 0, rank = 0;    // of the data alone (without a prior)
   std::vector<std::string> undetermined;   // the null directions, in words
+  // The antennas' directions known worse than poorly_determined_m (with the prior), in words
+  // with their sigma and the runs' alone, worst first.
+  std::vector<std::string> poorly_determined;
+  double poorly_determined_m = 0;
   std::vector<AntennaPrecision> precision;
   std::vector<std::string> diagnostics;
   int iterations = 0;

@@ -9,12 +9,6 @@
 
 namespace radar::calib {
 
-Eigen::VectorXd column_norms(const SparseRows& J) {
-  Eigen::VectorXd n = Eigen::VectorXd::Zero(J.num_cols);
-  for (std::size_t p = 0; p < J.values.size(); ++p) n(J.cols[p]) += J.values[p] * J.values[p];
-  return n.cwiseSqrt();
-}
-
 Eigen::MatrixXd scaled_triangle(const SparseRows& J, const Eigen::VectorXd& scale, const Eigen::MatrixXd& above) {
   constexpr int kChunk = 4096;
   const Eigen::Index n = J.num_cols;
@@ -37,7 +31,7 @@ Eigen::MatrixXd scaled_triangle(const SparseRows& J, const Eigen::VectorXd& scal
   return R;
 }
 
-Observability assess(const Eigen::MatrixXd& Rm, const Eigen::VectorXd& scale, double tolerance) {
+Observability assess(const Eigen::MatrixXd& Rm, const Eigen::VectorXd& scale, double tolerance, double floor) {
   Observability o;
   const Eigen::Index n = scale.size();
   o.parameters = std::size_t(n);
@@ -49,7 +43,7 @@ Observability assess(const Eigen::MatrixXd& Rm, const Eigen::VectorXd& scale, do
   std::vector<bool> touched(std::size_t(n), false);
   for (Eigen::Index i = 0; i < n; ++i) {
     const double s = i < o.singular_values.size() ? o.singular_values(i) : 0.0;
-    if (s > tolerance * smax && s > 0) {
+    if (s > tolerance * smax && s > floor && s > 0) {
       ++o.rank;
       cov_s += V.col(i) * V.col(i).transpose() / (s * s);
     } else {
@@ -72,6 +66,7 @@ Observability assess(const Eigen::MatrixXd& Rm, const Eigen::VectorXd& scale, do
 
 namespace {
 std::string mm(double m) { return std::isfinite(m) ? fmt::format("{:.2g} mm", 1e3 * m) : "undetermined"; }
+std::string length(double m) { return m < 1 ? fmt::format("{:.2g} mm", 1e3 * m) : fmt::format("{:.3g} m", m); }
 }  // namespace
 
 AntennaWords describe_antenna(const std::string& name, const Eigen::Matrix3d& cov, const Vec3& antenna,
@@ -110,6 +105,36 @@ std::string describe_null(const Eigen::VectorXd& d, const std::vector<std::strin
     s += fmt::format("{}{} {:+.2f}", i ? ", " : "", names[parts[i].second], d(Eigen::Index(parts[i].second)));
   if (parts.size() > 6) s += fmt::format(", and {} more", parts.size() - 6);
   return s.empty() ? "(spread over many parameters)" : s;
+}
+
+std::vector<std::string> poorly_determined(const Eigen::MatrixXd& cov, const Eigen::MatrixXd& data_cov,
+                                           const std::vector<std::string>& names, double length_m) {
+  std::vector<Eigen::Index> finite;  // the coordinates with a sigma (an undetermined one is named elsewhere)
+  for (Eigen::Index j = 0; j < cov.rows(); ++j)
+    if (cov.row(j).allFinite()) finite.push_back(j);
+  const Eigen::Index n = Eigen::Index(finite.size());
+  if (n == 0) return {};
+  Eigen::MatrixXd c(n, n);
+  for (Eigen::Index a = 0; a < n; ++a)
+    for (Eigen::Index b = 0; b < n; ++b) c(a, b) = cov(finite[std::size_t(a)], finite[std::size_t(b)]);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(c);
+  std::vector<std::string> out;
+  for (Eigen::Index i = n - 1; i >= 0; --i) {  // eigenvalues ascending: the worst last
+    const double sigma = std::sqrt(std::max(0.0, es.eigenvalues()(i)));
+    if (!(sigma > length_m)) break;
+    Eigen::VectorXd v = Eigen::VectorXd::Zero(cov.rows());
+    for (Eigen::Index a = 0; a < n; ++a) v(finite[std::size_t(a)]) = es.eigenvectors()(a, i);
+    Eigen::Index big;
+    v.cwiseAbs().maxCoeff(&big);
+    if (v(big) < 0) v = -v;  // a direction has no sign: its largest part positive
+    double data = 0;  // NaN where v takes part in a direction the runs alone leave undetermined
+    for (Eigen::Index a = 0; a < v.size(); ++a)
+      for (Eigen::Index b = 0; b < v.size(); ++b)
+        if (v(a) != 0 && v(b) != 0) data += v(a) * data_cov(a, b) * v(b);
+    out.push_back(fmt::format("{}: {} (the runs alone: {})", describe_null(v, names), length(sigma),
+                              std::isfinite(data) ? length(std::sqrt(std::max(0.0, data))) : "undetermined"));
+  }
+  return out;
 }
 
 }  // namespace radar::calib

@@ -1,7 +1,9 @@
 #pragma once
 // What a least-squares problem's data determine: rank, covariance and null directions from
-// the SVD of the column-scaled Jacobian (scaling first, so that metres, radians and volts
-// compare; the SVD of R from a QR, never the normal equations).
+// the SVD of the column-scaled Jacobian (the SVD of R from a QR, never the normal equations).
+// Each column is scaled by its parameter's physical scale (an antenna's distance from the
+// field, a gain's 1, a run's fall time), so that metres, radians and volts compare and a
+// singular value says how many noise sigmas a change of one physical scale moves the data.
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -35,9 +37,10 @@ Eigen::VectorXd column_norms(const SparseRows& J);
 // Jacobian of 10^5 residuals would take hundreds of megabytes, R takes n^2.
 Eigen::MatrixXd scaled_triangle(const SparseRows& J, const Eigen::VectorXd& scale, const Eigen::MatrixXd& above);
 
-// From that R: a singular value below tolerance * the largest (or a column of zeros, scale 0)
-// is an undetermined direction.
-Observability assess(const Eigen::MatrixXd& R, const Eigen::VectorXd& scale, double tolerance);
+// From that R: a singular value below tolerance * the largest, or below `floor` (1: the data
+// fix the direction to no better than one physical scale; 0: no floor), or a column of zeros
+// (scale 0), is an undetermined direction.
+Observability assess(const Eigen::MatrixXd& R, const Eigen::VectorXd& scale, double tolerance, double floor = 0);
 
 // One antenna's covariance in words: its sigma along the line of sight from `field` and the
 // two principal sigmas across it, and the direction of the worst.
@@ -51,5 +54,12 @@ AntennaWords describe_antenna(const std::string& name, const Eigen::Matrix3d& co
 
 // A null direction named by the parameters that move in it ("tx.z +0.71, rx[0].z +0.71").
 std::string describe_null(const Eigen::VectorXd& direction, const std::vector<std::string>& names);
+
+// The directions of the antenna coordinates' posterior covariance `cov` (metres^2, NaN rows:
+// undetermined, left out) whose 1-sigma exceeds `length_m`, worst first, each in words with
+// its sigma and the data alone's along it (`data_cov`, NaN: the runs alone do not fix it):
+// "tx.y +0.99, rx[2].y +0.12: 10 mm (the runs alone: undetermined)".
+std::vector<std::string> poorly_determined(const Eigen::MatrixXd& cov, const Eigen::MatrixXd& data_cov,
+                                           const std::vector<std::string>& names, double length_m);
 
 }  // namespace radar::calib

@@ -28,6 +28,8 @@ std::string CalibrationResult::fit_json() const {
   j["parameters"] = parameters;
   j["rank"] = rank;
   j["undetermined"] = undetermined;
+  j["poorly_determined"] = poorly_determined;
+  j["poorly_determined_m"] = poorly_determined_m;
   j["iterations"] = iterations;
   json rms = json::array();
   for (double v : receiver_rms_sigma) rms.push_back(number(v));
@@ -75,6 +77,10 @@ std::string CalibrationResult::report() const {
   }
   s += fmt::format("  rank {} of {} unknowns\n", rank, parameters);
   for (const std::string& u : undetermined) s += "  not determined: " + u + "\n";
+  if (!poorly_determined.empty())
+    s += fmt::format("  poorly determined: {} direction(s) of the antennas known worse than {}:\n",
+                     poorly_determined.size(), mm(poorly_determined_m));
+  for (const std::string& p : poorly_determined) s += "    " + p + "\n";
   if (!geometry.receivers.empty()) {
     s += "\nreceiver  gain                 skew [deg]\n";
     for (std::size_t k = 0; k < geometry.receivers.size(); ++k) {
