@@ -43,6 +43,7 @@ PenetrationData penetration_from_result(const std::string& result_path, const st
   d.time_s = r.trajectory.time_s;
   const double contact_z = r.impact.position_m.z();
   for (const Vec3& p : r.trajectory.position_m) d.depth_m.push_back(contact_z - p.z());
+  for (const Vec3& s : r.trajectory.position_sigma_m) d.depth_sigma_m.push_back(s.z());
   d.impact_time_s = r.impact.time_s;
   d.impact_speed_mps = r.impact.speed_mps;
   d.depth_scale_sigma = r.depth_scale_sigma;

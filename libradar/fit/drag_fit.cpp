@@ -106,15 +106,19 @@ std::size_t deepest_point(const PenetrationData& d, const DragFitOptions& opt) {
   return std::size_t(deepest);
 }
 
-// The window into res.time_s and res.depth_m: some free fall before contact, the
-// penetration, a little of the rest after. ProcessingError when the penetration is too short.
-void take_window(const PenetrationData& d, const DragFitOptions& opt, std::size_t deepest, DragFitResult& res) {
+// The window into res.time_s and res.depth_m (and its depths' sigmas, when known): some free
+// fall before contact, the penetration, a little of the rest after. ProcessingError when the
+// penetration is too short.
+void take_window(const PenetrationData& d, const DragFitOptions& opt, std::size_t deepest, DragFitResult& res,
+                 std::vector<double>& depth_sigma) {
+  const bool sigmas = d.depth_sigma_m.size() == d.time_s.size();
   const double t_from = d.impact_time_s - opt.pre_contact_s, t_to = d.time_s[deepest] + opt.post_stop_s;
   std::size_t in_bed = 0;
   for (std::size_t i = 0; i < d.time_s.size(); ++i)
     if (d.time_s[i] >= t_from && d.time_s[i] <= t_to) {
       res.time_s.push_back(d.time_s[i]);
       res.depth_m.push_back(d.depth_m[i]);
+      if (sigmas) depth_sigma.push_back(d.depth_sigma_m[i]);
       in_bed += d.time_s[i] >= d.impact_time_s;
     }
   if (in_bed < opt.min_points)
@@ -186,7 +190,7 @@ struct LawCovariance {
 // Covariance from the Jacobian by QR, the residual scatter inflated for its correlation
 // (the trajectory is smoothed, so neighbouring residuals are not independent).
 LawCovariance law_covariance(ceres::Problem& problem, int np, const PenetrationData& d, const DragFitResult& res,
-                             const double* p) {
+                             const std::vector<double>& depth_sigma, const double* p) {
   std::vector<double> r;
   ceres::CRSMatrix crs;
   problem.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &r, nullptr, &crs);
@@ -201,8 +205,16 @@ LawCovariance law_covariance(ceres::Problem& problem, int np, const PenetrationD
   const Eigen::MatrixXd Rt = qr.matrixQR().topRows(np).triangularView<Eigen::Upper>();
   const Eigen::MatrixXd Rinv = Rt.inverse();
   Eigen::MatrixXd cov = s2 * Rinv * Rinv.transpose();
-  // A scale error common to all heights shifts the parameters by J^+ (drop x its sigma): a
-  // systematic part the residuals cannot show (they are as small with any scale).
+  // An error common to all heights shifts the parameters by J^+ (its pattern): a systematic
+  // part the residuals cannot show (they are as small with it). The trajectory's own sigmas:
+  // the rest phases' errors move every later height alike and the IQ constants' stay all run
+  // long, so they are taken as one error of each point's size and one sign (over 200 simulated
+  // runs, docs/reliability.md "Honest numbers", z_max's pulls' RMS goes from 6 to 0.5).
+  if (!depth_sigma.empty()) {
+    const Eigen::VectorXd shift = qr.solve(Eigen::Map<const Eigen::VectorXd>(depth_sigma.data(), n));
+    cov += shift * shift.transpose();
+  }
+  // A scale error (the joint fit's depth scale) likewise, by J^+ (drop x its sigma).
   if (d.depth_scale_sigma > 0) {
     // Heights are scaled about the release point, h = v0^2 / 2g above the contact.
     const double h = p[2] * p[2] / (2 * d.gravity_mps2);
@@ -285,7 +297,8 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
   opt.validate();
   const std::size_t deepest = deepest_point(d, opt);
   DragFitResult res;
-  take_window(d, opt, deepest, res);
+  std::vector<double> depth_sigma;
+  take_window(d, opt, deepest, res, depth_sigma);
   const Law law{d.mass_kg, d.gravity_mps2, d.drag_length_m, opt.max_step_s};
   const bool at_surface = d.impact_speed_mps < 0.01;
   double p[4];
@@ -293,7 +306,7 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
   const Held h = held_parameters(opt, at_surface);
   ceres::Problem problem;
   solve_law(problem, law, res, h, opt, d.source, p);
-  const LawCovariance fit = law_covariance(problem, h.np, d, res, p);
+  const LawCovariance fit = law_covariance(problem, h.np, d, res, depth_sigma, p);
   if (!(fit.rms <= opt.max_residual_rms_m))
     throw ProcessingError(fmt::format("{}: the drag law does not fit this run: {:.3g} mm RMS left (at most {:.3g} mm "
                                       "expected); is the impact time right?",

@@ -35,6 +35,10 @@ struct PenetrationData {
   // Relative 1-sigma of the depths' scale, a systematic error common to every point (short
   // I/Q arcs): propagated into the fit's covariance. 0 = none known.
   double depth_scale_sigma = 0;
+  // Each depth's 1-sigma [n] (/trajectory/position_sigma_m's z: the rest phases' and the IQ
+  // constants' errors, which stay all run long, with the noise), or empty: propagated into
+  // the covariance as one error of that size along the whole window, in every mode.
+  std::vector<double> depth_sigma_m;
 };
 
 struct DragFitResult {

@@ -102,6 +102,27 @@ TEST_CASE("DragFit: a depth scale known to 2 % only widens the sigmas instead of
   CHECK(told.gamma_kg_per_m == Approx(blind.gamma_kg_per_m));  // the estimate is the same; its sigma is honest
 }
 
+TEST_CASE("DragFit: the trajectory's own sigmas carry an error common to every height into z_max's") {
+  // What the default mode's result gives (no joint fit, so no depth scale): each height's
+  // sigma, /trajectory/position_sigma_m. An error the whole run shares (a rest phase off by
+  // 30 um of height) is as invisible to the residuals as a scale error.
+  SimOptions o = test::sample_scene(0.1, 5);
+  const MotionModel truth(o);
+  PenetrationData d = law_run(o, 5e-6, 13);
+  constexpr double kShift_m = 30e-6;
+  for (double& z : d.depth_m) z += kShift_m;
+  const DragFitResult blind = fit_drag(d, DragFitOptions{});
+  d.depth_sigma_m.assign(d.time_s.size(), kShift_m);
+  const DragFitResult told = fit_drag(d, DragFitOptions{});
+  INFO(blind.message << "\n" << told.message);
+  // 5 um of white noise over ~800 points leaves z_max a sigma well under 1 um: the 30 um
+  // shift misses it by far more than 10 sigma; told, z_max's sigma holds the shift (within 2).
+  CHECK(std::abs(blind.z_max_m - truth.z_max_m()) > 10 * blind.z_max_sigma_m);
+  CHECK(std::abs(told.z_max_m - truth.z_max_m()) < 2 * told.z_max_sigma_m);
+  CHECK(told.z_max_sigma_m < 2 * kShift_m);  // and no wider than the error it carries allows
+  CHECK(told.z_max_m == Approx(blind.z_max_m));
+}
+
 TEST_CASE("DragFit: no penetration or too short a one is refused naming the source") {
   SimOptions o = test::sample_scene(0.2, 3);
   PenetrationData d = law_run(o, 5e-6, 9);
