@@ -46,6 +46,7 @@ PenetrationData penetration_from_result(const std::string& result_path, const st
   for (const Vec3& s : r.trajectory.position_sigma_m) d.depth_sigma_m.push_back(s.z());
   d.impact_time_s = r.impact.time_s;
   d.impact_speed_mps = r.impact.speed_mps;
+  d.impact_speed_sigma_mps = r.impact.speed_sigma_mps;
   d.depth_scale_sigma = r.depth_scale_sigma;
   d.mass_kg = scene.mass_kg();
   d.gravity_mps2 = scene.gravity_mps2;

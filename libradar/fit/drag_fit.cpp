@@ -160,17 +160,22 @@ Held held_parameters(const DragFitOptions& opt, bool at_surface) {
   return h;
 }
 
-// LM on the window's depths, the law integrated inside the cost; p from the start to the fit.
-void solve_law(ceres::Problem& problem, const Law& law, const DragFitResult& res, const Held& h,
-               const DragFitOptions& opt, const std::string& source, double* p) {
+// The window's depths, the law integrated inside the cost, in `problem` on p.
+ceres::ResidualBlockId add_law(ceres::Problem& problem, const Law& law, const DragFitResult& res, const Held& h,
+                               double* p) {
   auto* cost = new ceres::DynamicAutoDiffCostFunction<DragCost, 4>(
       new DragCost{&law, &res.time_s, &res.depth_m});
   cost->AddParameterBlock(4);
   cost->SetNumResiduals(int(res.time_s.size()));
-  problem.AddResidualBlock(cost, nullptr, p);
+  const ceres::ResidualBlockId id = problem.AddResidualBlock(cost, nullptr, p);
   if (!h.held.empty()) problem.SetManifold(p, new ceres::SubsetManifold(4, h.held));
   problem.SetParameterLowerBound(p, 0, 0.0);
   problem.SetParameterLowerBound(p, 1, 0.0);
+  return id;
+}
+
+// LM from the parameters' start to the fit.
+void solve_law(ceres::Problem& problem, const DragFitOptions& opt, const std::string& source) {
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_QR;
   so.max_num_iterations = opt.max_iterations;
@@ -181,47 +186,83 @@ void solve_law(ceres::Problem& problem, const Law& law, const DragFitResult& res
   if (!summary.IsSolutionUsable()) throw ProcessingError(source + ": the drag fit failed: " + summary.message);
 }
 
+// The free-fall fit's impact speed as a prior on the refined one: the whole fall knows it ten
+// times better than the 10 ms before contact (measured: 5e-6 against 5e-5 to 1e-4 m/s at
+// 38 dB), and a speed refined on those alone moved gamma and kappa by up to 4 of their
+// sigmas. The residual (v0 - v) sqrt(s2) / sigma is in the depths' units: s2 the depths'
+// variance (correlation-inflated), so the cost is chi-square in both.
+struct SpeedPrior {
+  double v, weight;
+  template <typename T>
+  bool operator()(const T* p, T* r) const {
+    r[0] = (p[2] - T(v)) * T(weight);
+    return true;
+  }
+};
+
 struct LawCovariance {
   Eigen::MatrixXd cov;  // of the fitted parameters, in their Jacobian columns
   double rms;           // of the residuals [m]
   Eigen::Index n;       // residuals
 };
 
-// Covariance from the Jacobian by QR, the residual scatter inflated for its correlation
-// (the trajectory is smoothed, so neighbouring residuals are not independent).
-LawCovariance law_covariance(ceres::Problem& problem, int np, const PenetrationData& d, const DragFitResult& res,
-                             const std::vector<double>& depth_sigma, const double* p) {
+// The depths' Jacobian (np fitted columns) and residuals at p.
+void law_jacobian(ceres::Problem& problem, ceres::ResidualBlockId data, int np, Eigen::MatrixXd& J,
+                  Eigen::VectorXd& e) {
   std::vector<double> r;
   ceres::CRSMatrix crs;
-  problem.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &r, nullptr, &crs);
+  ceres::Problem::EvaluateOptions eo;
+  eo.residual_blocks = {data};
+  problem.Evaluate(eo, nullptr, &r, nullptr, &crs);
   const Eigen::Index n = Eigen::Index(r.size());
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(n, np);
+  J = Eigen::MatrixXd::Zero(n, np);
   for (int i = 0; i < crs.num_rows; ++i)
     for (int k = crs.rows[std::size_t(i)]; k < crs.rows[std::size_t(i) + 1]; ++k)
       J(i, crs.cols[std::size_t(k)]) = crs.values[std::size_t(k)];
-  const Eigen::VectorXd e = Eigen::Map<const Eigen::VectorXd>(r.data(), n);
-  const double s2 = e.squaredNorm() / double(std::max<Eigen::Index>(n - np, 1)) * correlation_inflation(e);
-  Eigen::HouseholderQR<Eigen::MatrixXd> qr(J);
+  e = Eigen::Map<const Eigen::VectorXd>(r.data(), n);
+}
+
+double residual_variance(const Eigen::VectorXd& e, int np) {
+  return e.squaredNorm() / double(std::max<Eigen::Index>(e.size() - np, 1)) * correlation_inflation(e);
+}
+
+// Covariance by QR of the depths' Jacobian over their sigma (the residual scatter inflated for
+// its correlation: the trajectory is smoothed, so neighbouring residuals are not independent),
+// with the speed prior's row when there is one (speed_column >= 0).
+LawCovariance law_covariance(ceres::Problem& problem, ceres::ResidualBlockId data, const Held& h,
+                             const PenetrationData& d, const DragFitResult& res, const std::vector<double>& depth_sigma,
+                             int speed_column, const double* p) {
+  const int np = h.np;
+  Eigen::MatrixXd J;
+  Eigen::VectorXd e;
+  law_jacobian(problem, data, np, J, e);
+  const Eigen::Index n = e.size();
+  const double s2 = residual_variance(e, np), sd = std::sqrt(s2);
+  const Eigen::Index rows = n + (speed_column >= 0 ? 1 : 0);
+  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(rows, np);
+  A.topRows(n) = J / sd;
+  if (speed_column >= 0) A(n, speed_column) = 1 / d.impact_speed_sigma_mps;
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
   const Eigen::MatrixXd Rt = qr.matrixQR().topRows(np).triangularView<Eigen::Upper>();
   const Eigen::MatrixXd Rinv = Rt.inverse();
-  Eigen::MatrixXd cov = s2 * Rinv * Rinv.transpose();
-  // An error common to all heights shifts the parameters by J^+ (its pattern): a systematic
-  // part the residuals cannot show (they are as small with it). The trajectory's own sigmas:
-  // the rest phases' errors move every later height alike and the IQ constants' stay all run
-  // long, so they are taken as one error of each point's size and one sign (over 200 simulated
-  // runs, docs/reliability.md "Honest numbers", z_max's pulls' RMS goes from 6 to 0.5).
-  if (!depth_sigma.empty()) {
-    const Eigen::VectorXd shift = qr.solve(Eigen::Map<const Eigen::VectorXd>(depth_sigma.data(), n));
+  Eigen::MatrixXd cov = Rinv * Rinv.transpose();
+  // An error common to all heights shifts the parameters by A^+ (its pattern): a systematic
+  // part the residuals cannot show (they are as small with it).
+  const auto add_shift = [&](const Eigen::VectorXd& dz) {
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(rows);
+    b.head(n) = dz / sd;
+    const Eigen::VectorXd shift = qr.solve(b);
     cov += shift * shift.transpose();
-  }
-  // A scale error (the joint fit's depth scale) likewise, by J^+ (drop x its sigma).
+  };
+  // The trajectory's own sigmas: the rest phases' errors move every later height alike and
+  // the IQ constants' stay all run long, so they are taken as one error of each point's size
+  // and one sign (docs/reliability.md, "Honest numbers").
+  if (!depth_sigma.empty()) add_shift(Eigen::Map<const Eigen::VectorXd>(depth_sigma.data(), n));
+  // A scale error (the joint fit's depth scale) likewise: heights are scaled about the
+  // release point, h = v0^2 / 2g above the contact.
   if (d.depth_scale_sigma > 0) {
-    // Heights are scaled about the release point, h = v0^2 / 2g above the contact.
-    const double h = p[2] * p[2] / (2 * d.gravity_mps2);
-    const Eigen::VectorXd dz =
-        (Eigen::Map<const Eigen::VectorXd>(res.depth_m.data(), n).array() + h).matrix() * d.depth_scale_sigma;
-    const Eigen::VectorXd shift = qr.solve(dz);
-    cov += shift * shift.transpose();
+    const double h0 = p[2] * p[2] / (2 * d.gravity_mps2);
+    add_shift((Eigen::Map<const Eigen::VectorXd>(res.depth_m.data(), n).array() + h0).matrix() * d.depth_scale_sigma);
   }
   return {cov, std::sqrt(e.squaredNorm() / double(n)), n};
 }
@@ -305,8 +346,20 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
   grid_start(law, d, res, at_surface, p);
   const Held h = held_parameters(opt, at_surface);
   ceres::Problem problem;
-  solve_law(problem, law, res, h, opt, d.source, p);
-  const LawCovariance fit = law_covariance(problem, h.np, d, res, depth_sigma, p);
+  const ceres::ResidualBlockId data = add_law(problem, law, res, h, p);
+  solve_law(problem, opt, d.source);
+  // With the free-fall fit's speed known (and refined), its prior and the fit once more.
+  const int speed_column = d.impact_speed_sigma_mps > 0 ? h.column[2] : -1;
+  if (speed_column >= 0) {
+    Eigen::MatrixXd J;
+    Eigen::VectorXd e;
+    law_jacobian(problem, data, h.np, J, e);
+    const double weight = std::sqrt(residual_variance(e, h.np)) / d.impact_speed_sigma_mps;
+    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SpeedPrior, 1, 4>(new SpeedPrior{d.impact_speed_mps, weight}),
+                             nullptr, p);
+    solve_law(problem, opt, d.source);
+  }
+  const LawCovariance fit = law_covariance(problem, data, h, d, res, depth_sigma, speed_column, p);
   if (!(fit.rms <= opt.max_residual_rms_m))
     throw ProcessingError(fmt::format("{}: the drag law does not fit this run: {:.3g} mm RMS left (at most {:.3g} mm "
                                       "expected); is the impact time right?",

@@ -31,6 +31,9 @@ struct PenetrationData {
   std::vector<double> time_s;    // [n], increasing
   std::vector<double> depth_m;   // [n] below first contact, down positive (negative above it)
   double impact_time_s = 0, impact_speed_mps = 0;  // the start values (free-fall fit)
+  // The free-fall fit's 1-sigma of impact_speed_mps (the rest phases' part included): a prior
+  // on the refined speed; 0 = none (the speed refined on the window alone).
+  double impact_speed_sigma_mps = 0;
   double mass_kg = 0, gravity_mps2 = 9.81, drag_length_m = 0.15;
   // Relative 1-sigma of the depths' scale, a systematic error common to every point (short
   // I/Q arcs): propagated into the fit's covariance. 0 = none known.
