@@ -29,9 +29,6 @@ struct SparseRows {
   std::vector<double> values;
 };
 
-// The Jacobian's column norms: the scale that makes metres, radians and volts compare.
-Eigen::VectorXd column_norms(const SparseRows& J);
-
 // The R factor of J with its columns divided by `scale` (a zero scale counts as 1), stacked
 // under `above` (an earlier R, or empty), accumulated a chunk of rows at a time: the dense
 // Jacobian of 10^5 residuals would take hundreds of megabytes, R takes n^2.

@@ -5,7 +5,8 @@
 // integrated by fixed-step RK4 inside the cost, so that Ceres differentiates through it, from
 // the impact until the sphere stops; it then rests at z_max (as the simulator's sphere does).
 // The impact speed and time start from the free-fall fit's and are refined jointly: the last
-// centimetres of free fall before contact, fitted with the same model, pin them.
+// centimetres of free fall before contact, fitted with the same model, pin them, and the
+// free-fall fit's speed is a prior of its sigma (the whole fall knows it better).
 #include <string>
 #include <vector>
 

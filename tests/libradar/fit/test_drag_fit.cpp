@@ -123,6 +123,27 @@ TEST_CASE("DragFit: the trajectory's own sigmas carry an error common to every h
   CHECK(told.z_max_m == Approx(blind.z_max_m));
 }
 
+TEST_CASE("DragFit: the free-fall fit's impact speed, given with its sigma, holds the refined one") {
+  SimOptions o = test::sample_scene(0.2, 1);
+  const MotionModel truth(o);
+  PenetrationData d = law_run(o, 20e-6, 21);
+  const DragFitResult alone = fit_drag(d, DragFitOptions{});
+  // The whole fall's fit knows the speed to 5e-6 m/s (docs/reliability.md): given so, the
+  // refined speed's sigma can be no wider than that (information adds), and its value stays
+  // within 3 of it of the truth, wherever the window alone put it.
+  constexpr double kPriorSigma_mps = 5e-6;
+  d.impact_speed_mps = truth.impact_speed_mps();
+  d.impact_speed_sigma_mps = kPriorSigma_mps;
+  const DragFitResult held = fit_drag(d, DragFitOptions{});
+  INFO(alone.message << ", speed " << alone.impact_speed_mps << " +- " << alone.impact_speed_sigma_mps << "\n"
+                     << held.message << ", speed " << held.impact_speed_mps << " +- " << held.impact_speed_sigma_mps);
+  CHECK(alone.impact_speed_sigma_mps > 4 * kPriorSigma_mps);  // the window alone: 20 um of noise, 10 ms of fall
+  CHECK(held.impact_speed_sigma_mps <= kPriorSigma_mps);
+  CHECK(std::abs(held.impact_speed_mps - truth.impact_speed_mps()) < 3 * kPriorSigma_mps);
+  CHECK(std::abs(held.gamma_kg_per_m - o.gamma_kg_per_m) < 4 * held.gamma_sigma);
+  CHECK(std::abs(held.kappa_n_per_m - o.kappa_n_per_m) < 4 * held.kappa_sigma);
+}
+
 TEST_CASE("DragFit: no penetration or too short a one is refused naming the source") {
   SimOptions o = test::sample_scene(0.2, 3);
   PenetrationData d = law_run(o, 5e-6, 9);
