@@ -5,7 +5,8 @@
 // integrated by fixed-step RK4 inside the cost, so that Ceres differentiates through it, from
 // the impact until the sphere stops; it then rests at z_max (as the simulator's sphere does).
 // The impact speed and time start from the free-fall fit's and are refined jointly: the last
-// centimetres of free fall before contact, fitted with the same model, pin them.
+// centimetres of free fall before contact, fitted with the same model, pin them, and the
+// free-fall fit's speed is a prior of its sigma (the whole fall knows it better).
 #include <string>
 #include <vector>
 
@@ -31,10 +32,17 @@ struct PenetrationData {
   std::vector<double> time_s;    // [n], increasing
   std::vector<double> depth_m;   // [n] below first contact, down positive (negative above it)
   double impact_time_s = 0, impact_speed_mps = 0;  // the start values (free-fall fit)
+  // The free-fall fit's 1-sigma of impact_speed_mps (the rest phases' part included): a prior
+  // on the refined speed; 0 = none (the speed refined on the window alone).
+  double impact_speed_sigma_mps = 0;
   double mass_kg = 0, gravity_mps2 = 9.81, drag_length_m = 0.15;
   // Relative 1-sigma of the depths' scale, a systematic error common to every point (short
   // I/Q arcs): propagated into the fit's covariance. 0 = none known.
   double depth_scale_sigma = 0;
+  // Each depth's 1-sigma [n] (/trajectory/position_sigma_m's z: the rest phases' and the IQ
+  // constants' errors, which stay all run long, with the noise), or empty: propagated into
+  // the covariance as one error of that size along the whole window, in every mode.
+  std::vector<double> depth_sigma_m;
 };
 
 struct DragFitResult {

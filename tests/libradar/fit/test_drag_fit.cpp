@@ -102,6 +102,48 @@ TEST_CASE("DragFit: a depth scale known to 2 % only widens the sigmas instead of
   CHECK(told.gamma_kg_per_m == Approx(blind.gamma_kg_per_m));  // the estimate is the same; its sigma is honest
 }
 
+TEST_CASE("DragFit: the trajectory's own sigmas carry an error common to every height into z_max's") {
+  // What the default mode's result gives (no joint fit, so no depth scale): each height's
+  // sigma, /trajectory/position_sigma_m. An error the whole run shares (a rest phase off by
+  // 30 um of height) is as invisible to the residuals as a scale error.
+  SimOptions o = test::sample_scene(0.1, 5);
+  const MotionModel truth(o);
+  PenetrationData d = law_run(o, 5e-6, 13);
+  constexpr double kShift_m = 30e-6;
+  for (double& z : d.depth_m) z += kShift_m;
+  const DragFitResult blind = fit_drag(d, DragFitOptions{});
+  d.depth_sigma_m.assign(d.time_s.size(), kShift_m);
+  const DragFitResult told = fit_drag(d, DragFitOptions{});
+  INFO(blind.message << "\n" << told.message);
+  // 5 um of white noise over ~800 points leaves z_max a sigma well under 1 um: the 30 um
+  // shift misses it by far more than 10 sigma; told, z_max's sigma holds the shift (within 2).
+  CHECK(std::abs(blind.z_max_m - truth.z_max_m()) > 10 * blind.z_max_sigma_m);
+  CHECK(std::abs(told.z_max_m - truth.z_max_m()) < 2 * told.z_max_sigma_m);
+  CHECK(told.z_max_sigma_m < 2 * kShift_m);  // and no wider than the error it carries allows
+  CHECK(told.z_max_m == Approx(blind.z_max_m));
+}
+
+TEST_CASE("DragFit: the free-fall fit's impact speed, given with its sigma, holds the refined one") {
+  SimOptions o = test::sample_scene(0.2, 1);
+  const MotionModel truth(o);
+  PenetrationData d = law_run(o, 20e-6, 21);
+  const DragFitResult alone = fit_drag(d, DragFitOptions{});
+  // The whole fall's fit knows the speed to 5e-6 m/s (docs/reliability.md): given so, the
+  // refined speed's sigma can be no wider than that (information adds), and its value stays
+  // within 3 of it of the truth, wherever the window alone put it.
+  constexpr double kPriorSigma_mps = 5e-6;
+  d.impact_speed_mps = truth.impact_speed_mps();
+  d.impact_speed_sigma_mps = kPriorSigma_mps;
+  const DragFitResult held = fit_drag(d, DragFitOptions{});
+  INFO(alone.message << ", speed " << alone.impact_speed_mps << " +- " << alone.impact_speed_sigma_mps << "\n"
+                     << held.message << ", speed " << held.impact_speed_mps << " +- " << held.impact_speed_sigma_mps);
+  CHECK(alone.impact_speed_sigma_mps > 4 * kPriorSigma_mps);  // the window alone: 20 um of noise, 10 ms of fall
+  CHECK(held.impact_speed_sigma_mps <= kPriorSigma_mps);
+  CHECK(std::abs(held.impact_speed_mps - truth.impact_speed_mps()) < 3 * kPriorSigma_mps);
+  CHECK(std::abs(held.gamma_kg_per_m - o.gamma_kg_per_m) < 4 * held.gamma_sigma);
+  CHECK(std::abs(held.kappa_n_per_m - o.kappa_n_per_m) < 4 * held.kappa_sigma);
+}
+
 TEST_CASE("DragFit: no penetration or too short a one is refused naming the source") {
   SimOptions o = test::sample_scene(0.2, 3);
   PenetrationData d = law_run(o, 5e-6, 9);
