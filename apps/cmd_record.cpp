@@ -1,6 +1,7 @@
 // `radar record --port P --seconds S -o FILE`: what `radar serve` streams, into recordings
-// readable while they grow and after a crash (docs/daq.md). Exit codes: 0 recorded, 1 gaps or
-// nothing recorded, 2 bad usage or unreachable server, 3 the file could not be written.
+// readable while they grow and after a crash (docs/daq.md). Exit codes: 0 recorded, 1 samples
+// missing (gaps, a sequence that does not add up, a failed source) or nothing recorded, 2 bad
+// usage or unreachable server, 3 the file could not be written.
 #include <fmt/format.h>
 
 #include <atomic>
@@ -21,6 +22,7 @@ Command add_record(CLI::App& root, const std::string& command_line) {
   CLI::App* app = root.add_subcommand("record", "Record the stream of `radar serve` (HDF5, crash-safe)");
   app->add_option("--host", opt->host, "server address")->capture_default_str();
   app->add_option("--port", opt->port, "server port")->capture_default_str();
+  app->add_option("--token", opt->token, "the server's token (default: $RADAR_TOKEN): lossless reading needs it");
   app->add_option("-o,--output", opt->output, "recording to write; with --trigger FILE-001.h5, FILE-002.h5, ...")
       ->required();
   app->add_option("--seconds", opt->seconds, "seconds to record (with --trigger: to listen); 0 = until stopped")
@@ -38,6 +40,8 @@ Command add_record(CLI::App& root, const std::string& command_line) {
 
   return {app, [opt, command_line] {
             opt->command_line = command_line;
+            if (opt->token.empty())
+              if (const char* t = std::getenv("RADAR_TOKEN")) opt->token = t;
             // A file size limit (ulimit -f) then fails a write with EFBIG, reported like a
             // full disk, instead of killing the recorder mid-flush.
             std::signal(SIGXFSZ, SIG_IGN);
@@ -61,11 +65,12 @@ Command add_record(CLI::App& root, const std::string& command_line) {
             }
             running = nullptr;
             fmt::print("radar record: {} file{}, {} samples, {} gaps ({} samples missing), {} reconnections, "
-                       "{} malformed frames; {}\n",
+                       "{} malformed frames{}; {}\n",
                        s.files.size(), s.files.size() == 1 ? "" : "s", s.samples, s.gaps, s.missing_samples,
-                       s.reconnections, s.malformed_frames, s.end_reason);
+                       s.reconnections, s.malformed_frames,
+                       s.sequence_errors ? fmt::format(", {} sequence errors", s.sequence_errors) : "", s.end_reason);
             // Losing samples is a failed recording, even though what arrived is on disk.
-            return s.gaps > 0 || (!opt->trigger && s.files.empty()) ? 1 : 0;
+            return s.lost_samples() || (!opt->trigger && s.files.empty()) ? 1 : 0;
           }};
 }
 

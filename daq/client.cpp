@@ -62,7 +62,8 @@ struct StreamClient::Impl {
   }
 };
 
-StreamClient::StreamClient(const std::string& host, unsigned short port, double timeout_s)
+StreamClient::StreamClient(const std::string& host, unsigned short port, double timeout_s, Reading reading,
+                           const std::string& token)
     : impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.peer = fmt::format("{}:{}", host, port);
@@ -75,6 +76,7 @@ StreamClient::StreamClient(const std::string& host, unsigned short port, double 
   if (!m.run_for(timeout_s, result)) throw DataError(m.peer, fmt::format("no connection within {} s", timeout_s));
   if (result) throw DataError(m.peer, "cannot connect: " + result.message());
   m.socket.set_option(tcp::no_delay(true), ec);
+  if (reading != Reading::Default) send_control(reading == Reading::Lossless ? "lossless" : "lossy", token);
   proto::Frame f;
   const Impl::Read r = m.read_frame(f, timeout_s);
   if (r != Impl::Read::Frame) throw DataError(m.peer, r == Impl::Read::Timeout ? "no hello within the timeout" : "closed before its hello");

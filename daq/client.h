@@ -9,10 +9,18 @@
 
 namespace radar::daq {
 
+// How a client reads a source without a clock (docs/daq.md): lossless holds the source back to
+// this client's pace (needs the token when the server has one), lossy may lose blocks.
+// Default: the server's default (lossless without a token, lossy with one).
+enum class Reading { Default, Lossless, Lossy };
+
 class StreamClient {
  public:
-  // Connects and reads the hello within timeout_s; DataError naming host:port otherwise.
-  StreamClient(const std::string& host, unsigned short port, double timeout_s = 5.0);
+  // Connects and reads the hello within timeout_s; DataError naming host:port otherwise. A
+  // `reading` other than Default is declared at once, before the hello is read, so that the
+  // server knows it before the first block (its reply comes as a Reply event).
+  StreamClient(const std::string& host, unsigned short port, double timeout_s = 5.0, Reading reading = Reading::Default,
+               const std::string& token = "");
   ~StreamClient();
   const StreamInfo& info() const;
   const std::string& peer() const;  // "host:port"

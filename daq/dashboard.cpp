@@ -245,7 +245,7 @@ void Dashboard::Impl::run_stream() {
   std::string text;
   while (!stopping) {
     try {
-      StreamClient client(opt.stream_host, opt.stream_port);
+      StreamClient client(opt.stream_host, opt.stream_port, 5.0, Reading::Lossy);  // a viewer: never holds a replay back
       {
         std::lock_guard<std::mutex> lock(m);
         model = std::make_unique<DashboardModel>(opt.model, client.info(), client.peer());

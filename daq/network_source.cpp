@@ -53,7 +53,14 @@ bool NetworkSource::next(Block& out) {
         ++blocks_;
         renumber(out);
         return true;
-      case StreamClient::Event::End: return false;  // the front end stopped on purpose
+      case StreamClient::Event::End: {
+        const protocol::EndInfo end = protocol::parse_end(text);
+        // Its device failed (an overrun, a lost card): the stream fails with it, not ends.
+        if (end.failed) throw DataError(client_->peer(), "the front end failed: " + end.reason);
+        std::lock_guard<std::mutex> lock(end_mutex_);
+        end_reason_ = end.reason;  // it stopped on purpose
+        return false;
+      }
       case StreamClient::Event::Closed: client_.reset(); break;
       case StreamClient::Event::Timeout:
         if (std::chrono::steady_clock::now() - last_data > std::chrono::duration<double>(stall_timeout_s_)) client_.reset();
@@ -95,8 +102,9 @@ void NetworkSource::renumber(Block& b) {
 }
 
 std::string NetworkSource::status() const {
-  return fmt::format("{} blocks from {}:{}, {} reconnections, {} restarts of its counting", blocks_.load(), host_, port_,
-                     reconnects_.load(), restarts_.load());
+  std::lock_guard<std::mutex> lock(end_mutex_);
+  return fmt::format("{} blocks from {}:{}, {} reconnections, {} restarts of its counting{}", blocks_.load(), host_, port_,
+                     reconnects_.load(), restarts_.load(), end_reason_.empty() ? "" : "; its end: " + end_reason_);
 }
 
 }  // namespace radar::daq

@@ -3,6 +3,7 @@
 // that listens and streams docs/protocol.md: `radar serve --network HOST:PORT` reads it.
 #include <atomic>
 #include <memory>
+#include <mutex>
 #include <string>
 
 #include "daq/client.h"
@@ -37,6 +38,8 @@ class NetworkSource : public Source {
   StreamInfo info_;
   std::atomic<bool> stopped_{false};
   std::atomic<std::uint64_t> blocks_{0}, reconnects_{0}, restarts_{0};
+  mutable std::mutex end_mutex_;  // status() comes from the server's network thread
+  std::string end_reason_;        // the front end's, when it ended the stream
   // The front end's next sequence and index, the next ones downstream, and the end time [ns]
   // of its last block.
   bool have_last_ = false;

@@ -113,6 +113,30 @@ json parse_json(const std::string& text) {
   return too_deep ? json(json::value_t::discarded) : j;
 }
 
+std::string end_json(const EndInfo& end) {
+  json j = {{"reason", end.reason}, {"failed", end.failed}};
+  if (end.has_counts) j.update({{"end_index", end.end_index}, {"end_sequence", end.end_sequence}, {"samples", end.samples}});
+  return j.dump();
+}
+
+EndInfo parse_end(const std::string& text) {
+  const json j = parse_json(text);
+  EndInfo e;
+  if (!j.is_object()) return e.reason = text, e;
+  e.reason = j.contains("reason") && j["reason"].is_string() ? j["reason"].get<std::string>() : text;
+  e.failed = j.contains("failed") && j["failed"].is_boolean() && j["failed"].get<bool>();
+  const auto count = [&j](const char* key, std::uint64_t& out) {
+    if (!j.contains(key) || !j[key].is_number_unsigned()) return false;
+    out = j[key].get<std::uint64_t>();
+    return true;
+  };
+  // All three or none: a partial count would be a shortfall computed from nothing.
+  EndInfo c = e;
+  if (count("end_index", c.end_index) && count("end_sequence", c.end_sequence) && count("samples", c.samples))
+    c.has_counts = true, e = c;
+  return e;
+}
+
 std::string hello_json(const StreamInfo& info) {
   const RecordingInfo& r = info.recording;
   const json j = {{"protocol_version", kVersion},
@@ -133,9 +157,10 @@ StreamInfo parse_hello(const std::string& json_text, const std::string& peer) {
     if (!j.contains(key)) throw DataError(peer, fmt::format("hello: missing key '{}'", key));
     return j[key];
   };
-  if (!need("protocol_version").is_number_integer() || j["protocol_version"].get<int>() != kVersion)
-    throw DataError(peer, fmt::format("hello: unsupported protocol_version {} (this side knows {})",
-                                      j["protocol_version"].dump(), kVersion));
+  const json& version = need("protocol_version");
+  if (!version.is_number_integer() || version.get<std::int64_t>() < kOldestVersion || version.get<std::int64_t>() > kVersion)
+    throw DataError(peer, fmt::format("hello: unsupported protocol_version {} (this side knows {} to {})", version.dump(),
+                                      kOldestVersion, kVersion));
   StreamInfo info;
   try {
     // A peer may send a whole scene file (docs/protocol.md): what only the simulator uses
@@ -216,8 +241,8 @@ bool FrameDecoder::next(Frame& out) {
     resyncing_ = false;
     const auto version = get<std::uint16_t>(h + 4), type = get<std::uint16_t>(h + 6);
     const auto bytes = get<std::uint32_t>(h + 8);
-    if (version != kVersion) {
-      reject(fmt::format("protocol version {} (this side knows {})", version, kVersion));
+    if (version < kOldestVersion || version > kVersion) {
+      reject(fmt::format("protocol version {} (this side knows {} to {})", version, kOldestVersion, kVersion));
       continue;
     }
     if (type < 1 || type > 6) {

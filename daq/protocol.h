@@ -13,7 +13,10 @@
 
 namespace radar::daq::protocol {
 
-inline constexpr std::uint16_t kVersion = 1;
+// Version 2 (docs/protocol.md, "Versions"): the end frame counts what the source produced and
+// says whether it failed, the data meta's flags byte marks a scene reset, clients declare
+// whether they read lossless. A version-1 peer's frames are read as well: the framing is the same.
+inline constexpr std::uint16_t kVersion = 2, kOldestVersion = 1;
 inline constexpr std::size_t kHeaderBytes = 20, kTrailerBytes = 4, kDataMetaBytes = 24;
 inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
 // What a client may send the server: control frames, whose JSON is under 200 bytes. The
@@ -47,6 +50,21 @@ std::vector<std::uint8_t> encode_data(const StreamInfo& info, const Block& block
 // Parses JSON from the wire: a discarded value (is_discarded()) for a syntax error or more
 // than kMaxJsonDepth levels of nesting.
 nlohmann::json parse_json(const std::string& text);
+
+// The end frame (type End): why the stream ended, whether the source failed, and where it
+// stood: the stream index one past its last sample and the sequence of its next block, so
+// that a client can tell a loss at the tail, which no later block would reveal.
+struct EndInfo {
+  std::string reason;
+  bool failed = false;          // the source failed (a device fault, a read error): not a normal end
+  bool has_counts = false;      // a version-1 peer's end carries none of the three below
+  std::uint64_t end_index = 0;  // the stream index after the last sample produced
+  std::uint64_t end_sequence = 0;  // the sequence the next block would have had
+  std::uint64_t samples = 0;    // produced since the source started (discarded ones included)
+};
+std::string end_json(const EndInfo& end);
+// Never throws: a reason-less or malformed end is an end all the same (its text the reason).
+EndInfo parse_end(const std::string& json_text);
 
 std::string hello_json(const StreamInfo& info);
 // DataError naming `peer` and the bad key.

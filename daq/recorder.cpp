@@ -103,11 +103,13 @@ class OutputFile {
     if (writer_ && seconds_since(last_flush_) >= opt_.flush_interval_s) flush();
   }
 
-  void finish() {
+  // With a reason the file stays recording_complete = 0 and says why (the source failed).
+  void finish(const std::string& incomplete_reason = "") {
     if (!writer_) return;
-    guarded([&] { writer_->finish(); });
-    log_(fmt::format("wrote {}: {} samples ({:.3f} s){}", path_, next_ - first_, (next_ - first_) / fs_,
-                     gaps_ ? fmt::format(", {} gaps (see /gaps)", gaps_) : ""));
+    guarded([&] { writer_->finish(incomplete_reason); });
+    log_(fmt::format("wrote {}: {} samples ({:.3f} s){}{}", path_, next_ - first_, (next_ - first_) / fs_,
+                     gaps_ ? fmt::format(", {} gaps (see /gaps)", gaps_) : "",
+                     incomplete_reason.empty() ? "" : ", INCOMPLETE: " + incomplete_reason));
     sum_.files.push_back(path_);
     writer_.reset();
   }
@@ -215,10 +217,12 @@ void log_notice(const std::string& text, const Log& log) {
                     "(estimated from its clock)", field("first_index").dump(), field("missing_samples").dump()));
 }
 
-// The end frame's reason, or its text when it has none.
-std::string end_reason(const std::string& text) {
+// The answer to the recorder's `lossless`: a refusal (a wrong token) is worth a line, since
+// the recorder may then lose blocks to a source that would have waited.
+void log_reply(const std::string& text, const Log& log) {
   const auto j = protocol::parse_json(text);
-  return j.is_object() && j.contains("reason") && j["reason"].is_string() ? j["reason"].get<std::string>() : text;
+  if (j.is_object() && j.contains("ok") && j["ok"] == false)
+    log(fmt::format("the server refused lossless reading: {}", j.contains("error") ? j["error"].dump() : text));
 }
 
 // One run of the recorder on a connected client: the frames, the continuity of the stream's
@@ -238,6 +242,9 @@ class Session {
   bool reconnect();
   Step classify(const Block& b) const;
   void on_block(const Block& b);
+  void check_sequence(const Block& b);
+  void on_end(const std::string& text);
+  void missing_at_end(std::uint64_t samples, std::uint64_t blocks);
   bool on_break(const std::string& reason);
   void on_gap(const Block& b);
   void record(const Block& b);
@@ -255,6 +262,7 @@ class Session {
   PreTrigger trigger_;
   OutputFile out_;
   bool have_expected_ = false, done_ = false;
+  std::string incomplete_reason_;  // the source failed: the file stays incomplete
   std::uint64_t expected_index_ = 0, expected_seq_ = 0;
 };
 
@@ -273,8 +281,10 @@ RecorderSummary Session::run() {
       on_block(block);
     } else if (ev == StreamClient::Event::Notice) {
       log_notice(text, log_);
+    } else if (ev == StreamClient::Event::Reply) {
+      log_reply(text, log_);
     } else if (ev == StreamClient::Event::End) {
-      sum_.end_reason = end_reason(text);
+      on_end(text);
       break;
     } else if (ev == StreamClient::Event::Closed ||
                (ev == StreamClient::Event::Timeout && seconds_since(last_frame) > kStalled_s)) {
@@ -290,8 +300,37 @@ RecorderSummary Session::run() {
   if (client_) sum_.malformed_frames += client_->malformed();
   sum_.stopped = stop_;
   if (sum_.stopped && sum_.end_reason.empty()) sum_.end_reason = "stopped";
-  out_.finish();
+  out_.finish(incomplete_reason_);
   return sum_;
+}
+
+// The server's end: a failed source leaves the file incomplete, and what it produced beyond
+// the last block received (lost at the tail, where no later block shows it) is a gap.
+void Session::on_end(const std::string& text) {
+  const protocol::EndInfo end = protocol::parse_end(text);
+  sum_.end_reason = end.reason;
+  if (end.failed) {
+    sum_.source_failed = true;
+    incomplete_reason_ = end.reason;
+    log_(fmt::format("the stream ended on an error: {}", end.reason));
+  }
+  if (!end.has_counts || !have_expected_ || done_) return;
+  if (end.end_index > expected_index_ || end.end_sequence > expected_seq_)
+    missing_at_end(end.end_index - std::min(end.end_index, expected_index_), end.end_sequence - std::min(end.end_sequence, expected_seq_));
+}
+
+void Session::missing_at_end(std::uint64_t samples, std::uint64_t blocks) {
+  if (samples == 0) {  // blocks without samples cannot be: a block lost that the index did not count
+    ++sum_.sequence_errors;
+    log_(fmt::format("the server produced {} blocks more than arrived, but no samples more", blocks));
+    return;
+  }
+  ++sum_.gaps;
+  sum_.missing_samples += samples;
+  log_(fmt::format("gap at the end: {} samples ({:.1f} ms, {} blocks) produced after stream index {} never arrived",
+                   samples, 1e3 * samples / fs_, blocks, expected_index_));
+  if (out_.is_open() && !opt_.trigger && samples <= max_gap_)
+    out_.fill_gap(target_ ? std::min(samples, out_.first() + target_ - out_.next()) : samples);
 }
 
 bool Session::reconnect() {
@@ -302,7 +341,7 @@ bool Session::reconnect() {
     if (out_.is_open()) out_.flush();
     std::this_thread::sleep_for(std::chrono::milliseconds(250));
     try {
-      auto c = std::make_unique<StreamClient>(opt_.host, opt_.port, 1.0);
+      auto c = std::make_unique<StreamClient>(opt_.host, opt_.port, 1.0, Reading::Lossless, opt_.token);
       if (!same_stream(c->info(), info_)) throw DataError(c->peer(), "came back with another stream (rate, receivers, type or scale changed)");
       client_ = std::move(c);
       ++sum_.reconnections;
@@ -343,6 +382,7 @@ void Session::on_block(const Block& b) {
     case Step::Next:
       break;
   }
+  check_sequence(b);
   have_expected_ = true;
   expected_index_ = b.first_index + b.num_samples;
   expected_seq_ = b.sequence + 1;
@@ -350,6 +390,17 @@ void Session::on_block(const Block& b) {
     record_triggered(b);
   else
     record(b);
+}
+
+// The sequence must say what the indices say: one more after contiguous samples, a skip
+// after missing ones. A block lost with nothing else to show for it is caught here.
+void Session::check_sequence(const Block& b) {
+  if (!have_expected_ || (b.sequence == expected_seq_ && b.first_index == expected_index_)) return;
+  const bool contiguous = b.first_index == expected_index_;
+  if (contiguous == (b.sequence == expected_seq_) || (!contiguous && b.sequence > expected_seq_)) return;
+  ++sum_.sequence_errors;
+  log_(fmt::format("block sequence {} after {} at stream index {}: the sequence {} the samples do", b.sequence,
+                   expected_seq_ - 1, b.first_index, contiguous ? "skips where" : "follows on where it should skip as"));
 }
 
 // The file ends at a break; without the trigger so does the recording (false), with it the
@@ -429,7 +480,8 @@ std::string numbered_output(const std::string& output, std::size_t n) {
 Recorder::Recorder(const RecorderOptions& opt) : opt_(opt) { opt_.validate(); }
 
 RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log) {
-  auto client = std::make_unique<StreamClient>(opt_.host, opt_.port);
+  // Lossless: a source without a clock waits for this recorder rather than drop its blocks.
+  auto client = std::make_unique<StreamClient>(opt_.host, opt_.port, 5.0, Reading::Lossless, opt_.token);
   if (!opt_.trigger) check_output_path(opt_.output, opt_.force);
   return Session(opt_, std::move(client), stop_, log).run();
 }

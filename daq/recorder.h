@@ -15,6 +15,7 @@ namespace radar::daq {
 struct RecorderOptions {
   std::string host = "127.0.0.1";
   unsigned short port = 5500;         // [1, 65535]
+  std::string token;                  // the server's, if it has one: reading lossless needs it
   std::string output;                 // FILE.h5; with the trigger FILE-001.h5, FILE-002.h5, ...
   double seconds = 0;                 // [0, 1e6] s: samples to record (trigger: how long to listen); 0 = until stopped
   bool force = false;                 // overwrite existing files
@@ -38,8 +39,13 @@ struct RecorderSummary {
   std::vector<std::string> files;     // complete recordings written
   std::uint64_t samples = 0;          // written, gaps' zeros included
   std::uint64_t gaps = 0, missing_samples = 0, reconnections = 0, malformed_frames = 0;
+  // Blocks whose sequence number was not the one expected although their samples followed on:
+  // a block lost or repeated that the indices alone do not show.
+  std::uint64_t sequence_errors = 0;
   bool stopped = false;               // by stop() (a signal), not by the end of the stream or of `seconds`
+  bool source_failed = false;         // the server's end said its source failed: the file is marked incomplete
   std::string end_reason;
+  bool lost_samples() const { return gaps > 0 || sequence_errors > 0 || source_failed; }
 };
 
 class Recorder {

@@ -26,6 +26,8 @@ namespace proto = protocol;
 
 constexpr std::size_t kWriteBatch = 64;           // frames per gathered write
 constexpr std::size_t kOverloadFrames = 100000;   // posted to the network thread, not yet fanned out
+// After the end, a client that has not taken a byte for this long is closed; one that reads
+// on gets the rest of its queue, however long that takes (its queue is bounded).
 constexpr auto kEndGrace = std::chrono::seconds(2);
 // A client that sent this many malformed frames does not speak the protocol: it is closed,
 // which bounds the decoding work one connection can cause (each frame at most one CRC of
@@ -49,6 +51,7 @@ struct Client {
   std::deque<FramePtr> queue;
   std::vector<FramePtr> in_flight;
   std::uint64_t sent = 0, dropped = 0, unreported_blocks = 0, unreported_samples = 0;
+  std::uint64_t written_bytes = 0, written_at_tick = 0;  // the end's grace: progress since the last tick
   std::uint64_t unexpected = 0, counted_malformed = 0;
   proto::FrameDecoder decoder{proto::kMaxControlPayloadBytes};
   std::array<std::uint8_t, 4096> read_buffer{};
@@ -56,6 +59,7 @@ struct Client {
   bool closing = false;      // an end frame is queued: close once it is written
   bool read_paused = false;  // kMaxPendingReplies replies wait to be written
   bool counted = false;      // one of the max_clients (not refused)
+  bool lossless = false;     // a source without a clock waits for it (docs/daq.md)
   std::uint64_t malformed() const { return unexpected + decoder.malformed(); }
   explicit Client(tcp::socket s) : socket(std::move(s)) {
     boost::system::error_code ec;
@@ -88,7 +92,8 @@ std::string ServerStatus::json() const {
   nlohmann::json clients_json = nlohmann::json::array();
   for (const ClientStats& c : clients)
     clients_json.push_back({{"peer", c.peer}, {"sent_blocks", c.sent_blocks}, {"dropped_blocks", c.dropped_blocks},
-                            {"malformed_frames", c.malformed_frames}, {"queued_blocks", c.queued_blocks}});
+                            {"malformed_frames", c.malformed_frames}, {"queued_blocks", c.queued_blocks},
+                            {"lossless", c.lossless}});
   return nlohmann::json{{"ok", true},           {"source", source},
                         {"state", source_state}, {"streaming", streaming},
                         {"blocks", blocks},       {"samples", samples},
@@ -111,6 +116,11 @@ struct Server::Impl {
   std::atomic<std::uint64_t> blocks{0}, samples{0}, discarded{0}, overload{0}, posted{0}, malformed_total{0};
   std::uint64_t closed_clients = 0, refused_clients = 0, accept_errors = 0;  // the network thread's
   std::string source_error;                                                  // the network thread's
+  proto::EndInfo end_info;                                                   // the network thread's, once ended
+  // A source without a clock waits for its lossless clients: the acquisition posts a block only
+  // while posted + lossless_backlog < client_queue_blocks, so no lossless queue ever overflows.
+  bool waits = false;
+  std::atomic<std::size_t> lossless_backlog{0};  // the longest lossless client's queue (network thread's)
   std::size_t accepted = 0;  // clients within max_clients, connected now
   std::thread acquisition;
   std::mutex start_mutex;
@@ -133,18 +143,22 @@ struct Server::Impl {
       clients.push_back(c);
       const bool refused = !ended && accepted >= opt.max_clients;
       if (!ended && !refused) c->counted = true, ++accepted;
+      // Without a token anyone here may drive the server, and every client is waited for;
+      // with one, a client must show it to hold the source back (the `lossless` command).
+      c->lossless = waits && opt.token.empty();
+      if (ended || refused) {
+        if (refused) ++refused_clients;
+        proto::EndInfo refusal{fmt::format("too many clients (at most {})", opt.max_clients)};
+        end_client(c, ended ? end_info : refusal);
+      } else {
+        c->queue.push_back(hello);
+        write(c);
+        read(c);  // before acquisition may start: a `lossless` already sent is read first
+      }
       if (accepted >= opt.wait_for_clients) {
         std::lock_guard<std::mutex> lock(start_mutex);
         start_allowed = true;
         start_wake.notify_all();
-      }
-      if (ended || refused) {
-        if (refused) ++refused_clients;
-        end_client(c, ended ? "the stream has ended" : fmt::format("too many clients (at most {})", opt.max_clients));
-      } else {
-        c->queue.push_back(hello);
-        write(c);
-        read(c);
       }
       accept();
     });
@@ -159,7 +173,7 @@ struct Server::Impl {
       while (c->decoder.next(f)) {
         if (f.type == proto::FrameType::Control) {
           ++c->pending_replies;
-          enqueue(c, json_frame(proto::FrameType::Reply, control(std::string(f.payload.begin(), f.payload.end()))));
+          enqueue(c, json_frame(proto::FrameType::Reply, control(c, std::string(f.payload.begin(), f.payload.end()))));
         } else {
           ++c->unexpected;  // well-formed, but not a frame a client may send
         }
@@ -179,16 +193,18 @@ struct Server::Impl {
     });
   }
 
-  json control(const std::string& text) {
+  json control(const ClientPtr& c, const std::string& text) {
     const json j = proto::parse_json(text);
     if (!j.is_object() || !j.contains("command") || !j["command"].is_string())
       return {{"ok", false}, {"error", "a control frame must be a JSON object with a string 'command'"}};
     const std::string cmd = j["command"];
     if (cmd == "status") return json::parse(status_now().json());
-    if (cmd != "start" && cmd != "stop" && cmd != "trigger")
-      return {{"ok", false}, {"error", fmt::format("unknown command '{}' (status, start, stop, trigger)", cmd)}};
+    if (cmd == "lossy") return set_lossless(c, false);
+    if (cmd != "start" && cmd != "stop" && cmd != "trigger" && cmd != "lossless")
+      return {{"ok", false}, {"error", fmt::format("unknown command '{}' (status, start, stop, trigger, lossless, lossy)", cmd)}};
     if (!opt.token.empty() && (!j.contains("token") || !j["token"].is_string() || j["token"] != opt.token))
       return {{"ok", false}, {"error", fmt::format("'{}' needs the server's token", cmd)}};
+    if (cmd == "lossless") return set_lossless(c, true);
     if (cmd == "trigger") {
       if (!source->trigger()) return {{"ok", false}, {"error", "the source cannot be triggered now: " + source->status()}};
       broadcast(json_frame(proto::FrameType::Notice, {{"event", "source"}, {"state", "triggered"}}));
@@ -197,6 +213,25 @@ struct Server::Impl {
     streaming = cmd == "start";
     broadcast(json_frame(proto::FrameType::Notice, {{"event", "streaming"}, {"state", cmd == "start" ? "started" : "stopped"}}));
     return {{"ok", true}};
+  }
+
+  json set_lossless(const ClientPtr& c, bool lossless) {
+    c->lossless = lossless;
+    update_backlog();
+    // A device cannot wait: the answer says so rather than promise what it cannot keep.
+    return {{"ok", true}, {"lossless", lossless && waits}, {"source_waits", waits}};
+  }
+
+  // The network thread, whenever a lossless queue may have shrunk or grown; wakes the
+  // acquisition if it waits.
+  void update_backlog() {
+    if (!waits) return;
+    std::size_t longest = 0;
+    for (const ClientPtr& c : clients)
+      if (c->lossless && !c->closing) longest = std::max(longest, c->queue.size());
+    lossless_backlog = longest;
+    std::lock_guard<std::mutex> lock(start_mutex);
+    start_wake.notify_all();
   }
 
   void enqueue(const ClientPtr& c, FramePtr frame) {
@@ -214,7 +249,9 @@ struct Server::Impl {
     --posted;
     for (const ClientPtr& c : clients) {
       if (c->closing) continue;
-      if (c->queue.size() >= opt.client_queue_blocks) {
+      // A lossless client's queue holds at most client_queue_blocks blocks (the acquisition
+      // waits) and the few notices and replies beside them: it is never dropped from.
+      if (c->queue.size() >= opt.client_queue_blocks && !(waits && c->lossless)) {
         ++c->dropped;
         ++c->unreported_blocks;
         c->unreported_samples += num_samples;
@@ -223,6 +260,7 @@ struct Server::Impl {
       if (c->queue.size() < opt.client_queue_blocks / 2 + 1) report_drops(c);
       enqueue(c, frame);
     }
+    update_backlog();
   }
 
   // Tells the client what it missed, before the next frame it does get.
@@ -241,7 +279,8 @@ struct Server::Impl {
       c->queue.pop_front();
       buffers.push_back(asio::buffer(*c->in_flight.back()));
     }
-    asio::async_write(c->socket, buffers, [this, c](boost::system::error_code ec, std::size_t) {
+    asio::async_write(c->socket, buffers, [this, c](boost::system::error_code ec, std::size_t n) {
+      c->written_bytes += n;
       for (const FramePtr& f : c->in_flight) {
         if (f->size() <= proto::kHeaderBytes) continue;
         if ((*f)[6] == std::uint8_t(proto::FrameType::Data)) ++c->sent;
@@ -255,13 +294,14 @@ struct Server::Impl {
         read(c);
       }
       write(c);
+      update_backlog();
     });
   }
 
-  void end_client(const ClientPtr& c, const std::string& reason) {
+  void end_client(const ClientPtr& c, const proto::EndInfo& end) {
     c->closing = true;
     report_drops(c);
-    c->queue.push_back(json_frame(proto::FrameType::End, {{"reason", reason}}));
+    c->queue.push_back(std::make_shared<const std::vector<std::uint8_t>>(proto::encode_json(proto::FrameType::End, proto::end_json(end))));
     write(c);
   }
 
@@ -271,17 +311,32 @@ struct Server::Impl {
     c->socket.shutdown(tcp::socket::shutdown_both, ec);
     c->socket.close(ec);
     clients.remove(c);
+    update_backlog();
     if (ended && clients.empty()) end_timer.cancel();
   }
 
-  void end_stream(const std::string& reason) {
+  void end_stream(const proto::EndInfo& end) {
     ended = true;
+    end_info = end;
     acceptor.close();
     accept_timer.cancel();
-    for (const ClientPtr& c : std::list<ClientPtr>(clients)) end_client(c, reason);
+    for (const ClientPtr& c : std::list<ClientPtr>(clients)) {
+      c->written_at_tick = c->written_bytes;
+      end_client(c, end);
+    }
+    end_grace();
+  }
+
+  // Every kEndGrace, the clients that took nothing since the last look are closed.
+  void end_grace() {
+    if (clients.empty()) return;
     end_timer.expires_after(kEndGrace);
-    end_timer.async_wait([this](boost::system::error_code) {
-      for (const ClientPtr& c : std::list<ClientPtr>(clients)) drop_client(c);
+    end_timer.async_wait([this](boost::system::error_code ec) {
+      if (ec) return;  // cancelled: the last client is gone
+      for (const ClientPtr& c : std::list<ClientPtr>(clients))
+        if (c->written_bytes == c->written_at_tick) drop_client(c);
+        else c->written_at_tick = c->written_bytes;
+      end_grace();
     });
   }
 
@@ -290,12 +345,16 @@ struct Server::Impl {
       std::unique_lock<std::mutex> lock(start_mutex);
       start_wake.wait(lock, [this] { return start_allowed || stop_requested; });
     }
-    std::string reason = "the source ended: " + source->status(), error;
+    proto::EndInfo end;
+    end.has_counts = true;
+    std::string error;
     try {
       Block block;
       while (source->next(block)) {
         ++blocks;
         samples += block.num_samples;
+        end.end_index = block.first_index + block.num_samples;
+        end.end_sequence = block.sequence + 1;
         if (block.restart_gap)  // posted before the block: clients hear of it before they see the gap
           asio::post(io, [this, gap = block.restart_gap, at = block.first_index] {
             broadcast(json_frame(proto::FrameType::Notice, {{"event", "source"}, {"state", "restarted"},
@@ -305,6 +364,7 @@ struct Server::Impl {
           ++discarded;
           continue;
         }
+        if (waits) wait_for_lossless();
         if (posted >= kOverloadFrames) {
           ++overload;
           continue;
@@ -315,12 +375,25 @@ struct Server::Impl {
       }
     } catch (const std::exception& e) {
       error = e.what();
-      reason = "source failed: " + error;
     }
-    asio::post(io, [this, reason, error] {
+    // Told as it ends: the source's state now, not as it was at the start.
+    end.samples = samples;
+    end.failed = !error.empty();
+    end.reason = end.failed ? "source failed: " + error : (stopping() ? "the server stopped: " : "the source ended: ") + source->status();
+    asio::post(io, [this, end, error] {
       source_error = error;
-      end_stream(reason);
+      end_stream(end);
     });
+  }
+
+  bool stopping() {
+    std::lock_guard<std::mutex> lock(start_mutex);
+    return stop_requested;
+  }
+
+  void wait_for_lossless() {
+    std::unique_lock<std::mutex> lock(start_mutex);
+    start_wake.wait(lock, [this] { return posted + lossless_backlog < opt.client_queue_blocks || stop_requested; });
   }
 
   ServerStatus status_now() const {
@@ -338,7 +411,7 @@ struct Server::Impl {
     s.accept_errors = accept_errors;
     s.source_error = source_error;
     for (const ClientPtr& c : clients)
-      s.clients.push_back({c->peer, c->sent, c->dropped, c->malformed(), c->queue.size()});
+      s.clients.push_back({c->peer, c->sent, c->dropped, c->malformed(), c->queue.size(), waits && c->lossless});
     return s;
   }
 };
@@ -350,6 +423,7 @@ Server::Server(std::unique_ptr<Source> source, const ServerOptions& opt) : impl_
   m.opt = opt;
   m.streaming = !opt.start_stopped;
   m.start_allowed = opt.wait_for_clients == 0;
+  m.waits = !m.source->has_clock();
   m.hello = json_frame(proto::FrameType::Hello, json::parse(proto::hello_json(m.source->info())));
   const tcp::endpoint ep(asio::ip::make_address(opt.bind_address), opt.port);
   boost::system::error_code ec;

@@ -1,8 +1,9 @@
 #pragma once
 // `radar serve`: owns one source and streams its blocks to any number of TCP clients
-// (docs/protocol.md). Acquisition runs on its own thread and never waits for a client: each
-// client has a bounded queue, and what does not fit is dropped for that client alone,
-// counted, and reported to it.
+// (docs/protocol.md). Acquisition runs on its own thread, and each client has a bounded queue.
+// A device (a source with a clock) never waits for a client: what does not fit a queue is
+// dropped for that client alone, counted, and reported to it. A source without a clock (a
+// replay, the simulator) waits for its slowest lossless client instead, and loses nothing.
 #include <memory>
 #include <string>
 #include <vector>
@@ -32,6 +33,7 @@ struct ClientStats {
   std::string peer;
   std::uint64_t sent_blocks = 0, dropped_blocks = 0, malformed_frames = 0;
   std::size_t queued_blocks = 0;
+  bool lossless = false;  // the source waits for it
 };
 
 struct ServerStatus {
@@ -57,7 +59,7 @@ class Server {
   unsigned short port() const;
   const StreamInfo& info() const;  // the source's
   // Streams until stop() or the end of the source, then sends every client an end frame
-  // (after what it has queued, for at most 2 s) and returns.
+  // (after what it has queued, as long as it keeps reading: one idle 2 s is closed) and returns.
   void run();
   void stop();  // from any thread
   ServerStatus status() const;

@@ -54,6 +54,7 @@ class SimSource : public Source {
   void stop() override { pacer_.stop(); }
   bool trigger() override;
   std::string status() const override;
+  bool has_clock() const override { return false; }
 
  private:
   MotionState state(std::uint64_t n);
@@ -81,6 +82,7 @@ class ReplaySource : public Source {
   bool next(Block& out) override;
   void stop() override { pacer_.stop(); }
   std::string status() const override;
+  bool has_clock() const override { return false; }
 
  private:
   std::unique_ptr<RecordingReader> reader_;

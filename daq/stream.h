@@ -53,6 +53,10 @@ class Source {
   virtual bool trigger() { return false; }
   // One line on the source's state for `status` (e.g. "idle, 3 drops").
   virtual std::string status() const { return {}; }
+  // A device samples on its own clock and cannot wait: a reader too slow loses blocks. A
+  // source without one (a replay, the simulator) is held back by its slowest lossless reader
+  // instead, so that it loses nothing (docs/daq.md).
+  virtual bool has_clock() const { return true; }
 };
 
 }  // namespace radar::daq

@@ -134,10 +134,11 @@ class Link:
             if self.dropped in (1, 10, 100) or self.dropped % 1000 == 0:
                 log("%s:%d reads too slowly: %d blocks dropped" % (self.peer[0], self.peer[1], self.dropped))
 
-    def finish(self, reason):
-        """Sends an end frame after what is queued and closes; waits a little for it."""
+    def finish(self, reason, failed):
+        """Sends an end frame after what is queued and closes; waits a little for it. failed:
+        the device failed, and `radar serve` fails with it instead of ending normally."""
         try:
-            self.frames.put(rf.encode_json(rf.END, {"reason": reason}), timeout=1.0)
+            self.frames.put(rf.encode_json(rf.END, {"reason": reason, "failed": failed}), timeout=1.0)
             self.frames.put(None, timeout=1.0)
         except queue.Full:
             self.conn.close()
@@ -185,7 +186,7 @@ class Server:
         if link is not None and link.alive:
             link.offer(frame)
 
-    def close(self, reason):
+    def close(self, reason, failed=False):
         self.closing.set()
         if hasattr(self, "thread"):
             self.thread.join()
@@ -193,7 +194,7 @@ class Server:
         with self.lock:
             link, self.link = self.link, None
         if link is not None and link.alive:
-            link.finish(reason)
+            link.finish(reason, failed)
 
 
 def acquire(cfg, nidaqmx, np, server, stop):
@@ -279,7 +280,7 @@ def main(argv=None):
         reason = acquire(cfg, nidaqmx, np, server, stop)
     except DaqError as e:
         log("NI-DAQmx: %s" % one_line(e))
-        server.close("device error: %s" % one_line(e))
+        server.close("device error: %s" % one_line(e), failed=True)
         return 1
     server.close(reason)
     log(reason)

@@ -1,4 +1,4 @@
-"""The stream protocol of docs/protocol.md (version 1) in Python: frames for front ends that
+"""The stream protocol of docs/protocol.md (version 2) in Python: frames for front ends that
 speak to `radar serve --network`, and a decoder for the tests. Standard library only, so a
 DAQ computer needs nothing beyond Python to use it.
 
@@ -10,7 +10,8 @@ import struct
 import zlib
 
 MAGIC = b"RDRS"
-VERSION = 1
+VERSION = 2
+OLDEST_VERSION = 1  # a version-1 peer's frames are read too: the framing is the same
 HELLO, DATA, NOTICE, CONTROL, REPLY, END = 1, 2, 3, 4, 5, 6
 MAX_PAYLOAD = 64 << 20
 INT16, FLOAT32 = 1, 2  # the data meta's sample type codes
@@ -91,7 +92,7 @@ class Decoder:
             magic, version, ftype, length, seq = HEADER.unpack_from(self.buf)
             if magic != MAGIC:
                 self._reject("bad magic")
-            elif version != VERSION:
+            elif not OLDEST_VERSION <= version <= VERSION:
                 self._reject("protocol version %d" % version)
             elif not HELLO <= ftype <= END:
                 self._reject("unknown frame type %d" % ftype)

@@ -178,7 +178,10 @@ std::string describe_recording(const std::string& path) {
   const std::size_t edge = std::min(N, info.chunk_samples);
   const std::size_t bad = count_non_finite(rd, 0, edge) + count_non_finite(rd, N - edge, edge);
   if (bad) problem += fmt::format("{}{} non-finite values in the first and last chunk", problem.empty() ? "" : "; ", bad);
-  if (!info.complete)
+  if (!info.complete && !info.incomplete_reason.empty())
+    problem = fmt::format("the recording ended on an error: {} ({} samples){}{}", info.incomplete_reason, N,
+                          problem.empty() ? "" : "; ", problem);
+  else if (!info.complete)
     problem = fmt::format("the recording was interrupted or is still being written ({} samples up to the last flush){}{}",
                           N, problem.empty() ? "" : "; ", problem);
   line(s, "format", "radar-iq v1, {}", problem.empty() ? std::string("complete") : "INCOMPLETE: " + problem);

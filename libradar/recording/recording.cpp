@@ -131,6 +131,7 @@ void read_iq_layout(const h5::Node& iq, RecordingInfo& info, std::size_t& receiv
 // What LiveRecordingWriter adds (docs/format.md); files without it are complete, gap-free.
 void read_stream_state(const h5::Node& file, RecordingInfo& info) {
   if (h5::has_attr(file, kComplete)) info.complete = h5::read_int_attr(file, kComplete) != 0;
+  info.incomplete_reason = h5::read_string_attr_or(file, kIncompleteReason, "");
   if (h5::has_attr(file, kStreamFirstIndex)) {
     const long long first = h5::read_int_attr(file, kStreamFirstIndex);
     if (first < 0) h5::fail(file.source, h5::attr_label(file, kStreamFirstIndex), fmt::format("{}, must be >= 0", first));

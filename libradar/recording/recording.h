@@ -44,6 +44,7 @@ struct RecordingInfo : Setup {
   // Written by LiveRecordingWriter (radar record); absent from other files, read as below.
   std::uint64_t stream_first_index = 0;  // stream index of file sample 0 (both writers store it if set)
   bool complete = true;                  // reader: false when recording_complete = 0 (interrupted)
+  std::string incomplete_reason;         // reader: why a recording that was closed is incomplete (its source failed)
   std::vector<RecordingGap> gaps;        // reader: /gaps in file order; ignored by the writers
 
   double duration_s() const { return num_samples / sample_rate_hz; }

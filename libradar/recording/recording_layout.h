@@ -41,6 +41,7 @@ h5::Node create_extendable(const h5::Node& parent, const std::string& name, hid_
                            const std::vector<hsize_t>& row, hsize_t chunk_rows);
 
 inline constexpr const char* kComplete = "recording_complete";
+inline constexpr const char* kIncompleteReason = "incomplete_reason";
 inline constexpr const char* kStreamFirstIndex = "stream_first_index";
 
 // Writes the root attributes, an empty /iq, /geometry and /scene into a new file; returns /iq.

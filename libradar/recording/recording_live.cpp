@@ -177,7 +177,7 @@ void LiveRecordingWriter::flush() {
 std::size_t LiveRecordingWriter::samples_written() const { return impl_->written; }
 const std::string& LiveRecordingWriter::path() const { return impl_->path; }
 
-void LiveRecordingWriter::finish() {
+void LiveRecordingWriter::finish(const std::string& incomplete_reason) {
   Impl& m = *impl_;
   if (m.finished) return;
   flush();
@@ -186,7 +186,8 @@ void LiveRecordingWriter::finish() {
   h5::close_file(m.file);
   // Attributes cannot change under SWMR: mark the file complete in a plain read-write open.
   h5::Node f = h5::open_file_for_update(m.path);
-  h5::write_int_attr(f, kComplete, 1);
+  if (incomplete_reason.empty()) h5::write_int_attr(f, kComplete, 1);
+  else h5::write_string_attr(f, kIncompleteReason, incomplete_reason);
   h5::close_file(f);
   sync_to_disk(m.path, m.path);
 }

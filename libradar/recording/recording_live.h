@@ -46,8 +46,10 @@ class LiveRecordingWriter {
   std::size_t samples_written() const;
   const std::string& path() const;
   // Flushes, closes, marks the file recording_complete = 1 and syncs it to disk. Appending
-  // afterwards throws std::logic_error; a second finish() does nothing.
-  void finish();
+  // afterwards throws std::logic_error; a second finish() does nothing. With a reason (the
+  // source failed) the file is closed the same way but stays recording_complete = 0, the
+  // reason in its incomplete_reason attribute.
+  void finish(const std::string& incomplete_reason = "");
 
  private:
   struct Impl;

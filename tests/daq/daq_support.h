@@ -26,10 +26,29 @@ class LimitedSource : public daq::Source {
   void stop() override { inner_->stop(); }
   bool trigger() override { return inner_->trigger(); }
   std::string status() const override { return inner_->status(); }
+  bool has_clock() const override { return inner_->has_clock(); }
 
  private:
   std::unique_ptr<daq::Source> inner_;
   std::uint64_t left_;
+};
+
+// A card that overruns after `blocks` blocks, as the Comedi source reports it.
+class FailingSource : public LimitedSource {
+ public:
+  using LimitedSource::LimitedSource;
+  bool next(daq::Block& out) override {
+    if (!LimitedSource::next(out)) throw DataError("/dev/comedi0", "buffer overrun: samples were lost");
+    return true;
+  }
+};
+
+// The wrapped source as a live device: it has a clock, so the server never waits for a client
+// and a slow one loses blocks (docs/daq.md).
+class DeviceSource : public LimitedSource {
+ public:
+  explicit DeviceSource(std::unique_ptr<daq::Source> inner) : LimitedSource(std::move(inner), ~std::uint64_t(0)) {}
+  bool has_clock() const override { return true; }
 };
 
 // At most `blocks` blocks, one per `period`: a rate a reader keeps up with on any machine

@@ -58,7 +58,7 @@ if ftype != rf.HELLO or seq != 0:
     fail("first frame is type %d sequence %d, not a hello" % (ftype, seq))
 hello = json.loads(payload)
 setup = hello["setup"]
-for key, want in (("protocol_version", 1), ("block_samples", cfg["block_samples"])):
+for key, want in (("protocol_version", rf.VERSION), ("block_samples", cfg["block_samples"])):
     if hello[key] != want:
         fail("hello %s = %r, want %r" % (key, hello[key], want))
 if setup["sample_type"] != cfg["sample_type"] or len(setup["geometry"]["rx"]) != R:

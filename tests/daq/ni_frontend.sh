@@ -3,7 +3,9 @@
 # hello and data frames per docs/protocol.md, the samples equal to the stand-in's signal,
 # counting kept across a reconnection (a gap), a clean end frame on SIGTERM, and one-line
 # errors with the right exit code when nidaqmx is missing, the device fails or the config
-# is bad. Checked with /usr/bin/python3 (ni_frames_check.py).
+# is bad; through radar serve --network and radar record, the samples bit for bit, and an
+# overrun that fails serve and record and leaves the file incomplete with its reason.
+# Checked with /usr/bin/python3 (ni_frames_check.py).
 # Usage: ni_frontend.sh RADAR_BINARY SOURCE_DIR
 set -euo pipefail
 
@@ -120,6 +122,43 @@ idx = np.arange(first, first + iq.shape[0])
 for c in range(6):
     assert np.array_equal(iq[:, c // 2, c % 2], counts(c, idx)), "receiver %d component %d" % (c // 2, c % 2)
 EOF_PY
-kill -TERM $serve_pid
-wait $serve_pid || true
+kill -TERM $serve_pid $fe_pid
+wait $serve_pid $fe_pid || true
+
+# ---- a device failure is not a normal end ---------------------------------------------------
+# The card overruns once the recorder has data: serve exits 1 with the reason, record exits 1
+# and leaves its file incomplete with the reason in `incomplete_reason`.
+config overrun 200000 2000 int16
+FAKE_NIDAQMX_OVERRUN_FILE=$tmp/overrun.now start overrun
+"$radar" serve --network "127.0.0.1:$port" --port "$sport" > "$tmp/serve2.out" 2> "$tmp/serve2.err" &
+serve_pid=$!
+for _ in $(seq 100); do
+  "$py" -c "import socket; socket.create_connection(('127.0.0.1', $sport), timeout=1)" 2>/dev/null && break
+  sleep 0.1
+done
+"$radar" record --port "$sport" --seconds 20 -o "$tmp/overrun.h5" > "$tmp/record2.out" 2> "$tmp/record2.err" &
+rec_pid=$!
+for _ in $(seq 100); do [[ -e $tmp/overrun.h5 ]] && break; sleep 0.1; done
+touch "$tmp/overrun.now"
+set +e
+wait $rec_pid; rec_rc=$?
+wait $serve_pid; serve_rc=$?
+wait $fe_pid
+set -e
+[[ $rec_rc == 1 ]] || fail "record of a failed device exited $rec_rc: $(cat "$tmp/record2.out" "$tmp/record2.err")"
+[[ $serve_rc == 1 ]] || fail "serve of a failed device exited $serve_rc: $(cat "$tmp/serve2.out" "$tmp/serve2.err")"
+grep -q "the source failed: .*the front end failed: device error: The application is not able to keep up" "$tmp/serve2.err" ||
+  fail "serve's error: $(cat "$tmp/serve2.err")"
+grep -q "the stream ended on an error" "$tmp/record2.err" || fail "record's log: $(cat "$tmp/record2.err")"
+"$py" - "$tmp/overrun.h5" <<'EOF_PY' || fail "the recording of a failed device"
+import sys, h5py
+with h5py.File(sys.argv[1], "r") as f:
+    assert int(f.attrs["recording_complete"]) == 0, "a failed device's recording looks complete"
+    reason = f.attrs["incomplete_reason"]
+    reason = reason.decode() if isinstance(reason, bytes) else reason
+    assert "keep up with the acquisition" in reason, reason
+    assert f["iq"].shape[0] > 0
+EOF_PY
+"$radar" info "$tmp/overrun.h5" | grep -q "INCOMPLETE: the recording ended on an error: source failed" ||
+  fail "info on the failed recording: $("$radar" info "$tmp/overrun.h5")"
 echo "ok"

@@ -134,7 +134,7 @@ TEST_CASE("Protocol: the hello's setup is the set-up, and a scene file's simulat
 TEST_CASE("Protocol: bad hellos and mismatched data frames name what is wrong") {
   const StreamInfo info = int16_stream();
   CHECK_THROWS_WITH(proto::parse_hello("[1,2]", "fe"), Catch::Contains("not a JSON object"));
-  CHECK_THROWS_WITH(proto::parse_hello(R"({"protocol_version": 2})", "fe"), Catch::Contains("protocol_version 2"));
+  CHECK_THROWS_WITH(proto::parse_hello(R"({"protocol_version": 3})", "fe"), Catch::Contains("protocol_version 3"));
   std::string j = proto::hello_json(info);
   j.replace(j.find("\"block_samples\":100"), 19, "\"block_samples\":0");
   CHECK_THROWS_WITH(proto::parse_hello(j, "fe"), Catch::Contains("block_samples = 0"));

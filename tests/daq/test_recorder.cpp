@@ -71,7 +71,7 @@ TEST_CASE("Recorder: 30 s streamed at once to a recorder and a slow client, the 
   Recorder rec(record_to(tmp.file("run.h5"), srv.port(), 30));
   RecorderSummary sum;
   std::thread recording([&] { sum = rec.run([](const std::string&) {}); });
-  StreamClient slow("127.0.0.1", srv.port());
+  StreamClient slow("127.0.0.1", srv.port(), 5.0, Reading::Lossy);  // a viewer: may drop, never holds the source
   const test::Received r = test::receive_all(slow, 0.003);  // 3 ms a block
   recording.join();
   CHECK(r.dropped_reported > 0);

@@ -36,24 +36,12 @@ TEST_CASE("Server: every client gets the hello, then every block in order, then 
   CHECK(ra.checksum_of_tail(rb));
 }
 
-namespace {
-// A card that overruns after `blocks` blocks, as the Comedi source reports it.
-class FailingSource : public test::LimitedSource {
- public:
-  using LimitedSource::LimitedSource;
-  bool next(Block& out) override {
-    if (!LimitedSource::next(out)) throw DataError("/dev/comedi0", "buffer overrun: samples were lost");
-    return true;
-  }
-};
-}  // namespace
-
 TEST_CASE("Server: a source that fails ends every stream with its error, which the status keeps") {
   SimSourceOptions so;
   so.paced = false;
   ServerOptions opt;
   opt.wait_for_clients = 1;
-  test::RunningServer srv(std::make_unique<FailingSource>(std::make_unique<SimSource>(test::sample_scene(0.05, 2), so, "sim"), 20), opt);
+  test::RunningServer srv(std::make_unique<test::FailingSource>(std::make_unique<SimSource>(test::sample_scene(0.05, 2), so, "sim"), 20), opt);
   StreamClient c("127.0.0.1", srv.port());
   Block b;
   std::string text;
@@ -66,7 +54,7 @@ TEST_CASE("Server: a source that fails ends every stream with its error, which t
   CHECK(srv.server().status().source_error == "/dev/comedi0: buffer overrun: samples were lost");
 }
 
-TEST_CASE("Server: a slow client is told what it missed, the others and the source never wait") {
+TEST_CASE("Server: a device's slow client is told what it missed, the others and the source never wait") {
   const SimOptions scene = test::sample_scene(0.05, 2);
   SimSourceOptions so;
   so.paced = false;
@@ -76,8 +64,9 @@ TEST_CASE("Server: a slow client is told what it missed, the others and the sour
   opt.client_queue_blocks = 128;
   opt.wait_for_clients = 2;
   const std::uint64_t total = 1000;  // 10 s of samples in 2 s: 5x real time
-  test::RunningServer srv(std::make_unique<test::PacedSource>(std::make_unique<SimSource>(scene, so, "sim"), total,
-                                                        std::chrono::microseconds(2000)),
+  test::RunningServer srv(std::make_unique<test::PacedSource>(
+                              std::make_unique<test::DeviceSource>(std::make_unique<SimSource>(scene, so, "sim")), total,
+                              std::chrono::microseconds(2000)),
                           opt);
   StreamClient fast("127.0.0.1", srv.port()), slow("127.0.0.1", srv.port());
   std::thread fast_reader([&] {

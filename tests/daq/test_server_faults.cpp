@@ -22,13 +22,14 @@ namespace proto = radar::daq::protocol;
 namespace {
 
 // Paced (real time) at 20 kHz, 10 ms blocks: 100 blocks a second, light enough that hundreds
-// of readers on two loaded cores keep up.
+// of readers on two loaded cores keep up. A device: the server never waits for a client that
+// does not read, which is what these faults try.
 std::unique_ptr<Source> paced_source(std::uint64_t seed) {
   SimOptions scene = test::sample_scene(0.05, seed);
   scene.sample_rate_hz = 20000;
   SimSourceOptions so;
   so.block_samples = 200;
-  return std::make_unique<SimSource>(scene, so, "sim");
+  return std::make_unique<test::DeviceSource>(std::make_unique<SimSource>(scene, so, "sim"));
 }
 
 // Reads `blocks` data blocks: every one must follow the previous (no gap, nothing dropped).

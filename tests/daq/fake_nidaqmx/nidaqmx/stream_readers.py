@@ -20,6 +20,10 @@ class AnalogMultiChannelReader:
         if data.shape != (len(task.channels), n) or data.dtype != np.float64:
             raise DaqError("Read buffer has the wrong shape or type.", -200229)
         rate = task.timing.samp_clk_rate
+        # A test's overrun, once the file it names exists: when the test has seen data arrive.
+        overrun_file = os.environ.get("FAKE_NIDAQMX_OVERRUN_FILE", "")
+        if overrun_file and os.path.exists(overrun_file):
+            raise DaqError("The application is not able to keep up with the acquisition.", -200279)
         if os.environ.get("FAKE_NIDAQMX_PACED", "1") != "0":
             # A continuous task's buffer holds samp_quant_samp_per_chan samples: a reader that
             # falls further behind loses samples, and DAQmx says so (error -200279).
