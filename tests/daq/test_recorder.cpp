@@ -1,4 +1,5 @@
 #include <catch2/catch.hpp>
+#include <fmt/format.h>
 
 #include <thread>
 
@@ -148,5 +149,41 @@ TEST_CASE("Recorder: with the trigger, one file per drop, each holding its drop"
     CHECK(start > release - 0.25);
     CHECK(end > release + (MotionModel(scene).stop_time_s() - scene.release_time_s) + 0.15);
     CHECK(f.info().complete);
+  }
+}
+
+TEST_CASE("Recorder: a replay as fast as it goes equals its file sample for sample, every time, beside a slow lossless reader") {
+  test::TempDir tmp;
+  SimOptions scene = test::sample_scene(0.1, 15);
+  scene.duration_s = 2.0;  // 400000 samples: 200 blocks of 2000
+  simulate_to_file(scene, tmp.file("source.h5"), Provenance::current("test"), true);
+  RecordingReader source(tmp.file("source.h5"));
+  const std::size_t N = source.info().num_samples, values = N * source.info().num_receivers() * 2;
+  std::vector<double> expected(values), got(values);
+  source.read(0, N, expected.data());
+  // Several runs: a loss would come from a race between the replay and its readers, which
+  // one run may happen to win (the issue saw 3-40 % lost, differently each time).
+  for (int run = 0; run < 3; ++run) {
+    ServerOptions sopt;
+    sopt.wait_for_clients = 2;
+    sopt.client_queue_blocks = 16;  // small: the replay is held back within 16 blocks of the slowest
+    test::RunningServer srv(std::make_unique<ReplaySource>(tmp.file("source.h5"), 2000, false), sopt);
+    const std::string out = tmp.file(fmt::format("replayed-{}.h5", run));
+    Recorder rec(record_to(out, srv.port(), 0));
+    RecorderSummary sum;
+    std::thread recording([&] { sum = rec.run([](const std::string&) {}); });
+    StreamClient slow("127.0.0.1", srv.port());  // lossless by default: no token
+    const test::Received r = test::receive_all(slow, 0.002);  // 2 ms a block: the replay's pace
+    recording.join();
+    CHECK(r.gaps == 0);
+    CHECK(r.dropped_reported == 0);
+    CHECK(r.blocks == N / 2000);
+    CHECK_FALSE(sum.lost_samples());
+    RecordingReader file(out);
+    REQUIRE(file.info().num_samples == N);
+    CHECK(file.info().complete);
+    CHECK(file.info().gaps.empty());
+    file.read(0, N, got.data());
+    CHECK(got == expected);
   }
 }

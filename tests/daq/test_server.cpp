@@ -120,3 +120,55 @@ TEST_CASE("Server: binding beyond loopback without a token is refused") {
   CHECK_THROWS_WITH(Server(std::make_unique<SimSource>(scene, SimSourceOptions{}, "sim"), opt),
                     Catch::Contains("serve.bind_address = 'localhost'"));
 }
+
+TEST_CASE("Server: a source without a clock waits for its slowest lossless reader; a lossy one still drops") {
+  const SimOptions scene = test::sample_scene(0.05, 3);
+  SimSourceOptions so;
+  so.paced = false;  // as fast as it goes: only the readers hold it back
+  ServerOptions opt;
+  opt.client_queue_blocks = 8;  // small, so that the slow readers are behind at once
+  opt.wait_for_clients = 3;
+  const std::uint64_t total = 300;
+  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), total), opt);
+  // Without a token every client is lossless unless it says otherwise.
+  StreamClient fast("127.0.0.1", srv.port()), slow("127.0.0.1", srv.port());
+  StreamClient viewer("127.0.0.1", srv.port(), 5.0, Reading::Lossy);
+  test::Received rf, rv;
+  std::thread fast_reader([&] { rf = test::receive_all(fast); });
+  std::thread viewer_reader([&] { rv = test::receive_all(viewer, 0.004); });
+  const test::Received rs = test::receive_all(slow, 0.002);  // 2 ms a block: the pace of the whole stream
+  fast_reader.join();
+  viewer_reader.join();
+  for (const test::Received* r : {static_cast<const test::Received*>(&rf), &rs}) {
+    CHECK(r->ended);
+    CHECK(r->blocks == total);
+    CHECK(r->gaps == 0);
+    CHECK(r->dropped_reported == 0);
+  }
+  CHECK(rf.checksum_of_tail(rs));
+  // The viewer, twice as slow as the slow reader, cannot keep a queue of 8 blocks filled at
+  // its pace for 300 blocks: it loses some, and is told.
+  CHECK(rv.dropped_reported > 0);
+  CHECK(rv.blocks + rv.dropped_reported == total);
+  CHECK(srv.server().status().overload_blocks == 0);
+}
+
+TEST_CASE("Server: with a token, reading lossless needs it; a device never waits whatever a client asks") {
+  const SimSourceOptions so;  // paced: light, nothing here needs its blocks
+  ServerOptions opt;
+  opt.token = "s3cret";
+  test::RunningServer srv(std::make_unique<SimSource>(test::sample_scene(0.05, 4), so, "sim"), opt);
+  const json without = json::parse(daq::control("127.0.0.1", srv.port(), "lossless"));
+  CHECK(without["ok"] == false);
+  CHECK(without["error"].get<std::string>().find("token") != std::string::npos);
+  const json with = json::parse(daq::control("127.0.0.1", srv.port(), "lossless", "s3cret"));
+  CHECK(with["ok"] == true);
+  CHECK(with["lossless"] == true);
+  CHECK(json::parse(daq::control("127.0.0.1", srv.port(), "lossy"))["lossless"] == false);  // never needs it
+  test::RunningServer device(std::make_unique<test::DeviceSource>(std::make_unique<SimSource>(test::sample_scene(0.05, 4), so, "sim")),
+                             ServerOptions{});
+  const json asked = json::parse(daq::control("127.0.0.1", device.port(), "lossless"));
+  CHECK(asked["ok"] == true);
+  CHECK(asked["lossless"] == false);
+  CHECK(asked["source_waits"] == false);
+}
