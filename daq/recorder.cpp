@@ -156,6 +156,15 @@ class PreTrigger {
         ring_samples_(pre_ + static_cast<std::uint64_t>((opt.motion.min_motion_s + 2 * opt.motion.window_s) * fs_)),
         trig_(std::make_unique<MotionTrigger>(motion_, R_, fs_)) {}
 
+  // A gap inside an event: the trigger goes on over it (the motion it saw goes on too), its
+  // indices, which count the samples it saw, now `missing` behind the stream's. The blocks
+  // kept from before the gap cannot start a later file: they are let go.
+  void skip(std::uint64_t missing) {
+    origin_ += missing;
+    ring_.clear();
+    ring_total_ = 0;
+  }
+
   // The trigger's indices assume a contiguous stream: after a break it starts over.
   void restart() {
     trig_ = std::make_unique<MotionTrigger>(motion_, R_, fs_);
@@ -329,8 +338,8 @@ void Session::missing_at_end(std::uint64_t samples, std::uint64_t blocks) {
   sum_.missing_samples += samples;
   log_(fmt::format("gap at the end: {} samples ({:.1f} ms, {} blocks) produced after stream index {} never arrived",
                    samples, 1e3 * samples / fs_, blocks, expected_index_));
-  if (out_.is_open() && !opt_.trigger && samples <= max_gap_)
-    out_.fill_gap(target_ ? std::min(samples, out_.first() + target_ - out_.next()) : samples);
+  if (out_.is_open() && samples <= max_gap_)  // with the trigger, in the drop it cut short
+    out_.fill_gap(target_ && !opt_.trigger ? std::min(samples, out_.first() + target_ - out_.next()) : samples);
 }
 
 bool Session::reconnect() {
@@ -423,11 +432,13 @@ void Session::on_gap(const Block& b) {
   sum_.missing_samples += missing;
   log_(fmt::format("gap: {} samples ({:.1f} ms) missing from stream index {} (block sequence {} after {})", missing,
                    1e3 * missing / fs_, expected_index_, b.sequence, expected_seq_ - 1));
-  if (out_.is_open() && !opt_.trigger) {
+  if (!opt_.trigger) {
     out_.fill_gap(target_ ? std::min(missing, out_.first() + target_ - out_.next()) : missing);
-  } else if (opt_.trigger) {
-    out_.finish();  // an event cut by a gap ends there; the trigger learns the rest anew
-    trigger_.restart();
+  } else if (out_.is_open()) {
+    out_.fill_gap(missing);  // in the drop's file, whose /gaps then says where
+    trigger_.skip(missing);
+  } else {
+    trigger_.restart();  // at rest: the trigger learns anew, its kept blocks would straddle the gap
   }
 }
 
@@ -477,12 +488,32 @@ std::string numbered_output(const std::string& output, std::size_t n) {
   return (p.parent_path() / fmt::format("{}-{:03d}{}", p.stem().string(), n, p.extension().string())).string();
 }
 
+void check_numbered_outputs(const std::string& output, bool force) {
+  check_output_path(numbered_output(output, 1), force);  // the directory, and the first name
+  if (force) return;
+  const std::filesystem::path p(output);
+  const std::string stem = p.stem().string() + "-", ext = p.extension().string();
+  const std::filesystem::path dir = p.parent_path().empty() ? "." : p.parent_path();
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.size() < stem.size() + 3 + ext.size() || name.compare(0, stem.size(), stem) != 0 ||
+        name.compare(name.size() - ext.size(), ext.size(), ext) != 0)
+      continue;
+    const std::string digits = name.substr(stem.size(), name.size() - stem.size() - ext.size());
+    if (std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; }))
+      throw DataError(entry.path().string(), "exists: a drop would be lost when its turn came (give --force to overwrite)");
+  }
+}
+
 Recorder::Recorder(const RecorderOptions& opt) : opt_(opt) { opt_.validate(); }
 
 RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log) {
+  // Before anything is received: a name refused at the first drop would lose that drop.
+  if (opt_.trigger) check_numbered_outputs(opt_.output, opt_.force);
+  else check_output_path(opt_.output, opt_.force);
   // Lossless: a source without a clock waits for this recorder rather than drop its blocks.
   auto client = std::make_unique<StreamClient>(opt_.host, opt_.port, 5.0, Reading::Lossless, opt_.token);
-  if (!opt_.trigger) check_output_path(opt_.output, opt_.force);
   return Session(opt_, std::move(client), stop_, log).run();
 }
 

@@ -63,5 +63,8 @@ class Recorder {
 
 // FILE.h5 -> FILE-007.h5: the name of the n-th triggered recording.
 std::string numbered_output(const std::string& output, std::size_t n);
+// Before a triggered recording listens: its directory is writable and, unless `force`, no
+// FILE-NNN.h5 exists yet (DataError naming it).
+void check_numbered_outputs(const std::string& output, bool force);
 
 }  // namespace radar::daq

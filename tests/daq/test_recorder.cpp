@@ -1,11 +1,13 @@
 #include <catch2/catch.hpp>
 #include <fmt/format.h>
 
+#include <fstream>
 #include <thread>
 
 #include "daq/recorder.h"
 #include "daq/sources.h"
 #include "tests/daq/daq_support.h"
+#include "tests/daq/frame_proxy.h"
 
 using namespace radar;
 using namespace radar::daq;
@@ -186,4 +188,41 @@ TEST_CASE("Recorder: a replay as fast as it goes equals its file sample for samp
     file.read(0, N, got.data());
     CHECK(got == expected);
   }
+}
+
+TEST_CASE("Recorder: with the trigger, a gap inside a drop is written into that drop's file") {
+  test::TempDir tmp;
+  const SimOptions scene = test::sample_scene(0.1, 16);
+  const SimSourceOptions so = unpaced(2.0);  // one drop, released at 0.5 s (block 50), 0.3 s of motion
+  ServerOptions sopt;
+  sopt.wait_for_clients = 1;
+  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), 150), sopt);
+  // Block 60 (0.6 s, the sphere falling) vanishes on the way.
+  test::FrameProxy proxy(srv.port(), [](protocol::Frame& f) { return !(f.type == protocol::FrameType::Data && f.sequence == 60); });
+  RecorderOptions ro = record_to(tmp.file("drop.h5"), proxy.port(), 0);
+  ro.trigger = true;
+  const RecorderSummary sum = Recorder(ro).run([](const std::string&) {});
+  CHECK(sum.gaps == 1);
+  CHECK(sum.lost_samples());
+  REQUIRE(sum.files.size() == 1);  // one drop, one file: the gap did not cut it in two
+  RecordingReader f(sum.files[0]);
+  REQUIRE(f.info().gaps.size() == 1);
+  CHECK(f.info().stream_first_index + f.info().gaps[0].file_index == 60 * 2000);
+  CHECK(f.info().gaps[0].missing == 2000);
+  // The whole drop: from before the release to after the stop (as the trigger test's bounds).
+  const double fs = scene.sample_rate_hz, start = f.info().stream_first_index / fs;
+  CHECK(start < 0.5);
+  CHECK(start + f.info().duration_s() > 0.5 + (MotionModel(scene).stop_time_s() - scene.release_time_s) + 0.15);
+  CHECK(f.info().complete);
+}
+
+TEST_CASE("Recorder: with the trigger, the output names are checked before anything is received") {
+  test::TempDir tmp;
+  RecorderOptions ro = record_to(tmp.file("drop.h5"), 1, 0);  // port 1: nothing listens there
+  ro.trigger = true;
+  { std::ofstream(numbered_output(tmp.file("drop.h5"), 2)) << "an earlier run's second drop"; }
+  // Refused at once, naming the file, where it used to be found only when drop 2 came.
+  CHECK_THROWS_WITH(Recorder(ro).run([](const std::string&) {}), Catch::Contains("drop-002.h5") && Catch::Contains("exists"));
+  ro.force = true;  // then it goes on to connect, and finds nobody
+  CHECK_THROWS_WITH(Recorder(ro).run([](const std::string&) {}), Catch::Contains("127.0.0.1:1"));
 }
