@@ -95,7 +95,7 @@ std::vector<std::uint8_t> encode_data(const StreamInfo& info, const Block& block
   put<std::uint32_t>(meta + 16, block.num_samples);
   put<std::uint16_t>(meta + 20, static_cast<std::uint16_t>(info.num_receivers()));
   meta[22] = info.recording.sample_type == SampleType::Int16 ? kTypeInt16 : kTypeFloat32;
-  meta[23] = 0;
+  meta[23] = block.reset ? kFlagReset : 0;
   std::memcpy(meta + kDataMetaBytes, block.samples.data(), sample_bytes);
   seal(frame);
   return frame;
@@ -197,6 +197,7 @@ void decode_data(const StreamInfo& info, const Frame& frame, Block& out, const s
   out.first_index = get<std::uint64_t>(p.data());
   out.timestamp_ns = get<std::int64_t>(p.data() + 8);
   out.num_samples = get<std::uint32_t>(p.data() + 16);
+  out.reset = (p[23] & kFlagReset) != 0;
   const std::uint16_t receivers = get<std::uint16_t>(p.data() + 20);
   const std::uint8_t type = p[22];
   const std::uint8_t want = info.recording.sample_type == SampleType::Int16 ? kTypeInt16 : kTypeFloat32;

@@ -19,6 +19,7 @@ namespace radar::daq::protocol {
 inline constexpr std::uint16_t kVersion = 2, kOldestVersion = 1;
 inline constexpr std::size_t kHeaderBytes = 20, kTrailerBytes = 4, kDataMetaBytes = 24;
 inline constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
+inline constexpr std::uint8_t kFlagReset = 1;  // data meta byte 23: Block::reset
 // What a client may send the server: control frames, whose JSON is under 200 bytes. The
 // server's decoder holds at most this much per client, and each CRC it checks costs at most
 // this much however the bytes are chosen (docs/protocol.md, limits).

@@ -252,6 +252,7 @@ class Session {
   Step classify(const Block& b) const;
   void on_block(const Block& b);
   void check_sequence(const Block& b);
+  bool on_reset(const Block& b);
   void on_end(const std::string& text);
   void missing_at_end(std::uint64_t samples, std::uint64_t blocks);
   bool on_break(const std::string& reason);
@@ -395,10 +396,28 @@ void Session::on_block(const Block& b) {
   have_expected_ = true;
   expected_index_ = b.first_index + b.num_samples;
   expected_seq_ = b.sequence + 1;
+  if (b.reset && !on_reset(b)) return;
   if (opt_.trigger)
     record_triggered(b);
   else
     record(b);
+}
+
+// The source put its scene back before `b` (the signal steps): a file across the step would
+// not process as one drop. A plain recording ends before it (false); with the trigger no file
+// is open at a reset (the source rests longer than rest_s first), and the trigger starts over
+// so that the step never counts as motion.
+bool Session::on_reset(const Block& b) {
+  if (!opt_.trigger && out_.is_open()) {
+    out_.finish();
+    sum_.end_reason = fmt::format("the source put its scene back at stream index {}: the recording ends before the step",
+                                  b.first_index);
+    done_ = true;
+    return false;
+  }
+  out_.finish();
+  trigger_.restart();
+  return true;
 }
 
 // The sequence must say what the indices say: one more after contiguous samples, a skip

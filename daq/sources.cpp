@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <utility>
 
 #include "libradar/base/errors.h"
 
@@ -66,6 +67,7 @@ namespace {
 template <typename Index>
 void fill_block(const StreamInfo& info, const Pacer& pacer, const double* volts, std::size_t count,
                 std::uint64_t& sequence, Index& next_index, Block& out) {
+  out.restart_gap = 0;
   out.sequence = sequence++;
   out.first_index = next_index;
   out.timestamp_ns = pacer.unix_ns(next_index);
@@ -80,6 +82,7 @@ void SimSourceOptions::validate() const {
   require(drop_period_s >= 0 && drop_period_s <= 3600, "sim_source.drop_period_s", drop_period_s, "in [0, 3600] s");
   require(first_drop_s >= 0 && first_drop_s <= 3600, "sim_source.first_drop_s", first_drop_s, "in [0, 3600] s");
   require(rest_after_s >= 0 && rest_after_s <= 60, "sim_source.rest_after_s", rest_after_s, "in [0, 60] s");
+  require(rest_before_s >= 0 && rest_before_s <= 60, "sim_source.rest_before_s", rest_before_s, "in [0, 60] s");
 }
 
 SimSource::SimSource(const SimOptions& scene, const SimSourceOptions& opt, const std::string& name)
@@ -94,9 +97,11 @@ SimSource::SimSource(const SimOptions& scene, const SimSourceOptions& opt, const
   // A drop plays the scene's recording from the release to its end (duration_s), then rests.
   const auto end = static_cast<std::uint64_t>(std::llround((scene_.duration_s + opt_.rest_after_s) * fs));
   drop_samples_ = end - std::min(release_offset_, end);
-  const double drop_s = drop_samples_ / fs;
+  // A drop ends at a block's end; the rest before the next follows the reset.
+  const double drop_s = drop_samples_ / fs + double(opt_.block_samples) / fs + opt_.rest_before_s;
   if (opt_.drop_period_s > 0 && opt_.drop_period_s < drop_s)
-    throw ConfigError(fmt::format("sim_source.drop_period_s = {}: must be >= the drop ({:.3f} s)", opt_.drop_period_s, drop_s));
+    throw ConfigError(fmt::format("sim_source.drop_period_s = {}: must be >= the drop, its rest in the bed and the rest "
+                                  "before the next ({:.3f} s)", opt_.drop_period_s, drop_s));
   next_timer_ = static_cast<std::uint64_t>(std::llround(opt_.first_drop_s * fs));
   positions_.resize(opt_.block_samples);
   velocities_.resize(opt_.block_samples);
@@ -106,21 +111,21 @@ SimSource::SimSource(const SimOptions& scene, const SimSourceOptions& opt, const
 MotionState SimSource::state(std::uint64_t n) {
   const MotionState rest{scene_.scene.initial_position_m, Vec3::Zero()};
   if (drop_start_ < 0) {
-    if (opt_.drop_period_s <= 0 || n < next_timer_) return rest;
+    if (opt_.drop_period_s <= 0 || n < next_timer_ || n < earliest_drop_) return rest;
     drop_start_ = static_cast<std::int64_t>(n);
     ++drops_;
     while (next_timer_ <= n) next_timer_ += std::llround(opt_.drop_period_s * scene_.sample_rate_hz);
   }
+  // Past the drop's end the sphere lies where it stopped, to the block's end.
   const std::uint64_t m = n - static_cast<std::uint64_t>(drop_start_.load());
-  if (m < drop_samples_) return motion_.at((m + release_offset_) / scene_.sample_rate_hz);
-  drop_start_ = -1;
-  return rest;
+  return motion_.at((m + release_offset_) / scene_.sample_rate_hz);
 }
 
 bool SimSource::next(Block& out) {
   const std::size_t count = opt_.block_samples;
   if (!pacer_.wait_for_sample(next_index_ + count, opt_.paced)) return false;
-  if (trigger_requested_.exchange(false) && drop_start_ < 0) {
+  out.reset = std::exchange(reset_pending_, false);
+  if (drop_start_ < 0 && next_index_ >= earliest_drop_ && trigger_requested_.exchange(false)) {
     drop_start_ = static_cast<std::int64_t>(next_index_);
     ++drops_;
   }
@@ -130,7 +135,15 @@ bool SimSource::next(Block& out) {
     velocities_[j] = s.velocity_mps;
   }
   synth_.generate(positions_.data(), count, volts_.data(), nullptr, velocities_.data());
+  const std::uint64_t end = next_index_ + count;
   fill_block(info_, pacer_, volts_.data(), count, sequence_, next_index_, out);
+  // The drop and its rest in the bed are over: the sphere goes back between this block and
+  // the next, and rests there before another drop.
+  if (drop_start_ >= 0 && end - static_cast<std::uint64_t>(drop_start_.load()) >= drop_samples_) {
+    drop_start_ = -1;
+    reset_pending_ = true;
+    earliest_drop_ = end + static_cast<std::uint64_t>(std::llround(opt_.rest_before_s * scene_.sample_rate_hz));
+  }
   return true;
 }
 
@@ -162,6 +175,7 @@ bool ReplaySource::next(Block& out) {
   const std::size_t count = std::min<std::uint64_t>(info_.block_samples, total - next_index_);
   if (!pacer_.wait_for_sample(next_index_ + count, paced_)) return false;
   reader_->read(next_index_, count, volts_.data());
+  out.reset = false;
   // count * scale read back to counts is exact (|error| << scale / 2): the stream carries
   // the file's own numbers.
   fill_block(info_, pacer_, volts_.data(), count, sequence_, next_index_, out);

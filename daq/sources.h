@@ -38,14 +38,18 @@ struct SimSourceOptions {
   // Rest in the bed after the scene's recording ends, before the sphere is put back: longer
   // than a recorder's rest_s, so that a triggered recording ends before the step. [0, 60] s.
   double rest_after_s = 1.0;
+  // Rest at the release point after the sphere is put back, before a drop may start (a
+  // trigger waits for it): what `radar process` learns the receivers from. [0, 60] s.
+  double rest_before_s = 0.5;
   void validate() const;             // ConfigError naming the bad field
 };
 
 // The simulator as a device: the sphere rests at its release point until a drop is asked,
 // falls into the bed exactly as `radar sim` simulates it (until the scene's duration_s), rests
-// there rest_after_s, and is put back at once, as by a magnet: a step in the signal, shorter than any motion a
-// trigger takes for a drop. The first drop of a source whose timer fires at release_time_s
-// reproduces `radar sim`'s file sample for sample.
+// there rest_after_s (to the end of that block), and is put back at once, as by a magnet,
+// between two blocks: the block after says so (Block::reset), so that a recorder ends a file
+// before the step, and the next drop comes rest_before_s later at the soonest. The first drop
+// of a source whose timer fires at release_time_s reproduces `radar sim`'s file sample for sample.
 class SimSource : public Source {
  public:
   SimSource(const SimOptions& scene, const SimSourceOptions& opt, const std::string& name);
@@ -65,6 +69,8 @@ class SimSource : public Source {
   SignalSynth synth_;
   Pacer pacer_;
   std::uint64_t sequence_ = 0, release_offset_ = 0, drop_samples_ = 0, next_timer_ = 0;
+  std::uint64_t earliest_drop_ = 0;  // no drop before this sample: the rest after a reset
+  bool reset_pending_ = false;       // the sphere is put back before the next block
   std::atomic<std::uint64_t> next_index_{0};
   std::atomic<std::int64_t> drop_start_{-1};  // sample of the current drop's start; -1 = at rest above the bed
   std::atomic<bool> trigger_requested_{false};

@@ -29,6 +29,9 @@ struct Block {
   // > 0: the device restarted its own counting just before this block (docs/daq.md); the
   // indices go on after a gap of this many samples, a guess from the device's clock.
   std::uint64_t restart_gap = 0;
+  // The source put its scene back just before this block's first sample (the simulator's
+  // sphere lifted out of the bed): the signal steps there, and a recording should not span it.
+  bool reset = false;
   // Little-endian samples [num_samples, R, 2] in the stream's type: int16 counts (volts =
   // count * scale) or float32 volts; exactly as the device or the file gave them.
   std::vector<std::uint8_t> samples;

@@ -12,7 +12,8 @@ py=/usr/bin/python3
 serve_pid= ref_pid=
 trap '[[ -n $ref_pid ]] && kill $ref_pid 2>/dev/null; [[ -n $serve_pid ]] && kill $serve_pid 2>/dev/null; rm -rf "$tmp"' EXIT
 
-"$radar" serve --simulate --port 0 --drop-every 2 --first-drop 0.5 --seed 8 >"$tmp/serve.out" 2>"$tmp/serve.err" &
+# At rest throughout: a drop would end each plain recording at its reset (docs/daq.md).
+"$radar" serve --simulate --port 0 --drop-every 0 --seed 8 >"$tmp/serve.out" 2>"$tmp/serve.err" &
 serve_pid=$!
 for _ in $(seq 50); do grep -q " on 127.0.0.1:" "$tmp/serve.out" && break; sleep 0.1; done
 port=$(sed -n 's/.* on 127\.0\.0\.1:\([0-9]*\)$/\1/p' "$tmp/serve.out")

@@ -6,6 +6,7 @@
 
 #include "daq/recorder.h"
 #include "daq/sources.h"
+#include "libradar/process/pipeline.h"
 #include "tests/daq/daq_support.h"
 #include "tests/daq/frame_proxy.h"
 
@@ -61,7 +62,7 @@ void check_equals_source(const std::string& path, const SimOptions& scene, const
 TEST_CASE("Recorder: 30 s streamed at once to a recorder and a slow client, the recording is complete") {
   test::TempDir tmp;
   const SimOptions scene = test::sample_scene(0.1, 11);
-  const SimSourceOptions so = unpaced(5.0);
+  const SimSourceOptions so = unpaced();  // at rest throughout: a drop's reset would end the recording
   ServerOptions sopt;
   sopt.wait_for_clients = 2;
   // The recorder's slack: 0.4 s at the source's pace (4 s of samples). The slow client, a third
@@ -225,4 +226,31 @@ TEST_CASE("Recorder: with the trigger, the output names are checked before anyth
   CHECK_THROWS_WITH(Recorder(ro).run([](const std::string&) {}), Catch::Contains("drop-002.h5") && Catch::Contains("exists"));
   ro.force = true;  // then it goes on to connect, and finds nobody
   CHECK_THROWS_WITH(Recorder(ro).run([](const std::string&) {}), Catch::Contains("127.0.0.1:1"));
+}
+
+TEST_CASE("Recorder: a plain recording of the simulator as a device processes as any recording") {
+  test::TempDir tmp;
+  const SimOptions scene = test::bundled_sim();  // what `radar serve --simulate` streams
+  SimSourceOptions so;  // its timer: a drop 1 s in, every 5 s
+  so.paced = false;
+  so.drop_period_s = 5;
+  so.first_drop_s = 1;
+  ServerOptions sopt;
+  sopt.wait_for_clients = 1;
+  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), 1000), sopt);
+  const RecorderSummary sum = Recorder(record_to(tmp.file("run.h5"), srv.port(), 5)).run([](const std::string&) {});
+  CHECK_FALSE(sum.lost_samples());
+  // The sphere is put back 1 s after the drop: the recording ends before that step (it used to
+  // record the step, and processed to a reduced chi-square of 5e5, solved in 3-D).
+  CHECK(sum.end_reason.find("put its scene back") != std::string::npos);
+  const ProcessResult r = process_recording(tmp.file("run.h5"), ProcessOptions{});
+  // The scale: the same drop simulated into a file by `radar sim` (1.52 here; the recording
+  // 1.32). Another noise draw and a longer rest move it by tens of percent, not by the five
+  // orders of magnitude of a step: within 1.5x of the reference, and the same model chosen.
+  simulate_to_file(scene, tmp.file("sim.h5"), Provenance::current("test"), true);
+  const ProcessResult ref = process_recording(tmp.file("sim.h5"), ProcessOptions{});
+  REQUIRE(ref.motion_model == "vertical");
+  CHECK(r.motion_model == "vertical");
+  CHECK(r.vertical_reduced_chi2 > 0);
+  CHECK(r.vertical_reduced_chi2 < 1.5 * ref.vertical_reduced_chi2);
 }

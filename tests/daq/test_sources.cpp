@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 
 #include <chrono>
+#include <cmath>
 
 #include "daq/sources.h"
 #include "tests/support.h"
@@ -123,4 +124,34 @@ TEST_CASE("ReplaySource: streams the file's own numbers, then ends") {
   CHECK(first_difference(stream_volts(src, N + 1), expected) == -1);
   Block b;
   CHECK_FALSE(src.next(b));
+}
+
+TEST_CASE("SimSource: the sphere is put back between blocks, marked, and rests before the next drop") {
+  const SimOptions scene = test::sample_scene(0.05, 5);
+  SimSourceOptions o;
+  o.paced = false;
+  o.block_samples = 2000;  // 10 ms
+  SimSource src(scene, o, "sim");
+  Block b;
+  REQUIRE(src.next(b));
+  REQUIRE(src.trigger());
+  std::uint64_t resets = 0, reset_at = 0;
+  for (int i = 0; i < 150; ++i) {  // 1.5 s: the drop (0.31 s) and its rest in the bed (1 s)
+    REQUIRE(src.next(b));
+    if (b.reset) ++resets, reset_at = b.first_index;
+  }
+  REQUIRE(resets == 1);
+  CHECK(reset_at % o.block_samples == 0);
+  // The drop ends with a block: from its start (block 1) through its samples, rounded up.
+  const double drop_s = scene.duration_s - scene.release_time_s + o.rest_after_s;
+  CHECK(reset_at == (1 + std::uint64_t(std::ceil(drop_s * scene.sample_rate_hz / o.block_samples))) * o.block_samples);
+  // Asked at once, the next drop waits for rest_before_s of rest after the reset.
+  CHECK(src.trigger());
+  const std::uint64_t earliest = reset_at + std::uint64_t(o.rest_before_s * scene.sample_rate_hz);
+  while (b.first_index + b.num_samples < earliest) {
+    REQUIRE(src.next(b));
+    CHECK(src.status().find("at rest, 1 drops") == 0);
+  }
+  REQUIRE(src.next(b));
+  CHECK(src.status().find("dropping, 2 drops") == 0);
 }
