@@ -310,6 +310,7 @@ json Dashboard::Impl::start_recording() {
     path = (std::filesystem::path(opt.record_dir) / fmt::format("radar-{}-{}.h5", stamp, n)).string();
   RecorderOptions ro;
   ro.host = opt.stream_host, ro.port = opt.stream_port, ro.output = path;
+  ro.token = opt.token;  // lossless on a server with a token too
   ro.command_line = "radar serve --dashboard: the page's Record button";
   recorder = std::make_unique<Recorder>(ro);
   recording = true, recording_file = path, recording_log.clear(), recording_started_ns = unix_now_ns();

@@ -23,4 +23,7 @@ awk -F, 'NR > 1 && $1 == "nominal" && ($4 != 0 || $17 <= 0) { bad = 1 } END { ex
 grep -A6 "against the recording's length" "$tmp/b/bench.md" | grep -q '^| 4rx | 4 | [0-9.]* | [0-9.]* | [0-9-]* | [0-9-]* |$' ||
   fail "no batch cost per drop and rate for 4 receivers: $(grep -A6 "recording's length" "$tmp/b/bench.md")"
 grep -q "faster\*\*" "$tmp/b/bench.md" || fail "no side-by-side timing against numpy: $(tail -2 "$tmp/b/bench.md")"
+# The acquisition's requirement is stated, held or not (a timing is no test's verdict here).
+grep -Eq "^Nothing lost, with a recorder and a viewer .*\*\*(Holds|FAILS): (at least )?20 × real time with zero gaps" "$tmp/b/bench.md" ||
+  fail "no statement of the 20 x real time, zero gaps requirement: $(grep -A2 'Streaming on loopback' "$tmp/b/bench.md")"
 exit 0
