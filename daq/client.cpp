@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <array>
+#include <utility>
 #include <chrono>
 
 #include "daq/protocol.h"
@@ -27,6 +28,8 @@ struct StreamClient::Impl {
   std::string peer;
   StreamInfo info;
   proto::FrameDecoder decoder;
+  bool reading_reply_due = false;  // the first reply answers the declared reading
+  std::string reading_refused;
   std::array<std::uint8_t, 1 << 16> buffer{};
 
   // Runs the pending operation until it completes or the timeout passes (then cancels it).
@@ -76,7 +79,10 @@ StreamClient::StreamClient(const std::string& host, unsigned short port, double 
   if (!m.run_for(timeout_s, result)) throw DataError(m.peer, fmt::format("no connection within {} s", timeout_s));
   if (result) throw DataError(m.peer, "cannot connect: " + result.message());
   m.socket.set_option(tcp::no_delay(true), ec);
-  if (reading != Reading::Default) send_control(reading == Reading::Lossless ? "lossless" : "lossy", token);
+  if (reading != Reading::Default) {
+    send_control(reading == Reading::Lossless ? "lossless" : "lossy", token);
+    m.reading_reply_due = true;
+  }
   proto::Frame f;
   const Impl::Read r = m.read_frame(f, timeout_s);
   if (r != Impl::Read::Frame) throw DataError(m.peer, r == Impl::Read::Timeout ? "no hello within the timeout" : "closed before its hello");
@@ -90,6 +96,7 @@ StreamClient::~StreamClient() = default;
 const StreamInfo& StreamClient::info() const { return impl_->info; }
 const std::string& StreamClient::peer() const { return impl_->peer; }
 std::uint64_t StreamClient::malformed() const { return impl_->decoder.malformed(); }
+const std::string& StreamClient::reading_refused() const { return impl_->reading_refused; }
 
 StreamClient::Event StreamClient::next(Block& block, std::string& text, double timeout_s) {
   Impl& m = *impl_;
@@ -103,7 +110,12 @@ StreamClient::Event StreamClient::next(Block& block, std::string& text, double t
         proto::decode_data(m.info, f, block, m.peer);
         return Event::Data;
       case proto::FrameType::Notice: text.assign(f.payload.begin(), f.payload.end()); return Event::Notice;
-      case proto::FrameType::Reply: text.assign(f.payload.begin(), f.payload.end()); return Event::Reply;
+      case proto::FrameType::Reply:
+        text.assign(f.payload.begin(), f.payload.end());
+        if (!std::exchange(m.reading_reply_due, false)) return Event::Reply;
+        if (const auto j = proto::parse_json(text); j.is_object() && j.value("ok", true) == false)
+          m.reading_refused = j.contains("error") && j["error"].is_string() ? j["error"].get<std::string>() : text;
+        break;
       case proto::FrameType::End: text.assign(f.payload.begin(), f.payload.end()); return Event::End;
       default: break;  // a hello again or a control frame: not for a client; skipped
     }
@@ -121,7 +133,8 @@ void StreamClient::send_control(const std::string& command, const std::string& t
 
 std::string control(const std::string& host, unsigned short port, const std::string& command, const std::string& token,
                     double timeout_s) {
-  StreamClient client(host, port, timeout_s);
+  // Lossy: a command's connection must not hold a replay back while it waits for the reply.
+  StreamClient client(host, port, timeout_s, Reading::Lossy);
   client.send_control(command, token);
   Block block;
   std::string text;

@@ -18,7 +18,8 @@ class StreamClient {
  public:
   // Connects and reads the hello within timeout_s; DataError naming host:port otherwise. A
   // `reading` other than Default is declared at once, before the hello is read, so that the
-  // server knows it before the first block (its reply comes as a Reply event).
+  // server knows it before the first block; its reply is taken by next(), not returned (see
+  // reading_refused()).
   StreamClient(const std::string& host, unsigned short port, double timeout_s = 5.0, Reading reading = Reading::Default,
                const std::string& token = "");
   ~StreamClient();
@@ -31,6 +32,9 @@ class StreamClient {
   Event next(Block& block, std::string& text, double timeout_s);
   void send_control(const std::string& command, const std::string& token = "");
   std::uint64_t malformed() const;  // frames rejected so far (docs/protocol.md)
+  // The server's refusal of the declared reading (a wrong token), once its reply has come;
+  // empty while it has not or when it was accepted.
+  const std::string& reading_refused() const;
 
  private:
   struct Impl;

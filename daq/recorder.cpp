@@ -226,13 +226,6 @@ void log_notice(const std::string& text, const Log& log) {
                     "(estimated from its clock)", field("first_index").dump(), field("missing_samples").dump()));
 }
 
-// The answer to the recorder's `lossless`: a refusal (a wrong token) is worth a line, since
-// the recorder may then lose blocks to a source that would have waited.
-void log_reply(const std::string& text, const Log& log) {
-  const auto j = protocol::parse_json(text);
-  if (j.is_object() && j.contains("ok") && j["ok"] == false)
-    log(fmt::format("the server refused lossless reading: {}", j.contains("error") ? j["error"].dump() : text));
-}
 
 // One run of the recorder on a connected client: the frames, the continuity of the stream's
 // indices, the file (or, with the trigger, the files) and reconnections.
@@ -271,7 +264,7 @@ class Session {
   const Clock::time_point started_;
   PreTrigger trigger_;
   OutputFile out_;
-  bool have_expected_ = false, done_ = false;
+  bool have_expected_ = false, done_ = false, refusal_told_ = false;
   std::string incomplete_reason_;  // the source failed: the file stays incomplete
   std::uint64_t expected_index_ = 0, expected_seq_ = 0;
 };
@@ -291,8 +284,6 @@ RecorderSummary Session::run() {
       on_block(block);
     } else if (ev == StreamClient::Event::Notice) {
       log_notice(text, log_);
-    } else if (ev == StreamClient::Event::Reply) {
-      log_reply(text, log_);
     } else if (ev == StreamClient::Event::End) {
       on_end(text);
       break;
@@ -304,6 +295,11 @@ RecorderSummary Session::run() {
         break;
       }
       last_frame = Clock::now();
+    }
+    // A refusal (a wrong token) is worth a line: blocks may then be lost to a source that would have waited.
+    if (client_ && !client_->reading_refused().empty() && !refusal_told_) {
+      refusal_told_ = true;
+      log_(fmt::format("the server refused lossless reading: {}", client_->reading_refused()));
     }
     out_.flush_if_due();
   }

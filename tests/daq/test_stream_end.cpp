@@ -136,3 +136,24 @@ TEST_CASE("Stream end: a front end's failure fails the server that reads it, and
   CHECK(end["end_index"] == 20 * kBlockSamples);
   CHECK(srv.server().status().source_error.find("buffer overrun") != std::string::npos);
 }
+
+TEST_CASE("Stream end: on a server with a token, a recorder reads lossless with it, and says so when refused") {
+  test::TempDir tmp;
+  for (const std::string token : {"wrong", "s3cret"}) {
+    ServerOptions opt = one_client();
+    opt.token = "s3cret";
+    test::RunningServer srv(fifty_blocks(45), opt);
+    RecorderOptions o;
+    o.port = srv.port();
+    o.output = tmp.file(token + ".h5");
+    o.token = token;
+    o.command_line = "test";
+    std::vector<std::string> lines;
+    const RecorderSummary sum = Recorder(o).run([&](const std::string& l) { lines.push_back(l); });
+    CHECK_FALSE(sum.lost_samples());  // 50 blocks fit its queue either way
+    const bool told = std::any_of(lines.begin(), lines.end(), [](const std::string& l) {
+      return l.find("the server refused lossless reading: 'lossless' needs the server's token") != std::string::npos;
+    });
+    CHECK(told == (token == "wrong"));
+  }
+}
