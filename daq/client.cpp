@@ -5,8 +5,8 @@
 #include <nlohmann/json.hpp>
 
 #include <array>
-#include <utility>
 #include <chrono>
+#include <utility>
 
 #include "daq/protocol.h"
 #include "libradar/base/errors.h"
@@ -113,7 +113,8 @@ StreamClient::Event StreamClient::next(Block& block, std::string& text, double t
       case proto::FrameType::Reply:
         text.assign(f.payload.begin(), f.payload.end());
         if (!std::exchange(m.reading_reply_due, false)) return Event::Reply;
-        if (const auto j = proto::parse_json(text); j.is_object() && j.value("ok", true) == false)
+        // Typed look-ups only: a peer's odd reply is no reason to throw.
+        if (const auto j = proto::parse_json(text); j.is_object() && j.contains("ok") && j["ok"] == false)
           m.reading_refused = j.contains("error") && j["error"].is_string() ? j["error"].get<std::string>() : text;
         break;
       case proto::FrameType::End: text.assign(f.payload.begin(), f.payload.end()); return Event::End;

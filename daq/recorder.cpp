@@ -226,7 +226,6 @@ void log_notice(const std::string& text, const Log& log) {
                     "(estimated from its clock)", field("first_index").dump(), field("missing_samples").dump()));
 }
 
-
 // One run of the recorder on a connected client: the frames, the continuity of the stream's
 // indices, the file (or, with the trigger, the files) and reconnections.
 class Session {
@@ -423,8 +422,8 @@ void Session::check_sequence(const Block& b) {
   const bool contiguous = b.first_index == expected_index_;
   if (contiguous == (b.sequence == expected_seq_) || (!contiguous && b.sequence > expected_seq_)) return;
   ++sum_.sequence_errors;
-  log_(fmt::format("block sequence {} after {} at stream index {}: the sequence {} the samples do", b.sequence,
-                   expected_seq_ - 1, b.first_index, contiguous ? "skips where" : "follows on where it should skip as"));
+  log_(fmt::format("block sequence {} after {} at stream index {}: {}", b.sequence, expected_seq_ - 1, b.first_index,
+                   contiguous ? "the sequence skips where the samples follow on" : "the samples skip where the sequence does not"));
 }
 
 // The file ends at a break; without the trigger so does the recording (false), with it the

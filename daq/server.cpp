@@ -153,7 +153,9 @@ struct Server::Impl {
       } else {
         c->queue.push_back(hello);
         write(c);
-        read(c);  // before acquisition may start: a `lossless` already sent is read first
+        // Reading starts before acquisition may: on a server with a token, a `lossless` sent at
+        // once is read within the first client_queue_blocks blocks, or their loss is a gap.
+        read(c);
       }
       if (accepted >= opt.wait_for_clients) {
         std::lock_guard<std::mutex> lock(start_mutex);
