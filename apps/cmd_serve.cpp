@@ -92,8 +92,10 @@ Command add_serve(CLI::App& root, const std::string&) {
   comedi_config->needs(comedi);
   app->add_option("--port", a->server.port, "TCP port to listen on (0 = any free port, printed)")->capture_default_str();
   app->add_option("--bind", a->server.bind_address, "address to listen on; beyond loopback needs --token")->capture_default_str();
-  app->add_option("--token", a->server.token, "token for start/stop/trigger (default: $RADAR_TOKEN)");
-  app->add_option("--client-queue", a->server.client_queue_blocks, "blocks queued per client before it loses some")
+  app->add_option("--token", a->server.token, "token for start/stop/trigger/lossless (default: $RADAR_TOKEN)");
+  app->add_option("--client-queue", a->server.client_queue_blocks,
+                  "blocks queued per client: beyond, a device's slow client loses blocks, a replay or the simulator "
+                  "waits for its lossless clients")
       ->capture_default_str();
   app->add_option("--max-clients", a->server.max_clients, "clients at once, [1, 1000]; more are refused with an end frame")
       ->capture_default_str();

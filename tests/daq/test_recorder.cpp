@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <fstream>
 #include <thread>
 
@@ -187,7 +188,9 @@ TEST_CASE("Recorder: a replay as fast as it goes equals its file sample for samp
     CHECK(file.info().complete);
     CHECK(file.info().gaps.empty());
     file.read(0, N, got.data());
-    CHECK(got == expected);
+    // The first value that differs, not the two vectors: a failure's message stays short.
+    const auto diff = std::mismatch(got.begin(), got.end(), expected.begin());
+    CHECK(diff.first - got.begin() == std::ptrdiff_t(values));
   }
 }
 
