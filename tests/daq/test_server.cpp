@@ -121,7 +121,7 @@ TEST_CASE("Server: binding beyond loopback without a token is refused") {
                     Catch::Contains("serve.bind_address = 'localhost'"));
 }
 
-TEST_CASE("Server: a source without a clock waits for its slowest lossless reader; a lossy one still drops") {
+TEST_CASE("Server: a source without a clock waits for its slowest lossless reader, and a lossy one still drops") {
   const SimOptions scene = test::sample_scene(0.05, 3);
   SimSourceOptions so;
   so.paced = false;  // as fast as it goes: only the readers hold it back
@@ -153,7 +153,7 @@ TEST_CASE("Server: a source without a clock waits for its slowest lossless reade
   CHECK(srv.server().status().overload_blocks == 0);
 }
 
-TEST_CASE("Server: with a token, reading lossless needs it; a device never waits whatever a client asks") {
+TEST_CASE("Server: with a token, reading lossless needs it, and a device never waits whatever a client asks") {
   const SimSourceOptions so;  // paced: light, nothing here needs its blocks
   ServerOptions opt;
   opt.token = "s3cret";
