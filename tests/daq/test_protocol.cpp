@@ -1,6 +1,7 @@
 #include <catch2/catch.hpp>
 
 #include <nlohmann/json.hpp>
+#include <zlib.h>
 
 #include <cstring>
 #include <random>
@@ -217,4 +218,44 @@ TEST_CASE("Protocol: a hello's block_samples that would wrap the frame size, or 
   CHECK_THROWS_AS(proto::parse_hello(with("\"sample_rate_hz\":200000.0", "\"sample_rate_hz\":-5.0"), "fe"), DataError);
   CHECK_THROWS_WITH(proto::parse_hello(with("\"sample_rate_hz\":200000.0", "\"sample_rate_hz\":-5.0"), "fe"),
                     Catch::Contains("hello: sample_rate_hz = -5"));
+}
+
+TEST_CASE("Protocol: version 2 reads a version-1 peer, whose end has no counts, and the reset flag round-trips") {
+  const StreamInfo info = int16_stream();
+  Block b = counting_block(info, 3, 100);
+  b.reset = true;
+  auto frame = proto::encode_data(info, b);
+  // The same frame as a version-1 peer sends it: the version field, and the checksum over it.
+  auto v1 = frame;
+  v1[4] = 1;
+  v1[23 + proto::kHeaderBytes] = 0;  // version 1 had no flags
+  const std::uint32_t crc = static_cast<std::uint32_t>(::crc32_z(0L, v1.data(), v1.size() - proto::kTrailerBytes));
+  std::memcpy(v1.data() + v1.size() - proto::kTrailerBytes, &crc, 4);
+  proto::FrameDecoder dec;
+  dec.feed(frame.data(), frame.size());
+  dec.feed(v1.data(), v1.size());
+  proto::Frame f;
+  Block out;
+  REQUIRE(dec.next(f));
+  proto::decode_data(info, f, out, "peer");
+  CHECK(out.reset);
+  REQUIRE(dec.next(f));
+  proto::decode_data(info, f, out, "peer");
+  CHECK_FALSE(out.reset);
+  CHECK(out.samples == b.samples);
+  CHECK(dec.malformed() == 0);
+
+  const proto::EndInfo old = proto::parse_end(R"j({"reason": "front end stopped (SIGTERM)"})j");
+  CHECK(old.reason == "front end stopped (SIGTERM)");
+  CHECK_FALSE(old.failed);
+  CHECK_FALSE(old.has_counts);
+  // Counts come all three or not at all; odd types are no counts, and never an exception.
+  CHECK_FALSE(proto::parse_end(R"({"reason": "r", "end_index": 5, "end_sequence": 1})").has_counts);
+  CHECK_FALSE(proto::parse_end(R"({"reason": "r", "end_index": -5, "end_sequence": 1, "samples": 5})").has_counts);
+  CHECK_FALSE(proto::parse_end(R"({"reason": 7, "failed": "yes"})").failed);
+  CHECK(proto::parse_end("not json").reason == "not json");
+  proto::EndInfo e{"source failed: x", true, true, 400, 2, 400};
+  const proto::EndInfo back = proto::parse_end(proto::end_json(e));
+  CHECK((back.reason == e.reason && back.failed && back.has_counts && back.end_index == 400 && back.end_sequence == 2 &&
+         back.samples == 400));
 }
