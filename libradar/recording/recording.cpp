@@ -263,6 +263,9 @@ void RecordingReader::read_stored(std::size_t first, std::size_t count, double* 
   if (first > n_total || count > n_total - first)
     throw std::out_of_range(fmt::format("{}: read of samples [{}, {}) beyond N = {}", m.path, first, first + count, n_total));
   if (count == 0) return;
+  // HDF5's error printing is per thread: a reader used from another thread than it was opened
+  // on (a replay's acquisition thread) printed the library's whole stack on a failed read.
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   const hsize_t start[3] = {first, 0, 0}, extent[3] = {count, receivers, 2};
   const h5::Handle mem(H5Screate_simple(3, extent, nullptr), H5Sclose);
   H5Sselect_hyperslab(m.file_space.id(), H5S_SELECT_SET, start, nullptr, extent, nullptr);

@@ -116,6 +116,7 @@ wait $serve_pid
 serve_pid=
 grep -q "radar: error: the source failed: .*broken.h5: /iq: cannot read samples" "$tmp/serve.err" ||
   fail "serve's error: $(cat "$tmp/serve.err")"
+[[ $(wc -l <"$tmp/serve.err") == 1 ]] || fail "serve's error is not one line: $(cat "$tmp/serve.err")"
 "$radar" info "$tmp/broken-rec.h5" | grep -q "INCOMPLETE: the recording ended on an error: source failed: .*cannot read samples" ||
   fail "info of the recording: $("$radar" info "$tmp/broken-rec.h5")"
 echo "ok"
