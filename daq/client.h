@@ -9,10 +9,19 @@
 
 namespace radar::daq {
 
+// How a client reads a source without a clock (docs/daq.md): lossless holds the source back to
+// this client's pace (needs the token when the server has one), lossy may lose blocks.
+// Default: the server's default (lossless without a token, lossy with one).
+enum class Reading { Default, Lossless, Lossy };
+
 class StreamClient {
  public:
-  // Connects and reads the hello within timeout_s; DataError naming host:port otherwise.
-  StreamClient(const std::string& host, unsigned short port, double timeout_s = 5.0);
+  // Connects and reads the hello within timeout_s; DataError naming host:port otherwise. A
+  // `reading` other than Default is declared at once, before the hello is read, so that the
+  // server knows it before the first block; its reply is taken by next(), not returned (see
+  // reading_refused()).
+  StreamClient(const std::string& host, unsigned short port, double timeout_s = 5.0, Reading reading = Reading::Default,
+               const std::string& token = "");
   ~StreamClient();
   const StreamInfo& info() const;
   const std::string& peer() const;  // "host:port"
@@ -23,6 +32,9 @@ class StreamClient {
   Event next(Block& block, std::string& text, double timeout_s);
   void send_control(const std::string& command, const std::string& token = "");
   std::uint64_t malformed() const;  // frames rejected so far (docs/protocol.md)
+  // The server's refusal of the declared reading (a wrong token), once its reply has come;
+  // empty while it has not or when it was accepted.
+  const std::string& reading_refused() const;
 
  private:
   struct Impl;

@@ -103,11 +103,13 @@ class OutputFile {
     if (writer_ && seconds_since(last_flush_) >= opt_.flush_interval_s) flush();
   }
 
-  void finish() {
+  // With a reason the file stays recording_complete = 0 and says why (the source failed).
+  void finish(const std::string& incomplete_reason = "") {
     if (!writer_) return;
-    guarded([&] { writer_->finish(); });
-    log_(fmt::format("wrote {}: {} samples ({:.3f} s){}", path_, next_ - first_, (next_ - first_) / fs_,
-                     gaps_ ? fmt::format(", {} gaps (see /gaps)", gaps_) : ""));
+    guarded([&] { writer_->finish(incomplete_reason); });
+    log_(fmt::format("wrote {}: {} samples ({:.3f} s){}{}", path_, next_ - first_, (next_ - first_) / fs_,
+                     gaps_ ? fmt::format(", {} gaps (see /gaps)", gaps_) : "",
+                     incomplete_reason.empty() ? "" : ", INCOMPLETE: " + incomplete_reason));
     sum_.files.push_back(path_);
     writer_.reset();
   }
@@ -153,6 +155,15 @@ class PreTrigger {
         pre_(static_cast<std::uint64_t>(std::llround(opt.pre_trigger_s * fs_))),
         ring_samples_(pre_ + static_cast<std::uint64_t>((opt.motion.min_motion_s + 2 * opt.motion.window_s) * fs_)),
         trig_(std::make_unique<MotionTrigger>(motion_, R_, fs_)) {}
+
+  // A gap inside an event: the trigger goes on over it (the motion it saw goes on too), its
+  // indices, which count the samples it saw, now `missing` behind the stream's. The blocks
+  // kept from before the gap cannot start a later file: they are let go.
+  void skip(std::uint64_t missing) {
+    origin_ += missing;
+    ring_.clear();
+    ring_total_ = 0;
+  }
 
   // The trigger's indices assume a contiguous stream: after a break it starts over.
   void restart() {
@@ -215,12 +226,6 @@ void log_notice(const std::string& text, const Log& log) {
                     "(estimated from its clock)", field("first_index").dump(), field("missing_samples").dump()));
 }
 
-// The end frame's reason, or its text when it has none.
-std::string end_reason(const std::string& text) {
-  const auto j = protocol::parse_json(text);
-  return j.is_object() && j.contains("reason") && j["reason"].is_string() ? j["reason"].get<std::string>() : text;
-}
-
 // One run of the recorder on a connected client: the frames, the continuity of the stream's
 // indices, the file (or, with the trigger, the files) and reconnections.
 class Session {
@@ -238,6 +243,10 @@ class Session {
   bool reconnect();
   Step classify(const Block& b) const;
   void on_block(const Block& b);
+  void check_sequence(const Block& b);
+  bool on_reset(const Block& b);
+  void on_end(const std::string& text);
+  void missing_at_end(std::uint64_t samples, std::uint64_t blocks);
   bool on_break(const std::string& reason);
   void on_gap(const Block& b);
   void record(const Block& b);
@@ -254,7 +263,8 @@ class Session {
   const Clock::time_point started_;
   PreTrigger trigger_;
   OutputFile out_;
-  bool have_expected_ = false, done_ = false;
+  bool have_expected_ = false, done_ = false, refusal_told_ = false;
+  std::string incomplete_reason_;  // the source failed: the file stays incomplete
   std::uint64_t expected_index_ = 0, expected_seq_ = 0;
 };
 
@@ -274,7 +284,7 @@ RecorderSummary Session::run() {
     } else if (ev == StreamClient::Event::Notice) {
       log_notice(text, log_);
     } else if (ev == StreamClient::Event::End) {
-      sum_.end_reason = end_reason(text);
+      on_end(text);
       break;
     } else if (ev == StreamClient::Event::Closed ||
                (ev == StreamClient::Event::Timeout && seconds_since(last_frame) > kStalled_s)) {
@@ -285,13 +295,47 @@ RecorderSummary Session::run() {
       }
       last_frame = Clock::now();
     }
+    // A refusal (a wrong token) is worth a line: blocks may then be lost to a source that would have waited.
+    if (client_ && !client_->reading_refused().empty() && !refusal_told_) {
+      refusal_told_ = true;
+      log_(fmt::format("the server refused lossless reading: {}", client_->reading_refused()));
+    }
     out_.flush_if_due();
   }
   if (client_) sum_.malformed_frames += client_->malformed();
   sum_.stopped = stop_;
   if (sum_.stopped && sum_.end_reason.empty()) sum_.end_reason = "stopped";
-  out_.finish();
+  out_.finish(incomplete_reason_);
   return sum_;
+}
+
+// The server's end: a failed source leaves the file incomplete, and what it produced beyond
+// the last block received (lost at the tail, where no later block shows it) is a gap.
+void Session::on_end(const std::string& text) {
+  const protocol::EndInfo end = protocol::parse_end(text);
+  sum_.end_reason = end.reason;
+  if (end.failed) {
+    sum_.source_failed = true;
+    incomplete_reason_ = end.reason;
+    log_(fmt::format("the stream ended on an error: {}", end.reason));
+  }
+  if (!end.has_counts || !have_expected_ || done_) return;
+  if (end.end_index > expected_index_ || end.end_sequence > expected_seq_)
+    missing_at_end(end.end_index - std::min(end.end_index, expected_index_), end.end_sequence - std::min(end.end_sequence, expected_seq_));
+}
+
+void Session::missing_at_end(std::uint64_t samples, std::uint64_t blocks) {
+  if (samples == 0) {  // blocks without samples cannot be: a block lost that the index did not count
+    ++sum_.sequence_errors;
+    log_(fmt::format("the server produced {} blocks more than arrived, but no samples more", blocks));
+    return;
+  }
+  ++sum_.gaps;
+  sum_.missing_samples += samples;
+  log_(fmt::format("gap at the end: {} samples ({:.1f} ms, {} blocks) produced after stream index {} never arrived",
+                   samples, 1e3 * samples / fs_, blocks, expected_index_));
+  if (out_.is_open() && samples <= max_gap_)  // with the trigger, in the drop it cut short
+    out_.fill_gap(target_ && !opt_.trigger ? std::min(samples, out_.first() + target_ - out_.next()) : samples);
 }
 
 bool Session::reconnect() {
@@ -302,7 +346,7 @@ bool Session::reconnect() {
     if (out_.is_open()) out_.flush();
     std::this_thread::sleep_for(std::chrono::milliseconds(250));
     try {
-      auto c = std::make_unique<StreamClient>(opt_.host, opt_.port, 1.0);
+      auto c = std::make_unique<StreamClient>(opt_.host, opt_.port, 1.0, Reading::Lossless, opt_.token);
       if (!same_stream(c->info(), info_)) throw DataError(c->peer(), "came back with another stream (rate, receivers, type or scale changed)");
       client_ = std::move(c);
       ++sum_.reconnections;
@@ -343,13 +387,43 @@ void Session::on_block(const Block& b) {
     case Step::Next:
       break;
   }
+  check_sequence(b);
   have_expected_ = true;
   expected_index_ = b.first_index + b.num_samples;
   expected_seq_ = b.sequence + 1;
+  if (b.reset && !on_reset(b)) return;
   if (opt_.trigger)
     record_triggered(b);
   else
     record(b);
+}
+
+// The source put its scene back before `b` (the signal steps): a file across the step would
+// not process as one drop. A plain recording ends before it (false); with the trigger no file
+// is open at a reset (the source rests longer than rest_s first), and the trigger starts over
+// so that the step never counts as motion.
+bool Session::on_reset(const Block& b) {
+  if (!opt_.trigger && out_.is_open()) {
+    out_.finish();
+    sum_.end_reason = fmt::format("the source put its scene back at stream index {}: the recording ends before the step",
+                                  b.first_index);
+    done_ = true;
+    return false;
+  }
+  out_.finish();
+  trigger_.restart();
+  return true;
+}
+
+// The sequence must say what the indices say: one more after contiguous samples, a skip
+// after missing ones. A block lost with nothing else to show for it is caught here.
+void Session::check_sequence(const Block& b) {
+  if (!have_expected_ || (b.sequence == expected_seq_ && b.first_index == expected_index_)) return;
+  const bool contiguous = b.first_index == expected_index_;
+  if (contiguous == (b.sequence == expected_seq_) || (!contiguous && b.sequence > expected_seq_)) return;
+  ++sum_.sequence_errors;
+  log_(fmt::format("block sequence {} after {} at stream index {}: {}", b.sequence, expected_seq_ - 1, b.first_index,
+                   contiguous ? "the sequence skips where the samples follow on" : "the samples skip where the sequence does not"));
 }
 
 // The file ends at a break; without the trigger so does the recording (false), with it the
@@ -372,11 +446,13 @@ void Session::on_gap(const Block& b) {
   sum_.missing_samples += missing;
   log_(fmt::format("gap: {} samples ({:.1f} ms) missing from stream index {} (block sequence {} after {})", missing,
                    1e3 * missing / fs_, expected_index_, b.sequence, expected_seq_ - 1));
-  if (out_.is_open() && !opt_.trigger) {
+  if (!opt_.trigger) {
     out_.fill_gap(target_ ? std::min(missing, out_.first() + target_ - out_.next()) : missing);
-  } else if (opt_.trigger) {
-    out_.finish();  // an event cut by a gap ends there; the trigger learns the rest anew
-    trigger_.restart();
+  } else if (out_.is_open()) {
+    out_.fill_gap(missing);  // in the drop's file, whose /gaps then says where
+    trigger_.skip(missing);
+  } else {
+    trigger_.restart();  // at rest: the trigger learns anew, its kept blocks would straddle the gap
   }
 }
 
@@ -426,11 +502,32 @@ std::string numbered_output(const std::string& output, std::size_t n) {
   return (p.parent_path() / fmt::format("{}-{:03d}{}", p.stem().string(), n, p.extension().string())).string();
 }
 
+void check_numbered_outputs(const std::string& output, bool force) {
+  check_output_path(numbered_output(output, 1), force);  // the directory, and the first name
+  if (force) return;
+  const std::filesystem::path p(output);
+  const std::string stem = p.stem().string() + "-", ext = p.extension().string();
+  const std::filesystem::path dir = p.parent_path().empty() ? "." : p.parent_path();
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.size() < stem.size() + 3 + ext.size() || name.compare(0, stem.size(), stem) != 0 ||
+        name.compare(name.size() - ext.size(), ext.size(), ext) != 0)
+      continue;
+    const std::string digits = name.substr(stem.size(), name.size() - stem.size() - ext.size());
+    if (std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; }))
+      throw DataError(entry.path().string(), "exists: a drop would be lost when its turn came (give --force to overwrite)");
+  }
+}
+
 Recorder::Recorder(const RecorderOptions& opt) : opt_(opt) { opt_.validate(); }
 
 RecorderSummary Recorder::run(const std::function<void(const std::string&)>& log) {
-  auto client = std::make_unique<StreamClient>(opt_.host, opt_.port);
-  if (!opt_.trigger) check_output_path(opt_.output, opt_.force);
+  // Before anything is received: a name refused at the first drop would lose that drop.
+  if (opt_.trigger) check_numbered_outputs(opt_.output, opt_.force);
+  else check_output_path(opt_.output, opt_.force);
+  // Lossless: a source without a clock waits for this recorder rather than drop its blocks.
+  auto client = std::make_unique<StreamClient>(opt_.host, opt_.port, 5.0, Reading::Lossless, opt_.token);
   return Session(opt_, std::move(client), stop_, log).run();
 }
 

@@ -131,6 +131,7 @@ void read_iq_layout(const h5::Node& iq, RecordingInfo& info, std::size_t& receiv
 // What LiveRecordingWriter adds (docs/format.md); files without it are complete, gap-free.
 void read_stream_state(const h5::Node& file, RecordingInfo& info) {
   if (h5::has_attr(file, kComplete)) info.complete = h5::read_int_attr(file, kComplete) != 0;
+  info.incomplete_reason = h5::read_string_attr_or(file, kIncompleteReason, "");
   if (h5::has_attr(file, kStreamFirstIndex)) {
     const long long first = h5::read_int_attr(file, kStreamFirstIndex);
     if (first < 0) h5::fail(file.source, h5::attr_label(file, kStreamFirstIndex), fmt::format("{}, must be >= 0", first));
@@ -262,6 +263,9 @@ void RecordingReader::read_stored(std::size_t first, std::size_t count, double* 
   if (first > n_total || count > n_total - first)
     throw std::out_of_range(fmt::format("{}: read of samples [{}, {}) beyond N = {}", m.path, first, first + count, n_total));
   if (count == 0) return;
+  // HDF5's error printing is per thread: a reader used from another thread than it was opened
+  // on (a replay's acquisition thread) printed the library's whole stack on a failed read.
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
   const hsize_t start[3] = {first, 0, 0}, extent[3] = {count, receivers, 2};
   const h5::Handle mem(H5Screate_simple(3, extent, nullptr), H5Sclose);
   H5Sselect_hyperslab(m.file_space.id(), H5S_SELECT_SET, start, nullptr, extent, nullptr);

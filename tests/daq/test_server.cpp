@@ -36,24 +36,12 @@ TEST_CASE("Server: every client gets the hello, then every block in order, then 
   CHECK(ra.checksum_of_tail(rb));
 }
 
-namespace {
-// A card that overruns after `blocks` blocks, as the Comedi source reports it.
-class FailingSource : public test::LimitedSource {
- public:
-  using LimitedSource::LimitedSource;
-  bool next(Block& out) override {
-    if (!LimitedSource::next(out)) throw DataError("/dev/comedi0", "buffer overrun: samples were lost");
-    return true;
-  }
-};
-}  // namespace
-
 TEST_CASE("Server: a source that fails ends every stream with its error, which the status keeps") {
   SimSourceOptions so;
   so.paced = false;
   ServerOptions opt;
   opt.wait_for_clients = 1;
-  test::RunningServer srv(std::make_unique<FailingSource>(std::make_unique<SimSource>(test::sample_scene(0.05, 2), so, "sim"), 20), opt);
+  test::RunningServer srv(std::make_unique<test::FailingSource>(std::make_unique<SimSource>(test::sample_scene(0.05, 2), so, "sim"), 20), opt);
   StreamClient c("127.0.0.1", srv.port());
   Block b;
   std::string text;
@@ -66,7 +54,7 @@ TEST_CASE("Server: a source that fails ends every stream with its error, which t
   CHECK(srv.server().status().source_error == "/dev/comedi0: buffer overrun: samples were lost");
 }
 
-TEST_CASE("Server: a slow client is told what it missed, the others and the source never wait") {
+TEST_CASE("Server: a device's slow client is told what it missed, the others and the source never wait") {
   const SimOptions scene = test::sample_scene(0.05, 2);
   SimSourceOptions so;
   so.paced = false;
@@ -76,8 +64,9 @@ TEST_CASE("Server: a slow client is told what it missed, the others and the sour
   opt.client_queue_blocks = 128;
   opt.wait_for_clients = 2;
   const std::uint64_t total = 1000;  // 10 s of samples in 2 s: 5x real time
-  test::RunningServer srv(std::make_unique<test::PacedSource>(std::make_unique<SimSource>(scene, so, "sim"), total,
-                                                        std::chrono::microseconds(2000)),
+  test::RunningServer srv(std::make_unique<test::PacedSource>(
+                              std::make_unique<test::DeviceSource>(std::make_unique<SimSource>(scene, so, "sim")), total,
+                              std::chrono::microseconds(2000)),
                           opt);
   StreamClient fast("127.0.0.1", srv.port()), slow("127.0.0.1", srv.port());
   std::thread fast_reader([&] {
@@ -130,4 +119,56 @@ TEST_CASE("Server: binding beyond loopback without a token is refused") {
   opt.bind_address = "localhost";
   CHECK_THROWS_WITH(Server(std::make_unique<SimSource>(scene, SimSourceOptions{}, "sim"), opt),
                     Catch::Contains("serve.bind_address = 'localhost'"));
+}
+
+TEST_CASE("Server: a source without a clock waits for its slowest lossless reader, and a lossy one still drops") {
+  const SimOptions scene = test::sample_scene(0.05, 3);
+  SimSourceOptions so;
+  so.paced = false;  // as fast as it goes: only the readers hold it back
+  ServerOptions opt;
+  opt.client_queue_blocks = 8;  // small, so that the slow readers are behind at once
+  opt.wait_for_clients = 3;
+  const std::uint64_t total = 300;
+  test::RunningServer srv(std::make_unique<test::LimitedSource>(std::make_unique<SimSource>(scene, so, "sim"), total), opt);
+  // Without a token every client is lossless unless it says otherwise.
+  StreamClient fast("127.0.0.1", srv.port()), slow("127.0.0.1", srv.port());
+  StreamClient viewer("127.0.0.1", srv.port(), 5.0, Reading::Lossy);
+  test::Received rf, rv;
+  std::thread fast_reader([&] { rf = test::receive_all(fast); });
+  std::thread viewer_reader([&] { rv = test::receive_all(viewer, 0.004); });
+  const test::Received rs = test::receive_all(slow, 0.002);  // 2 ms a block: the pace of the whole stream
+  fast_reader.join();
+  viewer_reader.join();
+  for (const test::Received* r : {static_cast<const test::Received*>(&rf), &rs}) {
+    CHECK(r->ended);
+    CHECK(r->blocks == total);
+    CHECK(r->gaps == 0);
+    CHECK(r->dropped_reported == 0);
+  }
+  CHECK(rf.checksum_of_tail(rs));
+  // The viewer, twice as slow as the slow reader, cannot keep a queue of 8 blocks filled at
+  // its pace for 300 blocks: it loses some, and is told.
+  CHECK(rv.dropped_reported > 0);
+  CHECK(rv.blocks + rv.dropped_reported == total);
+  CHECK(srv.server().status().overload_blocks == 0);
+}
+
+TEST_CASE("Server: with a token, reading lossless needs it, and a device never waits whatever a client asks") {
+  const SimSourceOptions so;  // paced: light, nothing here needs its blocks
+  ServerOptions opt;
+  opt.token = "s3cret";
+  test::RunningServer srv(std::make_unique<SimSource>(test::sample_scene(0.05, 4), so, "sim"), opt);
+  const json without = json::parse(daq::control("127.0.0.1", srv.port(), "lossless"));
+  CHECK(without["ok"] == false);
+  CHECK(without["error"].get<std::string>().find("token") != std::string::npos);
+  const json with = json::parse(daq::control("127.0.0.1", srv.port(), "lossless", "s3cret"));
+  CHECK(with["ok"] == true);
+  CHECK(with["lossless"] == true);
+  CHECK(json::parse(daq::control("127.0.0.1", srv.port(), "lossy"))["lossless"] == false);  // never needs it
+  test::RunningServer device(std::make_unique<test::DeviceSource>(std::make_unique<SimSource>(test::sample_scene(0.05, 4), so, "sim")),
+                             ServerOptions{});
+  const json asked = json::parse(daq::control("127.0.0.1", device.port(), "lossless"));
+  CHECK(asked["ok"] == true);
+  CHECK(asked["lossless"] == false);
+  CHECK(asked["source_waits"] == false);
 }
