@@ -30,5 +30,6 @@ Command add_report(CLI::App& root, const std::string& command_line);
 Command add_dem_fields(CLI::App& dem, const std::string& command_line);
 Command add_dem_cavity(CLI::App& dem, const std::string& command_line);
 Command add_dem_pressure(CLI::App& dem, const std::string& command_line);
+Command add_dem_run(CLI::App& dem, const std::string& command_line);
 
 }  // namespace radar::app

@@ -54,9 +54,10 @@ int main(int argc, char** argv) {
       radar::app::add_analyze(root, command_line), radar::app::add_plot(root, command_line),
       radar::app::add_report(root, command_line)};
   // The simulation half of the study: its subcommands register under one parent.
-  CLI::App* dem = root.add_subcommand("dem", "DEM runs of the bench: their dumps' fields, cavity and kinetic pressure (docs/dem.md)");
+  CLI::App* dem = root.add_subcommand("dem", "DEM runs of the bench: LIGGGHTS runs, their dumps' fields, cavity and kinetic pressure (docs/dem.md)");
   dem->require_subcommand(1);
-  for (auto add : {radar::app::add_dem_fields, radar::app::add_dem_cavity, radar::app::add_dem_pressure})
+  for (auto add : {radar::app::add_dem_fields, radar::app::add_dem_cavity, radar::app::add_dem_pressure,
+                    radar::app::add_dem_run})
     commands.push_back(add(*dem, command_line));
   try {
     root.parse(argc, argv);

@@ -4,6 +4,7 @@
 // <prefix>/share/radar/ (the build tree has the same layout: build/apps/radar and
 // build/share/radar). RADAR_DATA_DIR, if set, is used instead. docs/install.md. And how
 // they are run: as an argument vector, never through a shell.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,17 @@ std::string share_path(const std::string& relative);
 // Its stdout goes to /dev/null when quiet_stdout; stderr is ours. Returns its exit code, 127
 // when it could not be started, 128 + the signal when one ended it.
 int run_program(const std::vector<std::string>& argv, bool quiet_stdout = false);
+
+// The same with more: the child's working directory, its stdout and stderr into a file
+// (truncated: the file then holds its messages in their order), and
+// `poll` called about every 0.2 s while it runs (a progress line read from its log).
+struct RunOptions {
+  std::string directory;        // "": ours
+  std::string stdout_path;      // "": ours (or /dev/null with quiet_stdout); else stderr too
+  bool quiet_stdout = false;
+  std::function<void()> poll;   // may be empty
+};
+int run_program(const std::vector<std::string>& argv, const RunOptions& opt);
 
 // "/usr/bin/python3 SCRIPT" and the arguments: the scripts' interpreter (Debian's, with numpy,
 // h5py and matplotlib; the python3 first on PATH may be another).

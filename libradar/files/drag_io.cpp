@@ -7,6 +7,7 @@
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
 #include "libradar/files/result_file.h"
+#include "libradar/files/scene_json.h"
 #include "libradar/recording/hdf5_io.h"
 #include "libradar/recording/recording.h"
 
@@ -37,7 +38,9 @@ PenetrationData penetration_from_result(const std::string& result_path, const st
     throw DataError(result_path, fmt::format("its recording '{}' (mass, g, lambda of the scene) is not there: give it "
                                              "with --recording",
                                              rec));
-  const Scene scene = RecordingReader(rec).info().scene;
+  // A DEM run's result names the scene it wrote beside it (radar dem run): no recording.
+  const Scene scene = std::filesystem::path(rec).extension() == ".json" ? load_setup(rec, SimulationKeys::Ignored).scene
+                                                                         : RecordingReader(rec).info().scene;
   PenetrationData d;
   d.source = result_path;
   d.time_s = r.trajectory.time_s;

@@ -10,7 +10,8 @@ namespace radar {
 
 // The result's trajectory as depth below its impact position, the impact as start values, and
 // mass, g and lambda from the recording's scene: `recording` if given, else the result's
-// input_file. DataError naming the file; ProcessingError when the result found no impact.
+// input_file (or a scene JSON there: a DEM run's, docs/dem.md). DataError naming the file;
+// ProcessingError when the result found no impact.
 PenetrationData penetration_from_result(const std::string& result_path, const std::string& recording = "");
 
 // Adds (or with overwrite replaces) /drag in the result, atomically: a copy is edited and
