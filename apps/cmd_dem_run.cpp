@@ -104,75 +104,6 @@ DumpFrame read_one_frame(const fs::path& path, double dt) {
   return f;
 }
 
-// The sphere's samples from its own dump (frames before its insertion hold no atom).
-Trajectory read_sphere(const fs::path& path, double dt) {
-  DumpReaderOptions o;
-  o.timestep_s = dt;
-  DumpReader r(path.string(), o);
-  DumpFrame f;
-  Trajectory t;
-  while (r.next(f)) {
-    if (f.size() == 0) continue;
-    if (f.size() > 1) throw ProcessingError(f.source + ": more than one sphere in the frame");
-    t.time_s.push_back(f.time_s);
-    t.position_m.emplace_back(f.x[0], f.y[0], f.z[0]);
-    t.velocity_mps.emplace_back(f.vx[0], f.vy[0], f.vz[0]);
-  }
-  if (t.size() < 2) throw ProcessingError(path.string() + ": fewer than 2 samples of the sphere");
-  return t;
-}
-
-// The radar scene of the run, for `analyze drag` and `analyze campaign`: the sphere's mass and
-// radius, g, and the bed's top under the sphere (contact z less its radius). No radar: the
-// geometry is a nominal one receiver that nothing reads.
-std::string drag_scene_json(const DemScene& s, double contact_z) {
-  Setup setup;
-  setup.description = "radar dem run: a DEM run, no radar (the geometry is nominal)";
-  setup.geometry.tx = Vec3(0, 0, 1);
-  setup.geometry.rx = {Vec3(0.1, 0, 1)};
-  setup.scene.projectile_radius_m = s.sphere_radius_m;
-  setup.scene.projectile_mass_kg = s.sphere_density_kg_m3 * 4.0 / 3.0 * M_PI * std::pow(s.sphere_radius_m, 3);
-  setup.scene.gravity_mps2 = s.gravity_mps2;
-  setup.scene.bed_surface_z_m = contact_z - s.sphere_radius_m;
-  setup.scene.bed_radius_m = s.container_radius_m;
-  setup.scene.bed_depth_m = setup.scene.bed_surface_z_m;
-  setup.scene.initial_position_m = Vec3(0, 0, contact_z);
-  setup.validate();
-  return to_setup_json(setup) + "\n";
-}
-
-// trajectory.csv in the grammar `analyze drag --csv-scene` reads (docs/analysis.md).
-void write_csv(const fs::path& path, const Trajectory& t, double contact_z) {
-  std::string s = "# radar dem run: the sphere, depth below first contact\ntime_s,depth_m,x_m,y_m,vz_mps\n";
-  for (std::size_t i = 0; i < t.size(); ++i) {
-    const Vec3& p = t.position_m[i];
-    s += fmt::format("{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", t.time_s[i], contact_z - p.z(), p.x(), p.y(),
-                     t.velocity_mps[i].z());
-  }
-  write_text(path, s);
-}
-
-ProcessResult as_result(const DemScene& s, Trajectory t, double contact_z) {
-  ProcessResult r;
-  r.num_receivers = 0;
-  r.sample_rate_hz = 1.0 / (steps_for(s.trajectory_interval_s, s.step_s()) * s.step_s());
-  std::vector<double> z, vz;
-  for (std::size_t i = 0; i < t.size(); ++i) z.push_back(t.position_m[i].z()), vz.push_back(t.velocity_mps[i].z());
-  const ContactCrossing c = first_contact(t.time_s, z, vz, contact_z);
-  r.impact.found = c.found;
-  if (c.found) {
-    const Vec3& p = t.position_m[c.index];
-    r.impact.speed_mps = c.speed_mps, r.impact.time_s = c.time_s, r.impact.position_m = Vec3(p.x(), p.y(), contact_z);
-    r.impact.method = "DEM: the sphere's first contact with the settled bed";
-    r.impact.speed_source = "dem";
-  }
-  r.motion.found = true, r.motion.start_time_s = t.time_s.front(), r.motion.stop_time_s = t.time_s.back();
-  r.motion_model = "free";
-  r.geometry_source = "dem";
-  r.trajectory = std::move(t);
-  return r;
-}
-
 int run_dem(const RunArgs& a, const std::string& command_line) {
   const DemScene s = load_dem_scene(a.scene);
   require(a.np >= 1 && a.np <= 4096, "--np", a.np, "in [1, 4096]");
@@ -196,12 +127,12 @@ int run_dem(const RunArgs& a, const std::string& command_line) {
                bed.size(), 1e3 * (start.contact_z_m - s.sphere_radius_m), s.contact_speed_mps(), s.impact_time_s);
   std::fflush(stdout);
   run_engine(a, dir, "impact", steps_for(s.impact_time_s, dt));
-  Trajectory t = read_sphere(dir / "sphere.dump", dt);
+  Trajectory t = read_sphere_dump((dir / "sphere.dump").string(), dt);
   // The bed's top where the sphere really is (the engine placed it within the jitter).
   const double contact_z = contact_height(bed, t.position_m[0].x(), t.position_m[0].y(), s.sphere_radius_m);
-  write_text(dir / "drag_scene.json", drag_scene_json(s, contact_z));
-  write_csv(dir / "trajectory.csv", t, contact_z);
-  const ProcessResult r = as_result(s, std::move(t), contact_z);
+  write_text(dir / "drag_scene.json", to_setup_json(run_setup(s, contact_z)) + "\n");
+  write_text(dir / "trajectory.csv", trajectory_csv(t, contact_z));
+  const ProcessResult r = run_result(s, std::move(t), contact_z);
   nlohmann::json options = nlohmann::json::parse(to_json(s));
   write_result((dir / "result.h5").string(), r, Provenance::current(command_line, options.dump()),
                (dir / "drag_scene.json").string(), true);

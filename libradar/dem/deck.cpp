@@ -186,4 +186,69 @@ ContactCrossing first_contact(const std::vector<double>& t, const std::vector<do
   return c;
 }
 
+Trajectory read_sphere_dump(const std::string& path, double step_s) {
+  DumpReaderOptions o;
+  o.timestep_s = step_s;
+  DumpReader r(path, o);
+  DumpFrame f;
+  Trajectory t;
+  while (r.next(f)) {
+    if (f.size() == 0) continue;
+    if (f.size() > 1) throw ProcessingError(f.source + ": more than one sphere in the frame");
+    t.time_s.push_back(f.time_s);
+    t.position_m.emplace_back(f.x[0], f.y[0], f.z[0]);
+    t.velocity_mps.emplace_back(f.vx[0], f.vy[0], f.vz[0]);
+  }
+  if (t.size() < 2) throw ProcessingError(path + ": fewer than 2 samples of the sphere");
+  return t;
+}
+
+ProcessResult run_result(const DemScene& s, Trajectory t, double contact_z) {
+  ProcessResult r;
+  r.num_receivers = 0;
+  r.sample_rate_hz = 1.0 / (double(steps_for(s.trajectory_interval_s, s.step_s())) * s.step_s());
+  std::vector<double> z, vz;
+  for (std::size_t i = 0; i < t.size(); ++i) z.push_back(t.position_m[i].z()), vz.push_back(t.velocity_mps[i].z());
+  const ContactCrossing c = first_contact(t.time_s, z, vz, contact_z);
+  r.impact.found = c.found;
+  if (c.found) {
+    const Vec3& p = t.position_m[c.index];
+    r.impact.speed_mps = c.speed_mps, r.impact.time_s = c.time_s, r.impact.position_m = Vec3(p.x(), p.y(), contact_z);
+    r.impact.method = "DEM: the sphere's first contact with the settled bed";
+    r.impact.speed_source = "dem";
+  }
+  r.motion.found = true, r.motion.start_time_s = t.time_s.front(), r.motion.stop_time_s = t.time_s.back();
+  r.motion_model = "free";
+  r.geometry_source = "dem";
+  r.trajectory = std::move(t);
+  return r;
+}
+
+Setup run_setup(const DemScene& s, double contact_z) {
+  Setup setup;
+  setup.description = "radar dem run: a DEM run, no radar (the geometry is nominal)";
+  setup.geometry.tx = Vec3(0, 0, 1);
+  setup.geometry.rx = {Vec3(0.1, 0, 1)};
+  Scene& sc = setup.scene;
+  sc.projectile_radius_m = s.sphere_radius_m;
+  sc.projectile_mass_kg = s.sphere_density_kg_m3 * 4.0 / 3.0 * M_PI * std::pow(s.sphere_radius_m, 3);
+  sc.gravity_mps2 = s.gravity_mps2;
+  sc.bed_surface_z_m = contact_z - s.sphere_radius_m;
+  sc.bed_radius_m = s.container_radius_m;
+  sc.bed_depth_m = sc.bed_surface_z_m;  // the floor is at z = 0
+  sc.initial_position_m = Vec3(0, 0, contact_z);
+  setup.validate();
+  return setup;
+}
+
+std::string trajectory_csv(const Trajectory& t, double contact_z) {
+  std::string s = "# radar dem run: the sphere, depth below first contact\ntime_s,depth_m,x_m,y_m,vz_mps\n";
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const Vec3& p = t.position_m[i];
+    s += fmt::format("{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", t.time_s[i], contact_z - p.z(), p.x(), p.y(),
+                     t.velocity_mps[i].z());
+  }
+  return s;
+}
+
 }  // namespace radar

@@ -8,8 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "libradar/base/process_result.h"
 #include "libradar/dem/dem_scene.h"
 #include "libradar/dem/dump_reader.h"
+#include "libradar/recording/setup.h"
 
 namespace radar {
 
@@ -58,5 +60,23 @@ struct ContactCrossing {
 };
 ContactCrossing first_contact(const std::vector<double>& time_s, const std::vector<double>& z_m,
                               const std::vector<double>& vz_mps, double contact_z_m);
+
+// Reading the run back. The sphere's samples from its own dump (frames before its insertion
+// hold none); ProcessingError for a frame with two spheres, or fewer than 2 samples.
+Trajectory read_sphere_dump(const std::string& path, double step_s);
+
+// The run as `radar process` writes a drop (docs/format.md): the trajectory with no receiver
+// (R = 0, no path), /impact at the first crossing of contact_z (impact.speed_source "dem",
+// no sigma: the engine's, not a measurement).
+ProcessResult run_result(const DemScene& scene, Trajectory trajectory, double contact_z_m);
+
+// The radar scene of the run, for `analyze drag` and `analyze campaign`: the sphere's mass and
+// radius, g, the bed's top under it (contact z less its radius), the container. There is no
+// radar: the geometry is a nominal single receiver that nothing reads.
+Setup run_setup(const DemScene& scene, double contact_z_m);
+
+// The trajectory as the CSV `analyze drag --csv-scene` reads (docs/analysis.md): time_s,
+// depth_m (below first contact), x_m, y_m, vz_mps.
+std::string trajectory_csv(const Trajectory& trajectory, double contact_z_m);
 
 }  // namespace radar
