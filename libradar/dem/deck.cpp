@@ -50,6 +50,10 @@ constexpr const char* kColumns = "id type x y z vx vy vz radius mass";
 // overlap; much denser and it cannot place them all).
 constexpr double kPourFraction = 0.25;
 
+// The start's height is drawn within this (the region needs some thickness): the contact
+// speed then varies by g kHeightJitter_m / v, 1e-7 m/s at 1 m/s.
+constexpr double kHeightJitter_m = 1e-8;
+
 double pour_top_m(const DemScene& s) { return s.fill_height_m * s.packing_fraction / kPourFraction; }
 
 }  // namespace
@@ -116,7 +120,7 @@ std::string impact_deck(const DemScene& s, const SphereStart& start, const DeckF
   d += fmt::format(
       "fix pts4 all particletemplate/sphere {} atom_type {} density constant {:.9g} radius constant {:.9g}\n"
       "fix pdd2 all particledistribution/discrete {} 1 pts4 1.0\n"
-      // The centre drawn in a tiny box (all_in no: the box holds the centre, not the sphere),
+      // The centre drawn in a tiny flat box (all_in no: the box holds the centre, not the sphere),
       // whose volume LIGGGHTS estimates by Monte Carlo and refuses below volume_limit. On the
       // axis it lies on the border of two MPI subdomains, where LIGGGHTS by default inserts
       // nothing; the start's gap already keeps it clear of the bed.
@@ -132,7 +136,7 @@ std::string impact_deck(const DemScene& s, const SphereStart& start, const DeckF
       "reset_timestep 0\n"  // after a restart LIGGGHTS wants it right before the run
       "run {}\n",
       engine_seed(s.seed, 5), kSphereType, s.sphere_density_kg_m3, rs, engine_seed(s.seed, 6), -half, half, -half, half,
-      start.z_m - half, start.z_m + half, engine_seed(s.seed, 7), -start.speed_mps,
+      start.z_m - kHeightJitter_m, start.z_m + kHeightJitter_m, engine_seed(s.seed, 7), -start.speed_mps,
       std::max(1LL, steps_for(s.impact_time_s, dt) / 100), steps_for(s.output_interval_s, dt), files.bed_dump, kColumns,
       steps_for(s.trajectory_interval_s, dt), files.sphere_dump, kColumns, kSphereType, steps_for(s.impact_time_s, dt));
   return d;
@@ -155,8 +159,8 @@ SphereStart sphere_start(const DemScene& s, const DumpFrame& settled) {
   SphereStart st;
   st.contact_z_m = contact_height(settled, 0, 0, s.sphere_radius_m);
   if (std::isnan(st.contact_z_m)) throw ProcessingError(settled.source + ": no bead of the settled bed lies under the axis");
-  // The engine draws the centre in a box of +-jitter (it needs some room to place it);
-  // starting a jitter higher keeps it clear of the bed.
+  // The engine draws the centre within +-jitter of the axis (it needs some room to place
+  // it), where the bed may be up to jitter higher: starting 2 jitters higher keeps it clear.
   st.jitter_m = 0.01 * s.sphere_radius_m;
   const double v = s.contact_speed_mps(), g = s.gravity_mps2;
   // And some trajectory samples before contact (the engine inserts it at the first step,
@@ -169,7 +173,7 @@ SphereStart sphere_start(const DemScene& s, const DumpFrame& settled) {
 }
 
 ContactCrossing first_contact(const std::vector<double>& t, const std::vector<double>& z, const std::vector<double>& vz,
-                              double contact_z) {
+                              double contact_z, double g) {
   ContactCrossing c;
   for (std::size_t i = 0; i < z.size(); ++i) {
     if (z[i] > contact_z) continue;
@@ -178,9 +182,11 @@ ContactCrossing first_contact(const std::vector<double>& t, const std::vector<do
       c.time_s = t[0], c.speed_mps = -vz[0];
       return c;
     }
-    const double f = (z[i - 1] - contact_z) / (z[i - 1] - z[i]);
-    c.time_s = t[i - 1] + f * (t[i] - t[i - 1]);
-    c.speed_mps = -(vz[i - 1] + f * (vz[i] - vz[i - 1]));
+    // Free flight from the last sample above: the contact's deceleration, which the next
+    // sample already holds, must not enter (interpolating linearly to it reads the speed low).
+    const double v = -vz[i - 1], h = z[i - 1] - contact_z;
+    c.speed_mps = std::sqrt(v * v + 2 * g * h);
+    c.time_s = t[i - 1] + (g > 0 ? (c.speed_mps - v) / g : h / v);
     return c;
   }
   return c;
@@ -209,7 +215,7 @@ ProcessResult run_result(const DemScene& s, Trajectory t, double contact_z) {
   r.sample_rate_hz = 1.0 / (double(steps_for(s.trajectory_interval_s, s.step_s())) * s.step_s());
   std::vector<double> z, vz;
   for (std::size_t i = 0; i < t.size(); ++i) z.push_back(t.position_m[i].z()), vz.push_back(t.velocity_mps[i].z());
-  const ContactCrossing c = first_contact(t.time_s, z, vz, contact_z);
+  const ContactCrossing c = first_contact(t.time_s, z, vz, contact_z, s.gravity_mps2);
   r.impact.found = c.found;
   if (c.found) {
     const Vec3& p = t.position_m[c.index];

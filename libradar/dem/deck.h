@@ -31,7 +31,7 @@ struct DeckFiles {
 // falling free it meets the bed's top (centre at contact_z_m) at the scene's contact speed.
 struct SphereStart {
   double contact_z_m = 0, z_m = 0, speed_mps = 0;
-  double jitter_m = 0;  // the engine places the centre within +-jitter of (0, 0, z_m) (insertion region)
+  double jitter_m = 0;  // the engine places the centre within +-jitter of the axis (its insertion region)
 };
 
 // How many steps a duration takes (at least 1).
@@ -51,15 +51,16 @@ double contact_height(const DumpFrame& bed, double x, double y, double sphere_ra
 // The start above the settled bed; ProcessingError when the bed has no bead under the axis.
 SphereStart sphere_start(const DemScene& scene, const DumpFrame& settled);
 
-// The first crossing of contact_z by z(t) going down, linear between samples: its time and
-// the downward speed there (vz interpolated, negated). found = false when z stays above.
+// The first crossing of contact_z by z(t) going down: from the last sample above it, in free
+// flight under g (the sample below already feels the contact): its time and the downward
+// speed there. found = false when z stays above; the first sample itself when none is above.
 struct ContactCrossing {
   bool found = false;
   double time_s = 0, speed_mps = 0;
   std::size_t index = 0;  // the first sample at or below contact_z
 };
 ContactCrossing first_contact(const std::vector<double>& time_s, const std::vector<double>& z_m,
-                              const std::vector<double>& vz_mps, double contact_z_m);
+                              const std::vector<double>& vz_mps, double contact_z_m, double gravity_mps2);
 
 // Reading the run back. The sphere's samples from its own dump (frames before its insertion
 // hold none); ProcessingError for a frame with two spheres, or fewer than 2 samples.

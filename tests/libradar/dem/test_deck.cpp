@@ -128,8 +128,8 @@ TEST_CASE("DEM deck: the decks declare what LIGGGHTS needs") {
   CHECK(count_of(impact, "vel constant 0.0 0.0 -1.2 ") == 1);
   CHECK(count_of(impact, "dump_modify trj thresh type == 2") == 1);
   CHECK(count_of(impact, fmt::format("dump trj all custom {} ", steps_for(1e-4, s.step_s()))) == 1);
-  // The sphere's centre drawn within the jitter about the start.
-  CHECK(count_of(impact, "block -0.0002 0.0002 -0.0002 0.0002 0.0402 0.0406 units box") == 1);
+  // The sphere's centre drawn within the jitter of the axis, at the start's height.
+  CHECK(count_of(impact, "block -0.0002 0.0002 -0.0002 0.0002 0.04039999 0.04040001 units box") == 1);
   // Every seed a distinct prime above 10000 that an int holds.
   std::set<long long> seeds;
   const std::regex seed_re("(?:seed|sphere|discrete) (\\d+)");
@@ -169,21 +169,22 @@ TEST_CASE("DEM deck: a sphere falling on beads meets the highest one it reaches"
 }
 
 TEST_CASE("DEM deck: first contact found between the sphere's samples") {
-  // Free fall z = z0 - v0 t - g t^2 / 2 sampled every 0.1 ms. Linear interpolation of z
-  // misses the crossing by at most g dt^2 / 8 / v (the chord's sag over the slope): 1.2e-9 /
-  // 1 s here; vz is linear in t, so its interpolation is exact at the interpolated time, and
-  // the speed's error is g times the time's error (1.2e-8 m/s).
+  // Free fall z = z0 - v0 t - g t^2 / 2 sampled every 0.1 ms, then (below contact) braked
+  // hard: the crossing comes from the last free sample, exact to rounding (1e-12), whatever
+  // the braked samples say. Interpolating linearly to them would read the speed low.
   const double z0 = 0.05, v0 = 1.0, g = 9.81, dt = 1e-4, zc = 0.04;
+  const double tc = (-v0 + std::sqrt(v0 * v0 + 2 * g * (z0 - zc))) / g;
   std::vector<double> t, z, vz;
   for (int i = 0; i < 200; ++i) {
-    t.push_back(i * dt), z.push_back(z0 - v0 * t.back() - 0.5 * g * t.back() * t.back()), vz.push_back(-v0 - g * t.back());
+    const double ti = i * dt, ts = std::min(ti, tc);
+    t.push_back(ti), z.push_back(z0 - v0 * ts - 0.5 * g * ts * ts - (ti - ts) * 0.1), vz.push_back(ti < tc ? -v0 - g * ti : -0.1);
   }
-  const double tc = (-v0 + std::sqrt(v0 * v0 + 2 * g * (z0 - zc))) / g;
-  const ContactCrossing c = first_contact(t, z, vz, zc);
+  const ContactCrossing c = first_contact(t, z, vz, zc, g);
   REQUIRE(c.found);
-  CHECK(std::abs(c.time_s - tc) < g * dt * dt / 8 / v0);
-  CHECK(std::abs(c.speed_mps - (v0 + g * tc)) < g * g * dt * dt / 8 / v0);
+  CHECK(c.time_s == Approx(tc).epsilon(1e-12));
+  CHECK(c.speed_mps == Approx(v0 + g * tc).epsilon(1e-12));
   CHECK(t[c.index] >= tc);
   CHECK(t[c.index - 1] < tc);
-  CHECK_FALSE(first_contact(t, z, vz, -1.0).found);
+  CHECK_FALSE(first_contact(t, z, vz, -1.0, g).found);
+  CHECK(first_contact(t, z, vz, 1.0, g).index == 0);  // below from the start: the first sample
 }
