@@ -50,10 +50,6 @@ constexpr const char* kColumns = "id type x y z vx vy vz radius mass";
 // overlap; much denser and it cannot place them all).
 constexpr double kPourFraction = 0.25;
 
-// The start's height is drawn within this (the region needs some thickness): the contact
-// speed then varies by g kHeightJitter_m / v, 1e-7 m/s at 1 m/s.
-constexpr double kHeightJitter_m = 1e-8;
-
 double pour_top_m(const DemScene& s) { return s.fill_height_m * s.packing_fraction / kPourFraction; }
 
 }  // namespace
@@ -120,7 +116,7 @@ std::string impact_deck(const DemScene& s, const SphereStart& start, const DeckF
   d += fmt::format(
       "fix pts4 all particletemplate/sphere {} atom_type {} density constant {:.9g} radius constant {:.9g}\n"
       "fix pdd2 all particledistribution/discrete {} 1 pts4 1.0\n"
-      // The centre drawn in a tiny flat box (all_in no: the box holds the centre, not the sphere),
+      // The centre drawn in a tiny box (all_in no: the box holds the centre, not the sphere),
       // whose volume LIGGGHTS estimates by Monte Carlo and refuses below volume_limit. On the
       // axis it lies on the border of two MPI subdomains, where LIGGGHTS by default inserts
       // nothing; the start's gap already keeps it clear of the bed.
@@ -136,7 +132,7 @@ std::string impact_deck(const DemScene& s, const SphereStart& start, const DeckF
       "reset_timestep 0\n"  // after a restart LIGGGHTS wants it right before the run
       "run {}\n",
       engine_seed(s.seed, 5), kSphereType, s.sphere_density_kg_m3, rs, engine_seed(s.seed, 6), -half, half, -half, half,
-      start.z_m - kHeightJitter_m, start.z_m + kHeightJitter_m, engine_seed(s.seed, 7), -start.speed_mps,
+      start.z_m - half, start.z_m + half, engine_seed(s.seed, 7), -start.speed_mps,
       std::max(1LL, steps_for(s.impact_time_s, dt) / 100), steps_for(s.output_interval_s, dt), files.bed_dump, kColumns,
       steps_for(s.trajectory_interval_s, dt), files.sphere_dump, kColumns, kSphereType, steps_for(s.impact_time_s, dt));
   return d;
@@ -159,9 +155,10 @@ SphereStart sphere_start(const DemScene& s, const DumpFrame& settled) {
   SphereStart st;
   st.contact_z_m = contact_height(settled, 0, 0, s.sphere_radius_m);
   if (std::isnan(st.contact_z_m)) throw ProcessingError(settled.source + ": no bead of the settled bed lies under the axis");
-  // The engine draws the centre within +-jitter of the axis (it needs some room to place
-  // it), where the bed may be up to jitter higher: starting 2 jitters higher keeps it clear.
-  st.jitter_m = 0.01 * s.sphere_radius_m;
+  // The engine draws the centre within +-jitter of the start (its region needs some volume):
+  // 10 nm, which moves the contact speed by g jitter / v, 1e-7 m/s at 1 m/s. Starting 2
+  // jitters higher keeps it clear of the bed wherever it is drawn.
+  st.jitter_m = 1e-8;
   const double v = s.contact_speed_mps(), g = s.gravity_mps2;
   // And some trajectory samples before contact (the engine inserts it at the first step,
   // after the first sample): three intervals of flight at the contact speed.

@@ -44,8 +44,11 @@ dt = np.diff(t)
 assert np.all(np.abs(dt - 1e-4) < 8e-6), (dt.min(), dt.max())
 imp = f["impact"].attrs
 # The sphere flies free until it touches the bed, so its speed there is the scene's 1 m/s up
-# to the dump's 6 digits (5e-7 m/s on vz, 5e-8 m on z: g dz / v = 5e-7 m/s); 1e-5 leaves 20x.
-assert imp["found"] == 1 and abs(imp["speed_mps"] - 1.0) < 1e-5, dict(imp)
+# to how far the bed's top under it moved between the settled dump and the contact: measured
+# 4 um (np 1) and 0.5 um (np 2) here (0.3 % of a bead's radius; the beads still creep and the
+# restart drops the walls' contact history); 10 um allowed: g 10 um / v = 1e-4 m/s. The
+# dump's 6 digits add 5e-7 m/s.
+assert imp["found"] == 1 and abs(imp["speed_mps"] - 1.0) < 9.81 * 10e-6 / 1.0, dict(imp)
 # It stops in the bed (plastic beads 40 mm deep, a 1000 kg/m^3 sphere), above the floor.
 scene = json.load(open(run + "/drag_scene.json"))["scene"]
 depth = imp["position_m"][2] - pos[:, 2]

@@ -114,7 +114,7 @@ TEST_CASE("DEM deck: the decks declare what LIGGGHTS needs") {
   DemScene s;  // the study's 800 kPa beads
   const std::string settle = settle_deck(s);
   SphereStart st;
-  st.contact_z_m = 0.04, st.z_m = 0.0404, st.speed_mps = 1.2, st.jitter_m = 2e-4;
+  st.contact_z_m = 0.04, st.z_m = 0.0404, st.speed_mps = 1.2, st.jitter_m = 1e-8;
   const std::string impact = impact_deck(s, st);
   for (const std::string* d : {&settle, &impact}) {
     CHECK(d->find('\'') == std::string::npos);  // an apostrophe aborts LIGGGHTS silently
@@ -128,8 +128,8 @@ TEST_CASE("DEM deck: the decks declare what LIGGGHTS needs") {
   CHECK(count_of(impact, "vel constant 0.0 0.0 -1.2 ") == 1);
   CHECK(count_of(impact, "dump_modify trj thresh type == 2") == 1);
   CHECK(count_of(impact, fmt::format("dump trj all custom {} ", steps_for(1e-4, s.step_s()))) == 1);
-  // The sphere's centre drawn within the jitter of the axis, at the start's height.
-  CHECK(count_of(impact, "block -0.0002 0.0002 -0.0002 0.0002 0.04039999 0.04040001 units box") == 1);
+  // The sphere's centre drawn within the jitter of the start.
+  CHECK(count_of(impact, "block -1e-08 1e-08 -1e-08 1e-08 0.04039999 0.04040001 units box") == 1);
   // Every seed a distinct prime above 10000 that an int holds.
   std::set<long long> seeds;
   const std::regex seed_re("(?:seed|sphere|discrete) (\\d+)");
