@@ -3,7 +3,9 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -86,7 +88,8 @@ void run_engine(const RunArgs& a, const fs::path& dir, const std::string& name, 
   };
   const int rc = run_program(argv, opt);
   bar.done();
-  if (rc == 127) throw DataError(argv[0], "cannot run it (install Debian's liggghts and openmpi-bin)");
+  // 127: stdbuf (or mpirun) could not start the engine, or could not be started itself.
+  if (rc == 127) throw DataError(a.engine, "cannot run it (install Debian's liggghts and openmpi-bin)");
   if (rc != 0) {
     std::string why = last_error_line(out);
     if (why.empty()) why = last_error_line(log);

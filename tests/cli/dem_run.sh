@@ -23,7 +23,7 @@ printf '#!/bin/sh\necho "LIGGGHTS (fake)"\necho "ERROR: Illegal fix wall/gran co
 chmod +x "$tmp/fake"
 run_expecting 1 "the settle run failed (exit 1" "$radar" dem run "$scene" -o "$tmp/r1" --engine "$tmp/fake" -q
 grep -q "ERROR: Illegal fix wall/gran command (fake.cpp:1)$" "$tmp/err" || fail "not the last error line: $(cat "$tmp/err")"
-run_expecting 2 "cannot run it" "$radar" dem run "$scene" -o "$tmp/r2" --engine "$tmp/none" -q
+run_expecting 2 "none: cannot run it" "$radar" dem run "$scene" -o "$tmp/r2" --engine "$tmp/none" -q
 
 # The real run (Debian's liggghts; the README's apt-get line installs it).
 np=$(( $(nproc) > 1 ? 2 : 1 ))
