@@ -203,15 +203,19 @@ ImpactResult fit_impact(const Trajectory& tr, double motion_start_s, const Scene
   return r;
 }
 
+std::pair<std::size_t, std::size_t> fit_window(const Trajectory& tr, const ImpactResult& r) {
+  return {index_at(tr.time_s, r.fit_start_s), index_at(tr.time_s, r.fit_end_s)};
+}
+
 double impact_speed_response(const Trajectory& tr, const ImpactResult& r, const Scene& scene, std::size_t independent,
-                             const ImpactFitOptions& opt, const std::vector<double>& dz) {
-  if (!r.found || r.speed_source != "fit" || !(r.speed_mps > 0) || dz.size() != tr.size()) return 0.0;
+                             const ImpactFitOptions& opt, const std::vector<double>& dz, std::size_t first) {
+  if (!r.found || r.speed_source != "fit" || !(r.speed_mps > 0)) return 0.0;
   const bool free_g = opt.gravity == ImpactFitOptions::Gravity::Free;
   const Eigen::Index np = free_g ? 3 : 2;
   const std::size_t step = std::max<std::size_t>(independent, 1);
-  const std::size_t i0 = index_at(tr.time_s, r.fit_start_s), i1 = index_at(tr.time_s, r.fit_end_s);
+  const auto [i0, i1] = fit_window(tr, r);
   const Eigen::Index m = Eigen::Index((i1 - i0) / step);
-  if (m < np + 1) return 0.0;
+  if (m < np + 1 || i0 < first || i1 > first + dz.size()) return 0.0;
   Eigen::MatrixXd A(m, np);
   Eigen::VectorXd y(m);
   for (Eigen::Index j = 0; j < m; ++j) {  // the fit's design (fit_impact), the heights' change as data
@@ -219,7 +223,7 @@ double impact_speed_response(const Trajectory& tr, const ImpactResult& r, const 
     const double tau = tr.time_s[i] - r.fit_end_s;
     A(j, 0) = 1.0, A(j, 1) = tau;
     if (free_g) A(j, 2) = -0.5 * tau * tau;
-    y[j] = dz[i];
+    y[j] = dz[i - first];
   }
   const Eigen::VectorXd dx = A.householderQr().solve(y);
   const double g = free_g ? r.fitted_gravity_mps2 : scene.gravity_mps2, v = r.speed_mps, v0 = r.fit_end_velocity_mps;

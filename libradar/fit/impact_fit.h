@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <string>
+#include <utility>
 
 #include "libradar/base/process_result.h"
 #include "libradar/base/option_fields.h"
@@ -40,11 +41,14 @@ ImpactResult fit_impact(const Trajectory& traj, double motion_start_s, const Sce
                         std::size_t independent, const ImpactFitOptions& opt);
 
 // The change of a fitted impact speed r (speed_source "fit", from fit_impact with the same
-// independent and opt) when every height of tr moves by dz[i] (i < tr.size()), to first order:
+// independent and opt) when the heights of tr's samples first, first + 1, ... move by dz[0],
+// dz[1], ... (dz must cover the fit's window, fit_window() below), to first order:
 // the fit is linear in the heights, so this is its exact response to an error that is the
 // same in every run's trajectory shape (a systematic), e.g. a shifted rest phase. 0 otherwise.
 double impact_speed_response(const Trajectory& tr, const ImpactResult& r, const Scene& scene, std::size_t independent,
-                             const ImpactFitOptions& opt, const std::vector<double>& dz);
+                             const ImpactFitOptions& opt, const std::vector<double>& dz, std::size_t first);
+// The output samples [first, last) of r's fit window in tr.
+std::pair<std::size_t, std::size_t> fit_window(const Trajectory& tr, const ImpactResult& r);
 
 // The declared fall h from the release point to contact [m], >= 0.
 double declared_fall_m(const Scene& scene);

@@ -147,8 +147,11 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
     res.iq[k].rest_path_sigma_m = rx.back().rest_sigma_m();
     rest_path[k] = bistatic_path(r0, info.geometry.tx, info.geometry.rx[k], bed);
   }
-  // Each source's height error along the run, for the impact fit's response.
-  std::vector<std::vector<double>> dz(R * kSources, std::vector<double>(M));
+  // Each source's height error over the impact fit's window, for the fit's response (only
+  // there: memory follows the fall, not the recording).
+  const bool fitted = res.impact.speed_source == "fit";
+  const auto [w0, w1] = fitted ? fit_window(tr, res.impact) : std::pair<std::size_t, std::size_t>{0, 0};
+  std::vector<std::vector<double>> dz(R * kSources, std::vector<double>(w1 - w0));
   tr.position_sigma_m.assign(M, Vec3::Zero());
   Jacobian H(Eigen::Index(R), 3);
   std::vector<double> range2(R), model(R), r2(M), noise2(M);
@@ -171,7 +174,7 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
       const auto& e = rx[k].at(tr.time_s[j], tr.path_m[j * R + k] - rest_path[k], range2[k]);
       for (std::size_t s = 0; s < kSources; ++s) {
         var += gk.cwiseAbs2() * e[s] * e[s];
-        dz[k * kSources + s][j] = gk.z() * e[s];
+        if (j >= w0 && j < w1) dz[k * kSources + s][j - w0] = gk.z() * e[s];
       }
     }
     tr.position_sigma_m[j] = var;
@@ -188,9 +191,9 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
     if (in.z_only) v.head<2>().setConstant(std::numeric_limits<double>::quiet_NaN());
   }
   ImpactResult& im = res.impact;
-  if (im.speed_source != "fit") return;
+  if (!fitted) return;
   double v2 = 0;
-  for (const auto& d : dz) v2 += std::pow(impact_speed_response(tr, im, info.scene, in.independent, in.impact, d), 2);
+  for (const auto& d : dz) v2 += std::pow(impact_speed_response(tr, im, info.scene, in.independent, in.impact, d, w0), 2);
   im.speed_sigma_fit_mps = im.speed_sigma_mps;
   im.speed_sigma_from_rest_mps = std::sqrt(v2);
   im.speed_sigma_mps = std::hypot(im.speed_sigma_fit_mps, im.speed_sigma_from_rest_mps);
