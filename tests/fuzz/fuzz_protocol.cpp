@@ -82,9 +82,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     dec.feed(wire + at, std::min(piece, n - at));
     while (dec.next(f)) {
       ++frames;
-      const auto again = proto::encode(f.type, f.sequence, f.payload.data(), f.payload.size());
-      FUZZ_CHECK(std::search(wire, wire + n, again.begin(), again.end()) != wire + n,
-                 "a decoded frame is not a frame of the input");
+      // Re-encoded, the frame is one of the input's: with the version it was read at (a
+      // version-1 peer's frames are read too; the header's bytes 4-5 hold the version), whose
+      // checksum the decoder checked (the trailer, which covers the version, left out here).
+      auto again = proto::encode(f.type, f.sequence, f.payload.data(), f.payload.size());
+      const auto body_end = again.end() - std::ptrdiff_t(proto::kTrailerBytes);
+      bool found = std::search(wire, wire + n, again.begin(), again.end()) != wire + n;
+      for (std::uint16_t v = proto::kOldestVersion; v <= proto::kVersion && !found; ++v) {
+        again[4] = std::uint8_t(v & 0xff), again[5] = std::uint8_t(v >> 8);
+        found = std::search(wire, wire + n, again.begin(), body_end) != wire + n;
+      }
+      FUZZ_CHECK(found, "a decoded frame is not a frame of the input");
       if (f.type == proto::FrameType::Hello) check_hello(std::string(f.payload.begin(), f.payload.end()));
       if (f.type == proto::FrameType::Data) check_data(f);
     }
