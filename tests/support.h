@@ -3,12 +3,14 @@
 // bundled scene (data-samples/drop_h20cm.json) for the tests of its rig.
 #include <unistd.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "libradar/base/errors.h"
 #include "libradar/base/memory.h"
@@ -19,6 +21,21 @@
 #include "libradar/sim/simulator.h"
 
 namespace radar::test {
+
+// Pulls (error / reported sigma) of a coverage test: the fraction within k sigmas and the RMS.
+struct Pulls {
+  std::vector<double> p;
+  void add(double x) { p.push_back(x); }
+  double within(double k) const {
+    return double(std::count_if(p.begin(), p.end(), [k](double x) { return std::abs(x) <= k; })) / double(p.size());
+  }
+  double rms() const {
+    double s = 0;
+    for (double x : p) s += x * x;
+    return std::sqrt(s / double(p.size()));
+  }
+};
+
 
 struct TempDir {
   std::filesystem::path dir;

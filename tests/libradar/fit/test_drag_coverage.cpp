@@ -18,6 +18,7 @@
 #include "tests/support.h"
 
 using namespace radar;
+using test::Pulls;
 
 namespace {
 
@@ -40,17 +41,6 @@ SimOptions random_run(std::mt19937_64& rng, std::uint64_t seed) {
   return o;
 }
 
-struct Pulls {
-  std::vector<double> p;
-  double within(double k) const {
-    return double(std::count_if(p.begin(), p.end(), [k](double x) { return std::abs(x) <= k; })) / double(p.size());
-  }
-  double rms() const {
-    double s = 0;
-    for (double x : p) s += x * x;
-    return std::sqrt(s / double(p.size()));
-  }
-};
 
 }  // namespace
 

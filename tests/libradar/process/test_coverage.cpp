@@ -16,6 +16,7 @@
 #include "tests/support.h"
 
 using namespace radar;
+using test::Pulls;
 
 namespace {
 
@@ -58,18 +59,6 @@ double interpolate_z(const Truth& truth, double t) {
   return (1 - f) * truth.position_m[i - 1].z() + f * truth.position_m[i].z();
 }
 
-struct Pulls {
-  std::vector<double> p;
-  void add(double x) { p.push_back(x); }
-  double within(double k) const {
-    return double(std::count_if(p.begin(), p.end(), [k](double x) { return std::abs(x) <= k; })) / double(p.size());
-  }
-  double rms() const {
-    double s = 0;
-    for (double x : p) s += x * x;
-    return std::sqrt(s / double(p.size()));
-  }
-};
 
 }  // namespace
 
