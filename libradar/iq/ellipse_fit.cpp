@@ -430,9 +430,12 @@ void shape_sigmas(ceres::Problem& problem, const double* shape, const double* dr
 // once (known constants: the centre and the amplitude only). false when it fails (res.message
 // says why).
 // drift_degree > 0: the offsets drift too (DcDrift), c.dc_drift its start and its result.
+// solve false: no iteration, only the sigmas the geometric fit would have at c (the algebraic
+// rungs' own estimate is no fit of these residuals, but lies where their Jacobian is nearly the
+// optimum's: without them an algebraic run's IQ constants would count as exact).
 bool refine_geometric(const std::vector<double>& iv, const std::vector<double>& qv, Amplitude& amp, int nb,
                       const EllipseFitOptions& opt, ReceiverCorrection& c, EllipseFitResult& res,
-                      int drift_degree = 0) {
+                      int drift_degree = 0, bool solve = true) {
   const std::size_t n = iv.size();
   std::array<double, 4> shape = {c.dc_i_v, c.dc_q_v, c.gain, c.skew_rad};
   std::array<double, 2 * kMaxDrift> drift{};
@@ -459,14 +462,24 @@ bool refine_geometric(const std::vector<double>& iv, const std::vector<double>& 
   fit::fix_unused_coeffs(problem, amp.coeffs.data(), nb);
   ceres::Solver::Options so = fit::solver_options(ceres::DENSE_QR, opt.max_iterations);
   fit::order_as_added(problem, so);
-  ceres::Solver::Summary summary;
-  ceres::Solve(so, &problem, &summary);
-  if (!summary.IsSolutionUsable()) {
-    res.message = "geometric IQ fit failed: " + summary.message;
+  double cost = 0;
+  if (solve) {
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, &problem, &summary);
+    if (!summary.IsSolutionUsable()) {
+      res.message = "geometric IQ fit failed: " + summary.message;
+      return false;
+    }
+    cost = summary.final_cost;
+  } else if (!problem.Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr)) {
     return false;
   }
   const double dof = std::max<double>(1.0, n - (opt.constants ? 2 : 4) - nb - 2 * drift_degree);
-  const double s2 = 2 * summary.final_cost / dof;
+  const double s2 = 2 * cost / dof;
+  if (!solve) {
+    shape_sigmas(problem, shape.data(), nullptr, s2, c);
+    return true;
+  }
   c.residual_rms_v = std::sqrt(s2);
   c.dc_drift.degree = drift_degree;
   for (int j = 0; j < drift_degree; ++j) c.dc_drift.i_v[j] = drift[j], c.dc_drift.q_v[j] = drift[kMaxDrift + j];
@@ -568,6 +581,7 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
   const double span = std::max(res.t1 - res.t0, 1e-12);
   Amplitude amp = amplitude_start(t, iv, qv, c, nb, res.t0, span);
   if ((opt.geometric || opt.constants) && !refine_geometric(iv, qv, amp, nb, opt, c, res)) return res;
+  if (!opt.geometric && !opt.constants) refine_geometric(iv, qv, amp, nb, opt, c, res, 0, false);
   if (opt.geometric || opt.constants) choose_dc_drift(sample_t.empty() ? t : sample_t, iv, qv, amp, nb, opt, c, res);
   c.amplitude_v = amplitude_at(amp, nb, 2 * (t[0] - res.t0) / span - 1);  // at the first sample's time
   c.arc_turns = arc_turns(iv, qv, c);

@@ -90,7 +90,15 @@ struct Decider {
   double drift_misfit_m = 0, drift_chi2 = 0;
   std::string wander() const;
   std::string free_misfit() const;
+  std::string drift_misfit();
   void keep_vertical(std::optional<Tracked>& joint_paths, const std::string& why);
+  // The not-vertical warning's "; solved in 3-D" replaced by what was done instead.
+  void retell_3d(const std::string& instead) {
+    const std::string tail = "; solved in 3-D";
+    for (std::string& d : res.diagnostics)
+      if (d.size() > tail.size() && d.compare(d.size() - tail.size(), tail.size(), tail) == 0)
+        d.replace(d.size() - tail.size(), tail.size(), instead);
+  }
 };
 
 VerticalFitResult Decider::run_joint(const std::vector<ReceiverCorrection>& iq) const {
@@ -279,7 +287,8 @@ void Decider::fall_back_to_vertical(std::optional<Tracked>& joint_paths) {
 // sphere can, else the warning.
 std::string Decider::wander() const {
   const CramerRaoBound crb = cramer_rao(info.geometry, info.scene.initial_position_m, out.snr, lambda);
-  return lateral_wander(out.tracked.traj, res.motion.start_time_s, res.motion.stop_time_s, crb.position_cov,
+  return lateral_wander(out.tracked.traj, res.motion.start_time_s, res.motion.stop_time_s, info.scene.contact_z_m(),
+                        crb.position_cov,
                         SavitzkyGolay(out.tracked.half, opt.smoothing.degree).noise_gain());
 }
 
@@ -293,16 +302,39 @@ std::string Decider::free_misfit() const {
                      1e6 * a.misfit_m, a.reduced_chi2);
 }
 
+// Lateral motion that explains the vertical model's misfit is a constant drift (no lateral force
+// acts on a falling sphere): the vertical model on the drift line fitted to the free solve then
+// fits, and is chosen (out.lateral_drift: refined after the decision, z freed from the one-sided
+// geometry's lateral GDOP). "" when it fits or cannot be fitted, else why not. With three
+// receivers it is the only test of the free solve: it fits any paths.
+std::string Decider::drift_misfit() {
+  Tracked t = out.tracked;
+  const LateralDrift drift =
+      locate_on_lateral_drift(t, info, out.snr, lambda, opt, res.motion.start_time_s, res.motion.stop_time_s);
+  if (!drift.ok) return "";
+  const Adequacy a = adequacy(t, out.snr, lambda, opt.smoothing.degree, 1);
+  const std::string test =
+      fmt::format("drifting at ({:.1f}, {:.1f}) mm/s: {:.1f} um of path misfit beyond the noise, reduced chi-square {:.1f}",
+                  1e3 * drift.velocity_mps.x(), 1e3 * drift.velocity_mps.y(), 1e6 * a.misfit_m, a.reduced_chi2);
+  if (a.fits(opt.vertical)) {
+    candidate("vertical with a lateral drift", test, "chosen");
+    retell_3d("; a constant lateral drift explains it: solved as a vertical fall drifting sideways");
+    out.lateral_drift = true;
+    return "";
+  }
+  candidate("vertical with a lateral drift", test, "rejected: the misfit is beyond the noise");
+  return fmt::format("free 3-D model: a sphere drifting sideways at a constant velocity leaves {:.1f} um of path misfit "
+                     "beyond the noise (reduced chi-square {:.1f})",
+                     1e6 * a.misfit_m, a.reduced_chi2);
+}
+
 // The vertical model misfits, but lateral motion does not explain the misfit either (the 3-D
 // solve wanders as no sphere moves, or misfits itself): an echo, crosstalk or drifting offsets are likelier, and
 // the vertical model, which holds x and y, is the better of the two (on the bench's effects:
 // heights 3-5 times closer, docs/processing.md). Its misfit goes into the sigmas
 // (process/uncertainty).
 void Decider::keep_vertical(std::optional<Tracked>& joint_paths, const std::string& why) {
-  for (std::string& d : res.diagnostics) {
-    const std::string tail = "; solved in 3-D";
-    if (d.size() > tail.size() && d.compare(d.size() - tail.size(), tail.size(), tail) == 0) d.erase(d.size() - tail.size());
-  }
+  retell_3d("");
   candidate("free 3-D", "its lateral positions against a smooth path", "rejected: " + why.substr(why.find(':') + 2));
   vertical = true;
   if (drift_paths) {
@@ -318,7 +350,9 @@ void Decider::keep_vertical(std::optional<Tracked>& joint_paths, const std::stri
       "lateral motion does not explain the vertical model's misfit either (the 3-D solve {}: an echo, crosstalk, "
       "drifting DC offsets or an IQ correction in error are likelier): kept the vertical model{}, its {:.1f} um of path "
       "misfit carried in the sigmas",
-      why.find("wander") != std::string::npos ? "wanders as no falling sphere moves" : "misfits as well",
+      why.find("wander") != std::string::npos   ? "wanders as no falling sphere moves"
+      : why.find("drifting") != std::string::npos ? "drifts as no falling sphere does"
+                                                  : "misfits as well",
       drift_paths ? " with drifting DC offsets" : "", 1e6 * res.vertical_misfit_m));
   candidate("vertical (misfit unexplained by lateral motion)", "plausibility of the trajectory",
             out.implausible.empty() ? "chosen" : "rejected: " + out.implausible);
@@ -326,17 +360,18 @@ void Decider::keep_vertical(std::optional<Tracked>& joint_paths, const std::stri
 
 }  // namespace
 
-std::string lateral_wander(const Trajectory& tr, double t0, double t1, const Eigen::Matrix3d& cov, double gain) {
+std::string lateral_wander(const Trajectory& tr, double t0, double t1, double contact_z_m, const Eigen::Matrix3d& cov,
+                           double gain) {
   std::vector<std::size_t> in;
-  for (std::size_t n = 0; n < tr.size(); ++n)
-    if (tr.time_s[n] > t0 && tr.time_s[n] < t1) in.push_back(n);
-  if (in.size() < 10) return "";
-  const double tc = 0.5 * (t0 + t1), ts = std::max(0.5 * (t1 - t0), 1e-9);  // scaled time: a conditioned basis
-  Eigen::MatrixXd A(Eigen::Index(in.size()), 3);
-  for (Eigen::Index j = 0; j < A.rows(); ++j) {
-    const double u = (tr.time_s[in[std::size_t(j)]] - tc) / ts;
-    A.row(j) << 1.0, u, u * u;
+  for (std::size_t n = 0; n < tr.size() && tr.time_s[n] < t1; ++n) {
+    if (tr.position_m[n].z() <= contact_z_m) break;  // the bed's grains may push it sideways: the flight only
+    if (tr.time_s[n] > t0) in.push_back(n);
   }
+  if (in.size() < 10) return "";
+  const double tc = 0.5 * (tr.time_s[in.front()] + tr.time_s[in.back()]);
+  const double ts = std::max(0.5 * (tr.time_s[in.back()] - tr.time_s[in.front()]), 1e-9);  // scaled time: a conditioned basis
+  Eigen::MatrixXd A(Eigen::Index(in.size()), 2);
+  for (Eigen::Index j = 0; j < A.rows(); ++j) A.row(j) << 1.0, (tr.time_s[in[std::size_t(j)]] - tc) / ts;
   const Eigen::HouseholderQR<Eigen::MatrixXd> qr(A);
   double wander[2], sigma[2];
   for (int i = 0; i < 2; ++i) {
@@ -401,8 +436,12 @@ ModelDecision decide_motion_model(RecordingReader& rd, const RecordingInfo& info
   d.out.implausible = implausible(d.out.tracked, info.scene);
   if (!d.out.implausible.empty() && !d.vertical && d.vertical_iq && rq.motion == Motion::Auto)
     d.fall_back_to_vertical(joint_paths);
-  else if (!d.vertical && d.vertical_iq && rq.motion == Motion::Auto)
-    if (const std::string w = d.wander().empty() ? d.free_misfit() : d.wander(); !w.empty()) d.keep_vertical(joint_paths, w);
+  else if (!d.vertical && d.vertical_iq && rq.motion == Motion::Auto && !rq.drifting) {
+    std::string why = d.wander();
+    if (why.empty()) why = d.free_misfit();
+    if (why.empty()) why = d.drift_misfit();
+    if (!why.empty()) d.keep_vertical(joint_paths, why);
+  }
   d.out.vertical = d.vertical;
   return std::move(d.out);
 }

@@ -41,6 +41,7 @@ struct ModelDecision {
   std::vector<double> snr;             // each receiver's per-sample SNR (the noise model of every later stage)
   std::vector<ModelCandidate> candidates;  // in the order they were tried
   std::string implausible;             // why the chosen trajectory cannot be the sphere's; "" if it can
+  bool lateral_drift = false;          // lateral motion explains the vertical misfit: a constant drift (refined later)
 };
 
 // Runs the joint vertical fit where it applies, streams pass 2 (with `stream_opt`: the RTS
@@ -52,15 +53,17 @@ ModelDecision decide_motion_model(RecordingReader& rd, const RecordingInfo& info
                                   const ProcessOptions& opt, const ProcessOptions& stream_opt, ProcessResult& res,
                                   Laps& lap);
 
-// The 3-D solve's lateral positions against a smooth path (a quadratic in time over the
-// motion, t0 to t1, each of x and y): a falling sphere that drifts sideways moves smoothly,
-// while an echo, crosstalk or drifting offsets make the lateral solution wander with the phase.
+// The 3-D solve's lateral positions against a sphere's flight (a line in time, each of x and y,
+// from t0 until the track first reaches contact_z_m or t1): no lateral force acts on a falling
+// sphere, so one that drifts sideways does so at a constant velocity, while an echo, crosstalk or
+// drifting offsets make the lateral solution wander with the phase.
 // A warning when either wanders by more than kMaxWander sigmas of the solve's own lateral noise
 // (cov: one sample's position covariance, scaled by the smoothing's noise gain) and by at least
 // kMinWander_m (below it, a tenth of the heights' target on a real bench, nothing a user would act
 // on: at 60 dB the IQ fits' last errors make the lateral solution wander by 5 um); "" otherwise.
 inline constexpr double kMaxWander = 5.0, kMinWander_m = 20e-6;
-std::string lateral_wander(const Trajectory& tr, double t0, double t1, const Eigen::Matrix3d& cov, double gain);
+std::string lateral_wander(const Trajectory& tr, double t0, double t1, double contact_z_m, const Eigen::Matrix3d& cov,
+                           double gain);
 
 // Why a trajectory cannot be the sphere's ("" if it can): a solve that did not converge, or a
 // path that leaves the space between the release point and the container.

@@ -54,58 +54,11 @@ void rts_smooth(Tracked& t, const RecordingInfo& info, bool vertical, const std:
   t.half = std::size_t(std::lround(opt.smoothing.window_s * info.sample_rate_hz / 2));  // for the impact's spacing
 }
 
-// Every output sample located again (bed model or x, y changed): with a drift, z alone with x
-// and y from the drift line at the sample's time, warm-started in z; else from the release point.
-void relocate(Tracked& t, const RecordingInfo& info, const BedModel& bed, const LocateOptions& lo,
-              const LateralDrift* drift) {
-  Trajectory& tr = t.traj;
-  const Locator locator(info.geometry, bed, lo);
-  if (!drift) {
-    t.locate = locator.locate_all(tr.path_m.data(), tr.size(), info.scene.initial_position_m, tr.position_m.data());
-    return;
-  }
-  const std::size_t R = info.num_receivers();
-  LocateSummary& s = t.locate;
-  s = LocateSummary{};
-  s.samples = tr.size();
-  double sum2 = 0;
-  Vec3 p = info.scene.initial_position_m;
-  for (std::size_t i = 0; i < tr.size(); ++i) {  // one sample at a time: each its own x, y
-    p.head<2>() = drift->at(tr.time_s[i]);
-    const LocateSummary one = locator.locate_all(&tr.path_m[i * R], 1, p, &tr.position_m[i]);
-    p = tr.position_m[i];
-    s.not_converged += one.not_converged, s.rank_deficient += one.rank_deficient;
-    s.max_residual_m = std::max(s.max_residual_m, one.max_residual_m);
-    sum2 += one.residual_rms_m * one.residual_rms_m;
-  }
-  s.residual_rms_m = tr.size() ? std::sqrt(sum2 / double(tr.size())) : 0.0;
-}
-
-// Each receiver's path sigma after the smoothing: per-sample lambda / (2 pi sqrt(2 SNR)) times
-// the window's noise gain.
-std::vector<double> smoothed_path_sigma(const Tracked& t, const std::vector<double>& snr, double lambda, int degree) {
-  const double gain = SavitzkyGolay(t.half, degree).noise_gain();
-  std::vector<double> sigma;
-  for (double s : snr) sigma.push_back(lambda / (2 * M_PI) / std::sqrt(2 * s) * gain);
-  return sigma;
-}
-
-// The vertical model with a lateral drift: the drift line fitted to the free 3-D solve t holds,
-// then z located alone on it. false (with a diagnostic) when the fit fails: t stays free.
+// The vertical model with a lateral drift (locate_on_lateral_drift): false (with a diagnostic)
+// when the fit fails: t stays free.
 bool model_lateral_drift(Tracked& t, const RecordingInfo& info, const std::vector<double>& snr, double lambda,
                          const ProcessOptions& opt, ProcessResult& res, LateralDrift& drift) {
-  const Trajectory& tr = t.traj;
-  const std::vector<double> sigma = smoothed_path_sigma(t, snr, lambda, opt.smoothing.degree);
-  const std::size_t independent = std::max<std::size_t>(1, (2 * t.half + 1) / t.decimation);
-  // The detected start lags the release by milliseconds (a fall from rest moves slowly at
-  // first) and the drift runs from the release: the free fall's vertex gives it to microseconds.
-  double start = res.motion.start_time_s;
-  const ImpactResult fall = fit_impact(tr, start, info.scene, independent, opt.impact);
-  const double g = fall.fitted_gravity_mps2 > 0 ? fall.fitted_gravity_mps2 : info.scene.gravity_mps2;
-  if (fall.fit_samples > 0) start = std::clamp(fall.fit_end_s + fall.fit_end_velocity_mps / g, 0.0, start);
-  drift = fit_lateral_drift(info.geometry, tr.time_s.data(), tr.position_m.data(), tr.size(),
-                            info.scene.initial_position_m, start, res.motion.stop_time_s, sigma.data(), independent,
-                            opt.drift, BedModel::from_scene(info.scene));
+  drift = locate_on_lateral_drift(t, info, snr, lambda, opt, res.motion.start_time_s, res.motion.stop_time_s);
   if (!drift.ok) {
     res.diagnostics.push_back(drift.message + "; solved in 3-D");
     return false;
@@ -113,9 +66,6 @@ bool model_lateral_drift(Tracked& t, const RecordingInfo& info, const std::vecto
   res.diagnostics.push_back(drift.message);
   res.lateral_drift = true;
   res.lateral_drift_mps = drift.velocity_mps, res.lateral_drift_sigma_mps = drift.sigma_mps;
-  LocateOptions lo = opt.locate;
-  lo.vertical = true;
-  relocate(t, info, BedModel::from_scene(info.scene), lo, &drift);
   return true;
 }
 
@@ -292,7 +242,7 @@ void refine(Tracked& tr, const RecordingInfo& info, const Declared& d, const Sur
             ProcessResult& res, LateralDrift& drift, Laps& lap) {
   const ProcessOptions& opt = d.opt;
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
-  if (d.model.drifting && model_lateral_drift(tr, info, m.snr, lambda, opt, res, drift)) {
+  if ((d.model.drifting || m.lateral_drift) && model_lateral_drift(tr, info, m.snr, lambda, opt, res, drift)) {
     m.vertical = true;
     res.motion_model = "vertical+drift";
     lap("lateral drift");
@@ -356,7 +306,8 @@ void impact_and_bounds(Tracked& tr, const RecordingInfo& info, const Declared& d
     const std::string weak =
         poorly_determined(crb.position_cov, SavitzkyGolay(tr.half, opt.smoothing.degree).noise_gain());
     if (!weak.empty()) res.diagnostics.push_back("free 3-D model: after smoothing, " + weak);
-    const std::string wander = lateral_wander(traj, res.motion.start_time_s, res.motion.stop_time_s, crb.position_cov,
+    const std::string wander = lateral_wander(traj, res.motion.start_time_s, res.motion.stop_time_s,
+                                              info.scene.contact_z_m(), crb.position_cov,
                                               SavitzkyGolay(tr.half, opt.smoothing.degree).noise_gain());
     if (!wander.empty()) res.diagnostics.push_back(wander);
   }
@@ -369,7 +320,7 @@ void impact_and_bounds(Tracked& tr, const RecordingInfo& info, const Declared& d
 
 // What the noise and the IQ constants' errors leave in each position and in the impact speed.
 void uncertainty(const Tracked& tr, const RecordingInfo& info, const Survey& s, const ModelDecision& m,
-                 const ProcessOptions& opt, ProcessResult& res) {
+                 const LateralDrift* drift, const ProcessOptions& opt, ProcessResult& res) {
   const std::size_t R = info.num_receivers(), rest_blocks = std::max<std::size_t>(s.det.reference_blocks, 1);
   UncertaintyInput in;
   in.rest_iq.assign(R, 0.0);
@@ -381,11 +332,13 @@ void uncertainty(const Tracked& tr, const RecordingInfo& info, const Survey& s, 
   in.snr = m.snr;
   in.path_sigma_m = smoothed_path_sigma(tr, m.snr, wavelength_m(info.carrier_frequency_hz, info.scene), opt.smoothing.degree);
   in.z_only = m.vertical;
+  in.drift = drift;
   // The misfit a model was kept with, though beyond what its adequacy test accepts (the IQ
-  // constants' errors, already in the budget, make up the misfit of one that passes).
+  // constants' errors, already in the budget, make up the misfit of one that passes; a lateral
+  // drift chosen for it passed its own).
   const bool explained = res.vertical_misfit_m <= opt.vertical.max_misfit_m ||
                          res.vertical_reduced_chi2 <= opt.vertical.max_reduced_chi2;
-  in.model_misfit_m = m.vertical && !explained ? res.vertical_misfit_m : 0.0;
+  in.model_misfit_m = m.vertical && !explained && !m.lateral_drift ? res.vertical_misfit_m : 0.0;
   in.independent = std::max<std::size_t>(1, (2 * tr.half + 1) / tr.decimation);
   in.impact = opt.impact;
   add_uncertainty(info, in, res);
@@ -422,7 +375,7 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   impact_and_bounds(tr, info, d, m, res.lateral_drift, res, lap);
   if (!rd.bridged().empty()) res.diagnostics.push_back(describe_bridged(rd.bridged(), info.sample_rate_hz));
   res.trajectory = std::move(tr.traj);
-  uncertainty(tr, info, s, m, opt, res);
+  uncertainty(tr, info, s, m, res.lateral_drift ? &drift : nullptr, opt, res);
   lap("uncertainty");
   return res;
 }

@@ -10,6 +10,7 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/base/optics.h"
+#include "libradar/fit/impact_fit.h"
 #include "libradar/iq/iq_decimator.h"
 #include "libradar/phase/doppler.h"
 #include "libradar/phase/phase_tracker.h"
@@ -283,6 +284,59 @@ void locate_paths(Tracked& t, const RecordingInfo& info, bool vertical, const Pr
   t.locate = locator.locate_all(t.traj.path_m.data(), t.traj.size(), info.scene.initial_position_m,
                                 t.traj.position_m.data());
   lap("locate");
+}
+
+void relocate(Tracked& t, const RecordingInfo& info, const BedModel& bed, const LocateOptions& lo,
+              const LateralDrift* drift) {
+  Trajectory& tr = t.traj;
+  const Locator locator(info.geometry, bed, lo);
+  if (!drift) {
+    t.locate = locator.locate_all(tr.path_m.data(), tr.size(), info.scene.initial_position_m, tr.position_m.data());
+    return;
+  }
+  const std::size_t R = info.num_receivers();
+  LocateSummary& s = t.locate;
+  s = LocateSummary{};
+  s.samples = tr.size();
+  double sum2 = 0;
+  Vec3 p = info.scene.initial_position_m;
+  for (std::size_t i = 0; i < tr.size(); ++i) {  // one sample at a time: each its own x, y
+    p.head<2>() = drift->at(tr.time_s[i]);
+    const LocateSummary one = locator.locate_all(&tr.path_m[i * R], 1, p, &tr.position_m[i]);
+    p = tr.position_m[i];
+    s.not_converged += one.not_converged, s.rank_deficient += one.rank_deficient;
+    s.max_residual_m = std::max(s.max_residual_m, one.max_residual_m);
+    sum2 += one.residual_rms_m * one.residual_rms_m;
+  }
+  s.residual_rms_m = tr.size() ? std::sqrt(sum2 / double(tr.size())) : 0.0;
+}
+
+std::vector<double> smoothed_path_sigma(const Tracked& t, const std::vector<double>& snr, double lambda, int degree) {
+  const double gain = SavitzkyGolay(t.half, degree).noise_gain();
+  std::vector<double> sigma;
+  for (double s : snr) sigma.push_back(lambda / (2 * M_PI) / std::sqrt(2 * s) * gain);
+  return sigma;
+}
+
+LateralDrift locate_on_lateral_drift(Tracked& t, const RecordingInfo& info, const std::vector<double>& snr, double lambda,
+                                     const ProcessOptions& opt, double start_s, double stop_s) {
+  const Trajectory& tr = t.traj;
+  const std::vector<double> sigma = smoothed_path_sigma(t, snr, lambda, opt.smoothing.degree);
+  const std::size_t independent = std::max<std::size_t>(1, (2 * t.half + 1) / t.decimation);
+  // The detected start lags the release by milliseconds (a fall from rest moves slowly at
+  // first) and the drift runs from the release: the free fall's vertex gives it to microseconds.
+  double start = start_s;
+  const ImpactResult fall = fit_impact(tr, start, info.scene, independent, opt.impact);
+  const double g = fall.fitted_gravity_mps2 > 0 ? fall.fitted_gravity_mps2 : info.scene.gravity_mps2;
+  if (fall.fit_samples > 0) start = std::clamp(fall.fit_end_s + fall.fit_end_velocity_mps / g, 0.0, start);
+  const LateralDrift drift = fit_lateral_drift(info.geometry, tr.time_s.data(), tr.position_m.data(), tr.size(),
+                                               info.scene.initial_position_m, start, stop_s, sigma.data(), independent,
+                                               opt.drift, BedModel::from_scene(info.scene));
+  if (!drift.ok) return drift;
+  LocateOptions lo = opt.locate;
+  lo.vertical = true;
+  relocate(t, info, BedModel::from_scene(info.scene), lo, &drift);
+  return drift;
 }
 
 }  // namespace radar

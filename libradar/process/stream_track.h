@@ -8,6 +8,7 @@
 #include "libradar/base/process_result.h"
 #include "libradar/base/stage_timer.h"
 #include "libradar/iq/ellipse_fit.h"
+#include "libradar/locate/lateral_drift.h"
 #include "libradar/locate/locate.h"
 #include "libradar/process/options.h"
 #include "libradar/recording/recording.h"
@@ -43,5 +44,20 @@ std::vector<Tracked> stream_paths(RecordingReader& rd, const RecordingInfo& info
 // A position for each of t's output samples from its paths (vertical: z alone, x and y held at
 // the release point), warm-started from the previous one; lap "locate".
 void locate_paths(Tracked& t, const RecordingInfo& info, bool vertical, const ProcessOptions& opt, Laps& lap);
+
+// Every output sample located again (bed model or x, y changed): with a drift, z alone with x
+// and y from the drift line at the sample's time, warm-started in z; else from the release point.
+void relocate(Tracked& t, const RecordingInfo& info, const BedModel& bed, const LocateOptions& lo,
+              const LateralDrift* drift);
+
+// Each receiver's path sigma after the smoothing: per-sample lambda / (2 pi sqrt(2 SNR)) times
+// the window's noise gain.
+std::vector<double> smoothed_path_sigma(const Tracked& t, const std::vector<double>& snr, double lambda, int degree);
+
+// The vertical model with a lateral drift: the drift line fitted to the free 3-D solve t holds
+// (from the release its free fall's vertex gives, or start_s, to stop_s), then z located alone
+// on it. The drift; when it is not ok (its message says why), t is unchanged.
+LateralDrift locate_on_lateral_drift(Tracked& t, const RecordingInfo& info, const std::vector<double>& snr, double lambda,
+                                     const ProcessOptions& opt, double start_s, double stop_s);
 
 }  // namespace radar

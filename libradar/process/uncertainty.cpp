@@ -151,7 +151,7 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
   // there: memory follows the fall, not the recording).
   const bool fitted = res.impact.speed_source == "fit";
   const auto [w0, w1] = fitted ? fit_window(tr, res.impact) : std::pair<std::size_t, std::size_t>{0, 0};
-  std::vector<std::vector<double>> dz(R * kSources, std::vector<double>(w1 - w0));
+  std::vector<std::vector<double>> dz(R * kSources + 2, std::vector<double>(w1 - w0));
   tr.position_sigma_m.assign(M, Vec3::Zero());
   Jacobian H(Eigen::Index(R), 3);
   std::vector<double> range2(R), model(R), r2(M), noise2(M);
@@ -175,6 +175,14 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
       for (std::size_t s = 0; s < kSources; ++s) {
         var += gk.cwiseAbs2() * e[s] * e[s];
         if (j >= w0 && j < w1) dz[k * kSources + s][j - w0] = gk.z() * e[s];
+      }
+    }
+    if (in.drift) {  // x, y off by the line's velocity error at 1 sigma: z takes what the paths then say
+      const double n2 = H.col(2).squaredNorm(), t = std::clamp(tr.time_s[j], in.drift->start_s, in.drift->stop_s);
+      for (int a = 0; a < 2; ++a) {
+        const double e = n2 > 0 ? -H.col(2).dot(H.col(a)) / n2 * in.drift->sigma_mps[a] * (t - in.drift->start_s) : 0.0;
+        var.z() += e * e;
+        if (j >= w0 && j < w1) dz[R * kSources + std::size_t(a)][j - w0] = e;
       }
     }
     tr.position_sigma_m[j] = var;

@@ -11,6 +11,7 @@
 
 #include "libradar/base/process_result.h"
 #include "libradar/fit/impact_fit.h"
+#include "libradar/locate/lateral_drift.h"
 #include "libradar/recording/recording.h"
 
 namespace radar {
@@ -22,6 +23,7 @@ struct UncertaintyInput {
   std::vector<double> snr;                    // each receiver's per-sample SNR
   std::vector<double> path_sigma_m;           // each receiver's path noise after the smoothing [m]
   bool z_only = false;                        // the vertical solve: x and y held, not measured
+  const LateralDrift* drift = nullptr;        // x and y on this drift line (z_only): its velocity's sigma moves z
   double model_misfit_m = 0;                  // each path's misfit beyond the noise the model left (vertical_misfit_m) [m]
   std::size_t independent = 1;                // output samples apart the noise is independent
   ImpactFitOptions impact;                    // the impact fit's options (its window and g)

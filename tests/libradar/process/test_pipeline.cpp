@@ -80,16 +80,22 @@ TEST_CASE("Pipeline: int16 recordings and low SNR") {
   check_impact(run(o));
 }
 
-TEST_CASE("Pipeline: lateral drift is detected and the free 3-D model used") {
+TEST_CASE("Pipeline: lateral drift is detected and modelled as a drift") {
   SimOptions o = scene(0.2, 106);
   o.lateral_velocity_mps = Vec3(0.01, -0.005, 0);
   const Outcome out = run(o);
-  CHECK(out.result.motion_model == "free");
-  // Free 3-D per sample: the one-sided geometry's GDOP (~7) multiplies path noise; smoothing
-  // over 2 ms brings the vertical error to ~0.1 mm, below the 0.5 mm requirement.
+  // The vertical model misfits; the free 3-D solve's lateral positions follow a line, and z on
+  // that line fits: lateral motion explains it (the free solve alone would leave z with the
+  // one-sided geometry's lateral GDOP, ~7, measured 0.1 mm).
+  CHECK(out.result.motion_model == "vertical+drift");
+  const auto& notes = out.result.diagnostics;
+  CHECK(std::any_of(notes.begin(), notes.end(),
+                    [](const std::string& d) { return d.find("a constant lateral drift explains it") != std::string::npos; }));
   REQUIRE(out.result.impact.found);
-  CHECK(out.result.impact.speed_mps == Approx(out.truth.impact_speed_mps).epsilon(1e-3));
-  CHECK(out.z_rmse_m < 3e-4);
+  CHECK(std::abs(out.result.impact.speed_mps - out.truth.impact_speed_mps) < 3 * out.result.impact.speed_sigma_mps);
+  CHECK(out.result.lateral_drift_mps.x() == Approx(0.01).margin(3 * out.result.lateral_drift_sigma_mps.x()));
+  INFO("z RMSE " << out.z_rmse_m << " m");
+  CHECK(out.z_rmse_m < 3e-5);
 }
 
 TEST_CASE("Pipeline: a vertical drop at 12 dB stays vertical on the fast path, lateral drift is still detected") {
@@ -107,7 +113,7 @@ TEST_CASE("Pipeline: a vertical drop at 12 dB stays vertical on the fast path, l
   // 3 sigma of the vertical solve's impact fit (5.6e-5 m/s at 12 dB).
   CHECK(std::abs(v.result.impact.speed_mps - v.truth.impact_speed_mps) < 3 * v.result.impact.speed_sigma_mps);
   o.lateral_velocity_mps = Vec3(0.01, 0, 0);  // 1 cm/s: reduced chi-square ~33 at 12 dB
-  CHECK(run(o, fast).result.motion_model == "free");
+  CHECK(run(o, fast).result.motion_model == "vertical+drift");
 }
 
 TEST_CASE("Pipeline: a declared bed index is applied inside the bed") {
