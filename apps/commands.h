@@ -31,5 +31,6 @@ Command add_dem_fields(CLI::App& dem, const std::string& command_line);
 Command add_dem_cavity(CLI::App& dem, const std::string& command_line);
 Command add_dem_pressure(CLI::App& dem, const std::string& command_line);
 Command add_dem_run(CLI::App& dem, const std::string& command_line);
+Command add_dem_plot(CLI::App& dem, const std::string& command_line);  // cmd_figures.cpp
 
 }  // namespace radar::app

@@ -57,7 +57,7 @@ int main(int argc, char** argv) {
   CLI::App* dem = root.add_subcommand("dem", "DEM runs of the bench: LIGGGHTS runs, their dumps' fields, cavity and kinetic pressure (docs/dem.md)");
   dem->require_subcommand(1);
   for (auto add : {radar::app::add_dem_fields, radar::app::add_dem_cavity, radar::app::add_dem_pressure,
-                    radar::app::add_dem_run})
+                    radar::app::add_dem_run, radar::app::add_dem_plot})
     commands.push_back(add(*dem, command_line));
   try {
     root.parse(argc, argv);

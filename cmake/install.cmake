@@ -9,6 +9,8 @@ include(CMakePackageConfigHelpers)
 # source file -> its place under share/radar
 set(RADAR_SHARE_FILES
     apps/result_figures.py scripts/result_figures.py
+    apps/result_report.py scripts/result_report.py
+    apps/dem_figures.py scripts/dem_figures.py
     apps/analysis_plots.py scripts/analysis_plots.py
     apps/figure_files.py scripts/figure_files.py
     apps/pareto_plot.py scripts/pareto_plot.py
