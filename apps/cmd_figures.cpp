@@ -67,7 +67,7 @@ int draw_into(const std::string& dir, const char* const* names, std::size_t coun
 
 // --times T1,T2,...: each within the run's frames (half a frame's step beyond its ends).
 void check_times(const std::vector<double>& times, const FieldsFile& f, const std::string& path) {
-  if (f.time_s.empty()) throw DataError(path + ": no frames to draw");
+  if (f.time_s.empty()) throw DataError(path, "no frames to draw");
   const double half = f.time_s.size() > 1 ? 0.5 * (f.time_s.back() - f.time_s.front()) / double(f.time_s.size() - 1) : 0;
   for (double t : times)
     if (!(t >= f.time_s.front() - half && t <= f.time_s.back() + half))

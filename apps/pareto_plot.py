@@ -36,9 +36,9 @@ def main(csv_path, png_path):
             pts = [(float(r["realtime"]), float(r[key]), r["rung"]) for r in rows if r["scene"] == s and float(r[key]) > 0]
             if not pts:
                 continue
-            ax.scatter([p[0] for p in pts], [p[1] for p in pts], label=s, s=18, color=colour[s])
+            ax.scatter([p[0] for p in pts], [p[1] for p in pts], label=s, s=18, color=colour[s], alpha=0.7, zorder=2)
             f = sorted((pts[i] for i in front(pts)), key=lambda p: p[0])
-            ax.plot([p[0] for p in f], [p[1] for p in f], color=colour[s], lw=1)
+            ax.plot([p[0] for p in f], [p[1] for p in f], color=colour[s], lw=1.2, zorder=5)  # the front over its points
             if s == scenes[0]:
                 for p in pts:
                     ax.annotate(p[2], (p[0], p[1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
@@ -47,9 +47,13 @@ def main(csv_path, png_path):
         ax.set_xlabel("throughput [× real time, one thread]")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
-    axes[1].legend(fontsize=7)  # the height panel has every scene (a release at the surface has no speed error)
+    # One legend below the panels, where it hides no point; the height panel has every scene (a
+    # release at the surface has no speed error).
+    handles, labels = axes[1].get_legend_handles_labels()
+    ncol = 4
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=7, frameon=False)
     fig.suptitle("radar bench: error against throughput (lines: the Pareto front per scene)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, min(0.4, 0.035 * -(-len(labels) // ncol) + 0.01), 1, 1))
     save_all([(fig, png_path)], 110)
     return 0
 

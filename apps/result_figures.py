@@ -83,7 +83,7 @@ def legend_below(fig, axes, ncol=4):
                 labels.append(lab)
     if labels:
         fig.legend([handles[lab] for lab in labels], labels, loc="lower center", ncol=min(ncol, len(labels)),
-                   fontsize=8, markerscale=3, frameon=False)
+                   fontsize=8, markerscale=4, frameon=False)
     rows = -(-len(labels) // ncol) if labels else 0
     fig.tight_layout(rect=(0, min(0.3, 0.045 * rows + 0.01 * bool(rows)), 1, 1))
 
@@ -95,16 +95,17 @@ def fig_iq(r):
     phi = np.linspace(0, 2 * np.pi, 400)
     for k, ax in enumerate(axes[0]):
         i, q = iq[:, k, 0], iq[:, k, 1]
-        ax.plot(i, q, ",", color="tab:blue", alpha=0.5, zorder=2, label="raw")
+        ax.plot(i, q, ".", ms=1, color="tab:blue", alpha=0.5, zorder=2, label="raw")
         if c is not None:
             g, psi, i0, q0, a = (c[n][k] for n in ("gain", "skew_rad", "dc_i_v", "dc_q_v", "amplitude_v"))
             ic = i - i0
             qc = ((q - q0) / g - ic * np.sin(psi)) / np.cos(psi)
-            ax.plot(ic, qc, ",", color="tab:orange", alpha=0.5, zorder=2, label="corrected")
+            ax.plot(ic, qc, ".", ms=1, color="tab:orange", alpha=0.5, zorder=2, label="corrected")
             ax.plot(a * np.cos(phi) + i0, g * a * np.sin(phi + psi) + q0, "k-", label="fitted ellipse (at rest)", **MODEL)
             ax.set_title(f"receiver {k}: g = {value_sigma(g, c['gain_sigma'][k])}\n"
-                         f"psi = {value_sigma(np.degrees(psi), np.degrees(c['skew_sigma_rad'][k]), '°')}", fontsize=9)
-        ax.set(xlabel="I [V]", ylabel="Q [V]", aspect="equal")
+                         f"ψ = {value_sigma(np.degrees(psi), np.degrees(c['skew_sigma_rad'][k]), '°')}", fontsize=9)
+        ax.set(xlabel="I [V]", ylabel="Q [V]")
+        ax.set_aspect("equal", adjustable="datalim")  # the panels alike in size: the titles all fit
     legend_below(fig, axes[0], ncol=3)
     return fig
 

@@ -104,7 +104,7 @@ def number_rows(r):
     rows = []
     if im.get("found"):
         rows += [("impact speed", pm(im["speed_mps"], im["speed_sigma_mps"], "m/s")),
-                 ("Cram&eacute;r&ndash;Rao bound on it", f"{a.get('crb_speed_sigma_mps', 0):.2g} m/s"),
+                 ("Cram&eacute;r&ndash;Rao bound on its sigma", f"{1e6 * a.get('crb_speed_sigma_mps', 0):.2g} µm/s"),
                  ("impact time", f"{im['time_s']:.6f} s"), ("method", html.escape(text(im["method"])))]
         if im.get("fitted_gravity_mps2", 0) > 0:
             rows.append(("g from the fall", pm(im["fitted_gravity_mps2"], im["fitted_gravity_sigma_mps2"], "m/s²")))

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# radar plot and radar report on a processed drop with its drag fit: the four figures and a
-# self-contained page holding them, the numbers and the provenance; a bad result is named
-# (exit 2) and leaves nothing; existing figures are kept without --force.
+# radar plot and radar report on a processed drop with its drag fit: the four figures (each of
+# its size, drawn, naming its source) and a self-contained page holding them, the numbers with
+# the digits their sigmas support, the analyses with their options, the dates, the commit, the
+# input's hash and the options as a table; a bad result is named (exit 2) and leaves nothing;
+# existing figures are kept without --force.
 # Usage: figures.sh RADAR_BINARY SOURCE_DIR
 set -uo pipefail
 
@@ -10,9 +12,13 @@ source "$(dirname "$0")/common.bash"
 "$radar" process "$src/data-samples/drop_h20cm.h5" -o "$tmp/run.h5" -q || fail "process"
 "$radar" analyze drag "$tmp/run.h5" -q || fail "analyze drag"
 "$radar" plot "$tmp/run.h5" -o "$tmp/figs" >"$tmp/out" 2>"$tmp/err" || fail "plot: $(cat "$tmp/err")"
-for f in iq paths motion residuals; do
-  [[ $(stat -c %s "$tmp/figs/$f.png" 2>/dev/null || echo 0) -gt 20000 ]] || fail "plot: $f.png missing or empty"
-  [[ $(head -c 4 "$tmp/figs/$f.png" | tail -c 3) == PNG ]] || fail "plot: $f.png is not a PNG"
+# Sizes: figsize [in] x 110 dpi (apps/result_figures.py); colours: a floor an empty canvas or
+# a lone line does not reach (a panel of markers, lines and labels gives several hundred).
+commit=$("$radar" --version | sed -n 's/.*(commit \(.*\))/\1/p')
+for spec in iq:1320,495:1000 paths:880,484:600 motion:1320,770:2000 residuals:880,660:250; do
+  IFS=: read -r f size colours <<<"$spec"
+  /usr/bin/python3 "$src/tests/cli/figure_check.py" "$tmp/figs/$f.png" --size "$size" --min-colours "$colours" \
+    --text "Source=$(realpath "$tmp/run.h5")" --text "Software=+$commit" || fail "plot: $f.png"
 done
 expect 2 "" "iq.png: exists" -- "$radar" plot "$tmp/run.h5" -o "$tmp/figs"
 "$radar" plot "$tmp/run.h5" -o "$tmp/figs" --force >/dev/null || fail "plot --force"
@@ -20,8 +26,33 @@ expect 2 "" "iq.png: exists" -- "$radar" plot "$tmp/run.h5" -o "$tmp/figs"
 "$radar" report "$tmp/run.h5" -o "$tmp/run.html" >/dev/null 2>"$tmp/err" || fail "report: $(cat "$tmp/err")"
 page="$tmp/run.html"
 [[ $(grep -o 'src="data:image/png;base64,' "$page" | wc -l) == 4 ]] || fail "report: not four inline figures"
-grep -q "impact speed</th><td>1.9809.* &plusmn; " "$page" || fail "report: no impact speed with its sigma"
-grep -q "drag gamma" "$page" || fail "report: no drag fit"
+# The impact speed as its sigma supports it: sigma to 2 significant digits (8.4e-06 m/s for the
+# sample), the value to the same decimal, computed here from the file as the page must.
+want=$(/usr/bin/python3 - "$src/apps" "$tmp/run.h5" <<'PY'
+import sys, h5py
+sys.path.insert(0, sys.argv[1])
+from figure_files import value_sigma
+im = h5py.File(sys.argv[2], "r")["impact"].attrs
+print(value_sigma(im["speed_mps"], im["speed_sigma_mps"], "m/s"))
+PY
+)
+grep -qF "impact speed</th><td>$want</td>" "$page" || fail "report: no impact speed '$want'"
+grep -qE "impact speed</th><td>1\.98089[0-9]{2} ± 0\.00000[1-9][0-9] m/s<" "$page" || fail "report: speed not to sigma's digits"
+grep -q "drag gamma</th><td>(5.99[0-9]* ± 0.00[0-9]*) × 10⁻³ kg/m" "$page" || fail "report: no drag gamma to its digits"
+! grep -qE "&plusmn;| \+- |e-0[0-9] (m|kg|N)" "$page" || fail "report: a number not written by value_sigma"
+# Every analysis that ran, with its options (/drag's: analyze drag's defaults).
+grep -q "<code>/drag</code></td><td><code>radar analyze drag</code>" "$page" || fail "report: analyze drag not listed"
+grep -q '<th class="key">max_step_s</th><td>5e-05</td><th class="key">refine_impact</th><td>yes</td>' "$page" ||
+  fail "report: analyze drag's options"
+# Provenance: the dates, the commit, the input's SHA-256; the options as a table, not JSON.
+grep -q "<th>this page made</th><td>$(date -u +%Y-%m-%d) .* UTC by radar .*+$commit" "$page" || fail "report: no date or maker"
+grep -q "<th>result written</th><td>$(date -u +%Y-%m-%d)" "$page" || fail "report: no date of the result"
+grep -q "<th>commit</th><td><code>$commit</code>" "$page" || fail "report: no commit $commit"
+sha=$(sha256sum "$src/data-samples/drop_h20cm.h5" | cut -c1-64)
+grep -q "<th>input SHA-256</th><td><code>$sha</code>" "$page" || fail "report: no input SHA-256 $sha"
+grep -q '<th class="key">smoothing_window</th><td>0.002</td>' "$page" || fail "report: no options table row"
+grep -q '<th class="key">effective.geometry_source</th><td>recording</td>' "$page" || fail "report: nested options not flattened"
+! grep -q '"smoothing_window"' "$page" || fail "report: options as JSON"
 # All of /drag: the sample's sphere stops at 0.3148 s (its truth, radar sim), and at 1.98 m/s
 # gamma v^2 = 0.024 N is below m g = 0.040 N, so it first speeds up.
 grep -q "<th>stop</th><td>0.314" "$page" || fail "report: no stop time of the drag fit"
@@ -37,6 +68,7 @@ mv "$tmp/rec.h5" "$tmp/elsewhere.h5"
 "$radar" report "$tmp/gone.h5" -o "$tmp/norec.html" >/dev/null 2>"$tmp/err" || fail "report without the recording"
 [[ $(grep -o 'data:image/png' "$tmp/norec.html" | wc -l) == 3 ]] || fail "report without the recording: not three figures"
 grep -q "not found" "$tmp/err" || fail "report without the recording: not said"
+grep -q "<th>input SHA-256</th><td>the recording was not found" "$tmp/norec.html" || fail "report without the recording: a hash"
 "$radar" report "$tmp/gone.h5" -o "$tmp/found.html" --recording "$tmp/elsewhere.h5" >/dev/null 2>&1 || fail "--recording"
 [[ $(grep -o 'data:image/png' "$tmp/found.html" | wc -l) == 4 ]] || fail "report --recording: not four figures"
 
