@@ -120,8 +120,8 @@ def fig_paths(r):
 
 
 def zoom_window(r):
-    """Around the contact and the penetration: from before the contact to past the stop (the
-    drag fit's, else the end of the motion), a fifth of the penetration's time on each side."""
+    """Around the contact and the penetration: from a fifth of the penetration's time before the
+    contact to a tenth past the stop (the drag fit's, else the end of the motion)."""
     im, d = r["impact"], r["drag"]
     t0 = im["time_s"]
     end = d["stop_time_s"] if d is not None and d["stop_time_s"] > t0 else r["motion"].get("stop_time_s", t0 + 0.03)
