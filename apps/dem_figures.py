@@ -45,9 +45,11 @@ MAPS = [("packing_fraction", "packing_fraction", "packing fraction φ", "viridis
         ("kinetic_pressure", "kinetic_pressure_pa", "kinetic pressure p_k [Pa]", "inferno", False)]
 
 
-def scalar(v):
-    """An attribute as a float: h5py's writers may store a 1-element array."""
-    return float(np.ravel(v)[0])
+def number(v):
+    """A numeric attribute as a float, or an array beyond one element (h5py's writers may
+    store a scalar as a 1-element array)."""
+    a = np.ravel(v).astype(np.float64)
+    return float(a[0]) if a.size == 1 else a
 
 
 def load(path):
@@ -61,18 +63,15 @@ def load(path):
         if "intruder" in f:
             g = f["intruder"]
             d["intruder"] = {"position_m": g["position_m"][()].astype(np.float64),
-                             "radius_m": scalar(g.attrs.get("radius_m", np.nan))}
+                             "radius_m": number(g.attrs.get("radius_m", np.nan))}
         axis = np.ravel(f.attrs.get("axis_m", [0.0, 0.0])).astype(np.float64)
         d["axis_m"] = axis if axis.size == 2 else np.zeros(2)
         for name in ("cavity", "pressure_profile"):
             d[name] = None
             if name in f:
                 g = f[name]
-                d[name] = {**{k: np.ravel(v).astype(np.float64) if np.ndim(v) else float(v)
-                              for k, v in g.attrs.items() if not isinstance(v, (bytes, str))},
+                d[name] = {**{k: number(v) for k, v in g.attrs.items() if not isinstance(v, (bytes, str))},
                            **{k: g[k][()].astype(np.float64) for k in g}}
-                d[name] = {k: (float(v[0]) if isinstance(v, np.ndarray) and v.size == 1 else v)
-                           for k, v in d[name].items()}
     return d
 
 
@@ -110,9 +109,9 @@ def draw_intruder(ax, d, frame):
     if not np.all(np.isfinite(p)):
         return
     rho = np.hypot(p[0] - d["axis_m"][0], p[1] - d["axis_m"][1])
-    for x in {rho, -rho}:
-        ax.add_patch(Circle((1e3 * x, 1e3 * p[2]), 1e3 * g["radius_m"], fill=False, color="w", lw=1.5, zorder=6))
-        ax.add_patch(Circle((1e3 * x, 1e3 * p[2]), 1e3 * g["radius_m"], fill=False, color="k", lw=0.7, zorder=7))
+    for x, ls in ((rho, "-"), (-rho, "--")):  # the mirror image dashed: off the axis the two part
+        for colour, lw, z in (("w", 1.5, 6), ("k", 0.7, 7)):
+            ax.add_patch(Circle((1e3 * x, 1e3 * p[2]), 1e3 * g["radius_m"], fill=False, color=colour, lw=lw, ls=ls, zorder=z))
 
 
 def draw_cavity_edge(ax, d, frame):
@@ -136,6 +135,7 @@ def fig_map(d, frames, name, dataset, label, cmap, symmetric):
     mesh = None
     for ax, n in zip(axes[0], frames):
         x, f = mirrored(rho, field[n])
+        ax.set_facecolor("0.8")  # grey where the field is NaN (no bed there), not a value's colour
         mesh = ax.pcolormesh(x, z, np.ma.masked_invalid(f), shading="nearest", cmap=cmap, vmin=lo, vmax=hi)
         if name == "packing_fraction":
             draw_cavity_edge(ax, d, n)

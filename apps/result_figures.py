@@ -8,8 +8,9 @@
 plot writes iq.png, paths.png, motion.png and residuals.png into OUTDIR (iq.png only when
 the recording is found: the result names it as given to radar process). report writes one
 self-contained HTML page (result_report.py): the figures inline, the numbers with their
-sigmas, the analyses, the diagnostics and the provenance. Exit codes: 0 drawn; 2 bad arguments; 4 failed, said in one line, no
-figure changed (all are written, then renamed into place)."""
+sigmas, the analyses, the diagnostics and the provenance. Exit codes: 0 drawn; 2 bad
+arguments; 4 failed, said in one line, no figure changed (all are written, then renamed into
+place)."""
 import argparse
 import os
 import sys
