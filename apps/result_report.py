@@ -147,7 +147,7 @@ def provenance_rows(r, result_path, made_by, now):
     a = r["attrs"]
     version, _, commit = text(a.get("toolkit_version", "")).partition("+")
     rec = r["recording"]
-    rows = [("result written", utc(os.path.getmtime(result_path)) + " (the file's modification time)"),
+    return [("result written", utc(os.path.getmtime(result_path)) + " (the file's modification time)"),
             ("this page made", f"{utc(now)} by {html.escape(made_by or 'result_figures.py')}"),
             ("toolkit", html.escape(version or "unknown")),
             ("commit", f"<code>{html.escape(commit or 'unknown')}</code>"),
@@ -158,7 +158,6 @@ def provenance_rows(r, result_path, made_by, now):
              if rec else "the recording was not found (radar report --recording)"),
             ("result SHA-256", f"<code>{sha256(result_path)}</code>"),
             ("geometry", html.escape(text(a.get("geometry_source", "recording"))))]
-    return rows
 
 
 def figures_html(figs, dpi):
