@@ -10,8 +10,10 @@ v_model_mps), relative to the campaign file. Writes into OUT_DIR (created if nee
   zmax_speed.png    z_max against the impact speed
   zmax_power.png    z_max against h and against H = h + z_max, log-log, with the fitted power
                     law and the 1/3 and 1/2 laws (each with its best prefactor) for comparison
-Only runs with status "ok" are drawn. Measured (source "radar") and simulated (source "csv",
-DEM) runs have their own marker and legend entry. Bad input: one line on stderr, exit 2;
+Only runs with status "ok" are drawn. Each source (radar: measured; dem: a `radar dem run`;
+csv: a trajectory read from CSV) has its own colour, marker and legend entry; the data are
+drawn small and light under the model lines, and every legend sits outside the axes, so that
+it hides no data. Bad input: one line on stderr, exit 2;
 matplotlib missing: exit 3 (the input is checked first, with numpy alone); drawing or writing
 failed: one line, exit 4, and no figure changed (all are written, then renamed into place).
 """
@@ -30,7 +32,12 @@ COLUMNS = ["run", "source", "h_m", "impact_speed_mps", "impact_speed_sigma_mps",
 NUMBERS = [c for c in COLUMNS if c not in ("run", "source", "status")]
 SIGMAS = {"impact_speed_sigma_mps", "z_max_sigma_m", "gamma_sigma", "kappa_sigma"}  # may be empty: no error bar
 MODEL_COLUMNS = ["t_s", "z_m", "v_mps", "z_model_m", "v_model_mps"]
-SOURCES = {"radar": ("o", "measured (radar)"), "csv": ("s", "simulated (DEM, csv)")}
+# source: marker, colour map (one shade per run in trajectories.png), legend name
+SOURCES = {"radar": ("o", "Blues", "measured (radar)"), "dem": ("s", "Oranges", "simulated (DEM run)"),
+           "csv": ("^", "Greens", "trajectory (CSV)")}
+DATA = {"ms": 3, "alpha": 0.45, "zorder": 2}  # the points: small and light
+MODEL = {"zorder": 4}                           # the model lines: on top of them
+OUTSIDE = {"loc": "upper left", "bbox_to_anchor": (1.02, 1.0), "borderaxespad": 0.0, "fontsize": 7}
 
 
 class BadInput(Exception):
@@ -79,7 +86,7 @@ def read_campaign(path):
     runs = []
     for line, r in read_table(path, COLUMNS):
         if r["source"] not in SOURCES:
-            raise BadInput(f"{path}: line {line}, column source: '{r['source']}' is neither 'radar' nor 'csv'")
+            raise BadInput(f"{path}: line {line}, column source: '{r['source']}' is none of {', '.join(SOURCES)}")
         ok = r["status"] == "ok"
         run = {"line": line, "run": r["run"], "source": r["source"], "ok": ok, "trajectory": r.get("trajectory_csv", "")}
         for c in NUMBERS:  # a failed run may leave its results empty
@@ -121,10 +128,26 @@ def fixed_prefactor(x, y, sy, b0):
 
 
 def by_source(runs):
-    for s, (marker, label) in SOURCES.items():
+    for s, (marker, cmap, label) in SOURCES.items():
         sel = [r for r in runs if r["source"] == s]
         if sel:
-            yield sel, marker, label
+            yield sel, marker, cmap, label
+
+
+def shade(plt, cmap, i, n):
+    """The i-th of n runs of one source: mid to dark shades of its colour map (light ones vanish on white)."""
+    return plt.get_cmap(cmap)(0.55 + 0.4 * (i / max(1, n - 1)))
+
+
+def short_names(runs):
+    """The runs' names without the folder they all share (a DEM run is RUN/result.h5: its folder names it)."""
+    names = [r["run"] for r in runs]
+    folders = [os.path.dirname(n) for n in names]
+    try:
+        common = os.path.commonpath(folders) if len(names) > 1 and all(folders) else ""
+    except ValueError:  # absolute and relative names mixed
+        common = ""
+    return [os.path.relpath(n, common) if common else n for n in names]
 
 
 def col(runs, key):
@@ -136,84 +159,119 @@ def bars(runs, key):
     return None if np.all(np.isnan(v)) else np.nan_to_num(v)
 
 
-def points_by_source(ax, runs, x, y, x_sigma, y_sigma):
-    """Measured and simulated runs with their own marker and legend entry, with error bars."""
-    for sel, marker, name in by_source(runs):
+def points_by_source(plt, ax, runs, x, y, x_sigma, y_sigma):
+    """Each source with its own marker, colour and legend entry (with its count), with error bars."""
+    for sel, marker, cmap, name in by_source(runs):
         ax.errorbar(col(sel, x), col(sel, y), xerr=bars(sel, x_sigma) if x_sigma else None, yerr=bars(sel, y_sigma),
-                    fmt=marker, ms=5, capsize=2, label=name)
+                    fmt=marker, ms=5, alpha=0.7, capsize=2, color=shade(plt, cmap, 1, 2), zorder=2,
+                    label=f"{name}: {len(sel)} run{'s' if len(sel) > 1 else ''}")
 
 
 def plot_trajectories(plt, runs, models, per_run):
     n = len(models)
     rows = n if per_run else 1
-    fig, axes = plt.subplots(rows, 2, figsize=(11, 3.2 * rows + 0.8), squeeze=False)
+    fig, axes = plt.subplots(rows, 2, figsize=(12, 3.2 * rows + 0.8), squeeze=False)
+    names = short_names(runs)
+    index = {s: [i for i, r in enumerate(runs) if r["source"] == s] for s in SOURCES}
     for i, (run, m) in enumerate(zip(runs, models)):
         ax_z, ax_v = axes[i if per_run else 0]
-        colour = plt.cm.tab10(i % 10)
-        style = "o" if run["source"] == "radar" else "s"
-        label = f"{run['run']} ({run['source']})"
-        for ax, key, unit in ((ax_z, "z", "depth z [m]"), (ax_v, "v", "speed v [m/s]")):
-            data = m[f"{key}_m" if key == "z" else "v_mps"]
-            model = m[f"{key}_model_m" if key == "z" else "v_model_mps"]
-            ax.plot(m["t_s"], data, style, ms=2, color=colour, alpha=0.5, label=f"{label} data")
-            ax.plot(m["t_s"], model, "-", color=colour, lw=1.2, label=f"{label} model")
+        marker, cmap, _ = SOURCES[run["source"]]
+        same = index[run["source"]]
+        colour = shade(plt, cmap, same.index(i), len(same))
+        for ax, data, model, unit in ((ax_z, "z_m", "z_model_m", "depth z [m]"), (ax_v, "v_mps", "v_model_mps", "speed v [m/s]")):
+            ax.plot(m["t_s"], m[data], marker, color=colour, mew=0, label=f"{names[i]} ({run['source']})", **DATA)
+            ax.plot(m["t_s"], m[model], "-", color="black", lw=2.4, zorder=MODEL["zorder"] - 1)  # a halo: seen on any data
+            ax.plot(m["t_s"], m[model], "-", color=colour, lw=1.3, **MODEL)
             ax.set_xlabel("time after contact [s]")
             ax.set_ylabel(unit)
             ax.grid(True, alpha=0.3)
-    axes[0][0].invert_yaxis()  # depth grows downward, as the sphere goes
     for r in range(rows):
-        axes[r][1].legend(fontsize=6)
-    fig.suptitle("penetration: data (markers) and the fitted drag model (lines)")
+        axes[r][0].invert_yaxis()  # depth grows downward, as the sphere goes
+        handles, labels = axes[r][1].get_legend_handles_labels()
+        model = plt.Line2D([], [], color="black", lw=1.5, label="fitted drag model (line, the run's colour)")
+        axes[r][1].legend(handles + [model], labels + [model.get_label()], markerscale=2, **OUTSIDE)
+    fig.suptitle("penetration: data (markers, per source) and the fitted drag model (lines)")
     fig.tight_layout()
     return fig
 
 
+def fit_line(x, y, sy):
+    """y = a + b x by weighted least squares (QR through lstsq), as the campaign's kappa law."""
+    w = 1 / sy if np.all(sy > 0) else np.ones_like(y)
+    (a, b), *_ = np.linalg.lstsq(np.column_stack([np.ones_like(x), x]) * w[:, None], y * w, rcond=None)
+    return a, b
+
+
+def fit_saturating(v, g, sg):
+    """gamma = g_inf + (g_0 - g_inf) exp(-v / v_c), the campaign's gamma law; None when the runs
+    cannot support it (fewer than 4, fewer than 3 speeds) or scipy is missing."""
+    if len(v) < 4 or len(np.unique(v)) < 3:
+        return None
+    try:
+        from scipy.optimize import curve_fit
+        law = lambda x, gi, g0, vc: gi + (g0 - gi) * np.exp(-x / vc)  # noqa: E731
+        p, _ = curve_fit(law, v, g, p0=(g.min(), g.max(), max(np.ptp(v), 1e-3)), sigma=sg if np.all(sg > 0) else None,
+                         bounds=([-np.inf, -np.inf, 1e-3], [np.inf, np.inf, 1e3]), maxfev=5000)
+    except (ImportError, RuntimeError, ValueError):
+        return None
+    return lambda x: law(x, *p)
+
+
 def plot_drag(plt, runs):
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    v = col(runs, "impact_speed_mps")
+    grid = np.linspace(v.min(), v.max(), 100)
     for ax, key, sig, label in ((axes[0], "gamma_kg_per_m", "gamma_sigma", "gamma [kg/m]"),
                                 (axes[1], "kappa_n_per_m", "kappa_sigma", "kappa [N/m]")):
-        points_by_source(ax, runs, "impact_speed_mps", key, "impact_speed_sigma_mps", sig)
+        points_by_source(plt, ax, runs, "impact_speed_mps", key, "impact_speed_sigma_mps", sig)
+        y, sy = col(runs, key), np.nan_to_num(col(runs, sig))
+        if key == "kappa_n_per_m" and len(runs) >= 3 and np.ptp(v) > 0:
+            a, b = fit_line(v, y, sy)
+            ax.plot(grid, a + b * grid, "k-", lw=1.5, label="line fit, all sources", **MODEL)
+        elif key == "gamma_kg_per_m" and (law := fit_saturating(v, y, sy)) is not None:
+            ax.plot(grid, law(grid), "k-", lw=1.5, label="saturating fit, all sources", **MODEL)
         ax.set_xlabel("impact speed [m/s]")
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+        ax.legend(**OUTSIDE)
     fig.suptitle("drag coefficients against the impact speed")
     fig.tight_layout()
     return fig
 
 
 def plot_zmax_speed(plt, runs):
-    fig, ax = plt.subplots(figsize=(6, 4.5))
-    points_by_source(ax, runs, "impact_speed_mps", "z_max_m", "impact_speed_sigma_mps", "z_max_sigma_m")
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    points_by_source(plt, ax, runs, "impact_speed_mps", "z_max_m", "impact_speed_sigma_mps", "z_max_sigma_m")
     ax.set_xlabel("impact speed [m/s]")
     ax.set_ylabel("final depth z_max [m]")
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.legend(**OUTSIDE)
     fig.tight_layout()
     return fig
 
 
 def plot_power(plt, runs):
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.5))
     everything = runs
     for ax, key, label in ((axes[0], "h_m", "fall height h [m]"), (axes[1], "H_m", "total drop H = h + z_max [m]")):
         runs = [r for r in everything if r[key] > 0]
         z, sz = col(runs, "z_max_m"), np.nan_to_num(col(runs, "z_max_sigma_m"))
         x = col(runs, key)
-        points_by_source(ax, runs, key, "z_max_m", None, "z_max_sigma_m")
+        points_by_source(plt, ax, runs, key, "z_max_m", None, "z_max_sigma_m")
         grid = np.geomspace(x.min(), x.max(), 50)
         if len(runs) >= 3 and np.ptp(np.log(x)) > 0:
             a, b, sb = fit_power(x, z, sz)
-            ax.plot(grid, a * grid ** b, "k-", lw=1.5, label=f"fit: b = {b:.3f} ± {sb:.3f}")
+            ax.plot(grid, a * grid ** b, "k-", lw=1.5, label=f"fit: b = {b:.3f} ± {sb:.3f}", **MODEL)
         for b0, style in ((1 / 3, "--"), (1 / 2, ":")):
             ax.plot(grid, fixed_prefactor(x, z, sz, b0) * grid ** b0, "k" + style, lw=1,
-                    label=f"b = 1/{round(1 / b0)} law")
+                    label=f"b = 1/{round(1 / b0)} law", **MODEL)
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(label)
         ax.set_ylabel("final depth z_max [m]")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        # Below the axes: two panels side by side leave no room on the right of the first.
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, fontsize=7)
     fig.suptitle("final depth against the drop height: power laws")
     fig.tight_layout()
     return fig

@@ -91,6 +91,12 @@ RunFiles run_files(const std::string& input, const std::string& campaign_dir, co
   return f;
 }
 
+std::vector<std::string> campaign_inputs(const std::vector<std::string>& runs) {
+  std::vector<std::string> out;
+  for (const std::string& r : runs) out.push_back(fs::is_directory(r) ? (fs::path(r) / "result.h5").string() : r);
+  return out;
+}
+
 std::string InputIdentity::differences(const InputIdentity& s) const {
   std::vector<std::string> d;
   if (path != s.path) d.push_back(fmt::format("it was {}", s.path));
@@ -119,6 +125,8 @@ CampaignRow campaign_job(const std::string& in, const CampaignJob& job, RunNotes
     make_output_dir(dir);
     if (fs::path(in).extension() == ".csv") {
       row = campaign_row(penetration_from_csv(in, job.csv_scene), "csv", dir, job.run.drag);
+    } else if (is_result_file(in)) {
+      row = campaign_result_run(in, dir, job.run.drag);
     } else {
       const InputIdentity now = input_identity(in);
       CampaignRunOptions opt = job.run;

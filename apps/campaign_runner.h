@@ -21,6 +21,9 @@ struct RunFiles {
 };
 RunFiles run_files(const std::string& input, const std::string& campaign_dir, const std::string& common_folder);
 
+// The runs as given, a DEM run's folder (radar dem run -o RUN/) taken as its RUN/result.h5.
+std::vector<std::string> campaign_inputs(const std::vector<std::string>& runs);
+
 // The deepest folder holding every input (links and ../ resolved).
 std::string common_folder(const std::vector<std::string>& inputs);
 
@@ -53,7 +56,8 @@ struct RunNotes {
 
 // One run into its RunFiles: a recording processed and fitted (campaign_run), its stored
 // result reused only when the identity recorded beside it matches the input's now, its /drag
-// read back for the notes; or a trajectory CSV fitted (always: it is quick).
+// read back for the notes; a result file (a DEM run's) or a trajectory CSV fitted (always: it
+// is quick), only its model CSV written.
 CampaignRow campaign_job(const std::string& input, const CampaignJob& job, RunNotes& notes);
 
 // The notes of a campaign's runs as lines for stderr (each ending in a newline; "" for none);

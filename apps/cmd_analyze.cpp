@@ -38,13 +38,17 @@ std::vector<std::string> campaign_outputs(const CampaignArgs& a, const std::stri
   for (const char* f : kCampaignFigures) out.push_back((fs::path(a.dir) / f).string());
   for (const std::string& in : a.runs) {
     const RunFiles f = run_files(in, a.dir, root);
-    out.insert(out.end(), {f.result, f.model, f.identity});
+    // A trajectory or a result given as a run writes its model only: the result stays as it is.
+    if (fs::path(in).extension() == ".csv" || is_result_file(in)) out.push_back(f.model);
+    else out.insert(out.end(), {f.result, f.model, f.identity});
   }
   return out;
 }
 
-int run_campaign(const CampaignArgs& a) {
+int run_campaign(const CampaignArgs& given) {
   namespace fs = std::filesystem;
+  CampaignArgs a = given;
+  a.runs = campaign_inputs(given.runs);
   if (a.dir.empty()) throw ConfigError("analyze campaign: -o DIR is required");
   if (a.runs.empty() && a.merge.empty()) throw ConfigError("analyze campaign: give the runs (or --merge TABLE.csv ...)");
   std::vector<std::string> inputs = a.runs;
@@ -113,7 +117,9 @@ Command add_analyze(CLI::App& root, const std::string& /*command_line*/) {
   drag->add_flag("-q,--quiet", args->quiet, "print nothing on success");
   auto c = std::make_shared<CampaignArgs>();
   auto* camp = app->add_subcommand("campaign", "Process and fit many runs side by side; the table, the laws across runs, the figures");
-  camp->add_option("runs", c->runs, "recordings (radar-iq v1), or intruder trajectories (.csv, docs/analysis.md)");
+  camp->add_option("runs", c->runs,
+                   "recordings (radar-iq v1), results (a radar dem run's RUN/result.h5 or RUN/), or intruder trajectories "
+                   "(.csv, docs/analysis.md)");
   camp->add_option("-o,--output-dir", c->dir, "where the results, campaign.csv, campaign-laws.txt and the PNGs go")->required();
   camp->add_option("--jobs", c->jobs, "runs side by side, 0 = all cores");
   camp->add_flag("--redo", c->redo, "redo runs whose result already holds /drag (default: read them back)");

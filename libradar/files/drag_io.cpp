@@ -26,9 +26,7 @@ const std::pair<const char*, double DragFitResult::*> kDragAttributes[] = {
 
 }  // namespace
 
-PenetrationData penetration_from_result(const std::string& result_path, const std::string& recording) {
-  const ProcessResult r = read_result(result_path);
-  if (!r.impact.found) throw ProcessingError(result_path + ": no impact in this run: no penetration to fit");
+Scene result_scene(const std::string& result_path, const std::string& recording) {
   std::string rec = recording;
   if (rec.empty()) {
     const h5::Node f = h5::open_file(result_path);
@@ -39,8 +37,31 @@ PenetrationData penetration_from_result(const std::string& result_path, const st
                                              "with --recording",
                                              rec));
   // A DEM run's result names the scene it wrote beside it (radar dem run): no recording.
-  const Scene scene = std::filesystem::path(rec).extension() == ".json" ? load_setup(rec, SimulationKeys::Ignored).scene
-                                                                         : RecordingReader(rec).info().scene;
+  return std::filesystem::path(rec).extension() == ".json" ? load_setup(rec, SimulationKeys::Ignored).scene
+                                                            : RecordingReader(rec).info().scene;
+}
+
+bool is_result_file(const std::string& path) {
+  try {
+    const h5::Node f = h5::open_file(path);
+    return h5::read_string_attr_or(f, "format", "") == "radar-result";
+  } catch (const DataError&) {
+    return false;
+  }
+}
+
+std::string result_source(const std::string& result_path) {
+  const h5::Node f = h5::open_file(result_path);
+  // The root's geometry_source too: a DEM run that never touched the bed has no speed_source.
+  if (h5::read_string_attr_or(f, "geometry_source", "") == "dem") return "dem";
+  if (!h5::exists(f, "impact")) return "radar";
+  return h5::read_string_attr_or(h5::open_group(f, "impact"), "speed_source", "") == "dem" ? "dem" : "radar";
+}
+
+PenetrationData penetration_from_result(const std::string& result_path, const std::string& recording) {
+  const ProcessResult r = read_result(result_path);
+  if (!r.impact.found) throw ProcessingError(result_path + ": no impact in this run: no penetration to fit");
+  const Scene scene = result_scene(result_path, recording);
   PenetrationData d;
   d.source = result_path;
   d.time_s = r.trajectory.time_s;

@@ -4,6 +4,7 @@
 // (docs/format.md).
 #include <string>
 
+#include "libradar/base/scene.h"
 #include "libradar/fit/drag_fit.h"
 
 namespace radar {
@@ -13,6 +14,15 @@ namespace radar {
 // input_file (or a scene JSON there: a DEM run's, docs/dem.md). DataError naming the file;
 // ProcessingError when the result found no impact.
 PenetrationData penetration_from_result(const std::string& result_path, const std::string& recording = "");
+// The scene penetration_from_result takes mass, g and lambda from (the same rules, the same errors).
+Scene result_scene(const std::string& result_path, const std::string& recording = "");
+
+// Whether `path` is a radar-result (its root `format`): false for a recording, and for a file
+// HDF5 cannot open (its reader then says why).
+bool is_result_file(const std::string& path);
+// Where a result's trajectory came from: "dem" for a `radar dem run`'s (its /impact
+// `speed_source` or its root `geometry_source` "dem"), else "radar". DataError naming the file.
+std::string result_source(const std::string& result_path);
 
 // Adds (or with overwrite replaces) /drag in the result, atomically: a copy is edited and
 // renamed over it, so a crash leaves the old file whole. DataError if /drag exists and !overwrite.

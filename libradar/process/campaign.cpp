@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <functional>
 #include <fstream>
@@ -77,6 +78,14 @@ std::vector<std::string> fields_of(const std::string& line) {
   return f;
 }
 
+// "2 radar, 1 dem": how many of each source, in a fixed order ("no runs" for none).
+std::string counted(const std::vector<std::string>& sources) {
+  std::vector<std::string> parts;
+  for (const char* kind : {"radar", "dem", "csv"})
+    if (const auto n = std::count(sources.begin(), sources.end(), kind)) parts.push_back(fmt::format("{} {}", n, kind));
+  return parts.empty() ? "no runs" : fmt::format("{}", fmt::join(parts, ", "));
+}
+
 const char* const kColumns =
     "run,source,h_m,impact_speed_mps,impact_speed_sigma_mps,z_max_m,z_max_sigma_m,H_m,gamma_kg_per_m,gamma_sigma,"
     "kappa_n_per_m,kappa_sigma,status,trajectory_csv";
@@ -127,6 +136,23 @@ CampaignRow campaign_row(const PenetrationData& d, const std::string& source, co
   return row;
 }
 
+CampaignRow campaign_result_run(const std::string& result, const std::string& out_dir, const DragFitOptions& opt) {
+  CampaignRow row;
+  row.run = result;
+  try {
+    row.source = result_source(result);
+    row = campaign_row(penetration_from_result(result), row.source, out_dir, opt);
+    if (row.ok() && row.source == "radar") {
+      const Scene scene = result_scene(result);
+      row.h_m = std::max(0.0, scene.initial_position_m.z() - scene.contact_z_m());
+      row.H_m = row.h_m + row.z_max_m;
+    }
+  } catch (const std::exception& e) {
+    row.status = std::string("failed: ") + e.what();
+  }
+  return row;
+}
+
 PenetrationData penetration_from_csv(const IntruderTrajectory& t, const Scene& scene) {
   if (t.contact_index >= t.size())
     throw ProcessingError(t.path + ": the intruder never reaches first contact (depth >= 0): no penetration");
@@ -162,6 +188,7 @@ PenetrationData penetration_from_csv(const std::string& csv_path, const std::str
 
 std::string campaign_summary(const std::vector<CampaignRow>& rows) {
   std::vector<double> h, H, zh, zH, szh, szH, v, g, sg, k, sk;
+  std::vector<std::string> sources_h, sources;  // of the runs with h > 0, of every ok run
   std::size_t failed = 0;
   for (const CampaignRow& r : rows) {
     if (!r.ok()) {
@@ -170,18 +197,23 @@ std::string campaign_summary(const std::vector<CampaignRow>& rows) {
     }
     // A sigma of 0 (none known) would weigh a point infinitely: 1 % of the value instead.
     const double sz = r.z_max_sigma_m > 0 ? r.z_max_sigma_m : 0.01 * r.z_max_m;
-    if (r.h_m > 0) h.push_back(r.h_m), zh.push_back(r.z_max_m), szh.push_back(sz);
+    if (r.h_m > 0) h.push_back(r.h_m), zh.push_back(r.z_max_m), szh.push_back(sz), sources_h.push_back(r.source);
+    sources.push_back(r.source);
     H.push_back(r.H_m), zH.push_back(r.z_max_m), szH.push_back(sz);
     v.push_back(r.impact_speed_mps);
     g.push_back(r.gamma_kg_per_m), sg.push_back(r.gamma_sigma > 0 ? r.gamma_sigma : 0.01 * r.gamma_kg_per_m);
     k.push_back(r.kappa_n_per_m), sk.push_back(r.kappa_sigma > 0 ? r.kappa_sigma : 0.01 * r.kappa_n_per_m);
   }
-  std::string s = fmt::format("{} run(s), {} ok, {} failed\n", rows.size(), rows.size() - failed, failed);
-  auto attempt = [&](const std::string& what, const std::function<std::string()>& f) {
+  std::string s = fmt::format("{} run(s), {} ok ({}), {} failed\n", rows.size(), rows.size() - failed, counted(sources),
+                              failed);
+  // Which runs a law stands on: radar and DEM runs side by side may disagree, and the
+  // reader must know whether a law is the radar's, the simulation's or both.
+  auto attempt = [&](const std::string& what, const std::vector<std::string>& from, const std::function<std::string()>& f) {
+    const std::string head = what + " (" + counted(from) + "): ";
     try {
-      s += what + ": " + f() + "\n";
+      s += head + f() + "\n";
     } catch (const std::exception& e) {
-      s += what + ": not fitted (" + e.what() + ")\n";
+      s += head + "not fitted (" + e.what() + ")\n";
     }
   };
   auto power = [&](const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& sy) {
@@ -194,16 +226,16 @@ std::string campaign_summary(const std::vector<CampaignRow>& rows) {
     }
     return t;
   };
-  attempt("z_max against h", [&] { return power(h, zh, szh); });
-  attempt("z_max against H = h + z_max", [&] { return power(H, zH, szH); });
-  attempt("gamma against the impact speed", [&] {
+  attempt("z_max against h", sources_h, [&] { return power(h, zh, szh); });
+  attempt("z_max against H = h + z_max", sources, [&] { return power(H, zH, szH); });
+  attempt("gamma against the impact speed", sources, [&] {
     const SaturatingFit f = fit_saturating(v, g, sg);
     return fmt::format("g_inf + (g_0 - g_inf) exp(-v / v_c): g_inf {:.4g} +- {:.2g}, g_0 {:.4g} +- {:.2g} kg/m, v_c {:.3g} "
                        "+- {:.2g} m/s{}",
                        f.g_inf, f.sigma_g_inf, f.g_0, f.sigma_g_0, f.v_c_mps, f.sigma_v_c_mps,
                        f.message.empty() ? "" : " (" + f.message + ")");
   });
-  attempt("kappa against the impact speed", [&] {
+  attempt("kappa against the impact speed", sources, [&] {
     const LineFit f = fit_line(v, k, sk);
     return fmt::format("{:.4g} +- {:.2g} N/m + ({:.4g} +- {:.2g}) N s/m^2 v", f.intercept, f.sigma_intercept, f.slope,
                        f.sigma_slope);

@@ -1,7 +1,8 @@
 #pragma once
 // One run of a campaign (`radar analyze campaign`, docs/analysis.md): a recording processed
-// and its drag law fitted, or a trajectory CSV (a discrete-element simulation's) fitted by
-// the same code; and the campaign's table, one row per run.
+// and its drag law fitted, a result file (a `radar dem run`'s, or a processed recording's)
+// fitted as it is, or a trajectory CSV fitted by the same code; and the campaign's table,
+// one row per run.
 #include <string>
 #include <vector>
 
@@ -12,7 +13,7 @@ namespace radar {
 
 struct CampaignRow {
   std::string run;                 // the input file
-  std::string source = "radar";    // "radar" (a recording) or "csv" (a trajectory)
+  std::string source = "radar";    // "radar" (a recording or its result), "dem" (a radar dem run's result) or "csv" (a trajectory)
   std::string status = "ok";       // "ok", or "failed: <message>"
   double h_m = 0;                  // fall height: release to first contact
   double impact_speed_mps = 0, impact_speed_sigma_mps = 0;
@@ -35,6 +36,13 @@ struct CampaignRunOptions {
 // row's status (one failing run does not stop a campaign).
 CampaignRow campaign_run(const std::string& recording, const std::string& out_dir, const CampaignRunOptions& opt);
 
+// A result file given as a run: never reprocessed nor written (its /drag untouched), its drag
+// law fitted into the row and out_dir/<name>-model.csv; the source from the result
+// (result_source). The fall height: a DEM run's is the one its contact speed implies, v^2 / 2g
+// (its sphere starts just above the bed); a radar run's is its scene's release height. Never
+// throws for the run's own faults.
+CampaignRow campaign_result_run(const std::string& result, const std::string& out_dir, const DragFitOptions& opt);
+
 // The drag law on one run's penetration given directly (a trajectory CSV): the row and its
 // model CSV in out_dir.
 CampaignRow campaign_row(const PenetrationData& d, const std::string& source, const std::string& out_dir,
@@ -55,7 +63,8 @@ void write_drag_model_csv(const std::string& path, const DragFitResult& fit);
 
 // The campaign's laws over its ok runs, in words: z_max against h and against H (power laws,
 // with the 1/3 and 1/2 exponents tested), gamma against the impact speed (saturating) and
-// kappa against it (a line). A law the runs cannot support is said so, not fitted.
+// kappa against it (a line), each saying how many runs of each source it fitted. A law the
+// runs cannot support is said so, not fitted.
 std::string campaign_summary(const std::vector<CampaignRow>& rows);
 
 // The table (docs/analysis.md): written atomically; read back for --merge (DataError naming

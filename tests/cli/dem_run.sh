@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# radar dem run on the bundled small scene (data-samples/dem_small.json: 2092 beads, about
-# 40 s on two cores): the run's files, its result in the radar-result layout, and the drag fit
-# and the campaign taking it as a radar run; bad scenes exit 2 with one line naming the field,
-# a failing engine exits 1 with its last error line.
+# radar dem run on the bundled small scene (data-samples/dem_small.json: 3137 beads 60 mm deep,
+# a glass sphere; about 35 s on one core), then the whole chain on that one run (issue 21,
+# item 8): dem fields -> dem cavity -> dem pressure -> analyze drag of RUN/result.h5 ->
+# analyze campaign with the run beside the bundled radar recording, their numbers checked
+# against each other and the scene. Before it: bad scenes exit 2 with one line naming the
+# field, a failing engine exits 1 with its last error line.
 # Usage: dem_run.sh RADAR_BINARY SOURCE_DIR
 source "$(dirname "$0")/common.bash"
 
@@ -25,10 +27,11 @@ run_expecting 1 "the settle run failed (exit 1" "$radar" dem run "$scene" -o "$t
 grep -q "ERROR: Illegal fix wall/gran command (fake.cpp:1)$" "$tmp/err" || fail "not the last error line: $(cat "$tmp/err")"
 run_expecting 2 "none: cannot run it" "$radar" dem run "$scene" -o "$tmp/r2" --engine "$tmp/none" -q
 
-# The real run (Debian's liggghts; the README's apt-get line installs it).
-np=$(( $(nproc) > 1 ? 2 : 1 ))
-"$radar" dem run "$scene" -o "$tmp/run" --np "$np" >"$tmp/out" 2>"$tmp/err" || fail "dem run: $(cat "$tmp/err")"
-grep -q "^radar dem run: 2092 beads settled" "$tmp/out" || fail "summary: $(cat "$tmp/out")"
+# The real run (Debian's liggghts; the README's apt-get line installs it), on one process: a
+# bed this small is faster so (docs/dem.md: MPI's exchanges cost more than they share), and
+# the suite's other tests have the second core.
+"$radar" dem run "$scene" -o "$tmp/run" --np 1 >"$tmp/out" 2>"$tmp/err" || fail "dem run: $(cat "$tmp/err")"
+grep -q "^radar dem run: 3137 beads settled" "$tmp/out" || fail "summary: $(cat "$tmp/out")"
 for f in scene.json settle.liggghts impact.liggghts settle.dump impact.dump sphere.dump result.h5 trajectory.csv drag_scene.json; do
   [[ -s "$tmp/run/$f" ]] || fail "no $f in the run"
 done
@@ -49,16 +52,129 @@ imp = f["impact"].attrs
 # restart drops the walls' contact history); 10 um allowed: g 10 um / v = 1e-4 m/s. The
 # dump's 6 digits add 5e-7 m/s.
 assert imp["found"] == 1 and abs(imp["speed_mps"] - 1.0) < 9.81 * 10e-6 / 1.0, dict(imp)
-# It stops in the bed (plastic beads 40 mm deep, a 1000 kg/m^3 sphere), above the floor.
+# It stops in the bed (plastic beads 60 mm deep, a 2500 kg/m^3 sphere: 34 mm measured), its
+# bottom above the floor (z = 0) by more than a bead.
 scene = json.load(open(run + "/drag_scene.json"))["scene"]
 depth = imp["position_m"][2] - pos[:, 2]
-assert 0.01 < depth.max() < scene["bed_surface_z_m"], depth.max()
+assert 0.02 < depth.max() and pos[:, 2].min() - scene["projectile_radius_m"] > 3e-3, (depth.max(), pos[:, 2].min())
 assert abs(vel[-1, 2]) < 0.05, vel[-1]
 PY
+
+# The bed's fields from the impact dump, at the decks' step; the sphere (type 2) as the intruder.
+step=$(awk '$1 == "timestep" { print $2 }' "$tmp/run/impact.liggghts")
+[[ -n $step ]] || fail "no timestep line in impact.liggghts"
+"$radar" dem fields "$tmp/run/impact.dump" -o "$tmp/fields.h5" --timestep "$step" --intruder-type 2 -q ||
+  fail "dem fields: $(cat "$tmp/err")"
+"$radar" dem cavity "$tmp/fields.h5" >"$tmp/cavity" 2>"$tmp/err" || fail "dem cavity: $(cat "$tmp/err")"
+"$radar" dem pressure "$tmp/fields.h5" >"$tmp/pressure" 2>"$tmp/err" || fail "dem pressure: $(cat "$tmp/err")"
+/usr/bin/python3 - "$tmp/run" "$tmp/fields.h5" <<'PY' || fail "the fields, the cavity, the pressure length"
+import sys, json, h5py, numpy as np
+run, fields = sys.argv[1:]
+scene = json.load(open(run + "/scene.json"))
+surface = json.load(open(run + "/drag_scene.json"))["scene"]["bed_surface_z_m"]
+r = h5py.File(run + "/result.h5", "r")
+t_run, z_run = r["trajectory/time_s"][:], r["trajectory/position_m"][:, 2]
+f = h5py.File(fields, "r")
+t = f["time_s"][:]
+# A frame every output_interval_s over the impact run, its first at the run's start.
+assert len(t) == round(scene["impact_time_s"] / scene["output_interval_s"]) + 1 and t[0] == 0, t
+# The intruder of the fields is the trajectory's sphere: at the frames' times the same height,
+# to the dumps' 6 digits (0.1 um at 0.06 m) and the interpolation between the sphere's samples
+# (1e-4 s apart: a dt^2 / 8 = 1.25e-9 m per m/s^2 of deceleration, 0.1 um at 80 m/s^2).
+zi = f["intruder/position_m"][:, 2]
+flying = ~np.isnan(zi)
+assert flying.sum() >= len(t) - 1, zi
+assert np.allclose(zi[flying], np.interp(t[flying], t_run, z_run), atol=2e-7, rtol=0), np.abs(zi[flying] - np.interp(t[flying], t_run, z_run)).max()
+# The settled bed's packing at the first frame, in its bulk (off the walls, the floor and the
+# surface by 4 w, the kernel's reach): the scene's 0.6 expected, the study's 0.63 +- 0.02;
+# a random packing of these soft beads lies in [0.55, 0.66].
+rho, z, phi = f["rho_m"][:], f["z_m"][:], f["packing_fraction"][0]
+w = f.attrs["width_m"]
+bulk = phi[np.ix_((z > 4 * w) & (z < surface - 4 * w), rho < scene["container_radius_m"] - 4 * w)]
+assert 0.55 < np.nanmean(bulk) < 0.66, np.nanmean(bulk)
+# The cavity pinches off behind the sphere: a neck below the surface and above the sphere's
+# deepest point, inside the run's time, and a power law with a finite, nonzero sigma.
+c = dict(f["cavity"].attrs)
+assert np.isfinite(c["alpha"]) and 0 < c["alpha_sigma"] < c["alpha"] < 1, c
+assert 0 < c["collapse_time_s"] < scene["impact_time_s"] and c["fit_points"] >= 5, c
+assert 0 < c["collapse_depth_m"] and c["collapse_z_m"] > z_run.min(), (c, z_run.min())
+# The kinetic pressure ahead of the sphere decays over a length of the order of 2D/5 (4 mm):
+# finite, its sigma nonzero and smaller than it, and well within one diameter.
+p = dict(f["pressure_profile"].attrs)
+D = 2 * scene["sphere_radius_m"]
+assert np.isfinite(p["decay_length_m"]) and 0 < p["decay_length_sigma_m"] < p["decay_length_m"] < D, p
+PY
+
+# The drag law of the run as a radar run's (the scene from its drag_scene.json), and from its CSV.
 "$radar" analyze drag "$tmp/run/result.h5" >"$tmp/drag" 2>"$tmp/err" || fail "analyze drag: $(cat "$tmp/err")"
 "$radar" analyze drag "$tmp/run/trajectory.csv" --csv-scene "$tmp/run/drag_scene.json" >"$tmp/drag_csv" 2>"$tmp/err" ||
   fail "analyze drag csv: $(cat "$tmp/err")"
 cmp -s "$tmp/drag" "$tmp/drag_csv" || fail "the result and its CSV fit apart: $(cat "$tmp/drag" "$tmp/drag_csv")"
-"$radar" analyze campaign "$tmp/run/trajectory.csv" --csv-scene "$tmp/run/drag_scene.json" -o "$tmp/c" --no-plots -q ||
-  fail "campaign"
-[[ $(grep -c ',"ok",' "$tmp/c/campaign.csv") == 1 ]] || fail "campaign table: $(cat "$tmp/c/campaign.csv")"
+/usr/bin/python3 - "$tmp/run" <<'PY' || fail "/drag"
+import sys, json, h5py, numpy as np
+run = sys.argv[1]
+r = h5py.File(run + "/result.h5", "r")
+d = dict(r["drag"].attrs)
+for k in ("gamma_kg_per_m", "kappa_n_per_m", "z_max_m"):
+    s = d[k.replace("_kg_per_m", "_sigma_kg_per_m").replace("_n_per_m", "_sigma_n_per_m").replace("_max_m", "_max_sigma_m")]
+    assert np.isfinite(d[k]) and d[k] > 0 and 0 < s < 0.2 * d[k], (k, d)
+# z_max within the bed (its centre above the floor by its radius), and equal to the
+# trajectory's last depth (the sphere at rest there: 9 mm/s measured, 1 um per 0.1 ms) within
+# the fit's error of it: z_max's sigma and the data's scatter about the law (residual RMS),
+# 3 sigma of the two together.
+scene = json.load(open(run + "/drag_scene.json"))["scene"]
+assert 0 < d["z_max_m"] < scene["bed_surface_z_m"], (d["z_max_m"], scene)
+contact = r["impact"].attrs["position_m"][2]
+last = contact - r["trajectory/position_m"][-1, 2]
+assert abs(d["z_max_m"] - last) < 3 * np.hypot(d["z_max_sigma_m"], d["residual_rms_m"]), (d["z_max_m"], last, d)
+assert d["stop_time_s"] > 0, d  # it stops inside the run
+PY
+
+# The campaign: the DEM run (as RUN/result.h5) beside the bundled radar recording.
+cp "$src/data-samples/drop_h20cm.h5" "$tmp/drop_h20cm.h5"
+sum_before=$(sha256sum <"$tmp/run/result.h5")
+"$radar" analyze campaign "$tmp/drop_h20cm.h5" "$tmp/run/result.h5" -o "$tmp/c" --jobs 2 >"$tmp/out" 2>"$tmp/err" ||
+  fail "campaign: $(cat "$tmp/err")"
+[[ $(sha256sum <"$tmp/run/result.h5") == "$sum_before" ]] || fail "the campaign rewrote the DEM run's result.h5"
+grep -q "2 run(s), 2 ok (1 radar, 1 dem), 0 failed" "$tmp/out" || fail "summary: $(cat "$tmp/out")"
+grep -q "^gamma against the impact speed (1 radar, 1 dem): not fitted" "$tmp/out" || fail "the laws' sources: $(cat "$tmp/out")"
+check_rows() {  # TABLE: the DEM row is the run's own drag fit; the radar row its recording's
+  /usr/bin/python3 - "$1" "$tmp/run/result.h5" <<'PY'
+import sys, csv, os, h5py, numpy as np
+table, result = sys.argv[1:]
+rows = {r["source"]: r for r in csv.DictReader(open(table))}
+assert sorted(rows) == ["dem", "radar"] and all(r["status"] == "ok" for r in rows.values()), rows
+dem, radar = rows["dem"], rows["radar"]
+h = h5py.File(result, "r")
+d, imp = h["drag"].attrs, h["impact"].attrs
+# The same fit as analyze drag's (the same code on the same data, printed to 9 digits).
+for col, key in (("impact_speed_mps", "impact_speed_mps"), ("gamma_kg_per_m", "gamma_kg_per_m"),
+                 ("kappa_n_per_m", "kappa_n_per_m"), ("z_max_m", "z_max_m")):
+    assert abs(float(dem[col]) / d[key] - 1) < 1e-8, (col, dem[col], d[key])
+# Its impact speed is result.h5's (the engine's exact 1 m/s) within the fit's sigma, 3 of them.
+v, sv = float(dem["impact_speed_mps"]), float(dem["impact_speed_sigma_mps"])
+assert sv > 0 and abs(v - imp["speed_mps"]) < 3 * sv, (v, sv, imp["speed_mps"])
+# h is the height the contact speed implies (v^2 / 2g), H = h + z_max.
+assert abs(float(dem["h_m"]) - v * v / (2 * 9.81)) < 1e-8 and abs(float(dem["H_m"]) - float(dem["h_m"]) - float(dem["z_max_m"])) < 1e-8, dem
+# The radar run: the bundled drop, 0.2 m at 1.9809 m/s to z_max 0.0909 m (data-samples/README.md;
+# the fits are good to 1e-3 m/s and 1 mm there).
+assert abs(float(radar["h_m"]) - 0.2) < 1e-9 and abs(float(radar["impact_speed_mps"]) - 1.9809) < 1e-3, radar
+assert abs(float(radar["z_max_m"]) - 0.0909) < 1e-3, radar
+base = os.path.dirname(table)
+for r in rows.values():
+    assert os.path.getsize(os.path.join(base, r["trajectory_csv"])) > 0, r
+PY
+}
+check_rows "$tmp/c/campaign.csv" || fail "campaign rows: $(cat "$tmp/c/campaign.csv")"
+if /usr/bin/python3 -c "import matplotlib" 2>/dev/null; then
+  for png in trajectories drag_speed zmax_speed zmax_power; do [[ -s "$tmp/c/$png.png" ]] || fail "no $png.png"; done
+fi
+# The campaign's own radar result and the run's folder given back as runs: neither reprocessed
+# (the radar result is read as it is, not its recording), the same rows.
+"$radar" analyze campaign "$tmp/c/drop_h20cm-result.h5" "$tmp/run" -o "$tmp/c2" -q --no-plots || fail "campaign of results"
+check_rows "$tmp/c2/campaign.csv" || fail "campaign of results: $(cat "$tmp/c2/campaign.csv")"
+[[ ! -e "$tmp/c2/drop_h20cm-result-result.h5" ]] || fail "a result given as a run was processed again"
+# A campaign that would rewrite one of its runs (drop_h20cm.h5's result is c/drop_h20cm-result.h5): refused.
+expect 2 "" "drop_h20cm-result.h5" -- "$radar" analyze campaign "$tmp/c/drop_h20cm-result.h5" "$tmp/drop_h20cm.h5" -o "$tmp/c" -q
+[[ $(sha256sum <"$tmp/run/result.h5") == "$sum_before" ]] || fail "a campaign rewrote the DEM run's result.h5"
+echo "dem_run: ok"

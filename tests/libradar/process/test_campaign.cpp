@@ -1,12 +1,18 @@
 // A campaign end to end on trajectories with known truth: per run the drag law, across runs
-// the power law of z_max against h.
+// the power law of z_max against h; results (a DEM run's, a radar run's) taken as runs.
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <random>
 
 #include "libradar/base/errors.h"
+#include "libradar/dem/deck.h"
+#include "libradar/files/drag_io.h"
+#include "libradar/files/result_file.h"
+#include "libradar/files/scene_json.h"
 #include "libradar/files/trajectory_csv.h"
 #include "libradar/fit/power_law.h"
 #include "libradar/process/campaign.h"
@@ -65,7 +71,7 @@ TEST_CASE("Campaign: a simulated campaign with a known power law gives back its 
   CHECK(std::abs(f.b - 1.0 / 3) < 3 * f.sigma_b + 1e-3);
   const std::string s = campaign_summary(rows);
   INFO(s);
-  CHECK(s.find("5 run(s), 5 ok, 0 failed") != std::string::npos);
+  CHECK(s.find("5 run(s), 5 ok (5 csv), 0 failed") != std::string::npos);
   const auto z_of = [&](const std::string& law) {
     const std::size_t at = s.find("the " + law + " law: z = ");
     REQUIRE(at != std::string::npos);
@@ -93,4 +99,82 @@ TEST_CASE("Campaign: the table round-trips, and a failed run stays in it") {
   CHECK_THROWS_AS(write_campaign_table(tmp.file("t.csv"), {ok}, false), DataError);
   std::ofstream(tmp.file("bad.csv")) << "run,x\n1,2\n";
   CHECK_THROWS_WITH(read_campaign_table(tmp.file("bad.csv")), Catch::Contains("bad.csv") && Catch::Contains("line 1"));
+}
+
+namespace {
+
+// A file's bytes, to show a run given as a result is never rewritten.
+std::string bytes_of(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+}  // namespace
+
+TEST_CASE("Campaign: a DEM run's result and a radar result side by side, each its own source and neither rewritten") {
+  test::TempDir tmp("radar-test-campaign-results");
+  // One drop from 0.1 m (the bundled law: gamma 0.006 kg/m, kappa 3 N/m), noise-free, sampled
+  // as radar dem run samples its sphere (1e-4 s), written as the run writes its result.
+  const SimOptions o = test::sample_scene(0.1, 1);
+  const MotionModel m(o);
+  // Lifted 0.15 m: a DEM bed's floor is at z = 0, the bundled scene's surface.
+  const Vec3 lift(0, 0, 0.15);
+  Trajectory t;
+  for (double s = m.contact_time_s() - 0.005; s < o.duration_s; s += 1e-4) {
+    const MotionState st = m.at(s);
+    t.time_s.push_back(s), t.position_m.push_back(st.position_m + lift), t.velocity_mps.push_back(st.velocity_mps);
+  }
+  DemScene dem;
+  dem.sphere_radius_m = o.scene.projectile_radius_m;
+  dem.sphere_density_kg_m3 = o.scene.mass_kg() / (4.0 / 3.0 * M_PI * std::pow(dem.sphere_radius_m, 3));
+  const double contact_z = o.scene.contact_z_m() + lift.z();
+  Setup setup = run_setup(dem, contact_z);
+  setup.scene.drag_length_m = o.scene.drag_length_m;
+  std::ofstream(tmp.file("drag_scene.json")) << to_setup_json(setup);
+  const ProcessResult r = run_result(dem, t, contact_z);
+  REQUIRE(r.impact.found);
+  write_result(tmp.file("result.h5"), r, Provenance::current("test"), tmp.file("drag_scene.json"), true);
+  // The same trajectory as a radar result: its speed fitted, its scene released 0.1 m above contact.
+  ProcessResult radar = r;
+  radar.impact.speed_source = "fit", radar.geometry_source = "recording";
+  setup.scene.initial_position_m.z() = contact_z + 0.1;
+  std::ofstream(tmp.file("radar.json")) << to_setup_json(setup);
+  write_result(tmp.file("radar.h5"), radar, Provenance::current("test"), tmp.file("radar.json"), true);
+  const std::string dem_bytes = bytes_of(tmp.file("result.h5")), radar_bytes = bytes_of(tmp.file("radar.h5"));
+
+  std::filesystem::create_directory(tmp.file("out"));  // the caller makes it (campaign_job)
+  const CampaignRow d = campaign_result_run(tmp.file("result.h5"), tmp.file("out"), DragFitOptions{});
+  const CampaignRow a = campaign_result_run(tmp.file("radar.h5"), tmp.file("out"), DragFitOptions{});
+  INFO(d.status << " / " << a.status);
+  REQUIRE((d.ok() && a.ok()));
+  CHECK(d.source == "dem");
+  CHECK(a.source == "radar");
+  // Noise-free data of the law itself: kappa within the 1 % the CSV runs above are held to.
+  CHECK(std::abs(d.kappa_n_per_m / 3.0 - 1) < 0.01);
+  CHECK(d.kappa_n_per_m == a.kappa_n_per_m);  // one trajectory, one fit, whatever its source
+  // The DEM run's height from its contact speed, v^2 / 2g (its sphere starts just above the
+  // bed); the radar run's its scene's: both 0.1 m, the former to the speed's 1e-4 relative
+  // error doubled.
+  CHECK(d.h_m == Approx(0.1).epsilon(1e-3));
+  CHECK(a.h_m == Approx(0.1).epsilon(1e-12));
+  CHECK(d.H_m == Approx(d.h_m + d.z_max_m).epsilon(1e-12));
+  CHECK(std::filesystem::exists(tmp.file("out/result-model.csv")));
+  CHECK(std::filesystem::exists(tmp.file("out/radar-model.csv")));
+  CHECK(bytes_of(tmp.file("result.h5")) == dem_bytes);
+  CHECK(bytes_of(tmp.file("radar.h5")) == radar_bytes);
+  CHECK_FALSE(has_drag_group(tmp.file("result.h5")));
+
+  CampaignRow failed;
+  failed.run = "gone.h5", failed.status = "failed: gone";
+  const std::string s = campaign_summary({d, a, failed});
+  INFO(s);
+  CHECK(s.find("3 run(s), 2 ok (1 radar, 1 dem), 1 failed") != std::string::npos);
+  CHECK(s.find("z_max against h (1 radar, 1 dem): not fitted") != std::string::npos);  // 2 points: too few
+
+  // A result whose scene is gone: the run fails, named, and keeps its source.
+  std::filesystem::remove(tmp.file("drag_scene.json"));
+  const CampaignRow gone = campaign_result_run(tmp.file("result.h5"), tmp.file("out"), DragFitOptions{});
+  CHECK_FALSE(gone.ok());
+  CHECK(gone.source == "dem");
+  CHECK(gone.status.find("drag_scene.json") != std::string::npos);
 }
