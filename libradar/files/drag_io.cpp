@@ -32,6 +32,17 @@ Scene result_scene(const std::string& result_path, const std::string& recording)
     const h5::Node f = h5::open_file(result_path);
     rec = h5::read_string_attr(f, "input_file");
   }
+  if (recording.empty() && !std::filesystem::exists(rec)) {
+    // Named as it was given where the result was made: relative to another folder, or a run's
+    // folder moved or copied since (a DEM run's scene lives beside its result.h5).
+    namespace fs = std::filesystem;
+    const fs::path here = fs::path(result_path).parent_path(), named(rec);
+    for (const fs::path& p : {named.is_relative() ? here / named : named, here / named.filename()})
+      if (fs::exists(p)) {
+        rec = p.string();
+        break;
+      }
+  }
   if (!std::filesystem::exists(rec))
     throw DataError(result_path, fmt::format("its recording '{}' (mass, g, lambda of the scene) is not there: give it "
                                              "with --recording",

@@ -141,7 +141,12 @@ CampaignRow campaign_result_run(const std::string& result, const std::string& ou
   row.run = result;
   try {
     row.source = result_source(result);
-    row = campaign_row(penetration_from_result(result), row.source, out_dir, opt);
+    // The engine's first contact is exact (found in free flight, docs/dem.md): held, as
+    // `analyze drag --fixed-impact` holds it, so that the law does not trade its own misfit
+    // for a wrong impact speed (4 % low on the bundled run when refined).
+    DragFitOptions o = opt;
+    if (row.source == "dem") o.refine_impact = false;
+    row = campaign_row(penetration_from_result(result), row.source, out_dir, o);
     if (row.ok() && row.source == "radar") {
       const Scene scene = result_scene(result);
       row.h_m = std::max(0.0, scene.initial_position_m.z() - scene.contact_z_m());

@@ -38,9 +38,10 @@ CampaignRow campaign_run(const std::string& recording, const std::string& out_di
 
 // A result file given as a run: never reprocessed nor written (its /drag untouched), its drag
 // law fitted into the row and out_dir/<name>-model.csv; the source from the result
-// (result_source). The fall height: a DEM run's is the one its contact speed implies, v^2 / 2g
-// (its sphere starts just above the bed); a radar run's is its scene's release height. Never
-// throws for the run's own faults.
+// (result_source). A DEM run's impact speed and time are held at the result's (the engine's,
+// exact: refine_impact off), a radar run's refined as analyze drag does. The fall height: a
+// DEM run's is the one its contact speed implies, v^2 / 2g (its sphere starts just above the
+// bed); a radar run's is its scene's release height. Never throws for the run's own faults.
 CampaignRow campaign_result_run(const std::string& result, const std::string& out_dir, const DragFitOptions& opt);
 
 // The drag law on one run's penetration given directly (a trajectory CSV): the row and its

@@ -11,8 +11,9 @@ py=/usr/bin/python3  # Debian's, with numpy and matplotlib (DESIGN.md §4)
 plots="$src/apps/analysis_plots.py"
 $py -c "import numpy" 2>/dev/null || { echo "analysis_plots.sh: skipped (no numpy for $py)"; exit 0; }
 
-# Eight runs, z_max = 0.05 h^(1/3) with 5 % noise (fixed seed), alternately measured and
-# simulated; three with a model file; one failed run with its results left empty.
+# Eight runs, z_max = 0.05 h^(1/3) with 5 % noise (fixed seed), measured (radar), CSV
+# trajectories and DEM runs in turn; three with a model file (one of each source); one failed
+# run with its results left empty.
 $py - "$tmp" <<'PY' || fail "generating the campaign"
 import math, random, sys
 random.seed(6)
@@ -26,7 +27,7 @@ for i in range(8):
     z = 0.05 * h ** (1 / 3) * (1 + random.gauss(0, 0.05))
     g = 0.008 + 0.022 * math.exp(-v)
     traj = f"run{i}.csv" if i < 3 else ""
-    rows.append(f"r{i},{'radar' if i % 2 == 0 else 'csv'},{h:.5f},{v:.4f},0.01,{z:.6f},{0.05 * z:.6f},{h + z:.6f},"
+    rows.append(f"r{i},{('radar', 'csv', 'dem')[i % 3]},{h:.5f},{v:.4f},0.01,{z:.6f},{0.05 * z:.6f},{h + z:.6f},"
                 f"{g:.6f},{0.02 * g:.7f},{0.4 + 0.02 * v:.4f},0.01,ok,{traj}")
     if traj:
         with open(f"{d}/{traj}", "w") as f:
@@ -48,6 +49,47 @@ if $py -c "import matplotlib" 2>/dev/null; then
   done
   $py "$plots" "$tmp/campaign.csv" "$tmp/per-run" --per-run >/dev/null 2>"$tmp/err" || fail "--per-run: $(cat "$tmp/err")"
   [[ -s "$tmp/per-run/trajectories.png" ]] || fail "--per-run: no trajectories.png"
+  # The figures as drawn (issue 21, items 2 and 7): every source in a legend, no legend over
+  # any axes (so none hides data), the model lines above the data, no "u" for micro.
+  $py - "$plots" "$tmp/campaign.csv" <<'PY' || fail "the figures' layout"
+import importlib.util, os, sys
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+spec = importlib.util.spec_from_file_location("analysis_plots", sys.argv[1])
+ap = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(ap)
+runs = [r for r in ap.read_campaign(sys.argv[2]) if r["ok"]]
+with_model = [r for r in runs if r["trajectory"]]
+models = [ap.read_model(os.path.join(os.path.dirname(sys.argv[2]), r["trajectory"])) for r in with_model]
+figures = {"trajectories": ap.plot_trajectories(plt, with_model, models, False),
+           "per-run": ap.plot_trajectories(plt, with_model, models, True),
+           "drag_speed": ap.plot_drag(plt, runs), "zmax_speed": ap.plot_zmax_speed(plt, runs),
+           "zmax_power": ap.plot_power(plt, runs)}
+for name, fig in figures.items():
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    axes = [a for a in fig.axes if a.get_visible()]
+    legends = [a.get_legend() for a in axes if a.get_legend()]
+    assert legends, name
+    text = " ".join(t.get_text() for l in legends for t in l.get_texts())
+    for source in ("radar", "dem", "csv"):
+        assert source in text.lower() or source.upper() in text, (name, source, text)
+    for l in legends:
+        box = l.get_window_extent(r)
+        inside = box.x0 >= 0 and box.y0 >= 0 and box.x1 <= fig.bbox.x1 + 0.5 and box.y1 <= fig.bbox.y1 + 0.5
+        assert inside, (name, "a legend outside the figure", box, fig.bbox)
+        for a in axes:
+            assert not box.overlaps(a.get_window_extent(r)), (name, "a legend over the axes", text[:60])
+    for a in axes:
+        marked = [l.get_zorder() for l in a.get_lines() if l.get_marker() not in ("None", "", None) and l.get_linestyle() == "None"]
+        drawn = [l.get_zorder() for l in a.get_lines() if l.get_linestyle() not in ("None", "")]
+        if marked and drawn:
+            assert min(drawn) > max(marked), (name, "a model line under the data", drawn, marked)
+        labels = a.get_xlabel() + a.get_ylabel() + text
+        assert "[u" not in labels and "(u" not in labels, (name, labels)
+print("layout ok")
+PY
 else
   echo "analysis_plots.sh: matplotlib missing for $py: PNG checks skipped"
 fi

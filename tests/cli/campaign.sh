@@ -13,9 +13,9 @@ done
 echo "not a recording" >"$tmp/broken.h5"
 "$radar" analyze campaign "$tmp"/h0.{10,15,20}.h5 "$tmp/broken.h5" -o "$tmp/c" --jobs 2 >"$tmp/out" 2>"$tmp/err" ||
   fail "campaign: $(cat "$tmp/err")"
-grep -q "4 run(s), 3 ok, 1 failed" "$tmp/out" || fail "summary: $(cat "$tmp/out")"
+grep -q "4 run(s), 3 ok (3 radar), 1 failed" "$tmp/out" || fail "summary: $(cat "$tmp/out")"
 grep -q "broken.h5: failed" "$tmp/err" || fail "the failing run is not reported: $(cat "$tmp/err")"
-grep -q "z_max against h: z_max = " "$tmp/out" || fail "no power law: $(cat "$tmp/out")"
+grep -q "z_max against h (3 radar): z_max = " "$tmp/out" || fail "no power law: $(cat "$tmp/out")"
 # Read from each run's /drag: at 1.4 to 2 m/s, gamma v^2 (0.012 to 0.024 N) is below m g
 # (0.040 N), so all three first speed up.
 grep -q "3 of the runs accelerate at first" "$tmp/err" || fail "the accelerating phase not said: $(cat "$tmp/err")"
@@ -76,7 +76,7 @@ grep -q "still moving at the end of their data.*short.h5" "$tmp/err" || fail "st
 "$radar" analyze campaign "$tmp/dem.csv" "$tmp/h0.20.h5" -o "$tmp/job2" -q --no-plots --csv-scene "$scene" || fail "job 2"
 "$radar" analyze campaign --merge "$tmp/job1/campaign.csv" "$tmp/job2/campaign.csv" -o "$tmp/merged" --no-plots >"$tmp/out" ||
   fail "merge"
-grep -q "3 run(s)" "$tmp/out" || fail "merged summary: $(cat "$tmp/out")"
+grep -q "3 run(s), 3 ok (2 radar, 1 csv), 0 failed" "$tmp/out" || fail "merged summary: $(cat "$tmp/out")"
 grep -q '"../job2/dem-model.csv"' "$tmp/merged/campaign.csv" || fail "the merged table does not find the model CSVs: $(cat "$tmp/merged/campaign.csv")"
 grep -q 'dem.csv",csv,0.09' "$tmp/merged/campaign.csv" || fail "the csv run: $(cat "$tmp/merged/campaign.csv")"
 /usr/bin/python3 - "$tmp/merged/campaign.csv" <<'PY' || fail "the DEM run's drag law"

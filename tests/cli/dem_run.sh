@@ -130,6 +130,10 @@ assert abs(d["z_max_m"] - last) < 3 * np.hypot(d["z_max_sigma_m"], d["residual_r
 assert d["stop_time_s"] > 0, d  # it stops inside the run
 PY
 
+# The fit a campaign makes of a DEM run: its impact held at the engine's (--fixed-impact).
+"$radar" analyze drag "$tmp/run/trajectory.csv" --csv-scene "$tmp/run/drag_scene.json" --fixed-impact >"$tmp/fixed" ||
+  fail "analyze drag --fixed-impact"
+
 # The campaign: the DEM run (as RUN/result.h5) beside the bundled radar recording.
 cp "$src/data-samples/drop_h20cm.h5" "$tmp/drop_h20cm.h5"
 sum_before=$(sha256sum <"$tmp/run/result.h5")
@@ -138,22 +142,28 @@ sum_before=$(sha256sum <"$tmp/run/result.h5")
 [[ $(sha256sum <"$tmp/run/result.h5") == "$sum_before" ]] || fail "the campaign rewrote the DEM run's result.h5"
 grep -q "2 run(s), 2 ok (1 radar, 1 dem), 0 failed" "$tmp/out" || fail "summary: $(cat "$tmp/out")"
 grep -q "^gamma against the impact speed (1 radar, 1 dem): not fitted" "$tmp/out" || fail "the laws' sources: $(cat "$tmp/out")"
-check_rows() {  # TABLE: the DEM row is the run's own drag fit; the radar row its recording's
-  /usr/bin/python3 - "$1" "$tmp/run/result.h5" <<'PY'
-import sys, csv, os, h5py, numpy as np
-table, result = sys.argv[1:]
+check_rows() {  # TABLE: the DEM row is the run's fit with its impact held; the radar row its recording's
+  /usr/bin/python3 - "$1" "$tmp/run/result.h5" "$tmp/fixed" <<'PY'
+import sys, csv, os, re, h5py, numpy as np
+table, result, fixed = sys.argv[1:]
 rows = {r["source"]: r for r in csv.DictReader(open(table))}
 assert sorted(rows) == ["dem", "radar"] and all(r["status"] == "ok" for r in rows.values()), rows
 dem, radar = rows["dem"], rows["radar"]
 h = h5py.File(result, "r")
 d, imp = h["drag"].attrs, h["impact"].attrs
-# The same fit as analyze drag's (the same code on the same data, printed to 9 digits).
-for col, key in (("impact_speed_mps", "impact_speed_mps"), ("gamma_kg_per_m", "gamma_kg_per_m"),
-                 ("kappa_n_per_m", "kappa_n_per_m"), ("z_max_m", "z_max_m")):
-    assert abs(float(dem[col]) / d[key] - 1) < 1e-8, (col, dem[col], d[key])
-# Its impact speed is result.h5's (the engine's exact 1 m/s) within the fit's sigma, 3 of them.
-v, sv = float(dem["impact_speed_mps"]), float(dem["impact_speed_sigma_mps"])
-assert sv > 0 and abs(v - imp["speed_mps"]) < 3 * sv, (v, sv, imp["speed_mps"])
+# Its impact speed is result.h5's, the engine's (the table prints 9 digits), with no sigma.
+v = float(dem["impact_speed_mps"])
+assert abs(v / imp["speed_mps"] - 1) < 1e-8 and float(dem["impact_speed_sigma_mps"]) == 0, (v, imp["speed_mps"], dem)
+# gamma, kappa and z_max are analyze drag --fixed-impact's (printed to 5 digits), with sigmas.
+g, k, z = (float(x) for x in re.match(r"gamma (\S+) .* kappa (\S+) .* z_max (\S+) \+-", open(fixed).read()).groups())
+for col, want in (("gamma_kg_per_m", g), ("kappa_n_per_m", k), ("z_max_m", 1e-3 * z)):
+    assert abs(float(dem[col]) / want - 1) < 1e-4, (col, dem[col], want)
+for col in ("gamma_sigma", "kappa_sigma", "z_max_sigma_m"):
+    assert 0 < float(dem[col]) < np.inf, (col, dem)
+# Held or refined, the two fits of one run agree within the refined one's sigmas (3 of them).
+for col, key, sig in (("gamma_kg_per_m", "gamma_kg_per_m", "gamma_sigma_kg_per_m"),
+                      ("kappa_n_per_m", "kappa_n_per_m", "kappa_sigma_n_per_m")):
+    assert abs(float(dem[col]) - d[key]) < 3 * d[sig], (col, dem[col], d[key], d[sig])
 # h is the height the contact speed implies (v^2 / 2g), H = h + z_max.
 assert abs(float(dem["h_m"]) - v * v / (2 * 9.81)) < 1e-8 and abs(float(dem["H_m"]) - float(dem["h_m"]) - float(dem["z_max_m"])) < 1e-8, dem
 # The radar run: the bundled drop, 0.2 m at 1.9809 m/s to z_max 0.0909 m (data-samples/README.md;

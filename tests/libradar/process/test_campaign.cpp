@@ -149,13 +149,19 @@ TEST_CASE("Campaign: a DEM run's result and a radar result side by side, each it
   REQUIRE((d.ok() && a.ok()));
   CHECK(d.source == "dem");
   CHECK(a.source == "radar");
-  // Noise-free data of the law itself: kappa within the 1 % the CSV runs above are held to.
+  // Noise-free data of the law itself: kappa within the 1 % the CSV runs above are held to,
+  // the DEM run's impact held at the engine's (its speed exactly result.h5's, no sigma), the
+  // radar run's refined.
   CHECK(std::abs(d.kappa_n_per_m / 3.0 - 1) < 0.01);
-  CHECK(d.kappa_n_per_m == a.kappa_n_per_m);  // one trajectory, one fit, whatever its source
+  CHECK(std::abs(a.kappa_n_per_m / 3.0 - 1) < 0.01);
+  CHECK(d.impact_speed_mps == r.impact.speed_mps);
+  CHECK(d.impact_speed_sigma_mps == 0);
+  CHECK(a.impact_speed_sigma_mps > 0);
   // The DEM run's height from its contact speed, v^2 / 2g (its sphere starts just above the
-  // bed); the radar run's its scene's: both 0.1 m, the former to the speed's 1e-4 relative
-  // error doubled.
-  CHECK(d.h_m == Approx(0.1).epsilon(1e-3));
+  // bed); the radar run's its scene's: both 0.1 m, the former to the contact speed's error
+  // (the free-flight crossing between samples: below 1e-4 relative) doubled.
+  CHECK(d.h_m == Approx(r.impact.speed_mps * r.impact.speed_mps / (2 * o.scene.gravity_mps2)).epsilon(1e-12));
+  CHECK(d.h_m == Approx(0.1).epsilon(2e-4));
   CHECK(a.h_m == Approx(0.1).epsilon(1e-12));
   CHECK(d.H_m == Approx(d.h_m + d.z_max_m).epsilon(1e-12));
   CHECK(std::filesystem::exists(tmp.file("out/result-model.csv")));
@@ -171,9 +177,16 @@ TEST_CASE("Campaign: a DEM run's result and a radar result side by side, each it
   CHECK(s.find("3 run(s), 2 ok (1 radar, 1 dem), 1 failed") != std::string::npos);
   CHECK(s.find("z_max against h (1 radar, 1 dem): not fitted") != std::string::npos);  // 2 points: too few
 
+  // The run's folder moved: its scene found beside its result.h5, not where it was made.
+  std::filesystem::create_directory(tmp.file("moved"));
+  for (const char* f : {"result.h5", "drag_scene.json"}) std::filesystem::rename(tmp.file(f), tmp.file(std::string("moved/") + f));
+  const CampaignRow moved = campaign_result_run(tmp.file("moved/result.h5"), tmp.file("out"), DragFitOptions{});
+  INFO(moved.status);
+  CHECK(moved.ok());
+  CHECK(moved.kappa_n_per_m == d.kappa_n_per_m);
   // A result whose scene is gone: the run fails, named, and keeps its source.
-  std::filesystem::remove(tmp.file("drag_scene.json"));
-  const CampaignRow gone = campaign_result_run(tmp.file("result.h5"), tmp.file("out"), DragFitOptions{});
+  std::filesystem::remove(tmp.file("moved/drag_scene.json"));
+  const CampaignRow gone = campaign_result_run(tmp.file("moved/result.h5"), tmp.file("out"), DragFitOptions{});
   CHECK_FALSE(gone.ok());
   CHECK(gone.source == "dem");
   CHECK(gone.status.find("drag_scene.json") != std::string::npos);
