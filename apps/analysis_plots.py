@@ -147,7 +147,8 @@ def short_names(runs):
         common = os.path.commonpath(folders) if len(names) > 1 and all(folders) else ""
     except ValueError:  # absolute and relative names mixed
         common = ""
-    return [os.path.relpath(n, common) if common else n for n in names]
+    short = [os.path.relpath(n, common) if common else n for n in names]
+    return [os.path.dirname(n) if os.path.basename(n) == "result.h5" and os.path.dirname(n) else n for n in short]
 
 
 def col(runs, key):
