@@ -12,8 +12,8 @@ namespace radar {
 // The result's trajectory as depth below its impact position, the impact as start values, and
 // mass, g and lambda from the recording's scene: `recording` if given, else the result's
 // input_file (or a scene JSON there: a DEM run's, docs/dem.md); an input_file not found as
-// named is looked for relative to the result's folder, then by its name beside the result. DataError naming the file;
-// ProcessingError when the result found no impact.
+// named is looked for relative to the result's folder, then by its name beside the result.
+// DataError naming the file; ProcessingError when the result found no impact.
 PenetrationData penetration_from_result(const std::string& result_path, const std::string& recording = "");
 // The scene penetration_from_result takes mass, g and lambda from (the same rules, the same errors).
 Scene result_scene(const std::string& result_path, const std::string& recording = "");

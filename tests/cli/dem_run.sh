@@ -86,8 +86,9 @@ flying = ~np.isnan(zi)
 assert flying.sum() >= len(t) - 1, zi
 assert np.allclose(zi[flying], np.interp(t[flying], t_run, z_run), atol=2e-7, rtol=0), np.abs(zi[flying] - np.interp(t[flying], t_run, z_run)).max()
 # The settled bed's packing at the first frame, in its bulk (off the walls, the floor and the
-# surface by 4 w, the kernel's reach): the scene's 0.6 expected, the study's 0.63 +- 0.02;
-# a random packing of these soft beads lies in [0.55, 0.66].
+# surface by 4 w, the kernel's reach): 0.596 measured (the nodes' scatter 0.012), the scene's
+# 0.6 expected; any random packing lies between random loose (0.55) and random close (0.64),
+# plus the kernel's 1 % (tests/libradar/dem): [0.55, 0.66].
 rho, z, phi = f["rho_m"][:], f["z_m"][:], f["packing_fraction"][0]
 w = f.attrs["width_m"]
 bulk = phi[np.ix_((z > 4 * w) & (z < surface - 4 * w), rho < scene["container_radius_m"] - 4 * w)]
