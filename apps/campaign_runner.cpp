@@ -123,10 +123,11 @@ CampaignRow campaign_job(const std::string& in, const CampaignJob& job, RunNotes
   CampaignRow row;
   try {
     make_output_dir(dir);
-    if (fs::path(in).extension() == ".csv") {
-      row = campaign_row(penetration_from_csv(in, job.csv_scene), "csv", dir, job.run.drag);
-    } else if (is_result_file(in)) {
-      row = campaign_result_run(in, dir, job.run.drag);
+    DragFitResult fit;
+    const bool csv = fs::path(in).extension() == ".csv";
+    if (csv || is_result_file(in)) {
+      row = csv ? campaign_row(penetration_from_csv(in, job.csv_scene), "csv", dir, job.run.drag, &fit)
+                : campaign_result_run(in, dir, job.run.drag, &fit);
     } else {
       const InputIdentity now = input_identity(in);
       CampaignRunOptions opt = job.run;
@@ -140,11 +141,9 @@ CampaignRow campaign_job(const std::string& in, const CampaignJob& job, RunNotes
       if (opt.redo) fs::remove(f.identity);
       row = campaign_run(in, dir, opt);
       if (row.ok() && opt.redo) write_identity(f.identity, now);
-      if (row.ok()) {
-        const DragFitResult drag = read_drag_group(f.result);
-        notes.accelerating = drag.accelerating_phase, notes.still_moving = drag.stop_time_s < 0;
-      }
+      if (row.ok()) fit = read_drag_group(f.result);
     }
+    if (row.ok()) notes.accelerating = fit.accelerating_phase, notes.still_moving = fit.stop_time_s < 0;
   } catch (const std::exception& e) {
     row.status = std::string("failed: ") + e.what();
   }

@@ -57,7 +57,7 @@ struct RunNotes {
 // One run into its RunFiles: a recording processed and fitted (campaign_run), its stored
 // result reused only when the identity recorded beside it matches the input's now, its /drag
 // read back for the notes; a result file (a DEM run's) or a trajectory CSV fitted (always: it
-// is quick), only its model CSV written.
+// is quick), only its model CSV written, its fit for the notes.
 CampaignRow campaign_job(const std::string& input, const CampaignJob& job, RunNotes& notes);
 
 // The notes of a campaign's runs as lines for stderr (each ending in a newline; "" for none);

@@ -119,7 +119,7 @@ CampaignRow campaign_run(const std::string& recording, const std::string& out_di
 }
 
 CampaignRow campaign_row(const PenetrationData& d, const std::string& source, const std::string& out_dir,
-                         const DragFitOptions& opt) {
+                         const DragFitOptions& opt, DragFitResult* fit_out) {
   CampaignRow row;
   row.run = d.source;
   row.source = source;
@@ -130,13 +130,15 @@ CampaignRow campaign_row(const PenetrationData& d, const std::string& source, co
     fill(row, fit, fit.impact_speed_mps * fit.impact_speed_mps / (2 * d.gravity_mps2));
     write_drag_model_csv(model, fit);
     row.trajectory_csv = file_name(model);
+    if (fit_out) *fit_out = fit;
   } catch (const std::exception& e) {
     row.status = std::string("failed: ") + e.what();
   }
   return row;
 }
 
-CampaignRow campaign_result_run(const std::string& result, const std::string& out_dir, const DragFitOptions& opt) {
+CampaignRow campaign_result_run(const std::string& result, const std::string& out_dir, const DragFitOptions& opt,
+                                DragFitResult* fit) {
   CampaignRow row;
   row.run = result;
   try {
@@ -146,7 +148,7 @@ CampaignRow campaign_result_run(const std::string& result, const std::string& ou
     // for a wrong impact speed (4 % low on the bundled run when refined).
     DragFitOptions o = opt;
     if (row.source == "dem") o.refine_impact = false;
-    row = campaign_row(penetration_from_result(result), row.source, out_dir, o);
+    row = campaign_row(penetration_from_result(result), row.source, out_dir, o, fit);
     if (row.ok() && row.source == "radar") {
       const Scene scene = result_scene(result);
       row.h_m = std::max(0.0, scene.initial_position_m.z() - scene.contact_z_m());

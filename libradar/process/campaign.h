@@ -42,12 +42,14 @@ CampaignRow campaign_run(const std::string& recording, const std::string& out_di
 // exact: refine_impact off), a radar run's refined as analyze drag does. The fall height: a
 // DEM run's is the one its contact speed implies, v^2 / 2g (its sphere starts just above the
 // bed); a radar run's is its scene's release height. Never throws for the run's own faults.
-CampaignRow campaign_result_run(const std::string& result, const std::string& out_dir, const DragFitOptions& opt);
+// `fit`, if given, receives the fit (for the campaign's notes: accelerating, still moving).
+CampaignRow campaign_result_run(const std::string& result, const std::string& out_dir, const DragFitOptions& opt,
+                                DragFitResult* fit = nullptr);
 
 // The drag law on one run's penetration given directly (a trajectory CSV): the row and its
-// model CSV in out_dir.
+// model CSV in out_dir; `fit` as above.
 CampaignRow campaign_row(const PenetrationData& d, const std::string& source, const std::string& out_dir,
-                         const DragFitOptions& opt);
+                         const DragFitOptions& opt, DragFitResult* fit = nullptr);
 
 // A trajectory CSV (trajectory_csv.h) as a penetration: mass, g and lambda from the scene, the
 // contact where the depth first reaches 0, the impact speed from the CSV's speed column or

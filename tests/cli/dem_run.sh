@@ -26,6 +26,10 @@ chmod +x "$tmp/fake"
 run_expecting 1 "the settle run failed (exit 1" "$radar" dem run "$scene" -o "$tmp/r1" --engine "$tmp/fake" -q
 grep -q "ERROR: Illegal fix wall/gran command (fake.cpp:1)$" "$tmp/err" || fail "not the last error line: $(cat "$tmp/err")"
 run_expecting 2 "none: cannot run it" "$radar" dem run "$scene" -o "$tmp/r2" --engine "$tmp/none" -q
+# The same under mpirun (--np 2: the real run below is on one process): two engines started,
+# the error line still found among their output.
+run_expecting 1 "ERROR: Illegal fix wall/gran command (fake.cpp:1)" "$radar" dem run "$scene" -o "$tmp/r3" --engine "$tmp/fake" --np 2 -q
+[[ $(grep -c "^LIGGGHTS (fake)" "$tmp/r3/settle.out") == 2 ]] || fail "--np 2: not two engines: $(cat "$tmp/r3/settle.out")"
 
 # The real run (Debian's liggghts; the README's apt-get line installs it), on one process: a
 # bed this small is faster so (docs/dem.md: MPI's exchanges cost more than they share), and
@@ -188,4 +192,24 @@ check_rows "$tmp/c2/campaign.csv" || fail "campaign of results: $(cat "$tmp/c2/c
 # A campaign that would rewrite one of its runs (drop_h20cm.h5's result is c/drop_h20cm-result.h5): refused.
 expect 2 "" "drop_h20cm-result.h5" -- "$radar" analyze campaign "$tmp/c/drop_h20cm-result.h5" "$tmp/drop_h20cm.h5" -o "$tmp/c" -q
 [[ $(sha256sum <"$tmp/run/result.h5") == "$sum_before" ]] || fail "a campaign rewrote the DEM run's result.h5"
+# The run cut at 40 ms (the sphere stops at 84 ms), its folder moved (its scene found beside
+# it): the campaign says it is still moving at the end of its data, with its name.
+mkdir "$tmp/short" && cp "$tmp/run/drag_scene.json" "$tmp/short/"
+/usr/bin/python3 - "$tmp/run/result.h5" "$tmp/short/result.h5" <<'PY' || fail "cutting the run"
+import sys, h5py, numpy as np
+src, dst = h5py.File(sys.argv[1], "r"), h5py.File(sys.argv[2], "w")
+for k, v in src.attrs.items():
+    dst.attrs[k] = v
+dst.attrs["input_file"] = "elsewhere/drag_scene.json"
+keep = src["trajectory/time_s"][:] < 0.04
+for name, obj in src.items():
+    if name == "trajectory":
+        g = dst.create_group(name)
+        for k, d in obj.items():
+            g[k] = d[:][keep] if d.shape[0] == len(keep) else d[:]
+    elif name != "drag":
+        src.copy(obj, dst, name)
+PY
+"$radar" analyze campaign "$tmp/short" -o "$tmp/c3" -q --no-plots 2>"$tmp/err" || fail "the cut run: $(cat "$tmp/err")"
+grep -q "still moving at the end of their data.*short/result.h5" "$tmp/err" || fail "still moving not said: $(cat "$tmp/err")"
 echo "dem_run: ok"
