@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # radar dem run on the bundled small scene (data-samples/dem_small.json: 3137 beads 60 mm deep,
-# a glass sphere; about 35 s on one core), then the whole chain on that one run (issue 21,
+# a glass sphere; 25-35 s on one core), then the whole chain on that one run (issue 21,
 # item 8): dem fields -> dem cavity -> dem pressure -> analyze drag of RUN/result.h5 ->
 # analyze campaign with the run beside the bundled radar recording, their numbers checked
 # against each other and the scene. Before it: bad scenes exit 2 with one line naming the
