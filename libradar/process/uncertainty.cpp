@@ -26,18 +26,19 @@ using Jacobian = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxReceivers, 3>;
 // same at the rest phase (every path is referred to it), each source scaled by its sigma.
 class ReceiverErrors {
  public:
+  // The misfit's error is per unit of misfit (1 m): scaled once the misfit beyond what the
+  // other sources leave is known.
   ReceiverErrors(const ReceiverCorrection& c, std::complex<double> rest_iq, double rest_time_s, double rest_noise_rad,
-                 double misfit_m, double lambda, double rest_range2)
-      : c_(c), sigma_(constant_sigmas(c)), k_(lambda / (2 * M_PI)), range2_(rest_range2), misfit_(misfit_m),
-        noise_(rest_noise_rad) {
+                 double lambda, double rest_range2)
+      : c_(c), sigma_(constant_sigmas(c)), k_(lambda / (2 * M_PI)), range2_(rest_range2), noise_(rest_noise_rad) {
     const std::complex<double> z = IqCorrector(c)(rest_iq.real(), rest_iq.imag());
     theta_r_ = std::arg(z), amplitude_r_ = std::abs(z);
     grad_r_ = corrected_phase_gradient(c, rest_iq.real(), rest_iq.imag());
     drift_r_ = drift_terms(grad_r_, rest_time_s);
   }
-  // 1-sigma of the rest's absolute path [m].
-  double rest_sigma_m() const {
-    double v = noise_ * noise_ + std::pow(misfit_ / k_, 2);
+  // 1-sigma of the rest's absolute path [m], with a misfit of misfit_m [m].
+  double rest_sigma_m(double misfit_m) const {
+    double v = noise_ * noise_ + std::pow(misfit_m / k_, 2);
     for (std::size_t q = 0; q < kIqConstants; ++q) v += std::pow(grad_r_[q] * sigma_[q], 2);
     for (double d : drift_r_) v += d * d;
     return k_ * std::sqrt(v);
@@ -56,7 +57,7 @@ class ReceiverErrors {
     }
     for (std::size_t q = 0; q < kIqConstants; ++q) err_[q] = k_ * (grad_[q] - grad_r_[q]) * sigma_[q];
     err_[kNoise] = -k_ * noise_;
-    err_[kMisfit] = misfit_;
+    err_[kMisfit] = 1.0;
     const auto drift = drift_terms(grad_, t);
     for (std::size_t j = 0; j < drift.size(); ++j) err_[kDrift + j] = k_ * (drift[j] - drift_r_[j]);
     return err_;
@@ -78,7 +79,7 @@ class ReceiverErrors {
   ReceiverCorrection c_;
   std::array<double, kIqConstants> sigma_, grad_r_{}, grad_{};
   std::array<double, 2 * DcDrift::kMaxDegree> drift_r_{};
-  double k_, range2_, misfit_, noise_, theta_r_ = 0, amplitude_r_ = 0;
+  double k_, range2_, noise_, theta_r_ = 0, amplitude_r_ = 0;
   double last_theta_ = std::numeric_limits<double>::infinity(), last_amplitude_ = 1;
   std::array<double, kSources> err_{};
 };
@@ -106,6 +107,17 @@ std::vector<double> local_misfit2(const std::vector<double>& r2, const std::vect
     out[j] = std::max(0.0, (cum[b] - cum[a] - cum_noise[b] + cum_noise[a]) / double(b - a));
   }
   return out;
+}
+
+// The misfit a model left beyond the noise (misfit_m, its adequacy test's: an RMS per path)
+// that the sources of the budget do not explain (explained2: what they leave in the residuals,
+// the mean square per path), less twice the standard error of a mean square of this much noise
+// (noise2 per path, dof independent residuals: sqrt(2 / dof) of it), so that the noise's own
+// scatter adds nothing: a distortion no source describes (an echo, wandering offsets, a drift
+// the model leaves), carried as a shift of each receiver's rest path [m^2].
+double unexplained_misfit2(double misfit_m, double explained2, double noise2, double dof) {
+  const double scatter = dof > 0 ? noise2 * std::sqrt(2 / dof) : 0.0;
+  return std::max(0.0, misfit_m * misfit_m - explained2 - 2 * scatter);
 }
 
 // The locate's response to the paths: z alone (3 x R, rows x and y zero) or all three.
@@ -143,8 +155,7 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
   for (std::size_t k = 0; k < R; ++k) {
     const double noise = 1 / std::sqrt(2 * in.snr[k] * double(std::max<std::size_t>(in.rest_samples, 1)));
     rest_range2[k] = (r0 - info.geometry.tx).norm() * (r0 - info.geometry.rx[k]).norm();
-    rx.emplace_back(res.iq[k], in.rest_iq[k], in.rest_time_s, noise, in.model_misfit_m, lambda, rest_range2[k]);
-    res.iq[k].rest_path_sigma_m = rx.back().rest_sigma_m();
+    rx.emplace_back(res.iq[k], in.rest_iq[k], in.rest_time_s, noise, lambda, rest_range2[k]);
     rest_path[k] = bistatic_path(r0, info.geometry.tx, info.geometry.rx[k], bed);
   }
   // Each source's height error over the impact fit's window, for the fit's response (only
@@ -154,7 +165,9 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
   std::vector<std::vector<double>> dz(R * kSources + 2, std::vector<double>(w1 - w0));
   tr.position_sigma_m.assign(M, Vec3::Zero());
   Jacobian H(Eigen::Index(R), 3);
+  Eigen::Matrix<double, Eigen::Dynamic, kSources, 0, kMaxReceivers, kSources> E(Eigen::Index(R), kSources);
   std::vector<double> range2(R), model(R), r2(M), noise2(M);
+  double explained2 = 0, noise_only2 = 0;  // what the sources and the noise leave in the residuals, summed over the samples [m^2 per path]
   std::vector<Vec3> gain2(M);  // sum over the receivers of G_k^2: a path error common to all in position
   const double unknowns = in.z_only ? 1.0 : 3.0;
   for (std::size_t j = 0; j < M; ++j) {
@@ -173,10 +186,17 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
       noise2[j] += noise * noise * (double(R) - unknowns) / double(R) / double(R);
       const auto& e = rx[k].at(tr.time_s[j], tr.path_m[j * R + k] - rest_path[k], range2[k]);
       for (std::size_t s = 0; s < kSources; ++s) {
-        var += gk.cwiseAbs2() * e[s] * e[s];
+        if (s != kMisfit) var += gk.cwiseAbs2() * e[s] * e[s];
         if (j >= w0 && j < w1) dz[k * kSources + s][j - w0] = gk.z() * e[s];
+        E(Eigen::Index(k), Eigen::Index(s)) = e[s];
       }
     }
+    // What the sources leave in the residuals (the part of each the locate does not absorb):
+    // the misfit they explain, counted with the noise's.
+    E.col(kNoise).setZero(), E.col(kMisfit).setZero();
+    const double left2 = ((E - H * (G * E)).colwise().squaredNorm()).sum() / double(R);
+    noise_only2 += noise2[j];
+    noise2[j] += left2, explained2 += left2;
     if (in.drift) {  // x, y off by the line's velocity error at 1 sigma: z takes what the paths then say
       const double n2 = H.col(2).squaredNorm(), t = std::clamp(tr.time_s[j], in.drift->start_s, in.drift->stop_s);
       for (int a = 0; a < 2; ++a) {
@@ -192,8 +212,15 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
   // the residuals, the rest moved the position; so each sample's position takes the local
   // misfit times R / (R - unknowns) per path. Over a window of the smoothing's length x 5.
   const std::vector<double> m2 = local_misfit2(r2, noise2, 5 * in.independent);
+  const double excess2 = unexplained_misfit2(in.model_misfit_m, explained2 / double(M), noise_only2 / double(M),
+                                             double(M) / double(in.independent) * (double(R) - unknowns));
+  for (std::size_t k = 0; k < R; ++k) {
+    res.iq[k].rest_path_sigma_m = rx[k].rest_sigma_m(std::sqrt(excess2));
+    for (std::size_t j = 0; j < w1 - w0; ++j) dz[k * kSources + kMisfit][j] *= std::sqrt(excess2);
+  }
   for (std::size_t j = 0; j < M; ++j) {
     Vec3& v = tr.position_sigma_m[j];
+    v += gain2[j] * excess2;
     if (double(R) > unknowns) v += gain2[j] * m2[j] * double(R) / (double(R) - unknowns);
     v = v.cwiseSqrt();
     if (in.z_only) v.head<2>().setConstant(std::numeric_limits<double>::quiet_NaN());

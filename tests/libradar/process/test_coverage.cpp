@@ -178,7 +178,11 @@ void check_coverage(const std::string& name, const Coverage& c, int runs) {
 
 TEST_CASE("Uncertainty: the sigmas of the speed and the heights cover the errors over 400 random runs") {
   constexpr int kRuns = 400;
-  check_coverage("nominal", coverage(kRuns, false)["all"], kRuns);
+  const Coverage c = coverage(kRuns, false)["all"];
+  WARN("speed RMS " << c.speed.rms() << " within 2 " << c.speed.within(2) << " within 3 " << c.speed.within(3)
+                    << "; heights RMS " << c.height.rms() << " within 2 " << c.height.within(2) << " within 3 "
+                    << c.height.within(3));
+  check_coverage("nominal", c, kRuns);
 }
 
 // The same with a bench effect the scene does not declare in a third of the runs: each
