@@ -2,18 +2,19 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include <cstdlib>
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/token_option.h"
 #include "daq/client.h"
 
 namespace radar::app {
 
 Command add_control(CLI::App& root, const std::string&) {
   struct Args {
-    std::string command, host = "127.0.0.1", token;
+    std::string command, host = "127.0.0.1";
     unsigned short port = 5500;
+    TokenArgs token;
   };
   auto a = std::make_shared<Args>();
   CLI::App* app = root.add_subcommand("control", "Send status, start, stop or trigger to `radar serve`");
@@ -22,11 +23,9 @@ Command add_control(CLI::App& root, const std::string&) {
       ->check(CLI::IsMember({"status", "start", "stop", "trigger"}));
   app->add_option("--host", a->host, "server address")->capture_default_str();
   app->add_option("--port", a->port, "server port")->capture_default_str();
-  app->add_option("--token", a->token, "the server's token (default: $RADAR_TOKEN)");
+  add_token_options(app, a->token, "the server's token (beyond loopback needed by every command)");
   return {app, [a] {
-            if (a->token.empty())
-              if (const char* t = std::getenv("RADAR_TOKEN")) a->token = t;
-            const auto reply = nlohmann::json::parse(daq::control(a->host, a->port, a->command, a->token));
+            const auto reply = nlohmann::json::parse(daq::control(a->host, a->port, a->command, given_token(a->token)));
             if (!reply.value("ok", false)) {
               fmt::print(stderr, "radar: error: {}: {}\n", a->command, reply.value("error", reply.dump()));
               return 1;

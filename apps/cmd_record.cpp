@@ -13,6 +13,7 @@
 
 #include "apps/commands.h"
 #include "apps/signals.h"
+#include "apps/token_option.h"
 #include "daq/recorder.h"
 
 namespace radar::app {
@@ -22,7 +23,8 @@ Command add_record(CLI::App& root, const std::string& command_line) {
   CLI::App* app = root.add_subcommand("record", "Record the stream of `radar serve` (HDF5, crash-safe)");
   app->add_option("--host", opt->host, "server address")->capture_default_str();
   app->add_option("--port", opt->port, "server port")->capture_default_str();
-  app->add_option("--token", opt->token, "the server's token (default: $RADAR_TOKEN): lossless reading needs it");
+  auto token = std::make_shared<TokenArgs>();
+  add_token_options(app, *token, "the server's token: lossless reading needs it, and beyond loopback the stream");
   app->add_option("-o,--output", opt->output, "recording to write; with --trigger FILE-001.h5, FILE-002.h5, ...")
       ->required();
   app->add_option("--seconds", opt->seconds, "seconds to record (with --trigger: to listen); 0 = until stopped")
@@ -38,10 +40,9 @@ Command add_record(CLI::App& root, const std::string& command_line) {
   app->add_option("--min-motion", opt->motion.min_motion_s, "seconds of motion that start a drop")->capture_default_str();
   app->add_option("--threshold", opt->motion.threshold_sigma, "motion threshold in noise sigmas")->capture_default_str();
 
-  return {app, [opt, command_line] {
+  return {app, [opt, token, command_line] {
             opt->command_line = command_line;
-            if (opt->token.empty())
-              if (const char* t = std::getenv("RADAR_TOKEN")) opt->token = t;
+            opt->token = given_token(*token);
             // A file size limit (ulimit -f) then fails a write with EFBIG, reported like a
             // full disk, instead of killing the recorder mid-flush.
             std::signal(SIGXFSZ, SIG_IGN);

@@ -9,6 +9,7 @@
 #include "apps/commands.h"
 #include "apps/resources.h"
 #include "apps/signals.h"
+#include "apps/token_option.h"
 #include "daq/comedi_source.h"
 #include "daq/dashboard.h"
 #include "daq/network_source.h"
@@ -29,6 +30,8 @@ struct ServeArgs {
     return o;
   }();
   daq::DashboardOptions dashboard;
+  TokenArgs token;
+  double queue_mb = 256;
   double block_ms = 10;
   bool fast = false;
   std::uint64_t seed = 0;
@@ -54,7 +57,7 @@ std::unique_ptr<daq::Source> open_source(const ServeArgs& a, const CLI::Option* 
   if (!a.comedi.empty()) return daq::open_comedi(a.comedi, a.comedi_config);
   if (!a.network.empty()) {
     const auto [host, port] = host_port(a.network);
-    return std::make_unique<daq::NetworkSource>(host, port);
+    return std::make_unique<daq::NetworkSource>(host, port, 5.0, a.server.token);
   }
   const std::string scene = a.simulate.empty() ? share_path("data-samples/drop_h20cm.json") : a.simulate;
   SimOptions opt = load_sim_scene(scene);
@@ -92,7 +95,25 @@ Command add_serve(CLI::App& root, const std::string&) {
   comedi_config->needs(comedi);
   app->add_option("--port", a->server.port, "TCP port to listen on (0 = any free port, printed)")->capture_default_str();
   app->add_option("--bind", a->server.bind_address, "address to listen on; beyond loopback needs --token")->capture_default_str();
-  app->add_option("--token", a->server.token, "token for start/stop/trigger/lossless (default: $RADAR_TOKEN)");
+  add_token_options(app, a->token, "token for start/stop/trigger/lossless, and beyond loopback for everything");
+  app->add_flag("--token-on-loopback", [a](std::int64_t) { a->server.trust_loopback = a->dashboard.trust_loopback = false; },
+                "loopback clients too need the token to read the stream, status and the dashboard (a shared machine)");
+  app->add_option("--allowed-host", a->dashboard.allowed_hosts,
+                  "dashboard: one more name a browser may reach it by (the Host header), beyond its own");
+  app->add_option("--handshake", a->server.handshake_s, "seconds a client has to show its token, [0.05, 60]")
+      ->capture_default_str();
+  app->add_option("--idle-timeout", a->server.idle_timeout_s,
+                  "seconds a client may take nothing while data waits before it is closed, [0.1, 3600]")
+      ->capture_default_str();
+  app->add_option("--max-per-address", a->server.max_per_address,
+                  "connections at once from one address beyond loopback, [1, 1000]")
+      ->capture_default_str();
+  app->add_option("--reserved-clients", a->server.reserved_clients,
+                  "slots beyond --max-clients for clients that show the token, [0, 100]")
+      ->capture_default_str();
+  app->add_option("--queue-mb", a->queue_mb,
+                  "MiB of blocks the network thread may lag behind the source before blocks are dropped, [1, 65536]")
+      ->capture_default_str();
   app->add_option("--client-queue", a->server.client_queue_blocks,
                   "blocks queued per client: beyond, a device's slow client loses blocks, a replay or the simulator "
                   "waits for its lossless clients")
@@ -121,8 +142,9 @@ Command add_serve(CLI::App& root, const std::string&) {
   return {app, [a, seed, dashboard] {
             require(a->block_ms > 0 && a->block_ms <= 1000, "--block-ms", a->block_ms, "in (0, 1000] ms");
             if (!a->iq_from.empty()) a->dashboard.model.tracker.initial_iq = read_iq_corrections(a->iq_from);
-            if (a->server.token.empty())
-              if (const char* t = std::getenv("RADAR_TOKEN")) a->server.token = t;
+            a->server.token = given_token(a->token);
+            require(a->queue_mb >= 1 && a->queue_mb <= 65536, "--queue-mb", a->queue_mb, "in [1, 65536] MiB");
+            a->server.network_queue_bytes = static_cast<std::size_t>(a->queue_mb * (1 << 20));
             // Signals are blocked before any thread exists (the source's, the server's).
             std::atomic<daq::Server*> running{nullptr};
             StopOnSignals signals([&running] {
@@ -133,6 +155,8 @@ Command add_serve(CLI::App& root, const std::string&) {
             if (dashboard->count()) {
               daq::DashboardOptions& d = a->dashboard;
               d.bind_address = a->server.bind_address, d.token = a->server.token;
+              d.handshake_s = a->server.handshake_s, d.idle_timeout_s = a->server.idle_timeout_s;
+              d.max_per_address = std::min<std::size_t>(a->server.max_per_address, 256);  // its own range
               d.stream_host = loopback_for(a->server.bind_address), d.stream_port = server.port();
               dash = std::make_unique<daq::Dashboard>(d, [&server] { return server.status().json(); });
             }

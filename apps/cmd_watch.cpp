@@ -7,6 +7,7 @@
 
 #include "apps/commands.h"
 #include "apps/signals.h"
+#include "apps/token_option.h"
 #include "daq/watch.h"
 #include "libradar/files/result_file.h"
 
@@ -21,11 +22,14 @@ Command add_watch(CLI::App& root, const std::string&) {
       ->capture_default_str();
   app->add_option("--refresh", opt->refresh_s, "redraw every S seconds")->capture_default_str();
   app->add_flag("--plain", opt->plain, "one status line per refresh instead of the live view (logs, tests)");
+  auto token = std::make_shared<TokenArgs>();
+  add_token_options(app, *token, "the server's token: beyond loopback the stream needs it");
   auto iq_from = std::make_shared<std::string>();
   app->add_option("--iq-from", *iq_from,
                   "a result (radar process) of this setup whose IQ corrections the first drop reuses, if its rest point "
                   "is on their circle: located at once instead of after ~0.1 s of its own fit");
-  return {app, [opt, iq_from] {
+  return {app, [opt, iq_from, token] {
+            opt->token = given_token(*token);
             if (!iq_from->empty()) opt->tracker.initial_iq = read_iq_corrections(*iq_from);
             opt->validate();
             std::atomic<bool> stop{false};

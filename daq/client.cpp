@@ -79,6 +79,8 @@ StreamClient::StreamClient(const std::string& host, unsigned short port, double 
   if (!m.run_for(timeout_s, result)) throw DataError(m.peer, fmt::format("no connection within {} s", timeout_s));
   if (result) throw DataError(m.peer, "cannot connect: " + result.message());
   m.socket.set_option(tcp::no_delay(true), ec);
+  // First of all: beyond loopback a server sends nothing, not even its hello, before it.
+  if (!token.empty()) send_control("auth", token);
   if (reading != Reading::Default) {
     send_control(reading == Reading::Lossless ? "lossless" : "lossy", token);
     m.reading_reply_due = true;
@@ -135,7 +137,7 @@ void StreamClient::send_control(const std::string& command, const std::string& t
 std::string control(const std::string& host, unsigned short port, const std::string& command, const std::string& token,
                     double timeout_s) {
   // Lossy: a command's connection must not hold a replay back while it waits for the reply.
-  StreamClient client(host, port, timeout_s, Reading::Lossy);
+  StreamClient client(host, port, timeout_s, Reading::Lossy, token);
   client.send_control(command, token);
   Block block;
   std::string text;

@@ -19,7 +19,8 @@ class StreamClient {
   // Connects and reads the hello within timeout_s; DataError naming host:port otherwise. A
   // `reading` other than Default is declared at once, before the hello is read, so that the
   // server knows it before the first block; its reply is taken by next(), not returned (see
-  // reading_refused()).
+  // reading_refused()). A token is shown first of all (`auth`): a server beyond loopback
+  // sends nothing before it.
   StreamClient(const std::string& host, unsigned short port, double timeout_s = 5.0, Reading reading = Reading::Default,
                const std::string& token = "");
   ~StreamClient();

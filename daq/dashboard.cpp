@@ -5,6 +5,7 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <unistd.h>
 
 #include <ctime>
@@ -14,6 +15,7 @@
 #include <mutex>
 #include <thread>
 
+#include "daq/auth.h"
 #include "daq/client.h"
 #include "daq/protocol.h"
 #include "daq/recorder.h"
@@ -36,6 +38,12 @@ constexpr std::size_t kMaxQueuedMessages = 64;  // replies too: a viewer that se
 constexpr std::size_t kMaxCommandBytes = 4096;
 constexpr auto kServerStatusPeriod = std::chrono::milliseconds(500);
 
+std::chrono::steady_clock::duration seconds(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+}
+
+std::string_view sv(beast::string_view s) { return {s.data(), s.size()}; }
+
 std::int64_t unix_now_ns() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
@@ -47,6 +55,14 @@ void DashboardOptions::validate() const {
   require(stream_port >= 1, "dashboard.stream_port", stream_port, "in [1, 65535]");
   require(refresh_s >= 0.01 && refresh_s <= 10, "dashboard.refresh_s", refresh_s, "in [0.01, 10] s");
   require(max_viewers >= 1 && max_viewers <= 256, "dashboard.max_viewers", double(max_viewers), "in [1, 256]");
+  require(reserved_viewers <= 64, "dashboard.reserved_viewers", double(reserved_viewers), "in [0, 64]");
+  require(max_per_address >= 1 && max_per_address <= 256, "dashboard.max_per_address", double(max_per_address), "in [1, 256]");
+  require(handshake_s >= 0.05 && handshake_s <= 60, "dashboard.handshake_s", handshake_s, "in [0.05, 60] s");
+  require(idle_timeout_s >= 0.1 && idle_timeout_s <= 3600, "dashboard.idle_timeout_s", idle_timeout_s, "in [0.1, 3600] s");
+  if (!trust_loopback && token.empty())
+    throw ConfigError("dashboard.token: required when loopback is not trusted (trust_loopback = false)");
+  for (const std::string& h : allowed_hosts)
+    if (host_name_of(h).empty()) throw ConfigError("dashboard.allowed_hosts: an empty name");
   if (record_dir.empty()) throw ConfigError("dashboard.record_dir: must name a directory");
   model.validate();
 }
@@ -54,10 +70,24 @@ void DashboardOptions::validate() const {
 struct Dashboard::Impl {
   class Viewer;
   class HttpSession;
+  // One connection's place among the limits, shared by its HTTP session and its viewer.
+  struct Slot {
+    Impl& d;
+    std::string address;
+    bool loopback = false;
+    bool holder = false;  // a request of it showed the token
+    bool fresh = true;    // no request yet: the oldest fresh one makes room for a newcomer
+    std::function<void()> close;
+    Slot(Impl& dash, std::string a) : d(dash), address(std::move(a)), loopback(is_loopback_address(address)) {
+      d.slots.push_back(this);
+    }
+    ~Slot() { d.slots.remove(this); }
+  };
 
   DashboardOptions opt;
   std::function<std::string()> server_status;
-  std::size_t connections = 0;  // the network thread's: HTTP sessions and viewers (before io: they outlive it)
+  std::vector<std::string> own_names;  // what a Host header may name
+  std::list<Slot*> slots;  // the network thread's: every connection (before io: they outlive it)
   asio::io_context io;
   tcp::acceptor acceptor{io};
   asio::steady_timer tick_timer{io};
@@ -79,11 +109,14 @@ struct Dashboard::Impl {
   std::int64_t recording_started_ns = 0;
   json last_recording;
 
-  Impl(const DashboardOptions& o, std::function<std::string()> status) : opt(o), server_status(std::move(status)) {}
+  Impl(const DashboardOptions& o, std::function<std::string()> status)
+      : opt(o), server_status(std::move(status)), own_names(own_host_names(o.bind_address, o.allowed_hosts)) {}
 
   void run_stream();
   void tick();
   std::string refuse(const http::request<http::string_body>& req) const;
+  std::string refuse_viewer(const http::request<http::string_body>& req, Slot& slot) const;
+  bool room_for(const tcp::socket& s);
   json command(const std::string& text);
   json start_recording();
   json recording_json();
@@ -92,12 +125,16 @@ struct Dashboard::Impl {
 
 class Dashboard::Impl::Viewer : public std::enable_shared_from_this<Viewer> {
  public:
-  Viewer(Impl& d, tcp::socket s) : d_(d), ws_(std::move(s)) { ++d_.connections; }
-  ~Viewer() { --d_.connections; }
+  Viewer(Impl& d, tcp::socket s, std::shared_ptr<Slot> slot) : d_(d), ws_(std::move(s)), slot_(std::move(slot)) {}
   bool needs_history = true;  // the next message must carry the whole state
 
   void accept(http::request<http::string_body> req) {
-    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    // Pings at half the idle timeout, answered by any browser: what stays silent is gone.
+    websocket::stream_base::timeout timeouts{};
+    timeouts.handshake_timeout = seconds(d_.opt.handshake_s);
+    timeouts.idle_timeout = seconds(d_.opt.idle_timeout_s);
+    timeouts.keep_alive_pings = true;
+    ws_.set_option(timeouts);
     ws_.read_message_max(kMaxCommandBytes);
     ws_.text(true);
     ws_.async_accept(req, [self = shared_from_this()](beast::error_code ec) {
@@ -141,19 +178,26 @@ class Dashboard::Impl::Viewer : public std::enable_shared_from_this<Viewer> {
   }
   Impl& d_;
   websocket::stream<beast::tcp_stream> ws_;
+  std::shared_ptr<Slot> slot_;
   beast::flat_buffer in_;
   std::deque<Message> queue_;
 };
 
 class Dashboard::Impl::HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
-  HttpSession(Impl& d, tcp::socket s) : d_(d), stream_(std::move(s)) { ++d_.connections; }
-  ~HttpSession() { --d_.connections; }
+  HttpSession(Impl& d, tcp::socket s) : d_(d), stream_(std::move(s)) {
+    beast::error_code ec;
+    const auto ep = stream_.socket().remote_endpoint(ec);
+    slot_ = std::make_shared<Slot>(d, ec ? "?" : ep.address().to_string());
+  }
   void read() {
+    slot_->close = [w = weak_from_this()] {
+      if (const auto self = w.lock()) self->stream_.close();
+    };
     parser_.emplace();
     parser_->header_limit(8192);
     parser_->body_limit(kMaxCommandBytes);
-    stream_.expires_after(std::chrono::seconds(30));
+    stream_.expires_after(seconds(d_.opt.handshake_s));
     http::async_read(stream_, buffer_, *parser_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
       if (ec) return self->shutdown();  // closed, timed out, or not HTTP
       self->on_request(self->parser_->release());
@@ -162,17 +206,26 @@ class Dashboard::Impl::HttpSession : public std::enable_shared_from_this<HttpSes
 
  private:
   void on_request(http::request<http::string_body> req) {
+    slot_->fresh = false;
     if (const std::string why = d_.refuse(req); !why.empty()) return respond(req, http::status::forbidden, "text/plain", why + "\n");
-    if (websocket::is_upgrade(req) && req.target() == "/ws") {
+    if (const std::string why = d_.refuse_viewer(req, *slot_); !why.empty())
+      return respond(req, why.rfind("too many", 0) == 0 ? http::status::service_unavailable : http::status::unauthorized,
+                     "text/plain", why + "\n");
+    const auto path = target_path(sv(req.target()));
+    if (websocket::is_upgrade(req) && path == "/ws") {
       stream_.expires_never();
-      return std::make_shared<Viewer>(d_, stream_.release_socket())->accept(std::move(req));
+      return std::make_shared<Viewer>(d_, stream_.release_socket(), slot_)->accept(std::move(req));
     }
-    const auto target = req.target();
     if (req.method() != http::verb::get && req.method() != http::verb::head)
       return respond(req, http::status::method_not_allowed, "text/plain", "only GET\n");
-    if (target == "/" || target.starts_with("/?") || target == "/index.html")
-      return respond(req, http::status::ok, "text/html; charset=utf-8", kDashboardPage);
-    if (target != "/api/state")
+    if (path == "/" || path == "/index.html") {
+      // The token of the address bar goes to a cookie: the page drops it from the address
+      // (history.replaceState), and a reload still shows it.
+      const std::string given = request_token(sv(req.target()), "", "");
+      return respond(req, http::status::ok, "text/html; charset=utf-8", kDashboardPage,
+                     !given.empty() && tokens_equal(given, d_.opt.token) ? percent_encoded(given) : "");
+    }
+    if (path != "/api/state")
       return respond(req, http::status::not_found, "text/plain", "not found: / (the page), /api/state (JSON), /ws (WebSocket)\n");
     std::unique_lock<std::mutex> lock(d_.m);
     json j = d_.model ? d_.model->full(unix_now_ns()) : json{{"type", "history"}, {"stream", nullptr}};
@@ -181,11 +234,14 @@ class Dashboard::Impl::HttpSession : public std::enable_shared_from_this<HttpSes
     lock.unlock();
     respond(req, http::status::ok, "application/json", j.dump());
   }
-  void respond(const http::request<http::string_body>& req, http::status status, const char* type, std::string body) {
+  void respond(const http::request<http::string_body>& req, http::status status, const char* type, std::string body,
+               const std::string& cookie_token = "") {
     auto res = std::make_shared<http::response<http::string_body>>(status, req.version());
     res->set(http::field::server, "radar serve");
     res->set(http::field::content_type, type);
     res->set(http::field::cache_control, "no-store");
+    if (!cookie_token.empty())
+      res->set(http::field::set_cookie, "radar_token=" + cookie_token + "; Path=/; HttpOnly; SameSite=Strict");
     res->keep_alive(req.keep_alive() && status == http::status::ok);
     if (req.method() != http::verb::head) res->body() = std::move(body);
     res->prepare_payload();
@@ -200,39 +256,65 @@ class Dashboard::Impl::HttpSession : public std::enable_shared_from_this<HttpSes
   }
   Impl& d_;
   beast::tcp_stream stream_;
+  std::shared_ptr<Slot> slot_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
 };
 
-// Another site's page in the lab's browser can reach a loopback server too. Bound to
-// loopback, the Host must name loopback (a DNS name rebound to 127.0.0.1 does not), and a
-// browser's WebSocket must come from this page (its Origin), or its commands would be
-// another site's.
+// Another site's page in the lab's browser can reach the server too, on any bind: a DNS
+// name of that site rebound to this machine's address. The Host must be one of this
+// server's own names (or a loopback literal), and a request's Origin that Host, or its
+// commands would be another site's.
 std::string Dashboard::Impl::refuse(const http::request<http::string_body>& req) const {
   const std::string host(req[http::field::host]);
-  boost::system::error_code ec;
-  if (asio::ip::make_address(opt.bind_address, ec).is_loopback()) {
-    std::string name = host.substr(0, host.rfind(':') == std::string::npos || host.back() == ']' ? host.size() : host.rfind(':'));
-    if (name.size() > 1 && name.front() == '[') name = name.substr(1, name.size() - 2);
-    const auto address = asio::ip::make_address(name, ec);
-    if (name != "localhost" && (ec || !address.is_loopback()))
-      return fmt::format("Host '{}': this dashboard answers to loopback addresses only", host);
-  }
+  const std::string name = host_name_of(host);
+  if (!is_loopback_address(name) && !std::binary_search(own_names.begin(), own_names.end(), name))
+    return fmt::format("Host '{}': this dashboard answers to its own names only ({}; --allowed-host adds one)", host,
+                       fmt::join(own_names, ", "));
   const auto origin = req.find(http::field::origin);
-  if (websocket::is_upgrade(req) && origin != req.end() && std::string(origin->value()) != "http://" + host)
-    return fmt::format("Origin '{}': the WebSocket is for this dashboard's own page (http://{})", std::string(origin->value()), host);
+  if (origin != req.end() && std::string(origin->value()) != "http://" + host && std::string(origin->value()) != "https://" + host)
+    return fmt::format("Origin '{}': this dashboard is for its own page (http://{})", std::string(origin->value()), host);
   return {};
+}
+
+// The token, beyond loopback, for the page, its state and its WebSocket alike; and a slot.
+std::string Dashboard::Impl::refuse_viewer(const http::request<http::string_body>& req, Slot& slot) const {
+  if (!opt.token.empty() && !slot.holder) {
+    const std::string given = request_token(sv(req.target()), sv(req[http::field::cookie]), sv(req[http::field::authorization]));
+    slot.holder = !given.empty() && tokens_equal(given, opt.token);
+  }
+  if (!opt.token.empty() && !slot.holder && !(opt.trust_loopback && slot.loopback))
+    return "this dashboard needs its token: open it once as http://HOST:PORT/?token=... (docs/dashboard.md)";
+  const auto anonymous = std::count_if(slots.begin(), slots.end(), [](const Slot* s) { return !s->holder; });
+  if (!slot.holder && std::size_t(anonymous) > opt.max_viewers)
+    return fmt::format("too many viewers (at most {} without the token)", opt.max_viewers);
+  return {};
+}
+
+// Whether a new connection may have a slot: beyond the limits, the oldest connection that has
+// sent no request yet makes room, so that idle sockets cannot keep anyone out.
+bool Dashboard::Impl::room_for(const tcp::socket& s) {
+  beast::error_code ec;
+  const std::string address = s.remote_endpoint(ec).address().to_string();
+  if (ec) return false;
+  if (!is_loopback_address(address) &&
+      std::size_t(std::count_if(slots.begin(), slots.end(), [&](const Slot* x) { return x->address == address; })) >=
+          opt.max_per_address)
+    return false;
+  if (slots.size() < opt.max_viewers + opt.reserved_viewers) return true;
+  const auto oldest = std::find_if(slots.begin(), slots.end(), [](const Slot* x) { return x->fresh && x->close; });
+  if (oldest == slots.end()) return false;
+  (*oldest)->fresh = false;
+  (*oldest)->close();
+  return true;
 }
 
 void Dashboard::Impl::accept() {
   acceptor.async_accept([this](beast::error_code ec, tcp::socket socket) {
     if (!acceptor.is_open()) return;
     if (!ec) {
-      if (connections >= opt.max_viewers) {
-        socket.close(ec);  // beyond max_viewers: refused, the others keep their share
-      } else {
-        std::make_shared<HttpSession>(*this, std::move(socket))->read();
-      }
+      if (!room_for(socket)) socket.close(ec);  // refused: the others keep their share
+      else std::make_shared<HttpSession>(*this, std::move(socket))->read();
     }
     accept();
   });
@@ -245,7 +327,7 @@ void Dashboard::Impl::run_stream() {
   std::string text;
   while (!stopping) {
     try {
-      StreamClient client(opt.stream_host, opt.stream_port, 5.0, Reading::Lossy);  // a viewer: never holds a replay back
+      StreamClient client(opt.stream_host, opt.stream_port, 5.0, Reading::Lossy, opt.token);  // a viewer: never holds a replay back
       {
         std::lock_guard<std::mutex> lock(m);
         model = std::make_unique<DashboardModel>(opt.model, client.info(), client.peer());
@@ -346,7 +428,7 @@ json Dashboard::Impl::command(const std::string& text) {
     reply.update({{"ok", false}, {"error", "the server is stopping"}});
   } else if (cmd != "trigger" && cmd != "record_start" && cmd != "record_stop") {
     reply.update({{"ok", false}, {"error", fmt::format("unknown command '{}' (trigger, record_start, record_stop)", cmd)}});
-  } else if (!opt.token.empty() && (!j.contains("token") || !j["token"].is_string() || j["token"] != opt.token)) {
+  } else if (!opt.token.empty() && (!j.contains("token") || !j["token"].is_string() || !tokens_equal(j["token"].get<std::string>(), opt.token))) {
     reply.update({{"ok", false}, {"error", fmt::format("'{}' needs the server's token (open the page with ?token=...)", cmd)}});
   } else {
     std::lock_guard<std::mutex> lock(m);

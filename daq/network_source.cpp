@@ -16,9 +16,9 @@ constexpr double kPoll_s = 0.2;  // how often a waiting next() looks at stop()
 
 }  // namespace
 
-NetworkSource::NetworkSource(const std::string& host, unsigned short port, double stall_timeout_s)
-    : host_(host), port_(port), stall_timeout_s_(stall_timeout_s),
-      client_(std::make_unique<StreamClient>(host, port)), info_(client_->info()) {
+NetworkSource::NetworkSource(const std::string& host, unsigned short port, double stall_timeout_s, const std::string& token)
+    : host_(host), token_(token), port_(port), stall_timeout_s_(stall_timeout_s),
+      client_(std::make_unique<StreamClient>(host, port, 5.0, Reading::Default, token)), info_(client_->info()) {
   info_.source = fmt::format("network:{}:{} ({})", host, port, info_.source);
 }
 
@@ -27,7 +27,7 @@ void NetworkSource::reconnect() {
   while (!stopped_) {
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
     try {
-      auto c = std::make_unique<StreamClient>(host_, port_);
+      auto c = std::make_unique<StreamClient>(host_, port_, 5.0, Reading::Default, token_);
       if (!same_stream(c->info(), info_))
         throw DataError(c->peer(), "came back with another stream (rate, receivers, sample type or scale changed)");
       client_ = std::move(c);

@@ -12,8 +12,9 @@ namespace radar::daq {
 
 class NetworkSource : public Source {
  public:
-  // Connects at once (DataError naming HOST:PORT when the front end is not there).
-  NetworkSource(const std::string& host, unsigned short port, double stall_timeout_s = 5.0);
+  // Connects at once (DataError naming HOST:PORT when the front end is not there). A token
+  // is shown to the front end on every connection (ni_frontend.py streams to no one without).
+  NetworkSource(const std::string& host, unsigned short port, double stall_timeout_s = 5.0, const std::string& token = "");
   const StreamInfo& info() const override { return info_; }
   // Passes the front end's blocks through, sequence and first_index counted on from where
   // they were, so samples lost on the link show downstream as a gap. A lost or stalled link
@@ -31,7 +32,7 @@ class NetworkSource : public Source {
  private:
   void reconnect();
   void renumber(Block& b);
-  std::string host_;
+  std::string host_, token_;
   unsigned short port_;
   double stall_timeout_s_;
   std::unique_ptr<StreamClient> client_;

@@ -12,6 +12,7 @@
 #include <list>
 #include <thread>
 
+#include "daq/auth.h"
 #include "daq/protocol.h"
 #include "libradar/base/errors.h"
 
@@ -25,7 +26,6 @@ using FramePtr = std::shared_ptr<const std::vector<std::uint8_t>>;
 namespace proto = protocol;
 
 constexpr std::size_t kWriteBatch = 64;           // frames per gathered write
-constexpr std::size_t kOverloadFrames = 100000;   // posted to the network thread, not yet fanned out
 // After the end, a client that has not taken a byte for this long is closed; one that reads
 // on gets the rest of its queue, however long that takes (its queue is bounded).
 constexpr auto kEndGrace = std::chrono::seconds(2);
@@ -45,9 +45,15 @@ FramePtr json_frame(proto::FrameType type, const json& j) {
   return std::make_shared<const std::vector<std::uint8_t>>(proto::encode_json(type, j.dump()));
 }
 
+std::chrono::steady_clock::duration seconds(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(s));
+}
+
 struct Client {
   tcp::socket socket;
-  std::string peer;
+  std::string peer, address;
+  bool loopback = false;
+  asio::steady_timer handshake;  // the `auth` deadline of a pending client
   std::deque<FramePtr> queue;
   std::vector<FramePtr> in_flight;
   std::uint64_t sent = 0, dropped = 0, unreported_blocks = 0, unreported_samples = 0;
@@ -58,13 +64,18 @@ struct Client {
   std::size_t pending_replies = 0;
   bool closing = false;      // an end frame is queued: close once it is written
   bool read_paused = false;  // kMaxPendingReplies replies wait to be written
-  bool counted = false;      // one of the max_clients (not refused)
+  bool counted = false;      // admitted: one of max_clients + reserved_clients
+  bool pending = false;      // waits for its `auth`: sent nothing yet, reads only that
+  bool holder = false;       // showed the token
   bool lossless = false;     // a source without a clock waits for it (docs/daq.md)
+  std::chrono::steady_clock::time_point write_started;  // of the write in flight (the idle timeout)
   std::uint64_t malformed() const { return unexpected + decoder.malformed(); }
-  explicit Client(tcp::socket s) : socket(std::move(s)) {
+  Client(tcp::socket s, asio::io_context& io) : socket(std::move(s)), handshake(io) {
     boost::system::error_code ec;
     const auto ep = socket.remote_endpoint(ec);
-    peer = ec ? "?" : fmt::format("{}:{}", ep.address().to_string(), ep.port());
+    address = ec ? "?" : ep.address().to_string();
+    loopback = !ec && is_loopback_address(address);
+    peer = ec ? "?" : fmt::format("{}:{}", address, ep.port());
   }
 };
 using ClientPtr = std::shared_ptr<Client>;
@@ -82,6 +93,14 @@ void validate_bind(const std::string& prefix, const std::string& bind_address, c
 
 void ServerOptions::validate() const {
   validate_bind("serve", bind_address, token);
+  if (!trust_loopback && token.empty())
+    throw ConfigError("serve.token: required when loopback is not trusted (trust_loopback = false)");
+  require(reserved_clients <= 100, "serve.reserved_clients", double(reserved_clients), "in [0, 100]");
+  require(max_per_address >= 1 && max_per_address <= 1000, "serve.max_per_address", double(max_per_address), "in [1, 1000]");
+  require(handshake_s >= 0.05 && handshake_s <= 60, "serve.handshake_s", handshake_s, "in [0.05, 60] s");
+  require(idle_timeout_s >= 0.1 && idle_timeout_s <= 3600, "serve.idle_timeout_s", idle_timeout_s, "in [0.1, 3600] s");
+  require(network_queue_bytes >= (std::size_t(1) << 20) && network_queue_bytes <= (std::size_t(64) << 30),
+          "serve.network_queue_bytes", double(network_queue_bytes), "in [1 MiB, 64 GiB]");
   require(client_queue_blocks >= 1 && client_queue_blocks <= 100000, "serve.client_queue_blocks",
           double(client_queue_blocks), "in [1, 100000]");
   require(max_clients >= 1 && max_clients <= 1000, "serve.max_clients", double(max_clients), "in [1, 1000]");
@@ -93,13 +112,15 @@ std::string ServerStatus::json() const {
   for (const ClientStats& c : clients)
     clients_json.push_back({{"peer", c.peer}, {"sent_blocks", c.sent_blocks}, {"dropped_blocks", c.dropped_blocks},
                             {"malformed_frames", c.malformed_frames}, {"queued_blocks", c.queued_blocks},
-                            {"lossless", c.lossless}});
+                            {"lossless", c.lossless}, {"token", c.token}});
   return nlohmann::json{{"ok", true},           {"source", source},
                         {"state", source_state}, {"streaming", streaming},
                         {"blocks", blocks},       {"samples", samples},
                         {"discarded_blocks", discarded_blocks}, {"overload_blocks", overload_blocks},
                         {"malformed_frames", malformed_frames}, {"closed_clients", closed_clients},
-                        {"refused_clients", refused_clients}, {"accept_errors", accept_errors},
+                        {"refused_clients", refused_clients}, {"idle_clients", idle_clients},
+                        {"pending_clients", pending_clients}, {"network_queue_bytes", network_queue_bytes},
+                        {"accept_errors", accept_errors},
                         {"source_error", source_error}, {"clients", clients_json}}
       .dump();
 }
@@ -109,19 +130,21 @@ struct Server::Impl {
   ServerOptions opt;
   asio::io_context io;
   tcp::acceptor acceptor{io};
-  asio::steady_timer end_timer{io}, accept_timer{io};
+  asio::steady_timer end_timer{io}, accept_timer{io}, idle_timer{io};
   FramePtr hello;
   std::list<ClientPtr> clients;
   std::atomic<bool> streaming{true}, ended{false}, running{false};
   std::atomic<std::uint64_t> blocks{0}, samples{0}, discarded{0}, overload{0}, posted{0}, malformed_total{0};
-  std::uint64_t closed_clients = 0, refused_clients = 0, accept_errors = 0;  // the network thread's
+  std::atomic<std::size_t> posted_bytes{0};
+  std::uint64_t closed_clients = 0, refused_clients = 0, idle_clients = 0, accept_errors = 0;  // the network thread's
   std::string source_error;                                                  // the network thread's
   proto::EndInfo end_info;                                                   // the network thread's, once ended
   // A source without a clock waits for its lossless clients: the acquisition posts a block only
   // while posted + lossless_backlog < client_queue_blocks, so no lossless queue ever overflows.
   bool waits = false;
   std::atomic<std::size_t> lossless_backlog{0};  // the longest lossless client's queue (network thread's)
-  std::size_t accepted = 0;  // clients within max_clients, connected now
+  std::size_t accepted = 0;  // clients admitted (within max_clients + reserved_clients), connected now
+  std::size_t pending = 0;   // clients waiting for their `auth`
   std::thread acquisition;
   std::mutex start_mutex;
   std::condition_variable start_wake;
@@ -138,32 +161,92 @@ struct Server::Impl {
         });
         return;
       }
-      auto c = std::make_shared<Client>(std::move(socket));
+      auto c = std::make_shared<Client>(std::move(socket), io);
       c->socket.set_option(tcp::no_delay(true), ec);
       clients.push_back(c);
-      const bool refused = !ended && accepted >= opt.max_clients;
-      if (!ended && !refused) c->counted = true, ++accepted;
-      // Without a token anyone here may drive the server, and every client is waited for;
-      // with one, a client must show it to hold the source back (the `lossless` command).
-      c->lossless = waits && opt.token.empty();
-      if (ended || refused) {
-        if (refused) ++refused_clients;
-        proto::EndInfo refusal{fmt::format("too many clients (at most {})", opt.max_clients)};
-        end_client(c, ended ? end_info : refusal);
-      } else {
-        c->queue.push_back(hello);
-        write(c);
-        // Reading starts before acquisition may: on a server with a token, a `lossless` sent at
-        // once is read within the first client_queue_blocks blocks, or their loss is a gap.
-        read(c);
-      }
-      if (accepted >= opt.wait_for_clients) {
-        std::lock_guard<std::mutex> lock(start_mutex);
-        start_allowed = true;
-        start_wake.notify_all();
-      }
+      if (ended) end_client(c, end_info);
+      else if (!c->loopback && connections_from(c->address) > opt.max_per_address)
+        refuse(c, fmt::format("too many connections from {} (at most {})", c->address, opt.max_per_address));
+      else if (needs_token(*c)) wait_for_auth(c);
+      else if (accepted < opt.max_clients) admit(c);
+      // Every anonymous slot taken: a token holder (its `auth` comes first) may still have one.
+      else if (!opt.token.empty() && opt.reserved_clients > 0) wait_for_auth(c);
+      else refuse(c, too_many());
+      // Reading starts before acquisition may: on a server with a token, a `lossless` sent at
+      // once is read within the first client_queue_blocks blocks, or their loss is a gap.
+      if (!c->closing) read(c);
       accept();
     });
+  }
+
+  bool needs_token(const Client& c) const { return !opt.token.empty() && !(opt.trust_loopback && c.loopback); }
+  std::string too_many() const { return fmt::format("too many clients (at most {})", opt.max_clients); }
+  std::size_t connections_from(const std::string& address) const {
+    return std::size_t(std::count_if(clients.begin(), clients.end(),
+                                     [&](const ClientPtr& c) { return !c->closing && c->address == address; }));
+  }
+
+  void admit(const ClientPtr& c, bool holder = false) {
+    c->counted = true, c->holder = holder;
+    ++accepted;
+    // Without a token anyone here may drive the server, and every client is waited for;
+    // with one, a client must show it to hold the source back (the `lossless` command).
+    c->lossless = waits && opt.token.empty();
+    c->queue.push_back(hello);
+    write(c);
+    if (accepted >= opt.wait_for_clients) {
+      std::lock_guard<std::mutex> lock(start_mutex);
+      start_allowed = true;
+      start_wake.notify_all();
+    }
+  }
+
+  void refuse(const ClientPtr& c, const std::string& why) {
+    ++refused_clients;
+    end_client(c, proto::EndInfo{why});
+  }
+
+  // Nothing is sent before the token: the hello names the source, the stream is the lab's.
+  // Pending clients are bounded like admitted ones: beyond max_clients, the oldest goes.
+  void wait_for_auth(const ClientPtr& c) {
+    c->pending = true;
+    if (++pending > opt.max_clients)
+      for (const ClientPtr& old : clients)
+        if (old->pending) {
+          refuse_pending(old);
+          break;
+        }
+    c->handshake.expires_after(seconds(opt.handshake_s));
+    c->handshake.async_wait([this, c](boost::system::error_code ec) {
+      if (!ec && c->pending) refuse_pending(c);
+    });
+  }
+  void refuse_pending(const ClientPtr& c) {
+    leave_pending(c);
+    refuse(c, needs_token(*c) ? "this server needs its token (auth) from beyond loopback" : too_many());
+  }
+  void leave_pending(const ClientPtr& c) {
+    if (!c->pending) return;
+    c->pending = false;
+    --pending;
+    c->handshake.cancel();
+  }
+
+  static bool is_auth(const json& j) {
+    return j.is_object() && j.contains("command") && j["command"] == "auth";
+  }
+  // The one place a client's token is checked, in constant time.
+  bool shows_token(const json& j) const {
+    return !opt.token.empty() && j.is_object() && j.contains("token") && j["token"].is_string() &&
+           tokens_equal(j["token"].get<std::string>(), opt.token);
+  }
+
+  // A pending client's frame: the token, or it is refused.
+  void authenticate(const ClientPtr& c, const json& j) {
+    if (!is_auth(j) || !shows_token(j)) return refuse_pending(c);
+    leave_pending(c);
+    if (accepted < opt.max_clients + opt.reserved_clients) admit(c, true);
+    else refuse(c, too_many());
   }
 
   void read(const ClientPtr& c) {
@@ -172,14 +255,22 @@ struct Server::Impl {
       if (!c->socket.is_open()) return;
       c->decoder.feed(c->read_buffer.data(), n);
       proto::Frame f;
-      while (c->decoder.next(f)) {
+      while (!c->closing && c->decoder.next(f)) {
         if (f.type == proto::FrameType::Control) {
-          ++c->pending_replies;
-          enqueue(c, json_frame(proto::FrameType::Reply, control(c, std::string(f.payload.begin(), f.payload.end()))));
+          const json j = proto::parse_json(std::string(f.payload.begin(), f.payload.end()));
+          if (c->pending) {
+            authenticate(c, j);
+          } else if (is_auth(j)) {  // admitted already (a free anonymous slot): the token counts, unanswered
+            c->holder |= shows_token(j);
+          } else {
+            ++c->pending_replies;
+            enqueue(c, json_frame(proto::FrameType::Reply, control(c, j)));
+          }
         } else {
           ++c->unexpected;  // well-formed, but not a frame a client may send
         }
       }
+      if (c->closing) return;  // refused: its end frame is on its way
       malformed_total += c->malformed() - c->counted_malformed;
       c->counted_malformed = c->malformed();
       if (c->decoder.oversized() > 0 || c->malformed() >= kMaxMalformedPerClient) {
@@ -195,8 +286,7 @@ struct Server::Impl {
     });
   }
 
-  json control(const ClientPtr& c, const std::string& text) {
-    const json j = proto::parse_json(text);
+  json control(const ClientPtr& c, const json& j) {
     if (!j.is_object() || !j.contains("command") || !j["command"].is_string())
       return {{"ok", false}, {"error", "a control frame must be a JSON object with a string 'command'"}};
     const std::string cmd = j["command"];
@@ -204,7 +294,7 @@ struct Server::Impl {
     if (cmd == "lossy") return set_lossless(c, false);
     if (cmd != "start" && cmd != "stop" && cmd != "trigger" && cmd != "lossless")
       return {{"ok", false}, {"error", fmt::format("unknown command '{}' (status, start, stop, trigger, lossless, lossy)", cmd)}};
-    if (!opt.token.empty() && (!j.contains("token") || !j["token"].is_string() || j["token"] != opt.token))
+    if (!opt.token.empty() && !shows_token(j))
       return {{"ok", false}, {"error", fmt::format("'{}' needs the server's token", cmd)}};
     if (cmd == "lossless") return set_lossless(c, true);
     if (cmd == "trigger") {
@@ -249,6 +339,7 @@ struct Server::Impl {
 
   void distribute(const FramePtr& frame, std::uint32_t num_samples) {
     --posted;
+    posted_bytes -= frame->size();
     for (const ClientPtr& c : clients) {
       if (c->closing) continue;
       // A lossless client's queue holds at most client_queue_blocks blocks (the acquisition
@@ -281,6 +372,7 @@ struct Server::Impl {
       c->queue.pop_front();
       buffers.push_back(asio::buffer(*c->in_flight.back()));
     }
+    c->write_started = std::chrono::steady_clock::now();
     asio::async_write(c->socket, buffers, [this, c](boost::system::error_code ec, std::size_t n) {
       c->written_bytes += n;
       for (const FramePtr& f : c->in_flight) {
@@ -309,6 +401,7 @@ struct Server::Impl {
 
   void drop_client(const ClientPtr& c) {
     if (c->counted) c->counted = false, --accepted;
+    leave_pending(c);
     boost::system::error_code ec;
     c->socket.shutdown(tcp::socket::shutdown_both, ec);
     c->socket.close(ec);
@@ -322,11 +415,31 @@ struct Server::Impl {
     end_info = end;
     acceptor.close();
     accept_timer.cancel();
+    idle_timer.cancel();
     for (const ClientPtr& c : std::list<ClientPtr>(clients)) {
       c->written_at_tick = c->written_bytes;
+      if (c->closing) continue;  // refused already
+      if (c->pending) leave_pending(c);
       end_client(c, end);
     }
     end_grace();
+  }
+
+  // A client whose write has not completed for idle_timeout_s takes nothing: closed, so that
+  // sockets connected and never read do not hold slots (or a replay) for ever.
+  void idle_sweep() {
+    const auto period = std::clamp(seconds(opt.idle_timeout_s / 4), seconds(0.01), seconds(1.0));
+    idle_timer.expires_after(period);
+    idle_timer.async_wait([this](boost::system::error_code ec) {
+      if (ec || ended) return;
+      const auto stalled_since = std::chrono::steady_clock::now() - seconds(opt.idle_timeout_s);
+      for (const ClientPtr& c : std::list<ClientPtr>(clients))
+        if (!c->in_flight.empty() && c->write_started < stalled_since) {
+          ++idle_clients;
+          drop_client(c);
+        }
+      idle_sweep();
+    });
   }
 
   // Every kEndGrace, the clients that took nothing since the last look are closed.
@@ -367,12 +480,14 @@ struct Server::Impl {
           continue;
         }
         if (waits) wait_for_lossless();
-        if (posted >= kOverloadFrames) {
+        auto frame = std::make_shared<const std::vector<std::uint8_t>>(proto::encode_data(source->info(), block));
+        // Bounded in bytes, not frames: blocks of a wide card are large (docs/protocol.md).
+        if (posted_bytes + frame->size() > opt.network_queue_bytes) {
           ++overload;
           continue;
         }
         ++posted;
-        auto frame = std::make_shared<const std::vector<std::uint8_t>>(proto::encode_data(source->info(), block));
+        posted_bytes += frame->size();
         asio::post(io, [this, frame, n = block.num_samples] { distribute(frame, n); });
       }
     } catch (const std::exception& e) {
@@ -410,10 +525,13 @@ struct Server::Impl {
     s.malformed_frames = malformed_total;
     s.closed_clients = closed_clients;
     s.refused_clients = refused_clients;
+    s.idle_clients = idle_clients;
+    s.pending_clients = pending;
+    s.network_queue_bytes = posted_bytes;
     s.accept_errors = accept_errors;
     s.source_error = source_error;
     for (const ClientPtr& c : clients)
-      s.clients.push_back({c->peer, c->sent, c->dropped, c->malformed(), c->queue.size(), waits && c->lossless});
+      if (c->counted) s.clients.push_back({c->peer, c->sent, c->dropped, c->malformed(), c->queue.size(), waits && c->lossless, c->holder});
     return s;
   }
 };
@@ -447,6 +565,7 @@ const StreamInfo& Server::info() const { return impl_->source->info(); }
 void Server::run() {
   Impl& m = *impl_;
   m.accept();
+  m.idle_sweep();
   m.running = true;
   m.acquisition = std::thread([&m] { m.acquire(); });
   m.io.run();

@@ -98,7 +98,7 @@ std::string screen(const View& v) {
 WatchSummary watch(const WatchOptions& opt, std::ostream& os, const std::atomic<bool>& stop) {
   opt.validate();
   // A viewer may drop blocks: it must never hold a replay back.
-  StreamClient client(opt.host, opt.port, opt.connect_timeout_s, Reading::Lossy);
+  StreamClient client(opt.host, opt.port, opt.connect_timeout_s, Reading::Lossy, opt.token);
   const StreamInfo& info = client.info();
   const double fs = info.recording.sample_rate_hz;
   OnlineTracker tracker(opt.tracker, info.recording);

@@ -14,6 +14,7 @@ namespace radar::daq {
 struct WatchOptions {
   std::string host = "127.0.0.1";
   unsigned short port = 5500;   // [1, 65535]
+  std::string token;            // the server's, shown on connecting (beyond loopback it sends nothing without)
   double seconds = 0;           // stop after this long, [0, 1e6] s; 0 = until the stream ends or stop is set
   double refresh_s = 0.1;       // the view's period, [0.01, 10] s
   double connect_timeout_s = 5; // (0, 600] s

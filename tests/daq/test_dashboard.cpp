@@ -192,7 +192,7 @@ TEST_CASE("Dashboard: the page, the state and nothing else over HTTP") {
   CHECK(status == 405);
   // Another site cannot reach it through the lab's browser: not by a DNS name rebound to
   // loopback, not by a WebSocket from its own page.
-  CHECK(http_get(live.dash.port(), "/api/state", http::verb::get, &status, "evil.example:80").find("loopback") != std::string::npos);
+  CHECK(http_get(live.dash.port(), "/api/state", http::verb::get, &status, "evil.example:80").find("its own names only") != std::string::npos);
   CHECK(status == 403);
   http_get(live.dash.port(), "/", http::verb::get, &status, "localhost:" + std::to_string(live.dash.port()));
   CHECK(status == 200);
