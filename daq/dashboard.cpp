@@ -297,7 +297,7 @@ bool Dashboard::Impl::room_for(const tcp::socket& s) {
   beast::error_code ec;
   const std::string address = s.remote_endpoint(ec).address().to_string();
   if (ec) return false;
-  if (!is_loopback_address(address) &&
+  if (!(opt.trust_loopback && is_loopback_address(address)) &&
       std::size_t(std::count_if(slots.begin(), slots.end(), [&](const Slot* x) { return x->address == address; })) >=
           opt.max_per_address)
     return false;

@@ -24,7 +24,7 @@ struct DashboardOptions {
   std::string bind_address = "127.0.0.1";  // IPv4 or IPv6 literal; beyond loopback needs a token
   unsigned short port = 5580;              // [0, 65535]; 0 = any free port (see Dashboard::port())
   std::string token;                       // required by the page's commands when not empty
-  bool trust_loopback = true;              // loopback browsers need no token to watch (false: every one does)
+  bool trust_loopback = true;              // loopback browsers need no token to watch, nor obey max_per_address (false: as any)
   std::vector<std::string> allowed_hosts;  // more names a Host header may give (--allowed-host)
   std::string stream_host = "127.0.0.1";   // the stream it shows (and records)
   unsigned short stream_port = 5500;       // [1, 65535]

@@ -165,7 +165,7 @@ struct Server::Impl {
       c->socket.set_option(tcp::no_delay(true), ec);
       clients.push_back(c);
       if (ended) end_client(c, end_info);
-      else if (!c->loopback && connections_from(c->address) > opt.max_per_address)
+      else if (beyond(*c) && connections_from(c->address) > opt.max_per_address)
         refuse(c, fmt::format("too many connections from {} (at most {})", c->address, opt.max_per_address));
       else if (needs_token(*c)) wait_for_auth(c);
       else if (accepted < opt.max_clients) admit(c);
@@ -179,7 +179,9 @@ struct Server::Impl {
     });
   }
 
-  bool needs_token(const Client& c) const { return !opt.token.empty() && !(opt.trust_loopback && c.loopback); }
+  // Beyond loopback, or loopback not trusted: the token and the per-address limit apply.
+  bool beyond(const Client& c) const { return !(opt.trust_loopback && c.loopback); }
+  bool needs_token(const Client& c) const { return !opt.token.empty() && beyond(c); }
   std::string too_many() const { return fmt::format("too many clients (at most {})", opt.max_clients); }
   std::size_t connections_from(const std::string& address) const {
     return std::size_t(std::count_if(clients.begin(), clients.end(),
@@ -334,14 +336,14 @@ struct Server::Impl {
   // otherwise grow every other client's queue by sending commands.
   void broadcast(const FramePtr& frame) {
     for (const ClientPtr& c : clients)
-      if (!c->closing && c->queue.size() < opt.client_queue_blocks) enqueue(c, frame);
+      if (c->counted && !c->closing && c->queue.size() < opt.client_queue_blocks) enqueue(c, frame);
   }
 
   void distribute(const FramePtr& frame, std::uint32_t num_samples) {
     --posted;
     posted_bytes -= frame->size();
     for (const ClientPtr& c : clients) {
-      if (c->closing) continue;
+      if (c->closing || !c->counted) continue;  // pending: nothing before the token
       // A lossless client's queue holds at most client_queue_blocks blocks (the acquisition
       // waits) and the few notices and replies beside them: it is never dropped from.
       if (c->queue.size() >= opt.client_queue_blocks && !(waits && c->lossless)) {

@@ -27,7 +27,8 @@ struct ServerOptions {
   unsigned short port = 0;                 // [0, 65535]; 0 = any free port (see Server::port())
   std::string token;                       // required by start, stop and trigger when not empty
   // Loopback peers read the stream and `status` without the token (as before tokens were
-  // checked on every connection); false: every peer shows it (a machine shared with others).
+  // checked on every connection); false: every peer shows it, and loopback is one address
+  // among others for max_per_address (a machine shared with others).
   bool trust_loopback = true;
   std::size_t client_queue_blocks = 256;   // per client, [1, 100000] blocks (2.5 s of 10 ms blocks)
   std::size_t max_clients = 32;            // [1, 1000]; more are told so (an end frame) and closed

@@ -180,7 +180,7 @@ TEST_CASE("Server faults: a client that sends commands and never reads cannot gr
   CHECK(srv.server().status().overload_blocks == 0);
 }
 
-TEST_CASE("Server faults: beyond loopback, start, stop and trigger need the token, status does not") {
+TEST_CASE("Server faults: on loopback, start, stop and trigger need the token, status does not") {
   ServerOptions opt;
   opt.bind_address = "0.0.0.0";
   opt.token = "lab-token";
