@@ -285,7 +285,8 @@ std::string Dashboard::Impl::refuse_viewer(const http::request<http::string_body
   }
   if (!opt.token.empty() && !slot.holder && !(opt.trust_loopback && slot.loopback))
     return "this dashboard needs its token: open it once as http://HOST:PORT/?token=... (docs/dashboard.md)";
-  const auto anonymous = std::count_if(slots.begin(), slots.end(), [](const Slot* s) { return !s->holder; });
+  // Connections yet to send a request do not count: the next newcomer evicts them (room_for).
+  const auto anonymous = std::count_if(slots.begin(), slots.end(), [](const Slot* s) { return !s->holder && !s->fresh; });
   if (!slot.holder && std::size_t(anonymous) > opt.max_viewers)
     return fmt::format("too many viewers (at most {} without the token)", opt.max_viewers);
   return {};

@@ -13,6 +13,7 @@
 #include "daq/sources.h"
 #include "libradar/recording/recording.h"
 #include "tests/daq/daq_support.h"
+#include "tests/daq/net_faults.h"
 
 using namespace radar;
 using namespace radar::daq;
@@ -257,4 +258,133 @@ TEST_CASE("Dashboard: a viewer that never reads does not hold the others back") 
   const std::uint64_t b0 = blocks(v.next());
   const json later = v.until([&](const json& s) { return blocks(s) > b0 + 100; }, 5);  // 1 s of 10 ms blocks
   CHECK(later["stream"]["server_dropped"] == 0);
+}
+
+namespace {
+
+struct Reply {
+  unsigned status = 0;
+  std::string body, cookie;
+};
+
+// One request from 127.0.0.1 with the given Host and headers.
+Reply request(unsigned short port, const std::string& target, const std::string& host,
+              const std::vector<std::pair<http::field, std::string>>& headers = {}) {
+  boost::asio::io_context io;
+  beast::tcp_stream s(io);
+  s.connect(tcp::endpoint(boost::asio::ip::make_address("127.0.0.1"), port));
+  http::request<http::string_body> req{http::verb::get, target, 11};
+  req.set(http::field::host, host);
+  for (const auto& [f, v] : headers) req.set(f, v);
+  req.prepare_payload();
+  http::write(s, req);
+  beast::flat_buffer buf;
+  http::response<http::string_body> res;
+  http::read(s, buf, res);
+  return {res.result_int(), res.body(), std::string(res[http::field::set_cookie])};
+}
+
+bool ws_opens(unsigned short port, const std::string& cookie) {
+  try {
+    boost::asio::io_context io;
+    websocket::stream<tcp::socket> ws{io};
+    ws.next_layer().connect(tcp::endpoint(boost::asio::ip::make_address("127.0.0.1"), port));
+    ws.set_option(websocket::stream_base::decorator([cookie](websocket::request_type& r) {
+      if (!cookie.empty()) r.set(http::field::cookie, cookie);
+    }));
+    ws.handshake("127.0.0.1:" + std::to_string(port), "/ws");
+    beast::flat_buffer buf;
+    ws.read(buf);
+    return json::parse(beast::buffers_to_string(buf.data()))["type"] == "history";
+  } catch (const std::exception&) {
+    return false;
+  }
+}
+
+}  // namespace
+
+TEST_CASE("Dashboard access: beyond loopback, the page, the state and the WebSocket need the token") {
+  DashboardOptions o;
+  o.record_dir = temp_dir("access");
+  o.trust_loopback = false;  // every browser is beyond loopback: the path a remote one takes
+  LiveDashboard live(o, 0, "s3cret");
+  const unsigned short port = live.dash.port();
+  const std::string host = "127.0.0.1:" + std::to_string(port);
+  CHECK(request(port, "/", host).status == 401);
+  CHECK(request(port, "/api/state", host).status == 401);
+  CHECK(request(port, "/?token=s3cre", host).status == 401);
+  CHECK(request(port, "/api/state", host, {{http::field::authorization, "Bearer s3cretX"}}).status == 401);
+  CHECK_FALSE(ws_opens(port, ""));
+  // The page once with the token: a cookie for what follows (the page drops the token from its address).
+  const Reply page = request(port, "/?token=s3cret", host);
+  CHECK(page.status == 200);
+  CHECK(page.body.find("history.replaceState") != std::string::npos);
+  REQUIRE(page.cookie.find("radar_token=s3cret;") == 0);
+  CHECK(page.cookie.find("HttpOnly") != std::string::npos);
+  const std::string cookie = page.cookie.substr(0, page.cookie.find(';'));
+  CHECK(request(port, "/", host, {{http::field::cookie, cookie}}).status == 200);
+  CHECK(request(port, "/api/state", host, {{http::field::cookie, cookie}}).status == 200);
+  CHECK(request(port, "/api/state", host, {{http::field::authorization, "Bearer s3cret"}}).status == 200);
+  CHECK(ws_opens(port, cookie));
+}
+
+TEST_CASE("Dashboard access: on every bind, a Host not the server's own and a foreign Origin are refused") {
+  DashboardOptions o;
+  o.record_dir = temp_dir("rebind");
+  o.bind_address = "0.0.0.0";  // before, only a loopback bind checked the Host
+  o.allowed_hosts = {"radar.lab.example"};
+  LiveDashboard live(o, 0, "s3cret");
+  const unsigned short port = live.dash.port();
+  const std::string p = ":" + std::to_string(port);
+  const Reply evil = request(port, "/api/state", "evil.example" + p);
+  CHECK(evil.status == 403);
+  CHECK(evil.body.find("--allowed-host") != std::string::npos);
+  CHECK(request(port, "/api/state", "radar.lab.example" + p).status == 200);  // loopback: trusted, no token
+  CHECK(request(port, "/api/state", "RADAR.lab.example." + p).status == 200);  // names are case-blind
+  CHECK(request(port, "/api/state", "127.0.0.1" + p).status == 200);
+  CHECK(request(port, "/api/state", "localhost" + p, {{http::field::origin, "http://evil.example"}}).status == 403);
+  CHECK(request(port, "/api/state", "localhost" + p, {{http::field::origin, "http://localhost" + p}}).status == 200);
+}
+
+TEST_CASE("Dashboard access: idle sockets do not lock out the others, one address beyond loopback holds few") {
+  DashboardOptions o;
+  o.record_dir = temp_dir("idle");
+  LiveDashboard live(o, 0, "s3cret");
+  const unsigned short port = live.dash.port();
+  const std::string host = "127.0.0.1:" + std::to_string(port);
+  boost::asio::io_context io;
+  std::vector<tcp::socket> idle;  // 30 connections that never send a request: max_viewers + reserved is 20
+  for (int i = 0; i < 30; ++i) {
+    idle.emplace_back(io);
+    idle.back().connect(tcp::endpoint(boost::asio::ip::make_address("127.0.0.1"), port));
+  }
+  // The oldest silent one makes room for each newcomer: the token holder and a plain viewer get in.
+  CHECK(request(port, "/api/state", host, {{http::field::authorization, "Bearer s3cret"}}).status == 200);
+  CHECK(request(port, "/api/state", host).status == 200);
+  CHECK(ws_opens(port, ""));
+}
+
+TEST_CASE("Dashboard access: one address holds at most max_per_address connections") {
+  DashboardOptions o;
+  o.record_dir = temp_dir("per-address");
+  o.trust_loopback = false;  // loopback is then one address among others
+  o.max_per_address = 2;
+  LiveDashboard live(o, 0, "s3cret");
+  const unsigned short port = live.dash.port();
+  boost::asio::io_context io;
+  std::vector<tcp::socket> kept;
+  for (int i = 0; i < 2; ++i) {
+    kept.emplace_back(io);
+    kept.back().connect(tcp::endpoint(boost::asio::ip::make_address("127.0.0.1"), port));
+  }
+  const std::string host = "127.0.0.1:" + std::to_string(port);
+  CHECK_THROWS(request(port, "/api/state", host, {{http::field::authorization, "Bearer s3cret"}}));  // closed at once
+  kept.clear();
+  CHECK(test::eventually([&] {
+    try {
+      return request(port, "/api/state", host, {{http::field::authorization, "Bearer s3cret"}}).status == 200;
+    } catch (const std::exception&) {
+      return false;  // the closed ones may not be forgotten yet
+    }
+  }));
 }
