@@ -7,17 +7,26 @@ continuously, listens on a TCP port, and sends each connection a hello and then 
 indices count from the start of acquisition, blocks read while nobody is connected are
 discarded, and the receiver sees them as a gap.
 
-    python3 ni_frontend.py --config ni.json --port 5021
+    python3 ni_frontend.py --config ni.json --port 5021 [--bind ADDR --token-file F]
+
+With a token (--token-file F, or $RADAR_TOKEN), a peer gets nothing before its first frame
+shows it ({"command": "auth", "token": ...}, as `radar serve --network` sends it), within
+HANDSHAKE_S; beyond loopback a token is required. The first connection accepted is kept: a
+new one is refused while it lives (a peer that closed is noticed at once).
 
 Exit codes: 0 stopped by SIGINT/SIGTERM, 1 device or runtime failure, 2 bad usage or config.
 """
 import argparse
 import datetime
+import hmac
+import ipaddress
 import json
 import os
 import queue
+import select
 import signal
 import socket
+import stat
 import sys
 import threading
 import time
@@ -31,6 +40,8 @@ TERMINALS = {"default": ["DEFAULT"], "rse": ["RSE"], "nrse": ["NRSE"],
 DEFAULTS = {"range_v": [-10.0, 10.0], "terminal_config": "default", "sample_rate_hz": 200000.0,
             "block_samples": 2000, "sample_type": "float32", "buffer_s": 1.0, "queue_blocks": 500}
 SEND_TIMEOUT_S = 10.0  # a peer that takes no bytes for this long is dropped
+HANDSHAKE_S = 2.0      # for a new peer's token
+MAX_CANDIDATES = 8     # connections showing their token at once; beyond, closed at once
 
 
 class ConfigError(Exception):
@@ -134,7 +145,16 @@ class Link:
             if self.dropped in (1, 10, 100) or self.dropped % 1000 == 0:
                 log("%s:%d reads too slowly: %d blocks dropped" % (self.peer[0], self.peer[1], self.dropped))
 
-    def finish(self, reason, failed):
+    def peer_gone(self):
+        """Whether the peer has closed (an end of file waits to be read): a link that dies
+        silently is noticed by the send timeout instead."""
+        try:
+            readable, _, _ = select.select([self.conn], [], [], 0)
+            return bool(readable) and self.conn.recv(1, socket.MSG_PEEK) == b""
+        except (OSError, ValueError):
+            return True
+
+    def finish(self, reason, failed=False):
         """Sends an end frame after what is queued and closes; waits a little for it. failed:
         the device failed, and `radar serve` fails with it instead of ending normally."""
         try:
@@ -145,17 +165,57 @@ class Link:
         self.thread.join(timeout=2.0)
 
 
-class Server:
-    """The listening socket and the current link. A new connection replaces the old one:
-    after a silent link failure `radar serve` reconnects while this side may not know yet."""
+def refuse(conn, reason):
+    try:
+        conn.sendall(rf.encode_json(rf.END, {"reason": reason, "failed": False}))
+    except OSError:
+        pass
+    conn.close()
 
-    def __init__(self, bind, port):
+
+def shows_token(conn, token):
+    """Whether the peer's first frame, within HANDSHAKE_S, is an `auth` with the token
+    (compared in constant time)."""
+    dec = rf.Decoder()
+    deadline = time.monotonic() + HANDSHAKE_S
+    while True:
+        frame = dec.next()
+        if frame is not None:
+            break
+        left = deadline - time.monotonic()
+        if left <= 0 or dec.malformed:
+            return False
+        conn.settimeout(left)
+        try:
+            chunk = conn.recv(4096)
+        except OSError:
+            return False
+        if not chunk:
+            return False
+        dec.feed(chunk)
+    ftype, _, payload = frame
+    try:
+        j = json.loads(payload)
+    except ValueError:
+        return False
+    given = j.get("token") if isinstance(j, dict) and j.get("command") == "auth" else None
+    return isinstance(given, str) and hmac.compare_digest(given.encode("utf-8"), token.encode("utf-8"))
+
+
+class Server:
+    """The listening socket and the one link. The first connection accepted is kept: a new
+    one is refused while it lives, so that nobody can take the stream over; `radar serve`
+    reconnecting after a link failure gets in as soon as the old link is noticed dead."""
+
+    def __init__(self, bind, port, token=""):
         self.sock = socket.create_server((bind, port))
         self.sock.settimeout(0.2)
         self.address = self.sock.getsockname()[:2]
+        self.token = token
         self.link = None
         self.lock = threading.Lock()
         self.closing = threading.Event()
+        self.candidates = threading.Semaphore(MAX_CANDIDATES)
 
     def start(self, hello_frame, queue_blocks):
         self.hello_frame, self.queue_blocks = hello_frame, queue_blocks
@@ -170,12 +230,32 @@ class Server:
                 continue
             except OSError:
                 break
-            conn.settimeout(SEND_TIMEOUT_S)
-            log("connection from %s:%d" % peer[:2])
+            if not self.candidates.acquire(blocking=False):
+                conn.close()  # a crowd: its members wait their turn in the listen backlog no more
+                continue
+            threading.Thread(target=self._admit, args=(conn, peer[:2]), daemon=True).start()
+
+    def _admit(self, conn, peer):
+        try:
+            if self.token and not shows_token(conn, self.token):
+                log("connection from %s:%d refused: no token" % peer)
+                return refuse(conn, "this front end needs its token (auth)")
             with self.lock:
-                old, self.link = self.link, Link(conn, peer[:2], self.hello_frame, self.queue_blocks)
-            if old is not None and old.alive:
-                old.finish("replaced by a new connection")
+                old = self.link
+                if old is not None and old.alive and not old.peer_gone():
+                    log("connection from %s:%d refused: streaming to %s:%d" % (peer + old.peer))
+                    return refuse(conn, "busy: streaming to another peer")
+                conn.settimeout(SEND_TIMEOUT_S)
+                log("connection from %s:%d" % peer)
+                self.link = Link(conn, peer, self.hello_frame, self.queue_blocks)
+            if old is not None:  # its peer is gone: its sender thread ends on the closed socket
+                try:
+                    old.frames.put_nowait(None)
+                except queue.Full:
+                    pass
+                old.conn.close()
+        finally:
+            self.candidates.release()
 
     def connected(self):
         link = self.link
@@ -195,6 +275,31 @@ class Server:
             link, self.link = self.link, None
         if link is not None and link.alive:
             link.finish(reason, failed)
+
+
+def read_token(path):
+    """The token from the file's first line, else $RADAR_TOKEN, else ""; ConfigError naming
+    --token-file when it cannot be read or is empty."""
+    if not path:
+        return os.environ.get("RADAR_TOKEN", "")
+    try:
+        with open(path, encoding="utf-8") as f:
+            token = f.readline().rstrip()
+        mode = os.stat(path).st_mode
+    except OSError as e:
+        raise ConfigError("--token-file %s: cannot read: %s" % (path, e.strerror))
+    if not token:
+        raise ConfigError("--token-file %s: its first line is empty" % path)
+    if mode & (stat.S_IRWXG | stat.S_IRWXO):
+        log("warning: --token-file %s is readable by group or others (chmod 600 it)" % path)
+    return token
+
+
+def is_loopback(bind):
+    try:
+        return ipaddress.ip_address(bind).is_loopback
+    except ValueError:
+        return bind == "localhost"
 
 
 def acquire(cfg, nidaqmx, np, server, stop):
@@ -249,9 +354,14 @@ def main(argv=None):
     ap.add_argument("--config", required=True, help="JSON config (daq/frontends/README.md)")
     ap.add_argument("--port", type=int, required=True, help="TCP port to listen on (0: any free port)")
     ap.add_argument("--bind", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    ap.add_argument("--token-file", help="the token peers must show, from the file's first line (chmod 600); "
+                    "default $RADAR_TOKEN; required beyond loopback")
     args = ap.parse_args(argv)
     try:
         cfg = load_config(args.config)
+        token = read_token(args.token_file)
+        if not token and not is_loopback(args.bind):
+            raise ConfigError("--bind %s: beyond loopback a token is required (--token-file or RADAR_TOKEN)" % args.bind)
     except ConfigError as e:
         log(str(e))
         return 2
@@ -263,7 +373,7 @@ def main(argv=None):
         log("cannot import %s: install NI-DAQmx and `pip install nidaqmx numpy` (README.md)" % (e.name or e))
         return 1
     try:
-        server = Server(args.bind, args.port)
+        server = Server(args.bind, args.port, token)
     except OSError as e:
         log("cannot listen on %s:%d: %s" % (args.bind, args.port, e.strerror or e))
         return 1

@@ -3,10 +3,13 @@ data frames, and checks them against docs/protocol.md and the stand-in's signal
 (tests/daq/fake_nidaqmx). Prints "last_sequence=K" and, if one came, "end=REASON".
 
     ni_frames_check.py SOURCE_DIR PORT CONFIG [--blocks N] [--after K] [--until-end] [--ready-file F]
+                       [--token T] [--expect-refusal TEXT]
 
 --after K: the previous connection's last block was K; this one must start later, with a
 gap (blocks read while nobody listened are discarded), and keep counting from acquisition
-start. Exit 1 with "FAIL: ..." on the first violation.
+start. --token T: shows it first (an `auth` frame). --expect-refusal TEXT: the first frame
+must be an end whose reason holds TEXT, and nothing else may come. Exit 1 with "FAIL: ..." on
+the first violation.
 """
 import argparse
 import json
@@ -24,6 +27,8 @@ ap.add_argument("--blocks", type=int, default=20)
 ap.add_argument("--after", type=int, default=-1)
 ap.add_argument("--until-end", action="store_true")
 ap.add_argument("--ready-file", help="created once the first data frame has been checked")
+ap.add_argument("--token")
+ap.add_argument("--expect-refusal")
 args = ap.parse_args()
 sys.path.insert(0, args.source_dir + "/daq/frontends")
 import radar_frames as rf  # noqa: E402
@@ -39,6 +44,8 @@ cfg = json.load(open(args.config))
 R = len(cfg["channels"])
 sock = socket.create_connection(("127.0.0.1", args.port), timeout=10)
 dec = rf.Decoder()
+if args.token is not None:
+    sock.sendall(rf.encode_json(rf.CONTROL, {"command": "auth", "token": args.token}))
 
 
 def next_frame():
@@ -54,6 +61,13 @@ def next_frame():
 
 # The hello: first, JSON, the config's stream.
 ftype, seq, payload = next_frame()
+if args.expect_refusal is not None:
+    if ftype != rf.END or args.expect_refusal not in json.loads(payload)["reason"]:
+        fail("want an end frame saying %r first, got type %d: %r" % (args.expect_refusal, ftype, payload[:200]))
+    if sock.recv(1 << 16):
+        fail("bytes after the refusal")
+    print("refused=%s" % json.loads(payload)["reason"])
+    sys.exit(0)
 if ftype != rf.HELLO or seq != 0:
     fail("first frame is type %d sequence %d, not a hello" % (ftype, seq))
 hello = json.loads(payload)

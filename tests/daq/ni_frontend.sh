@@ -32,9 +32,12 @@ config() {
 EOF
 }
 
-# start NAME: runs the front end on a free port; sets fe_pid and port.
+# start NAME [ARGS...]: runs the front end on a free port; sets fe_pid and port.
 start() {
-  "$py" "$frontend" --config "$tmp/$1.json" --port 0 2> "$tmp/$1.log" &
+  local name=$1
+  shift
+  set -- "$name" "$@"
+  "$py" "$frontend" --config "$tmp/$1.json" --port 0 "${@:2}" 2> "$tmp/$1.log" &
   fe_pid=$!
   for _ in $(seq 100); do
     port=$(sed -n 's/.*listening on 127\.0\.0\.1:\([0-9]*\).*/\1/p' "$tmp/$1.log")
@@ -79,6 +82,38 @@ expect_error() {
   [[ $(grep -cv "listening on" "$tmp/$1.err") -eq 1 ]] || fail "$1: want one error line: $(cat "$tmp/$1.err")"
   grep -q "$3" "$tmp/$1.err" || fail "$1: error does not mention '$3': $(cat "$tmp/$1.err")"
 }
+# ---- the token, and the first connection kept (issue 20, item 11) ---------------------------
+# Without the token or with a wrong one a peer gets only a refusal, no hello; with it the
+# stream; a second peer with the token is refused while the first reads on, every block.
+config token 30000 500 float32
+printf 'fe-secret\n' > "$tmp/token"
+chmod 600 "$tmp/token"
+start token --token-file "$tmp/token"
+"$py" "$check" "$src" "$port" "$tmp/token.json" --expect-refusal "needs its token" > /dev/null ||
+  fail "token: a peer without the token"
+"$py" "$check" "$src" "$port" "$tmp/token.json" --token fe-secreT --expect-refusal "needs its token" > /dev/null ||
+  fail "token: a peer with a wrong token"
+"$py" "$check" "$src" "$port" "$tmp/token.json" --token fe-secret --until-end --ready-file "$tmp/token.ready" \
+  > "$tmp/token.end" &
+first=$!
+for _ in $(seq 200); do [[ -e $tmp/token.ready ]] && break; sleep 0.05; done
+[[ -e $tmp/token.ready ]] || fail "token: the peer with the token received no data"
+"$py" "$check" "$src" "$port" "$tmp/token.json" --token fe-secret --expect-refusal "busy" > /dev/null ||
+  fail "token: a second peer replaced the first"
+sleep 0.2  # the first reads on
+kill -TERM $fe_pid
+wait $fe_pid || fail "token: the front end exited $? on SIGTERM: $(cat "$tmp/token.log")"
+fe_pid=
+wait $first || fail "token: the first peer's stream, after the second was refused"
+grep -q "^end=front end stopped (SIGTERM)" "$tmp/token.end" || fail "token: no end frame: $(cat "$tmp/token.end")"
+# Beyond loopback a token is required: one line, exit 2.
+set +e
+RADAR_TOKEN= "$py" "$frontend" --config "$tmp/token.json" --port 0 --bind 0.0.0.0 > /dev/null 2> "$tmp/bind.err"
+rc=$?
+set -e
+[[ $rc -eq 2 && $(wc -l < "$tmp/bind.err") -eq 1 ]] && grep -q "token is required" "$tmp/bind.err" ||
+  fail "token: --bind 0.0.0.0 without a token: exit $rc: $(cat "$tmp/bind.err")"
+
 config bad_device 200000 2000 float32 Dev9
 expect_error bad_device 1 "Device identifier is invalid.*Dev9"
 config bad_block 200000 0 float32
@@ -87,11 +122,12 @@ cp "$tmp/int16.json" "$tmp/no_nidaqmx.json"
 PYTHONPATH= expect_error no_nidaqmx 1 "cannot import nidaqmx"
 
 # ---- radar serve --network / radar record: the toolkit reads the same stream -------------
-# One second recorded through serve must hold the stand-in's samples.
+# One second recorded through serve must hold the stand-in's samples; serve shows the front
+# end its token (--token-file), the recorder on loopback needs none.
 config serve 200000 2000 int16
-start serve
+start serve --token-file "$tmp/token"
 sport=$("$py" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
-"$radar" serve --network "127.0.0.1:$port" --port "$sport" > "$tmp/serve.out" 2> "$tmp/serve.err" &
+"$radar" serve --network "127.0.0.1:$port" --port "$sport" --token-file "$tmp/token" > "$tmp/serve.out" 2> "$tmp/serve.err" &
 serve_pid=$!
 trap 'kill $fe_pid $serve_pid 2>/dev/null || true; rm -rf "$tmp"' EXIT
 for _ in $(seq 100); do
