@@ -17,6 +17,7 @@
 
 #include "daq/auth.h"
 #include "daq/client.h"
+#include "daq/dashboard_command.h"
 #include "daq/protocol.h"
 #include "daq/recorder.h"
 #include "daq/server.h"
@@ -417,20 +418,18 @@ json Dashboard::Impl::start_recording() {
 }
 
 json Dashboard::Impl::command(const std::string& text) {
-  const json j = protocol::parse_json(text);
+  const ViewerCommand c = check_viewer_command(text, opt.token);
   json reply = {{"type", "reply"}};
-  if (!j.is_object() || !j.contains("command") || !j["command"].is_string()) {
-    reply.update({{"ok", false}, {"error", "a command must be a JSON object with a string 'command'"}});
+  if (c.command.empty()) {
+    reply.update({{"ok", false}, {"error", c.error}});
     return reply;
   }
-  const std::string cmd = j["command"];
+  const std::string& cmd = c.command;
   reply["command"] = cmd;
   if (stopping) {
     reply.update({{"ok", false}, {"error", "the server is stopping"}});
-  } else if (cmd != "trigger" && cmd != "record_start" && cmd != "record_stop") {
-    reply.update({{"ok", false}, {"error", fmt::format("unknown command '{}' (trigger, record_start, record_stop)", cmd)}});
-  } else if (!opt.token.empty() && (!j.contains("token") || !j["token"].is_string() || !tokens_equal(j["token"].get<std::string>(), opt.token))) {
-    reply.update({{"ok", false}, {"error", fmt::format("'{}' needs the server's token (open the page with ?token=...)", cmd)}});
+  } else if (!c.error.empty()) {
+    reply.update({{"ok", false}, {"error", c.error}});
   } else {
     std::lock_guard<std::mutex> lock(m);
     if (cmd == "trigger") {

@@ -128,3 +128,33 @@ put("dem_dump", "time-no-mass-scaled", b"\x00" + ("ITEM: TIME\n0.5\nITEM: UNITS\
 put("dem_dump", "bad-count", b"\x01" + dem_frame.replace("ATOMS\n2", "ATOMS\n3").encode())
 put("dem_dump", "bad-truncated", b"\x01" + dem_frame[:-30].encode())
 put("dem_dump", "bad-missing-radius", b"\x01" + dem_frame.replace(" radius", " r").encode())
+
+# --- websocket: a client's frames after the upgrade (fuzz_websocket.cpp), masked as a
+# browser sends them, or not (a protocol violation the server must refuse).
+def ws_frame(payload, opcode=1, fin=True, mask=b"\x11\x22\x33\x44", length=None):
+    n = len(payload) if length is None else length
+    head = bytes([(0x80 if fin else 0) | opcode])
+    m = 0x80 if mask else 0
+    if n < 126:
+        head += bytes([m | n])
+    elif n < 65536:
+        head += bytes([m | 126]) + struct.pack(">H", n)
+    else:
+        head += bytes([m | 127]) + struct.pack(">Q", n)
+    if not mask:
+        return head + payload
+    return head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
+
+
+def cmd(**kw):
+    return json.dumps(kw).encode()
+
+
+put("websocket", "commands", ws_frame(cmd(command="trigger", token="fuzz-token")) +
+    ws_frame(cmd(command="record_start")) + ws_frame(cmd(command="record_stop", token="fuzz-tokeN")))
+put("websocket", "fragmented-with-ping", ws_frame(b'{"command":"rec', fin=False) + ws_frame(b"hi", opcode=9) +
+    ws_frame(b'ord_stop","token":"fuzz-token"}', opcode=0))
+put("websocket", "not-json-and-nested", ws_frame(b"[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[") + ws_frame(b'{"command":7}'))
+put("websocket", "bad-unmasked", ws_frame(cmd(command="trigger"), mask=b""))
+put("websocket", "bad-oversized", ws_frame(b"x" * 10, length=1 << 20))
+put("websocket", "close", ws_frame(struct.pack(">H", 1000) + b"bye", opcode=8))
