@@ -75,26 +75,9 @@ std::string loopback_for(const std::string& bind) {
   return bind;
 }
 
-}  // namespace
-
-Command add_serve(CLI::App& root, const std::string&) {
-  auto a = std::make_shared<ServeArgs>();
-  a->server.port = 5500;  // what `radar record` and `radar watch` try by default
-  CLI::App* app = root.add_subcommand("serve", "Stream a source to TCP clients (docs/protocol.md)");
-  auto* sim = app->add_option("--simulate", a->simulate, "the simulator as a device, from a scene (default: the bundled drop)")
-                  ->expected(0, 1);
-  auto* replay = app->add_option("--replay", a->replay, "replay a recording");
-  auto* comedi = app->add_option("--comedi", a->comedi, "a Comedi DAQ card, e.g. /dev/comedi0 (docs/daq.md)");
-  auto* network = app->add_option("--network", a->network, "a front end streaming the protocol, HOST:PORT");
-  sim->excludes(replay)->excludes(comedi)->excludes(network);
-  replay->excludes(comedi)->excludes(network);
-  comedi->excludes(network);
-  auto* comedi_config = app->add_option("--comedi-config", a->comedi_config,
-                                        "the card's channels, ranges and geometry (JSON, docs/daq.md)");
-  comedi->needs(comedi_config);
-  comedi_config->needs(comedi);
-  app->add_option("--port", a->server.port, "TCP port to listen on (0 = any free port, printed)")->capture_default_str();
-  app->add_option("--bind", a->server.bind_address, "address to listen on; beyond loopback needs --token")->capture_default_str();
+// Who may connect and for how long (docs/protocol.md, "Who may connect").
+void add_access_options(CLI::App* app, ServeArgs& args) {
+  ServeArgs* a = &args;
   add_token_options(app, a->token, "token for start/stop/trigger/lossless, and beyond loopback for everything");
   app->add_flag("--token-on-loopback", [a](std::int64_t) { a->server.trust_loopback = a->dashboard.trust_loopback = false; },
                 "loopback clients too need the token to read the stream, status and the dashboard (a shared machine)");
@@ -114,6 +97,29 @@ Command add_serve(CLI::App& root, const std::string&) {
   app->add_option("--queue-mb", a->queue_mb,
                   "MiB of blocks the network thread may lag behind the source before blocks are dropped, [1, 65536]")
       ->capture_default_str();
+}
+
+}  // namespace
+
+Command add_serve(CLI::App& root, const std::string&) {
+  auto a = std::make_shared<ServeArgs>();
+  a->server.port = 5500;  // what `radar record` and `radar watch` try by default
+  CLI::App* app = root.add_subcommand("serve", "Stream a source to TCP clients (docs/protocol.md)");
+  auto* sim = app->add_option("--simulate", a->simulate, "the simulator as a device, from a scene (default: the bundled drop)")
+                  ->expected(0, 1);
+  auto* replay = app->add_option("--replay", a->replay, "replay a recording");
+  auto* comedi = app->add_option("--comedi", a->comedi, "a Comedi DAQ card, e.g. /dev/comedi0 (docs/daq.md)");
+  auto* network = app->add_option("--network", a->network, "a front end streaming the protocol, HOST:PORT");
+  sim->excludes(replay)->excludes(comedi)->excludes(network);
+  replay->excludes(comedi)->excludes(network);
+  comedi->excludes(network);
+  auto* comedi_config = app->add_option("--comedi-config", a->comedi_config,
+                                        "the card's channels, ranges and geometry (JSON, docs/daq.md)");
+  comedi->needs(comedi_config);
+  comedi_config->needs(comedi);
+  app->add_option("--port", a->server.port, "TCP port to listen on (0 = any free port, printed)")->capture_default_str();
+  app->add_option("--bind", a->server.bind_address, "address to listen on; beyond loopback needs a token (--token-file, $RADAR_TOKEN)")->capture_default_str();
+  add_access_options(app, *a);
   app->add_option("--client-queue", a->server.client_queue_blocks,
                   "blocks queued per client: beyond, a device's slow client loses blocks, a replay or the simulator "
                   "waits for its lossless clients")

@@ -13,7 +13,7 @@ void validate_bind(const std::string& prefix, const std::string& bind_address, c
   const auto address = boost::asio::ip::make_address(bind_address, ec);
   if (ec) throw ConfigError(fmt::format("{}.bind_address = '{}': must be an IPv4 or IPv6 address", prefix, bind_address));
   if (!address.is_loopback() && token.empty())
-    throw ConfigError(fmt::format("{}.token: required when binding beyond loopback ({}); give --token or RADAR_TOKEN",
+    throw ConfigError(fmt::format("{}.token: required when binding beyond loopback ({}); give --token-file, RADAR_TOKEN or --token",
                                   prefix, bind_address));
 }
 
