@@ -30,6 +30,7 @@ const within = (what, ms, promise) => Promise.race([promise, new Promise((_, rej
     page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
     await page.goto(url);
     await page.waitForFunction(() => Number(document.body.dataset.ticks || 0) > 5, null, { timeout: 15000 });
+    const address = page.url();  // the token given in the address must be gone from it (history)
     await waitText(page, "state", /at rest/, 15000);  // the trigger has learned the noise: armed
     // In the page: the canvases as drawn from the first snapshot that meets a condition (a
     // screenshot round trip could miss the 0.1 s of fast fall).
@@ -72,6 +73,11 @@ const within = (what, ms, promise) => Promise.race([promise, new Promise((_, rej
     await page.click("#stop-record");
     await waitText(page, "rec-status", /^recorded /, 10000);
     seen.recording = await text(page, "rec-status");
+    // A reload, without the token in the address: the cookie and the tab's copy carry it.
+    await page.reload();
+    await page.waitForFunction(() => Number(document.body.dataset.ticks || 0) > 5, null, { timeout: 15000 });
+    seen.address = address;
+    seen.reloaded_address = page.url();
     seen.errors = errors;
     console.log(JSON.stringify(seen));
   } finally {

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The dashboard end to end in headless chromium: `radar serve --simulate --dashboard`, a
 # drop triggered from the page and its impact speed read there, the I/Q circles checked on
-# screenshots, a recording made with Record/Stop and opened by `radar info`.
+# screenshots, a recording made with Record/Stop and opened by `radar info`. The server
+# wants its token from every browser (--token-on-loopback, the path of one beyond loopback):
+# the page opened once with ?token= drops it from its address, and works on after a reload.
 # usage: dashboard.sh RADAR SOURCE_DIR NODE_DIR (setup.sh installed playwright-core there)
 set -euo pipefail
 radar=$1 src=$2 node_dir=$3
@@ -21,10 +23,18 @@ scene["scene"]["initial_position_m"][2] += 0.6
 json.dump(scene, open(sys.argv[2], "w"))
 PY
 # Drops on the page's trigger only: the one the test asks for.
-"$radar" serve --simulate "$work/drop_h80cm.json" --port 0 --dashboard 0 --record-dir "$work/rec" --drop-every 0 >"$work/serve.log" 2>&1 &
+printf 'page-token-7\n' > "$work/token"
+chmod 600 "$work/token"
+"$radar" serve --simulate "$work/drop_h80cm.json" --port 0 --dashboard 0 --record-dir "$work/rec" --drop-every 0 \
+  --token-file "$work/token" --token-on-loopback >"$work/serve.log" 2>&1 &
 serve_pid=$!
 for _ in $(seq 100); do grep -q "dashboard on" "$work/serve.log" && break; sleep 0.1; done
 url=$(grep -o 'http://127.0.0.1:[0-9]*/' "$work/serve.log") || fail "no dashboard address printed"
+code=$(/usr/bin/python3 -c "import sys, urllib.request, urllib.error
+try: print(urllib.request.urlopen(sys.argv[1]).status)
+except urllib.error.HTTPError as e: print(e.code)" "$url") || fail "the page without the token"
+[ "$code" = 401 ] || fail "the page without the token answered $code, not 401"
+url="${url}?token=page-token-7"
 
 seen=$(timeout 120 node "$src/tests/browser/dashboard.js" "$url" "$work/shots" "$node_dir/node_modules") || fail "the page did not do what it should"
 echo "page: $seen"
@@ -38,6 +48,7 @@ assert m, f"impact shown as {s['impact']!r}"
 assert abs(float(m.group(1)) - 3.9618) < 1e-3, s["impact"]
 assert re.match(r"1 drops, 1 tracked", s["drops"]), s["drops"]
 assert s["recording"].startswith("recorded "), s["recording"]
+assert "token" not in s["address"] and "token" not in s["reloaded_address"], (s["address"], s["reloaded_address"])
 print("impact", m.group(0), "| recording:", s["recording"])
 PY
 /usr/bin/python3 "$src/tests/browser/check_circles.py" "$work"/shots/iq-*.png || fail "the fitted I/Q circles"
