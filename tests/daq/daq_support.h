@@ -13,6 +13,7 @@
 
 #include "daq/client.h"
 #include "daq/server.h"
+#include "daq/sources.h"
 #include "tests/support.h"
 
 namespace radar::test {
@@ -68,6 +69,17 @@ class PacedSource : public LimitedSource {
   std::chrono::steady_clock::time_point next_;
   bool started_ = false;
 };
+
+// Paced (real time) at 20 kHz, 10 ms blocks: 100 blocks a second, light enough that hundreds
+// of readers on two loaded cores keep up. A device: the server never waits for a client that
+// does not read, which is what the fault and access tests try.
+inline std::unique_ptr<daq::Source> paced_device(std::uint64_t seed) {
+  SimOptions scene = sample_scene(0.05, seed);
+  scene.sample_rate_hz = 20000;
+  daq::SimSourceOptions so;
+  so.block_samples = 200;
+  return std::make_unique<DeviceSource>(std::make_unique<daq::SimSource>(scene, so, "sim"));
+}
 
 class RunningServer {
  public:

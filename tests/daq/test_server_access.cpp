@@ -33,14 +33,7 @@ namespace proto = radar::daq::protocol;
 
 namespace {
 
-// 100 blocks a second of 200 samples: light, and a device (the server never waits).
-std::unique_ptr<Source> paced_source(std::uint64_t seed) {
-  SimOptions scene = test::sample_scene(0.05, seed);
-  scene.sample_rate_hz = 20000;
-  SimSourceOptions so;
-  so.block_samples = 200;
-  return std::make_unique<test::DeviceSource>(std::make_unique<SimSource>(scene, so, "sim"));
-}
+using test::paced_device;
 
 // This machine's first IPv4 address beyond loopback, if it has one.
 std::optional<std::string> own_address() {
@@ -128,7 +121,7 @@ TEST_CASE("Server access: beyond loopback, no hello, stream or status without th
   opt.handshake_s = 0.3;
   SECTION("loopback not trusted: every peer is beyond it") {
     opt.trust_loopback = false;
-    test::RunningServer srv(paced_source(41), opt);
+    test::RunningServer srv(paced_device(41), opt);
     check_needs_token("127.0.0.1", srv.port(), srv, opt.handshake_s);
   }
   SECTION("this machine's own address beyond loopback") {
@@ -138,7 +131,7 @@ TEST_CASE("Server access: beyond loopback, no hello, stream or status without th
       return;
     }
     opt.bind_address = "0.0.0.0";
-    test::RunningServer srv(paced_source(42), opt);
+    test::RunningServer srv(paced_device(42), opt);
     check_needs_token(*address, srv.port(), srv, opt.handshake_s);
     // Loopback, trusted by default, reads and asks for status as before tokens were checked.
     CHECK(json::parse(daq::control("127.0.0.1", srv.port(), "status"))["ok"] == true);
@@ -149,7 +142,7 @@ TEST_CASE("Server access: 40 idle sockets do not keep a token holder out") {
   ServerOptions opt;  // max_clients 32, reserved_clients 4
   opt.token = "lab-token";
   opt.handshake_s = 0.3;
-  test::RunningServer srv(paced_source(43), opt);
+  test::RunningServer srv(paced_device(43), opt);
   asio::io_context io;
   std::vector<tcp::socket> idle;
   for (int i = 0; i < 40; ++i) idle.push_back(test::connect_raw(io, srv.port()));
@@ -197,7 +190,7 @@ TEST_CASE("Server access: one address holds at most max_per_address connections"
   opt.token = "lab-token";
   opt.trust_loopback = false;  // loopback is then one address among others
   opt.max_per_address = 3;
-  test::RunningServer srv(paced_source(45), opt);
+  test::RunningServer srv(paced_device(45), opt);
   std::vector<std::unique_ptr<StreamClient>> kept;
   for (int i = 0; i < 3; ++i) kept.push_back(std::make_unique<StreamClient>("127.0.0.1", srv.port(), 5.0, Reading::Default, "lab-token"));
   CHECK_THROWS_WITH(StreamClient("127.0.0.1", srv.port(), 5.0, Reading::Default, "lab-token"),

@@ -21,16 +21,7 @@ namespace proto = radar::daq::protocol;
 
 namespace {
 
-// Paced (real time) at 20 kHz, 10 ms blocks: 100 blocks a second, light enough that hundreds
-// of readers on two loaded cores keep up. A device: the server never waits for a client that
-// does not read, which is what these faults try.
-std::unique_ptr<Source> paced_source(std::uint64_t seed) {
-  SimOptions scene = test::sample_scene(0.05, seed);
-  scene.sample_rate_hz = 20000;
-  SimSourceOptions so;
-  so.block_samples = 200;
-  return std::make_unique<test::DeviceSource>(std::make_unique<SimSource>(scene, so, "sim"));
-}
+using test::paced_device;
 
 // Reads `blocks` data blocks: every one must follow the previous (no gap, nothing dropped).
 void expect_continuous(StreamClient& c, int blocks) {
@@ -59,7 +50,7 @@ std::string header_with_length(std::uint32_t bytes) {
 
 TEST_CASE("Server faults: an oversized length field closes that client at once, the others and the source go on") {
   ServerOptions opt;
-  test::RunningServer srv(paced_source(31), opt);
+  test::RunningServer srv(paced_device(31), opt);
   StreamClient good("127.0.0.1", srv.port());
   asio::io_context io;
   // 4 GiB, 64 MiB (the data frame limit) and one byte over the control limit: a client
@@ -79,7 +70,7 @@ TEST_CASE("Server faults: an oversized length field closes that client at once, 
 
 TEST_CASE("Server faults: corrupt frames are skipped and counted, the connection survives, 64 of them close it") {
   ServerOptions opt;
-  test::RunningServer srv(paced_source(32), opt);
+  test::RunningServer srv(paced_device(32), opt);
   StreamClient good("127.0.0.1", srv.port());
   asio::io_context io;
   const auto bad = test::corrupt_frame();
@@ -105,7 +96,7 @@ TEST_CASE("Server faults: corrupt frames are skipped and counted, the connection
 
 TEST_CASE("Server faults: clients cut off mid-frame, by RST or FIN, reading or sending, are forgotten") {
   ServerOptions opt;
-  test::RunningServer srv(paced_source(33), opt);
+  test::RunningServer srv(paced_device(33), opt);
   StreamClient good("127.0.0.1", srv.port());
   asio::io_context io;
   const auto control = proto::encode_json(proto::FrameType::Control, R"({"command":"status"})");
@@ -131,7 +122,7 @@ TEST_CASE("Server faults: clients cut off mid-frame, by RST or FIN, reading or s
 TEST_CASE("Server faults: 300 clients at once, half never reading: beyond max_clients refused, the rest served") {
   ServerOptions opt;
   opt.max_clients = 251;  // the good client and 250 of the crowd
-  test::RunningServer srv(paced_source(34), opt);
+  test::RunningServer srv(paced_device(34), opt);
   StreamClient good("127.0.0.1", srv.port());
   const std::uint64_t blocks_before = srv.server().status().blocks;
   test::Crowd crowd(srv.port(), 300, 2);
@@ -154,7 +145,7 @@ TEST_CASE("Server faults: 300 clients at once, half never reading: beyond max_cl
 
 TEST_CASE("Server faults: a client that sends commands and never reads cannot grow the server without bound") {
   ServerOptions opt;
-  test::RunningServer srv(paced_source(35), opt);
+  test::RunningServer srv(paced_device(35), opt);
   StreamClient good("127.0.0.1", srv.port());
   asio::io_context io;
   tcp::socket s(io);
@@ -184,7 +175,7 @@ TEST_CASE("Server faults: on loopback, start, stop and trigger need the token, s
   ServerOptions opt;
   opt.bind_address = "0.0.0.0";
   opt.token = "lab-token";
-  test::RunningServer srv(paced_source(36), opt);
+  test::RunningServer srv(paced_device(36), opt);
   for (const char* cmd : {"start", "stop", "trigger"}) {
     const json without = json::parse(daq::control("127.0.0.1", srv.port(), cmd));
     CHECK(without["ok"] == false);
