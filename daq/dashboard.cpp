@@ -5,7 +5,6 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 #include <fmt/format.h>
-#include <fmt/ranges.h>
 #include <unistd.h>
 
 #include <ctime>
@@ -270,8 +269,8 @@ std::string Dashboard::Impl::refuse(const http::request<http::string_body>& req)
   const std::string host(req[http::field::host]);
   const std::string name = host_name_of(host);
   if (!is_loopback_address(name) && !std::binary_search(own_names.begin(), own_names.end(), name))
-    return fmt::format("Host '{}': this dashboard answers to its own names only ({}; --allowed-host adds one)", host,
-                       fmt::join(own_names, ", "));
+    // The names themselves are not told: a stranger learns nothing of the machine.
+    return fmt::format("Host '{}': this dashboard answers to its own names only (--allowed-host adds one)", host);
   const auto origin = req.find(http::field::origin);
   if (origin != req.end() && std::string(origin->value()) != "http://" + host && std::string(origin->value()) != "https://" + host)
     return fmt::format("Origin '{}': this dashboard is for its own page (http://{})", std::string(origin->value()), host);
