@@ -111,9 +111,6 @@ std::vector<std::string> own_host_names(const std::string& bind_address, const s
   return names;
 }
 
-}  // namespace radar::daq
-
-namespace radar::daq {
 namespace {
 
 std::string percent_decoded(std::string_view s) {

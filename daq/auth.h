@@ -30,10 +30,6 @@ std::vector<std::string> own_host_names(const std::string& bind_address, const s
 // The name of a Host header's value: its port and an IPv6 literal's brackets dropped, lower case.
 std::string host_name_of(std::string_view host_header);
 
-}  // namespace radar::daq
-
-namespace radar::daq {
-
 // A request's token, from the first of: the target's query (`?token=`, percent-decoded), the
 // cookie `radar_token`, an `Authorization: Bearer` header. Empty when none carries one.
 std::string request_token(std::string_view target, std::string_view cookie_header, std::string_view authorization);
