@@ -346,7 +346,7 @@ TEST_CASE("Dashboard access: on every bind, a Host not the server's own and a fo
   CHECK(request(port, "/api/state", "localhost" + p, {{http::field::origin, "http://localhost" + p}}).status == 200);
 }
 
-TEST_CASE("Dashboard access: idle sockets do not lock out the others, one address beyond loopback holds few") {
+TEST_CASE("Dashboard access: idle sockets do not lock out a token holder or a viewer") {
   DashboardOptions o;
   o.record_dir = temp_dir("idle");
   LiveDashboard live(o, 0, "s3cret");
