@@ -3,12 +3,15 @@
 // reads everything and checks continuity.
 #include <boost/asio.hpp>
 #include <boost/crc.hpp>
+#include <ifaddrs.h>
+#include <netinet/in.h>
 #include <sys/socket.h>
 #include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <map>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include "daq/client.h"
@@ -79,6 +82,21 @@ inline std::unique_ptr<daq::Source> paced_device(std::uint64_t seed) {
   daq::SimSourceOptions so;
   so.block_samples = 200;
   return std::make_unique<DeviceSource>(std::make_unique<daq::SimSource>(scene, so, "sim"));
+}
+
+// This machine's first IPv4 address beyond loopback, if it has one.
+inline std::optional<std::string> own_address() {
+  ifaddrs* list = nullptr;
+  if (::getifaddrs(&list) != 0) return std::nullopt;
+  std::optional<std::string> found;
+  for (const ifaddrs* i = list; i && !found; i = i->ifa_next)
+    if (i->ifa_addr && i->ifa_addr->sa_family == AF_INET) {
+      const auto* in = reinterpret_cast<const sockaddr_in*>(i->ifa_addr);
+      const auto a = boost::asio::ip::address_v4(ntohl(in->sin_addr.s_addr));
+      if (!a.is_loopback()) found = a.to_string();
+    }
+  ::freeifaddrs(list);
+  return found;
 }
 
 class RunningServer {

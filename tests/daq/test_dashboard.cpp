@@ -269,10 +269,10 @@ struct Reply {
 
 // One request from 127.0.0.1 with the given Host and headers.
 Reply request(unsigned short port, const std::string& target, const std::string& host,
-              const std::vector<std::pair<http::field, std::string>>& headers = {}) {
+              const std::vector<std::pair<http::field, std::string>>& headers = {}, const std::string& from = "127.0.0.1") {
   boost::asio::io_context io;
   beast::tcp_stream s(io);
-  s.connect(tcp::endpoint(boost::asio::ip::make_address("127.0.0.1"), port));
+  s.connect(tcp::endpoint(boost::asio::ip::make_address(from), port));
   http::request<http::string_body> req{http::verb::get, target, 11};
   req.set(http::field::host, host);
   for (const auto& [f, v] : headers) req.set(f, v);
@@ -326,6 +326,25 @@ TEST_CASE("Dashboard access: beyond loopback, the page, the state and the WebSoc
   CHECK(request(port, "/api/state", host, {{http::field::cookie, cookie}}).status == 200);
   CHECK(request(port, "/api/state", host, {{http::field::authorization, "Bearer s3cret"}}).status == 200);
   CHECK(ws_opens(port, cookie));
+}
+
+TEST_CASE("Dashboard access: from this machine's own address beyond loopback, nothing without the token") {
+  const auto address = test::own_address();
+  if (!address) {
+    WARN("no IPv4 address beyond loopback here: the trust_loopback = false test covers the path");
+    return;
+  }
+  DashboardOptions o;
+  o.record_dir = temp_dir("own-address");
+  o.bind_address = "0.0.0.0";
+  LiveDashboard live(o, 0, "s3cret");
+  const unsigned short port = live.dash.port();
+  const std::string host = *address + ":" + std::to_string(port);  // one of its own names
+  CHECK(request(port, "/", host, {}, *address).status == 401);
+  CHECK(request(port, "/api/state", host, {}, *address).status == 401);
+  CHECK(request(port, "/api/state", host, {{http::field::authorization, "Bearer s3cret"}}, *address).status == 200);
+  CHECK(request(port, "/?token=s3cret", host, {}, *address).status == 200);
+  CHECK(request(port, "/api/state", "127.0.0.1:" + std::to_string(port)).status == 200);  // loopback: trusted
 }
 
 TEST_CASE("Dashboard access: on every bind, a Host not the server's own and a foreign Origin are refused") {

@@ -7,15 +7,12 @@
 // where this machine has an address of its own beyond loopback, a real connection to it.
 #include <catch2/catch.hpp>
 
-#include <ifaddrs.h>
-#include <netinet/in.h>
 #include <nlohmann/json.hpp>
 
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <optional>
 
 #include "daq/auth.h"
 #include "daq/protocol.h"
@@ -33,22 +30,8 @@ namespace proto = radar::daq::protocol;
 
 namespace {
 
+using test::own_address;
 using test::paced_device;
-
-// This machine's first IPv4 address beyond loopback, if it has one.
-std::optional<std::string> own_address() {
-  ifaddrs* list = nullptr;
-  if (::getifaddrs(&list) != 0) return std::nullopt;
-  std::optional<std::string> found;
-  for (const ifaddrs* i = list; i && !found; i = i->ifa_next)
-    if (i->ifa_addr && i->ifa_addr->sa_family == AF_INET) {
-      const auto* in = reinterpret_cast<const sockaddr_in*>(i->ifa_addr);
-      const auto a = asio::ip::address_v4(ntohl(in->sin_addr.s_addr));
-      if (!a.is_loopback()) found = a.to_string();
-    }
-  ::freeifaddrs(list);
-  return found;
-}
 
 // Everything a raw connection that sends nothing receives until the server closes it.
 std::vector<proto::Frame> frames_until_closed(const std::string& host, unsigned short port, double timeout_s) {
