@@ -37,7 +37,11 @@ print(value_sigma(im["speed_mps"], im["speed_sigma_mps"], "m/s"))
 PY
 )
 grep -qF "impact speed</th><td>$want</td>" "$page" || fail "report: no impact speed '$want'"
-grep -qE "impact speed</th><td>1\.98089[0-9]{2} ± 0\.00000[1-9][0-9] m/s<" "$page" || fail "report: speed not to sigma's digits"
+# Independently of value_sigma: the value and a two-digit sigma (leading zeros aside) end at
+# the same decimal.
+shown=$(grep -oE "impact speed</th><td>[0-9.]+ ± [0-9.]+ m/s<" "$page") || fail "report: no 'value ± sigma' speed"
+[[ $shown =~ \>([0-9]+)\.([0-9]+)\ ±\ 0\.(0*)([1-9][0-9])\  ]] || fail "report: speed '$shown' not value ± 0.0..XY"
+(( ${#BASH_REMATCH[2]} == ${#BASH_REMATCH[3]} + 2 )) || fail "report: speed '$shown' not to sigma's digits"
 grep -q "drag gamma</th><td>(5.99[0-9]* ± 0.00[0-9]*) × 10⁻³ kg/m" "$page" || fail "report: no drag gamma to its digits"
 ! grep -qE "&plusmn;| \+- |e-0[0-9] (m|kg|N)" "$page" || fail "report: a number not written by value_sigma"
 # Every analysis that ran, with its options (/drag's: analyze drag's defaults).
