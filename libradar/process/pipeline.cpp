@@ -333,9 +333,6 @@ void uncertainty(const Tracked& tr, const RecordingInfo& info, const Survey& s, 
   in.path_sigma_m = smoothed_path_sigma(tr, m.snr, wavelength_m(info.carrier_frequency_hz, info.scene), opt.smoothing.degree);
   in.z_only = m.vertical;
   in.drift = drift;
-  // What the vertical model left beyond the noise (the budget takes off what its sources
-  // explain; a lateral drift chosen for the misfit explains it).
-  in.model_misfit_m = m.vertical && !m.lateral_drift ? res.vertical_misfit_m : 0.0;
   in.independent = std::max<std::size_t>(1, (2 * tr.half + 1) / tr.decimation);
   in.impact = opt.impact;
   add_uncertainty(info, in, res);

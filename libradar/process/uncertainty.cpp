@@ -109,15 +109,15 @@ std::vector<double> local_misfit2(const std::vector<double>& r2, const std::vect
   return out;
 }
 
-// The misfit a model left beyond the noise (misfit_m, its adequacy test's: an RMS per path)
-// that the sources of the budget do not explain (explained2: what they leave in the residuals,
-// the mean square per path), less twice the standard error of a mean square of this much noise
-// (noise2 per path, dof independent residuals: sqrt(2 / dof) of it), so that the noise's own
-// scatter adds nothing: a distortion no source describes (an echo, wandering offsets, a drift
-// the model leaves), carried as a shift of each receiver's rest path [m^2].
-double unexplained_misfit2(double misfit_m, double explained2, double noise2, double dof) {
+// What the located model leaves in the paths (residual2: their mean square per path) beyond
+// the noise's share (noise2) and the budget's sources' (explained2: the part of their path
+// errors the locate does not absorb), less twice the standard error of a mean square of this
+// much noise (sqrt(2 / dof) of it, dof independent residuals), so that the noise's own scatter
+// adds nothing: a distortion no source describes (an echo, wandering offsets, what a drift
+// model leaves), carried as a shift of each receiver's rest path [m^2].
+double unexplained_misfit2(double residual2, double explained2, double noise2, double dof) {
   const double scatter = dof > 0 ? noise2 * std::sqrt(2 / dof) : 0.0;
-  return std::max(0.0, misfit_m * misfit_m - explained2 - 2 * scatter);
+  return std::max(0.0, residual2 - noise2 - explained2 - 2 * scatter);
 }
 
 // The locate's response to the paths: z alone (3 x R, rows x and y zero) or all three.
@@ -167,7 +167,8 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
   Jacobian H(Eigen::Index(R), 3);
   Eigen::Matrix<double, Eigen::Dynamic, kSources, 0, kMaxReceivers, kSources> E(Eigen::Index(R), kSources);
   std::vector<double> range2(R), model(R), r2(M), noise2(M);
-  double explained2 = 0, noise_only2 = 0;  // what the sources and the noise leave in the residuals, summed over the samples [m^2 per path]
+  // What the residuals hold, what the noise and the sources leave in them, summed over the samples [m^2 per path].
+  double residual2 = 0, explained2 = 0, noise_only2 = 0;
   std::vector<Vec3> gain2(M);  // sum over the receivers of G_k^2: a path error common to all in position
   const double unknowns = in.z_only ? 1.0 : 3.0;
   for (std::size_t j = 0; j < M; ++j) {
@@ -195,7 +196,7 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
     // the misfit they explain, counted with the noise's.
     E.col(kNoise).setZero(), E.col(kMisfit).setZero();
     const double left2 = ((E - H * (G * E)).colwise().squaredNorm()).sum() / double(R);
-    noise_only2 += noise2[j];
+    residual2 += r2[j], noise_only2 += noise2[j];
     noise2[j] += left2, explained2 += left2;
     if (in.drift) {  // x, y off by the line's velocity error at 1 sigma: z takes what the paths then say
       const double n2 = H.col(2).squaredNorm(), t = std::clamp(tr.time_s[j], in.drift->start_s, in.drift->stop_s);
@@ -212,7 +213,7 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
   // the residuals, the rest moved the position; so each sample's position takes the local
   // misfit times R / (R - unknowns) per path. Over a window of the smoothing's length x 5.
   const std::vector<double> m2 = local_misfit2(r2, noise2, 5 * in.independent);
-  const double excess2 = unexplained_misfit2(in.model_misfit_m, explained2 / double(M), noise_only2 / double(M),
+  const double excess2 = unexplained_misfit2(residual2 / double(M), explained2 / double(M), noise_only2 / double(M),
                                              double(M) / double(in.independent) * (double(R) - unknowns));
   for (std::size_t k = 0; k < R; ++k) {
     res.iq[k].rest_path_sigma_m = rx[k].rest_sigma_m(std::sqrt(excess2));

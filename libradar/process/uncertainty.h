@@ -24,7 +24,6 @@ struct UncertaintyInput {
   std::vector<double> path_sigma_m;           // each receiver's path noise after the smoothing [m]
   bool z_only = false;                        // the vertical solve: x and y held, not measured
   const LateralDrift* drift = nullptr;        // x and y on this drift line (z_only): its velocity's sigma moves z
-  double model_misfit_m = 0;                  // each path's misfit beyond the noise the model left (vertical_misfit_m; what the budget's sources explain is taken off) [m]
   std::size_t independent = 1;                // output samples apart the noise is independent
   ImpactFitOptions impact;                    // the impact fit's options (its window and g)
 };
