@@ -4,6 +4,7 @@
 usage: plot_residuals.py residuals.csv residuals.png
 """
 import csv
+import os
 import sys
 from collections import defaultdict
 
@@ -46,7 +47,14 @@ def main(src, dst):
     fig.suptitle("calibration residuals (noise sigmas); runs: " +
                  ", ".join(f"{r} = {names[r].split('/')[-1]}" for r in runs), fontsize="small")
     fig.tight_layout()
-    fig.savefig(dst, dpi=110)
+    # Under a temporary name beside it, then renamed: a failure leaves no part of a figure.
+    tmp = f"{dst}.tmp-{os.getpid()}"
+    try:
+        fig.savefig(tmp, dpi=110, format="png")
+        os.replace(tmp, dst)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ grep -q "along the line of sight known to" "$tmp/out" || fail "no precision in w
 grep -q "rank 113 of 113" "$tmp/report.txt" || fail "the report file: $(cat "$tmp/report.txt")"
 [[ -s "$tmp/plots/residuals.csv" ]] || fail "no residuals.csv"
 if /usr/bin/python3 -c "import matplotlib" 2>/dev/null; then [[ -s "$tmp/plots/residuals.png" ]] || fail "no residuals.png"; fi
+compgen -G "$tmp/plots/*.tmp-*" >/dev/null && fail "a temporary figure left in $tmp/plots"
 no_temporaries
 
 for g in nominal calibrated; do
