@@ -6,7 +6,6 @@
 #include <filesystem>
 #include <functional>
 #include <fstream>
-#include <sstream>
 
 #include "libradar/base/atomic_file.h"
 #include "libradar/base/errors.h"
@@ -58,26 +57,6 @@ void fill(CampaignRow& row, const DragFitResult& f, double h_m) {
   row.kappa_n_per_m = f.kappa_n_per_m, row.kappa_sigma = f.kappa_sigma;
 }
 
-std::string quoted(const std::string& s) {
-  std::string q = "\"";
-  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
-
-// One CSV line's fields, "..." quoting with "" inside.
-std::vector<std::string> fields_of(const std::string& line) {
-  std::vector<std::string> f(1);
-  bool in_quotes = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (in_quotes && c == '"' && i + 1 < line.size() && line[i + 1] == '"') f.back() += '"', ++i;
-    else if (c == '"') in_quotes = !in_quotes;
-    else if (c == ',' && !in_quotes) f.emplace_back();
-    else if (c != '\r') f.back() += c;
-  }
-  return f;
-}
-
 // "2 radar, 1 dem": how many of each source, in a fixed order ("no runs" for none).
 std::string counted(const std::vector<std::string>& sources) {
   std::vector<std::string> parts;
@@ -85,10 +64,6 @@ std::string counted(const std::vector<std::string>& sources) {
     if (const auto n = std::count(sources.begin(), sources.end(), kind)) parts.push_back(fmt::format("{} {}", n, kind));
   return parts.empty() ? "no runs" : fmt::format("{}", fmt::join(parts, ", "));
 }
-
-const char* const kColumns =
-    "run,source,h_m,impact_speed_mps,impact_speed_sigma_mps,z_max_m,z_max_sigma_m,H_m,gamma_kg_per_m,gamma_sigma,"
-    "kappa_n_per_m,kappa_sigma,status,trajectory_csv";
 
 }  // namespace
 
@@ -248,51 +223,6 @@ std::string campaign_summary(const std::vector<CampaignRow>& rows) {
                        f.sigma_slope);
   });
   return s;
-}
-
-void write_campaign_table(const std::string& path, const std::vector<CampaignRow>& rows, bool overwrite) {
-  AtomicFile file(path, overwrite);
-  {
-    std::ofstream out(file.temp_path());
-    out << kColumns << "\n";
-    for (const CampaignRow& r : rows)
-      out << fmt::format("{},{},{:.9g},{:.9g},{:.3g},{:.9g},{:.3g},{:.9g},{:.9g},{:.3g},{:.9g},{:.3g},{},{}\n",
-                         quoted(r.run), r.source, r.h_m, r.impact_speed_mps, r.impact_speed_sigma_mps, r.z_max_m,
-                         r.z_max_sigma_m, r.H_m, r.gamma_kg_per_m, r.gamma_sigma, r.kappa_n_per_m, r.kappa_sigma,
-                         quoted(r.status), quoted(r.trajectory_csv));
-    if (!out.flush()) throw DataError(path, "cannot write");
-  }
-  file.commit();
-}
-
-std::vector<CampaignRow> read_campaign_table(const std::string& path) {
-  std::istringstream in(read_text_file(path));
-  std::string line;
-  if (!std::getline(in, line) || line.substr(0, line.find_last_not_of("\r") + 1) != kColumns)
-    throw DataError(path, std::string("line 1: not a campaign table (expected the header ") + kColumns + ")");
-  std::vector<CampaignRow> rows;
-  for (std::size_t n = 2; std::getline(in, line); ++n) {
-    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-    const std::vector<std::string> f = fields_of(line);
-    if (f.size() != 14) throw DataError(path, fmt::format("line {}: {} fields, expected 14", n, f.size()));
-    CampaignRow r;
-    r.run = f[0], r.source = f[1], r.status = f[12], r.trajectory_csv = f[13];
-    double* numbers[] = {&r.h_m,     &r.impact_speed_mps, &r.impact_speed_sigma_mps, &r.z_max_m,
-                         &r.z_max_sigma_m, &r.H_m,        &r.gamma_kg_per_m,         &r.gamma_sigma,
-                         &r.kappa_n_per_m, &r.kappa_sigma};
-    for (std::size_t j = 0; j < 10; ++j) {
-      std::size_t used = 0;
-      try {
-        *numbers[j] = std::stod(f[2 + j], &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used == 0 || used != f[2 + j].size())
-        throw DataError(path, fmt::format("line {} column {}: '{}' is not a number", n, 3 + j, f[2 + j]));
-    }
-    rows.push_back(std::move(r));
-  }
-  return rows;
 }
 
 }  // namespace radar

@@ -1,29 +1,16 @@
 #pragma once
 // One run of a campaign (`radar analyze campaign`, docs/analysis.md): a recording processed
 // and its drag law fitted, a result file (a `radar dem run`'s, or a processed recording's)
-// fitted as it is, or a trajectory CSV fitted by the same code; and the campaign's table,
-// one row per run.
+// fitted as it is, or a trajectory CSV fitted by the same code; the table's rows are
+// files/campaign_table.h's.
 #include <string>
 #include <vector>
 
+#include "libradar/files/campaign_table.h"
 #include "libradar/fit/drag_fit.h"
 #include "libradar/process/pipeline.h"
 
 namespace radar {
-
-struct CampaignRow {
-  std::string run;                 // the input file
-  std::string source = "radar";    // "radar" (a recording or its result), "dem" (a radar dem run's result) or "csv" (a trajectory)
-  std::string status = "ok";       // "ok", or "failed: <message>"
-  double h_m = 0;                  // fall height: release to first contact
-  double impact_speed_mps = 0, impact_speed_sigma_mps = 0;
-  double z_max_m = 0, z_max_sigma_m = 0;
-  double H_m = 0;                  // h + z_max
-  double gamma_kg_per_m = 0, gamma_sigma = 0, kappa_n_per_m = 0, kappa_sigma = 0;
-  std::string trajectory_csv;      // the per-run model CSV beside the table (t_s after contact, z_m, v_mps, z_model_m, v_model_mps)
-  bool reused = false;             // read from an earlier campaign's result, not redone
-  bool ok() const { return status == "ok"; }
-};
 
 struct CampaignRunOptions {
   ProcessOptions process = ProcessOptions::preset(ProcessOptions::Mode::Accurate);
@@ -69,10 +56,5 @@ void write_drag_model_csv(const std::string& path, const DragFitResult& fit);
 // kappa against it (a line), each saying how many runs of each source it fitted. A law the
 // runs cannot support is said so, not fitted.
 std::string campaign_summary(const std::vector<CampaignRow>& rows);
-
-// The table (docs/analysis.md): written atomically; read back for --merge (DataError naming
-// the file and line).
-void write_campaign_table(const std::string& path, const std::vector<CampaignRow>& rows, bool overwrite);
-std::vector<CampaignRow> read_campaign_table(const std::string& path);
 
 }  // namespace radar

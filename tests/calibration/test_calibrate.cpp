@@ -193,6 +193,7 @@ TEST_CASE("Calibrate: bad sets are refused with the run named") {
   CHECK_THROWS_WITH(calib::calibrate(runs, calib::CalibrationOptions{}),
                     Catch::Contains(runs[1].name) && Catch::Contains("one nominal geometry"));
   CHECK_THROWS_AS(calib::calibrate({}, calib::CalibrationOptions{}), ConfigError);
+  CHECK_THROWS_WITH(calib::calibrate({}, calib::CalibrationOptions{}), Catch::Contains("no runs given"));
   calib::CalibrationOptions bad;
   bad.prior_sigma_m = -1;
   CHECK_THROWS_WITH(bad.validate(), Catch::Contains("calibrate.prior_sigma_m"));

@@ -43,12 +43,16 @@ PY
 if $py -c "import matplotlib" 2>/dev/null; then
   $py "$plots" "$tmp/campaign.csv" "$tmp/plots" >"$tmp/stdout" 2>"$tmp/err" || fail "plots: $(cat "$tmp/err")"
   grep -q "^8 runs plotted" "$tmp/stdout" || fail "the failed run is plotted, or runs are missing: $(cat "$tmp/stdout")"
-  for png in trajectories drag_speed zmax_speed zmax_power; do
-    [[ -s "$tmp/plots/$png.png" ]] || fail "$png.png not written"
-    [[ $(head -c 4 "$tmp/plots/$png.png" | od -An -c | tr -d ' ') == '211PNG' ]] || fail "$png.png is not a PNG"
+  # Sizes: figsize [in] x 110 dpi (apps/analysis_plots.py). Colours: a floor that axes with
+  # labels and a grid alone (256, measured) do not reach, well below what the figures give as
+  # drawn (measured: trajectories 2856, drag_speed 778, zmax_speed 438, zmax_power 694).
+  for spec in trajectories:1320,440:1000 drag_speed:1320,495:500 zmax_speed:825,495:350 zmax_power:1320,605:500; do
+    IFS=: read -r png size colours <<<"$spec"
+    $py "$src/tests/cli/figure_check.py" "$tmp/plots/$png.png" --size "$size" --min-colours "$colours" || fail "$png.png"
   done
   $py "$plots" "$tmp/campaign.csv" "$tmp/per-run" --per-run >/dev/null 2>"$tmp/err" || fail "--per-run: $(cat "$tmp/err")"
-  [[ -s "$tmp/per-run/trajectories.png" ]] || fail "--per-run: no trajectories.png"
+  # One row of panels per run with a model (three): 3.2 in each + 0.8 in, at 110 dpi.
+  $py "$src/tests/cli/figure_check.py" "$tmp/per-run/trajectories.png" --size 1320,1144 --min-colours 1000 || fail "--per-run: trajectories.png"
   # The figures as drawn (issue 21, items 2 and 7): every source in a legend, no legend over
   # any axes (so none hides data), the model lines above the data, no "u" for micro.
   $py - "$plots" "$tmp/campaign.csv" <<'PY' || fail "the figures' layout"

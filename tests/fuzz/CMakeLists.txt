@@ -10,7 +10,7 @@ set(RADAR_FUZZ_SOURCES
     libradar/files/importer.cpp libradar/files/importer_text.cpp libradar/recording/non_finite.cpp libradar/recording/recording.cpp
     libradar/recording/recording_layout.cpp libradar/recording/setup.cpp
     libradar/base/scene.cpp libradar/files/scene_json.cpp libradar/sim/simulator.cpp libradar/sim/bench_synth.cpp libradar/sim/bench_effects.cpp libradar/base/text_lines.cpp
-    libradar/dem/dump_reader.cpp
+    libradar/dem/dump_reader.cpp libradar/files/trajectory_csv.cpp libradar/files/campaign_table.cpp
     daq/protocol.cpp daq/stream.cpp daq/auth.cpp daq/dashboard_command.cpp)
 list(TRANSFORM RADAR_FUZZ_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/)
 configure_file(${PROJECT_SOURCE_DIR}/libradar/base/version.h.in ${CMAKE_CURRENT_BINARY_DIR}/generated/libradar/base/version.h @ONLY)
@@ -25,7 +25,7 @@ target_link_libraries(radar_fuzz_parsers PUBLIC Eigen3::Eigen ${HDF5_C_LIBRARIES
                                                 fmt::fmt Boost::headers Threads::Threads ZLIB::ZLIB)
 
 # Each target adds libFuzzer's main.
-foreach(name protocol scene_json geometry_json import_setup import_csv recording dem_dump websocket)
+foreach(name protocol scene_json geometry_json import_setup import_csv recording dem_dump websocket trajectory_csv campaign_table)
   add_executable(fuzz_${name} fuzz_${name}.cpp)
   target_link_libraries(fuzz_${name} PRIVATE radar_fuzz_parsers)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)

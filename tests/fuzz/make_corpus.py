@@ -158,3 +158,28 @@ put("websocket", "not-json-and-nested", ws_frame(b"[[[[[[[[[[[[[[[[[[[[[[[[[[[[[
 put("websocket", "bad-unmasked", ws_frame(cmd(command="trigger"), mask=b""))
 put("websocket", "bad-oversized", ws_frame(b"x" * 10, length=1 << 20))
 put("websocket", "close", ws_frame(struct.pack(">H", 1000) + b"bye", opcode=8))
+
+# --- trajectory_csv: the first byte chooses the contact height (odd: 0.105 m, even: none);
+# then a trajectory CSV (docs/analysis.md "Intruder trajectories from CSV").
+put("trajectory_csv", "depth-si", b"\x00" + b"time_s,depth_m\n0,-0.001\n0.001,0.002\n0.002,0.0035\n")
+put("trajectory_csv", "bracket-ms-crlf-bom", b"\x00" + "\ufeff# DEM run 7\r\n\"t [ms]\" ; depth [mm] ; v (mm/s) ; "
+    "x_mm;note\r\n0;-1,5;2300;0;a\r\n\r\n0.5;0.5;2290;0.1;b\r\n".replace(",", ".").encode())
+put("trajectory_csv", "z-vz-tab", b"\x01" + b"t_s\tz_m\tvz_m/s\ty [m]\n0\t0.11\t-2\t0\n1e-3\t0.108\t-2.1\t0\n2e-3\t0.104\t-1.9\t1e-4\n")
+put("trajectory_csv", "bad-z-no-contact", b"\x00" + b"time_s,height_mm\n0,110\n1,100\n")
+put("trajectory_csv", "bad-no-unit", b"\x00" + b"time,depth_m\n0,0\n1,1\n")
+put("trajectory_csv", "bad-time-back", b"\x00" + b"time_s,depth_m\n0,0\n1,1\n0.5,2\n")
+put("trajectory_csv", "bad-both-depth-z", b"\x01" + b"time_s,depth_m,z_m,vz_mps,v_mps\n0,0,0,0,0\n")
+put("trajectory_csv", "bad-fields", b"\x00" + b"time_s,depth_m\n0,0\n1,1,1\n")
+
+# --- campaign_table: a campaign.csv as `radar analyze campaign` writes it (the whole input).
+table_head = ("run,source,h_m,impact_speed_mps,impact_speed_sigma_mps,z_max_m,z_max_sigma_m,H_m,gamma_kg_per_m,"
+              "gamma_sigma,kappa_n_per_m,kappa_sigma,status,trajectory_csv\n")
+table_row = '"day1/drop-001.h5",radar,0.2,1.98093,0.000412,0.0412,0.0003,0.2412,0.0102,0.0004,3.1,0.2,"ok","drop-001-model.csv"\n'
+put("campaign_table", "two-rows", table_head + table_row +
+    '"dem, ""run"" 2.csv",csv,0.09,1.3,0,0.03,0,0.12,0.01,0,2,0,"ok","../job2/dem-model.csv"\n')
+put("campaign_table", "failed-dem-crlf", (table_head + '"r.h5",dem,0,0,0,0,0,0,0,0,0,0,"failed: no impact",""\n'
+    + "\n").replace("\n", "\r\n"))
+put("campaign_table", "bad-header", table_head.replace("H_m", "h2_m") + table_row)
+put("campaign_table", "bad-number", table_head + table_row.replace("1.98093", "1,98"))
+put("campaign_table", "bad-nan", table_head + table_row.replace("1.98093", "nan"))
+put("campaign_table", "bad-open-quote", table_head + table_row.replace('"ok"', '"ok'))

@@ -10,7 +10,7 @@ build=${1:?usage: run.sh BUILD_DIR SECONDS [TARGET...]}
 seconds=${2:?usage: run.sh BUILD_DIR SECONDS [TARGET...]}
 shift 2
 targets=("$@")
-[[ ${#targets[@]} -gt 0 ]] || targets=(protocol scene_json geometry_json import_setup import_csv recording dem_dump websocket)
+[[ ${#targets[@]} -gt 0 ]] || targets=(protocol scene_json geometry_json import_setup import_csv recording dem_dump websocket trajectory_csv campaign_table)
 # -timeout: no input may take 10 s (the slowest, an HDF5 write and read back, take ~1 ms);
 # -rss_limit_mb: an allocation driven by a length field in the input is a finding, not a hang.
 limits=(-timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 -max_len=8192)

@@ -166,6 +166,7 @@ TEST_CASE("DEM deck: a sphere falling on beads meets the highest one it reaches"
   s.impact_speed_mps = 0;  // released at the top: starts at rest
   CHECK(sphere_start(s, f).speed_mps == 0);
   CHECK_THROWS_AS(sphere_start(s, frame_of({{0.1, 0, 0.01, rb, 1}})), ProcessingError);
+  CHECK_THROWS_WITH(sphere_start(s, frame_of({{0.1, 0, 0.01, rb, 1}})), Catch::Contains("no bead of the settled bed lies under the axis"));
 }
 
 TEST_CASE("DEM deck: first contact found between the sphere's samples") {

@@ -152,6 +152,7 @@ TEST_CASE("DEM dump: files ordered by their first TIMESTEP, not by name") {
   CHECK(order_dump_files(names) == std::vector<std::string>{names[2], names[1], names[0]});
   test::write_text(names[1], "\n\n");
   CHECK_THROWS_AS(order_dump_files(names), DataError);
+  CHECK_THROWS_WITH(order_dump_files(names), Catch::StartsWith(names[1]) && Catch::Contains("no dump frame"));
 }
 
 TEST_CASE("DEM dump: bad options are a ConfigError naming the field") {

@@ -168,6 +168,7 @@ TEST_CASE("Importer: semicolon, tab and whitespace delimiters") {
   CHECK(parse_delimiter("tab") == '\t');
   CHECK(parse_delimiter("whitespace") == ' ');
   CHECK_THROWS_AS(parse_delimiter("|"), ConfigError);
+  CHECK_THROWS_WITH(parse_delimiter("|"), Catch::Contains("delimiter") && Catch::Contains("|"));
 }
 
 TEST_CASE("Importer: columns mapped by name and by index") {
@@ -386,6 +387,7 @@ TEST_CASE("Importer: options name the bad field") {
   CHECK(format_from_extension("/data/run.TSV") == ImportFormat::Text);
   CHECK(format_from_extension("run.dat") == ImportFormat::Binary);
   CHECK_THROWS_AS(format_from_extension("run.h5"), ConfigError);
+  CHECK_THROWS_WITH(format_from_extension("run.h5"), Catch::Contains("format") && Catch::Contains(".h5"));
 }
 
 TEST_CASE("Importer: a simulated drop exported as CSV gives the same impact speed") {

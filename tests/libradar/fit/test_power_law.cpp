@@ -190,6 +190,7 @@ TEST_CASE("PowerLaw: degenerate inputs are refused, naming the problem") {
   CHECK_THROWS_AS(fit_power_law({0.3, 0.3, 0.3}, y, s), ProcessingError);
   CHECK_THROWS_WITH(fit_power_law({0.3, 0.3, 0.3}, y, s), Catch::Contains("all 3 points have x = 0.3"));
   CHECK_THROWS_AS(fit_power_law(x, y, {1e-3, 1e-3}), ConfigError);
+  CHECK_THROWS_WITH(fit_power_law(x, y, {1e-3, 1e-3}), Catch::Contains("3 x, 3 y and 2 sigma"));
   CHECK_THROWS_WITH(fit_line({1, 1, 1}, y, s), Catch::Contains("line: all 3 points"));
   // A line takes any finite values, negative included.
   CHECK_NOTHROW(fit_line({-1, 0, 1}, {-0.5, 0, 0.5}, s));
@@ -197,6 +198,8 @@ TEST_CASE("PowerLaw: degenerate inputs are refused, naming the problem") {
   const PowerLawFit f = fit_power_law(x, y, s);
   CHECK_THROWS_AS(test_exponent({0.1, 0.2, 0.4, 0.8}, {0.02, 0.025, 0.03, 0.04}, {1e-3, 1e-3, 1e-3, 1e-3}, f, 0.5),
                   ConfigError);
+  CHECK_THROWS_WITH(test_exponent({0.1, 0.2, 0.4, 0.8}, {0.02, 0.025, 0.03, 0.04}, {1e-3, 1e-3, 1e-3, 1e-3}, f, 0.5),
+                    Catch::Contains("4 points, the fit had 3"));
 
   const std::vector<double> v{0.5, 1, 2, 3}, g{0.03, 0.02, 0.012, 0.01}, gs{1e-3, 1e-3, 1e-3, 1e-3};
   CHECK_THROWS_WITH(fit_saturating({0.5, 1, 2}, {0.03, 0.02, 0.012}, {1e-3, 1e-3, 1e-3}), Catch::Contains("at least 4"));

@@ -60,6 +60,7 @@ TEST_CASE("Locate: the planar model recovers points of its plane exactly, and on
     }
   opt.mode = LocateOptions::Mode::Accurate;
   CHECK_THROWS_AS(Locator(g, BedModel{}, opt), ConfigError);
+  CHECK_THROWS_WITH(Locator(g, BedModel{}, opt), Catch::Contains("locate.mode fast"));
   opt.mode = LocateOptions::Mode::Fast, opt.plane_azimuth_rad = 4;
   CHECK_THROWS_WITH(Locator(g, BedModel{}, opt), Catch::Contains("locate.plane_azimuth_rad"));
 }

@@ -242,4 +242,5 @@ TEST_CASE("LocateClosedForm: construction names the receiver count") {
   Geometry none = drop_geometry(3);
   none.rx.clear();
   CHECK_THROWS_AS(ClosedFormLocator(none, true), ConfigError);
+  CHECK_THROWS_WITH(ClosedFormLocator(none, true), Catch::Contains("vertical needs 1 to 16 receivers"));
 }

@@ -130,7 +130,10 @@ TEST_CASE("Pipeline: a release at or just above the surface: the speed from the 
     REQUIRE(r.impact.found);
     CHECK(r.impact.speed_source == "declared_height");
     CHECK(r.warned());
-    CHECK(r.impact.speed_mps == 0.0);
+    // Against the simulated truth, not only the declared 0: a speed taken from the rest's
+    // jitter or a fit of no flight would pass a check of the declared height's formula.
+    CHECK(r.truth_mps == Approx(0.0).margin(1e-12));
+    CHECK(std::abs(r.impact.speed_mps - r.truth_mps) < 1e-12);
     // Not 0 and not g sigma_h / v (infinite at v = 0): the speed of a fall of one sigma_h.
     CHECK(r.impact.speed_sigma_mps == Approx(std::sqrt(2 * g * sigma_h)).epsilon(1e-12));
     CHECK(r.impact.speed_sigma_from_height_mps == r.impact.speed_sigma_mps);
@@ -173,4 +176,6 @@ TEST_CASE("Pipeline: the batch mode measures falls down to 0.1 mm, the declared 
   const Run surface = drop(0.0, 0.0, 7502, batch);  // no flight to fit: the per-sample impact stands
   CHECK(surface.impact.speed_source == "declared_height");
   CHECK(surface.warned());
+  // Its speed against the truth (0 here) within 3 of its sigma, sqrt(2 g sigma_h) (above).
+  CHECK(std::abs(surface.pull()) < 3);
 }

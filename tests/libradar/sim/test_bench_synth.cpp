@@ -179,6 +179,7 @@ TEST_CASE("Simulator: a multiplexed ADC samples each channel where the sphere ha
   SignalSynth no_velocity(mux);
   std::vector<double> iq(2 * R);
   CHECK_THROWS_AS(no_velocity.generate(&p, 1, iq.data()), ConfigError);
+  CHECK_THROWS_WITH(no_velocity.generate(&p, 1, iq.data()), Catch::Contains("sim.bench.adc_channel_interval_s"));
 }
 
 TEST_CASE("Simulator: a drifting carrier turns a still sphere's phase") {

@@ -255,6 +255,7 @@ TEST_CASE("Simulator: bad ranges are rejected naming the field") {
   o.snr_db = 500;
   const std::string path = temp_file("bad_range");
   CHECK_THROWS_AS(simulate_to_file(o, path, Provenance{}, true), ConfigError);
+  CHECK_THROWS_WITH(simulate_to_file(o, path, Provenance{}, true), Catch::StartsWith("sim.snr_db"));
   CHECK_FALSE(std::filesystem::exists(path));
 }
 
