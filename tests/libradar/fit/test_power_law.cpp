@@ -98,6 +98,28 @@ TEST_CASE("PowerLaw: the sigma of b covers the truth as often as a 1-sigma inter
   CHECK(within < 0.77 * campaigns);
 }
 
+TEST_CASE("PowerLaw: the exponent test's chi-square and z-score have their distributions over 1000 campaigns") {
+  // The one-seed checks above bound the true law's chi-square from above only: a reduced
+  // chi-square divided by the wrong degrees of freedom, or a z-score from a sigma off by 20 %,
+  // would pass them. Over many campaigns the means are pinned.
+  LinearLawOptions raw;
+  raw.scale_covariance = false;  // honest sigmas: z = (b - 1/3) / sigma_b is standard normal
+  const int campaigns = 1000;
+  double mean_chi2 = 0, mean_z2 = 0;
+  for (int seed = 0; seed < campaigns; ++seed) {
+    const Campaign c = campaign(0.05, 1.0 / 3, 0.05, 12, 5000 + seed);
+    const ExponentTest t = test_exponent(c.h, c.z, c.sigma, fit_power_law(c.h, c.z, c.sigma, raw), 1.0 / 3);
+    mean_chi2 += t.reduced_chi2 / campaigns, mean_z2 += t.z_score * t.z_score / campaigns;
+  }
+  // chi2/11 has variance 2/11: its mean over 1000 has sigma 0.0135, and ln(1 + 5 % noise) has
+  // a variance 0.6 % above 0.05^2: 1 +- 0.06 is 4 sigma plus that bias. The wrong dof (12 or
+  // 10) moves it by 0.09.
+  CHECK(mean_chi2 == Approx(1.0).margin(0.06));
+  // z^2 has variance 2: its mean has sigma 0.045; 1 +- 0.2 is 4.5 sigma. A sigma_b off by 20 %
+  // moves it to 0.69 or 1.56.
+  CHECK(mean_z2 == Approx(1.0).margin(0.2));
+}
+
 TEST_CASE("PowerLaw: sigmas given too small are scaled by the reduced chi-square, and flagged") {
   Campaign c = campaign(0.05, 1.0 / 3, 0.05, 12, 7);
   for (double& s : c.sigma) s /= 5;  // the runs claim 1 % while the scatter is 5 %
