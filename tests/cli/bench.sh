@@ -26,4 +26,15 @@ grep -q "faster\*\*" "$tmp/b/bench.md" || fail "no side-by-side timing against n
 # The acquisition's requirement is stated, held or not (a timing is no test's verdict here).
 grep -Eq "^Nothing lost, with a recorder and a viewer .*\*\*(Holds|FAILS): (at least )?20 × real time with zero gaps" "$tmp/b/bench.md" ||
   fail "no statement of the 20 x real time, zero gaps requirement: $(grep -A2 'Streaming on loopback' "$tmp/b/bench.md")"
+# The verdict follows from the numbers stated beside it (bench/stream.cpp): it holds exactly
+# when both recorders had 0 gaps and the replay reached 20 x real time.
+line=$(grep "^Nothing lost" "$tmp/b/bench.md")
+gaps=$(grep -oE "the recorder [0-9]+ gaps" <<<"$line" | grep -oE "[0-9]+" | paste -sd+ | bc)
+replay=$(grep -oE "waits for the recorder\) [0-9.]+ × real time" <<<"$line" | grep -oE "[0-9.]+ ×" | tr -d ' ×')
+[[ -n $gaps && -n $replay ]] || fail "the requirement's line does not state its gaps and replay rate: $line"
+# The rate is printed to a whole number: a printed 20 may be 19.6, either verdict then.
+want=FAILS
+[[ $gaps == 0 ]] && awk -v r="$replay" 'BEGIN { exit !(r == 20) }' && want="(Holds|FAILS)"
+[[ $gaps == 0 ]] && awk -v r="$replay" 'BEGIN { exit !(r > 20) }' && want=Holds
+grep -Eq "\*\*$want:" <<<"$line" || fail "verdict not $want for $gaps gaps and a replay at $replay x: $line"
 exit 0
