@@ -98,7 +98,7 @@ class Bindings(unittest.TestCase):
             self.assertEqual(done.returncode, 2)
             self.assertEqual("radar: error: " + str(caught.exception), done.stderr.strip())
         self.assertTrue(issubclass(radar.DataError, radar.Error))
-        with self.assertRaises(radar.DataError):
+        with self.assertRaisesRegex(radar.DataError, "missing.h5"):
             radar.process(self.path("missing.h5"))
 
     def test_options_are_checked_and_named(self):
@@ -215,7 +215,12 @@ class Bindings(unittest.TestCase):
         done = subprocess.run(["/usr/bin/python3", example, self.recording, png], capture_output=True, text=True)
         self.assertEqual(done.returncode, 0, done.stderr)
         self.assertIn("impact speed", done.stdout)
-        self.assertGreater(os.path.getsize(png), 10000)
+        # figsize (10, 4) in at 120 dpi (examples/process_drop.py), and drawn: axes with their
+        # labels alone give about 256 colours, the sample's two panels 1256 (measured).
+        from PIL import Image
+        with Image.open(png) as im:
+            self.assertEqual((im.format, im.size), ("PNG", (1200, 480)))
+            self.assertGreater(len(im.convert("RGB").getcolors(1 << 24)), 1000)
 
 
 if __name__ == "__main__":
