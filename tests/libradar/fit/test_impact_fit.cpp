@@ -55,6 +55,10 @@ TEST_CASE("ImpactFit: release at the surface gives a speed near zero, not an err
   const ImpactResult r = fit_impact(t, 0.05, s, 1, ImpactFitOptions{});
   REQUIRE(r.found);
   CHECK(r.speed_mps < 0.0025);
+  // Against the truth (at rest: 0) within 3 of its own sigma, which must not be 0: a bound on
+  // the speed alone passed a speed with no honest sigma.
+  CHECK(r.speed_sigma_mps > 0);
+  CHECK(r.speed_mps < 3 * r.speed_sigma_mps);
 }
 
 TEST_CASE("ImpactFit: no contact is reported as not found") {
