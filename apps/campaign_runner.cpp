@@ -13,37 +13,13 @@
 #include "apps/progress.h"
 #include "libradar/base/errors.h"
 #include "libradar/files/drag_io.h"
+#include "libradar/files/result_file.h"
 #include "libradar/process/thread_pool.h"
 #include "libradar/recording/hdf5_io.h"
 
 namespace radar::app {
 namespace {
 namespace fs = std::filesystem;
-
-// FNV-1a, 64 bits: a few lines, no library; it detects a changed file, it is no defence
-// against someone forging one.
-std::uint64_t fnv1a(const char* data, std::size_t n, std::uint64_t h = 0xcbf29ce484222325ull) {
-  for (std::size_t i = 0; i < n; ++i) h = (h ^ static_cast<unsigned char>(data[i])) * 0x100000001b3ull;
-  return h;
-}
-
-// The first and the last MiB: a re-recorded run differs in its header and in its samples'
-// ends, and hashing 2 MiB costs milliseconds where the whole file could be gigabytes.
-std::uint64_t hash_ends(const std::string& path, std::uintmax_t size) {
-  constexpr std::uintmax_t kChunk = 1 << 20;
-  std::ifstream in(path, std::ios::binary);
-  std::vector<char> buf(kChunk);
-  std::uint64_t h = fnv1a(nullptr, 0);
-  auto take = [&](std::uintmax_t from, std::uintmax_t n) {
-    in.seekg(std::streamoff(from));
-    in.read(buf.data(), std::streamsize(n));
-    if (std::uintmax_t(in.gcount()) != n) throw DataError(path, "cannot read it to check it is the run's input");
-    h = fnv1a(buf.data(), n, h);
-  };
-  take(0, std::min(size, kChunk));
-  if (size > kChunk) take(std::max(kChunk, size - kChunk), std::min(kChunk, size - kChunk));
-  return h;
-}
 
 std::optional<InputIdentity> read_identity(const std::string& path) {
   std::ifstream in(path);
@@ -109,11 +85,12 @@ std::string InputIdentity::differences(const InputIdentity& s) const {
 InputIdentity input_identity(const std::string& path) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) throw DataError(path, std::strerror(errno));
+  const InputFingerprint fp = input_fingerprint(path);  // the hash a result stores of its input
   InputIdentity id;
   id.path = canonical_path(path);
-  id.size_bytes = std::uintmax_t(st.st_size);
+  id.size_bytes = fp.size_bytes;
   id.mtime_ns = (long long)st.st_mtim.tv_sec * 1000000000LL + st.st_mtim.tv_nsec;
-  id.hash = fmt::format("{:016x}", hash_ends(path, id.size_bytes));
+  id.hash = fp.fnv1a64_ends;
   return id;
 }
 

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/outputs.h"
 #include "apps/progress.h"
 #include "apps/resources.h"
 #include "libradar/base/errors.h"
@@ -137,8 +138,9 @@ int run_dem(const RunArgs& a, const std::string& command_line) {
   write_text(dir / "trajectory.csv", trajectory_csv(t, contact_z));
   const ProcessResult r = run_result(s, std::move(t), contact_z);
   nlohmann::json options = nlohmann::json::parse(to_json(s));
+  // The input named absolutely: the result is read from anywhere, not only from where the run was launched.
   write_result((dir / "result.h5").string(), r, Provenance::current(command_line, options.dump()),
-               (dir / "drag_scene.json").string(), true);
+               canonical_path((dir / "drag_scene.json").string()), true);
   if (!a.quiet)
     fmt::print("radar dem run: {} sphere samples, {}; wrote {}\n", r.trajectory.size(),
                r.impact.found ? fmt::format("first contact at {:.4f} s, {:.4f} m/s", r.impact.time_s, r.impact.speed_mps)

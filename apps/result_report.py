@@ -1,8 +1,9 @@
 """The run report of a radar-result file (radar report; docs/figures.md): one self-contained HTML
 page with the numbers (each with the digits its sigma supports), every analysis that ran on
 the result with its options, the diagnostics, the figures inline, and the provenance: when the
-result and the page were made, the toolkit and its commit, the input's SHA-256, the command
-line and the options as a table. Called by result_figures.py, which loads the result."""
+result and the page were made, the toolkit and its commit, the input's identity stored in the
+result and whether the file found now still matches it, the input's SHA-256, the command line
+and the options as a table. Called by result_figures.py, which loads the result."""
 import base64
 import datetime
 import hashlib
@@ -33,6 +34,43 @@ def sha256(path):
         for block in iter(lambda: f.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
+
+
+def fnv1a64_ends(path):
+    """The input's identity as write_result stores it (libradar/files/result_file.h): 64-bit
+    FNV-1a of the first and last MiB, the whole file under 2 MiB; 16 hex digits."""
+    chunk, size = 1 << 20, os.path.getsize(path)
+    with open(path, "rb") as f:
+        data = f.read(min(size, chunk))
+        if size > chunk:
+            f.seek(max(chunk, size - chunk))
+            data += f.read(min(chunk, size - chunk))
+    h, mask = 0xcbf29ce484222325, (1 << 64) - 1
+    for b in data:  # 2 MiB at most: about 0.4 s here
+        h = ((h ^ b) * 0x100000001b3) & mask
+    return f"{h:016x}"
+
+
+def identity_rows(a, rec):
+    """The input's identity the result stored when it was written, and whether the file found
+    now is still that one (its size and hash; a change between its first and last MiB alone
+    goes unseen)."""
+    stored, size = text(a.get("input_fnv1a64_ends", "")), a.get("input_size_bytes")
+    rows = [("input identity (stored)", f"<code>{html.escape(stored)}</code> ({int(size)} bytes; FNV-1a 64 of its first "
+             "and last MiB, taken when the result was written)" if stored else
+             "none stored (a result written before results stored it, or from no file)")]
+    if not rec:
+        rows.append(("input found now", "no: the recording was not found (radar report --recording)"))
+    elif not stored:
+        rows.append(("input found now", "cannot be checked: the result stores no identity"))
+    else:
+        now, now_size = fnv1a64_ends(rec), os.path.getsize(rec)
+        if now == stored and now_size == int(size):
+            rows.append(("input found now", "matches: the same size and hash"))
+        else:
+            rows.append(("input found now", f"<strong>does not match</strong>: {now_size} bytes, hash <code>{now}</code>: "
+                         "this file is not the one the result was made from"))
+    return rows
 
 
 def utc(seconds):
@@ -154,6 +192,7 @@ def provenance_rows(r, result_path, made_by, now):
             ("command", f"<code>{html.escape(text(a.get('command_line', '')))}</code>"),
             ("input", f"<code>{html.escape(text(a.get('input_file', '?')))}</code>"
              + (f" (read at <code>{html.escape(rec)}</code>)" if rec and rec != text(a.get("input_file", "")) else "")),
+            *identity_rows(a, rec),
             ("input SHA-256", f"<code>{sha256(rec)}</code> ({os.path.getsize(rec)} bytes, as found when this page was made)"
              if rec else "the recording was not found (radar report --recording)"),
             ("result SHA-256", f"<code>{sha256(result_path)}</code>"),

@@ -238,6 +238,9 @@ Setup run_setup(const DemScene& s, double contact_z) {
   sc.gravity_mps2 = s.gravity_mps2;
   sc.bed_surface_z_m = contact_z - s.sphere_radius_m;
   sc.bed_radius_m = s.container_radius_m;
+  // The drag law's lam is the container's radius (docs/scene.md): the seed paper's 0.15 m is
+  // the scene's default, not this run's cylinder.
+  sc.drag_length_m = s.container_radius_m;
   sc.bed_depth_m = sc.bed_surface_z_m;  // the floor is at z = 0
   sc.initial_position_m = Vec3(0, 0, contact_z);
   setup.validate();

@@ -6,6 +6,8 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <iterator>
 #include <sstream>
 
@@ -93,6 +95,46 @@ void check_sizes(const ProcessResult& r) {
   require(r.iq.empty() || r.iq.size() == k, "iq size", static_cast<double>(r.iq.size()), "0 or num_receivers");
 }
 
+// FNV-1a, 64 bits: a few lines, no library; it detects a changed file, it is no defence
+// against someone forging one.
+std::uint64_t fnv1a(const char* data, std::size_t n, std::uint64_t h = 0xcbf29ce484222325ull) {
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ static_cast<unsigned char>(data[i])) * 0x100000001b3ull;
+  return h;
+}
+
+// The first and the last MiB: a re-recorded run differs in its header and in its samples'
+// ends, and hashing 2 MiB costs milliseconds where the whole file could be gigabytes.
+std::uint64_t hash_ends(const std::string& path, std::uintmax_t size) {
+  constexpr std::uintmax_t kChunk = 1 << 20;
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> buf(kChunk);
+  std::uint64_t h = fnv1a(nullptr, 0);
+  auto take = [&](std::uintmax_t from, std::uintmax_t n) {
+    in.seekg(std::streamoff(from));
+    in.read(buf.data(), std::streamsize(n));
+    if (std::uintmax_t(in.gcount()) != n) throw DataError(path, "cannot read it to identify it: a short read");
+    h = fnv1a(buf.data(), n, h);
+  };
+  take(0, std::min(size, kChunk));
+  if (size > kChunk) take(std::max(kChunk, size - kChunk), std::min(kChunk, size - kChunk));
+  return h;
+}
+
+// What made the result (DESIGN.md §5), and the input's identity: the report and the campaign
+// tell the input from another file of its name by it. No identity without a file (a result
+// written from memory).
+void write_provenance(const h5::Node& f, const Provenance& prov, const std::string& input_path) {
+  h5::write_string_attr(f, "toolkit_version", prov.toolkit_version);
+  h5::write_string_attr(f, "command_line", prov.command_line);
+  h5::write_string_attr(f, "options", prov.options_json.empty() ? "{}" : prov.options_json);
+  h5::write_string_attr(f, "input_file", input_path);
+  std::error_code ec;
+  if (input_path.empty() || !std::filesystem::is_regular_file(input_path, ec)) return;
+  const InputFingerprint input = input_fingerprint(input_path);
+  h5::write_int_attr(f, "input_size_bytes", static_cast<long long>(input.size_bytes));
+  h5::write_string_attr(f, "input_fnv1a64_ends", input.fnv1a64_ends);
+}
+
 std::size_t read_count(const h5::Node& obj, const std::string& name) {
   const long long v = h5::read_int_attr(obj, name);
   if (v < 0) h5::fail(obj.source, h5::attr_label(obj, name), fmt::format("{}, must be >= 0", v));
@@ -100,6 +142,13 @@ std::size_t read_count(const h5::Node& obj, const std::string& name) {
 }
 
 }  // namespace
+
+InputFingerprint input_fingerprint(const std::string& path) {
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec) throw DataError(path, "cannot read it to identify it: " + ec.message());
+  return {size, fmt::format("{:016x}", hash_ends(path, size))};
+}
 
 void write_result(const std::string& path, const ProcessResult& r, const Provenance& prov,
                   const std::string& input_path, bool overwrite) {
@@ -110,10 +159,7 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
     const std::size_t m = r.trajectory.size(), k = r.num_receivers;
     h5::write_string_attr(f, "format", kFormat);
     h5::write_int_attr(f, "format_version", kFormatVersion);
-    h5::write_string_attr(f, "toolkit_version", prov.toolkit_version);
-    h5::write_string_attr(f, "command_line", prov.command_line);
-    h5::write_string_attr(f, "options", prov.options_json.empty() ? "{}" : prov.options_json);
-    h5::write_string_attr(f, "input_file", input_path);
+    write_provenance(f, prov, input_path);
     h5::write_int_attr(f, "num_receivers", static_cast<long long>(k));
     h5::write_double_attr(f, "sample_rate_hz", r.sample_rate_hz);
     h5::write_double_attr(f, "locate_residual_rms_m", r.locate_residual_rms_m);

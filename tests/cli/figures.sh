@@ -54,6 +54,13 @@ grep -q "<th>result written</th><td>$(date -u +%Y-%m-%d)" "$page" || fail "repor
 grep -q "<th>commit</th><td><code>$commit</code>" "$page" || fail "report: no commit $commit"
 sha=$(sha256sum "$src/data-samples/drop_h20cm.h5" | cut -c1-64)
 grep -q "<th>input SHA-256</th><td><code>$sha</code>" "$page" || fail "report: no input SHA-256 $sha"
+# The input's identity the result stored when it was written, and the recording found now
+# checked against it (the page's own hash of it: the same as the toolkit's, or no match).
+stored=$(/usr/bin/python3 -c 'import sys, h5py; v = h5py.File(sys.argv[1], "r").attrs["input_fnv1a64_ends"]; print(v.decode() if isinstance(v, bytes) else v)' "$tmp/run.h5")
+[[ $stored =~ ^[0-9a-f]{16}$ ]] || fail "result: no input_fnv1a64_ends: '$stored'"
+size=$(stat -c %s "$src/data-samples/drop_h20cm.h5")
+grep -q "<th>input identity (stored)</th><td><code>$stored</code> ($size bytes;" "$page" || fail "report: no stored identity $stored"
+grep -q "<th>input found now</th><td>matches" "$page" || fail "report: the recording not said to match"
 grep -q '<th class="key">smoothing_window</th><td>0.002</td>' "$page" || fail "report: no options table row"
 grep -q '<th class="key">effective.geometry_source</th><td>recording</td>' "$page" || fail "report: nested options not flattened"
 ! grep -q '"smoothing_window"' "$page" || fail "report: options as JSON"
@@ -73,8 +80,15 @@ mv "$tmp/rec.h5" "$tmp/elsewhere.h5"
 [[ $(grep -o 'data:image/png' "$tmp/norec.html" | wc -l) == 3 ]] || fail "report without the recording: not three figures"
 grep -q "not found" "$tmp/err" || fail "report without the recording: not said"
 grep -q "<th>input SHA-256</th><td>the recording was not found" "$tmp/norec.html" || fail "report without the recording: a hash"
+grep -q "<th>input found now</th><td>no: the recording was not found" "$tmp/norec.html" || fail "report without the recording: a match"
 "$radar" report "$tmp/gone.h5" -o "$tmp/found.html" --recording "$tmp/elsewhere.h5" >/dev/null 2>&1 || fail "--recording"
 [[ $(grep -o 'data:image/png' "$tmp/found.html" | wc -l) == 4 ]] || fail "report --recording: not four figures"
+grep -q "<th>input found now</th><td>matches" "$tmp/found.html" || fail "report --recording: the moved recording not said to match"
+# Another recording under that name (its header rewritten, as a re-recorded run's is): said.
+cp "$tmp/elsewhere.h5" "$tmp/changed.h5"
+/usr/bin/python3 -c 'import sys, h5py; h5py.File(sys.argv[1], "r+").attrs["description"] = "re-recorded"' "$tmp/changed.h5"
+"$radar" report "$tmp/gone.h5" -o "$tmp/changed.html" --recording "$tmp/changed.h5" >/dev/null 2>&1 || fail "--recording changed"
+grep -q "<th>input found now</th><td><strong>does not match</strong>" "$tmp/changed.html" || fail "report: a changed recording not told"
 
 echo "not hdf5" >"$tmp/bad.h5"
 expect 2 "$tmp/bad.html" "bad.h5: not an HDF5 file" -- "$radar" report "$tmp/bad.h5" -o "$tmp/bad.html"

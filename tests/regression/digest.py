@@ -11,9 +11,10 @@ import h5py
 import numpy as np
 
 # Provenance: what a refactoring may change (the version, the command line, the effective
-# options' spelling, paths of a temporary directory, the wall-clock time of generation).
+# options' spelling, paths of a temporary directory, the wall-clock time of generation; the
+# input's identity, since a simulated input holds the toolkit's version and commit).
 PROVENANCE = {"toolkit_version", "command_line", "options", "input_file", "start_time", "recording",
-              "provenance", "source", "geometry_source_path"}
+              "provenance", "source", "geometry_source_path", "input_size_bytes", "input_fnv1a64_ends"}
 
 
 def sha(data: bytes) -> str:

@@ -188,3 +188,19 @@ TEST_CASE("DEM deck: first contact found between the sphere's samples") {
   CHECK_FALSE(first_contact(t, z, vz, -1.0, g).found);
   CHECK(first_contact(t, z, vz, 1.0, g).index == 0);  // below from the start: the first sample
 }
+
+TEST_CASE("DEM deck: the run's radar scene is the container's, the sphere's and the bed's") {
+  // The bundled scene's cylinder (20 mm), not the seed paper's 0.15 m: lam of the drag law is
+  // the container's radius, and analyze drag reads it from this scene. Exact: copied values.
+  DemScene s;
+  s.container_radius_m = 0.02, s.sphere_radius_m = 5e-3, s.sphere_density_kg_m3 = 2500;
+  const double contact_z = 0.0656;
+  const Setup setup = run_setup(s, contact_z);
+  const Scene& sc = setup.scene;
+  CHECK(sc.drag_length_m == s.container_radius_m);
+  CHECK(sc.bed_radius_m == s.container_radius_m);
+  CHECK(sc.contact_z_m() == Approx(contact_z).epsilon(1e-15));  // surface + radius, to rounding
+  CHECK(sc.mass_kg() == Approx(2500 * 4.0 / 3.0 * M_PI * 1.25e-7).epsilon(1e-15));
+  s.container_radius_m = 0.07;  // another container: its own radius
+  CHECK(run_setup(s, contact_z).scene.drag_length_m == 0.07);
+}

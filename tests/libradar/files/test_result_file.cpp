@@ -11,6 +11,7 @@
 #include "libradar/base/errors.h"
 #include "libradar/files/inspect.h"
 #include "libradar/files/result_file.h"
+#include "libradar/recording/hdf5_io.h"
 #include "libradar/recording/recording.h"
 #include "tests/support.h"
 
@@ -153,6 +154,50 @@ TEST_CASE("ResultFile: refuses the input as output, existing files, and other fo
   RecordingWriter w(rec, info, prov);
   w.commit();
   CHECK_THAT(data_error([&] { read_result(rec); }), Contains(rec) && Contains("\"radar-iq\", expected \"radar-result\""));
+}
+
+TEST_CASE("ResultFile: the input's size and FNV-1a hash of its ends are stored with its name") {
+  TempDir tmp;
+  // FNV-1a 64's published test vector (Fowler, Noll, Vo): "foobar" hashes to 85944171f73967e8.
+  const std::string small = tmp / "small.h5";
+  std::ofstream(small) << "foobar";
+  CHECK(input_fingerprint(small).size_bytes == 6);
+  CHECK(input_fingerprint(small).fnv1a64_ends == "85944171f73967e8");
+  CHECK_THAT(data_error([&] { input_fingerprint(tmp / "missing.h5"); }), Contains("missing.h5") && Contains("identify"));
+
+  // 3 MiB: the first and the last MiB count, the middle does not (the documented limit:
+  // hashing them costs milliseconds whatever the size).
+  const std::string big = tmp / "big.h5";
+  const std::size_t mib = 1 << 20;
+  std::string bytes(3 * mib, 'x');
+  auto hash_with = [&](std::size_t at) {
+    std::string b = bytes;
+    if (at < b.size()) b[at] = 'y';
+    std::ofstream(big, std::ios::binary | std::ios::trunc) << b;
+    return input_fingerprint(big).fnv1a64_ends;
+  };
+  const std::string plain = hash_with(bytes.size());
+  CHECK(hash_with(0) != plain);
+  CHECK(hash_with(mib - 1) != plain);
+  CHECK(hash_with(2 * mib) != plain);
+  CHECK(hash_with(3 * mib - 1) != plain);
+  CHECK(hash_with(mib) == plain);
+  CHECK(hash_with(2 * mib - 1) == plain);
+  bytes.resize(mib + mib / 2);  // under 2 MiB: every byte counts, none twice
+  CHECK(hash_with(mib + 7) != hash_with(bytes.size()));
+
+  // The result keeps it beside the input's name; without an input file, neither attribute.
+  const ProcessResult r = make_result();
+  write_result(tmp / "r.h5", r, Provenance::current("radar process small.h5"), small, false);
+  const h5::Node f = h5::open_file(tmp / "r.h5");
+  CHECK(h5::read_int_attr(f, "input_size_bytes") == 6);
+  CHECK(h5::read_string_attr(f, "input_fnv1a64_ends") == "85944171f73967e8");
+  for (const std::string& input : {std::string(), tmp / "gone.h5"}) {
+    write_result(tmp / "none.h5", r, Provenance::current("radar process"), input, true);
+    const h5::Node g = h5::open_file(tmp / "none.h5");
+    CHECK_FALSE(h5::has_attr(g, "input_size_bytes"));
+    CHECK_FALSE(h5::has_attr(g, "input_fnv1a64_ends"));
+  }
 }
 
 TEST_CASE("ResultFile: CSV has the documented header and one row per trajectory point") {
