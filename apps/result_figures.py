@@ -50,7 +50,9 @@ def load(result_path, recording_path):
         # Every analysis that ran on the result: the groups that carry their options.
         r["analyses"] = [(k, text(f[k].attrs["options"])) for k in f if isinstance(f[k], h5py.Group) and "options" in f[k].attrs]
     rec = recording_path or r["attrs"].get("input_file", "")
-    r["recording"] = rec if rec and os.path.exists(rec) else None
+    # The input as found now, a recording only when it is HDF5: a DEM run's is its scene JSON.
+    r["input"] = rec if rec and os.path.isfile(rec) else None
+    r["recording"] = r["input"] if r["input"] and h5py.is_hdf5(r["input"]) else None
     r["gravity"] = 9.81
     if r["recording"]:
         with h5py.File(r["recording"], "r") as f:
@@ -226,7 +228,8 @@ def main():
         with open(a.out, "w") as f:
             f.write(report(r, a.result, figs, DPI, a.made_by))
     if not r["recording"]:
-        print(f"note: recording {r['attrs'].get('input_file', '')!r} not found: no I/Q figure", file=sys.stderr)
+        why = "is no recording" if r["input"] else "not found"
+        print(f"note: recording {r['attrs'].get('input_file', '')!r} {why}: no I/Q figure", file=sys.stderr)
     return 0
 
 

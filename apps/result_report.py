@@ -184,7 +184,7 @@ def iq_section(c):
 def provenance_rows(r, result_path, made_by, now):
     a = r["attrs"]
     version, _, commit = text(a.get("toolkit_version", "")).partition("+")
-    rec = r["recording"]
+    rec = r["input"]
     return [("result written", utc(os.path.getmtime(result_path)) + " (the file's modification time)"),
             ("this page made", f"{utc(now)} by {html.escape(made_by or 'result_figures.py')}"),
             ("toolkit", html.escape(version or "unknown")),
@@ -223,7 +223,8 @@ def report(r, result_path, figs, dpi, made_by="", now=None):
     a = r["attrs"]
     now = datetime.datetime.now(datetime.timezone.utc).timestamp() if now is None else now
     diags = [x for x in text(a.get("diagnostics", "")).split("\n") if x]
-    no_rec = "" if r["recording"] else "<p>The recording was not found: no I/Q figure (radar report --recording).</p>"
+    no_rec = ("" if r["recording"] else "<p>The input is no recording: no I/Q figure.</p>" if r["input"] else
+              "<p>The recording was not found: no I/Q figure (radar report --recording).</p>")
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>radar run report: {html.escape(os.path.basename(result_path))}</title>
 <style>{STYLE}</style></head><body>

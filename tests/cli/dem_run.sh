@@ -33,17 +33,22 @@ run_expecting 1 "ERROR: Illegal fix wall/gran command (fake.cpp:1)" "$radar" dem
 
 # The real run (Debian's liggghts; the README's apt-get line installs it), on one process: a
 # bed this small is faster so (docs/dem.md: MPI's exchanges cost more than they share), and
-# the suite's other tests have the second core.
-"$radar" dem run "$scene" -o "$tmp/run" --np 1 >"$tmp/out" 2>"$tmp/err" || fail "dem run: $(cat "$tmp/err")"
+# the suite's other tests have the second core. Launched with a relative -o: the result must
+# still name its input absolutely.
+(cd "$tmp" && "$radar" dem run "$scene" -o run --np 1) >"$tmp/out" 2>"$tmp/err" || fail "dem run: $(cat "$tmp/err")"
 grep -q "^radar dem run: 3137 beads settled" "$tmp/out" || fail "summary: $(cat "$tmp/out")"
 for f in scene.json settle.liggghts impact.liggghts settle.dump impact.dump sphere.dump result.h5 trajectory.csv drag_scene.json; do
   [[ -s "$tmp/run/$f" ]] || fail "no $f in the run"
 done
 /usr/bin/python3 - "$tmp/run" <<'PY' || fail "result.h5"
-import sys, json, h5py, numpy as np
+import os, sys, json, h5py, numpy as np
 run = sys.argv[1]
 f = h5py.File(run + "/result.h5", "r")
 assert f.attrs["format"] == "radar-result" and f.attrs["num_receivers"] == 0, dict(f.attrs)
+# Its input named absolutely, wherever the run was launched, with the input's size.
+inp = f.attrs["input_file"]
+assert inp == os.path.realpath(run + "/drag_scene.json"), inp
+assert f.attrs["input_size_bytes"] == os.path.getsize(inp), dict(f.attrs)
 t, pos, vel = f["trajectory/time_s"][:], f["trajectory/position_m"][:], f["trajectory/velocity_mps"][:]
 assert f["trajectory/path_m"].shape == (len(t), 0)
 # Every trajectory_interval_s (1e-4 s rounded to the engine's steps: within one step).
@@ -59,6 +64,8 @@ assert imp["found"] == 1 and abs(imp["speed_mps"] - 1.0) < 9.81 * 10e-6 / 1.0, d
 # It stops in the bed (plastic beads 60 mm deep, a 2500 kg/m^3 sphere: 34 mm measured), its
 # bottom above the floor (z = 0) by more than a bead.
 scene = json.load(open(run + "/drag_scene.json"))["scene"]
+# lam of the drag law: the container's radius (20 mm), not the seed paper's 0.15 m.
+assert scene["drag_length_m"] == json.load(open(run + "/scene.json"))["container_radius_m"], scene
 depth = imp["position_m"][2] - pos[:, 2]
 assert 0.02 < depth.max() and pos[:, 2].min() - scene["projectile_radius_m"] > 3e-3, (depth.max(), pos[:, 2].min())
 assert abs(vel[-1, 2]) < 0.05, vel[-1]

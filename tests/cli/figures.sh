@@ -89,6 +89,18 @@ cp "$tmp/elsewhere.h5" "$tmp/changed.h5"
 /usr/bin/python3 -c 'import sys, h5py; h5py.File(sys.argv[1], "r+").attrs["description"] = "re-recorded"' "$tmp/changed.h5"
 "$radar" report "$tmp/gone.h5" -o "$tmp/changed.html" --recording "$tmp/changed.h5" >/dev/null 2>&1 || fail "--recording changed"
 grep -q "<th>input found now</th><td><strong>does not match</strong>" "$tmp/changed.html" || fail "report: a changed recording not told"
+# A result whose input is no recording (a DEM run's is its scene JSON) and that stores no
+# identity (written before results did): the page is made, without the I/Q figure, and says so.
+cp "$tmp/gone.h5" "$tmp/dem.h5" && echo '{}' >"$tmp/drag_scene.json"
+/usr/bin/python3 -c 'import sys, h5py
+a = h5py.File(sys.argv[1], "r+").attrs
+a["input_file"] = sys.argv[2]
+del a["input_size_bytes"], a["input_fnv1a64_ends"]' "$tmp/dem.h5" "$tmp/drag_scene.json"
+"$radar" report "$tmp/dem.h5" -o "$tmp/dem.html" >/dev/null 2>"$tmp/err" || fail "report of a DEM-like result: $(cat "$tmp/err")"
+grep -q "is no recording: no I/Q figure" "$tmp/err" || fail "report of a DEM-like result: not said: $(cat "$tmp/err")"
+[[ $(grep -o 'data:image/png' "$tmp/dem.html" | wc -l) == 3 ]] || fail "report of a DEM-like result: not three figures"
+grep -q "<th>input found now</th><td>cannot be checked: the result stores no identity" "$tmp/dem.html" ||
+  fail "report without a stored identity: not said"
 
 echo "not hdf5" >"$tmp/bad.h5"
 expect 2 "$tmp/bad.html" "bad.h5: not an HDF5 file" -- "$radar" report "$tmp/bad.h5" -o "$tmp/bad.html"
