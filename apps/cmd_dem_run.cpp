@@ -138,7 +138,8 @@ int run_dem(const RunArgs& a, const std::string& command_line) {
   write_text(dir / "trajectory.csv", trajectory_csv(t, contact_z));
   const ProcessResult r = run_result(s, std::move(t), contact_z);
   nlohmann::json options = nlohmann::json::parse(to_json(s));
-  // The input named absolutely: the result is read from anywhere, not only from where the run was launched.
+  // Its input named absolutely: the result is read from anywhere, not only from where the run
+  // was launched.
   write_result((dir / "result.h5").string(), r, Provenance::current(command_line, options.dump()),
                canonical_path((dir / "drag_scene.json").string()), true);
   if (!a.quiet)
