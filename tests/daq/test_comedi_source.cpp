@@ -125,7 +125,9 @@ TEST_CASE("Comedi: raw counts convert to int16 centred on the range midpoint") {
     }
   }
   CHECK_THROWS_AS(count_conversion(0, -1, 1), ConfigError);
+  CHECK_THROWS_WITH(count_conversion(0, -1, 1), Catch::Contains("comedi maxdata"));
   CHECK_THROWS_AS(count_conversion(4095, 1, 1), ConfigError);
+  CHECK_THROWS_WITH(count_conversion(4095, 1, 1), Catch::Contains("comedi range min"));
 }
 
 TEST_CASE("Comedi: a missing device fails with one line naming it") {

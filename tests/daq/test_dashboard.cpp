@@ -199,7 +199,7 @@ TEST_CASE("Dashboard: the page, the state and nothing else over HTTP") {
   CHECK(status == 200);
   http_get(live.dash.port(), "/", http::verb::get, &status, "[::1]:" + std::to_string(live.dash.port()));
   CHECK(status == 200);
-  CHECK_THROWS(Viewer(live.dash.port(), "http://evil.example"));
+  CHECK_THROWS_WITH(Viewer(live.dash.port(), "http://evil.example"), Catch::Contains("handshake was declined"));
   Viewer own(live.dash.port(), "http://127.0.0.1:" + std::to_string(live.dash.port()));
   CHECK(own.next()["type"] == "history");
 }
@@ -397,7 +397,8 @@ TEST_CASE("Dashboard access: one address holds at most max_per_address connectio
     kept.back().connect(tcp::endpoint(boost::asio::ip::make_address("127.0.0.1"), port));
   }
   const std::string host = "127.0.0.1:" + std::to_string(port);
-  CHECK_THROWS(request(port, "/api/state", host, {{http::field::authorization, "Bearer s3cret"}}));  // closed at once
+  CHECK_THROWS_WITH(request(port, "/api/state", host, {{http::field::authorization, "Bearer s3cret"}}),  // closed at once
+                    Catch::Contains("end of stream") || Catch::Contains("reset"));
   kept.clear();
   CHECK(test::eventually([&] {
     try {

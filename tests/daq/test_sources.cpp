@@ -106,7 +106,10 @@ TEST_CASE("SimSource: paced, it never runs ahead of real time") {
   Block b;
   for (int i = 0; i < 10; ++i) REQUIRE(src.next(b));  // 0.1 s of samples
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  CHECK(elapsed >= 0.1);  // a lower bound only: the machine may be slower, never faster
+  CHECK(elapsed >= 0.1);  // never faster than real time
+  // Nor paced per sample or per block too long: 10 blocks of 10 ms synthesise in milliseconds,
+  // so even a loaded CI machine stays far under 10 times real time.
+  CHECK(elapsed < 1.0);
   src.stop();
   CHECK_FALSE(src.next(b));
 }

@@ -3,7 +3,7 @@
 # kernel's comedi_test driver (a card that makes known waveforms: a sawtooth on channel 0, a
 # square wave on channel 1, 0 V elsewhere), `radar serve --comedi` runs inside it beyond
 # loopback, and `radar record` on this machine records the stream through qemu's port
-# forwarding. Every sample is checked to the count against the driver's own formula, so a
+# forwarding, with the server's token (seen from the guest, it comes from beyond loopback). Every sample is checked to the count against the driver's own formula, so a
 # lost, doubled or reordered sample, a wrong channel map or a wrong scale fails. The
 # config errors a card gives (a rate it cannot run, a channel or a range it lacks) are
 # checked to name the field, and SIGTERM to stop the server with exit 0.
@@ -116,7 +116,7 @@ for _ in $(seq 600); do grep -q "guest: serving" "$work/console.log" 2>/dev/null
 grep -q "guest: serving" "$work/console.log" || fail "the guest did not start serving"
 sleep 2  # the server's listen, after the line above
 start=$(date +%s.%N)
-"$radar" record --host 127.0.0.1 --port "$port" --seconds $seconds -o "$work/comedi.h5" --force >"$work/record.out" 2>&1 ||
+RADAR_TOKEN=vm "$radar" record --host 127.0.0.1 --port "$port" --seconds $seconds -o "$work/comedi.h5" --force >"$work/record.out" 2>&1 ||
   fail "record: $(cat "$work/record.out")"
 echo "record: $(tail -1 "$work/record.out") in $($py -c "print(round($(date +%s.%N) - $start, 1))") s"
 "$py" -c "import socket; socket.create_connection(('127.0.0.1', $done_port)).close()"

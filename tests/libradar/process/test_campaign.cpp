@@ -97,6 +97,7 @@ TEST_CASE("Campaign: the table round-trips, and a failed run stays in it") {
   CHECK_FALSE(back[1].ok());
   CHECK(back[1].status == bad.status);
   CHECK_THROWS_AS(write_campaign_table(tmp.file("t.csv"), {ok}, false), DataError);
+  CHECK_THROWS_WITH(write_campaign_table(tmp.file("t.csv"), {ok}, false), Catch::Contains("t.csv"));
   std::ofstream(tmp.file("bad.csv")) << "run,x\n1,2\n";
   CHECK_THROWS_WITH(read_campaign_table(tmp.file("bad.csv")), Catch::Contains("bad.csv") && Catch::Contains("line 1"));
 }
