@@ -42,45 +42,51 @@ SimOptions random_run(std::mt19937_64& rng, std::uint64_t seed) {
 }
 
 
-}  // namespace
+// The pulls of gamma, kappa and z_max over `runs` random runs (seeded as before), every
+// fourth in accurate mode and the rest in the default fast mode, the joint vertical fit as
+// `joint` says; the releases at the surface also apart (their errors are of another kind).
+struct Coverage {
+  Pulls gamma, kappa, z_max, surface_gamma, surface_kappa;
+  int refused = 0;
+};
 
-// Hidden ([.coverage], run it with `test_libradar "[coverage]"`, 45 s): it fails today, and
-// says by how much (docs/reliability.md, "Honest numbers"): kappa's sigma misses a bias of
-// 1e-4 to 6e-4 of kappa (low, with gamma high) in dropped runs that is not the smoothing's
-// (the same with a 0.5 ms window), and z_max's sigma is twice its error.
-TEST_CASE("DragFit: the sigmas of gamma, kappa and z_max cover the errors over 200 random runs", "[.coverage]") {
-  // The criteria of tests/libradar/process/test_coverage.cpp: the pulls' RMS within 0.7 to
-  // 1.3, and the fractions within 2 and 3 sigma at least the Gaussian's (95.45 %, 99.73 %) less
-  // two binomial sigmas over the runs (200: 92.5 % and 99.0 %). Every fourth run in accurate
-  // mode, the rest in the default fast mode.
-  constexpr int kRuns = 200;
+Coverage coverage_runs(int runs, ProcessOptions::JointFit joint) {
   test::TempDir tmp("radar-test-drag-coverage");
   std::mt19937_64 rng(20261223);
-  Pulls gamma, kappa, z_max;
-  int refused = 0;
-  for (int run = 0; run < kRuns; ++run) {
+  Coverage c;
+  for (int run = 0; run < runs; ++run) {
     const SimOptions o = random_run(rng, 3000 + std::uint64_t(run));
     const MotionModel truth(o);
     simulate_to_file(o, tmp.file("run.h5"), Provenance::current("test"), true);
-    const auto mode = run % 4 == 3 ? ProcessOptions::Mode::Accurate : ProcessOptions::Mode::Fast;
+    ProcessOptions po = ProcessOptions::preset(run % 4 == 3 ? ProcessOptions::Mode::Accurate : ProcessOptions::Mode::Fast);
+    po.joint_fit = joint;
     DragFitResult r;
     try {
-      const ProcessResult pr = process_recording(tmp.file("run.h5"), ProcessOptions::preset(mode));
+      const ProcessResult pr = process_recording(tmp.file("run.h5"), po);
       write_result(tmp.file("result.h5"), pr, Provenance::current("test"), tmp.file("run.h5"), true);
       r = fit_drag(penetration_from_result(tmp.file("result.h5")), DragFitOptions{});
     } catch (const std::runtime_error& e) {
-      ++refused;  // refused with a reason: no number, so no wrong one
+      ++c.refused;  // refused with a reason: no number, so no wrong one
       continue;
     }
     INFO("run " << run << ": " << r.message);
     REQUIRE(r.gamma_sigma > 0);
-    gamma.p.push_back((r.gamma_kg_per_m - o.gamma_kg_per_m) / r.gamma_sigma);
-    kappa.p.push_back((r.kappa_n_per_m - o.kappa_n_per_m) / r.kappa_sigma);
-    z_max.p.push_back((r.z_max_m - truth.z_max_m()) / r.z_max_sigma_m);
+    c.gamma.add((r.gamma_kg_per_m - o.gamma_kg_per_m) / r.gamma_sigma);
+    c.kappa.add((r.kappa_n_per_m - o.kappa_n_per_m) / r.kappa_sigma);
+    c.z_max.add((r.z_max_m - truth.z_max_m()) / r.z_max_sigma_m);
+    if (o.scene.initial_position_m.z() == o.scene.contact_z_m())
+      c.surface_gamma.add(c.gamma.p.back()), c.surface_kappa.add(c.kappa.p.back());
   }
-  CHECK(refused <= kRuns / 50);
-  const auto least = [&](double gaussian) { return gaussian - 2 * std::sqrt(gaussian * (1 - gaussian) / kRuns); };
-  for (const auto& [name, p] : {std::pair<const char*, const Pulls&>{"gamma", gamma}, {"kappa", kappa}, {"z_max", z_max}}) {
+  return c;
+}
+
+// The criteria of tests/libradar/process/test_coverage.cpp: the pulls' RMS within 0.7 to 1.3,
+// and the fractions within 2 and 3 sigma at least the Gaussian's (95.45 %, 99.73 %) less two
+// binomial sigmas over the runs (200: 92.5 % and 99.0 %).
+void check_coverage(const Coverage& c, int runs) {
+  CHECK(c.refused <= runs / 50);
+  const auto least = [&](double gaussian) { return gaussian - 2 * std::sqrt(gaussian * (1 - gaussian) / runs); };
+  for (const auto& [name, p] : {std::pair<const char*, const Pulls&>{"gamma", c.gamma}, {"kappa", c.kappa}, {"z_max", c.z_max}}) {
     INFO(name << ": " << p.p.size() << " pulls, RMS " << p.rms() << ", within 2: " << p.within(2) << ", within 3: "
               << p.within(3));
     CHECK(p.within(2) >= least(0.9545));
@@ -88,5 +94,67 @@ TEST_CASE("DragFit: the sigmas of gamma, kappa and z_max cover the errors over 2
     CHECK(p.rms() >= 0.7);
     CHECK(p.rms() <= 1.3);
     WARN(name << ": RMS " << p.rms() << ", within 2: " << p.within(2) << ", within 3: " << p.within(3));
+  }
+  WARN("at the surface (" << c.surface_gamma.p.size() << " runs): gamma's RMS " << c.surface_gamma.rms() << ", kappa's "
+                          << c.surface_kappa.rms());
+}
+
+// The mean and its standard error.
+std::pair<double, double> mean_and_error(const std::vector<double>& x) {
+  double m = 0, s2 = 0;
+  for (double v : x) m += v / double(x.size());
+  for (double v : x) s2 += (v - m) * (v - m) / double(x.size() - 1);
+  return {m, std::sqrt(s2 / double(x.size()))};
+}
+
+}  // namespace
+
+// Hidden ([.coverage], `test_libradar "[.coverage]"`, 35 s each): they fail today, and say by
+// how much (docs/reliability.md, "Honest numbers"). Measured: the default mode gives gamma
+// RMS 0.94, kappa 1.23 (91.0 %, 97.0 %: a bias low in dropped runs, mean pull -0.29), z_max
+// 0.73 (99.0 %, 99.0 %). With the joint fit in every run, kappa's bias is gone (RMS 0.96)
+// but gamma's and z_max's sigmas are three and six times their errors (RMS 0.35, 0.16): the
+// joint fit's depth scale is counted on top of the trajectory's sigmas that already hold it.
+TEST_CASE("DragFit: the sigmas of gamma, kappa and z_max cover the errors over 200 random runs", "[.coverage]") {
+  constexpr int kRuns = 200;
+  check_coverage(coverage_runs(kRuns, ProcessOptions::JointFit::Auto), kRuns);
+}
+
+TEST_CASE("DragFit: with the joint fit in every run, the sigmas cover the errors over 200 random runs", "[.coverage]") {
+  constexpr int kRuns = 200;
+  check_coverage(coverage_runs(kRuns, ProcessOptions::JointFit::Always), kRuns);
+}
+
+// The surface release's gamma bias (issue 20, item 16: under 2 %) and its cause, the
+// receivers' own IQ fits on a fall of two turns: measured over 40 seeds at 33 dB, the default
+// mode +1.97 % (+-0.22 %), the joint fit forced -0.72 % (+-0.34 %; the accurate mode's, to
+// the digit). Hidden with the others (30 s): the default mode fails it.
+TEST_CASE("DragFit: a release at the surface gives gamma within 2 % over 40 seeds", "[.coverage]") {
+  constexpr int kSeeds = 40;
+  test::TempDir tmp("radar-test-drag-surface");
+  ProcessOptions joint = ProcessOptions::preset(ProcessOptions::Mode::Fast);
+  joint.joint_fit = ProcessOptions::JointFit::Always;
+  const std::pair<const char*, ProcessOptions> modes[] = {
+      {"default", ProcessOptions::preset(ProcessOptions::Mode::Fast)}, {"joint fit", joint}};
+  std::vector<double> error[2];
+  for (int s = 0; s < kSeeds; ++s) {
+    SimOptions o = test::sample_scene(0.0, 500 + std::uint64_t(s));
+    o.snr_db = 33;
+    o.duration_s = MotionModel(o).stop_time_s() + 0.1;
+    simulate_to_file(o, tmp.file("run.h5"), Provenance::current("test"), true);
+    for (int m = 0; m < 2; ++m) {
+      const ProcessResult pr = process_recording(tmp.file("run.h5"), modes[m].second);
+      write_result(tmp.file("result.h5"), pr, Provenance::current("test"), tmp.file("run.h5"), true);
+      const DragFitResult r = fit_drag(penetration_from_result(tmp.file("result.h5")), DragFitOptions{});
+      error[m].push_back(r.gamma_kg_per_m / o.gamma_kg_per_m - 1);
+    }
+  }
+  for (int m = 0; m < 2; ++m) {
+    const auto [bias, se] = mean_and_error(error[m]);
+    INFO(modes[m].first << ": gamma " << 100 * bias << " % +- " << 100 * se << " % over " << kSeeds << " seeds");
+    // The bias is under 2 % when the mean is, by more than two of its standard errors (a 2 %
+    // bias passes by chance once in 44).
+    CHECK(std::abs(bias) + 2 * se < 0.02);
+    WARN(modes[m].first << ": gamma " << 100 * bias << " % +- " << 100 * se << " %");
   }
 }
