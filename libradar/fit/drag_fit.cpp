@@ -126,6 +126,22 @@ void take_window(const PenetrationData& d, const DragFitOptions& opt, std::size_
                                       d.source, in_bed, opt.min_points));
 }
 
+// The part of each depth's sigma that is common to the run: less the noise, which the
+// residuals already carry (counted as common it made z_max's sigma twice its error in dropped
+// runs). The noise is the depths' scatter at rest, from `rest_settle_s` after the deepest
+// point to the end; fewer than `min_rest_points` there: the sigmas are kept whole.
+void common_part(const PenetrationData& d, const DragFitOptions& opt, std::size_t deepest,
+                 std::vector<double>& depth_sigma) {
+  std::size_t from = deepest;
+  while (from < d.time_s.size() && d.time_s[from] < d.time_s[deepest] + opt.rest_settle_s) ++from;
+  const std::size_t n = d.time_s.size() - from;
+  if (depth_sigma.empty() || n < opt.min_rest_points) return;
+  double mean = 0, noise2 = 0;
+  for (std::size_t i = from; i < d.time_s.size(); ++i) mean += d.depth_m[i] / double(n);
+  for (std::size_t i = from; i < d.time_s.size(); ++i) noise2 += std::pow(d.depth_m[i] - mean, 2) / double(n - 1);
+  for (double& s : depth_sigma) s = std::sqrt(std::max(0.0, s * s - noise2));
+}
+
 // Start: the best of a coarse grid in (log gamma, log kappa), the impact as given. A release
 // at the surface has no free fall to time its contact: the motion's detection is a few
 // milliseconds late, so the contact time is searched too.
@@ -329,6 +345,9 @@ void DragFitOptions::validate() const {
   require(post_stop_s >= 0 && post_stop_s <= 1, "drag.post_stop_s", post_stop_s, "in [0, 1] s");
   require(min_depth_m > 0 && min_depth_m <= 1, "drag.min_depth_m", min_depth_m, "in (0, 1] m");
   require(min_points >= 5 && min_points <= 1000000, "drag.min_points", double(min_points), "in [5, 1e6]");
+  require(rest_settle_s >= 0 && rest_settle_s <= 1, "drag.rest_settle_s", rest_settle_s, "in [0, 1] s");
+  require(min_rest_points >= 2 && min_rest_points <= 1000000, "drag.min_rest_points", double(min_rest_points),
+          "in [2, 1e6]");
   require(max_iterations >= 1 && max_iterations <= 1000, "drag.max_iterations", max_iterations, "in [1, 1000]");
   require(max_residual_rms_m > 0 && max_residual_rms_m <= 0.1, "drag.max_residual_rms_m", max_residual_rms_m,
           "in (0, 0.1] m");
@@ -340,6 +359,7 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
   DragFitResult res;
   std::vector<double> depth_sigma;
   take_window(d, opt, deepest, res, depth_sigma);
+  common_part(d, opt, deepest, depth_sigma);
   const Law law{d.mass_kg, d.gravity_mps2, d.drag_length_m, opt.max_step_s};
   const bool at_surface = d.impact_speed_mps < 0.01;
   double p[4];

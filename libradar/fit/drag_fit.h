@@ -20,6 +20,12 @@ struct DragFitOptions {
   double min_depth_m = 2e-3;     // a run that goes no deeper has no penetration to fit, (0, 1] m
   std::size_t min_points = 20;   // fewer points in the penetration: too short to fit, [5, 10^6]
   int max_iterations = 200;      // LM iterations, [1, 1000]
+  // The depths' noise, taken out of their sigmas before these are counted as common to the
+  // run, is their scatter at rest from this long after the deepest point (the smoothing's
+  // 2 ms settled) to the end [s], [0, 1]; with fewer points there than min_rest_points
+  // ([2, 10^6]) the sigmas are counted whole.
+  double rest_settle_s = 2e-3;
+  std::size_t min_rest_points = 20;
   // A fit leaving more than this RMS is no fit of this run (a wrong impact time, a run that is
   // not a penetration under this law): refused, (0, 0.1] m.
   double max_residual_rms_m = 0.5e-3;
@@ -40,8 +46,9 @@ struct PenetrationData {
   // I/Q arcs): propagated into the fit's covariance. 0 = none known.
   double depth_scale_sigma = 0;
   // Each depth's 1-sigma [n] (/trajectory/position_sigma_m's z: the rest phases' and the IQ
-  // constants' errors, which stay all run long, with the noise), or empty: propagated into
-  // the covariance as one error of that size along the whole window, in every mode.
+  // constants' errors, which stay all run long, with the noise), or empty: less the noise
+  // (DragFitOptions::rest_settle_s), propagated into the covariance as one error of that size
+  // along the whole window, in every mode.
   std::vector<double> depth_sigma_m;
 };
 

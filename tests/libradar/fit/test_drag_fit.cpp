@@ -123,6 +123,28 @@ TEST_CASE("DragFit: the trajectory's own sigmas carry an error common to every h
   CHECK(told.z_max_m == Approx(blind.z_max_m));
 }
 
+TEST_CASE("DragFit: the depths' noise is taken out of their sigmas before they count as common") {
+  // Depths with white noise only, each given a sigma of that noise: nothing is common to the
+  // run, so z_max's sigma is the residuals' (20 um over ~800 points, correlated by nothing:
+  // about 1 um). The noise's estimate at rest (~900 points after the stop) is off by
+  // sqrt(2 / 900) = 5 % of its variance at 1 sigma, which leaves at most sqrt(2 x 0.05) = 0.3
+  // of the sigma as "common" at 2 sigma: 6 um. Counted whole, the sigma is the noise's: 20 um.
+  constexpr double kNoise_m = 20e-6;
+  SimOptions o = test::sample_scene(0.1, 5);
+  const MotionModel truth(o);
+  PenetrationData d = law_run(o, kNoise_m, 17);
+  d.depth_sigma_m.assign(d.time_s.size(), kNoise_m);
+  const DragFitResult common = fit_drag(d, DragFitOptions{});
+  DragFitOptions whole_opt;
+  whole_opt.min_rest_points = 1000000;  // more than the rest has: the sigmas counted whole
+  const DragFitResult whole = fit_drag(d, whole_opt);
+  INFO(common.message << "\n" << whole.message);
+  CHECK(whole.z_max_sigma_m > 0.8 * kNoise_m);
+  CHECK(common.z_max_sigma_m < 0.3 * kNoise_m);
+  CHECK(std::abs(common.z_max_m - truth.z_max_m()) < 3 * common.z_max_sigma_m);
+  CHECK(common.z_max_m == Approx(whole.z_max_m));  // the estimate is the same; only its sigma
+}
+
 TEST_CASE("DragFit: the free-fall fit's impact speed, given with its sigma, holds the refined one") {
   SimOptions o = test::sample_scene(0.2, 1);
   const MotionModel truth(o);
@@ -156,4 +178,7 @@ TEST_CASE("DragFit: no penetration or too short a one is refused naming the sour
   DragFitOptions bad;
   bad.max_step_s = 0;
   CHECK_THROWS_WITH(bad.validate(), Catch::Contains("drag.max_step_s"));
+  DragFitOptions few;
+  few.min_rest_points = 1;
+  CHECK_THROWS_WITH(few.validate(), Catch::Contains("drag.min_rest_points"));
 }
