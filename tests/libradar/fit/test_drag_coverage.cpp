@@ -110,11 +110,12 @@ std::pair<double, double> mean_and_error(const std::vector<double>& x) {
 }  // namespace
 
 // Hidden ([.coverage], `test_libradar "[.coverage]"`, 35 s each): they fail today, and say by
-// how much (docs/reliability.md, "Honest numbers"). Measured: the default mode gives gamma
-// RMS 0.94, kappa 1.23 (91.0 %, 97.0 %: a bias low in dropped runs, mean pull -0.29), z_max
-// 0.73 (99.0 %, 99.0 %). With the joint fit in every run, kappa's bias is gone (RMS 0.96)
-// but gamma's and z_max's sigmas are three and six times their errors (RMS 0.35, 0.16): the
-// joint fit's depth scale is counted on top of the trajectory's sigmas that already hold it.
+// how much (docs/analysis.md, "Coverage"). Measured: the default mode gives gamma RMS 1.00,
+// kappa 1.36 (89.5 %, 96 %: low in dropped runs by the receivers' own IQ fits, mean pull
+// -0.29), z_max 0.97 (97.5 %, 98.5 %: the surface releases' IQ-fit bump; the joint fit for them
+// alone gives 0.75, 98.5 %, 99.5 %). With the joint fit in every run, kappa's bias is gone
+// (RMS 1.12) but gamma's and z_max's sigmas are three and six times their errors (RMS 0.36,
+// 0.17): the joint fit's depth scale is too wide.
 TEST_CASE("DragFit: the sigmas of gamma, kappa and z_max cover the errors over 200 random runs", "[.coverage]") {
   constexpr int kRuns = 200;
   check_coverage(coverage_runs(kRuns, ProcessOptions::JointFit::Auto), kRuns);
