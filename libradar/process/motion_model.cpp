@@ -47,13 +47,18 @@ Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambd
 }
 
 // The joint fit runs for a vertical candidate when asked, or (auto) where the receivers' own
-// fits are not enough: the accurate rungs, and arcs too short for a receiver's own fit.
-bool wants_joint_fit(const ModelRequest& rq, const ProcessOptions& opt, bool short_arcs) {
+// fits are not enough: the accurate rungs, arcs too short for a receiver's own fit, and arcs
+// of few turns (joint_fit_below_turns: a release at the surface).
+bool wants_joint_fit(const ModelRequest& rq, const ProcessOptions& opt, bool short_arcs,
+                     const std::vector<ReceiverCorrection>& iq) {
   using Joint = ProcessOptions::JointFit;
   if (rq.motion == Motion::Free || rq.planar || rq.drifting) return false;
+  const bool few_turns = std::any_of(iq.begin(), iq.end(), [&](const ReceiverCorrection& c) {
+    return c.method != "constants" && c.arc_turns < opt.joint_fit_below_turns;  // a circle fit needs no turns
+  });
   return opt.joint_fit == Joint::Always ||
          (opt.joint_fit == Joint::Auto &&
-          (opt.locate.mode == LocateOptions::Mode::Accurate || opt.batch || opt.rts || short_arcs));
+          (opt.locate.mode == LocateOptions::Mode::Accurate || opt.batch || opt.rts || short_arcs || few_turns));
 }
 
 // The state of the decision while the candidates are tried.
@@ -412,7 +417,7 @@ ModelDecision decide_motion_model(RecordingReader& rd, const RecordingInfo& info
                                   Laps& lap) {
   Decider d{rd, info, bm, det, rq, opt, stream_opt, res, lap, wavelength_m(info.carrier_frequency_hz, info.scene),
             false, false, std::nullopt, {}};
-  d.joint = wants_joint_fit(rq, opt, short_arcs);
+  d.joint = wants_joint_fit(rq, opt, short_arcs, res.iq);
   if (d.joint) {
     d.joint_fit();
   } else if (rq.motion != Motion::Free && !rq.planar && !rq.drifting) {

@@ -91,6 +91,7 @@ std::vector<ProcessOption> make_table() {
       own("motion-model", rungs, "motion_model"),
       own("plane-azimuth", rungs, "plane_azimuth_deg"),
       own("joint-fit", rungs, "joint_fit"),
+      own("joint-fit-below-turns", adv, "joint_fit_below_turns"),
       stage("locate", rungs, &O::locate, "locate", "mode"),
       phase_option(),
       own("iq-decimation", rungs, "iq_decimation"),

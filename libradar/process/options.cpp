@@ -21,6 +21,9 @@ const std::vector<Field<ProcessOptions>>& ProcessOptions::fields() {
              "planar model: the plane's horizontal axis from +x towards +y (NaN: the scene's)", Bounds::Closed, true),
       choice("joint_fit", &O::joint_fit,
              "joint vertical fit of all receivers: auto (accurate mode, or arcs too short), always, never"),
+      number("joint_fit_below_turns", &O::joint_fit_below_turns, 0, 100, "turns",
+             "auto: the joint fit also where a receiver's arc covers fewer turns (a release near the surface; 0 = never)",
+             Bounds::Closed),
       number("block_s", &O::block_s, 0, 0.01, "s",
              "block-mean length for motion detection and the IQ fits (longer at low SNR: averaging scales the "
              "ellipse, never its shape)"),

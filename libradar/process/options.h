@@ -35,6 +35,9 @@ struct ProcessOptions {
   // judges the vertical model by the residuals of the z-only solve).
   enum class JointFit { Auto, Always, Never };
   JointFit joint_fit = JointFit::Auto;
+  // Auto also runs it when a receiver's arc covers fewer turns than this: a release at or near
+  // the surface, whose receivers' own IQ fits leave gamma 2 % high; [0, 100] turns, 0 = never.
+  double joint_fit_below_turns = 1.5;
   double block_s = 50e-6;             // block-mean length for detection and the IQ fit, [0, 0.01] s (0 = one sample)
   std::size_t max_fit_points = 20000; // block means given to each IQ fit, [100, 10^7]
   // What every `radar process --mode` gives each receiver's own fit: a tenth of the time, the

@@ -21,11 +21,26 @@ def sha(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()[:20]
 
 
+# The last 8 bits of a double's 52-bit mantissa (2^-44 relative, 6e-14) are rounded away before
+# hashing: the order of a vectorised reduction may depend on where the allocator put its data,
+# so another build of the same code (the sanitizer build, another compiler's alignment) moves a
+# few results by an ulp or two; a change meant to change results moves them by far more.
+ROUNDED_BITS = 8
+
+
+def rounded(a: np.ndarray) -> np.ndarray:
+    if a.dtype != np.float64:
+        return a
+    bits = np.ascontiguousarray(a).view(np.uint64)
+    half, mask = np.uint64(1 << (ROUNDED_BITS - 1)), np.uint64(~((1 << ROUNDED_BITS) - 1) & 0xFFFFFFFFFFFFFFFF)
+    return (bits + half) & mask  # to the nearest: the carry goes into the exponent as rounding does
+
+
 def value_digest(v) -> str:
     a = np.asarray(v)
     if a.dtype.kind in "OSU":  # strings: their UTF-8 text
         return sha("\x1f".join(x.decode() if isinstance(x, bytes) else str(x) for x in a.ravel()).encode())
-    return sha(str(a.dtype.str).encode() + str(a.shape).encode() + np.ascontiguousarray(a).tobytes())
+    return sha(str(a.dtype.str).encode() + str(a.shape).encode() + np.ascontiguousarray(rounded(a)).tobytes())
 
 
 def hdf5_digests(path: pathlib.Path) -> dict:

@@ -288,6 +288,8 @@ std::vector<Row> rows() {
       {"block", "the block means: the motion's start on a 0.5 ms grid", Rec::Drop, {}, "5e-4", motion_start_moves()},
       {"iq-fit-points", "the points of each receiver's IQ fit", Rec::Drop, {}, "200", kGains},
       {"joint-fit-points", "the points of the joint IQ fit", Rec::Drop, accurate, "300", kGains},
+      {"joint-fit-below-turns", "the joint IQ fit runs on arcs of fewer turns than this", Rec::Drop, {}, "100",
+       iq_method_becomes("vertical joint")},
       {"joint-fit-points", "moot: the fast mode runs no joint fit on arcs long enough for their own", Rec::Drop, {},
        "300", kUnchanged},
       {"algebraic-iq", "the algebraic IQ fit alone", Rec::Drop, {}, "true", iq_method_becomes("hyper")},
