@@ -49,6 +49,7 @@ def score(recording, result):
                    diagnostics=[d for d in str(f.attrs["diagnostics"]).split("\n") if d])
         t = f["trajectory/time_s"][()]
         z = f["trajectory/position_m"][:, 2]
+        zs = f["trajectory/position_sigma_m"][:, 2] if "position_sigma_m" in f["trajectory"] else None
     v = truth["impact_speed_mps"]
     out["speed_error"] = out["speed"] - v
     out["speed_error_rel"] = out["speed_error"] / v
@@ -61,6 +62,11 @@ def score(recording, result):
     out["rmse_fall"] = float(np.sqrt(np.mean(err[fall] ** 2)))
     out["rmse_motion"] = float(np.sqrt(np.mean(err[motion] ** 2)))
     out["max_error_motion"] = float(np.max(np.abs(err[motion])))
+    # The heights' pulls over the fall, 5 ms after the release to 2 ms before contact (the
+    # smoothing window straddles neither end), against their reported sigmas.
+    inner = (t > truth["release_time_s"] + 5e-3) & (t < truth["contact_time_s"] - 2e-3)
+    out["height_pull_rms"] = (float(np.sqrt(np.mean((err[inner] / zs[inner]) ** 2)))
+                              if zs is not None and inner.any() else float("nan"))
     return out
 
 

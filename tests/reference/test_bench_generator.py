@@ -24,11 +24,11 @@ import scoring  # noqa: E402
 RADAR, SOURCE = (sys.argv[1], sys.argv[2]) if len(sys.argv) > 2 else (os.environ.get("RADAR_BINARY"), bg.SOURCE_DIR)
 
 # The issue's targets on nominal recordings: the impact speed within 0.05 %, the heights within
-# 0.2 mm RMS over the fall; and the speed within 3 reported sigmas (a two-sided 99.7 % band
-# if the sigma covered the error). Measured over 12 seeds per rig and height, the pulls' RMS
-# is 1.0-1.6 for 2 cm drops and 1.5-2.4 for 20 cm ones (the sigma leaves out what the IQ fit
-# leaves systematically, docs/processing.md), the same on the C++ simulator's recordings:
-# at seed 7 every pull here is below 2.7, another seed may exceed 3 (tests/reference/README.md).
+# 0.2 mm RMS over the fall; and the speed and the heights within 3 reported sigmas (a
+# two-sided 99.7 % band if the sigma covered the error; the heights of one run share their
+# systematic part, so their pulls' RMS is held to the same 3). Measured over the three rigs, 2
+# and 20 cm, two seeds, fast and accurate (24 runs): speed pulls' RMS 1.05, 96 % within 2, all
+# within 3; the heights' pull RMS of a run 0.75-1.6 (docs/processing.md, "Uncertainty").
 SPEED_REL_TARGET = 5e-4
 RMSE_TARGET_M = 2e-4
 PULL_LIMIT = 3.0
@@ -106,13 +106,15 @@ class Process(unittest.TestCase):
                 code, stderr = scoring.run_process(RADAR, recording, result, mode)
                 self.assertEqual(code, 0, stderr)
                 s = scoring.score(recording, result)
-                what = (f"{name} {mode}: speed error {s['speed_error_rel']:.2e} (pull {s['pull']:.2f}), "
+                what = (f"{name} {mode}: speed error {s['speed_error_rel']:.2e} (pull {s['pull']:.2f}, heights' "
+                        f"{s['height_pull_rms']:.2f}), "
                         f"fall RMSE {s['rmse_fall'] * 1e3:.4f} mm, motion RMSE {s['rmse_motion'] * 1e3:.4f} mm, "
                         f"warnings {s['diagnostics']}")
                 print(what, file=sys.stderr)
                 self.assertEqual(s["found"], 1, what)
                 self.assertLess(abs(s["speed_error_rel"]), SPEED_REL_TARGET, what)
                 self.assertLess(abs(s["pull"]), PULL_LIMIT, what)
+                self.assertLess(s["height_pull_rms"], PULL_LIMIT, what + f", heights' pull RMS {s['height_pull_rms']:.2f}")
                 self.assertLess(s["rmse_fall"], RMSE_TARGET_M, what)
                 self.assertLess(s["rmse_motion"], RMSE_TARGET_M, what)  # the penetration too
 
