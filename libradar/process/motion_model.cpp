@@ -309,7 +309,7 @@ std::string Decider::free_misfit() const {
 
 // Lateral motion that explains the vertical model's misfit is a constant drift (no lateral force
 // acts on a falling sphere): the vertical model on the drift line fitted to the free solve then
-// fits, and is chosen (out.lateral_drift: refined after the decision, z freed from the one-sided
+// fits, and is chosen (out.lateral_drift, out.tracked located on it: z freed from the one-sided
 // geometry's lateral GDOP). "" when it fits or cannot be fitted, else why not. With three
 // receivers it is the only test of the free solve: it fits any paths.
 std::string Decider::drift_misfit() {
@@ -324,7 +324,8 @@ std::string Decider::drift_misfit() {
   if (a.fits(opt.vertical)) {
     candidate("vertical with a lateral drift", test, "chosen");
     retell_3d("; a constant lateral drift explains it: solved as a vertical fall drifting sideways");
-    out.lateral_drift = true;
+    out.tracked = std::move(t);
+    out.lateral_drift = drift;
     return "";
   }
   candidate("vertical with a lateral drift", test, "rejected: the misfit is beyond the noise");

@@ -41,7 +41,8 @@ struct ModelDecision {
   std::vector<double> snr;             // each receiver's per-sample SNR (the noise model of every later stage)
   std::vector<ModelCandidate> candidates;  // in the order they were tried
   std::string implausible;             // why the chosen trajectory cannot be the sphere's; "" if it can
-  bool lateral_drift = false;          // lateral motion explains the vertical misfit: a constant drift (refined later)
+  // Lateral motion explains the vertical misfit: the constant drift fitted, `tracked` located on it.
+  std::optional<LateralDrift> lateral_drift;
 };
 
 // Runs the joint vertical fit where it applies, streams pass 2 (with `stream_opt`: the RTS

@@ -54,11 +54,14 @@ void rts_smooth(Tracked& t, const RecordingInfo& info, bool vertical, const std:
   t.half = std::size_t(std::lround(opt.smoothing.window_s * info.sample_rate_hz / 2));  // for the impact's spacing
 }
 
-// The vertical model with a lateral drift (locate_on_lateral_drift): false (with a diagnostic)
-// when the fit fails: t stays free.
+// The vertical model with a lateral drift (locate_on_lateral_drift, unless the motion model
+// chose one and located t on it: found): false (with a diagnostic) when the fit fails: t
+// stays free.
 bool model_lateral_drift(Tracked& t, const RecordingInfo& info, const std::vector<double>& snr, double lambda,
-                         const ProcessOptions& opt, ProcessResult& res, LateralDrift& drift) {
-  drift = locate_on_lateral_drift(t, info, snr, lambda, opt, res.motion.start_time_s, res.motion.stop_time_s);
+                         const ProcessOptions& opt, const std::optional<LateralDrift>& found, ProcessResult& res,
+                         LateralDrift& drift) {
+  drift = found ? *found
+                : locate_on_lateral_drift(t, info, snr, lambda, opt, res.motion.start_time_s, res.motion.stop_time_s);
   if (!drift.ok) {
     res.diagnostics.push_back(drift.message + "; solved in 3-D");
     return false;
@@ -242,7 +245,8 @@ void refine(Tracked& tr, const RecordingInfo& info, const Declared& d, const Sur
             ProcessResult& res, LateralDrift& drift, Laps& lap) {
   const ProcessOptions& opt = d.opt;
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene);
-  if ((d.model.drifting || m.lateral_drift) && model_lateral_drift(tr, info, m.snr, lambda, opt, res, drift)) {
+  if ((d.model.drifting || m.lateral_drift) &&
+      model_lateral_drift(tr, info, m.snr, lambda, opt, m.lateral_drift, res, drift)) {
     m.vertical = true;
     res.motion_model = "vertical+drift";
     lap("lateral drift");
