@@ -18,7 +18,7 @@ build=${1:-$src/build-asan}
 # over 400 simulated runs (every pipeline test runs its code under ASan on one run each) and
 # the LIGGGHTS run (the engine is no code of ours; the reading of its output runs in the DEM
 # tests under ASan).
-exclude='^(Stability: a 10.8-sample recording|cli: bench$|daq: (record_kill|serve_record|watch)$|browser: |install: |Uncertainty: the sigmas|cli: dem_run$)'
+exclude='^(Stability: a 10.8-sample recording|cli: bench$|daq: (record_kill|serve_record|watch)$|browser: |install: |Uncertainty: the sigmas|DragFit: (the sigmas|with the joint fit|a release at the surface gives gamma)|cli: dem_run$)'
 
 # -O1 -g1: what ASan is meant for (readable stacks with lines), and the heavy Ceres/Eigen
 # translation units compile much faster than at -O2 -g. Asserts stay on (no NDEBUG): the

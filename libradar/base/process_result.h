@@ -103,6 +103,13 @@ struct Trajectory {
   // [M] or empty: each coordinate's 1-sigma, the noise's and the rest phases' (process/uncertainty);
   // NaN for a coordinate held at the declared release point (x, y of the vertical model).
   std::vector<Vec3> position_sigma_m;
+  // The heights' systematic errors around the impact (process/uncertainty): the principal
+  // components of the patterns each independent source makes at 1 sigma (IQ constants, rest
+  // phases, drift line, misfit), enough to hold all but 1e-4 of their variance, each [m] over
+  // the output samples [z_error_first, z_error_first + size). A fit of the heights carries
+  // each through its own response (fit/drag_fit). Empty: not known.
+  std::size_t z_error_first = 0;
+  std::vector<std::vector<double>> z_error_modes_m;
   std::size_t size() const { return time_s.size(); }
 };
 

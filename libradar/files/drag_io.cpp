@@ -79,6 +79,8 @@ PenetrationData penetration_from_result(const std::string& result_path, const st
   const double contact_z = r.impact.position_m.z();
   for (const Vec3& p : r.trajectory.position_m) d.depth_m.push_back(contact_z - p.z());
   for (const Vec3& s : r.trajectory.position_sigma_m) d.depth_sigma_m.push_back(s.z());
+  d.depth_error_first = r.trajectory.z_error_first;
+  d.depth_error_modes_m = r.trajectory.z_error_modes_m;  // a depth's error is minus its height's: the same covariance
   d.impact_time_s = r.impact.time_s;
   d.impact_speed_mps = r.impact.speed_mps;
   d.impact_speed_sigma_mps = r.impact.speed_sigma_mps;

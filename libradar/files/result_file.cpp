@@ -141,6 +141,28 @@ std::size_t read_count(const h5::Node& obj, const std::string& name) {
   return static_cast<std::size_t>(v);
 }
 
+// /trajectory/z_error_modes_m [modes, n] from output sample z_error_first_sample on.
+void write_z_error_modes(const h5::Node& t, const Trajectory& tr) {
+  if (tr.z_error_modes_m.empty()) return;
+  const hsize_t n = tr.z_error_modes_m.front().size();
+  std::vector<double> flat;
+  for (const auto& mode : tr.z_error_modes_m) flat.insert(flat.end(), mode.begin(), mode.end());
+  h5::write_doubles(t, "z_error_modes_m", flat.data(), {tr.z_error_modes_m.size(), n});
+  h5::write_int_attr(t, "z_error_first_sample", static_cast<long long>(tr.z_error_first));
+}
+
+void read_z_error_modes(const h5::Node& t, const std::string& path, Trajectory& tr) {
+  if (!h5::exists(t, "z_error_modes_m")) return;
+  std::vector<hsize_t> dims;
+  const std::vector<double> flat = h5::read_doubles(t, "z_error_modes_m", {h5::kAnyDim, h5::kAnyDim}, &dims);
+  tr.z_error_first = read_count(t, "z_error_first_sample");
+  if (tr.z_error_first + dims[1] > tr.size())
+    throw DataError(path, fmt::format("/trajectory/z_error_modes_m: {} samples from sample {} run past the trajectory's {}",
+                                      dims[1], tr.z_error_first, tr.size()));
+  for (hsize_t j = 0; j < dims[0]; ++j)
+    tr.z_error_modes_m.emplace_back(flat.begin() + std::ptrdiff_t(j * dims[1]), flat.begin() + std::ptrdiff_t((j + 1) * dims[1]));
+}
+
 }  // namespace
 
 InputFingerprint input_fingerprint(const std::string& path) {
@@ -191,6 +213,7 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
       h5::write_doubles(t, "path_m", r.trajectory.path_m.data(), {m, k});
       if (!r.trajectory.position_sigma_m.empty())
         h5::write_doubles(t, "position_sigma_m", flatten(r.trajectory.position_sigma_m).data(), {m, 3});
+      write_z_error_modes(t, r.trajectory);
     }
     {
       const ImpactResult& im = r.impact;
@@ -285,6 +308,7 @@ ProcessResult read_result(const std::string& path) {
   r.trajectory.velocity_mps = to_vec3(h5::read_doubles(t, "velocity_mps", {m, 3}));
   r.trajectory.path_m = h5::read_doubles(t, "path_m", {m, k});
   if (h5::exists(t, "position_sigma_m")) r.trajectory.position_sigma_m = to_vec3(h5::read_doubles(t, "position_sigma_m", {m, 3}));
+  read_z_error_modes(t, path, r.trajectory);
 
   const h5::Node g = h5::open_group(f, "impact");
   ImpactResult& im = r.impact;

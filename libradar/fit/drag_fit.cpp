@@ -106,40 +106,62 @@ std::size_t deepest_point(const PenetrationData& d, const DragFitOptions& opt) {
   return std::size_t(deepest);
 }
 
-// The window into res.time_s and res.depth_m (and its depths' sigmas, when known): some free
-// fall before contact, the penetration, a little of the rest after. ProcessingError when the
-// penetration is too short.
-void take_window(const PenetrationData& d, const DragFitOptions& opt, std::size_t deepest, DragFitResult& res,
-                 std::vector<double>& depth_sigma) {
-  const bool sigmas = d.depth_sigma_m.size() == d.time_s.size();
+// The window into res.time_s and res.depth_m: some free fall before contact, the
+// penetration, a little of the rest after; its first index into d.time_s. ProcessingError
+// when the penetration is too short.
+std::size_t take_window(const PenetrationData& d, const DragFitOptions& opt, std::size_t deepest, DragFitResult& res) {
   const double t_from = d.impact_time_s - opt.pre_contact_s, t_to = d.time_s[deepest] + opt.post_stop_s;
-  std::size_t in_bed = 0;
+  std::size_t in_bed = 0, first = d.time_s.size();
   for (std::size_t i = 0; i < d.time_s.size(); ++i)
     if (d.time_s[i] >= t_from && d.time_s[i] <= t_to) {
+      first = std::min(first, i);
       res.time_s.push_back(d.time_s[i]);
       res.depth_m.push_back(d.depth_m[i]);
-      if (sigmas) depth_sigma.push_back(d.depth_sigma_m[i]);
       in_bed += d.time_s[i] >= d.impact_time_s;
     }
   if (in_bed < opt.min_points)
     throw ProcessingError(fmt::format("{}: too short: {} trajectory points in the penetration, at least {} needed",
                                       d.source, in_bed, opt.min_points));
+  return first;
 }
 
-// The part of each depth's sigma that is common to the run: less the noise, which the
-// residuals already carry (counted as common it made z_max's sigma twice its error in dropped
-// runs). The noise is the depths' scatter at rest, from `rest_settle_s` after the deepest
-// point to the end; fewer than `min_rest_points` there: the sigmas are kept whole.
-void common_part(const PenetrationData& d, const DragFitOptions& opt, std::size_t deepest,
-                 std::vector<double>& depth_sigma) {
+// The depths' noise: their variance at rest, from `rest_settle_s` after the deepest point to
+// the end; -1 with fewer than `min_rest_points` there.
+double rest_noise2(const PenetrationData& d, const DragFitOptions& opt, std::size_t deepest) {
   std::size_t from = deepest;
   while (from < d.time_s.size() && d.time_s[from] < d.time_s[deepest] + opt.rest_settle_s) ++from;
   const std::size_t n = d.time_s.size() - from;
-  if (depth_sigma.empty() || n < opt.min_rest_points) return;
+  if (n < opt.min_rest_points) return -1;
   double mean = 0, noise2 = 0;
   for (std::size_t i = from; i < d.time_s.size(); ++i) mean += d.depth_m[i] / double(n);
   for (std::size_t i = from; i < d.time_s.size(); ++i) noise2 += std::pow(d.depth_m[i] - mean, 2) / double(n - 1);
-  for (double& s : depth_sigma) s = std::sqrt(std::max(0.0, s * s - noise2));
+  return noise2;
+}
+
+// The errors common to the run over the window's n depths from d's index `first`, each a
+// pattern at 1 sigma that shifts the parameters by the fit's response to it: the known
+// sources' (d.depth_error_modes_m), and what the depths' sigmas hold beyond them and the
+// noise (which the residuals already carry: counted as common it made z_max's sigma twice
+// its error in dropped runs), taken as one error of each point's size and one sign.
+std::vector<Eigen::VectorXd> common_errors(const PenetrationData& d, const DragFitOptions& opt, std::size_t deepest,
+                                           std::size_t first, std::size_t n) {
+  std::vector<Eigen::VectorXd> out;
+  Eigen::VectorXd modes2 = Eigen::VectorXd::Zero(Eigen::Index(n));
+  for (const auto& mode : d.depth_error_modes_m) {
+    Eigen::VectorXd m = Eigen::VectorXd::Zero(Eigen::Index(n));
+    for (std::size_t j = 0; j < n; ++j)
+      if (first + j >= d.depth_error_first && first + j - d.depth_error_first < mode.size())
+        m[Eigen::Index(j)] = mode[first + j - d.depth_error_first];
+    modes2 += m.cwiseAbs2();
+    out.push_back(std::move(m));
+  }
+  if (d.depth_sigma_m.size() != d.time_s.size()) return out;
+  const double noise2 = std::max(rest_noise2(d, opt, deepest), 0.0);  // no rest to tell it: the noise kept in
+  Eigen::VectorXd rest = Eigen::VectorXd::Zero(Eigen::Index(n));
+  for (std::size_t j = 0; j < n; ++j)
+    rest[Eigen::Index(j)] = std::sqrt(std::max(0.0, std::pow(d.depth_sigma_m[first + j], 2) - noise2 - modes2[Eigen::Index(j)]));
+  if (rest.any()) out.push_back(std::move(rest));
+  return out;
 }
 
 // Start: the best of a coarse grid in (log gamma, log kappa), the impact as given. A release
@@ -246,7 +268,7 @@ double residual_variance(const Eigen::VectorXd& e, int np) {
 // its correlation: the trajectory is smoothed, so neighbouring residuals are not independent),
 // with the speed prior's row when there is one (speed_column >= 0).
 LawCovariance law_covariance(ceres::Problem& problem, ceres::ResidualBlockId data, const Held& h,
-                             const PenetrationData& d, const DragFitResult& res, const std::vector<double>& depth_sigma,
+                             const PenetrationData& d, const DragFitResult& res, const std::vector<Eigen::VectorXd>& common,
                              int speed_column, const double* p) {
   const int np = h.np;
   Eigen::MatrixXd J;
@@ -270,13 +292,11 @@ LawCovariance law_covariance(ceres::Problem& problem, ceres::ResidualBlockId dat
     const Eigen::VectorXd shift = qr.solve(b);
     cov += shift * shift.transpose();
   };
-  // The trajectory's own sigmas: the rest phases' errors move every later height alike and
-  // the IQ constants' stay all run long, so they are taken as one error of each point's size
-  // and one sign (docs/reliability.md, "Honest numbers").
-  if (!depth_sigma.empty()) add_shift(Eigen::Map<const Eigen::VectorXd>(depth_sigma.data(), n));
-  // A scale error (the joint fit's depth scale) likewise: heights are scaled about the
-  // release point, h = v0^2 / 2g above the contact.
-  if (d.depth_scale_sigma > 0) {
+  // The trajectory's own systematic errors (docs/reliability.md, "Honest numbers").
+  for (const Eigen::VectorXd& dz : common) add_shift(dz);
+  // A scale error (the joint fit's depth scale) likewise, unless the modes hold the IQ
+  // constants' errors: heights are scaled about the release point, h = v0^2 / 2g above the contact.
+  if (d.depth_scale_sigma > 0 && d.depth_error_modes_m.empty()) {
     const double h0 = p[2] * p[2] / (2 * d.gravity_mps2);
     add_shift((Eigen::Map<const Eigen::VectorXd>(res.depth_m.data(), n).array() + h0).matrix() * d.depth_scale_sigma);
   }
@@ -357,9 +377,8 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
   opt.validate();
   const std::size_t deepest = deepest_point(d, opt);
   DragFitResult res;
-  std::vector<double> depth_sigma;
-  take_window(d, opt, deepest, res, depth_sigma);
-  common_part(d, opt, deepest, depth_sigma);
+  const std::size_t first = take_window(d, opt, deepest, res);
+  const std::vector<Eigen::VectorXd> common = common_errors(d, opt, deepest, first, res.time_s.size());
   const Law law{d.mass_kg, d.gravity_mps2, d.drag_length_m, opt.max_step_s};
   const bool at_surface = d.impact_speed_mps < 0.01;
   double p[4];
@@ -379,7 +398,7 @@ DragFitResult fit_drag(const PenetrationData& d, const DragFitOptions& opt) {
                              nullptr, p);
     solve_law(problem, opt, d.source);
   }
-  const LawCovariance fit = law_covariance(problem, data, h, d, res, depth_sigma, speed_column, p);
+  const LawCovariance fit = law_covariance(problem, data, h, d, res, common, speed_column, p);
   if (!(fit.rms <= opt.max_residual_rms_m))
     throw ProcessingError(fmt::format("{}: the drag law does not fit this run: {:.3g} mm RMS left (at most {:.3g} mm "
                                       "expected); is the impact time right?",

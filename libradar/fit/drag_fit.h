@@ -50,6 +50,14 @@ struct PenetrationData {
   // (DragFitOptions::rest_settle_s), propagated into the covariance as one error of that size
   // along the whole window, in every mode.
   std::vector<double> depth_sigma_m;
+  // The depths' systematic errors (/trajectory/z_error_modes_m): patterns [m] at 1 sigma, one
+  // per independent unknown, over the samples [depth_error_first, + size) of time_s, or none.
+  // Each is carried through the fit by its own response (an error that ripples with the
+  // phase moves kappa more than one of its envelope's size and one sign); depth_sigma_m's
+  // variance beyond them and the noise is carried as before. With them the depth scale's
+  // sigma is not added: it is the IQ constants' error they hold.
+  std::size_t depth_error_first = 0;
+  std::vector<std::vector<double>> depth_error_modes_m;
 };
 
 struct DragFitResult {

@@ -1,6 +1,8 @@
 #include "libradar/process/uncertainty.h"
 
 #include <Eigen/Dense>
+#include <Eigen/SVD>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -138,6 +140,47 @@ Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxReceivers> response(const Jac
   return G;
 }
 
+// The output samples [first, last) whose height errors are kept: the impact fit's window and
+// the penetration after the contact (the drag fit's window: kBeforeContact before it, at most
+// kAfterContact after it), so that memory follows the impact, not the recording.
+constexpr double kBeforeContact_s = 0.02, kAfterContact_s = 1.0;
+std::pair<std::size_t, std::size_t> pattern_span(const Trajectory& tr, const ImpactResult& im, bool fitted) {
+  std::pair<std::size_t, std::size_t> span{0, 0};
+  if (im.found) {
+    const auto at = [&](double t) { return std::size_t(std::lower_bound(tr.time_s.begin(), tr.time_s.end(), t) - tr.time_s.begin()); };
+    span = {at(im.time_s - kBeforeContact_s), at(im.time_s + kAfterContact_s)};
+  }
+  if (fitted) {
+    const auto [w0, w1] = fit_window(tr, im);
+    span = span.second > span.first ? std::pair{std::min(span.first, w0), std::max(span.second, w1)} : std::pair{w0, w1};
+  }
+  return span;
+}
+
+// The principal components of the sources' height patterns (columns of dz): as many as hold
+// all but kModeTail of their summed variance. A source's error is one unknown of its own, so
+// the patterns' covariance is sum_s dz_s dz_s^T = U S^2 U^T, and U S carries it in fewer rows.
+constexpr double kModeTail = 1e-4;
+std::vector<std::vector<double>> principal_modes(const std::vector<std::vector<double>>& dz) {
+  std::vector<const std::vector<double>*> used;
+  for (const auto& d : dz)
+    if (!d.empty() && std::any_of(d.begin(), d.end(), [](double v) { return v != 0; })) used.push_back(&d);
+  if (used.empty()) return {};
+  const Eigen::Index n = Eigen::Index(used.front()->size());
+  Eigen::MatrixXd P(n, Eigen::Index(used.size()));
+  for (std::size_t c = 0; c < used.size(); ++c) P.col(Eigen::Index(c)) = Eigen::Map<const Eigen::VectorXd>(used[c]->data(), n);
+  const Eigen::BDCSVD<Eigen::MatrixXd> svd(P, Eigen::ComputeThinU);
+  const Eigen::VectorXd s2 = svd.singularValues().array().square();
+  double tail = s2.sum();
+  std::vector<std::vector<double>> modes;
+  for (Eigen::Index j = 0; j < s2.size() && tail > kModeTail * s2.sum(); ++j) {
+    const Eigen::VectorXd m = svd.matrixU().col(j) * std::sqrt(s2[j]);
+    modes.emplace_back(m.data(), m.data() + n);
+    tail -= s2[j];
+  }
+  return modes;
+}
+
 }  // namespace
 
 void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, ProcessResult& res) {
@@ -158,10 +201,10 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
     rx.emplace_back(res.iq[k], in.rest_iq[k], in.rest_time_s, noise, lambda, rest_range2[k]);
     rest_path[k] = bistatic_path(r0, info.geometry.tx, info.geometry.rx[k], bed);
   }
-  // Each source's height error over the impact fit's window, for the fit's response (only
-  // there: memory follows the fall, not the recording).
+  // Each source's height error over the impact fit's window and the penetration, for the
+  // fits' responses.
   const bool fitted = res.impact.speed_source == "fit";
-  const auto [w0, w1] = fitted ? fit_window(tr, res.impact) : std::pair<std::size_t, std::size_t>{0, 0};
+  const auto [w0, w1] = pattern_span(tr, res.impact, fitted);
   std::vector<std::vector<double>> dz(R * kSources + 2, std::vector<double>(w1 - w0));
   tr.position_sigma_m.assign(M, Vec3::Zero());
   Jacobian H(Eigen::Index(R), 3);
@@ -226,6 +269,8 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
     v = v.cwiseSqrt();
     if (in.z_only) v.head<2>().setConstant(std::numeric_limits<double>::quiet_NaN());
   }
+  tr.z_error_first = w0;
+  tr.z_error_modes_m = principal_modes(dz);
   ImpactResult& im = res.impact;
   if (!fitted) return;
   double v2 = 0;

@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 #include <unistd.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -61,6 +62,11 @@ ProcessResult make_result() {
   r.lateral_drift = true;
   r.lateral_drift_mps = Eigen::Vector2d(0.01, -0.005), r.lateral_drift_sigma_mps = Eigen::Vector2d(1.3e-5, 1.8e-5);
   r.diagnostics = {"receiver 1: arc shorter than a turn, used stored constants", "second line"};
+  r.trajectory.z_error_first = 10;
+  for (int j = 0; j < 2; ++j) {
+    r.trajectory.z_error_modes_m.emplace_back();
+    for (int n = 0; n < 30; ++n) r.trajectory.z_error_modes_m.back().push_back(1e-6 * (j + 1) * std::sin(0.3 * n + j));
+  }
   return r;
 }
 
@@ -81,6 +87,8 @@ TEST_CASE("ResultFile: round trip keeps every field") {
   CHECK(g.trajectory.position_m == r.trajectory.position_m);
   CHECK(g.trajectory.velocity_mps == r.trajectory.velocity_mps);
   CHECK(g.trajectory.path_m == r.trajectory.path_m);
+  CHECK(g.trajectory.z_error_first == 10);
+  CHECK(g.trajectory.z_error_modes_m == r.trajectory.z_error_modes_m);
   REQUIRE(g.iq.size() == 3);
   for (std::size_t k = 0; k < 3; ++k) {
     CHECK(g.iq[k].gain == r.iq[k].gain);
@@ -111,6 +119,19 @@ TEST_CASE("ResultFile: round trip keeps every field") {
   const std::string text = describe_file(path);
   CHECK_THAT(text, Contains("2.345") && Contains("radar process in.h5") && Contains("constants") &&
                        Contains("second line") && Contains("speed source fit"));
+}
+
+TEST_CASE("ResultFile: error modes that run past the trajectory are refused, naming the dataset") {
+  TempDir tmp;
+  const std::string path = tmp / "result.h5";
+  write_result(path, make_result(), Provenance::current("test"), tmp / "in.h5", false);
+  {
+    h5::Node f = h5::open_file_for_update(path);
+    h5::write_int_attr(h5::open_group(f, "trajectory"), "z_error_first_sample", 21);  // 21 + 30 > 50 samples
+    h5::close_file(f);
+  }
+  CHECK_THAT(data_error([&] { read_result(path); }),
+             Contains("/trajectory/z_error_modes_m: 30 samples from sample 21 run past the trajectory's 50"));
 }
 
 TEST_CASE("ResultFile: an empty result (nothing found) round-trips") {

@@ -109,53 +109,44 @@ std::pair<double, double> mean_and_error(const std::vector<double>& x) {
 
 }  // namespace
 
-// Hidden ([.coverage], `test_libradar "[.coverage]"`, 35 s each): they fail today, and say by
-// how much (docs/analysis.md, "Coverage"). Measured: the default mode gives gamma RMS 1.00,
-// kappa 1.36 (89.5 %, 96 %: low in dropped runs by the receivers' own IQ fits, mean pull
-// -0.29), z_max 0.97 (97.5 %, 98.5 %: the surface releases' IQ-fit bump; the joint fit for them
-// alone gives 0.75, 98.5 %, 99.5 %). With the joint fit in every run, kappa's bias is gone
-// (RMS 1.12) but gamma's and z_max's sigmas are three and six times their errors (RMS 0.36,
-// 0.17): the joint fit's depth scale is too wide.
-TEST_CASE("DragFit: the sigmas of gamma, kappa and z_max cover the errors over 200 random runs", "[.coverage]") {
+// 35 s each. Measured (seed 20261223, 200 runs): the default mode gives gamma's pulls an RMS
+// of 0.94 (96 % within 2, 100 % within 3), kappa's 0.92 (96 %, 99.5 %), z_max's 0.97 (96.5 %,
+// 99 %); the joint fit in every run 0.92, 0.89, 0.96. Before the trajectory's error modes
+// (each source's own height pattern, /trajectory/z_error_modes_m) were carried, one error of
+// each depth's sigma and one sign gave kappa 1.35 (89.5 %, 96.5 %): a phase ripple moves kappa
+// more than its envelope does; and the joint fit's depth scale on top made gamma's and z_max's
+// sigmas three and six times their errors (RMS 0.36, 0.17).
+TEST_CASE("DragFit: the sigmas of gamma, kappa and z_max cover the errors over 200 random runs") {
   constexpr int kRuns = 200;
   check_coverage(coverage_runs(kRuns, ProcessOptions::JointFit::Auto), kRuns);
 }
 
-TEST_CASE("DragFit: with the joint fit in every run, the sigmas cover the errors over 200 random runs", "[.coverage]") {
+TEST_CASE("DragFit: with the joint fit in every run, the sigmas cover the errors over 200 random runs") {
   constexpr int kRuns = 200;
   check_coverage(coverage_runs(kRuns, ProcessOptions::JointFit::Always), kRuns);
 }
 
 // The surface release's gamma bias (issue 20, item 16: under 2 %) and its cause, the
-// receivers' own IQ fits on a fall of two turns: measured over 40 seeds at 33 dB, the default
-// mode +1.97 % (+-0.22 %), the joint fit forced -0.72 % (+-0.34 %; the accurate mode's, to
-// the digit). Hidden with the others (30 s): the default mode fails it.
-TEST_CASE("DragFit: a release at the surface gives gamma within 2 % over 40 seeds", "[.coverage]") {
+// receivers' own IQ fits on a fall of two turns: measured over 40 seeds at 33 dB, the joint
+// fit (the default mode's below joint_fit_below_turns) -0.72 % (+-0.34 %); the receivers' own
+// fits gave +1.97 % (+-0.22 %). 15 s.
+TEST_CASE("DragFit: a release at the surface gives gamma within 2 % over 40 seeds") {
   constexpr int kSeeds = 40;
   test::TempDir tmp("radar-test-drag-surface");
-  ProcessOptions joint = ProcessOptions::preset(ProcessOptions::Mode::Fast);
-  joint.joint_fit = ProcessOptions::JointFit::Always;
-  const std::pair<const char*, ProcessOptions> modes[] = {
-      {"default", ProcessOptions::preset(ProcessOptions::Mode::Fast)}, {"joint fit", joint}};
-  std::vector<double> error[2];
+  std::vector<double> error;
   for (int s = 0; s < kSeeds; ++s) {
     SimOptions o = test::sample_scene(0.0, 500 + std::uint64_t(s));
     o.snr_db = 33;
     o.duration_s = MotionModel(o).stop_time_s() + 0.1;
     simulate_to_file(o, tmp.file("run.h5"), Provenance::current("test"), true);
-    for (int m = 0; m < 2; ++m) {
-      const ProcessResult pr = process_recording(tmp.file("run.h5"), modes[m].second);
-      write_result(tmp.file("result.h5"), pr, Provenance::current("test"), tmp.file("run.h5"), true);
-      const DragFitResult r = fit_drag(penetration_from_result(tmp.file("result.h5")), DragFitOptions{});
-      error[m].push_back(r.gamma_kg_per_m / o.gamma_kg_per_m - 1);
-    }
+    const ProcessResult pr = process_recording(tmp.file("run.h5"), ProcessOptions::preset(ProcessOptions::Mode::Fast));
+    write_result(tmp.file("result.h5"), pr, Provenance::current("test"), tmp.file("run.h5"), true);
+    const DragFitResult r = fit_drag(penetration_from_result(tmp.file("result.h5")), DragFitOptions{});
+    error.push_back(r.gamma_kg_per_m / o.gamma_kg_per_m - 1);
   }
-  for (int m = 0; m < 2; ++m) {
-    const auto [bias, se] = mean_and_error(error[m]);
-    INFO(modes[m].first << ": gamma " << 100 * bias << " % +- " << 100 * se << " % over " << kSeeds << " seeds");
-    // The bias is under 2 % when the mean is, by more than two of its standard errors (a 2 %
-    // bias passes by chance once in 44).
-    CHECK(std::abs(bias) + 2 * se < 0.02);
-    WARN(modes[m].first << ": gamma " << 100 * bias << " % +- " << 100 * se << " %");
-  }
+  const auto [bias, se] = mean_and_error(error);
+  INFO("gamma " << 100 * bias << " % +- " << 100 * se << " % over " << kSeeds << " seeds");
+  // The bias is under 2 % when the mean is, by more than two of its standard errors (a 2 %
+  // bias passes by chance once in 44).
+  CHECK(std::abs(bias) + 2 * se < 0.02);
 }

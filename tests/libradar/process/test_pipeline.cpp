@@ -7,6 +7,7 @@
 
 #include "libradar/base/errors.h"
 #include "libradar/files/result_file.h"
+#include "libradar/fit/impact_fit.h"
 #include "libradar/process/online_recording.h"
 #include "libradar/process/pipeline.h"
 #include "libradar/recording/recording.h"
@@ -71,6 +72,32 @@ TEST_CASE("Pipeline: release at the surface gives a speed near zero and the pene
     check_impact(o);
     CHECK(o.result.motion_model == "vertical");  // short arcs: only the joint fit determines gain and skew
   }
+}
+
+// /trajectory/z_error_modes_m: each error source's height pattern, compressed (docs/format.md).
+// A pattern's square at a sample is a part of that height's variance, so the modes' squares
+// summed can never exceed position_sigma_m's z (a truncated sum of the sources' squares);
+// they must span the impact fit's window and the penetration, for the drag fit.
+TEST_CASE("Pipeline: the heights' error modes span the fall's fit and the penetration, within each height's sigma") {
+  const Outcome o = run(scene(0.1, 105));
+  const Trajectory& tr = o.result.trajectory;
+  REQUIRE(!tr.z_error_modes_m.empty());
+  const std::size_t n = tr.z_error_modes_m.front().size();
+  const auto [w0, w1] = fit_window(tr, o.result.impact);
+  CHECK(tr.z_error_first <= w0);
+  CHECK(tr.time_s[tr.z_error_first + n - 1] >= std::min(o.truth.stop_time_s, tr.time_s.back()));
+  double systematic2 = 0, total2 = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    double m2 = 0;
+    for (const auto& mode : tr.z_error_modes_m) m2 += mode[j] * mode[j];
+    const double s = tr.position_sigma_m[tr.z_error_first + j].z();
+    CHECK(m2 <= s * s * (1 + 1e-12));
+    systematic2 += m2, total2 += s * s;
+  }
+  // Not nothing: here they are 16 % of the heights' variance over the span (the rest is the
+  // smoothed noise); whether they are the right size is the drag fit's coverage test
+  // (tests/libradar/fit/test_drag_coverage.cpp: kappa's pulls 1.35 without them).
+  CHECK(systematic2 > 0.01 * total2);
 }
 
 TEST_CASE("Pipeline: int16 recordings and low SNR") {
