@@ -40,6 +40,7 @@ Command add_bench(CLI::App& root, const std::string& /*command_line*/) {
             c.work_dir = (std::filesystem::path(a.dir) / "recordings").string();
             c.radar_binary = std::filesystem::read_symlink("/proc/self/exe").string();
             c.numpy_reference = a.reference.empty() ? share_path("scripts/numpy_pipeline.py") : a.reference;
+            c.run_quietly = [](const std::vector<std::string>& argv) { return run_program(argv, RunOptions{"", "/dev/null", true, {}}); };
             c.bundled_scene = share_path("data-samples/drop_h20cm.json");
             c.rig_scene = share_path("data-samples/rig.json");
             Progress bar("radar bench");  // in a terminal; the rows' lines are for logs

@@ -110,24 +110,24 @@ std::string long_recording(const BenchScene& scene, const std::vector<BenchRung>
 
 // Whole-process wall time of `radar process --mode fast` and of the numpy/scipy reference
 // (tests/reference/numpy_pipeline.py) on one 2.5 s recording, side by side, best of three.
-std::string against_numpy(const std::string& dir, const std::string& self, const std::string& script) {
+std::string against_numpy(const std::string& dir, const BenchConfig& c) {
+  if (!c.run_quietly) return "Side by side with numpy: not run.\n";
   BenchScene s = bench_scenes(true)[0];
   s.sim.duration_s = 2.5;
   const std::string rec = (std::filesystem::path(dir) / "numpy-2.5s.h5").string();
   const std::string out = (std::filesystem::path(dir) / "numpy-2.5s-result.h5").string();
   simulate_to_file(s.sim, rec, Provenance::current("radar bench"), true);
-  
-  auto best = [](const std::string& cmd, int runs) {
+  auto best = [&](const std::vector<std::string>& argv, int runs) {
     double b = 1e300;
     for (int i = 0; i < runs; ++i) {
       const auto t0 = std::chrono::steady_clock::now();
-      if (std::system((cmd + " > /dev/null 2>&1").c_str()) != 0) return -1.0;
+      if (c.run_quietly(argv) != 0) return -1.0;
       b = std::min(b, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     }
     return b;
   };
-  const double ours = best(fmt::format("'{}' process '{}' -o '{}' --force --mode fast", self, rec, out), 3);
-  const double ref = best(fmt::format("/usr/bin/python3 '{}' '{}'", script, rec), 1);
+  const double ours = best({c.radar_binary, "process", rec, "-o", out, "--force", "--mode", "fast"}, 3);
+  const double ref = best({"/usr/bin/python3", c.numpy_reference, rec}, 1);
   if (ours <= 0 || ref <= 0) return "Side by side with numpy: not run (radar or /usr/bin/python3 with numpy, scipy, h5py failed).\n";
   return fmt::format("Side by side on one 2.5 s, 3-receiver recording (whole process, radar best of 3): `radar process "
                      "--mode fast` {:.3f} s ({:.0f} × real time), the numpy/scipy reference {:.2f} s: **{:.0f} × "
@@ -181,7 +181,7 @@ BenchReport run_bench(const BenchConfig& c) {
                  batch_by_length_markdown({scenes[0], named(scenes, "4rx")}, named(rungs, "batch"),
                                           c.quick ? std::vector<double>{0.5, 2.5} : std::vector<double>{0.5, 2.5, 10.0},
                                           work) +
-                 "\n" + against_numpy(work, c.radar_binary, c.numpy_reference) + "\n" +
+                 "\n" + against_numpy(work, c) + "\n" +
                  stream_bench_markdown(c.bundled_scene, c.quick ? 10.0 : 60.0, work) + "\n" +
                  calibration_bench_markdown(c.rig_scene, c.quick, work) + "\n" + robustness_markdown(c.quick, work) + "\n" +
                  dem_bench_markdown(c.quick);

@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace radar {
 
@@ -18,6 +19,9 @@ struct BenchConfig {
   std::string work_dir;           // scratch recordings (made and removed)
   std::string radar_binary;       // this `radar`, timed whole against numpy
   std::string numpy_reference;    // the numpy/scipy pipeline's script
+  // Runs a program (argv[0] a path) with its output discarded, as an argument vector (no
+  // shell: a quote in a path is a character of it); its exit code. Empty: nothing timed.
+  std::function<int(const std::vector<std::string>&)> run_quietly;
   std::string bundled_scene;      // the acquisition path's scene (data-samples/drop_h20cm.json)
   std::string rig_scene;          // the calibration's rig (data-samples/rig.json)
   // Called after each ladder row with the fraction done and the row's name; may be empty.

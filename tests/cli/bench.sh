@@ -2,13 +2,16 @@
 # radar bench --quick: runs, writes the Markdown and CSV tables with every rung of the ladder
 # for every scene (error, efficiency, throughput), the Pareto PNG, and the side-by-side
 # timing against the numpy reference, the batch rung's cost against the recording's length.
+# Into a folder whose name holds a quote: the timed commands are argument vectors, no shell's.
 # Usage: bench.sh RADAR_BINARY SOURCE_DIR
 set -uo pipefail
 
 radar=${1:?usage: bench.sh RADAR_BINARY SOURCE_DIR}
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
+base=$(mktemp -d)
+trap 'rm -rf "$base"' EXIT
+tmp="$base/it's"  # a quote in every path: no shell may see them
 fail() { echo "FAIL: $*" >&2; exit 1; }
+mkdir -p "$tmp"
 
 "$radar" bench --quick -o "$tmp/b" >"$tmp/out" 2>"$tmp/err" || fail "bench --quick: $(tail -3 "$tmp/err")"
 for f in bench.md bench.csv pareto.png; do [[ -s "$tmp/b/$f" ]] || fail "no $f written"; done
