@@ -18,7 +18,7 @@ What it models (DESIGN.md section in brackets; tests/reference/README.md has the
   static clutter (a fixed reflector, a constant phasor at a fixed path), carrier drift (a
   frequency ramp), I/Q sampling skew (Q sampled later), crosstalk (receiver k into k + 1).
 
-Usage: bench_generator.py OUT.h5 [--rig bundled|low4|ring5] [--height 0.2] [--seed 1]
+Usage: bench_generator.py OUT.h5 [--rig bundled|low4|ring5|tri3|low6] [--height 0.2] [--seed 1]
        [--snr-db 33] [--dc-drift 0.1] [--echo 0.05] ...     (--help lists all)
 Writes a radar-iq v1 recording with its /truth group (docs/format.md); `radar process` reads it.
 """
@@ -91,7 +91,35 @@ def rig_ring5():
                 _default_scene(), dict(gamma_kg_per_m=0.006, kappa_n_per_m=3.0))
 
 
-RIGS = {"bundled": rig_bundled, "low4": rig_low4, "ring5": rig_ring5}
+def rig_tri3():
+    """Three receivers, the fewest a 3-D locate needs, over 100 degrees of azimuth, 1.3-1.8 m
+    away and high (0.6-1.0 m, looking down on the bed); 24 GHz sampled at 200 kHz."""
+    az = np.radians([-50.0, 10.0, 50.0])
+    dist = np.array([1.30, 1.80, 1.55])
+    hgt = np.array([0.95, 0.60, 0.80])
+    rx = np.column_stack([dist * np.cos(az), dist * np.sin(az), hgt])
+    receivers = [dict(gain=g, skew_deg=s, dc_i=di, dc_q=dq, phase0_rad=p) for g, s, di, dq, p in
+                 [(0.93, -4.0, 0.25, -0.05, 1.3), (1.10, 6.5, -0.15, 0.20, -0.6), (1.04, -9.0, 0.05, -0.25, 2.9)]]
+    return _rig(200e3, 24e9, 0.4, 0.04, 0.5, 33.0, [1.45, -0.10, 0.85], rx, receivers,
+                _default_scene(), dict(gamma_kg_per_m=0.006, kappa_n_per_m=3.0))
+
+
+def rig_low6():
+    """Six receivers over 120 degrees of azimuth, 1.3-1.8 m away and low (0.2-0.5 m: the legs
+    from inside the bed leave it through its side, at grazing angles), over a refractive bed
+    of index 1.05 (declared in /scene); 10 GHz at 200 kHz."""
+    az = np.radians([-60.0, -35.0, -10.0, 15.0, 40.0, 60.0])
+    dist = np.array([1.30, 1.75, 1.45, 1.60, 1.80, 1.35])
+    hgt = np.array([0.20, 0.45, 0.30, 0.50, 0.25, 0.40])
+    rx = np.column_stack([dist * np.cos(az), dist * np.sin(az), hgt])
+    receivers = [dict(gain=g, skew_deg=s, dc_i=di, dc_q=dq, phase0_rad=p) for g, s, di, dq, p in
+                 [(1.06, 2.0, -0.20, 0.15, -2.2), (0.91, -7.0, 0.30, 0.05, 0.4), (1.13, 5.0, 0.10, -0.30, 1.9),
+                  (0.97, -3.5, -0.05, 0.25, -1.0), (1.09, 8.5, 0.20, 0.10, 2.7), (0.89, -5.5, -0.25, -0.15, 0.0)]]
+    return _rig(200e3, 10e9, 0.4, 0.04, 0.5, 33.0, [1.50, 0.05, 0.35], rx, receivers,
+                _default_scene(bed_refractive_index=1.05), dict(gamma_kg_per_m=0.006, kappa_n_per_m=3.0))
+
+
+RIGS = {"bundled": rig_bundled, "low4": rig_low4, "ring5": rig_ring5, "tri3": rig_tri3, "low6": rig_low6}
 
 
 # ---------------------------------------------------------------------------------------
@@ -425,7 +453,8 @@ def parse_args(argv):
     ap.add_argument("--snr-db", type=float, help="per-sample SNR at rest A^2/(2 sigma^2) [dB] (default: the rig's, 33)")
     ap.add_argument("--duration", type=float, help="recording length [s] (default: the rig's, 0.4)")
     ap.add_argument("--release-time", type=float, help="release [s] (default: the rig's, 0.04)")
-    ap.add_argument("--bed-index", type=float, help="the beads' refractive index, modelled and declared (default 1)")
+    ap.add_argument("--bed-index", type=float,
+                    help="the beads' refractive index, modelled and declared (default: the rig's, 1; low6 1.05)")
     ap.add_argument("--dc-drift", type=float, default=0.0, help="DC offsets' peak drift, fraction of A0 (0.1 = 10 %%)")
     ap.add_argument("--dc-drift-kind", choices=("poly", "walk"), default="poly", help="polynomial in t or random walk")
     ap.add_argument("--dc-drift-degree", type=int, default=3, help="degree of the polynomial drift, 1-10 (default 3)")

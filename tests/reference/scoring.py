@@ -30,10 +30,12 @@ def truth_height(truth, t):
             + (-2 * u**3 + 3 * u**2) * z[i + 1] + (u**3 - u**2) * h * v[i + 1])
 
 
-def run_process(radar, recording, result, mode, extra=()):
-    """Runs `radar process`: (exit code, the warnings it printed: its stderr lines)."""
-    done = subprocess.run([radar, "process", recording, "-o", result, "--mode", mode, "--force", *extra],
-                          capture_output=True, text=True)
+def run_process(radar, recording, result, mode, extra=(), timeout=None):
+    """Runs `radar process` (mode "default": no --mode, the preset a user gets): (exit code,
+    the warnings it printed: its stderr lines)."""
+    preset = [] if mode == "default" else ["--mode", mode]
+    done = subprocess.run([radar, "process", recording, "-o", result, *preset, "--force", *extra],
+                          capture_output=True, text=True, timeout=timeout)
     lines = [line.strip() for line in done.stderr.splitlines() if line.strip()]
     return done.returncode, lines
 
