@@ -59,7 +59,7 @@ def _dc_walk(rng, rig):
 def _echo(rng, rig):
     f, phase = rng.uniform(0.02, 0.10), rng.uniform(-math.pi, math.pi)
     plane, distance = _echo_plane(rng, rig)
-    return (["--echo", f"{f:.4f}", "--echo-phase", f"{phase:.4f}", "--echo-plane", plane],
+    return (["--echo", f"{f:.4f}", f"--echo-phase={phase:.4f}", f"--echo-plane={plane}"],
             f"{100 * f:.0f} % at {distance}")
 
 
@@ -113,9 +113,11 @@ def targets(snr_db):
 def measure(radar, workdir, run, modes):
     """Generates run's recording, processes it in each mode, scores it; removes the files."""
     recording = os.path.join(workdir, f"run{run['index']}.h5")
-    subprocess.run([sys.executable, scoring.generator(bg.SOURCE_DIR), recording, "--force", "--rig", run["rig"],
-                    "--height", str(run["height_m"]), "--seed", str(run["generator_seed"]),
-                    "--snr-db", str(run["snr_db"]), *run["options"]], check=True, capture_output=True)
+    made = subprocess.run([sys.executable, scoring.generator(bg.SOURCE_DIR), recording, "--force", "--rig", run["rig"],
+                           "--height", str(run["height_m"]), "--seed", str(run["generator_seed"]),
+                           "--snr-db", str(run["snr_db"]), *run["options"]], capture_output=True, text=True)
+    if made.returncode != 0:
+        raise RuntimeError(f"bench_generator.py for run {run['index']}: {made.stderr.strip()}")
     speed_target, height_target = targets(run["snr_db"])
     out = dict(run, modes={})
     for mode in modes:
@@ -129,6 +131,10 @@ def measure(radar, workdir, run, modes):
             s = scoring.score(recording, result)
             row.update({k: s[k] for k in ("speed_error_rel", "pull", "rmse_fall", "rmse_motion", "height_pull_rms",
                                           "motion_model", "diagnostics", "found")})
+            # The reported sigma and the Cramer-Rao bound, relative: a target below them is
+            # out of reach of any estimator on this fall and SNR, not a fault of the sigma.
+            row["sigma_rel"] = s["sigma"] / s["speed"] if s["speed"] > 0 else float("nan")
+            row["crb_rel"] = s["crb_speed"] / s["speed"] if s["speed"] > 0 else float("nan")
             row["speed_miss"] = not (s["found"] and abs(s["speed_error_rel"]) <= speed_target)
             row["height_miss"] = not s["rmse_motion"] <= height_target
             os.remove(result)
@@ -204,7 +210,8 @@ def describe(run, mode):
     if d["exit"] != 0:
         return f"{what}: exit {d['exit']}: {' / '.join(d['stderr'])[:300]}"
     warn = " / ".join(w[:160] for w in d["diagnostics"]) or "no warning"
-    return (f"{what}: speed {100 * d['speed_error_rel']:+.4f} % (pull {d['pull']:+.1f}), heights RMSE "
+    return (f"{what}: speed {100 * d['speed_error_rel']:+.4f} % (pull {d['pull']:+.1f}, sigma "
+            f"{100 * d['sigma_rel']:.4f} %, CRB {100 * d['crb_rel']:.4f} %), heights RMSE "
             f"{1e3 * d['rmse_motion']:.3f} mm (fall {1e3 * d['rmse_fall']:.3f}, pull RMS {d['height_pull_rms']:.1f}), "
             f"model {d['motion_model']}: {warn}")
 

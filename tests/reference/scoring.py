@@ -48,7 +48,8 @@ def score(recording, result):
         imp = f["impact"].attrs
         out = dict(found=int(imp["found"]), speed=float(imp["speed_mps"]), sigma=float(imp["speed_sigma_mps"]),
                    contact=float(imp["time_s"]), motion_model=str(f.attrs["motion_model"]),
-                   diagnostics=[d for d in str(f.attrs["diagnostics"]).split("\n") if d])
+                   diagnostics=[d for d in str(f.attrs["diagnostics"]).split("\n") if d],
+                   crb_speed=float(f.attrs.get("crb_speed_sigma_mps", 0.0)))
         t = f["trajectory/time_s"][()]
         z = f["trajectory/position_m"][:, 2]
         zs = f["trajectory/position_sigma_m"][:, 2] if "position_sigma_m" in f["trajectory"] else None
