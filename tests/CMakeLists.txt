@@ -50,6 +50,10 @@ endif()
 # Recordings of an independent numpy generator through `radar process` (tests/reference).
 add_test(NAME "reference: the independent numpy generator" COMMAND /usr/bin/python3
          ${CMAKE_CURRENT_SOURCE_DIR}/reference/test_bench_generator.py $<TARGET_FILE:radar> ${PROJECT_SOURCE_DIR})
+# Their coverage: a fixed-seed campaign over the rigs and bench effects (tests/reference/coverage.py).
+add_test(NAME "reference: the sigmas cover the errors on the independent generator's bench" COMMAND /usr/bin/python3
+         ${CMAKE_CURRENT_SOURCE_DIR}/reference/test_coverage.py $<TARGET_FILE:radar> ${PROJECT_SOURCE_DIR})
+set_tests_properties("reference: the sigmas cover the errors on the independent generator's bench" PROPERTIES PROCESSORS 2)
 # The dashboard end to end in Debian's headless chromium (tests/browser): its driver,
 # playwright-core from npm, is installed into the build tree first.
 add_test(NAME "browser: setup" COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/browser/setup.sh ${CMAKE_BINARY_DIR}/browser)

@@ -136,6 +136,7 @@ def measure(radar, workdir, run, modes):
             row["sigma_rel"] = s["sigma"] / s["speed"] if s["speed"] > 0 else float("nan")
             row["crb_rel"] = s["crb_speed"] / s["speed"] if s["speed"] > 0 else float("nan")
             row["speed_miss"] = not (s["found"] and abs(s["speed_error_rel"]) <= speed_target)
+            row["speed_target"] = speed_target
             row["height_miss"] = not s["rmse_motion"] <= height_target
             os.remove(result)
         else:
@@ -146,10 +147,9 @@ def measure(radar, workdir, run, modes):
     return out
 
 
-def campaign(radar, runs, seed, modes=MODES, rigs=RIGS, effect_fraction=1 / 3, jobs=2, workdir=None, progress=None):
-    """Every run of the campaign, at most `jobs` processes at once (each run's generator and
+def campaign(radar, planned, modes=MODES, jobs=2, workdir=None, progress=None):
+    """Every planned run (draw's), at most `jobs` processes at once (each run's generator and
     its `radar process` calls are sequential)."""
-    planned = [draw(seed, i, rigs, effect_fraction) for i in range(runs)]
     with tempfile.TemporaryDirectory() as tmp:
         where = workdir or tmp
         os.makedirs(where, exist_ok=True)
@@ -179,6 +179,8 @@ def summary(rows, mode):
                 within3=float(np.mean(np.abs(pulls) < 3)) if len(pulls) else float("nan"),
                 height_pull_rms=_rms(hp), height_within3=float(np.mean(hp < 3)) if len(hp) else float("nan"),
                 speed_misses=sum(d["speed_miss"] for d in done), height_misses=sum(d["height_miss"] for d in done),
+                # a miss the sigma owns up to: the reported sigma itself is beyond the target
+                speed_misses_declared=sum(d["speed_miss"] and d["sigma_rel"] > d["speed_target"] for d in done),
                 worst_speed_pct=100 * max((abs(d["speed_error_rel"]) for d in done), default=float("nan")),
                 worst_rmse_mm=1e3 * max((d["rmse_motion"] for d in done), default=float("nan")),
                 confident_wrong=sum(abs(d["pull"]) >= 3 or d["height_pull_rms"] >= 3 for d in done),
@@ -188,7 +190,8 @@ def summary(rows, mode):
 def table(rows, modes, key):
     """Markdown: one line per value of key (effect or rig) and mode, and one for all runs."""
     head = ("| " + key + " | mode | runs | refused (unclear) | speed pull RMS | within 2 | within 3 | heights pull RMS "
-            "| heights within 3 | exit 0 beyond 3 sigma | speed misses | heights misses | worst speed % | worst RMSE mm |")
+            "| heights within 3 | exit 0 beyond 3 sigma | speed misses (sigma > target) | heights misses | worst speed % "
+            "| worst RMSE mm |")
     lines = [head, "|" + "---|" * 14]
     groups = sorted({r[key] for r in rows}) + ["all"]
     for g in groups:
@@ -196,9 +199,10 @@ def table(rows, modes, key):
         for mode in modes:
             s = summary(sel, mode)
             lines.append(f"| {g} | {mode} | {s['runs']} | {s['refused']} ({s['refused_unclear']}) | "
-                         f"{s['speed_pull_rms']:.2f} | {s['within2']:.2f} | {s['within3']:.2f} | "
-                         f"{s['height_pull_rms']:.2f} | {s['height_within3']:.2f} | {s['confident_wrong']} | "
-                         f"{s['speed_misses']} | {s['height_misses']} | {s['worst_speed_pct']:.3f} | "
+                         f"{s['speed_pull_rms']:.2f} | {s['within2']:.3f} | {s['within3']:.3f} | "
+                         f"{s['height_pull_rms']:.2f} | {s['height_within3']:.3f} | {s['confident_wrong']} | "
+                         f"{s['speed_misses']} ({s['speed_misses_declared']}) | {s['height_misses']} | "
+                         f"{s['worst_speed_pct']:.3f} | "
                          f"{s['worst_rmse_mm']:.3f} |")
     return "\n".join(lines)
 
@@ -247,7 +251,8 @@ def main(argv):
         print(f"run {row['index']}: {row['rig']} {row['effect']} exits "
               f"{[row['modes'][m]['exit'] for m in modes]}", file=sys.stderr)
 
-    rows = campaign(a.radar, a.runs, a.seed, modes, rigs, a.effect_fraction, a.jobs, a.workdir, progress)
+    planned = [draw(a.seed, i, rigs, a.effect_fraction) for i in range(a.runs)]
+    rows = campaign(a.radar, planned, modes, a.jobs, a.workdir, progress)
     if a.json:
         with open(a.json, "w") as f:
             json.dump(rows, f, indent=1)
