@@ -28,7 +28,9 @@ RADAR, SOURCE = (sys.argv[1], sys.argv[2]) if len(sys.argv) > 2 else (os.environ
 # two-sided 99.7 % band if the sigma covered the error; the heights of one run share their
 # systematic part, so their pulls' RMS is held to the same 3). Measured over the three rigs, 2
 # and 20 cm, two seeds, fast and accurate (24 runs): speed pulls' RMS 1.05, 96 % within 2, all
-# within 3; the heights' pull RMS of a run 0.75-1.6 (docs/processing.md, "Uncertainty").
+# within 3; the heights' pull RMS of a run 0.75-1.6 (docs/processing.md, "Uncertainty"); tri3
+# and low6 at seed 7 (8 runs): speed pulls -2.4 to 1.7, heights' 0.73-1.18 (coverage.py has
+# the statistics over hundreds of runs).
 SPEED_REL_TARGET = 5e-4
 RMSE_TARGET_M = 2e-4
 PULL_LIMIT = 3.0
@@ -119,7 +121,7 @@ class Process(unittest.TestCase):
                 self.assertLess(s["rmse_motion"], RMSE_TARGET_M, what)  # the penetration too
 
     def test_every_rig_at_2_and_20_cm(self):
-        for rig in ("bundled", "low4", "ring5"):
+        for rig in ("bundled", "low4", "ring5", "tri3", "low6"):
             for height in ("0.02", "0.2"):
                 self.check(f"{rig}-{height}", ["--rig", rig, "--height", height, "--seed", "7"])
 
