@@ -55,6 +55,17 @@ def _default_scene(**over):
     return scene
 
 
+def _arc(azimuth_deg, distance, height):
+    """Antennas at these azimuths [deg], horizontal distances and heights [m] about the bed's axis."""
+    az, distance = np.radians(azimuth_deg), np.asarray(distance, float)
+    return np.column_stack([distance * np.cos(az), distance * np.sin(az), height])
+
+
+def _receivers(rows):
+    """Receivers' hardware from (gain, skew_deg, dc_i, dc_q, phase0_rad) rows (DC in units of A0)."""
+    return [dict(gain=g, skew_deg=s, dc_i=di, dc_q=dq, phase0_rad=p) for g, s, di, dq, p in rows]
+
+
 def rig_bundled():
     """data-samples/drop_h20cm.json: only its keys are read (a scene file is data, docs/scene.md)."""
     with open(os.path.join(SOURCE_DIR, "data-samples", "drop_h20cm.json")) as f:
@@ -80,13 +91,9 @@ def rig_low4():
 def rig_ring5():
     """Five receivers spread over 150 degrees of azimuth, 1.3-1.8 m away, 0.3-0.8 m high;
     a 24 GHz carrier and 100 kHz sampling (another wavelength and rate than the bundled rig)."""
-    az = np.radians([-75.0, -40.0, 0.0, 35.0, 75.0])
-    dist = np.array([1.35, 1.70, 1.50, 1.80, 1.40])
-    hgt = np.array([0.35, 0.75, 0.55, 0.30, 0.65])
-    rx = np.column_stack([dist * np.cos(az), dist * np.sin(az), hgt])
-    receivers = [dict(gain=g, skew_deg=s, dc_i=di, dc_q=dq, phase0_rad=p) for g, s, di, dq, p in
-                 [(1.05, 3.0, 0.20, 0.05, 0.1), (0.90, -5.0, -0.10, 0.25, 2.2), (1.12, 6.0, 0.30, -0.15, -1.1),
-                  (0.95, -2.0, -0.20, -0.30, 1.6), (1.02, 8.0, 0.10, 0.20, -2.8)]]
+    rx = _arc([-75.0, -40.0, 0.0, 35.0, 75.0], [1.35, 1.70, 1.50, 1.80, 1.40], [0.35, 0.75, 0.55, 0.30, 0.65])
+    receivers = _receivers([(1.05, 3.0, 0.20, 0.05, 0.1), (0.90, -5.0, -0.10, 0.25, 2.2), (1.12, 6.0, 0.30, -0.15, -1.1),
+                            (0.95, -2.0, -0.20, -0.30, 1.6), (1.02, 8.0, 0.10, 0.20, -2.8)])
     return _rig(100e3, 24e9, 0.4, 0.04, 0.5, 33.0, [1.55, 0.05, 0.50], rx, receivers,
                 _default_scene(), dict(gamma_kg_per_m=0.006, kappa_n_per_m=3.0))
 
@@ -94,12 +101,8 @@ def rig_ring5():
 def rig_tri3():
     """Three receivers, the fewest a 3-D locate needs, over 100 degrees of azimuth, 1.3-1.8 m
     away and high (0.6-1.0 m, looking down on the bed); 24 GHz sampled at 200 kHz."""
-    az = np.radians([-50.0, 10.0, 50.0])
-    dist = np.array([1.30, 1.80, 1.55])
-    hgt = np.array([0.95, 0.60, 0.80])
-    rx = np.column_stack([dist * np.cos(az), dist * np.sin(az), hgt])
-    receivers = [dict(gain=g, skew_deg=s, dc_i=di, dc_q=dq, phase0_rad=p) for g, s, di, dq, p in
-                 [(0.93, -4.0, 0.25, -0.05, 1.3), (1.10, 6.5, -0.15, 0.20, -0.6), (1.04, -9.0, 0.05, -0.25, 2.9)]]
+    rx = _arc([-50.0, 10.0, 50.0], [1.30, 1.80, 1.55], [0.95, 0.60, 0.80])
+    receivers = _receivers([(0.93, -4.0, 0.25, -0.05, 1.3), (1.10, 6.5, -0.15, 0.20, -0.6), (1.04, -9.0, 0.05, -0.25, 2.9)])
     return _rig(200e3, 24e9, 0.4, 0.04, 0.5, 33.0, [1.45, -0.10, 0.85], rx, receivers,
                 _default_scene(), dict(gamma_kg_per_m=0.006, kappa_n_per_m=3.0))
 
@@ -108,13 +111,11 @@ def rig_low6():
     """Six receivers over 120 degrees of azimuth, 1.3-1.8 m away and low (0.2-0.5 m: the legs
     from inside the bed leave it through its side, at grazing angles), over a refractive bed
     of index 1.05 (declared in /scene); 10 GHz at 200 kHz."""
-    az = np.radians([-60.0, -35.0, -10.0, 15.0, 40.0, 60.0])
-    dist = np.array([1.30, 1.75, 1.45, 1.60, 1.80, 1.35])
-    hgt = np.array([0.20, 0.45, 0.30, 0.50, 0.25, 0.40])
-    rx = np.column_stack([dist * np.cos(az), dist * np.sin(az), hgt])
-    receivers = [dict(gain=g, skew_deg=s, dc_i=di, dc_q=dq, phase0_rad=p) for g, s, di, dq, p in
-                 [(1.06, 2.0, -0.20, 0.15, -2.2), (0.91, -7.0, 0.30, 0.05, 0.4), (1.13, 5.0, 0.10, -0.30, 1.9),
-                  (0.97, -3.5, -0.05, 0.25, -1.0), (1.09, 8.5, 0.20, 0.10, 2.7), (0.89, -5.5, -0.25, -0.15, 0.0)]]
+    rx = _arc([-60.0, -35.0, -10.0, 15.0, 40.0, 60.0], [1.30, 1.75, 1.45, 1.60, 1.80, 1.35],
+              [0.20, 0.45, 0.30, 0.50, 0.25, 0.40])
+    receivers = _receivers([(1.06, 2.0, -0.20, 0.15, -2.2), (0.91, -7.0, 0.30, 0.05, 0.4), (1.13, 5.0, 0.10, -0.30, 1.9),
+                            (0.97, -3.5, -0.05, 0.25, -1.0), (1.09, 8.5, 0.20, 0.10, 2.7),
+                            (0.89, -5.5, -0.25, -0.15, 0.0)])
     return _rig(200e3, 10e9, 0.4, 0.04, 0.5, 33.0, [1.50, 0.05, 0.35], rx, receivers,
                 _default_scene(bed_refractive_index=1.05), dict(gamma_kg_per_m=0.006, kappa_n_per_m=3.0))
 

@@ -202,8 +202,7 @@ def table(rows, modes, key):
                          f"{s['speed_pull_rms']:.2f} | {s['within2']:.3f} | {s['within3']:.3f} | "
                          f"{s['height_pull_rms']:.2f} | {s['height_within3']:.3f} | {s['confident_wrong']} | "
                          f"{s['speed_misses']} ({s['speed_misses_declared']}) | {s['height_misses']} | "
-                         f"{s['worst_speed_pct']:.3f} | "
-                         f"{s['worst_rmse_mm']:.3f} |")
+                         f"{s['worst_speed_pct']:.3f} | {s['worst_rmse_mm']:.3f} |")
     return "\n".join(lines)
 
 
