@@ -24,7 +24,8 @@ The bounds, if the reported sigmas were right (errors Gaussian of those sigmas):
   heights' pull RMS reaches 2 and 3, and the runs' summed mean squares, of variance at most
   2 n, are held within the same chi-square(n) quantiles (the widest case, fully shared).
 - the issue's heights target (0.2 mm RMS over the motion, 0.3 mm at 12 dB) on every
-  nominal run: measured 0.12 mm at worst over 254 nominal runs of the 200-run campaign.
+  nominal run: measured 0.12 mm at worst over the 127 nominal runs of the 200-run campaign
+  (README), both modes.
 """
 import math
 import os
