@@ -30,10 +30,12 @@ def truth_height(truth, t):
             + (-2 * u**3 + 3 * u**2) * z[i + 1] + (u**3 - u**2) * h * v[i + 1])
 
 
-def run_process(radar, recording, result, mode, extra=()):
-    """Runs `radar process`: (exit code, the warnings it printed: its stderr lines)."""
-    done = subprocess.run([radar, "process", recording, "-o", result, "--mode", mode, "--force", *extra],
-                          capture_output=True, text=True)
+def run_process(radar, recording, result, mode, extra=(), timeout=None):
+    """Runs `radar process` (mode "default": no --mode, the preset a user gets): (exit code,
+    the warnings it printed: its stderr lines)."""
+    preset = [] if mode == "default" else ["--mode", mode]
+    done = subprocess.run([radar, "process", recording, "-o", result, *preset, "--force", *extra],
+                          capture_output=True, text=True, timeout=timeout)
     lines = [line.strip() for line in done.stderr.splitlines() if line.strip()]
     return done.returncode, lines
 
@@ -46,7 +48,8 @@ def score(recording, result):
         imp = f["impact"].attrs
         out = dict(found=int(imp["found"]), speed=float(imp["speed_mps"]), sigma=float(imp["speed_sigma_mps"]),
                    contact=float(imp["time_s"]), motion_model=str(f.attrs["motion_model"]),
-                   diagnostics=[d for d in str(f.attrs["diagnostics"]).split("\n") if d])
+                   diagnostics=[d for d in str(f.attrs["diagnostics"]).split("\n") if d],
+                   crb_speed=float(f.attrs.get("crb_speed_sigma_mps", 0.0)))
         t = f["trajectory/time_s"][()]
         z = f["trajectory/position_m"][:, 2]
         zs = f["trajectory/position_sigma_m"][:, 2] if "position_sigma_m" in f["trajectory"] else None
