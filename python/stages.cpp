@@ -49,7 +49,7 @@ py::dict fit_iq(const Array& i, const Array& q, const py::object& t, bool geomet
   }
   py::dict d;
   d["ok"] = r.ok, d["message"] = r.message, d["correction"] = correction_dict(r.correction);
-  d["amplitude_coeffs"] = array1d(r.amplitude_coeffs), d["t0"] = r.t0, d["t1"] = r.t1;
+  d["amplitude_coeffs"] = array1d(r.amplitude_coeffs), d["phase0_rad"] = r.phase0_rad, d["phase1_rad"] = r.phase1_rad;
   return d;
 }
 
@@ -155,10 +155,10 @@ void bind_stages(py::module_& m) {
 
 t: sample times [s] (None: their indices). algebraic: "direct" (Halir-Flusser), "taubin" or
 "hyper" (the default, bias-corrected); geometric: refine by Levenberg-Marquardt with the
-amplitude a Chebyshev polynomial of amplitude_degree in t. gain and skew_rad [rad] known (from
+amplitude a Chebyshev polynomial of amplitude_degree along the arc (the unwrapped phase; t runs the offsets' drift). gain and skew_rad [rad] known (from
 a calibration): fit the circle only, far better on short arcs. Returns {ok, message,
 correction: {gain, skew_rad, dc_i_v, dc_q_v, amplitude_v, residual_rms_v, arc_turns, sigmas},
-amplitude_coeffs, t0, t1}.)");
+amplitude_coeffs, phase0_rad, phase1_rad}: the amplitude's Chebyshev coefficients along the unwrapped phase.)");
   m.def("correct_iq", &correct_iq, py::arg("i"), py::arg("q"), py::arg("correction"),
         R"(The corrected complex signal z = A exp(j phi) [V] of samples i, q under a fit's correction dict.)");
   m.def("unwrap", &unwrap, py::arg("z"), py::arg("method") = "atan2", py::arg("arctan") = "std",

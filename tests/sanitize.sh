@@ -14,11 +14,11 @@ build=${1:-$src/build-asan}
 # tests/daq (server, recorder, online tracker). The browser test too (a paced server and a
 # browser's timeouts): tests/daq's Catch cases drive the same dashboard code over HTTP and
 # WebSocket under ASan. The install test too: it installs, packages and rebuilds against the
-# release tree, whose code the rest of the suite runs under ASan. And the uncertainty's coverage
-# over 400 simulated runs (every pipeline test runs its code under ASan on one run each) and
-# the LIGGGHTS run (the engine is no code of ours; the reading of its output runs in the DEM
-# tests under ASan).
-exclude='^(Stability: a 10.8-sample recording|cli: bench$|daq: (record_kill|serve_record|watch)$|browser: |install: |Uncertainty: the sigmas|DragFit: (the sigmas|with the joint fit|a release at the surface gives gamma)|cli: dem_run$)'
+# release tree, whose code the rest of the suite runs under ASan. And the coverage tests (the
+# uncertainty's over 400 simulated runs, the drag law's, the independent generator's: each
+# pipeline and drag test runs their code under ASan on one run each) and the LIGGGHTS run (the
+# engine is no code of ours; the reading of its output runs in the DEM tests under ASan).
+exclude='^(Stability: a 10.8-sample recording|cli: bench$|daq: (record_kill|serve_record|watch)$|browser: |install: |Uncertainty: the sigmas|reference: the sigmas cover|DragFit: (the sigmas|with the joint fit|a release at the surface gives gamma)|cli: dem_run$)'
 
 # -O1 -g1: what ASan is meant for (readable stacks with lines), and the heavy Ceres/Eigen
 # translation units compile much faster than at -O2 -g. Asserts stay on (no NDEBUG): the

@@ -1,7 +1,7 @@
 #pragma once
 // IQ-mismatch estimation (DESIGN.md §3). Receiver model:
 //   I = A(t) cos(phi) + I0,   Q = g A(t) sin(phi + psi) + Q0
-// with the amplitude A(t) drifting smoothly along the trajectory. Rungs:
+// with the amplitude A drifting smoothly along the trajectory. Rungs:
 //   - algebraic, one of (on centred, scaled data; none models the drift: the trace is a
 //     spiral, not an ellipse):
 //       Direct: Halir-Flusser, the ellipse constraint built in; biased by the noise on
@@ -13,7 +13,7 @@
 //         noise bias. Taubin and Hyper may return a hyperbola on a short noisy arc: they
 //         then fall back to Direct, with a note;
 //   - geometric: Levenberg-Marquardt (Ceres) on the orthogonal distance of each sample to
-//     the model with A(t) a Chebyshev polynomial in time; with known receiver constants
+//     the model with A a Chebyshev polynomial along the arc (the start's unwrapped phase); with known receiver constants
 //     (g, psi) it fits only the circle (centre and amplitude).
 #include <complex>
 #include <cstddef>
@@ -72,17 +72,17 @@ struct EllipseFitResult {
   bool ok = false;
   std::string message;              // why not ok, or notes (degree lowered, ...)
   ReceiverCorrection correction;
-  std::vector<double> amplitude_coeffs;  // Chebyshev coefficients of A(t) on [t0, t1]
-  double t0 = 0, t1 = 1;
+  // Chebyshev coefficients of the amplitude along the arc: on the algebraic start's unwrapped
+  // phase over [phase0_rad, phase1_rad] (a function of where the target is, not of time).
+  std::vector<double> amplitude_coeffs;
+  double phase0_rad = 0, phase1_rad = 1, first_phase_rad = 0;  // the span, the first sample's
 };
 
-// Fits the receiver model to samples (t[n], i[n], q[n]). Samples should span the motion;
-// samples at rest may be included (they pin one point of the ellipse), their t clamped to the
-// motion's ends for the amplitude model; sample_t, when given, holds every sample's own time,
-// on which the offsets' drift runs (empty: t).
+// Fits the receiver model to samples (t[n], i[n], q[n]), in time order. Samples should span
+// the motion; samples at rest may be included (they pin one point of the ellipse). The
+// amplitude runs along the arc (its unwrapped phase), the offsets' drift in time.
 EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<double>& i,
-                                const std::vector<double>& q, const EllipseFitOptions& opt,
-                                const std::vector<double>& sample_t = {});
+                                const std::vector<double>& q, const EllipseFitOptions& opt);
 
 // Direct algebraic fit only (Halir & Flusser 1998), exposed for tests and the ladder.
 // Returns false when the points do not determine an ellipse (b^2 - 4ac >= 0).

@@ -105,29 +105,25 @@ BlockMeans read_block_means(RecordingReader& rd, const ProcessOptions& opt) {
 
 namespace {
 
-// Fit points of receiver k: the motion's blocks, plus some of the rests before and after
-// (their time clamped to the motion's ends, where the amplitude model meets them).
-// own_t: every point's own time (the offsets' drift runs on it).
+// Fit points of receiver k at their times: the motion's blocks, plus some of the rests
+// before and after.
 void fit_points(const BlockMeans& bm, std::size_t R, std::size_t k, const MotionDetection& det, double block_s,
-                std::size_t max_points, std::vector<double>& t, std::vector<double>& i, std::vector<double>& q,
-                std::vector<double>& own_t) {
-  t.clear(), i.clear(), q.clear(), own_t.clear();
+                std::size_t max_points, std::vector<double>& t, std::vector<double>& i, std::vector<double>& q) {
+  t.clear(), i.clear(), q.clear();
   const std::size_t nb = bm.means.size() / (2 * R);
-  auto take = [&](std::size_t b0, std::size_t b1, std::size_t budget, double clamp_t, bool clamp) {
+  auto take = [&](std::size_t b0, std::size_t b1, std::size_t budget) {
     if (b1 <= b0 || budget == 0) return;
     const std::size_t step = std::max<std::size_t>(1, (b1 - b0 + budget - 1) / budget);
     for (std::size_t b = b0; b < b1; b += step) {
       if (bm.is_clipped(b, R, k)) continue;  // pulled inside the circle: would bias the fit
-      t.push_back(clamp ? clamp_t : (b + 0.5) * block_s);
-      own_t.push_back((b + 0.5) * block_s);
+      t.push_back((b + 0.5) * block_s);
       i.push_back(bm.means[(b * R + k) * 2]);
       q.push_back(bm.means[(b * R + k) * 2 + 1]);
     }
   };
-  const double ts = (det.start_block + 0.5) * block_s, te = (det.stop_block - 0.5) * block_s;
-  take(0, det.reference_blocks, max_points / 20, ts, true);
-  take(det.start_block, det.stop_block, max_points, 0, false);
-  take(det.stop_block, nb, max_points / 20, te, true);
+  take(0, det.reference_blocks, max_points / 20);
+  take(det.start_block, det.stop_block, max_points);
+  take(det.stop_block, nb, max_points / 20);
 }
 
 }  // namespace
@@ -138,15 +134,15 @@ std::vector<ReceiverCorrection> fit_receivers(const BlockMeans& bm, std::size_t 
   std::vector<ReceiverCorrection> iq(R);
   std::vector<std::string> notes(R);
   parallel_for(R, opt.threads(), [&](std::size_t k) {
-    std::vector<double> ft, fi, fq, own_t;
-    fit_points(bm, R, k, det, block_s, opt.max_fit_points, ft, fi, fq, own_t);
+    std::vector<double> ft, fi, fq;
+    fit_points(bm, R, k, det, block_s, opt.max_fit_points, ft, fi, fq);
     EllipseFitOptions eo = opt.iq;
     if (!opt.receiver_constants.empty() && opt.receiver_constants[k]) eo.constants = opt.receiver_constants[k];
-    EllipseFitResult fr = fit_iq_ellipse(ft, fi, fq, eo, own_t);
+    EllipseFitResult fr = fit_iq_ellipse(ft, fi, fq, eo);
     if (!fr.ok && !eo.constants && opt.ideal_fallback) {
       notes[k] = fmt::format("receiver {}: {}", k, fr.message);
       eo.constants = ReceiverConstants{};
-      fr = fit_iq_ellipse(ft, fi, fq, eo, own_t);
+      fr = fit_iq_ellipse(ft, fi, fq, eo);
     }
     if (!fr.ok) throw ProcessingError(fmt::format("{}: receiver {}: {}", path, k, fr.message));
     iq[k] = fr.correction;

@@ -24,7 +24,7 @@ Arc make_arc(double turns, double drift, double snr_db, double g, double psi, do
   for (std::size_t k = 0; k < n; ++k) {
     const double u = double(k) / (n - 1);
     const double phi = 0.4 + 2 * M_PI * turns * u * u;  // accelerating, as in a fall
-    const double a = a0 * (1 + drift * u);
+    const double a = a0 * (1 + drift * u * u);  // a function of where the target is: linear along the arc
     arc.t.push_back(u * 0.2);
     arc.phi.push_back(phi);
     arc.i.push_back(a * std::cos(phi) + i0 + noise(rng));
