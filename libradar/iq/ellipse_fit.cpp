@@ -400,8 +400,8 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
   // The amplitude follows where the sphere is (1 / (r_tx r_rx)), not when: a polynomial along
   // the unwrapped phase is flat at rest and smooth through the contact's sudden deceleration,
   // which one in time is not (its misfit went into the drifting offsets: 1 mV, 4 sigma, on the
-  // bundled drop). The phase is taken under a first fit in time, which no start moves (a
-  // circle's start on a short arc is far off) and which is only 1 mV off.
+  // bundled drop). The phase is taken under a first fit in time: no start moves it (a
+  // circle's start on a short arc is far off), and its constants are close enough for it.
   const bool geometric = opt.geometric || opt.constants;
   Amplitude amp;
   if (geometric) {
