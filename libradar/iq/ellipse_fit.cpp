@@ -217,7 +217,7 @@ Amplitude amplitude_along(const std::vector<double>& iv, const std::vector<doubl
                           int nb, EllipseFitResult& res) {
   const std::vector<double> along = unwrapped_phase(iv, qv, c);
   const auto [lo, hi] = std::minmax_element(along.begin(), along.end());
-  res.phase0_rad = *lo, res.phase1_rad = std::max(*hi, *lo + 1e-12), res.first_phase_rad = along.front();
+  res.phase0_rad = *lo, res.phase1_rad = std::max(*hi, *lo + 1e-12);
   return amplitude_start(along, iv, qv, c, nb, res.phase0_rad, res.phase1_rad - res.phase0_rad);
 }
 
@@ -351,12 +351,10 @@ void choose_dc_drift(const std::vector<double>& sample_t, const std::vector<doub
                               "offsets')", c.dc_drift.degree, constant - best);
 }
 
-// A(tau), tau in [-1, 1] on the fit's phase span.
-double amplitude_at(const Amplitude& amp, int nb, double tau) {
+// The amplitude at the first sample, on its basis.
+double first_amplitude(const Amplitude& amp, int nb) {
   double a = amp.coeffs[0];
-  std::array<double, kMaxCoeffs> b0{};
-  chebyshev(tau, nb, b0.data());
-  for (int j = 1; j < nb; ++j) a += amp.coeffs[j] * b0[j];
+  for (int j = 1; j < nb; ++j) a += amp.coeffs[j] * amp.basis.front()[j];
   return a;
 }
 
@@ -415,7 +413,7 @@ EllipseFitResult fit_iq_ellipse(const std::vector<double>& t, const std::vector<
   if (geometric && !refine_geometric(iv, qv, amp, nb, opt, c, res)) return res;
   if (!geometric) refine_geometric(iv, qv, amp, nb, opt, c, res, 0, false);
   if (geometric) choose_dc_drift(t, iv, qv, amp, nb, opt, c, res);
-  c.amplitude_v = amplitude_at(amp, nb, 2 * (res.first_phase_rad - res.phase0_rad) / (res.phase1_rad - res.phase0_rad) - 1);
+  c.amplitude_v = first_amplitude(amp, nb);
   c.arc_turns = arc_turns(iv, qv, c);
   res.correction = c;
   // The algebraic start can overstate a short arc: judge it again with the final fit.

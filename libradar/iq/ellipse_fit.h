@@ -75,7 +75,7 @@ struct EllipseFitResult {
   // Chebyshev coefficients of the amplitude along the arc: on the algebraic start's unwrapped
   // phase over [phase0_rad, phase1_rad] (a function of where the target is, not of time).
   std::vector<double> amplitude_coeffs;
-  double phase0_rad = 0, phase1_rad = 1, first_phase_rad = 0;  // the span, the first sample's
+  double phase0_rad = 0, phase1_rad = 1;
 };
 
 // Fits the receiver model to samples (t[n], i[n], q[n]), in time order. Samples should span
