@@ -36,14 +36,35 @@ struct Adequacy {
   double reduced_chi2 = 0, misfit_m = 0;
   bool fits(const VerticalFitOptions& o) const { return misfit_m <= o.max_misfit_m || reduced_chi2 <= o.max_reduced_chi2; }
 };
-Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambda, int degree, int unknowns) {
+Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambda, int degree, int unknowns,
+                  double residual_rms_m) {
   const double gain = SavitzkyGolay(t.half, degree).noise_gain();
   const std::size_t R = snr.size();
   double var = 0;
   for (double s : snr) var += std::pow(lambda / (2 * M_PI) * gain, 2) / (2 * s) / double(R);
   const double expected = var * double(R - unknowns) / double(R);
-  const double rms2 = std::pow(t.locate.residual_rms_m, 2);
+  const double rms2 = std::pow(residual_rms_m, 2);
   return {expected > 0 ? rms2 / expected : 0.0, std::sqrt(std::max(0.0, rms2 - expected))};
+}
+Adequacy adequacy(const Tracked& t, const std::vector<double>& snr, double lambda, int degree, int unknowns) {
+  return adequacy(t, snr, lambda, degree, unknowns, t.locate.residual_rms_m);
+}
+
+// The RMS path residual of t's located positions over the samples from t0 to t1 only: a model
+// of the motion is judged where the motion is, not diluted by the rests either side, where any
+// model fits (on the bundled drop the rests are half the recording).
+double residual_rms_between(const Tracked& t, const RecordingInfo& info, double t0, double t1) {
+  const BedModel bed = BedModel::from_scene(info.scene);
+  const std::size_t R = info.num_receivers();
+  double sum2 = 0;
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < t.traj.size(); ++i) {
+    if (t.traj.time_s[i] < t0 || t.traj.time_s[i] > t1) continue;
+    for (std::size_t k = 0; k < R; ++k)
+      sum2 += std::pow(t.traj.path_m[i * R + k] - bistatic_path(t.traj.position_m[i], info.geometry.tx, info.geometry.rx[k], bed), 2);
+    n += R;
+  }
+  return n ? std::sqrt(sum2 / double(n)) : 0.0;
 }
 
 // The joint fit runs for a vertical candidate when asked, or (auto) where the receivers' own
@@ -317,7 +338,8 @@ std::string Decider::drift_misfit() {
   const LateralDrift drift =
       locate_on_lateral_drift(t, info, out.snr, lambda, opt, res.motion.start_time_s, res.motion.stop_time_s);
   if (!drift.ok) return "";
-  const Adequacy a = adequacy(t, out.snr, lambda, opt.smoothing.degree, 1);
+  const Adequacy a = adequacy(t, out.snr, lambda, opt.smoothing.degree, 1,
+                              residual_rms_between(t, info, res.motion.start_time_s, res.motion.stop_time_s));
   const std::string test =
       fmt::format("drifting at ({:.1f}, {:.1f}) mm/s: {:.1f} um of path misfit beyond the noise, reduced chi-square {:.1f}",
                   1e3 * drift.velocity_mps.x(), 1e3 * drift.velocity_mps.y(), 1e6 * a.misfit_m, a.reduced_chi2);
