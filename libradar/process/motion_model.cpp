@@ -343,7 +343,11 @@ std::string Decider::drift_misfit() {
   const std::string test =
       fmt::format("drifting at ({:.1f}, {:.1f}) mm/s: {:.1f} um of path misfit beyond the noise, reduced chi-square {:.1f}",
                   1e3 * drift.velocity_mps.x(), 1e3 * drift.velocity_mps.y(), 1e6 * a.misfit_m, a.reduced_chi2);
-  if (a.fits(opt.vertical)) {
+  // By the noise alone, without the vertical model's floor in micrometres: the drift line moves
+  // the heights by far more than its misfit (crosstalk on a 4 cm fall at 40 dB: a 5 mm/s drift
+  // leaving 20 um, the heights 0.3 mm off), so a misfit the vertical model could carry in its
+  // sigmas does not make a drift.
+  if (a.reduced_chi2 <= opt.vertical.max_reduced_chi2) {
     candidate("vertical with a lateral drift", test, "chosen");
     retell_3d("; a constant lateral drift explains it: solved as a vertical fall drifting sideways");
     out.tracked = std::move(t);

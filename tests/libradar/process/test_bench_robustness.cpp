@@ -66,3 +66,33 @@ TEST_CASE("Pipeline: a cycle slip at 10 dB is repaired in every mode") {
     CHECK(std::abs(r.impact.speed_mps - truth.impact_speed_mps) < 1e-3 * truth.impact_speed_mps);
   }
 }
+
+TEST_CASE("Pipeline: crosstalk on a short fall is not read as a lateral drift, a real drift on it still is") {
+  // A 4 cm fall at 40 dB, 1.7 % of each neighbour's signal in every receiver: the z-only solve
+  // misfits by ~90 um, and a 5 mm/s drift line left ~20 um, within the vertical model's 20 um
+  // floor, so it was chosen and the heights went 0.33 mm off, their pulls' RMS 5.4. The drift
+  // line is now judged by the noise over the motion alone. Bounds: the issue's 0.2 mm; the same
+  // fall with a real 5 mm/s drift and no crosstalk is still modelled as one (heights ~3 um).
+  test::TempDir tmp("radar-test-crosstalk");
+  SimOptions o = test::sample_scene(0.04, 1);
+  o.snr_db = 40;
+  o.bench.crosstalk = 0.017;
+  o.bench.crosstalk_phase_rad = 0.5;
+  const std::string file = tmp.file("crosstalk.h5");
+  simulate_to_file(o, file, Provenance::current("test"), true);
+  Truth truth = RecordingReader(file).read_truth();
+  ProcessResult r = process_recording(file, ProcessOptions{});
+  CHECK(r.motion_model == "vertical");
+  CHECK(height_rmse_m(r.trajectory, truth) < 0.2e-3);
+  REQUIRE(r.impact.found);
+  CHECK(std::abs(r.impact.speed_mps - truth.impact_speed_mps) < 3 * r.impact.speed_sigma_mps);
+
+  o.bench.crosstalk = 0;
+  o.lateral_velocity_mps = Vec3(0.005, 0, 0);
+  simulate_to_file(o, file, Provenance::current("test"), true);
+  truth = RecordingReader(file).read_truth();
+  r = process_recording(file, ProcessOptions{});
+  CHECK(r.motion_model == "vertical+drift");
+  CHECK(r.lateral_drift_mps.x() == Approx(0.005).margin(3 * r.lateral_drift_sigma_mps.x()));
+  CHECK(height_rmse_m(r.trajectory, truth) < 0.2e-3);
+}
