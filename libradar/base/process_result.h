@@ -136,6 +136,10 @@ struct ProcessResult {
   bool lateral_drift = false;          // a lateral drift was modelled (the scene's lateral_drift)
   Eigen::Vector2d lateral_drift_mps = Eigen::Vector2d::Zero();        // its velocity (vx, vy) while moving
   Eigen::Vector2d lateral_drift_sigma_mps = Eigen::Vector2d::Zero();  // 1-sigma
+  // The carrier's drift fitted on the rests (phase/carrier_drift.h): d eps / dt [1/s] and its
+  // 1-sigma when a rest was long enough (else 0), and whether it was taken off the paths.
+  double carrier_drift_per_s = 0.0, carrier_drift_sigma_per_s = 0.0;
+  bool carrier_drift = false;
   std::string geometry_source = "recording";  // the geometry used: "recording", or where it came from (a file)
   std::vector<std::string> diagnostics;  // warnings, in order
   std::vector<std::pair<std::string, double>> stage_seconds;  // wall time of each stage, in order

@@ -197,6 +197,11 @@ void write_result(const std::string& path, const ProcessResult& r, const Provena
       h5::write_doubles_attr(f, "lateral_drift_mps", r.lateral_drift_mps.data(), 2);
       h5::write_doubles_attr(f, "lateral_drift_sigma_mps", r.lateral_drift_sigma_mps.data(), 2);
     }
+    if (r.carrier_drift_sigma_per_s > 0) {
+      h5::write_double_attr(f, "carrier_drift_per_s", r.carrier_drift_per_s);
+      h5::write_double_attr(f, "carrier_drift_sigma_per_s", r.carrier_drift_sigma_per_s);
+      h5::write_int_attr(f, "carrier_drift_modelled", r.carrier_drift ? 1 : 0);
+    }
     if (r.bed_index > 0) {
       h5::write_double_attr(f, "bed_index", r.bed_index);
       h5::write_double_attr(f, "bed_index_sigma", r.bed_index_sigma);
@@ -291,6 +296,9 @@ ProcessResult read_result(const std::string& path) {
   r.crb_speed_sigma_mps = h5::read_double_attr_or(f, "crb_speed_sigma_mps", 0.0);
   r.bed_index = h5::read_double_attr_or(f, "bed_index", 0.0);
   r.bed_index_sigma = h5::read_double_attr_or(f, "bed_index_sigma", 0.0);
+  r.carrier_drift_per_s = h5::read_double_attr_or(f, "carrier_drift_per_s", 0.0);
+  r.carrier_drift_sigma_per_s = h5::read_double_attr_or(f, "carrier_drift_sigma_per_s", 0.0);
+  r.carrier_drift = h5::read_double_attr_or(f, "carrier_drift_modelled", 0.0) != 0;
   r.lateral_drift = h5::has_attr(f, "lateral_drift_mps");
   if (r.lateral_drift) {
     const auto v = h5::read_doubles_attr(f, "lateral_drift_mps", 2);

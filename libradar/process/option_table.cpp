@@ -150,6 +150,13 @@ std::vector<ProcessOption> make_table() {
       stage("impact-min-window", adv, &O::impact, "impact", "min_window_s"),
       stage("drift-min-motion", adv, &O::drift, "lateral_drift", "min_motion_s"),
       stage("drift-min-samples", adv, &O::drift, "lateral_drift", "min_samples"),
+      as_flag(stage("no-carrier-drift", adv, &O::carrier, "carrier_drift", "model"), 0, 1,
+              "do not fit the carrier's drift on the rests (the paths read on the nominal wavelength)"),
+      stage("carrier-drift-significance", adv, &O::carrier, "carrier_drift", "min_significance"),
+      stage("carrier-drift-max-reduced-chi2", adv, &O::carrier, "carrier_drift", "max_reduced_chi2"),
+      stage("carrier-drift-rest-margin", adv, &O::carrier, "carrier_drift", "rest_margin_s"),
+      stage("carrier-drift-min-rest", adv, &O::carrier, "carrier_drift", "min_rest_s"),
+      stage("carrier-stability", adv, &O::carrier, "carrier_drift", "stability_per_s"),
   };
   for (auto& o : t) {
     if (o.name == "estimate-iq") o.excludes = {"receiver-constants"};

@@ -67,6 +67,7 @@ void ProcessOptions::validate() const {
   impact.validate();
   vertical.validate();
   drift.validate();
+  carrier.validate();
   if (geometry) geometry->validate();
 }
 

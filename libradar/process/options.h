@@ -14,6 +14,7 @@
 #include "libradar/iq/motion_detect.h"
 #include "libradar/iq/vertical_fit.h"
 #include "libradar/locate/lateral_drift.h"
+#include "libradar/phase/carrier_drift.h"
 #include "libradar/locate/locate.h"
 #include "libradar/phase/phase_tracker.h"
 #include "libradar/phase/smoothing.h"
@@ -103,6 +104,7 @@ struct ProcessOptions {
   ImpactFitOptions impact;
   VerticalFitOptions vertical;
   LateralDriftOptions drift;
+  CarrierDriftOptions carrier;
   static PhaseOptions fast_phase() {
     PhaseOptions p;
     p.arctan = PhaseOptions::Arctan::Polynomial;

@@ -338,6 +338,8 @@ void uncertainty(const Tracked& tr, const RecordingInfo& info, const Survey& s, 
   in.z_only = m.vertical;
   in.drift = drift;
   in.independent = std::max<std::size_t>(1, (2 * tr.half + 1) / tr.decimation);
+  in.carrier_sigma_per_s = carrier_rate_sigma(tr.carrier, opt.carrier);
+  in.carrier_ref_time_s = tr.carrier.ref_time_s;
   in.impact = opt.impact;
   add_uncertainty(info, in, res);
 }
@@ -358,6 +360,10 @@ ProcessResult process_recording(const std::string& path, const ProcessOptions& o
   if (opt.rts) stream_opt.smoothing.window_s = 0, stream_opt.output_decimation = 1;
   ModelDecision m = decide_motion_model(rd, info, s.bm, s.det, !s.short_arcs.empty(), d.model, opt, stream_opt, res, lap);
   Tracked& tr = m.tracked;
+  if (tr.carrier.fitted)
+    res.carrier_drift_per_s = tr.carrier.rate_per_s, res.carrier_drift_sigma_per_s = tr.carrier.sigma_per_s;
+  res.carrier_drift = tr.carrier.applied;
+  if (!tr.carrier.message.empty()) res.diagnostics.push_back(tr.carrier.message);
   res.motion_model = m.vertical ? "vertical" : d.model.planar ? "planar" : "free";
   if (opt.locate.mode == LocateOptions::Mode::ClosedForm && info.scene.models_bed())
     res.diagnostics.push_back(fmt::format(

@@ -271,6 +271,11 @@ std::vector<Tracked> stream_paths(RecordingReader& rd, const RecordingInfo& info
     t.traj.time_s.resize(st.M);
     for (std::size_t j = 0; j < st.M; ++j) t.traj.time_s[j] = double(j * t.decimation) / info.sample_rate_hz;
     t.traj.position_m.resize(st.M);
+    // The rest phase's middle, where the paths are referred to the nominal wavelength.
+    const double ref_time_s = 0.5 * double(st.nref * st.Q) / info.sample_rate_hz;
+    const std::size_t independent = std::max<std::size_t>(1, (2 * t.half + 1) / t.decimation);
+    t.carrier = fit_carrier_drift(t.traj, st.R, motion, ref_time_s, independent, opt.carrier);
+    remove_carrier_drift(t.carrier, st.R, t.traj, t.raw, t.raw_first, t.raw_rate_hz);
     out.push_back(std::move(t));
   }
   lap("phase and smoothing", "pass 2 read", read_s);

@@ -29,6 +29,7 @@ struct Tracked {
   std::vector<double> raw;
   std::size_t raw_first = 0;
   double raw_rate_hz = 0;
+  CarrierDrift carrier;  // fitted on the rests, taken off the paths where it held (phase/carrier_drift.h)
 };
 
 // Pass 2, streamed: corrected phases at full rate, smoothed and evaluated at the output

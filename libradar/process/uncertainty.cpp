@@ -21,6 +21,7 @@ namespace {
 // misfit it leaves.
 constexpr std::size_t kNoise = kIqConstants, kMisfit = kIqConstants + 1, kDrift = kIqConstants + 2;
 constexpr std::size_t kSources = kDrift + 2 * DcDrift::kMaxDegree;
+constexpr std::size_t kDriftLine = 0, kCarrier = 2;  // the sources common to the receivers, after theirs (2 + 1)
 constexpr std::size_t kMaxReceivers = 64;
 using Jacobian = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxReceivers, 3>;
 
@@ -140,6 +141,15 @@ Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxReceivers> response(const Jac
   return G;
 }
 
+// The position error when the carrier's relative frequency is off by eps: every path (model:
+// their lengths) reads long by its length times eps, through the locate's response G.
+Vec3 carrier_error(const Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, kMaxReceivers>& G, const std::vector<double>& model,
+                   double eps) {
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxReceivers, 1> e{static_cast<Eigen::Index>(model.size())};
+  for (std::size_t k = 0; k < model.size(); ++k) e[Eigen::Index(k)] = model[k] * eps;
+  return G * e;
+}
+
 // The output samples [first, last) whose height errors are kept: the impact fit's window and
 // the penetration after the contact (the drag fit's window: kBeforeContact before it, at most
 // kAfterContact after it), so that memory follows the impact, not the recording.
@@ -205,7 +215,7 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
   // fits' responses.
   const bool fitted = res.impact.speed_source == "fit";
   const auto [w0, w1] = pattern_span(tr, res.impact, fitted);
-  std::vector<std::vector<double>> dz(R * kSources + 2, std::vector<double>(w1 - w0));
+  std::vector<std::vector<double>> dz(R * kSources + 3, std::vector<double>(w1 - w0));
   tr.position_sigma_m.assign(M, Vec3::Zero());
   Jacobian H(Eigen::Index(R), 3);
   Eigen::Matrix<double, Eigen::Dynamic, kSources, 0, kMaxReceivers, kSources> E(Eigen::Index(R), kSources);
@@ -246,9 +256,12 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
       for (int a = 0; a < 2; ++a) {
         const double e = n2 > 0 ? -H.col(2).dot(H.col(a)) / n2 * in.drift->sigma_mps[a] * (t - in.drift->start_s) : 0.0;
         var.z() += e * e;
-        if (j >= w0 && j < w1) dz[R * kSources + std::size_t(a)][j - w0] = e;
+        if (j >= w0 && j < w1) dz[R * kSources + kDriftLine + std::size_t(a)][j - w0] = e;
       }
     }
+    const Vec3 dp = carrier_error(G, model, in.carrier_sigma_per_s * (tr.time_s[j] - in.carrier_ref_time_s));
+    var += dp.cwiseAbs2();
+    if (j >= w0 && j < w1) dz[R * kSources + kCarrier][j - w0] = dp.z();
     tr.position_sigma_m[j] = var;
   }
   // A distortion the model does not describe (an echo, crosstalk, wandering offsets) shows in

@@ -24,6 +24,9 @@ struct UncertaintyInput {
   std::vector<double> path_sigma_m;           // each receiver's path noise after the smoothing [m]
   bool z_only = false;                        // the vertical solve: x and y held, not measured
   const LateralDrift* drift = nullptr;        // x and y on this drift line (z_only): its velocity's sigma moves z
+  // The carrier's drift rate the paths may still be off by, 1-sigma [1/s] (carrier_rate_sigma,
+  // phase/carrier_drift.h), every path by its length times it times the time from carrier_ref_time_s.
+  double carrier_sigma_per_s = 0, carrier_ref_time_s = 0;
   std::size_t independent = 1;                // output samples apart the noise is independent
   ImpactFitOptions impact;                    // the impact fit's options (its window and g)
 };

@@ -2,6 +2,7 @@
 // radar process, each case a row of radar bench's robustness table made a test.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -95,4 +96,32 @@ TEST_CASE("Pipeline: crosstalk on a short fall is not read as a lateral drift, a
   CHECK(r.motion_model == "vertical+drift");
   CHECK(r.lateral_drift_mps.x() == Approx(0.005).margin(3 * r.lateral_drift_sigma_mps.x()));
   CHECK(height_rmse_m(r.trajectory, truth) < 0.2e-3);
+}
+
+TEST_CASE("Pipeline: a drifting carrier is measured on the rests and taken off the paths") {
+  // The bundled drop, recorded for 0.5 s, while the oscillator drifts by 30 ppm/s (15 ppm over
+  // the run): every path reads long by its length times that, up to 37 um, a common shift the
+  // fall cannot tell from z. Before, no word, speed pulls of 3-7 ([.effects]). The rate's sigma
+  // from the 0.18 s of rest after the detected stop is ~2 ppm/s at 33 dB (the bundled 0.4 s
+  // leave 77 ms: 7 ppm/s, under the 4 sigmas modelled, and the budget carries the rate then);
+  // the bounds are 3 of the reported sigmas and the issue's targets.
+  test::TempDir tmp("radar-test-carrier");
+  SimOptions o = test::bundled_sim();
+  o.duration_s = 0.5;
+  o.bench.carrier_drift_ppm_per_s = 30;
+  const std::string file = tmp.file("carrier.h5");
+  simulate_to_file(o, file, Provenance::current("test"), true);
+  const Truth truth = RecordingReader(file).read_truth();
+  for (auto mode : {ProcessOptions::Mode::Fast, ProcessOptions::Mode::Accurate}) {
+    INFO("mode " << int(mode));
+    const ProcessResult r = process_recording(file, ProcessOptions::preset(mode));
+    CHECK(r.carrier_drift);
+    CHECK(std::any_of(r.diagnostics.begin(), r.diagnostics.end(),
+                      [](const std::string& d) { return d.find("the carrier drifts") != std::string::npos; }));
+    CHECK(std::abs(r.carrier_drift_per_s - 30e-6) < 3 * r.carrier_drift_sigma_per_s);
+    CHECK(r.motion_model == "vertical");
+    CHECK(height_rmse_m(r.trajectory, truth) < 0.2e-3);
+    REQUIRE(r.impact.found);
+    CHECK(std::abs(r.impact.speed_mps - truth.impact_speed_mps) < 3 * r.impact.speed_sigma_mps);
+  }
 }

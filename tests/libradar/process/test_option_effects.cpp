@@ -34,6 +34,7 @@ enum class Rec {
   LowSnr,      // 6 dB, calibrated receivers: plain unwrapping slips
   Calibrated,  // Drop whose scene declares the receivers' true constants
   DriftingDc,  // the bundled 0.2 m drop (0.3 s) whose offsets drift by 10 % of the amplitude
+  Carrier,     // Drop for 0.3 s (0.17 s of rest after the stop) while the carrier drifts by 100 ppm/s
 };
 
 SimOptions drop_sim(std::uint64_t seed = 11) {
@@ -94,6 +95,9 @@ struct Recordings {
     o.bench.receivers.resize(o.geometry.rx.size());
     for (auto& r : o.bench.receivers) r.dc_drift_i = {0.1}, r.dc_drift_q = {0.05, -0.05};
     sim(Rec::DriftingDc, o);
+    o = drop_sim();
+    o.duration_s = 0.3, o.bench.carrier_drift_ppm_per_s = 100;
+    sim(Rec::Carrier, o);
     std::ofstream(constants) << R"([{"gain": 1.1, "skew_deg": 5}, {"gain": 0.85, "skew_deg": -8}, null])";
     std::ofstream(geometry) << R"({"format": "radar-geometry", "version": 1, "tx_m": [1.4, 0.0, 0.9], )"
                             << R"("rx_m": [[1.35, 0.25, 1.05], [1.45, -0.25, 0.95], [1.40, 0.05, 0.65]]})";
@@ -421,6 +425,44 @@ std::vector<Row> rows() {
       {"drift-min-samples", "the drift needs 1000 points: solved in 3-D", Rec::Drop, drift, "1000",
        model_becomes("free")},
       {"drift-min-samples", "moot without a drift modelled", Rec::Drop, {}, "1000", kUnchanged},
+      {"no-carrier-drift", "the carrier's drift is not taken off the paths", Rec::Carrier, {}, "true",
+       [](const Outcome& a, const Outcome& b) {
+         CHECK(a.ok().carrier_drift);
+         CHECK_FALSE(b.ok().carrier_drift);
+         CHECK(b.ok().carrier_drift_sigma_per_s == 0);
+         CHECK(max_dz(a.ok(), b.ok()) > 0);
+       }},
+      {"no-carrier-drift", "on a steady carrier, the budget's term: the declared stability alone", Rec::Drop, {}, "true",
+       [](const Outcome& a, const Outcome& b) {
+         CHECK(max_dz(a.ok(), b.ok()) == 0);
+         CHECK(a.ok().impact.speed_sigma_mps < b.ok().impact.speed_sigma_mps);
+       }},
+      {"carrier-stability", "a less stable oscillator: larger sigmas", Rec::Drop, {}, "1e-4",
+       [](const Outcome& a, const Outcome& b) {
+         CHECK(max_dz(a.ok(), b.ok()) == 0);
+         CHECK(a.ok().impact.speed_sigma_mps < b.ok().impact.speed_sigma_mps);
+       }},
+      {"carrier-drift-significance", "a 100 ppm/s drift is not significant enough to model", Rec::Carrier, {}, "100",
+       [](const Outcome& a, const Outcome& b) {
+         CHECK(a.ok().carrier_drift);
+         CHECK_FALSE(b.ok().carrier_drift);
+       }},
+      {"carrier-drift-max-reduced-chi2", "offsets drifting each their own way taken for one carrier drift",
+       Rec::DriftingDc, {{"iq-dc-drift-degree", "0"}}, "1e6",
+       [](const Outcome& a, const Outcome& b) {
+         CHECK(any_contains(a.ok().diagnostics, "not as one carrier drift"));
+         CHECK_FALSE(a.ok().carrier_drift);
+         CHECK(b.ok().carrier_drift);
+       }},
+      {"carrier-drift-rest-margin", "less rest fitted: the rate's sigma grows", Rec::Carrier, {}, "0.03",
+       [](const Outcome& a, const Outcome& b) {
+         CHECK(b.ok().carrier_drift_sigma_per_s > a.ok().carrier_drift_sigma_per_s);
+       }},
+      {"carrier-drift-min-rest", "no rest of a second: nothing fitted", Rec::Carrier, {}, "1",
+       [](const Outcome& a, const Outcome& b) {
+         CHECK(a.ok().carrier_drift_sigma_per_s > 0);
+         CHECK(b.ok().carrier_drift_sigma_per_s == 0);
+       }},
   };
 }
 
