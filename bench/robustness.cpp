@@ -83,7 +83,7 @@ std::string diagnoses(const std::vector<std::string>& diagnostics) {
 
 std::string row(const Effect& e, double strength, const Rung& rung, std::uint64_t seed, const std::string& dir) {
   SimOptions sim = nominal_scene();
-  sim.duration_s = 0.3;
+  sim.duration_s = 0.45;  // 0.13 s of rest after the detected stop: what measures a carrier drift
   sim.seed = seed;
   e.apply(sim, strength);
   const std::string file = (std::filesystem::path(dir) / fmt::format("robustness-{}.h5", seed)).string();
@@ -114,7 +114,7 @@ std::string robustness_markdown(bool quick, const std::string& work_dir) {
   const std::vector<std::uint64_t> seeds = quick ? std::vector<std::uint64_t>{1} : std::vector<std::uint64_t>{1, 2};
   std::string md =
       "## Robustness: the bench's effects\n\n"
-      "The bundled rig and 0.2 m drop (0.3 s) with one effect of a real bench at three strengths (docs/scene.md, "
+      "The bundled rig and 0.2 m drop (0.45 s) with one effect of a real bench at three strengths (docs/scene.md, "
       "`bench`). Speed error and pull (error / reported sigma) of the impact speed, height RMSE over the motion, the "
       "model chosen and what the run said (each diagnosis cut short). |pull| > 3 with no diagnosis is a confident wrong number.\n\n"
       "| effect | strength | rung | seed | speed error [%] | pull | height RMSE [mm] | model | diagnosis |\n"
