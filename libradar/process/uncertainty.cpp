@@ -21,7 +21,7 @@ namespace {
 // misfit it leaves.
 constexpr std::size_t kNoise = kIqConstants, kMisfit = kIqConstants + 1, kDrift = kIqConstants + 2;
 constexpr std::size_t kSources = kDrift + 2 * DcDrift::kMaxDegree;
-constexpr std::size_t kDriftLine = 0, kCarrier = 2;  // the sources common to the receivers, after theirs (2 + 1)
+constexpr std::size_t kDriftLine = 0, kCarrier = 2, kCommon = 3;  // the sources common to the receivers, after theirs
 constexpr std::size_t kMaxReceivers = 64;
 using Jacobian = Eigen::Matrix<double, Eigen::Dynamic, 3, 0, kMaxReceivers, 3>;
 
@@ -215,7 +215,7 @@ void add_uncertainty(const RecordingInfo& info, const UncertaintyInput& in, Proc
   // fits' responses.
   const bool fitted = res.impact.speed_source == "fit";
   const auto [w0, w1] = pattern_span(tr, res.impact, fitted);
-  std::vector<std::vector<double>> dz(R * kSources + 3, std::vector<double>(w1 - w0));
+  std::vector<std::vector<double>> dz(R * kSources + kCommon, std::vector<double>(w1 - w0));
   tr.position_sigma_m.assign(M, Vec3::Zero());
   Jacobian H(Eigen::Index(R), 3);
   Eigen::Matrix<double, Eigen::Dynamic, kSources, 0, kMaxReceivers, kSources> E(Eigen::Index(R), kSources);
