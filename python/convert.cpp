@@ -138,6 +138,8 @@ py::dict result_dict(const ProcessResult& r) {
   d["locate_residual_rms_m"] = r.locate_residual_rms_m;
   d["crb_z_sigma_m"] = r.crb_z_sigma_m, d["crb_speed_sigma_mps"] = r.crb_speed_sigma_mps;
   d["depth_scale_sigma"] = r.depth_scale_sigma;
+  d["carrier_drift"] = py::dict(py::arg("modelled") = r.carrier_drift, py::arg("rate_per_s") = r.carrier_drift_per_s,
+                                py::arg("sigma_per_s") = r.carrier_drift_sigma_per_s);
   d["geometry_source"] = r.geometry_source;
   d["diagnostics"] = r.diagnostics;
   return d;

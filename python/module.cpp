@@ -182,7 +182,8 @@ Returns a dict: time_s [M], position_m [M, 3], velocity_mps [M, 3], path_m [M, R
 optical bistatic paths) in s, m, m/s; impact {found, speed_mps, speed_sigma_mps, time_s,
 position_m, method, speed_source ("fit", or "declared_height": not measured, the fall too short),
 ...}; iq (per receiver: gain, skew_rad, dc_i_v, dc_q_v, their sigmas, ...);
-motion; motion_model; crb_z_sigma_m and crb_speed_sigma_mps (Cramer-Rao bounds); diagnostics.
+motion; motion_model; crb_z_sigma_m and crb_speed_sigma_mps (Cramer-Rao bounds); carrier_drift
+{modelled, rate_per_s, sigma_per_s} (fitted on the rests; sigma 0: no rest to fit it on); diagnostics.
 output / csv: also write the result file / the CSV trajectory (refusing existing files unless
 force, and never the input). online=True: the online tracker over the recording (radar
 process --online); iq_from: with online, a result file whose IQ corrections the first drop

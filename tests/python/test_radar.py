@@ -54,6 +54,10 @@ class Bindings(unittest.TestCase):
             self.assertEqual(py["impact"]["speed_source"], "fit")
             self.assertEqual(cli["impact"]["speed_source"], "fit")
             np.testing.assert_array_equal(py["position_m"], cli["position_m"])
+            # The carrier's drift, fitted on the rests and written to the file, read back the same.
+            self.assertEqual(py["carrier_drift"], cli["carrier_drift"])
+            self.assertGreater(py["carrier_drift"]["sigma_per_s"], 0)
+            self.assertFalse(py["carrier_drift"]["modelled"])  # the simulated carrier is steady
         truth = radar.read_recording(self.recording, count=0)["truth"]
         # 0.1 % of the truth: the accuracy bound for nominal scenes.
         self.assertAlmostEqual(py["impact"]["speed_mps"], truth["impact_speed_mps"], delta=1e-3 * truth["impact_speed_mps"])
