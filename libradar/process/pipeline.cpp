@@ -292,7 +292,7 @@ void impact_and_bounds(Tracked& tr, const RecordingInfo& info, const Declared& d
   const double lambda = wavelength_m(info.carrier_frequency_hz, info.scene), fs = info.sample_rate_hz;
   Trajectory& traj = tr.traj;
   res.impact = fit_impact(traj, res.motion.start_time_s, info.scene,
-                          std::max<std::size_t>(1, (2 * tr.half + 1) / tr.decimation), opt.impact);
+                          tr.independent(), opt.impact);
   if (opt.batch) {
     // The batch model's flight is a 3-D parabola: free, it holds a drift in flight.
     batch_solve(tr, info, m.vertical && !on_drift, res.motion.start_time_s, m.snr, lambda, opt.impact, traj,
@@ -337,7 +337,7 @@ void uncertainty(const Tracked& tr, const RecordingInfo& info, const Survey& s, 
   in.path_sigma_m = smoothed_path_sigma(tr, m.snr, wavelength_m(info.carrier_frequency_hz, info.scene), opt.smoothing.degree);
   in.z_only = m.vertical;
   in.drift = drift;
-  in.independent = std::max<std::size_t>(1, (2 * tr.half + 1) / tr.decimation);
+  in.independent = tr.independent();
   in.carrier_sigma_per_s = carrier_rate_sigma(tr.carrier, opt.carrier);
   in.carrier_ref_time_s = tr.carrier.ref_time_s;
   in.impact = opt.impact;

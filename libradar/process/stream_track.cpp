@@ -273,8 +273,7 @@ std::vector<Tracked> stream_paths(RecordingReader& rd, const RecordingInfo& info
     t.traj.position_m.resize(st.M);
     // The rest phase's middle, where the paths are referred to the nominal wavelength.
     const double ref_time_s = 0.5 * double(st.nref * st.Q) / info.sample_rate_hz;
-    const std::size_t independent = std::max<std::size_t>(1, (2 * t.half + 1) / t.decimation);
-    t.carrier = fit_carrier_drift(t.traj, st.R, motion, ref_time_s, independent, opt.carrier);
+    t.carrier = fit_carrier_drift(t.traj, st.R, motion, ref_time_s, t.independent(), opt.carrier);
     remove_carrier_drift(t.carrier, st.R, t.traj, t.raw, t.raw_first, t.raw_rate_hz);
     out.push_back(std::move(t));
   }
@@ -327,7 +326,7 @@ LateralDrift locate_on_lateral_drift(Tracked& t, const RecordingInfo& info, cons
                                      const ProcessOptions& opt, double start_s, double stop_s) {
   const Trajectory& tr = t.traj;
   const std::vector<double> sigma = smoothed_path_sigma(t, snr, lambda, opt.smoothing.degree);
-  const std::size_t independent = std::max<std::size_t>(1, (2 * t.half + 1) / t.decimation);
+  const std::size_t independent = t.independent();
   // The detected start lags the release by milliseconds (a fall from rest moves slowly at
   // first) and the drift runs from the release: the free fall's vertex gives it to microseconds.
   double start = start_s;

@@ -2,6 +2,7 @@
 // Pass 2 of the offline pipeline (pipeline.h): the recording streamed in blocks, each
 // receiver's I/Q corrected, unwrapped, smoothed and evaluated at the output samples, then
 // located per output sample.
+#include <algorithm>
 #include <cstddef>
 #include <vector>
 
@@ -30,6 +31,8 @@ struct Tracked {
   std::size_t raw_first = 0;
   double raw_rate_hz = 0;
   CarrierDrift carrier;  // fitted on the rests, taken off the paths where it held (phase/carrier_drift.h)
+  // Output samples apart the smoothed paths' noise is independent: the smoothing window's length.
+  std::size_t independent() const { return std::max<std::size_t>(1, (2 * half + 1) / decimation); }
 };
 
 // Pass 2, streamed: corrected phases at full rate, smoothed and evaluated at the output
